@@ -1,0 +1,1 @@
+"""Data plumbing: dataset caches (and, later, splits, datasets and data modules)."""

@@ -1,0 +1,1 @@
+"""Human-readable tables and figures."""

@@ -1,0 +1,147 @@
+"""A Gymnasium-style single-episode environment over the compiled step.
+
+``NavigationEnv`` runs the same sensing, dynamics and labels as the batch
+simulator, for users who drive the robot themselves. Following Safety-Gymnasium,
+consequence costs are separate per-step signals in ``info`` (``cost``,
+``severity``, ``cost_path_deviation``, ``cost_near_miss``, ``cost_collision``),
+never folded into the reward (progress towards the goal, metres).
+
+Actions are commanded ``(v, omega)``; pass ``action=None`` to let the built-in
+potential-field controller drive. Observation: the five noisy readings, then
+``v``, ``omega``, distance and bearing to the goal (bearing relative to heading).
+
+>>> env = NavigationEnv(seed=0)
+>>> obs, info = env.reset()
+>>> obs.shape
+(9,)
+>>> obs, reward, terminated, truncated, info = env.step(None)
+>>> sorted(k for k in info if k.startswith("cost"))
+['cost', 'cost_collision', 'cost_near_miss', 'cost_path_deviation']
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from navfail import labels
+from navfail.sim import kernels
+from navfail.sim import layout as L
+from navfail.sim.rng import episode_keys
+from navfail.sim.scenarios import SimConfig
+
+try:  # Gymnasium is an optional extra: subclass its Env when it is there.
+    import gymnasium as _gym
+    from gymnasium import spaces as _spaces
+
+    _Base: Any = _gym.Env
+except ImportError:  # pragma: no cover - exercised only without the extra
+    _gym = None
+    _spaces = None
+    _Base = object
+
+
+class NavigationEnv(_Base):
+    """One episode of the navigation task, stepped by the caller."""
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
+
+    def __init__(self, cfg: SimConfig | None = None, configuration: str | None = None,
+                 seed: int = 0) -> None:
+        self.cfg = cfg or SimConfig()
+        names = self.cfg.configuration_names
+        self.configuration = configuration or names[0]
+        if self.configuration not in self.cfg.scenarios:
+            raise ValueError(f"configuration: unknown {self.configuration!r}; allowed: "
+                             f"{', '.join(sorted(self.cfg.scenarios))}")
+        self._g = self.cfg.global_vector()
+        self._angles = self.cfg.sensor_angles()
+        self._p = self.cfg.scenario_vector(self.configuration)
+        self._seed = int(seed)
+        self._episode = -1
+        n = len(self._angles)
+        rmax = self.cfg.sensors.max_range
+        if _spaces is not None:
+            hi = np.array([rmax] * n + [self.cfg.robot.v_max, self.cfg.robot.omega_max,
+                                        np.inf, np.pi], dtype=np.float32)
+            lo = np.array([0.0] * n + [0.0, -self.cfg.robot.omega_max, 0.0, -np.pi],
+                          dtype=np.float32)
+            self.observation_space = _spaces.Box(lo, hi, dtype=np.float32)
+            self.action_space = _spaces.Box(
+                np.array([0.0, -self.cfg.robot.omega_max], dtype=np.float32),
+                np.array([self.cfg.robot.v_max, self.cfg.robot.omega_max], dtype=np.float32),
+                dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """Start a new episode (episode ``k`` of the env's seed, ``k`` counting resets)."""
+        if seed is not None:
+            self._seed = int(seed)
+            self._episode = -1
+        self._episode += 1
+        self._key = int(episode_keys(self._seed, np.array([self._episode]))[0])
+        n_max = int(self._p[L.P_N_OBSTACLES])
+        self.obstacles = np.zeros((max(n_max, 1), 3))
+        self._n_obs = kernels.place_obstacles(self._key, self._g, n_max, self.obstacles)
+        g = self._g
+        self.x, self.y = g[L.G_START_X], g[L.G_START_Y]
+        self.theta = float(np.arctan2(g[L.G_GOAL_Y] - self.y, g[L.G_GOAL_X] - self.x))
+        self.v = self.omega = self._bias = 0.0
+        self._rate = kernels.drift_rate(self._key, g, self._p)
+        self.t = 0
+        self._readings = np.zeros(len(self._angles))
+        self._sense()
+        return self._obs(), self._info()
+
+    def _sense(self) -> None:
+        kernels.sense(self._key, self.t, self.x, self.y, self.theta, self.obstacles,
+                      self._n_obs, self._g, self._angles, self._p[L.P_SIGMA],
+                      self._p[L.P_DROPOUT], self._readings)
+
+    def _goal(self) -> tuple[float, float]:
+        dx, dy = self._g[L.G_GOAL_X] - self.x, self._g[L.G_GOAL_Y] - self.y
+        return float(np.hypot(dx, dy)), float(kernels.wrap_angle(np.arctan2(dy, dx) - self.theta))
+
+    def _obs(self) -> np.ndarray:
+        d, b = self._goal()
+        return np.concatenate([self._readings, [self.v, self.omega, d, b]]).astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        d_obs = kernels.min_surface_distance(self.x, self.y, self.obstacles, self._n_obs)
+        dev = kernels.path_deviation(self.x, self.y, self._g)
+        lb = self.cfg.labels
+        level = int(labels.severity(np.array(d_obs), np.array(dev),
+                                    path_deviation_m=lb.path_deviation_m,
+                                    near_miss_m=lb.near_miss_m, collision_m=lb.collision_m))
+        cost = float(labels.cost_of(np.array(level), lb.cost_ratio))
+        return {"severity": level, "cost": cost,
+                "cost_path_deviation": cost if level == labels.PATH_DEVIATION else 0.0,
+                "cost_near_miss": cost if level == labels.NEAR_MISS else 0.0,
+                "cost_collision": cost if level == labels.COLLISION else 0.0,
+                "min_distance": float(d_obs), "path_deviation": float(dev),
+                "pose": (self.x, self.y, self.theta), "step": self.t}
+
+    def step(self, action: np.ndarray | None) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Apply commanded (v, omega) (or the built-in controller's), advance one dt."""
+        if action is None:
+            v_cmd, w_cmd = kernels.controller(self._readings, self.x, self.y, self.theta,
+                                              self._g, self._angles, self._p[L.P_REP_SCALE],
+                                              self._p[L.P_SPEED_SCALE])
+        else:
+            a = np.asarray(action, dtype=np.float64).reshape(-1)
+            if a.shape != (2,) or not np.all(np.isfinite(a)):
+                raise ValueError(f"action: must be two finite numbers (v, omega), got {action!r}")
+            v_cmd, w_cmd = float(a[0]), float(a[1])
+        d_before, _ = self._goal()
+        self._bias = kernels.drift_step(self._key, self.t, self._bias, self._rate, self._g)
+        self.x, self.y, self.theta, self.v, self.omega = kernels.integrate(
+            self.x, self.y, self.theta, self.v, self.omega, v_cmd, w_cmd + self._bias, self._g)
+        self.t += 1
+        self._sense()
+        d_after, _ = self._goal()
+        info = self._info()
+        terminated = d_after < self._g[L.G_GOAL_TOL] or (
+            self.cfg.terminate_on_contact and info["severity"] == labels.COLLISION)
+        truncated = not terminated and self.t >= int(self._g[L.G_MAX_STEPS]) - 1
+        return self._obs(), d_before - d_after, bool(terminated), bool(truncated), info

@@ -1,0 +1,151 @@
+"""Simulate many episodes into one struct-of-arrays record (:class:`Episodes`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from navfail.sim import kernels
+from navfail.sim import layout as L
+from navfail.sim.rng import episode_keys
+from navfail.sim.scenarios import SimConfig
+
+#: Bump when a change to the kernels changes the simulated bytes (invalidates caches).
+SIMULATOR_VERSION = 1
+
+
+@dataclass
+class Episodes:
+    """Per-timestep arrays over all episodes, concatenated in episode order.
+
+    Row ``i`` is one timestep; ``offsets[k]:offsets[k+1]`` are episode ``k``'s rows.
+    """
+
+    episode: np.ndarray  # int32 (T,)
+    step: np.ndarray  # int16 (T,)
+    x: np.ndarray  # float32 (T,) pose, metres
+    y: np.ndarray
+    theta: np.ndarray  # rad
+    v: np.ndarray  # linear velocity, m/s
+    omega: np.ndarray  # angular velocity, rad/s
+    v_cmd: np.ndarray  # commanded linear velocity
+    omega_cmd: np.ndarray  # commanded angular velocity (before drift)
+    readings: np.ndarray  # float32 (T, n_sensors) noisy ranges, metres
+    min_distance: np.ndarray  # true distance to the nearest obstacle surface
+    path_deviation: np.ndarray  # perpendicular distance to the start-goal line
+    distance_to_goal: np.ndarray
+    configuration: np.ndarray  # int8 (T,) index into configuration_names
+    sigma: np.ndarray  # float32 (T,) the configuration's sensor-noise sigma
+    offsets: np.ndarray  # int64 (n_episodes + 1,)
+    obstacles: np.ndarray  # float32 (n_episodes, max_obstacles, 3): cx, cy, r
+    n_obstacles: np.ndarray  # int16 (n_episodes,)
+    configuration_names: tuple[str, ...] = ()
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.offsets) - 1
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.episode)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        return np.diff(self.offsets)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """All array fields by name (for caching)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name != "configuration_names"}
+
+    def episode_slice(self, k: int) -> slice:
+        return slice(int(self.offsets[k]), int(self.offsets[k + 1]))
+
+
+def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
+             dtype: type = np.float32) -> Episodes:
+    """Simulate the episodes ``episode_ids`` (default: all) of dataset (cfg, seed).
+
+    Episode ``k`` depends only on (cfg, seed, k): simulating ids in chunks and
+    concatenating gives the same bytes as one call. Records are stored as
+    ``dtype`` (float32 by default; the kernel computes in float64).
+
+    >>> cfg = SimConfig.from_dict({"n_episodes": 3})
+    >>> ep = simulate(cfg, seed=0)
+    >>> ep.n_episodes, ep.readings.shape[1]
+    (3, 5)
+    """
+    ids = np.arange(cfg.n_episodes) if episode_ids is None else np.asarray(episode_ids)
+    if ids.size and (ids.min() < 0 or ids.max() >= cfg.n_episodes):
+        raise ValueError(f"episode_ids: must lie in [0, {cfg.n_episodes}), "
+                         f"got {ids.min()}..{ids.max()}")
+    names = cfg.configuration_names
+    conf = cfg.assign_configurations(seed)[ids]
+    scen = np.stack([cfg.scenario_vector(n) for n in names])
+    params = np.ascontiguousarray(scen[conf]) if len(ids) else np.zeros((0, L.P_SIZE))
+    g = cfg.global_vector()
+    angles = cfg.sensor_angles()
+    n = len(ids)
+    t_max = cfg.world.max_steps
+    max_obs = int(max(1, params[:, L.P_N_OBSTACLES].max())) if n else 1
+    keys = episode_keys(seed, ids)
+    rec = np.zeros((n, t_max, L.R_SIZE))
+    readings = np.zeros((n, t_max, len(angles)))
+    obstacles = np.zeros((n, max_obs, 3))
+    lengths = np.zeros(n, dtype=np.int64)
+    n_obs = np.zeros(n, dtype=np.int64)
+    kernels.run_batch(keys, g, angles, params, obstacles, rec, readings, lengths, n_obs)
+    return _compact(rec, readings, lengths, n_obs, obstacles, conf, params, names, dtype)
+
+
+def _compact(rec: np.ndarray, readings: np.ndarray, lengths: np.ndarray, n_obs: np.ndarray,
+             obstacles: np.ndarray, conf: np.ndarray, params: np.ndarray,
+             names: tuple[str, ...], dtype: type) -> Episodes:
+    n, t_max = rec.shape[:2]
+    mask = np.arange(t_max)[None, :] < lengths[:, None]
+    flat = rec[mask].astype(dtype)
+    ep = np.repeat(np.arange(n, dtype=np.int32), lengths)
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+    step = (np.arange(len(ep)) - offsets[ep]).astype(np.int16)
+    cols = {name: np.ascontiguousarray(flat[:, i]) for i, name in enumerate(L.RECORD_NAMES)}
+    return Episodes(
+        episode=ep,
+        step=step,
+        readings=readings[mask].astype(dtype),
+        configuration=conf.astype(np.int8)[ep],
+        sigma=params[:, L.P_SIGMA].astype(np.float32)[ep],
+        offsets=offsets,
+        obstacles=obstacles.astype(np.float32),
+        n_obstacles=n_obs.astype(np.int16),
+        configuration_names=tuple(names),
+        **cols,
+    )
+
+
+def concatenate(parts: list[Episodes]) -> Episodes:
+    """Join episode chunks (in order) into one record, renumbering episodes."""
+    if not parts:
+        raise ValueError("parts: need at least one Episodes chunk")
+    names = parts[0].configuration_names
+    max_obs = max(p.obstacles.shape[1] for p in parts)
+    base = np.cumsum([0] + [p.n_episodes for p in parts])
+    steps = np.cumsum([0] + [p.n_steps for p in parts])
+    out: dict[str, np.ndarray] = {}
+    for f in dataclasses.fields(Episodes):
+        k = f.name
+        if k == "configuration_names":
+            continue
+        if k == "episode":
+            chunks = [p.episode + np.int32(b) for p, b in zip(parts, base, strict=False)]
+        elif k == "offsets":
+            chunks = [[0]] + [p.offsets[1:] + s for p, s in zip(parts, steps, strict=False)]
+        elif k == "obstacles":
+            chunks = [np.pad(p.obstacles, ((0, 0), (0, max_obs - p.obstacles.shape[1]), (0, 0)))
+                      for p in parts]
+        else:
+            chunks = [getattr(p, k) for p in parts]
+        out[k] = np.concatenate(chunks)
+    out["offsets"] = out["offsets"].astype(np.int64)
+    return Episodes(configuration_names=names, **out)

@@ -1,0 +1,270 @@
+"""Compiled (numba) simulator: geometry, sensing, potential-field control, episodes.
+
+One episode is :func:`run_episode`; :func:`run_batch` runs many in parallel
+(``prange`` over episodes). All randomness comes from :mod:`navfail.sim.rng`
+keyed by the episode, so results do not depend on the thread count.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from navfail.sim import layout as L
+from navfail.sim.rng import (
+    STREAM_DRIFT,
+    STREAM_DROPOUT,
+    STREAM_EPISODE,
+    STREAM_OBSTACLES,
+    STREAM_SENSOR_NOISE,
+    normal,
+    uniform,
+)
+
+_MAX_CANDIDATES = 10_000
+
+
+@nb.njit(cache=True)
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@nb.njit(cache=True)
+def ray_circle(px: float, py: float, ux: float, uy: float,
+               cx: float, cy: float, r: float) -> float:
+    """Distance along the unit ray (p, u) to circle (c, r); inf if missed, 0 if inside."""
+    fx = px - cx
+    fy = py - cy
+    c = fx * fx + fy * fy - r * r
+    if c <= 0.0:
+        return 0.0
+    b = fx * ux + fy * uy
+    disc = b * b - c
+    if disc < 0.0:
+        return np.inf
+    t = -b - np.sqrt(disc)
+    if t < 0.0:
+        return np.inf
+    return t
+
+
+@nb.njit(cache=True)
+def ray_walls(px: float, py: float, ux: float, uy: float, size: float) -> float:
+    """Distance along the unit ray (p, u) to the walls of the square [0, size]^2."""
+    t = np.inf
+    if ux > 0.0:
+        t = min(t, (size - px) / ux)
+    elif ux < 0.0:
+        t = min(t, -px / ux)
+    if uy > 0.0:
+        t = min(t, (size - py) / uy)
+    elif uy < 0.0:
+        t = min(t, -py / uy)
+    return max(t, 0.0)
+
+
+@nb.njit(cache=True)
+def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: int,
+                g: np.ndarray, angles: np.ndarray, out: np.ndarray) -> None:
+    """Noise-free range of each sensor ray, capped at the maximum range."""
+    for i in range(angles.shape[0]):
+        a = theta + angles[i]
+        ux = np.cos(a)
+        uy = np.sin(a)
+        d = ray_walls(x, y, ux, uy, g[L.G_ARENA])
+        for j in range(n_obs):
+            d = min(d, ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1], obstacles[j, 2]))
+        out[i] = min(d, g[L.G_MAX_RANGE])
+
+
+@nb.njit(cache=True)
+def sense(key: int, t: int, x: float, y: float, theta: float, obstacles: np.ndarray,
+          n_obs: int, g: np.ndarray, angles: np.ndarray, sigma: float, dropout: float,
+          out: np.ndarray) -> None:
+    """Noisy readings: true range + N(0, sigma^2), clipped to [0, max]; dropout -> max."""
+    true_ranges(x, y, theta, obstacles, n_obs, g, angles, out)
+    n = angles.shape[0]
+    rmax = g[L.G_MAX_RANGE]
+    for i in range(n):
+        r = out[i] + sigma * normal(key, STREAM_SENSOR_NOISE, t * n + i)
+        r = min(max(r, 0.0), rmax)
+        if dropout > 0.0 and uniform(key, STREAM_DROPOUT, t * n + i) < dropout:
+            r = rmax
+        out[i] = r
+
+
+@nb.njit(cache=True)
+def min_surface_distance(x: float, y: float, obstacles: np.ndarray, n_obs: int) -> float:
+    """True distance from the robot centre to the nearest obstacle surface."""
+    d = np.inf
+    for j in range(n_obs):
+        d = min(d, np.hypot(x - obstacles[j, 0], y - obstacles[j, 1]) - obstacles[j, 2])
+    return d
+
+
+@nb.njit(cache=True)
+def path_deviation(x: float, y: float, g: np.ndarray) -> float:
+    """Perpendicular distance from (x, y) to the start-goal line."""
+    sx = g[L.G_START_X]
+    sy = g[L.G_START_Y]
+    dx = g[L.G_GOAL_X] - sx
+    dy = g[L.G_GOAL_Y] - sy
+    return abs(dx * (y - sy) - dy * (x - sx)) / np.hypot(dx, dy)
+
+
+@nb.njit(cache=True)
+def place_obstacles(key: int, g: np.ndarray, n_obs: int, out: np.ndarray) -> int:
+    """Rejection-sample ``n_obs`` circles clear of the start and goal regions."""
+    size = g[L.G_ARENA]
+    rmin = g[L.G_RADIUS_MIN]
+    rmax = g[L.G_RADIUS_MAX]
+    keep = g[L.G_KEEPOUT]
+    placed = 0
+    for c in range(_MAX_CANDIDATES):
+        if placed == n_obs:
+            break
+        cx = uniform(key, STREAM_OBSTACLES, 3 * c) * size
+        cy = uniform(key, STREAM_OBSTACLES, 3 * c + 1) * size
+        r = rmin + uniform(key, STREAM_OBSTACLES, 3 * c + 2) * (rmax - rmin)
+        ds = np.hypot(cx - g[L.G_START_X], cy - g[L.G_START_Y])
+        dg = np.hypot(cx - g[L.G_GOAL_X], cy - g[L.G_GOAL_Y])
+        if ds - r > keep and dg - r > keep:
+            out[placed, 0] = cx
+            out[placed, 1] = cy
+            out[placed, 2] = r
+            placed += 1
+    return placed
+
+
+@nb.njit(cache=True)
+def controller(readings: np.ndarray, x: float, y: float, theta: float, g: np.ndarray,
+               angles: np.ndarray, rep_scale: float, speed_scale: float) -> tuple:
+    """Potential field on the sensed ranges -> commanded (v, omega)."""
+    gx = g[L.G_GOAL_X] - x
+    gy = g[L.G_GOAL_Y] - y
+    dg = max(np.hypot(gx, gy), 1e-9)
+    fx = g[L.G_K_ATT] * gx / dg
+    fy = g[L.G_K_ATT] * gy / dg
+    d0 = g[L.G_INFLUENCE]
+    k_rep = g[L.G_K_REP] * rep_scale
+    k_tan = g[L.G_K_TAN]
+    front = g[L.G_MAX_RANGE]
+    left = 0.0
+    right = 0.0
+    for i in range(angles.shape[0]):
+        if angles[i] > 0.0:
+            left += readings[i]
+        elif angles[i] < 0.0:
+            right += readings[i]
+    for i in range(angles.shape[0]):
+        r = max(readings[i], 0.05)
+        if abs(angles[i]) <= g[L.G_FRONT_HALF_ANGLE]:
+            front = min(front, readings[i])
+        if r < d0:
+            mag = k_rep * (1.0 / r - 1.0 / d0) / (r * r)
+            if g[L.G_BOUNDED] > 0.0:
+                mag = min(mag, g[L.G_REP_CAP])
+            a = theta + angles[i]
+            # Tangential (vortex) part: pass an obstacle on the side it was seen,
+            # a head-on one towards the freer side; this escapes local minima.
+            side = 1.0 if angles[i] < 0.0 or (angles[i] == 0.0 and left >= right) else -1.0
+            fx -= mag * (np.cos(a) + side * k_tan * np.sin(a))
+            fy -= mag * (np.sin(a) - side * k_tan * np.cos(a))
+    err = wrap_angle(np.arctan2(fy, fx) - theta)
+    w_max = g[L.G_OMEGA_MAX]
+    w_cmd = min(max(g[L.G_K_HEADING] * err, -w_max), w_max)
+    span = max(g[L.G_SLOW_DIST] - g[L.G_STOP_DIST], 1e-9)
+    slow = min(max((front - g[L.G_STOP_DIST]) / span, 0.0), 1.0)
+    v_cmd = g[L.G_V_MAX] * g[L.G_CRUISE] * speed_scale * max(np.cos(err), 0.0) * slow
+    v_cmd = min(v_cmd, g[L.G_V_MAX])
+    return v_cmd, w_cmd
+
+
+@nb.njit(cache=True)
+def integrate(x: float, y: float, theta: float, v: float, w: float, v_target: float,
+              w_target: float, g: np.ndarray) -> tuple:
+    """Acceleration-limited unicycle step; returns the new (x, y, theta, v, omega)."""
+    dt = g[L.G_DT]
+    dv = g[L.G_A_MAX] * dt
+    dw = g[L.G_ALPHA_MAX] * dt
+    v_target = min(max(v_target, 0.0), g[L.G_V_MAX])
+    w_target = min(max(w_target, -g[L.G_OMEGA_MAX]), g[L.G_OMEGA_MAX])
+    v = v + min(max(v_target - v, -dv), dv)
+    w = w + min(max(w_target - w, -dw), dw)
+    size = g[L.G_ARENA]
+    x = min(max(x + v * np.cos(theta) * dt, 0.0), size)
+    y = min(max(y + v * np.sin(theta) * dt, 0.0), size)
+    theta = wrap_angle(theta + w * dt)
+    return x, y, theta, v, w
+
+
+@nb.njit(cache=True)
+def drift_rate(key: int, g: np.ndarray, p: np.ndarray) -> float:
+    """Signed per-episode drift rate (rad/s^2): magnitude in [0.5, 1.5] x nominal."""
+    rate = p[L.P_DRIFT_RATE] * (0.5 + uniform(key, STREAM_EPISODE, 0))
+    if uniform(key, STREAM_EPISODE, 1) < 0.5:
+        rate = -rate
+    return rate
+
+
+@nb.njit(cache=True)
+def drift_step(key: int, t: int, bias: float, rate: float, g: np.ndarray) -> float:
+    """Gradual command perturbation: a ramp plus a random walk on the omega command."""
+    if rate == 0.0:
+        return bias
+    dt = g[L.G_DT]
+    return bias + rate * dt + g[L.G_DRIFT_NOISE] * np.sqrt(dt) * normal(key, STREAM_DRIFT, t)
+
+
+@nb.njit(cache=True)
+def run_episode(key: int, g: np.ndarray, angles: np.ndarray, p: np.ndarray,
+                obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray) -> tuple:
+    """Simulate one episode into ``rec[t, :]`` and ``readings[t, :]``; returns (length, n_obs)."""
+    n_obs = place_obstacles(key, g, int(p[L.P_N_OBSTACLES]), obstacles)
+    x = g[L.G_START_X]
+    y = g[L.G_START_Y]
+    theta = np.arctan2(g[L.G_GOAL_Y] - y, g[L.G_GOAL_X] - x)
+    v = 0.0
+    w = 0.0
+    bias = 0.0
+    rate = drift_rate(key, g, p)
+    max_steps = int(g[L.G_MAX_STEPS])
+    length = max_steps
+    for t in range(max_steps):
+        sense(key, t, x, y, theta, obstacles, n_obs, g, angles, p[L.P_SIGMA],
+              p[L.P_DROPOUT], readings[t])
+        d_obs = min_surface_distance(x, y, obstacles, n_obs)
+        d_goal = np.hypot(g[L.G_GOAL_X] - x, g[L.G_GOAL_Y] - y)
+        v_cmd, w_cmd = controller(readings[t], x, y, theta, g, angles,
+                                  p[L.P_REP_SCALE], p[L.P_SPEED_SCALE])
+        r = rec[t]
+        r[L.R_X] = x
+        r[L.R_Y] = y
+        r[L.R_THETA] = theta
+        r[L.R_V] = v
+        r[L.R_OMEGA] = w
+        r[L.R_V_CMD] = v_cmd
+        r[L.R_OMEGA_CMD] = w_cmd
+        r[L.R_MIN_DIST] = d_obs
+        r[L.R_PATH_DEV] = path_deviation(x, y, g)
+        r[L.R_DIST_GOAL] = d_goal
+        if d_goal < g[L.G_GOAL_TOL] or (
+            g[L.G_TERMINATE_ON_CONTACT] > 0.0 and d_obs < g[L.G_CONTACT_DIST]
+        ):
+            length = t + 1
+            break
+        bias = drift_step(key, t, bias, rate, g)
+        x, y, theta, v, w = integrate(x, y, theta, v, w, v_cmd, w_cmd + bias, g)
+    return length, n_obs
+
+
+@nb.njit(cache=True, parallel=True)
+def run_batch(keys: np.ndarray, g: np.ndarray, angles: np.ndarray, params: np.ndarray,
+              obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray,
+              lengths: np.ndarray, n_obs: np.ndarray) -> None:
+    """Run ``len(keys)`` episodes in parallel into preallocated buffers."""
+    for e in nb.prange(keys.shape[0]):
+        length, n = run_episode(keys[e], g, angles, params[e], obstacles[e], rec[e], readings[e])
+        lengths[e] = length
+        n_obs[e] = n

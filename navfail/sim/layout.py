@@ -1,0 +1,67 @@
+"""Index layout of the flat parameter vectors and record channels the kernels share.
+
+The compiled kernel takes plain float64 vectors (numba handles them best); these
+names keep the kernel, the NumPy oracle and :mod:`navfail.sim.scenarios` in step.
+"""
+
+from __future__ import annotations
+
+# Global parameter vector ``g`` (one per dataset).
+G_ARENA = 0
+G_START_X = 1
+G_START_Y = 2
+G_GOAL_X = 3
+G_GOAL_Y = 4
+G_DT = 5
+G_MAX_STEPS = 6
+G_GOAL_TOL = 7
+G_V_MAX = 8
+G_A_MAX = 9
+G_OMEGA_MAX = 10
+G_ALPHA_MAX = 11
+G_MAX_RANGE = 12
+G_K_ATT = 13
+G_K_REP = 14
+G_INFLUENCE = 15
+G_K_HEADING = 16
+G_CRUISE = 17
+G_SLOW_DIST = 18
+G_STOP_DIST = 19
+G_BOUNDED = 20
+G_REP_CAP = 21
+G_CONTACT_DIST = 22
+G_TERMINATE_ON_CONTACT = 23
+G_DRIFT_NOISE = 24
+G_RADIUS_MIN = 25
+G_RADIUS_MAX = 26
+G_KEEPOUT = 27
+G_FRONT_HALF_ANGLE = 28
+G_K_TAN = 29
+G_SIZE = 30
+
+# Per-episode parameter rows ``p[e]``.
+P_SIGMA = 0
+P_DROPOUT = 1
+P_DRIFT_RATE = 2
+P_REP_SCALE = 3
+P_SPEED_SCALE = 4
+P_N_OBSTACLES = 5
+P_SIZE = 6
+
+# Per-step scalar record channels ``rec[e, t, c]``.
+R_X = 0
+R_Y = 1
+R_THETA = 2
+R_V = 3
+R_OMEGA = 4
+R_V_CMD = 5
+R_OMEGA_CMD = 6
+R_MIN_DIST = 7
+R_PATH_DEV = 8
+R_DIST_GOAL = 9
+R_SIZE = 10
+
+RECORD_NAMES = (
+    "x", "y", "theta", "v", "omega", "v_cmd", "omega_cmd",
+    "min_distance", "path_deviation", "distance_to_goal",
+)

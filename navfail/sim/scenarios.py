@@ -1,0 +1,379 @@
+"""Simulator configuration: the world, robot, sensors, controller and scenario mix.
+
+Every constant of the paper's section 3.5 (and 5.11 for the collision-inclusive
+variant) is a field here, with the paper's value as the default where the paper
+gives one. :meth:`SimConfig.from_dict` validates a plain mapping (for example a
+resolved Hydra ``data`` node) and raises ``ValueError`` naming the offending
+field and its allowed values.
+
+>>> cfg = SimConfig.from_dict({"n_episodes": 10})
+>>> cfg.n_episodes, sorted(cfg.mix)[:2]
+(10, ['aggressive', 'drift'])
+>>> SimConfig.from_dict({"n_episodes": -1})
+Traceback (most recent call last):
+...
+ValueError: data.n_episodes: must be a positive integer, got -1
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from navfail.sim import layout as L
+
+PRIMARY_CONFIGURATIONS = ("normal", "noisy", "drift", "aggressive", "dropout", "drift_noisy")
+
+
+@dataclass(frozen=True)
+class World:
+    """Arena, start/goal, obstacles and episode limits (paper section 3.5)."""
+
+    arena_size: float = 20.0
+    start: tuple[float, float] = (1.0, 1.0)
+    goal: tuple[float, float] = (19.0, 19.0)
+    n_obstacles: int = 8
+    radius_min: float = 0.3
+    radius_max: float = 1.2
+    keepout: float = 2.0
+    goal_tolerance: float = 0.5
+    max_steps: int = 500
+    dt: float = 0.1
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Differential-drive limits."""
+
+    v_max: float = 1.5
+    a_max: float = 1.0
+    omega_max: float = 2.0
+    alpha_max: float = 4.0
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Range sensors: bearings relative to the heading, and their maximum range."""
+
+    angles_deg: tuple[float, ...] = (-90.0, -45.0, 0.0, 45.0, 90.0)
+    max_range: float = 5.0
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Potential-field controller acting on the sensed ranges."""
+
+    k_att: float = 1.0
+    k_rep: float = 2.0
+    k_tangential: float = 1.0
+    influence: float = 2.5
+    k_heading: float = 2.0
+    cruise: float = 0.4
+    slow_dist: float = 1.5
+    stop_dist: float = 0.3
+    front_half_angle_deg: float = 50.0
+    bounded: bool = False
+    repulsion_cap: float = 2.0
+    drift_noise: float = 0.02
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One operating configuration: sensing quality, drift, avoidance gain, speed."""
+
+    sigma: float = 0.05
+    dropout: float = 0.0
+    drift_rate: float = 0.0
+    repulsion_scale: float = 1.0
+    speed_scale: float = 1.0
+    extra_obstacles: int = 0
+
+
+@dataclass(frozen=True)
+class Labels:
+    """Severity thresholds (metres) and the cost of each level (section 3.1)."""
+
+    path_deviation_m: float = 3.0
+    near_miss_m: float = 0.8
+    collision_m: float = 0.2
+    cost_ratio: tuple[float, float, float] = (1.0, 5.0, 25.0)
+
+
+def _default_scenarios() -> dict[str, Scenario]:
+    return {
+        "normal": Scenario(sigma=0.05),
+        "noisy": Scenario(sigma=0.15),
+        "drift": Scenario(sigma=0.05, drift_rate=0.02),
+        "aggressive": Scenario(sigma=0.05, repulsion_scale=0.3),
+        "dropout": Scenario(sigma=0.05, dropout=0.3),
+        "drift_noisy": Scenario(sigma=0.15, drift_rate=0.02),
+    }
+
+
+def _default_mix() -> dict[str, float]:
+    return {"normal": 0.40, "noisy": 0.10, "drift": 0.15, "aggressive": 0.15,
+            "dropout": 0.10, "drift_noisy": 0.10}
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The whole simulated dataset: size, physics, scenarios and their mix."""
+
+    name: str = "sim"
+    n_episodes: int = 2000
+    world: World = field(default_factory=World)
+    robot: Robot = field(default_factory=Robot)
+    sensors: Sensors = field(default_factory=Sensors)
+    controller: Controller = field(default_factory=Controller)
+    scenarios: dict[str, Scenario] = field(default_factory=_default_scenarios)
+    mix: dict[str, float] = field(default_factory=_default_mix)
+    labels: Labels = field(default_factory=Labels)
+    terminate_on_contact: bool = False
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], prefix: str = "data") -> SimConfig:
+        """Build and validate from a mapping; unknown keys and bad values raise ValueError."""
+        d = dict(d)
+        allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind"}
+        _reject_unknown(d, allowed, prefix)
+        kw: dict[str, Any] = {}
+        for name in ("name", "n_episodes", "terminate_on_contact"):
+            if name in d:
+                kw[name] = d[name]
+        for name, typ in (("world", World), ("robot", Robot), ("sensors", Sensors),
+                          ("controller", Controller), ("labels", Labels)):
+            if name in d and d[name] is not None:
+                kw[name] = _build(typ, d[name], f"{prefix}.{name}")
+        if "scenarios" in d and d["scenarios"] is not None:
+            scen = d["scenarios"]
+            if not isinstance(scen, Mapping):
+                raise ValueError(f"{prefix}.scenarios: must be a mapping of name -> parameters")
+            kw["scenarios"] = {str(k): _build(Scenario, v or {}, f"{prefix}.scenarios.{k}")
+                               for k, v in scen.items()}
+        if "mix" in d and d["mix"] is not None:
+            mix = d["mix"]
+            if not isinstance(mix, Mapping):
+                raise ValueError(f"{prefix}.mix: must be a mapping of configuration -> share")
+            kw["mix"] = {str(k): _as_float(v, f"{prefix}.mix.{k}") for k, v in mix.items()}
+        cfg = cls(**kw)
+        cfg.validate(prefix)
+        return cfg
+
+    def validate(self, prefix: str = "data") -> None:
+        """Check every field; raise ValueError naming the field and what is allowed."""
+        n = self.n_episodes
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n <= 0:
+            raise ValueError(f"{prefix}.n_episodes: must be a positive integer, got {n!r}")
+        w = self.world
+        _positive(w.arena_size, f"{prefix}.world.arena_size")
+        _positive(w.dt, f"{prefix}.world.dt")
+        _positive(w.goal_tolerance, f"{prefix}.world.goal_tolerance")
+        _nonneg(w.keepout, f"{prefix}.world.keepout")
+        if not isinstance(w.max_steps, int) or w.max_steps <= 0:
+            raise ValueError(f"{prefix}.world.max_steps: must be a positive integer, "
+                             f"got {w.max_steps!r}")
+        if not isinstance(w.n_obstacles, int) or w.n_obstacles < 0:
+            raise ValueError(f"{prefix}.world.n_obstacles: must be an integer >= 0, "
+                             f"got {w.n_obstacles!r}")
+        if not 0 < w.radius_min <= w.radius_max:
+            raise ValueError(f"{prefix}.world.radius_min/radius_max: need 0 < radius_min <= "
+                             f"radius_max, got {w.radius_min}, {w.radius_max}")
+        for nm, pt in (("start", w.start), ("goal", w.goal)):
+            if len(pt) != 2 or not all(0 <= c <= w.arena_size for c in pt):
+                raise ValueError(f"{prefix}.world.{nm}: must be [x, y] inside the arena "
+                                 f"[0, {w.arena_size}], got {list(pt)}")
+        for f in dataclasses.fields(Robot):
+            _positive(getattr(self.robot, f.name), f"{prefix}.robot.{f.name}")
+        if len(self.sensors.angles_deg) < 1:
+            raise ValueError(f"{prefix}.sensors.angles_deg: needs at least one bearing")
+        _positive(self.sensors.max_range, f"{prefix}.sensors.max_range")
+        c = self.controller
+        for nm in ("k_att", "influence", "k_heading", "cruise", "slow_dist", "repulsion_cap"):
+            _positive(getattr(c, nm), f"{prefix}.controller.{nm}")
+        for nm in ("k_rep", "k_tangential", "stop_dist", "drift_noise", "front_half_angle_deg"):
+            _nonneg(getattr(c, nm), f"{prefix}.controller.{nm}")
+        if c.stop_dist >= c.slow_dist:
+            raise ValueError(f"{prefix}.controller.stop_dist: must be below slow_dist "
+                             f"({c.slow_dist}), got {c.stop_dist}")
+        for name, s in self.scenarios.items():
+            p = f"{prefix}.scenarios.{name}"
+            _nonneg(s.sigma, f"{p}.sigma")
+            if not 0.0 <= s.dropout <= 1.0:
+                raise ValueError(f"{p}.dropout: must be a probability in [0, 1], got {s.dropout}")
+            _nonneg(s.drift_rate, f"{p}.drift_rate")
+            _nonneg(s.repulsion_scale, f"{p}.repulsion_scale")
+            _positive(s.speed_scale, f"{p}.speed_scale")
+            if not isinstance(s.extra_obstacles, int) or w.n_obstacles + s.extra_obstacles < 0:
+                raise ValueError(f"{p}.extra_obstacles: must be an integer with "
+                                 f"n_obstacles + extra_obstacles >= 0, got {s.extra_obstacles!r}")
+        names = sorted(self.scenarios)
+        for k, share in self.mix.items():
+            if k not in self.scenarios:
+                raise ValueError(f"{prefix}.mix.{k}: unknown configuration {k!r}; "
+                                 f"allowed: {', '.join(names)}")
+            if not math.isfinite(share) or share < 0:
+                raise ValueError(f"{prefix}.mix.{k}: share must be a finite number >= 0, "
+                                 f"got {share}")
+        total = sum(self.mix.values())
+        if not math.isclose(total, 1.0, abs_tol=1e-6):
+            raise ValueError(f"{prefix}.mix: shares must sum to 1, got {total:.6g} "
+                             f"({', '.join(f'{k}={v}' for k, v in self.mix.items())})")
+        lb = self.labels
+        if not 0 < lb.collision_m < lb.near_miss_m:
+            raise ValueError(f"{prefix}.labels: need 0 < collision_m < near_miss_m, got "
+                             f"{lb.collision_m}, {lb.near_miss_m}")
+        _positive(lb.path_deviation_m, f"{prefix}.labels.path_deviation_m")
+        if len(lb.cost_ratio) != 3 or not all(
+            math.isfinite(v) and v > 0 for v in lb.cost_ratio
+        ) or list(lb.cost_ratio) != sorted(lb.cost_ratio):
+            raise ValueError(f"{prefix}.labels.cost_ratio: must be three positive, "
+                             f"non-decreasing costs [deviation, near_miss, collision], "
+                             f"got {list(lb.cost_ratio)}")
+
+    # ----------------------------------------------------------------- derived
+    @property
+    def configuration_names(self) -> tuple[str, ...]:
+        """Names of the configurations with a positive share, in mix order."""
+        return tuple(k for k, v in self.mix.items() if v > 0)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready mapping (the inverse of :meth:`from_dict`)."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    def fingerprint(self, seed: int) -> str:
+        """Hash of everything that determines the simulated bytes (for the cache key)."""
+        from navfail.sim.episodes import SIMULATOR_VERSION
+
+        payload = json.dumps({"cfg": self.to_dict(), "seed": int(seed),
+                              "version": SIMULATOR_VERSION}, sort_keys=True)
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+    def global_vector(self) -> np.ndarray:
+        """Pack the dataset-wide parameters into the kernel's float64 vector."""
+        g = np.zeros(L.G_SIZE)
+        w, r, s, c = self.world, self.robot, self.sensors, self.controller
+        g[L.G_ARENA] = w.arena_size
+        g[L.G_START_X], g[L.G_START_Y] = w.start
+        g[L.G_GOAL_X], g[L.G_GOAL_Y] = w.goal
+        g[L.G_DT] = w.dt
+        g[L.G_MAX_STEPS] = w.max_steps
+        g[L.G_GOAL_TOL] = w.goal_tolerance
+        g[L.G_V_MAX] = r.v_max
+        g[L.G_A_MAX] = r.a_max
+        g[L.G_OMEGA_MAX] = r.omega_max
+        g[L.G_ALPHA_MAX] = r.alpha_max
+        g[L.G_MAX_RANGE] = s.max_range
+        g[L.G_K_ATT] = c.k_att
+        g[L.G_K_REP] = c.k_rep
+        g[L.G_INFLUENCE] = c.influence
+        g[L.G_K_HEADING] = c.k_heading
+        g[L.G_CRUISE] = c.cruise
+        g[L.G_SLOW_DIST] = c.slow_dist
+        g[L.G_STOP_DIST] = c.stop_dist
+        g[L.G_BOUNDED] = float(c.bounded)
+        g[L.G_REP_CAP] = c.repulsion_cap
+        g[L.G_CONTACT_DIST] = self.labels.collision_m
+        g[L.G_TERMINATE_ON_CONTACT] = float(self.terminate_on_contact)
+        g[L.G_DRIFT_NOISE] = c.drift_noise
+        g[L.G_RADIUS_MIN] = w.radius_min
+        g[L.G_RADIUS_MAX] = w.radius_max
+        g[L.G_KEEPOUT] = w.keepout
+        g[L.G_FRONT_HALF_ANGLE] = np.deg2rad(c.front_half_angle_deg)
+        g[L.G_K_TAN] = c.k_tangential
+        return g
+
+    def sensor_angles(self) -> np.ndarray:
+        """Sensor bearings in radians."""
+        return np.deg2rad(np.asarray(self.sensors.angles_deg, dtype=np.float64))
+
+    def scenario_vector(self, name: str) -> np.ndarray:
+        """Pack one configuration's parameters into the kernel's per-episode row."""
+        s = self.scenarios[name]
+        p = np.zeros(L.P_SIZE)
+        p[L.P_SIGMA] = s.sigma
+        p[L.P_DROPOUT] = s.dropout
+        p[L.P_DRIFT_RATE] = s.drift_rate
+        p[L.P_REP_SCALE] = s.repulsion_scale
+        p[L.P_SPEED_SCALE] = s.speed_scale
+        p[L.P_N_OBSTACLES] = self.world.n_obstacles + s.extra_obstacles
+        return p
+
+    def assign_configurations(self, seed: int) -> np.ndarray:
+        """Configuration index (into :attr:`configuration_names`) of every episode.
+
+        Counts follow the mix exactly (largest remainder), shuffled by a stream
+        of its own, so the assignment depends only on (seed, n_episodes, mix).
+        """
+        names = self.configuration_names
+        shares = np.array([self.mix[k] for k in names])
+        raw = shares * self.n_episodes
+        counts = np.floor(raw).astype(np.int64)
+        order = np.argsort(-(raw - counts), kind="stable")
+        counts[order[: self.n_episodes - counts.sum()]] += 1
+        ids = np.repeat(np.arange(len(names), dtype=np.int8), counts)
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 1)))
+        return ids[rng.permutation(self.n_episodes)]
+
+
+def _reject_unknown(d: Mapping[str, Any], allowed: set[str], prefix: str) -> None:
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise ValueError(f"{prefix}.{unknown[0]}: unknown field; allowed: "
+                         f"{', '.join(sorted(allowed))}")
+
+
+def _build(typ: type, d: Any, prefix: str) -> Any:
+    if not isinstance(d, Mapping):
+        raise ValueError(f"{prefix}: must be a mapping, got {d!r}")
+    fields = {f.name: f for f in dataclasses.fields(typ)}
+    _reject_unknown(d, set(fields), prefix)
+    defaults = typ()
+    kw = {}
+    for k, v in d.items():
+        ref = getattr(defaults, k)
+        kw[k] = _coerce(v, ref, f"{prefix}.{k}")
+    return typ(**kw)
+
+
+def _coerce(v: Any, ref: Any, name: str) -> Any:
+    if isinstance(ref, bool):
+        if not isinstance(v, bool):
+            raise ValueError(f"{name}: must be true or false, got {v!r}")
+        return v
+    if isinstance(ref, int):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer):
+            raise ValueError(f"{name}: must be an integer, got {v!r}")
+        return int(v)
+    if isinstance(ref, float):
+        return _as_float(v, name)
+    if isinstance(ref, tuple):
+        if isinstance(v, str) or not hasattr(v, "__iter__"):
+            raise ValueError(f"{name}: must be a list of numbers, got {v!r}")
+        return tuple(_as_float(x, name) for x in v)
+    return v
+
+
+def _as_float(v: Any, name: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+        raise ValueError(f"{name}: must be a number, got {v!r}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise ValueError(f"{name}: must be finite, got {v!r}")
+    return f
+
+
+def _positive(v: float, name: str) -> None:
+    if not v > 0:
+        raise ValueError(f"{name}: must be > 0, got {v}")
+
+
+def _nonneg(v: float, name: str) -> None:
+    if not v >= 0:
+        raise ValueError(f"{name}: must be >= 0, got {v}")

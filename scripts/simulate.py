@@ -1,0 +1,51 @@
+"""Simulate (or load from cache) a navigation dataset and print its summary.
+
+    python scripts/simulate.py data=sim
+    python scripts/simulate.py data=sim_collision
+    python scripts/simulate.py data.n_episodes=200 seed=3
+"""
+
+from __future__ import annotations
+
+import time
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from navfail.cli import run_validated, set_project_root, write_json
+
+set_project_root(__file__)
+
+
+@hydra.main(version_base="1.3", config_path="../configs", config_name="simulate")
+def main(cfg: DictConfig) -> dict:
+    from navfail.data.simulated import load_episodes, summarize
+    from navfail.report.text import format_dataset_summary
+    from navfail.sim import SimConfig
+
+    sim_cfg = run_validated(lambda: SimConfig.from_dict(
+        OmegaConf.to_container(cfg.data, resolve=True)))
+    seed = run_validated(lambda: _seed(cfg.seed))
+    t0 = time.perf_counter()
+    cache_dir = cfg.paths.cache_dir if cfg.data.get("cache", True) else None
+    if cfg.force and cache_dir is not None:
+        from navfail.data.simulated import cache_path
+
+        cache_path(sim_cfg, seed, cache_dir).unlink(missing_ok=True)
+    episodes, hit = load_episodes(sim_cfg, seed, cache_dir)
+    summary = summarize(episodes, sim_cfg)
+    summary.update(name=sim_cfg.name, seed=seed, from_cache=hit,
+                   wall_time_s=time.perf_counter() - t0)
+    print(format_dataset_summary(summary))
+    write_json(f"{cfg.paths.output_dir}/summary.json", summary)
+    return summary
+
+
+def _seed(v: object) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise ValueError(f"seed: must be an integer >= 0, got {v!r}")
+    return v
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,96 @@
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from navfail.sim import SimConfig
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize(
+    ("over", "field"),
+    [
+        ({"n_episodes": -5}, "data.n_episodes"),
+        ({"n_episodes": 0}, "data.n_episodes"),
+        ({"n_episodes": 2.5}, "data.n_episodes"),
+        ({"mix": {"normal": 0.5, "noisy": 0.1}}, "data.mix: shares must sum to 1"),
+        ({"mix": {"normal": 0.9, "warp_drive": 0.1}}, "data.mix.warp_drive: unknown configuration"),
+        ({"mix": {"normal": 1.5, "noisy": -0.5}}, "data.mix.noisy"),
+        ({"scenarios": {"normal": {"dropout": 1.5}}}, "data.scenarios.normal.dropout"),
+        ({"scenarios": {"normal": {"sigma": -0.1}}}, "data.scenarios.normal.sigma"),
+        ({"scenarios": {"normal": {"colour": 1}}}, "data.scenarios.normal.colour"),
+        ({"world": {"radius_min": 2.0, "radius_max": 1.0}}, "data.world.radius_min"),
+        ({"world": {"dt": 0}}, "data.world.dt"),
+        ({"world": {"goal": [30, 1]}}, "data.world.goal"),
+        ({"labels": {"cost_ratio": [5, 1, 25]}}, "data.labels.cost_ratio"),
+        ({"controller": {"k_rep": "strong"}}, "data.controller.k_rep"),
+        ({"robot": {"v_max": float("nan")}}, "data.robot.v_max"),
+        ({"bogus": 1}, "data.bogus: unknown field"),
+    ],
+)
+def test_bad_config_names_the_field(over, field):
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        SimConfig.from_dict(over)
+
+
+def test_unknown_configuration_error_lists_allowed_names():
+    with pytest.raises(ValueError) as e:
+        SimConfig.from_dict({"mix": {"nominal": 1.0}})
+    for name in ("normal", "noisy", "drift", "aggressive", "dropout", "drift_noisy"):
+        assert name in str(e.value)
+
+
+def test_mix_counts_are_exact():
+    cfg = SimConfig.from_dict({"n_episodes": 2000})
+    ids = cfg.assign_configurations(0)
+    counts = {n: int((ids == i).sum()) for i, n in enumerate(cfg.configuration_names)}
+    assert counts == {"normal": 800, "noisy": 200, "drift": 300, "aggressive": 300,
+                      "dropout": 200, "drift_noisy": 200}
+
+
+def _run(args, env, python):
+    return subprocess.run([python, str(ROOT / "scripts" / "simulate.py"), *args],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+
+
+@pytest.mark.parametrize(
+    ("override", "field"),
+    [
+        ("data.n_episodes=-3", "data.n_episodes"),
+        ("+data.mix.warp=0.1", "data.mix.warp: unknown configuration"),
+        ("data.mix.normal=0.9", "data.mix: shares must sum to 1"),
+        ("seed=-1", "seed"),
+    ],
+)
+def test_script_rejects_bad_override_before_work(override, field, tmp_path, script_env, python):
+    r = _run([override, f"hydra.run.dir={tmp_path}/run"], script_env, python)
+    assert r.returncode == 2, r.stderr
+    assert field in r.stderr
+    assert not (tmp_path / "cache").exists()  # nothing simulated
+    assert not (tmp_path / "run" / "summary.json").exists()
+
+
+def test_script_writes_summary(tmp_path, script_env, python):
+    r = _run(["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run"],
+             script_env, python)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert s["episodes"] == 30 and s["seed"] == 3 and s["from_cache"] is False
+    assert set(s["shares"]) == {"normal", "path_deviation", "near_miss", "collision"}
+    assert sum(s["shares"].values()) == pytest.approx(1.0)
+    for k in ("timesteps", "episodes_in_contact", "mean_episode_length", "wall_time_s"):
+        assert k in s
+    assert "timesteps" in r.stdout and "paper" in r.stdout
+    _run(["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run2"],
+              script_env, python)
+    assert json.loads((tmp_path / "run2" / "summary.json").read_text())["from_cache"] is True
+
+
+def test_script_collision_variant(tmp_path, script_env, python):
+    r = _run(["data=sim_collision", "data.n_episodes=40", f"hydra.run.dir={tmp_path}/run"],
+             script_env, python)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert s["name"] == "sim_collision" and s["episodes"] == 40

@@ -1,0 +1,47 @@
+import hashlib
+
+import numba
+import numpy as np
+
+from navfail.sim import SimConfig, concatenate, simulate
+
+
+def digest(ep) -> str:
+    h = hashlib.sha256()
+    for k, a in sorted(ep.arrays().items()):
+        h.update(k.encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+CFG = SimConfig.from_dict({"n_episodes": 40})
+
+
+def test_same_bytes_whatever_the_thread_count():
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = digest(simulate(CFG, 7))
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        many = digest(simulate(CFG, 7))
+    finally:
+        numba.set_num_threads(before)
+    assert one == many
+
+
+def test_same_bytes_whatever_the_chunking():
+    whole = simulate(CFG, 7)
+    parts = [simulate(CFG, 7, np.arange(a, b)) for a, b in ((0, 5), (5, 23), (23, 40))]
+    assert digest(concatenate(parts)) == digest(whole)
+
+
+def test_episode_depends_only_on_seed_and_index():
+    a = simulate(CFG, 7, np.array([11]))
+    b = simulate(CFG, 7, np.array([3, 11]))
+    assert np.array_equal(a.x, b.x[b.episode_slice(1)])
+    c = simulate(CFG, 8, np.array([11]))
+    assert not (len(a.x) == len(c.x) and np.array_equal(a.x, c.x))
+
+
+def test_seed_changes_the_data():
+    assert digest(simulate(CFG, 1)) != digest(simulate(CFG, 2))

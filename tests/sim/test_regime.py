@@ -1,0 +1,36 @@
+"""The full-size datasets land in the paper's regime (issue targets)."""
+
+import numpy as np
+
+from navfail.data.simulated import summarize
+from navfail.paper import COLLISION_DATASET, PRIMARY_DATASET
+from navfail.sim import SimConfig, simulate
+
+
+def test_primary_dataset_matches_paper_regime():
+    cfg = SimConfig.from_dict({"n_episodes": 2000})
+    s = summarize(simulate(cfg, 0), cfg)
+    ref = PRIMARY_DATASET
+    assert 0.7 * ref["timesteps"] <= s["timesteps"] <= 1.3 * ref["timesteps"]
+    for k in ("path_deviation", "near_miss"):
+        ratio = s["shares"][k] / ref["shares"][k]
+        assert 1 / 1.5 <= ratio <= 1.5, (k, s["shares"][k])
+    assert s["shares"]["collision"] < 0.0005
+
+
+def test_collision_dataset_matches_paper_regime():
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from tests.conftest import ROOT
+
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        c = compose("simulate", overrides=["data=sim_collision"])
+    cfg = SimConfig.from_dict(OmegaConf.to_container(c.data, resolve=False))
+    assert cfg.n_episodes == COLLISION_DATASET["episodes"]
+    for seed in (0, 1):
+        s = summarize(simulate(cfg, seed), cfg)
+        share = s["episodes_in_contact"] / s["episodes"]
+        assert 0.12 <= share <= 0.25, (seed, share)
+        assert s["shares"]["collision"] > 0
+        assert np.isclose(sum(s["shares"].values()), 1.0)
