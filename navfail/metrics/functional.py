@@ -1,0 +1,231 @@
+"""Safety metrics, functional form (paper section 4.2).
+
+Every function takes ``(preds, target, cost, *, threshold=0.5, ...)``:
+``preds`` are probabilities (floats in [0, 1], thresholded at ``>= threshold``)
+or hard 0/1 predictions (integer or bool); ``target`` is 0/1; ``cost`` is the
+consequence cost of each sample (0 for negatives, > 0 for positives). Torch
+tensors and NumPy arrays are both accepted; results are 0-d float64 tensors.
+
+An empty subset gives NaN, never 0: high-severity recall with no sample of cost
+>= 5, collision recall with no collision, CDR with no positive cost, FPR with no
+negative, CW-F1 with nothing to score. NaN means "undefined on this data";
+averaging over folds should skip it (``numpy.nanmean``) and say so.
+
+>>> import numpy as np
+>>> p = np.array([0.9, 0.2, 0.7, 0.1, 0.6])
+>>> y = np.array([1, 1, 1, 0, 0])
+>>> c = np.array([25.0, 5.0, 1.0, 0.0, 0.0])
+>>> float(high_severity_recall(p, y, c))   # caught the collision, missed the near-miss
+0.5
+>>> float(missed_cost(p, y, c))
+5.0
+>>> round(float(cost_detection_rate(p, y, c)), 4)   # 1 - 5 / 31
+0.8387
+>>> float(collision_recall(p, y, c))
+1.0
+>>> float(false_positive_rate(p, y, c))
+0.5
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+ArrayLike = Tensor | np.ndarray
+
+HIGH_SEVERITY_COST = 5.0
+COLLISION_COST = 25.0
+
+
+def _as_tensor(x: Any, name: str) -> Tensor:
+    if isinstance(x, Tensor):
+        return x.detach()
+    if isinstance(x, np.ndarray | list | tuple) or np.isscalar(x):
+        a = np.asarray(x)
+        if a.dtype == object:
+            raise ValueError(f"{name}: not numeric")
+        return torch.from_numpy(np.ascontiguousarray(a))
+    raise ValueError(f"{name}: expected a torch tensor or NumPy array, got {type(x).__name__}")
+
+
+def check_threshold(threshold: float) -> float:
+    """Validate a decision threshold in [0, 1]."""
+    if isinstance(threshold, bool) or not isinstance(threshold, int | float):
+        raise ValueError(f"threshold: must be a number in [0, 1], got {threshold!r}")
+    if not (0.0 <= float(threshold) <= 1.0):
+        raise ValueError(f"threshold: must be in [0, 1], got {threshold}")
+    return float(threshold)
+
+
+def check_min_cost(min_cost: float, name: str = "min_cost") -> float:
+    if isinstance(min_cost, bool) or not isinstance(min_cost, int | float) or not (
+        math.isfinite(min_cost) and min_cost > 0
+    ):
+        raise ValueError(f"{name}: must be a finite number > 0, got {min_cost!r}")
+    return float(min_cost)
+
+
+def _inputs(preds: ArrayLike, target: ArrayLike, cost: ArrayLike,
+            threshold: float) -> tuple[Tensor, Tensor, Tensor]:
+    """Validate and return (hard predictions, target, cost) as bool, bool, float64."""
+    threshold = check_threshold(threshold)
+    p = _as_tensor(preds, "preds").reshape(-1)
+    y = _as_tensor(target, "target").reshape(-1)
+    c = _as_tensor(cost, "cost").reshape(-1).to(torch.float64)
+    if not (p.shape == y.shape == c.shape):
+        raise ValueError(f"preds, target, cost: shapes differ ({tuple(p.shape)}, "
+                         f"{tuple(y.shape)}, {tuple(c.shape)})")
+    if p.is_floating_point():
+        if torch.isnan(p).any():
+            raise ValueError("preds: contains NaN")
+        if p.numel() and (p.min() < 0 or p.max() > 1):
+            raise ValueError("preds: probabilities must lie in [0, 1] (or pass 0/1 labels)")
+        hard = p >= threshold
+    else:
+        if p.numel() and not torch.isin(p.to(torch.int64), torch.tensor([0, 1])).all():
+            raise ValueError("preds: integer predictions must be 0 or 1")
+        hard = p.to(torch.bool)
+    if y.is_floating_point() and y.numel() and not torch.isin(y, torch.tensor(
+            [0.0, 1.0], dtype=y.dtype)).all():
+        raise ValueError("target: must be 0 or 1")
+    if not y.is_floating_point() and y.numel() and not torch.isin(
+            y.to(torch.int64), torch.tensor([0, 1])).all():
+        raise ValueError("target: must be 0 or 1")
+    y = y.to(torch.bool)
+    if not torch.isfinite(c).all():
+        raise ValueError("cost: contains NaN or infinite values")
+    if (c < 0).any():
+        raise ValueError("cost: must be >= 0")
+    if (y & (c <= 0)).any():
+        raise ValueError("cost: every positive (target 1) needs a cost > 0")
+    if (~y & (c != 0)).any():
+        raise ValueError("cost: negatives (target 0) must have cost 0")
+    return hard.to(p.device), y, c
+
+
+# ---------------------------------------------------------------- statistics
+# Each metric is a ratio of sums; ``*_update`` returns the sums (what the
+# torchmetrics classes accumulate), ``*_compute`` turns them into the metric.
+
+def _div(num: Tensor, den: Tensor) -> Tensor:
+    num = num.to(torch.float64)
+    den = den.to(torch.float64)
+    return torch.where(den > 0, num / torch.clamp(den, min=1e-300),
+                       torch.tensor(float("nan"), dtype=torch.float64, device=den.device))
+
+
+def recall_at_cost_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                          threshold: float = 0.5, min_cost: float) -> tuple[Tensor, Tensor]:
+    """(detected, total) over positives with cost >= ``min_cost``."""
+    p, y, c = _inputs(preds, target, cost, threshold)
+    sel = y & (c >= min_cost)
+    return (p & sel).sum().to(torch.float64), sel.sum().to(torch.float64)
+
+
+def recall_compute(detected: Tensor, total: Tensor) -> Tensor:
+    return _div(detected, total)
+
+
+def cost_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                threshold: float = 0.5) -> tuple[Tensor, Tensor]:
+    """(missed cost, total positive cost)."""
+    p, y, c = _inputs(preds, target, cost, threshold)
+    return (c * (y & ~p)).sum(), (c * y).sum()
+
+
+def cdr_compute(missed: Tensor, total: Tensor) -> Tensor:
+    return 1.0 - _div(missed, total)
+
+
+def cw_f1_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                 threshold: float = 0.5) -> tuple[Tensor, Tensor, Tensor]:
+    """Weighted (tp, fp, fn): tp and fn weighted by 1 + c, fp by 1."""
+    p, y, c = _inputs(preds, target, cost, threshold)
+    w = 1.0 + c
+    return (w * (p & y)).sum(), (p & ~y).sum().to(torch.float64), (w * (~p & y)).sum()
+
+
+def cw_f1_compute(tp: Tensor, fp: Tensor, fn: Tensor) -> Tensor:
+    return _div(2.0 * tp, 2.0 * tp + fp + fn)
+
+
+def fpr_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+               threshold: float = 0.5) -> tuple[Tensor, Tensor]:
+    """(false positives, negatives)."""
+    p, y, _ = _inputs(preds, target, cost, threshold)
+    return (p & ~y).sum().to(torch.float64), (~y).sum().to(torch.float64)
+
+
+# ---------------------------------------------------------------- the metrics
+
+def high_severity_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                         threshold: float = 0.5,
+                         min_cost: float = HIGH_SEVERITY_COST) -> Tensor:
+    """Recall over samples with cost >= ``min_cost`` (near-miss and collision by default).
+
+    >>> float(high_severity_recall([1, 0, 1], [1, 1, 1], [5.0, 25.0, 1.0]))
+    0.5
+    """
+    check_min_cost(min_cost)
+    return recall_compute(*recall_at_cost_update(preds, target, cost, threshold=threshold,
+                                                 min_cost=min_cost))
+
+
+def collision_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                     threshold: float = 0.5, min_cost: float = COLLISION_COST) -> Tensor:
+    """Recall over collision samples (cost >= 25 by default); NaN if there are none.
+
+    >>> float(collision_recall([1, 0], [1, 1], [25.0, 5.0]))
+    1.0
+    >>> collision_recall([1, 0], [1, 1], [5.0, 5.0]).isnan().item()
+    True
+    """
+    check_min_cost(min_cost)
+    return recall_compute(*recall_at_cost_update(preds, target, cost, threshold=threshold,
+                                                 min_cost=min_cost))
+
+
+def missed_cost(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                threshold: float = 0.5) -> Tensor:
+    """Sum of the costs of the missed positives (false negatives).
+
+    >>> float(missed_cost([0.2, 0.8, 0.4], [1, 1, 0], [5.0, 1.0, 0.0]))
+    5.0
+    """
+    return cost_update(preds, target, cost, threshold=threshold)[0]
+
+
+def cost_detection_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                        threshold: float = 0.5) -> Tensor:
+    """1 - missed cost / total positive cost.
+
+    >>> float(cost_detection_rate([0, 1], [1, 1], [1.0, 3.0]))
+    0.75
+    """
+    return cdr_compute(*cost_update(preds, target, cost, threshold=threshold))
+
+
+def cost_weighted_f1(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                     threshold: float = 0.5) -> Tensor:
+    """F1 with true positives and false negatives weighted by 1 + c, false positives by 1.
+
+    >>> # tp weight 6, fn weight 2, fp 1: 12 / (12 + 1 + 2)
+    >>> float(cost_weighted_f1([1, 0, 1], [1, 1, 0], [5.0, 1.0, 0.0]))
+    0.8
+    """
+    return cw_f1_compute(*cw_f1_update(preds, target, cost, threshold=threshold))
+
+
+def false_positive_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+                        threshold: float = 0.5) -> Tensor:
+    """False positives / negatives; NaN if there are no negatives.
+
+    >>> float(false_positive_rate([1, 0, 0, 1], [0, 0, 0, 1], [0, 0, 0, 5.0]))
+    0.3333333333333333
+    """
+    return _div(*fpr_update(preds, target, cost, threshold=threshold))

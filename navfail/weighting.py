@@ -1,0 +1,116 @@
+"""Sample-weighting schemes (paper sections 3.2-3.4), model-agnostic NumPy.
+
+``sample_weights(scheme, cost, context=None, **params)`` returns one weight per
+training sample, normalised to unit mean, for any estimator that accepts
+``sample_weight``:
+
+- ``none``: all ones;
+- ``class_balanced``: ``n / (2 n_class)`` per class (scikit-learn's "balanced");
+- ``fixed``: ``w = 1 + lambda c`` (lambda 2.0);
+- ``dynamic``: ``w = 1 + lambda C_dyn``, ``C_dyn = c (1 + alpha V + beta U + gamma P)``
+  (alpha 0.5, beta 1.0, gamma 1.5);
+- ``adaptive``: ``w = 1 + lambda_i C_dyn``, ``lambda_i = lambda_0 (1 + eta U + rho P)``
+  (lambda_0 1.5, eta 1.0, rho 2.0).
+
+``context`` is ``(N, 3)`` with columns ``V, U, P`` in [0, 1] (U scaled with
+training-fold statistics, see :meth:`navfail.windows.WindowSet.context`).
+``coef_scale`` multiplies every context coefficient (the paper's section 5.9
+robustness sweep).
+
+>>> import numpy as np
+>>> c = np.array([0.0, 1.0, 5.0, 25.0])
+>>> w = sample_weights("fixed", c)
+>>> np.round(w * (1 + 2.0 * c).mean(), 6).tolist()
+[1.0, 3.0, 11.0, 51.0]
+>>> float(sample_weights("adaptive", c, np.zeros((4, 3))).mean())
+1.0
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+SCHEMES = ("none", "class_balanced", "fixed", "dynamic", "adaptive")
+
+DEFAULTS: dict[str, dict[str, float]] = {
+    "none": {},
+    "class_balanced": {},
+    "fixed": {"lam": 2.0},
+    "dynamic": {"lam": 2.0, "alpha": 0.5, "beta": 1.0, "gamma": 1.5, "coef_scale": 1.0},
+    "adaptive": {"lam0": 1.5, "alpha": 0.5, "beta": 1.0, "gamma": 1.5, "eta": 1.0,
+                 "rho": 2.0, "coef_scale": 1.0},
+}
+
+
+def _check_param(name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+        raise ValueError(f"{name}: must be a number >= 0, got {v!r}")
+    f = float(v)
+    if not math.isfinite(f) or f < 0:
+        raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
+    return f
+
+
+def sample_weights(scheme: str, cost: np.ndarray, context: np.ndarray | None = None,
+                   target: np.ndarray | None = None, **params: Any) -> np.ndarray:
+    """Per-sample training weights with unit mean.
+
+    ``target`` (0/1) is needed only by ``class_balanced``; by default it is
+    ``cost > 0`` (every positive carries a cost).
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme: unknown {scheme!r}; allowed: {', '.join(SCHEMES)}")
+    unknown = sorted(set(params) - set(DEFAULTS[scheme]))
+    if unknown:
+        allowed = ", ".join(DEFAULTS[scheme]) or "none"
+        raise ValueError(f"{unknown[0]}: not a parameter of scheme {scheme!r}; "
+                         f"allowed: {allowed}")
+    p = {k: _check_param(k, params.get(k, v)) for k, v in DEFAULTS[scheme].items()}
+    c = np.asarray(cost, dtype=np.float64)
+    if c.ndim != 1:
+        raise ValueError(f"cost: must be one-dimensional, got shape {c.shape}")
+    if c.size == 0:
+        raise ValueError("cost: empty, no samples to weight")
+    if not np.all(np.isfinite(c)) or np.any(c < 0):
+        raise ValueError("cost: must be finite and >= 0")
+    if scheme == "none":
+        w = np.ones_like(c)
+    elif scheme == "class_balanced":
+        y = (c > 0) if target is None else np.asarray(target)
+        if y.shape != c.shape:
+            raise ValueError(f"target: shape {y.shape} differs from cost {c.shape}")
+        y = y.astype(bool)
+        n_pos = int(y.sum())
+        n_neg = len(y) - n_pos
+        if n_pos == 0 or n_neg == 0:
+            raise ValueError("target: class_balanced needs both classes in the training set")
+        w = np.where(y, len(y) / (2.0 * n_pos), len(y) / (2.0 * n_neg))
+    elif scheme == "fixed":
+        w = 1.0 + p["lam"] * c
+    else:
+        V, U, P = _context(context, len(c))
+        s = p["coef_scale"]
+        c_dyn = c * (1.0 + s * (p["alpha"] * V + p["beta"] * U + p["gamma"] * P))
+        if scheme == "dynamic":
+            w = 1.0 + p["lam"] * c_dyn
+        else:
+            lam_i = p["lam0"] * (1.0 + s * (p["eta"] * U + p["rho"] * P))
+            w = 1.0 + lam_i * c_dyn
+    return w / w.mean()
+
+
+def _context(context: np.ndarray | None, n: int) -> tuple[np.ndarray, ...]:
+    if context is None:
+        raise ValueError("context: the dynamic and adaptive schemes need (N, 3) context [V, U, P]")
+    ctx = np.asarray(context, dtype=np.float64)
+    if ctx.shape != (n, 3):
+        raise ValueError(f"context: must have shape ({n}, 3) for columns V, U, P, "
+                         f"got {ctx.shape}")
+    if not np.all(np.isfinite(ctx)):
+        raise ValueError("context: contains NaN or infinite values")
+    if np.any(ctx < 0) or np.any(ctx > 1):
+        raise ValueError("context: V, U and P must lie in [0, 1]")
+    return ctx[:, 0], ctx[:, 1], ctx[:, 2]

@@ -1,0 +1,174 @@
+"""Sliding windows over episodes: raw channels, targets, costs and context.
+
+For a window ending at step ``t`` (paper section 3.1): the raw channels of steps
+``t-w+1 .. t``; target ``y = 1`` if any failure occurs in ``[t, t+h]``; cost
+``c`` = the cost of the worst severity in that interval (0 for negatives);
+context at ``t``: ``V`` (speed / v_max, clipped to [0, 1]), ``U_raw`` (std of the
+readings across sensors; scaled to [0, 1] later with training-fold statistics,
+:func:`scale_uncertainty`) and ``P = 1 - min(d, d_max) / d_max`` with ``d`` the
+minimum reading. Windows never cross episodes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from navfail import labels as lab
+
+#: Raw per-step channels every window keeps, in this order (units in brackets).
+CHANNELS = ("x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3", "r4")
+CHANNEL_UNITS = ("m", "m", "rad", "m/s", "rad/s", "m", "m", "m", "m", "m")
+
+
+@dataclass
+class WindowSet:
+    """N windows: raw channels ``(N, w, C)`` plus per-window labels and context."""
+
+    raw: np.ndarray  # float32 (N, w, C), channels as CHANNELS
+    target: np.ndarray  # int8 (N,)
+    severity: np.ndarray  # int8 (N,) worst level in [t, t+h]
+    cost: np.ndarray  # float32 (N,)
+    episode: np.ndarray  # int32 (N,)
+    end_row: np.ndarray  # int64 (N,) row of the window's last step in the Episodes record
+    V: np.ndarray  # float32 (N,)
+    U_raw: np.ndarray  # float32 (N,) unscaled sensing uncertainty
+    P: np.ndarray  # float32 (N,)
+    configuration: np.ndarray  # int8 (N,)
+
+    def __len__(self) -> int:
+        return len(self.target)
+
+    def subset(self, idx: np.ndarray) -> WindowSet:
+        """The windows at ``idx`` (indices or a boolean mask)."""
+        return WindowSet(**{f.name: getattr(self, f.name)[idx]
+                            for f in dataclasses.fields(self)})
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def context(self, u_range: tuple[float, float]) -> np.ndarray:
+        """``(N, 3)`` context ``[V, U, P]`` with U min-max scaled by ``u_range``."""
+        return np.stack([self.V, scale_uncertainty(self.U_raw, u_range), self.P], axis=1)
+
+
+@nb.njit(cache=True)
+def _forward_max(levels: np.ndarray, offsets: np.ndarray, horizon: int) -> np.ndarray:
+    """``out[i]`` = max level in rows ``i .. min(i + horizon, episode end)``."""
+    out = np.empty_like(levels)
+    for e in range(len(offsets) - 1):
+        a, b = offsets[e], offsets[e + 1]
+        for i in range(a, b):
+            m = levels[i]
+            for j in range(i + 1, min(i + horizon + 1, b)):
+                if levels[j] > m:
+                    m = levels[j]
+            out[i] = m
+    return out
+
+
+def window_ends(offsets: np.ndarray, window: int, stride: int) -> np.ndarray:
+    """Rows at which windows end: per episode ``start + w-1, + stride, ...``."""
+    lengths = np.diff(offsets)
+    ends = [np.arange(o + window - 1, o + n, stride, dtype=np.int64)
+            for o, n in zip(offsets[:-1], lengths, strict=True) if n >= window]
+    return np.concatenate(ends) if ends else np.zeros(0, dtype=np.int64)
+
+
+def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int = 3,
+                 horizon: int = 50, cost_ratio: tuple[float, float, float] = (1.0, 5.0, 25.0),
+                 v_max: float = 1.5, max_range: float = 5.0) -> WindowSet:
+    """Cut an :class:`~navfail.sim.Episodes` record into labelled windows.
+
+    >>> from navfail.sim import SimConfig, simulate
+    >>> from navfail.data.simulated import label_episodes
+    >>> cfg = SimConfig.from_dict({"n_episodes": 2})
+    >>> ep = simulate(cfg, 0)
+    >>> ws = make_windows(ep, label_episodes(ep, cfg))
+    >>> ws.raw.shape[1:], len(ws) == sum((int(n) - 10) // 3 + 1 for n in ep.lengths)
+    ((10, 10), True)
+    """
+    for name, v in (("window", window), ("stride", stride)):
+        if not isinstance(v, int | np.integer) or v < 1:
+            raise ValueError(f"{name}: must be an integer >= 1, got {v!r}")
+    if not isinstance(horizon, int | np.integer) or horizon < 0:
+        raise ValueError(f"horizon: must be an integer >= 0, got {horizon!r}")
+    levels = np.asarray(levels, dtype=np.int8)
+    if levels.shape != (episodes.n_steps,):
+        raise ValueError(f"levels: need one level per timestep ({episodes.n_steps}), "
+                         f"got shape {levels.shape}")
+    ends = window_ends(episodes.offsets, window, stride)
+    ahead = _forward_max(levels, episodes.offsets.astype(np.int64), int(horizon))[ends]
+    rows = ends[:, None] - (window - 1) + np.arange(window)[None, :]
+    per_step = np.concatenate(
+        [np.stack([episodes.x, episodes.y, episodes.theta, episodes.v, episodes.omega],
+                  axis=1), episodes.readings], axis=1).astype(np.float32)
+    last = episodes.readings[ends].astype(np.float64)
+    V = np.clip(episodes.v[ends] / v_max, 0.0, 1.0)
+    P = 1.0 - np.minimum(last.min(axis=1), max_range) / max_range
+    return WindowSet(
+        raw=per_step[rows],
+        target=(ahead > 0).astype(np.int8),
+        severity=ahead.astype(np.int8),
+        cost=lab.cost_of(ahead, cost_ratio),
+        episode=episodes.episode[ends].astype(np.int32),
+        end_row=ends,
+        V=V.astype(np.float32),
+        U_raw=last.std(axis=1).astype(np.float32),
+        P=P.astype(np.float32),
+        configuration=episodes.configuration[ends],
+    )
+
+
+def scale_uncertainty(u_raw: np.ndarray, u_range: tuple[float, float]) -> np.ndarray:
+    """Min-max scale raw uncertainty to [0, 1] with (training-fold) ``(lo, hi)``, clipped."""
+    lo, hi = float(u_range[0]), float(u_range[1])
+    if not hi > lo:
+        return np.zeros_like(np.asarray(u_raw, dtype=np.float32))
+    return np.clip((np.asarray(u_raw, dtype=np.float32) - lo) / (hi - lo), 0.0, 1.0)
+
+
+def fit_uncertainty_range(u_raw: np.ndarray) -> tuple[float, float]:
+    """Training-fold ``(min, max)`` of the raw uncertainty, for :func:`scale_uncertainty`."""
+    u = np.asarray(u_raw, dtype=np.float64)
+    if u.size == 0:
+        raise ValueError("u_raw: empty training fold, cannot fit the uncertainty scale")
+    return float(u.min()), float(u.max())
+
+
+def subsample_normals(ws: WindowSet, n_normal: int | None, seed: int) -> np.ndarray:
+    """Indices kept: every failure window and ``n_normal`` normal ones (sorted).
+
+    Episode-aware: each episode keeps a share of its normal windows proportional
+    to its count (largest remainder), chosen at random within the episode, so no
+    episode's normal behaviour vanishes and folds stay balanced. ``None`` keeps all.
+    """
+    idx = np.arange(len(ws))
+    normal = idx[ws.target == 0]
+    if n_normal is None or n_normal >= len(normal):
+        return idx
+    if n_normal < 0:
+        raise ValueError(f"n_normal: must be >= 0 or null, got {n_normal}")
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 2)))
+    eps, inv, counts = np.unique(ws.episode[normal], return_inverse=True, return_counts=True)
+    raw = counts * (n_normal / len(normal))
+    quota = np.floor(raw).astype(np.int64)
+    order = np.lexsort((rng.random(len(eps)), -(raw - quota)))
+    quota[order[: n_normal - quota.sum()]] += 1
+    # rank the normal windows of each episode in a random order; keep ranks < quota
+    key = rng.random(len(normal))
+    perm = np.lexsort((key, inv))
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    rank = np.empty(len(normal), dtype=np.int64)
+    rank[perm] = np.arange(len(normal)) - np.repeat(start, counts)
+    kept = normal[rank < quota[inv]]
+    return np.sort(np.concatenate([idx[ws.target == 1], kept]))
+
+
+def window_counts(ws: WindowSet) -> dict[str, float]:
+    """Number of windows and the share of each worst-severity level."""
+    s = lab.severity_shares(ws.severity)
+    return {"windows": len(ws), "failure": int(ws.target.sum()), **s}
