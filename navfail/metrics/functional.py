@@ -47,8 +47,8 @@ def _as_tensor(x: Any, name: str) -> Tensor:
         return x.detach()
     if isinstance(x, np.ndarray | list | tuple) or np.isscalar(x):
         a = np.asarray(x)
-        if a.dtype == object:
-            raise ValueError(f"{name}: not numeric")
+        if a.dtype.kind not in "biuf":
+            raise ValueError(f"{name}: must be numeric (bool, int or float), got dtype {a.dtype}")
         return torch.from_numpy(np.ascontiguousarray(a))
     raise ValueError(f"{name}: expected a torch tensor or NumPy array, got {type(x).__name__}")
 
