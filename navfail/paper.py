@@ -21,6 +21,27 @@ COLLISION_DATASET = {
 }
 
 
+#: Sections 3.5 and 4.3: windows of the primary dataset.
+PRIMARY_WINDOWS = {
+    "candidate_windows": 294_000,
+    "candidate_shares": {"normal": 0.9215, "path_deviation": 0.0394, "near_miss": 0.0391,
+                         "collision": 0.0},
+    "subsampled_windows": 53_088,
+    "subsampled_normal": 30_000,
+    "subsampled_failure": 23_088,
+}
+
+#: Section 5.11: windows of the collision-inclusive dataset.
+COLLISION_WINDOWS = {"candidate_windows": 60_114,  # "60,114 windows"
+                     "collision_windows": 1_341,
+                     "failure_rate": 0.148}
+
+
+def window_reference(name: str) -> dict | None:
+    """The paper's window figures for a data config name, or None."""
+    return {"sim": PRIMARY_WINDOWS, "sim_collision": COLLISION_WINDOWS}.get(name)
+
+
 def dataset_reference(name: str) -> dict | None:
     """The paper's dataset figures for a data config name, or None if it has none."""
     return {"sim": PRIMARY_DATASET, "sim_collision": COLLISION_DATASET}.get(name)

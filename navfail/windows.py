@@ -24,6 +24,45 @@ CHANNELS = ("x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3", "r4")
 CHANNEL_UNITS = ("m", "m", "rad", "m/s", "rad/s", "m", "m", "m", "m", "m")
 
 
+@dataclass(frozen=True)
+class WindowConfig:
+    """How episodes become samples (paper sections 3.1, 3.6 and 4.3)."""
+
+    window: int = 10
+    stride: int = 3
+    horizon: int = 50
+    n_normal: int | None = 30_000
+    feature_noise_sigma: float = 0.1
+
+    @classmethod
+    def from_dict(cls, d: dict | None, prefix: str = "data.windows") -> WindowConfig:
+        """Validate a mapping; errors name the field and the allowed values."""
+        d = dict(d or {})
+        names = {f.name for f in dataclasses.fields(cls)}
+        for k in d:
+            if k not in names:
+                raise ValueError(f"{prefix}.{k}: unknown field; allowed: "
+                                 f"{', '.join(sorted(names))}")
+        cfg = cls(**d)
+        for k in ("window", "stride"):
+            v = getattr(cfg, k)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{prefix}.{k}: must be an integer >= 1, got {v!r}")
+        if isinstance(cfg.horizon, bool) or not isinstance(cfg.horizon, int) or cfg.horizon < 0:
+            raise ValueError(f"{prefix}.horizon: must be an integer >= 0, got {cfg.horizon!r}")
+        if cfg.window < 3:
+            raise ValueError(f"{prefix}.window: the features need at least 3 steps, "
+                             f"got {cfg.window}")
+        n = cfg.n_normal
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+            raise ValueError(f"{prefix}.n_normal: must be an integer >= 0 or null (keep all), "
+                             f"got {n!r}")
+        s = cfg.feature_noise_sigma
+        if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
+            raise ValueError(f"{prefix}.feature_noise_sigma: must be a number >= 0, got {s!r}")
+        return cfg
+
+
 @dataclass
 class WindowSet:
     """N windows: raw channels ``(N, w, C)`` plus per-window labels and context."""

@@ -19,12 +19,14 @@ set_project_root(__file__)
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="simulate")
 def main(cfg: DictConfig) -> dict:
-    from navfail.data.simulated import load_episodes, summarize
-    from navfail.report.text import format_dataset_summary
+    from navfail.data.simulated import load_episodes, summarize, summarize_windows
+    from navfail.report.text import format_dataset_summary, format_window_summary
     from navfail.sim import SimConfig
+    from navfail.windows import WindowConfig
 
-    sim_cfg = run_validated(lambda: SimConfig.from_dict(
-        OmegaConf.to_container(cfg.data, resolve=True)))
+    data = OmegaConf.to_container(cfg.data, resolve=True)
+    sim_cfg = run_validated(lambda: SimConfig.from_dict(data))
+    win_cfg = run_validated(lambda: WindowConfig.from_dict(data.get("windows")))
     seed = run_validated(lambda: _seed(cfg.seed))
     t0 = time.perf_counter()
     cache_dir = cfg.paths.cache_dir if cfg.data.get("cache", True) else None
@@ -36,7 +38,9 @@ def main(cfg: DictConfig) -> dict:
     summary = summarize(episodes, sim_cfg)
     summary.update(name=sim_cfg.name, seed=seed, from_cache=hit,
                    wall_time_s=time.perf_counter() - t0)
+    summary["windows"] = summarize_windows(episodes, sim_cfg, win_cfg, seed)
     print(format_dataset_summary(summary))
+    print(format_window_summary(summary["windows"], sim_cfg.name))
     write_json(f"{cfg.paths.output_dir}/summary.json", summary)
     return summary
 

@@ -51,3 +51,10 @@ labels:
   near_miss_m: 0.8
   collision_m: 0.2
   cost_ratio: [1.0, 5.0, 25.0]
+# how episodes become samples (sections 3.1, 3.6, 4.3)
+windows:
+  window: 10
+  stride: 3
+  horizon: 50
+  n_normal: 30000           # normal windows kept after subsampling (null: keep all)
+  feature_noise_sigma: 0.1  # noise on range-derived features, offline datasets only

@@ -9,6 +9,7 @@ import numpy as np
 from navfail import labels
 from navfail.data import cache
 from navfail.sim import Episodes, SimConfig, simulate
+from navfail.windows import WindowConfig, make_windows, subsample_normals, window_counts
 
 
 def cache_path(cfg: SimConfig, seed: int, cache_dir: str | Path) -> Path:
@@ -64,3 +65,14 @@ def summarize(ep: Episodes, cfg: SimConfig) -> dict:
         "mean_episode_length": float(ep.lengths.mean()) if ep.n_episodes else 0.0,
         "per_configuration": per_conf,
     }
+
+
+def summarize_windows(ep: Episodes, cfg: SimConfig, wcfg: WindowConfig, seed: int) -> dict:
+    """Window counts and shares before and after majority-class subsampling."""
+    ws = make_windows(ep, label_episodes(ep, cfg), window=wcfg.window, stride=wcfg.stride,
+                      horizon=wcfg.horizon, cost_ratio=cfg.labels.cost_ratio,
+                      v_max=cfg.robot.v_max, max_range=cfg.sensors.max_range)
+    sub = ws.subset(subsample_normals(ws, wcfg.n_normal, seed))
+    return {"config": {"window": wcfg.window, "stride": wcfg.stride, "horizon": wcfg.horizon,
+                       "n_normal": wcfg.n_normal},
+            "candidate": window_counts(ws), "subsampled": window_counts(sub)}

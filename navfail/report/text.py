@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from navfail.paper import dataset_reference
+from navfail.paper import dataset_reference, window_reference
 
 
 def format_dataset_summary(s: dict) -> str:
@@ -33,4 +33,35 @@ def format_dataset_summary(s: dict) -> str:
         sh = c["shares"]
         lines.append(f"    {name:<14}{c['episodes']:>6}   {100 * sh['path_deviation']:6.2f}% "
                      f"{100 * sh['near_miss']:6.2f}% {100 * sh['collision']:7.3f}%")
+    return "\n".join(lines)
+
+
+def format_window_summary(w: dict, name: str) -> str:
+    """Window counts (from :func:`navfail.data.simulated.summarize_windows`) beside the paper's."""
+    ref = window_reference(name) or {}
+    c, s = w["candidate"], w["subsampled"]
+    cfg = w["config"]
+
+    def row(label: str, ours: str, paper: str = "") -> str:
+        return f"  {label:<24}{ours:>14}{paper:>14}"
+
+    def num(k: str) -> str:
+        return f"{ref[k]:,}" if k in ref else ""
+
+    rs = ref.get("candidate_shares", {})
+    lines = [f"windows (w={cfg['window']}, stride={cfg['stride']}, h={cfg['horizon']})",
+             row("candidate windows", f"{c['windows']:,}", num("candidate_windows"))]
+    for k in ("normal", "path_deviation", "near_miss", "collision"):
+        lines.append(row(f"  {k}", f"{100 * c[k]:.2f}%",
+                         f"{100 * rs[k]:.2f}%" if k in rs else ""))
+    lines.append(row("  failure windows", f"{c['failure']:,}"))
+    if "collision_windows" in ref:
+        lines.append(row("  collision windows", f"{round(c['collision'] * c['windows']):,}",
+                         num("collision_windows")))
+        lines.append(row("  failure rate", f"{100 * c['failure'] / max(c['windows'], 1):.1f}%",
+                         f"{100 * ref['failure_rate']:.1f}%"))
+    lines.append(row(f"after subsampling (n_normal={cfg['n_normal']})", ""))
+    lines.append(row("  windows", f"{s['windows']:,}", num("subsampled_windows")))
+    lines.append(row("  normal", f"{s['windows'] - s['failure']:,}", num("subsampled_normal")))
+    lines.append(row("  failure", f"{s['failure']:,}", num("subsampled_failure")))
     return "\n".join(lines)

@@ -141,7 +141,7 @@ class SimConfig:
     def from_dict(cls, d: Mapping[str, Any], prefix: str = "data") -> SimConfig:
         """Build and validate from a mapping; unknown keys and bad values raise ValueError."""
         d = dict(d)
-        allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind"}
+        allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind", "windows"}
         _reject_unknown(d, allowed, prefix)
         kw: dict[str, Any] = {}
         for name in ("name", "n_episodes", "terminate_on_contact"):

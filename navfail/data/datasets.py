@@ -1,0 +1,55 @@
+"""A torch ``Dataset`` of windows whose batches are tensor slices.
+
+Indexing with a list or tensor of indices returns a whole batch as a dict of
+tensors; :func:`batch_loader` wraps it in a ``DataLoader`` over a
+``BatchSampler``, so no batch is assembled sample by sample in Python.
+
+>>> import torch
+>>> ds = WindowDataset(features=torch.zeros(10, 3), target=torch.arange(10) % 2)
+>>> batch = next(iter(batch_loader(ds, batch_size=4)))
+>>> batch["features"].shape, batch["target"].tolist()
+(torch.Size([4, 3]), [0, 1, 0, 1])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+from torch.utils.data import BatchSampler, DataLoader, Dataset, RandomSampler, SequentialSampler
+
+
+class WindowDataset(Dataset):
+    """Named tensors of equal length: ``features``, ``raw``, ``target``, ``cost``, ..."""
+
+    def __init__(self, **tensors: Tensor) -> None:
+        if not tensors:
+            raise ValueError("tensors: need at least one named tensor")
+        n = {k: len(v) for k, v in tensors.items()}
+        if len(set(n.values())) != 1:
+            raise ValueError(f"tensors: lengths differ {n}")
+        self.tensors = {k: torch.as_tensor(v) for k, v in tensors.items()}
+        self._n = next(iter(n.values()))
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, idx: int | Sequence[int] | Tensor) -> dict[str, Tensor]:
+        if not isinstance(idx, int):
+            idx = torch.as_tensor(idx, dtype=torch.long)
+        return {k: v[idx] for k, v in self.tensors.items()}
+
+
+def batch_loader(ds: WindowDataset, batch_size: int, shuffle: bool = False,
+                 seed: int = 0, num_workers: int = 0) -> DataLoader:
+    """A ``DataLoader`` that yields slices of ``ds`` (``shuffle`` uses a seeded generator)."""
+    if batch_size < 1:
+        raise ValueError(f"batch_size: must be >= 1, got {batch_size}")
+    if shuffle:
+        gen = torch.Generator().manual_seed(seed)
+        sampler = RandomSampler(ds, generator=gen)
+    else:
+        sampler = SequentialSampler(ds)
+    return DataLoader(ds, batch_size=None, sampler=BatchSampler(sampler, batch_size, False),
+                      num_workers=num_workers)
