@@ -19,6 +19,8 @@ All are deterministic functions of their inputs and seed.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from sklearn.model_selection import GroupKFold, StratifiedKFold
 
@@ -73,7 +75,7 @@ def blocked_kfold(n: int, n_splits: int = 5, gap: int = 15) -> list[Split]:
     With windows of ``w`` steps labelled ``h`` steps ahead, ``gap >= w + h`` means
     no training window shares a timestep (input or label) with a test window.
 
-    >>> [(len(tr), te[0], te[-1]) for tr, te in blocked_kfold(100, 4, gap=5)][:2]
+    >>> [(len(tr), int(te[0]), int(te[-1])) for tr, te in blocked_kfold(100, 4, gap=5)][:2]
     [(70, 0, 24), (65, 25, 49)]
     """
     _check_splits(n_splits, n, "samples")
@@ -82,7 +84,7 @@ def blocked_kfold(n: int, n_splits: int = 5, gap: int = 15) -> list[Split]:
     bounds = np.linspace(0, n, n_splits + 1).round().astype(np.int64)
     pos = np.arange(n)
     out = []
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+    for a, b in itertools.pairwise(bounds):
         test = pos[a:b]
         train = pos[(pos < a - gap) | (pos >= b + gap)]
         out.append((train, test))

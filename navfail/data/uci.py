@@ -154,5 +154,5 @@ def build_uci_table(path: str | Path | None = None, *, window: int = 10, horizon
         group=np.arange(len(ends)), order=ends.astype(np.int64),
         feature_names=UCI_FEATURE_NAMES,
         info={"source": str(path or DEFAULT_PATH), "window": window, "horizon": horizon,
-              "stride": 1, "samples": int(len(ends))},
+              "stride": 1, "samples": len(ends)},
     )

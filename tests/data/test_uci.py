@@ -21,7 +21,7 @@ def test_modified_or_malformed_file_is_reported(tmp_path):
     shutil.copy(uci.DEFAULT_PATH, p)
     raw = p.read_bytes()
     p.write_bytes(raw.replace(b"Move-Forward", b"Move-Forwards", 1))
-    with pytest.raises(uci.UCIDataError, match="copy.data: sha256"):
+    with pytest.raises(uci.UCIDataError, match=r"copy\.data: sha256"):
         uci.load_readings(p)
     with pytest.raises(uci.UCIDataError, match="line 66: unknown label 'Move-Forwards'; allowed"):
         uci.load_readings(p, verify=False)
