@@ -114,3 +114,22 @@ def _context(context: np.ndarray | None, n: int) -> tuple[np.ndarray, ...]:
     if np.any(ctx < 0) or np.any(ctx > 1):
         raise ValueError("context: V, U and P must lie in [0, 1]")
     return ctx[:, 0], ctx[:, 1], ctx[:, 2]
+
+
+def weight_fn_from_config(cfg: dict[str, Any]) -> Any:
+    """A ``(cost, context, target) -> weights`` function from a ``weighting/`` config.
+
+    >>> fn = weight_fn_from_config({"scheme": "fixed", "params": {"lam": 1.0}})
+    >>> fn(np.array([0.0, 1.0]), None, np.array([0, 1])).tolist()
+    [0.6666666666666666, 1.3333333333333333]
+    """
+    cfg = dict(cfg)
+    scheme = cfg.get("scheme")
+    params = dict(cfg.get("params") or {})
+    sample_weights(scheme, np.array([0.0, 1.0]), np.zeros((2, 3)),
+                   np.array([0, 1]), **params)  # validate now, before any work
+
+    def fn(cost: np.ndarray, context: np.ndarray | None, target: np.ndarray) -> np.ndarray:
+        return sample_weights(scheme, cost, context, target, **params)
+
+    return fn

@@ -1,6 +1,7 @@
 """Benchmarks: each figure printed beside its baseline, measured in the same run.
 
     python scripts/bench.py sim          # compiled simulator vs the NumPy reference
+    python scripts/bench.py features     # windows + features vs a per-window loop
     python scripts/bench.py all
 
 Results are also written as JSON to ``logs/bench/<name>.json``.
@@ -75,7 +76,51 @@ def bench_sim(args: argparse.Namespace) -> dict:
     return out
 
 
-BENCHES = {"sim": bench_sim}
+def bench_features(args: argparse.Namespace) -> dict:
+    import torch
+
+    from navfail.data.simulated import label_episodes
+    from navfail.features import extract_features, features_one_window
+    from navfail.sim import SimConfig, simulate
+    from navfail.windows import make_windows
+
+    cfg = SimConfig.from_dict({"n_episodes": args.episodes})
+    ep = simulate(cfg, 0)
+    levels = label_episodes(ep, cfg)
+    make_windows(ep, levels)  # compile the window kernel before timing
+
+    def pipeline():
+        ws = make_windows(ep, levels)
+        return ws, extract_features(ws.raw)
+
+    t0 = time.perf_counter()
+    ws, feats = pipeline()
+    t_win_feat = time.perf_counter() - t0
+    best = _best(pipeline, args.repeats)
+    n = min(args.baseline_windows, len(ws))
+    idx = np.linspace(0, len(ws) - 1, n).astype(np.int64)
+    t0 = time.perf_counter()
+    base = np.stack([features_one_window(ws.raw[i]) for i in idx])
+    t_base = time.perf_counter() - t0
+    err = float(np.abs(base - feats[idx]).max())
+    ours_rate = len(ws) / best
+    base_rate = n / t_base
+    out = {"torch_threads": torch.get_num_threads(), "episodes": cfg.n_episodes,
+           "timesteps": ep.n_steps, "windows": len(ws), "windows_plus_features_s": best,
+           "first_run_s": t_win_feat, "windows_per_s": ours_rate,
+           "baseline_windows": n, "baseline_windows_per_s": base_rate,
+           "speedup": ours_rate / base_rate,
+           "baseline_full_estimate_s": len(ws) / base_rate, "max_abs_diff": err}
+    print(f"features  ({out['torch_threads']} torch threads)")
+    print(f"  windows + 21 features, {cfg.n_episodes} episodes ({ep.n_steps:,} steps -> "
+          f"{len(ws):,} windows): {best:.2f} s = {ours_rate:,.0f} windows/s")
+    print(f"  per-window NumPy loop on {n:,} of them: {base_rate:,.0f} windows/s "
+          f"(~{out['baseline_full_estimate_s']:.0f} s for all)  -> {out['speedup']:.0f}x; "
+          f"max |diff| {err:.1e}")
+    return out
+
+
+BENCHES = {"sim": bench_sim, "features": bench_features}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("which", nargs="?", default="all", choices=[*BENCHES, "all"])
     p.add_argument("--episodes", type=int, default=2000)
     p.add_argument("--reference-episodes", type=int, default=40)
+    p.add_argument("--baseline-windows", type=int, default=3000)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--out-dir", type=Path, default=ROOT / "logs" / "bench")
     args = p.parse_args(argv)

@@ -25,6 +25,8 @@ def main(cfg: DictConfig) -> dict:
     from navfail.windows import WindowConfig
 
     data = OmegaConf.to_container(cfg.data, resolve=True)
+    if data.get("kind", "sim") != "sim":
+        run_validated(lambda: _not_simulated(data.get("kind")))
     sim_cfg = run_validated(lambda: SimConfig.from_dict(data))
     win_cfg = run_validated(lambda: WindowConfig.from_dict(data.get("windows")))
     seed = run_validated(lambda: _seed(cfg.seed))
@@ -43,6 +45,11 @@ def main(cfg: DictConfig) -> dict:
     print(format_window_summary(summary["windows"], sim_cfg.name))
     write_json(f"{cfg.paths.output_dir}/summary.json", summary)
     return summary
+
+
+def _not_simulated(kind: object) -> None:
+    raise ValueError(f"data.kind: {kind!r} is recorded data, not simulated; choose "
+                     "data=sim or data=sim_collision")
 
 
 def _seed(v: object) -> int:

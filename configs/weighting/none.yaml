@@ -1,0 +1,3 @@
+# unweighted training (every sample weight 1)
+scheme: none
+params: {}

@@ -1,0 +1,49 @@
+"""The real Hydra configs compose and build what they describe."""
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from navfail.data.load import load_table
+from navfail.weighting import SCHEMES, weight_fn_from_config
+from tests.conftest import ROOT
+
+
+def _compose(*overrides):
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        return compose("simulate", overrides=list(overrides))
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_weighting_configs_compose_and_weight(scheme):
+    with initialize_config_dir(str(ROOT / "configs" / "weighting"), version_base="1.3"):
+        cfg = compose(scheme)
+    fn = weight_fn_from_config(OmegaConf.to_container(cfg))
+    c = np.array([0.0, 1.0, 5.0, 25.0])
+    w = fn(c, np.full((4, 3), 0.5), (c > 0).astype(int))
+    assert w.mean() == pytest.approx(1.0)
+
+
+def test_bad_weighting_config_fails_early():
+    with pytest.raises(ValueError, match="lam: must be a finite number >= 0"):
+        weight_fn_from_config({"scheme": "fixed", "params": {"lam": -1}})
+    with pytest.raises(ValueError, match="scheme: unknown"):
+        weight_fn_from_config({"scheme": "heavy"})
+
+
+def test_uci_config_builds_the_table():
+    cfg = _compose("data=uci")
+    t = load_table(OmegaConf.to_container(cfg.data, resolve=True), 0, None)
+    assert t.features.shape == (5442, 20)
+
+
+def test_sim_config_builds_the_table(tmp_path):
+    cfg = _compose("data.n_episodes=20", "data.windows.n_normal=500")
+    t = load_table(OmegaConf.to_container(cfg.data, resolve=True), 0, tmp_path)
+    assert t.features.shape[1] == 21 and (t.target == 0).sum() == 500
+    with pytest.raises(ValueError, match=r"data\.windows\.stride"):
+        bad = OmegaConf.to_container(_compose("data.windows.stride=0").data, resolve=True)
+        load_table(bad, 0, tmp_path)
+    with pytest.raises(ValueError, match=r"data\.kind: unknown 'lidar'"):
+        load_table({"kind": "lidar"}, 0, None)
