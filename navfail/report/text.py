@@ -65,3 +65,26 @@ def format_window_summary(w: dict, name: str) -> str:
     lines.append(row("  normal", f"{s['windows'] - s['failure']:,}", num("subsampled_normal")))
     lines.append(row("  failure", f"{s['failure']:,}", num("subsampled_failure")))
     return "\n".join(lines)
+
+
+CV_COLUMNS = ("accuracy", "precision", "recall", "f1", "auroc", "hsr", "cdr", "cw_f1", "fpr",
+              "missed_cost", "collision_recall", "missed_collision_cost")
+
+
+def format_cv_table(summary: dict) -> str:
+    """Mean +/- std over folds of every metric of a cross-validation summary."""
+    agg = summary["aggregate"]
+    lines = [f"{summary['model']} x {summary['weighting']['scheme']} on {summary['data']} "
+             f"({summary['protocol']}, {len(summary['folds'])} fold(s), threshold "
+             f"{summary['threshold']:g})"]
+    for k in CV_COLUMNS:
+        if k not in agg:
+            continue
+        a = agg[k]
+        if k.startswith("missed"):
+            lines.append(f"  {k:<24}{a['mean']:>12,.1f} +/- {a['std']:<10,.1f}(per fold)")
+        else:
+            note = "" if a["folds_defined"] == len(summary["folds"]) else \
+                f"  (defined in {a['folds_defined']} folds)"
+            lines.append(f"  {k:<24}{a['mean']:>12.3f} +/- {a['std']:.3f}{note}")
+    return "\n".join(lines)

@@ -1,0 +1,2 @@
+# keep the best epoch (lowest val/loss) of each fold under checkpoints/<run>/fold_<k>/
+model_checkpoint: true

@@ -1,0 +1,2 @@
+# one TensorBoard run per fold under <run folder>/tensorboard/fold_<k>
+enabled: true

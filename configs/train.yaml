@@ -1,0 +1,21 @@
+# python scripts/train.py model=mlp weighting=adaptive
+# python scripts/train.py -m weighting=none,fixed,adaptive model=lr,mlp
+defaults:
+  - data: sim
+  - model: mlp
+  - weighting: adaptive
+  - trainer: default
+  - logger: tensorboard
+  - callbacks: default
+  - paths: default
+  - hydra: default
+  - experiment: null
+  - _self_
+
+task_name: train
+seed: 0
+fold: null          # null: all folds; an integer in [0, n_folds) runs one
+n_folds: 5
+threshold: 0.5      # decision threshold for the reported metrics
+protocol: null      # null: group_kfold for simulated data, data.protocol for UCI
+ckpt_path: null     # resume an interrupted fit (needs fold=<k>)

@@ -1,0 +1,1 @@
+"""Experiments: cross-validation and (later) one function per paper analysis."""

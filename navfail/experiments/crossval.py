@@ -1,0 +1,76 @@
+"""Cross-validate an estimator under a weighting scheme, fold by fold."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from navfail.data.datamodules import NavDataModule
+from navfail.data.table import FeatureTable
+from navfail.experiments.evaluation import evaluate
+from navfail.models.base import Estimator
+from navfail.weighting import sample_weights
+
+
+@dataclass
+class FoldResult:
+    fold: int
+    metrics: dict[str, float]
+    proba: np.ndarray
+    target: np.ndarray
+    cost: np.ndarray
+    test_idx: np.ndarray
+    fit_seconds: float
+    predict_seconds: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def fold_meta(dm: NavDataModule) -> dict[str, Any]:
+    """What a checkpoint needs to be evaluated or exported alone (primitives only)."""
+    return {
+        "feature_mean": dm.feature_scaler.mean.tolist(),
+        "feature_std": dm.feature_scaler.std.tolist(),
+        "raw_mean": np.asarray(dm.raw_scaler.mean).reshape(-1).tolist(),
+        "raw_std": np.asarray(dm.raw_scaler.std).reshape(-1).tolist(),
+        "u_range": list(dm.u_range),
+        "feature_names": list(dm.table.feature_names),
+        "fold": dm.fold,
+    }
+
+
+def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estimator],
+             scheme: str, params: dict[str, Any], *, n_folds: int = 5,
+             protocol: str = "group_kfold", gap: int = 15, val_fraction: float = 0.0,
+             threshold: float = 0.5, seed: int = 0,
+             fit_kwargs: Callable[[NavDataModule], dict] | None = None) -> FoldResult:
+    """Train on one fold's fit partition, evaluate on its test fold."""
+    dm = NavDataModule(table, fold, n_folds=n_folds, protocol=protocol, gap=gap,
+                       val_fraction=val_fraction, seed=seed,
+                       weight_fn=lambda c, ctx, y: sample_weights(scheme, c, ctx, y, **params))
+    dm.setup()
+    est = make_estimator()
+    key = est.input_kind
+    fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors
+    kwargs: dict[str, Any] = {"cost": fit["cost"].numpy(), "scheme": scheme}
+    if len(dm.idx.val):
+        val = dm.dataset("val").tensors
+        kwargs["eval_set"] = (val[key].numpy(), val["target"].numpy(), val["weight"].numpy(),
+                              val["cost"].numpy())
+    if fit_kwargs is not None:
+        kwargs.update(fit_kwargs(dm))
+    t0 = time.perf_counter()
+    est.fit(fit[key].numpy(), fit["target"].numpy().astype(np.int64),
+            sample_weight=fit["weight"].numpy(), **kwargs)
+    t1 = time.perf_counter()
+    proba = est.predict_proba(test[key].numpy())[:, 1]
+    t2 = time.perf_counter()
+    y = test["target"].numpy().astype(np.int64)
+    c = test["cost"].numpy().astype(np.float64)
+    res = FoldResult(fold, evaluate(proba, y, c, threshold), proba, y, c, dm.idx.test,
+                     t1 - t0, t2 - t1, {"estimator": est, "datamodule": dm})
+    res.metrics["latency_ms_per_sample"] = 1000.0 * (t2 - t1) / max(len(y), 1)
+    return res

@@ -1,0 +1,137 @@
+"""The ``scripts/train.py`` job: k-fold cross-validation of one model x weighting.
+
+Validates everything first (weighting, fold, checkpoint), then per fold: fits,
+evaluates on the held-out episodes, logs to TensorBoard (one run per fold),
+keeps the best checkpoint, and finally prints mean +/- std over folds and writes
+``metrics.json`` in the Hydra run folder.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from navfail.cli import write_json
+from navfail.data.load import load_table
+from navfail.experiments.crossval import fold_meta, run_fold
+from navfail.experiments.evaluation import aggregate
+from navfail.report.tensorboard import write_fold_summary
+from navfail.report.text import format_cv_table
+from navfail.weighting import weight_fn_from_config
+
+LIGHTNING_TARGET = "navfail.models.LightningEstimator"
+
+
+def _check_fold(fold: Any, n_folds: int) -> list[int]:
+    if isinstance(n_folds, bool) or not isinstance(n_folds, int) or n_folds < 2:
+        raise ValueError(f"n_folds: must be an integer >= 2, got {n_folds!r}")
+    if fold is None:
+        return list(range(n_folds))
+    if isinstance(fold, bool) or not isinstance(fold, int) or not 0 <= fold < n_folds:
+        raise ValueError(f"fold: must be null (all folds) or an integer in [0, {n_folds}), "
+                         f"got {fold!r}")
+    return [fold]
+
+
+def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> None:
+    if path is None:
+        return
+    if len(folds) != 1:
+        raise ValueError("ckpt_path: resuming needs one fold, e.g. fold=2 ckpt_path=...")
+    if arch is None:
+        raise ValueError("ckpt_path: only Lightning models (lr, mlp, conv1d) resume from a "
+                         "checkpoint")
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"ckpt_path: no such file {path}")
+    try:
+        ck = torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise ValueError(f"ckpt_path: {path} is not a readable checkpoint ({e})") from e
+    got = (ck.get("hyper_parameters") or {}).get("arch")
+    if got != arch:
+        raise ValueError(f"ckpt_path: {path} holds a {got!r} model, but model.arch is {arch!r}")
+
+
+def train(cfg: DictConfig) -> dict:
+    """Run the configured cross-validation; returns what ``metrics.json`` holds."""
+    weighting = OmegaConf.to_container(cfg.weighting, resolve=True)
+    weight_fn_from_config(weighting)  # validate before any work
+    folds = _check_fold(cfg.fold, cfg.n_folds)
+    model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
+    is_lightning = model_cfg.get("_target_") == LIGHTNING_TARGET
+    arch = model_cfg.get("arch") if is_lightning else None
+    _check_checkpoint(cfg.ckpt_path, arch, folds)
+    data = OmegaConf.to_container(cfg.data, resolve=True)
+    table = load_table(data, cfg.seed, cfg.paths.cache_dir)
+    protocol = cfg.protocol or data.get("protocol", "group_kfold")
+    val_fraction = float(model_cfg.pop("val_fraction", 0.0)) if is_lightning else 0.0
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.parent.name.isdigit() \
+        else out_dir.name
+    ckpt_root = Path(cfg.paths.checkpoint_dir) / cfg.task_name / run_name
+    model_name = HydraConfig.get().runtime.choices.get("model", arch or "model")
+    hparams = {"model": model_name, "weighting": weighting["scheme"],
+               "data": data.get("name", "?"), "seed": cfg.seed, "threshold": cfg.threshold,
+               **{f"w_{k}": v for k, v in (weighting.get("params") or {}).items()}}
+
+    def make_estimator():
+        kw: dict[str, Any] = {"seed": cfg.seed}
+        if is_lightning:
+            kw["trainer"] = OmegaConf.to_container(cfg.trainer, resolve=True)
+            kw["val_fraction"] = val_fraction
+        return instantiate(model_cfg, _convert_="all", **kw)
+
+    results = []
+    t_start = time.perf_counter()
+    for k in folds:
+        tb_dir = out_dir / "tensorboard" / f"fold_{k}"
+
+        def fit_kwargs(dm, k=k, tb_dir=tb_dir):
+            if not is_lightning:
+                return {}
+            from lightning.pytorch.loggers import TensorBoardLogger
+
+            logger = (TensorBoardLogger(str(tb_dir.parent), name="", version=tb_dir.name,
+                                        default_hp_metric=False)
+                      if cfg.logger.enabled else False)
+            meta = fold_meta(dm) | {"weighting": weighting, "data": data.get("name"),
+                                    "model": model_name, "threshold": cfg.threshold}
+            return {"logger": logger, "navfail_meta": meta, "ckpt_path": cfg.ckpt_path,
+                    "checkpoint_dir": str(ckpt_root / f"fold_{k}")
+                    if cfg.callbacks.model_checkpoint else None}
+
+        res = run_fold(table, k, make_estimator, weighting["scheme"],
+                       dict(weighting.get("params") or {}), n_folds=cfg.n_folds,
+                       protocol=protocol, gap=int(data.get("gap", 15)),
+                       val_fraction=val_fraction, threshold=cfg.threshold, seed=cfg.seed,
+                       fit_kwargs=fit_kwargs)
+        m = res.metrics
+        print(f"fold {k + 1}/{cfg.n_folds}: fit {res.fit_seconds:.1f} s, HSR {m['hsr']:.3f}, "
+              f"CDR {m['cdr']:.3f}, FPR {m['fpr']:.3f}, missed cost {m['missed_cost']:.0f}",
+              flush=True)
+        if cfg.logger.enabled:
+            write_fold_summary(str(tb_dir), res.proba, res.target, res.cost, cfg.threshold,
+                               hparams, m)
+        est = res.extra["estimator"]
+        results.append({"fold": k, **m, "fit_seconds": res.fit_seconds,
+                        "n_test": len(res.target),
+                        "checkpoint": getattr(est, "best_checkpoint_", None)})
+    per_fold = [{k: v for k, v in r.items() if isinstance(v, float)} for r in results]
+    summary = {"model": model_name, "weighting": weighting, "data": data.get("name"),
+               "protocol": protocol, "seed": cfg.seed, "threshold": cfg.threshold,
+               "folds": results, "aggregate": aggregate(per_fold),
+               "wall_time_s": time.perf_counter() - t_start,
+               "n_samples": len(table), "table_info": table.info}
+    print(format_cv_table(summary))
+    write_json(out_dir / "metrics.json", summary)
+    print(f"run folder: {out_dir}")
+    return summary
+
+

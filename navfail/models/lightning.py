@@ -1,0 +1,236 @@
+"""Lightning models trained with per-sample weighted binary cross-entropy.
+
+:class:`LitClassifier` is the LightningModule (logistic regression, MLP or
+1D-conv, see :mod:`navfail.models.networks`); :class:`LightningEstimator` wraps
+it in the :class:`~navfail.models.base.Estimator` interface. The loss of a
+batch is ``mean_i(w_i * bce_i)`` with ``w`` from :mod:`navfail.weighting` (unit
+mean over the fit partition); nothing is oversampled.
+
+>>> import numpy as np
+>>> rng = np.random.default_rng(0)
+>>> X = rng.normal(size=(400, 3)).astype(np.float32)
+>>> y = (X[:, 0] > 0).astype(np.int64)
+>>> est = LightningEstimator("lr", max_epochs=5, trainer={"enable_progress_bar": False})
+>>> est = est.fit(X, y)
+>>> bool((est.predict_proba(X)[:, 1] > 0.5).mean() > 0.3)
+True
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+import torch.nn.functional as F
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+from torch import Tensor
+from torchmetrics.classification import BinaryAUROC
+
+from navfail.data.datasets import WindowDataset, batch_loader
+from navfail.metrics import (
+    CostDetectionRate,
+    CostWeightedF1,
+    FalsePositiveRate,
+    HighSeverityRecall,
+)
+from navfail.models.base import two_columns
+from navfail.models.networks import ARCHS, build_net
+
+OptimizerFactory = Callable[..., torch.optim.Optimizer]
+
+
+class LitClassifier(L.LightningModule):
+    """A binary failure predictor; ``arch`` picks the network."""
+
+    def __init__(self, arch: str = "mlp", n_features: int = 21, n_channels: int = 10,
+                 net: dict[str, Any] | None = None, optimizer: OptimizerFactory | None = None,
+                 l2: float = 0.0, threshold: float = 0.5, navfail: dict | None = None) -> None:
+        super().__init__()
+        if arch not in ARCHS:
+            raise ValueError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")
+        self.save_hyperparameters(ignore=["optimizer"])
+        self.net = build_net(arch, n_features=n_features, n_channels=n_channels, **(net or {}))
+        self.input_key = "raw" if arch == "conv1d" else "features"
+        self.optimizer_factory = optimizer or functools.partial(torch.optim.Adam, lr=1e-3)
+        self.l2 = float(l2)
+        self.val_hsr = HighSeverityRecall(threshold=threshold)
+        self.val_cdr = CostDetectionRate(threshold=threshold)
+        self.val_cw_f1 = CostWeightedF1(threshold=threshold)
+        self.val_fpr = FalsePositiveRate(threshold=threshold)
+        self.val_auroc = BinaryAUROC()
+        self._lbfgs_iters = 0
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.net(x)
+
+    def _loss(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        logits = self(batch[self.input_key])
+        bce = F.binary_cross_entropy_with_logits(logits, batch["target"], reduction="none")
+        loss = (bce * batch["weight"]).mean()
+        if self.l2 > 0:
+            penalty = sum((p**2).sum() for n, p in self.net.named_parameters()
+                          if n.endswith("weight"))
+            loss = loss + self.l2 * penalty
+        return loss, logits
+
+    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        loss, _ = self._loss(batch)
+        self.log("train/loss", loss, on_step=False, on_epoch=True,
+                 batch_size=len(batch["target"]))
+        return loss
+
+    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        loss, logits = self._loss(batch)
+        p = torch.sigmoid(logits)
+        y = batch["target"].to(torch.int64)
+        c = batch["cost"]
+        n = len(y)
+        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=n)
+        for name, m in (("hsr", self.val_hsr), ("cdr", self.val_cdr),
+                        ("cw_f1", self.val_cw_f1), ("fpr", self.val_fpr)):
+            m.update(p, y, c)
+            self.log(f"val/{name}", m, on_epoch=True, batch_size=n)
+        self.val_auroc.update(p, y)
+        self.log("val/auroc", self.val_auroc, on_epoch=True, batch_size=n)
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return self.optimizer_factory(self.parameters())
+
+    def on_train_epoch_end(self) -> None:
+        opt = self.optimizers()
+        opt = getattr(opt, "optimizer", opt)
+        if isinstance(opt, torch.optim.LBFGS):
+            state = opt.state[next(iter(self.parameters()))]
+            done = int(state.get("n_iter", 0))
+            made = done - self._lbfgs_iters
+            self._lbfgs_iters = done
+            # LBFGS returned before its iteration budget: converged (gradient or change tol)
+            if made < opt.defaults["max_iter"]:
+                self.trainer.should_stop = True
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["navfail"] = self.hparams.get("navfail") or {}
+
+
+class LightningEstimator:
+    """:class:`LitClassifier` behind ``fit`` / ``predict_proba``."""
+
+    def __init__(self, arch: str = "mlp", net: dict[str, Any] | None = None,
+                 optimizer: OptimizerFactory | None = None, l2: float = 0.0,
+                 max_epochs: int = 200, batch_size: int | None = 1024, patience: int = 15,
+                 seed: int = 0, threshold: float = 0.5, val_fraction: float = 0.15,
+                 C: float | None = None, trainer: dict[str, Any] | None = None) -> None:
+        if arch not in ARCHS:
+            raise ValueError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")
+        self.arch = arch
+        self.net = dict(net or {})
+        self.optimizer = optimizer
+        self.l2 = l2
+        self.max_epochs = max_epochs
+        self.batch_size = batch_size
+        self.patience = patience
+        self.seed = seed
+        self.threshold = threshold
+        self.val_fraction = val_fraction
+        self.C = C
+        self.trainer_kwargs = dict(trainer or {})
+        self.input_kind = "raw" if arch == "conv1d" else "features"
+        self.module_: LitClassifier | None = None
+        self.best_checkpoint_: str | None = None
+
+    def _dataset(self, X: np.ndarray, y: np.ndarray, w: np.ndarray | None,
+                 cost: np.ndarray | None) -> WindowDataset:
+        y = np.asarray(y)
+        return WindowDataset(**{
+            self.input_kind: torch.as_tensor(np.asarray(X, dtype=np.float32)),
+            "target": torch.as_tensor(y.astype(np.float32)),
+            "weight": torch.as_tensor(np.ones(len(y), np.float32) if w is None
+                                      else np.asarray(w, dtype=np.float32)),
+            "cost": torch.as_tensor(np.where(y > 0, 1.0, 0.0).astype(np.float32)
+                                    if cost is None else np.asarray(cost, dtype=np.float32)),
+        })
+
+    def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None, *,
+            cost: np.ndarray | None = None,
+            eval_set: Sequence[np.ndarray | None] | None = None, logger: Any = False,
+            callbacks: list | None = None, checkpoint_dir: str | None = None,
+            ckpt_path: str | None = None, navfail_meta: dict | None = None,
+            **_: Any) -> LightningEstimator:
+        """Train; ``eval_set = (X_val, y_val, w_val, cost_val)`` enables early stopping."""
+        L.seed_everything(self.seed, workers=True, verbose=False)
+        X = np.asarray(X, dtype=np.float32)
+        n_features = X.shape[-1] if self.input_kind == "features" else 21
+        n_channels = X.shape[-1] if self.input_kind == "raw" else 10
+        l2 = self.l2 if self.C is None else sklearn_equivalent_l2(len(X), self.C)
+        module = LitClassifier(self.arch, n_features=n_features, n_channels=n_channels,
+                               net=self.net, optimizer=self.optimizer, l2=l2,
+                               threshold=self.threshold, navfail=navfail_meta)
+        train = self._dataset(X, y, sample_weight, cost)
+        bs = len(train) if self.batch_size is None else int(self.batch_size)
+        loaders = {"train_dataloaders": batch_loader(train, bs, shuffle=bs < len(train),
+                                                     seed=self.seed)}
+        cbs = list(callbacks or [])
+        ckpt_cb = None
+        if eval_set is not None and len(eval_set[0]):
+            val = self._dataset(*eval_set)
+            loaders["val_dataloaders"] = batch_loader(val, max(bs, 8192))
+            if self.patience:
+                cbs.append(EarlyStopping(monitor="val/loss", patience=self.patience,
+                                         mode="min"))
+            if checkpoint_dir:
+                ckpt_cb = ModelCheckpoint(dirpath=checkpoint_dir, filename="best",
+                                          monitor="val/loss", mode="min", save_last=True)
+                cbs.append(ckpt_cb)
+        kw = dict(max_epochs=self.max_epochs, logger=logger, callbacks=cbs,
+                  enable_checkpointing=ckpt_cb is not None, enable_model_summary=False,
+                  num_sanity_val_steps=0, deterministic=True, accelerator="cpu",
+                  devices=1, log_every_n_steps=1)
+        kw.update(self.trainer_kwargs)
+        logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*validation_step.*val_dataloader")
+            warnings.filterwarnings("ignore", message=".*LeafSpec.*")
+            warnings.filterwarnings("ignore", message=".*does not have many workers.*")
+            trainer = L.Trainer(**kw)
+            trainer.fit(module, ckpt_path=ckpt_path, **loaders)
+        if ckpt_cb is not None and ckpt_cb.best_model_path:
+            state = torch.load(ckpt_cb.best_model_path, map_location="cpu", weights_only=True)
+            module.load_state_dict(state["state_dict"])
+            self.best_checkpoint_ = ckpt_cb.best_model_path
+        self.module_ = module.eval()
+        self.trainer_ = trainer
+        return self
+
+    def decision_function(self, X: np.ndarray, chunk: int = 65_536) -> np.ndarray:
+        """Logits of ``X`` (chunked, no gradients)."""
+        if self.module_ is None:
+            raise RuntimeError("LightningEstimator: call fit before predicting")
+        X = np.asarray(X, dtype=np.float32)
+        out = []
+        with torch.inference_mode():
+            for a in range(0, len(X), chunk):
+                out.append(self.module_(torch.from_numpy(X[a:a + chunk])).double().numpy())
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        z = self.decision_function(X)
+        return two_columns(1.0 / (1.0 + np.exp(-z)))
+
+
+def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:
+    """The ``l2`` that makes the mean loss match scikit-learn's ``LogisticRegression(C)``.
+
+    scikit-learn minimises ``0.5 ||w||^2 + C sum_i w_i loss_i``; dividing by ``C N``
+    gives ``mean_i w_i loss_i + ||w||^2 / (2 C N)``.
+    """
+    if n_train <= 0 or not (C > 0 and math.isfinite(C)):
+        raise ValueError(f"C: must be > 0 with a non-empty training set, got C={C}, "
+                         f"n={n_train}")
+    return 1.0 / (2.0 * C * n_train)

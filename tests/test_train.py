@@ -1,0 +1,135 @@
+"""End to end: scripts/train.py on a few dozen episodes, every model, real configs."""
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from tests.conftest import ROOT
+
+TINY = ["data.n_episodes=40", "data.windows.n_normal=800", "trainer.enable_progress_bar=false"]
+FAST = {"lr": ["model.max_epochs=3"], "mlp": ["model.max_epochs=3"],
+        "conv1d": ["model.max_epochs=2"], "rf": ["model.n_estimators=10"],
+        "xgb": ["model.n_estimators=10"]}
+
+
+def run_train(args, tmp_path, env, python, name="run"):
+    cmd = [python, str(ROOT / "scripts" / "train.py"), *TINY, *args,
+           f"hydra.run.dir={tmp_path}/{name}", f"paths.checkpoint_dir={tmp_path}/ckpt"]
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT, timeout=600)
+
+
+@pytest.mark.parametrize("model", list(FAST))
+def test_every_model_trains_and_reports(model, tmp_path, script_env, python):
+    r = run_train([f"model={model}", "weighting=fixed", "fold=1", *FAST[model]], tmp_path,
+                  script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert [f["fold"] for f in m["folds"]] == [1]
+    for k in ("accuracy", "precision", "recall", "f1", "auroc", "hsr", "cdr", "cw_f1", "fpr",
+              "missed_cost"):
+        assert k in m["aggregate"], k
+    assert 0.0 <= m["aggregate"]["hsr"]["mean"] <= 1.0
+    assert (tmp_path / "run" / ".hydra" / "config.yaml").exists()
+    assert "hsr" in r.stdout and "fold 2/5" in r.stdout
+
+
+def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    r = run_train(["model=mlp", "weighting=adaptive", "fold=0", "model.max_epochs=3",
+                   "model.patience=0"], tmp_path, script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    tb = tmp_path / "run" / "tensorboard" / "fold_0"
+    ea = EventAccumulator(str(tb), size_guidance={"tensors": 0, "images": 0})
+    ea.Reload()
+    scalars = set(ea.Tags()["scalars"])
+    for tag in ("train/loss", "val/loss", "val/hsr", "val/cdr", "val/cw_f1", "val/auroc"):
+        assert tag in scalars, (tag, scalars)
+    assert len(ea.Scalars("val/hsr")) == 3  # one per epoch
+    assert "test/hsr_vs_fpr" in ea.Tags()["images"]
+    assert any("pr_curve" in t for t in ea.Tags()["tensors"])
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    ckpt = Path(m["folds"][0]["checkpoint"])
+    ck = torch.load(ckpt, map_location="cpu", weights_only=True)
+    meta = ck["navfail"]
+    assert len(meta["feature_mean"]) == 21 and meta["weighting"]["scheme"] == "adaptive"
+    assert ck["hyper_parameters"]["arch"] == "mlp"
+    # resume the interrupted fit from the last checkpoint
+    last = ckpt.parent / "last.ckpt"
+    r2 = run_train(["model=mlp", "fold=0", "model.max_epochs=5", "model.patience=0",
+                    f"ckpt_path={last}"], tmp_path, script_env, python, "resume")
+    assert r2.returncode == 0, r2.stderr[-3000:]
+    # a checkpoint of another model type is refused before training
+    r3 = run_train(["model=conv1d", "fold=0", f"ckpt_path={last}"], tmp_path, script_env,
+                   python, "wrong")
+    assert r3.returncode == 2 and "holds a 'mlp' model" in r3.stderr
+    assert not (tmp_path / "wrong" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "message"),
+    [
+        (["model=transformer"], 1, "Available options in 'model'"),
+        (["weighting=heavy"], 1, "Available options in 'weighting'"),
+        (["fold=7"], 2, "fold: must be null (all folds) or an integer in [0, 5)"),
+        (["weighting.params.lam=-2", "weighting=fixed"], 2, "lam: must be a finite number"),
+        (["ckpt_path=/no/such.ckpt", "fold=0"], 2, "ckpt_path: no such file"),
+    ],
+)
+def test_bad_input_fails_before_training(args, code, message, tmp_path, script_env, python):
+    r = run_train(args, tmp_path, script_env, python)
+    assert r.returncode == code, r.stderr[-2000:]
+    assert message in r.stderr
+    assert not (tmp_path / "cache").exists()
+
+
+def test_multirun_sweeps(tmp_path, script_env, python):
+    cmd = [python, str(ROOT / "scripts" / "train.py"), "-m", *TINY, "model=lr",
+           "weighting=class_balanced,fixed", "fold=0", "logger=none", "callbacks=none",
+           f"hydra.sweep.dir={tmp_path}/sweep"]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=script_env, cwd=ROOT,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
+    assert [json.loads(p.read_text())["weighting"]["scheme"] for p in runs] == [
+        "class_balanced", "fixed"]
+
+
+def test_lightning_lr_matches_sklearn(tmp_path):
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import roc_auc_score
+
+    from navfail.data.datamodules import NavDataModule
+    from navfail.data.table import build_sim_table
+    from navfail.models import LightningEstimator
+    from navfail.sim import SimConfig, simulate
+    from navfail.weighting import sample_weights
+
+    cfg = SimConfig.from_dict({"n_episodes": 80})
+    table = build_sim_table(simulate(cfg, 0), cfg, n_normal=4000)
+    dm = NavDataModule(table, 0, val_fraction=0.0,
+                       weight_fn=lambda c, ctx, y: sample_weights("fixed", c, ctx, y))
+    dm.setup()
+    fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors
+    X, y, w = fit["features"].numpy(), fit["target"].numpy(), fit["weight"].numpy()
+    Xt, yt = test["features"].numpy(), test["target"].numpy()
+    sk = LogisticRegression(C=1.0, max_iter=1000).fit(X, y, sample_weight=w)
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+
+    with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+        mc = compose("lr")
+    est = instantiate(mc, _convert_="all", trainer={"enable_progress_bar": False})
+    est.fit(X, y, sample_weight=w)
+    a_sk = roc_auc_score(yt, sk.predict_proba(Xt)[:, 1])
+    a_lit = roc_auc_score(yt, est.predict_proba(Xt)[:, 1])
+    assert abs(a_sk - a_lit) <= 0.005, (a_sk, a_lit)
+    # and the same decision boundary, not just the same ranking
+    agree = ((sk.predict_proba(Xt)[:, 1] >= 0.5) == (est.predict_proba(Xt)[:, 1] >= 0.5)).mean()
+    assert agree > 0.99
+    assert np.isfinite(est.predict_proba(Xt)).all()
+    assert isinstance(est, LightningEstimator)
