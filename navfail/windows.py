@@ -19,9 +19,19 @@ import numpy as np
 
 from navfail import labels as lab
 
-#: Raw per-step channels every window keeps, in this order (units in brackets).
-CHANNELS = ("x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3", "r4")
-CHANNEL_UNITS = ("m", "m", "rad", "m/s", "rad/s", "m", "m", "m", "m", "m")
+
+def channel_names(n_sensors: int = 5) -> tuple[str, ...]:
+    """Raw per-step channels a window keeps, in order: pose, velocities, readings."""
+    return ("x", "y", "theta", "v", "omega", *(f"r{i}" for i in range(n_sensors)))
+
+
+def channel_units(n_sensors: int = 5) -> tuple[str, ...]:
+    return ("m", "m", "rad", "m/s", "rad/s", *("m",) * n_sensors)
+
+
+#: Channels (and units) with the paper's five sensors.
+CHANNELS = channel_names(5)
+CHANNEL_UNITS = channel_units(5)
 
 
 @dataclass(frozen=True)

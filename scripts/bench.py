@@ -2,6 +2,7 @@
 
     python scripts/bench.py sim          # compiled simulator vs the NumPy reference
     python scripts/bench.py features     # windows + features vs a per-window loop
+    python scripts/bench.py train        # Lightning LR / MLP vs scikit-learn
     python scripts/bench.py all
 
 Results are also written as JSON to ``logs/bench/<name>.json``.
@@ -120,7 +121,90 @@ def bench_features(args: argparse.Namespace) -> dict:
     return out
 
 
-BENCHES = {"sim": bench_sim, "features": bench_features}
+def bench_train(args: argparse.Namespace) -> dict:
+    import warnings
+
+    import torch
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import roc_auc_score
+    from sklearn.neural_network import MLPClassifier
+
+    from navfail.data.datamodules import NavDataModule
+    from navfail.data.simulated import load_episodes
+    from navfail.data.table import build_sim_table
+    from navfail.experiments.crossval import run_fold
+    from navfail.sim import SimConfig
+    from navfail.weighting import sample_weights
+
+    cfg = SimConfig.from_dict({"n_episodes": args.episodes})
+    ep, _ = load_episodes(cfg, 0, ROOT / ".cache")
+    table = build_sim_table(ep, cfg)
+    dm = NavDataModule(table, 0, val_fraction=0.0,
+                       weight_fn=lambda c, ctx, y: sample_weights("class_balanced", c, ctx, y))
+    dm.setup()
+    fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors
+    X, y, w = fit["features"].numpy(), fit["target"].numpy().astype(int), fit["weight"].numpy()
+    Xt, yt = test["features"].numpy(), test["target"].numpy().astype(int)
+    quiet = {"enable_progress_bar": False}
+
+    def model(name, **over):
+        with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+            mc = compose(name)
+        kw = {k: v for k, v in over.items()}
+        mc_d = {k: v for k, v in dict(mc).items() if k != "val_fraction"}
+        return instantiate(mc_d, _convert_="all", trainer=quiet, **kw)
+
+    def timed(fn):
+        t = time.perf_counter()
+        r = fn()
+        return r, time.perf_counter() - t
+
+    lit_lr, t_lit_lr = timed(lambda: model("lr").fit(X, y, sample_weight=w))
+    sk_lr, t_sk_lr = timed(lambda: LogisticRegression(C=1.0, max_iter=1000).fit(
+        X, y, sample_weight=w))
+    epochs = args.mlp_epochs
+    lit_mlp, t_lit_mlp = timed(lambda: model("mlp", max_epochs=epochs, patience=0).fit(
+        X, y, sample_weight=w))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        sk_mlp, t_sk_mlp = timed(lambda: MLPClassifier(
+            hidden_layer_sizes=(128, 64, 32), batch_size=1024, max_iter=epochs, tol=0.0,
+            n_iter_no_change=epochs + 1, random_state=0).fit(X, y))
+
+    def auc(est):
+        return float(roc_auc_score(yt, est.predict_proba(Xt)[:, 1]))
+
+    out = {"torch_threads": torch.get_num_threads(), "n_fit": len(y),
+           "lr_lightning_s": t_lit_lr, "lr_sklearn_s": t_sk_lr,
+           "lr_ratio": t_lit_lr / t_sk_lr, "lr_auroc": [auc(lit_lr), auc(sk_lr)],
+           "mlp_epochs": epochs, "mlp_lightning_s": t_lit_mlp, "mlp_sklearn_s": t_sk_mlp,
+           "mlp_ratio": t_lit_mlp / t_sk_mlp, "mlp_auroc": [auc(lit_mlp), auc(sk_mlp)]}
+    print(f"train  (fold 0 of the primary dataset: {len(y):,} fit windows, "
+          f"{out['torch_threads']} torch threads)")
+    print(f"  LR  Lightning L-BFGS {t_lit_lr:.2f} s vs scikit-learn lbfgs {t_sk_lr:.2f} s -> "
+          f"{out['lr_ratio']:.2f}x the time (goal <= 2x); AUROC {out['lr_auroc'][0]:.4f} vs "
+          f"{out['lr_auroc'][1]:.4f}")
+    print(f"  MLP {epochs} epochs: Lightning {t_lit_mlp:.2f} s vs scikit-learn MLPClassifier "
+          f"{t_sk_mlp:.2f} s -> {out['mlp_ratio']:.2f}x the time (goal < 1x); AUROC "
+          f"{out['mlp_auroc'][0]:.4f} vs {out['mlp_auroc'][1]:.4f}")
+    if args.full_mlp:
+        with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+            mc = dict(compose("mlp"))
+        vf = mc.pop("val_fraction")
+        t0 = time.perf_counter()
+        for k in range(5):
+            run_fold(table, k, lambda: instantiate(mc, _convert_="all", trainer=quiet),
+                     "adaptive", {}, val_fraction=vf)
+        out["mlp_5fold_s"] = time.perf_counter() - t0
+        print(f"  whole 5-fold MLP x adaptive run (early stopping): {out['mlp_5fold_s']:.1f} s "
+              f"(goal < 120 s)")
+    return out
+
+
+BENCHES = {"sim": bench_sim, "features": bench_features, "train": bench_train}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -133,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reference-episodes", type=int, default=40)
     p.add_argument("--baseline-windows", type=int, default=3000)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--mlp-epochs", type=int, default=20)
+    p.add_argument("--full-mlp", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--out-dir", type=Path, default=ROOT / "logs" / "bench")
     args = p.parse_args(argv)
     names = list(BENCHES) if args.which == "all" else [args.which]

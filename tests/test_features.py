@@ -74,3 +74,14 @@ def test_range_feature_noise_only_touches_range_features(windows):
 def test_bad_raw_shape():
     with pytest.raises(ValueError, match="raw"):
         extract_features(np.zeros((3, 10, 4)))
+
+
+def test_sensor_layout_follows_the_config():
+    from navfail.data.table import build_sim_table
+
+    cfg = SimConfig.from_dict({"n_episodes": 6, "sensors": {
+        "angles_deg": [-90, -60, -30, 0, 30, 60, 90]}})
+    t = build_sim_table(simulate(cfg, 0), cfg, n_normal=None)
+    assert t.raw.shape[2] == 5 + 7
+    front = FEATURE_NAMES.index("front_range")
+    np.testing.assert_allclose(t.features[:, front], t.raw[:, -1, 5 + 3], atol=0.5)

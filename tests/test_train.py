@@ -133,3 +133,17 @@ def test_lightning_lr_matches_sklearn(tmp_path):
     assert agree > 0.99
     assert np.isfinite(est.predict_proba(Xt)).all()
     assert isinstance(est, LightningEstimator)
+
+
+def test_summary_counts_every_episode_with_contact():
+    from navfail.data.simulated import summarize
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 200, "mix": {"dropout": 1.0},
+                               "controller": {"k_rep": 0.3}})
+    ep = simulate(cfg, 0)
+    s = summarize(ep, cfg)
+    any_contact = sum(int((ep.min_distance[ep.episode_slice(k)] < 0.2).any())
+                      for k in range(ep.n_episodes))
+    assert s["episodes_in_contact"] == any_contact > 0
+    assert s["collision_timesteps"] >= s["episodes_in_contact"]

@@ -52,11 +52,22 @@ class FoldIndices:
 
 
 def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
-                 protocol: str = "group_kfold", gap: int = 15, val_fraction: float = 0.0,
+                 protocol: str | None = None, gap: int = 15, val_fraction: float = 0.0,
                  cal_fraction: float = 0.0, seed: int = 0) -> FoldIndices:
-    """Indices of one fold: fit / validation / calibration (inside training) and test."""
+    """Indices of one fold: fit / validation / calibration (inside training) and test.
+
+    ``protocol=None`` takes the table's own (``table.info["protocol"]``; episode-level
+    ``group_kfold`` for simulated data). On one continuous recording (UCI) the
+    ``blocked`` protocol also carves validation and calibration as contiguous
+    blocks of time, ``gap`` samples away from the fit partition.
+    """
+    protocol = protocol or table.info.get("protocol", "group_kfold")
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol: unknown {protocol!r}; allowed: {', '.join(PROTOCOLS)}")
+    continuous = bool(table.info.get("continuous", False))
+    if protocol == "group_kfold" and continuous:
+        raise ValueError("protocol: group_kfold needs episodes, but this table is one "
+                         "continuous recording; use stratified (the paper's) or blocked")
     if isinstance(fold, bool) or not isinstance(fold, int | np.integer) or not (
             0 <= fold < n_folds):
         raise ValueError(f"fold: must be an integer in [0, {n_folds}), got {fold!r}")
@@ -72,29 +83,61 @@ def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
     if len(test) == 0 or len(train) == 0:
         raise ValueError(f"fold: fold {fold} has an empty training or test set")
     empty = np.zeros(0, dtype=np.int64)
-    groups = table.group if protocol == "group_kfold" else _blocks(table, protocol)
     cal = val = empty
     fit = train
-    if cal_fraction > 0:
-        fit, cal = splits.split_by_group(fit, groups, cal_fraction, seed, "cal_fraction")
-    if val_fraction > 0:
-        fit, val = splits.split_by_group(fit, groups, val_fraction, seed + 1, "val_fraction")
+    for name, frac, s in (("cal_fraction", cal_fraction, seed),
+                          ("val_fraction", val_fraction, seed + 1)):
+        if frac <= 0:
+            continue
+        if protocol == "blocked":
+            fit, held = _carve_block(fit, table.order, frac, gap, name)
+        elif protocol == "stratified":
+            fit, held = _carve_random(fit, table.target, frac, s, name)
+        else:
+            fit, held = splits.split_by_group(fit, table.group, frac, s, name)
+        if name == "cal_fraction":
+            cal = held
+        else:
+            val = held
     if table.target[fit].sum() == 0:
         raise ValueError(f"fold: fold {fold}'s training set has no positive sample")
     return FoldIndices(np.sort(fit), np.sort(val), np.sort(cal), np.sort(test))
 
 
-def _blocks(table: FeatureTable, protocol: str) -> np.ndarray:
-    """Pseudo-groups for one continuous recording: blocks of 100 consecutive samples."""
-    rank = np.argsort(np.argsort(table.order, kind="stable"), kind="stable")
-    return rank // 100
+def _carve_block(idx: np.ndarray, order: np.ndarray, fraction: float, gap: int,
+                 name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Hold out the last ``fraction`` of ``idx`` in time, dropping ``gap`` samples before it."""
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"{name}: must be in (0, 1), got {fraction}")
+    idx = idx[np.argsort(order[idx], kind="stable")]
+    n_held = max(1, round(fraction * len(idx)))
+    held = idx[-n_held:]
+    start = order[held].min()
+    keep = idx[:-n_held]
+    keep = keep[order[keep] < start - gap]
+    if len(keep) == 0:
+        raise ValueError(f"{name}: nothing left to fit after holding out {fraction} with "
+                         f"gap {gap}")
+    return keep, held
+
+
+def _carve_random(idx: np.ndarray, target: np.ndarray, fraction: float, seed: int,
+                  name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Stratified random hold-out (the paper's UCI convention: samples, not episodes)."""
+    from sklearn.model_selection import train_test_split
+
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"{name}: must be in (0, 1), got {fraction}")
+    fit, held = train_test_split(idx, test_size=fraction, random_state=seed,
+                                 stratify=target[idx])
+    return np.asarray(fit), np.asarray(held)
 
 
 class NavDataModule(L.LightningDataModule):
     """Train / val / calibration / test loaders for one fold of a feature table."""
 
     def __init__(self, table: FeatureTable, fold: int = 0, *, n_folds: int = 5,
-                 protocol: str = "group_kfold", gap: int = 15, val_fraction: float = 0.15,
+                 protocol: str | None = None, gap: int = 15, val_fraction: float = 0.15,
                  cal_fraction: float = 0.0, batch_size: int = 4096,
                  weight_fn: WeightFn | None = None, seed: int = 0) -> None:
         super().__init__()

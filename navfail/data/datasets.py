@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import torch
 from torch import Tensor
-from torch.utils.data import BatchSampler, DataLoader, Dataset, RandomSampler, SequentialSampler
+from torch.utils.data import DataLoader, Dataset, Sampler
 
 
 class WindowDataset(Dataset):
@@ -41,15 +41,29 @@ class WindowDataset(Dataset):
         return {k: v[idx] for k, v in self.tensors.items()}
 
 
+class TensorBatchSampler(Sampler[Tensor]):
+    """Yields index tensors of ``batch_size`` (a seeded permutation per epoch if shuffled)."""
+
+    def __init__(self, n: int, batch_size: int, shuffle: bool = False, seed: int = 0) -> None:
+        self.n = n
+        self.batch_size = batch_size
+        self.shuffle = shuffle
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def __len__(self) -> int:
+        return (self.n + self.batch_size - 1) // self.batch_size
+
+    def __iter__(self):
+        order = (torch.randperm(self.n, generator=self.generator) if self.shuffle
+                 else torch.arange(self.n))
+        yield from order.split(self.batch_size)
+
+
 def batch_loader(ds: WindowDataset, batch_size: int, shuffle: bool = False,
                  seed: int = 0, num_workers: int = 0) -> DataLoader:
     """A ``DataLoader`` that yields slices of ``ds`` (``shuffle`` uses a seeded generator)."""
     if batch_size < 1:
         raise ValueError(f"batch_size: must be >= 1, got {batch_size}")
-    if shuffle:
-        gen = torch.Generator().manual_seed(seed)
-        sampler = RandomSampler(ds, generator=gen)
-    else:
-        sampler = SequentialSampler(ds)
-    return DataLoader(ds, batch_size=None, sampler=BatchSampler(sampler, batch_size, False),
+    return DataLoader(ds, batch_size=None,
+                      sampler=TensorBatchSampler(len(ds), batch_size, shuffle, seed),
                       num_workers=num_workers)

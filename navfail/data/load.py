@@ -33,5 +33,6 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
                              f"{', '.join(sorted(allowed))}")
         return build_uci_table(data.get("path"), window=int(data.get("window", 10)),
                                horizon=int(data.get("horizon", 5)),
-                               verify=bool(data.get("verify", True)))
+                               verify=bool(data.get("verify", True)),
+                               protocol=str(data.get("protocol", "stratified")))
     raise ValueError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")

@@ -46,7 +46,10 @@ def summarize(ep: Episodes, cfg: SimConfig) -> dict:
     """Dataset summary: sizes, severity shares, contacts, per-configuration breakdown."""
     levels = label_episodes(ep, cfg)
     last = ep.offsets[1:] - 1
-    contact = ep.min_distance[last] < cfg.labels.collision_m
+    starts = ep.offsets[:-1]
+    closest = (np.minimum.reduceat(ep.min_distance, starts) if ep.n_steps
+               else np.zeros(0, dtype=np.float32))
+    contact = closest < cfg.labels.collision_m  # any step in contact, not only the last
     reached = ep.distance_to_goal[last] < cfg.world.goal_tolerance
     per_conf = {}
     ep_conf = ep.configuration[ep.offsets[:-1]]
@@ -61,6 +64,8 @@ def summarize(ep: Episodes, cfg: SimConfig) -> dict:
         "timesteps": ep.n_steps,
         "shares": labels.severity_shares(levels),
         "episodes_in_contact": int(contact.sum()),
+        "episodes_ending_in_contact": int((ep.min_distance[last] < cfg.labels.collision_m).sum()),
+        "collision_timesteps": int((levels == labels.COLLISION).sum()),
         "episodes_reaching_goal": int(reached.sum()),
         "mean_episode_length": float(ep.lengths.mean()) if ep.n_episodes else 0.0,
         "per_configuration": per_conf,

@@ -52,6 +52,14 @@ class FeatureTable:
         return FeatureTable(**kw)
 
 
+def feature_extractor_for(cfg: SimConfig) -> FeatureExtractor:
+    """The feature extractor matching a simulator config (mission, dt, sensors)."""
+    angles = np.asarray(cfg.sensors.angles_deg, dtype=np.float64)
+    return FeatureExtractor(start=cfg.world.start, goal=cfg.world.goal, dt=cfg.world.dt,
+                            max_range=cfg.sensors.max_range, n_sensors=len(angles),
+                            front_sensor=int(np.argmin(np.abs(angles))))
+
+
 def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                     stride: int = 3, horizon: int = 50, n_normal: int | None = 30_000,
                     feature_noise_sigma: float = 0.1, seed: int = 0) -> FeatureTable:
@@ -62,8 +70,7 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                       max_range=cfg.sensors.max_range)
     counts_all = window_counts(ws)
     ws = ws.subset(subsample_normals(ws, n_normal, seed))
-    fx = FeatureExtractor(start=cfg.world.start, goal=cfg.world.goal, dt=cfg.world.dt,
-                          max_range=cfg.sensors.max_range)
+    fx = feature_extractor_for(cfg)
     feats = extract_features(ws.raw, fx)
     feats = add_range_feature_noise(feats, feature_noise_sigma, seed)
     return FeatureTable(

@@ -131,7 +131,7 @@ def uci_features(windows: np.ndarray) -> np.ndarray:
 
 
 def build_uci_table(path: str | Path | None = None, *, window: int = 10, horizon: int = 5,
-                    verify: bool = True) -> FeatureTable:
+                    verify: bool = True, protocol: str = "stratified") -> FeatureTable:
     """Windows (stride 1) of the recording with their worst severity ``horizon`` steps ahead."""
     if window < 2 or horizon < 1:
         raise ValueError(f"window/horizon: need window >= 2 and horizon >= 1, got "
@@ -154,5 +154,5 @@ def build_uci_table(path: str | Path | None = None, *, window: int = 10, horizon
         group=np.arange(len(ends)), order=ends.astype(np.int64),
         feature_names=UCI_FEATURE_NAMES,
         info={"source": str(path or DEFAULT_PATH), "window": window, "horizon": horizon,
-              "stride": 1, "samples": len(ends)},
+              "stride": 1, "samples": len(ends), "continuous": True, "protocol": protocol},
     )

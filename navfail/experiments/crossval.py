@@ -44,7 +44,7 @@ def fold_meta(dm: NavDataModule) -> dict[str, Any]:
 
 def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estimator],
              scheme: str, params: dict[str, Any], *, n_folds: int = 5,
-             protocol: str = "group_kfold", gap: int = 15, val_fraction: float = 0.0,
+             protocol: str | None = None, gap: int = 15, val_fraction: float = 0.0,
              threshold: float = 0.5, seed: int = 0,
              fit_kwargs: Callable[[NavDataModule], dict] | None = None) -> FoldResult:
     """Train on one fold's fit partition, evaluate on its test fold."""

@@ -70,7 +70,7 @@ def train(cfg: DictConfig) -> dict:
     _check_checkpoint(cfg.ckpt_path, arch, folds)
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
-    protocol = cfg.protocol or data.get("protocol", "group_kfold")
+    protocol = cfg.protocol or table.info.get("protocol", "group_kfold")
     val_fraction = float(model_cfg.pop("val_fraction", 0.0)) if is_lightning else 0.0
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.parent.name.isdigit() \

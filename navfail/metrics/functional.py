@@ -77,6 +77,7 @@ def _inputs(preds: ArrayLike, target: ArrayLike, cost: ArrayLike,
     p = _as_tensor(preds, "preds").reshape(-1)
     y = _as_tensor(target, "target").reshape(-1)
     c = _as_tensor(cost, "cost").reshape(-1).to(torch.float64)
+    y = y.to(c.device) if y.device != c.device else y
     if not (p.shape == y.shape == c.shape):
         raise ValueError(f"preds, target, cost: shapes differ ({tuple(p.shape)}, "
                          f"{tuple(y.shape)}, {tuple(c.shape)})")
@@ -87,14 +88,15 @@ def _inputs(preds: ArrayLike, target: ArrayLike, cost: ArrayLike,
             raise ValueError("preds: probabilities must lie in [0, 1] (or pass 0/1 labels)")
         hard = p >= threshold
     else:
-        if p.numel() and not torch.isin(p.to(torch.int64), torch.tensor([0, 1])).all():
+        if p.numel() and not torch.isin(p.to(torch.int64),
+                                        torch.tensor([0, 1], device=p.device)).all():
             raise ValueError("preds: integer predictions must be 0 or 1")
         hard = p.to(torch.bool)
     if y.is_floating_point() and y.numel() and not torch.isin(y, torch.tensor(
-            [0.0, 1.0], dtype=y.dtype)).all():
+            [0.0, 1.0], dtype=y.dtype, device=y.device)).all():
         raise ValueError("target: must be 0 or 1")
     if not y.is_floating_point() and y.numel() and not torch.isin(
-            y.to(torch.int64), torch.tensor([0, 1])).all():
+            y.to(torch.int64), torch.tensor([0, 1], device=y.device)).all():
         raise ValueError("target: must be 0 or 1")
     y = y.to(torch.bool)
     if not torch.isfinite(c).all():

@@ -10,9 +10,11 @@ mean over the fit partition); nothing is oversampled.
 >>> rng = np.random.default_rng(0)
 >>> X = rng.normal(size=(400, 3)).astype(np.float32)
 >>> y = (X[:, 0] > 0).astype(np.int64)
->>> est = LightningEstimator("lr", max_epochs=5, trainer={"enable_progress_bar": False})
->>> est = est.fit(X, y)
->>> bool((est.predict_proba(X)[:, 1] > 0.5).mean() > 0.3)
+>>> opt = functools.partial(torch.optim.LBFGS, line_search_fn="strong_wolfe")
+>>> est = LightningEstimator("lr", optimizer=opt, max_epochs=10, batch_size=None,
+...                          trainer={"enable_progress_bar": False})
+>>> accuracy = ((est.fit(X, y).predict_proba(X)[:, 1] > 0.5) == y).mean()
+>>> bool(accuracy > 0.95)
 True
 """
 
@@ -80,10 +82,17 @@ class LitClassifier(L.LightningModule):
             loss = loss + self.l2 * penalty
         return loss, logits
 
+    def on_train_epoch_start(self) -> None:
+        self._epoch_loss = torch.zeros((), dtype=torch.float64)
+        self._epoch_n = 0
+
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
         loss, _ = self._loss(batch)
-        self.log("train/loss", loss, on_step=False, on_epoch=True,
-                 batch_size=len(batch["target"]))
+        # accumulate here and log once per epoch: per-step logging costs more than a
+        # small network's step on the CPU
+        n = len(batch["target"])
+        self._epoch_loss += loss.detach().double() * n
+        self._epoch_n += n
         return loss
 
     def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
@@ -104,6 +113,8 @@ class LitClassifier(L.LightningModule):
         return self.optimizer_factory(self.parameters())
 
     def on_train_epoch_end(self) -> None:
+        if self._epoch_n:
+            self.log("train/loss", (self._epoch_loss / self._epoch_n).float())
         opt = self.optimizers()
         opt = getattr(opt, "optimizer", opt)
         if isinstance(opt, torch.optim.LBFGS):

@@ -189,6 +189,10 @@ class SimConfig:
             if len(pt) != 2 or not all(0 <= c <= w.arena_size for c in pt):
                 raise ValueError(f"{prefix}.world.{nm}: must be [x, y] inside the arena "
                                  f"[0, {w.arena_size}], got {list(pt)}")
+        if math.dist(w.start, w.goal) <= w.goal_tolerance:
+            raise ValueError(f"{prefix}.world.goal: must be more than goal_tolerance "
+                             f"({w.goal_tolerance}) from the start {list(w.start)}, "
+                             f"got {list(w.goal)}")
         for f in dataclasses.fields(Robot):
             _positive(getattr(self.robot, f.name), f"{prefix}.robot.{f.name}")
         if len(self.sensors.angles_deg) < 1:

@@ -52,3 +52,23 @@ def test_uci_protocols():
     blocked = fold_indices(t, 2, protocol="blocked", gap=15)
     gap = np.abs(t.order[blocked.fit][:, None] - t.order[blocked.test][None, :]).min()
     assert gap > 15
+
+
+def test_uci_refuses_episode_folds_and_defaults_to_its_protocol():
+    t = uci.build_uci_table()
+    with pytest.raises(ValueError, match="group_kfold needs episodes"):
+        fold_indices(t, 0, protocol="group_kfold")
+    default = fold_indices(t, 0)
+    strat = fold_indices(t, 0, protocol="stratified")
+    assert np.array_equal(default.test, strat.test)
+
+
+def test_blocked_validation_and_calibration_keep_the_gap():
+    t = uci.build_uci_table()
+    for fold in range(5):
+        ix = fold_indices(t, fold, protocol="blocked", gap=15, val_fraction=0.15,
+                          cal_fraction=0.2)
+        parts = {"val": ix.val, "cal": ix.calibration, "test": ix.test}
+        for name, held in parts.items():
+            d = np.abs(t.order[ix.fit][:, None] - t.order[held][None, :]).min()
+            assert d > 15, (fold, name, d)

@@ -94,3 +94,8 @@ def test_script_collision_variant(tmp_path, script_env, python):
     assert r.returncode == 0, r.stderr
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["name"] == "sim_collision" and s["episodes"] == 40
+
+
+def test_start_equal_to_goal_is_a_config_error():
+    with pytest.raises(ValueError, match=r"data\.world\.goal: must be more than goal_tolerance"):
+        SimConfig.from_dict({"world": {"goal": [1.0, 1.0]}})
