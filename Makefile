@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 PIP_ARGS ?=
 ARGS ?=
 
-.PHONY: run test bench venv clean
+.PHONY: run simulate test bench venv clean
 
 $(VENV)/.installed: pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,6 +17,9 @@ $(VENV)/.installed: pyproject.toml
 venv: $(VENV)/.installed
 
 run: $(VENV)/.installed
+	$(PY) scripts/train.py $(ARGS)
+
+simulate: $(VENV)/.installed
 	$(PY) scripts/simulate.py $(ARGS)
 
 test: $(VENV)/.installed

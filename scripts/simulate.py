@@ -42,7 +42,7 @@ def main(cfg: DictConfig) -> dict:
                    wall_time_s=time.perf_counter() - t0)
     summary["windows"] = summarize_windows(episodes, sim_cfg, win_cfg, seed)
     print(format_dataset_summary(summary))
-    print(format_window_summary(summary["windows"], sim_cfg.name))
+    print(format_window_summary(summary["windows"], sim_cfg.name, summary["episodes"]))
     write_json(f"{cfg.paths.output_dir}/summary.json", summary)
     return summary
 

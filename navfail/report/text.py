@@ -13,6 +13,8 @@ def format_dataset_summary(s: dict) -> str:
     def row(label: str, ours: str, paper: str = "") -> str:
         return f"  {label:<24}{ours:>14}{paper:>14}"
 
+    if ref and s["episodes"] != ref["episodes"]:
+        ref, rshares = {}, {}  # the paper's figures are for its own dataset size
     lines = [f"dataset {s.get('name', '?')} (seed {s.get('seed', '?')})"
              + ("  [from cache]" if s.get("from_cache") else ""),
              row("", "navfail", "paper" if ref else "")]
@@ -24,6 +26,8 @@ def format_dataset_summary(s: dict) -> str:
                          f"{100 * rshares[k]:.2f}%" if k in rshares else ""))
     lines.append(row("episodes in contact", f"{s['episodes_in_contact']:,}",
                      f"{ref['episodes_in_contact']:,}" if ref else ""))
+    if "collision_timesteps" in s:
+        lines.append(row("collision timesteps", f"{s['collision_timesteps']:,}"))
     lines.append(row("episodes reaching goal", f"{s['episodes_reaching_goal']:,}"))
     lines.append(row("mean episode length", f"{s['mean_episode_length']:.1f}"))
     if "wall_time_s" in s:
@@ -36,9 +40,15 @@ def format_dataset_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-def format_window_summary(w: dict, name: str) -> str:
-    """Window counts (from :func:`navfail.data.simulated.summarize_windows`) beside the paper's."""
+def format_window_summary(w: dict, name: str, episodes: int | None = None) -> str:
+    """Window counts (from :func:`navfail.data.simulated.summarize_windows`) beside the paper's.
+
+    The paper's column is shown only when ``episodes`` matches the paper's dataset size.
+    """
     ref = window_reference(name) or {}
+    dref = dataset_reference(name) or {}
+    if episodes is not None and episodes != dref.get("episodes"):
+        ref = {}
     c, s = w["candidate"], w["subsampled"]
     cfg = w["config"]
 
