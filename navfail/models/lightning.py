@@ -32,6 +32,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+from scipy.special import expit
 from torch import Tensor
 from torchmetrics.classification import BinaryAUROC
 
@@ -231,8 +232,7 @@ class LightningEstimator:
         return np.concatenate(out) if out else np.zeros(0)
 
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
-        z = self.decision_function(X)
-        return two_columns(1.0 / (1.0 + np.exp(-z)))
+        return two_columns(expit(self.decision_function(X)))
 
 
 def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:

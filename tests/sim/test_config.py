@@ -82,7 +82,8 @@ def test_script_writes_summary(tmp_path, script_env, python):
     assert sum(s["shares"].values()) == pytest.approx(1.0)
     for k in ("timesteps", "episodes_in_contact", "mean_episode_length", "wall_time_s"):
         assert k in s
-    assert "timesteps" in r.stdout and "paper" in r.stdout
+    assert "timesteps" in r.stdout
+    assert "paper" not in r.stdout  # the paper's figures are for 2,000 episodes, not 30
     _run(["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run2"],
               script_env, python)
     assert json.loads((tmp_path / "run2" / "summary.json").read_text())["from_cache"] is True
@@ -99,3 +100,13 @@ def test_script_collision_variant(tmp_path, script_env, python):
 def test_start_equal_to_goal_is_a_config_error():
     with pytest.raises(ValueError, match=r"data\.world\.goal: must be more than goal_tolerance"):
         SimConfig.from_dict({"world": {"goal": [1.0, 1.0]}})
+
+
+def test_summary_shows_the_paper_column_only_at_the_papers_size():
+    from navfail.report.text import format_dataset_summary
+
+    s = {"name": "sim", "seed": 0, "episodes": 2000, "timesteps": 10,
+         "shares": {"normal": 1.0, "path_deviation": 0.0, "near_miss": 0.0, "collision": 0.0},
+         "episodes_in_contact": 0, "episodes_reaching_goal": 0, "mean_episode_length": 5.0}
+    assert "paper" in format_dataset_summary(s) and "1,000,000" in format_dataset_summary(s)
+    assert "paper" not in format_dataset_summary(s | {"episodes": 30})
