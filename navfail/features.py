@@ -48,74 +48,87 @@ N_FEATURES = len(FEATURE_NAMES)
 _MAD_TO_SIGMA = 1.0 / (0.6744897501960817 * math.sqrt(6.0))
 
 
-def _std(z: Tensor) -> Tensor:
-    m = z.mean(dim=1, keepdim=True)
-    return ((z - m) ** 2).mean(dim=1).sqrt()
-
-
 class FeatureExtractor(nn.Module):
-    """Raw windows ``(B, w, C)`` -> features ``(B, 21)`` (float32)."""
+    """Raw windows ``(B, w, C)`` -> features ``(B, 21)`` (float32).
+
+    Written for few tensor operations per call (series are stacked and reduced
+    together), because a monitor calls it on one window at a time.
+    """
 
     def __init__(self, start: tuple[float, float] = (1.0, 1.0),
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
                  max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5) -> None:
         super().__init__()
-        self.register_buffer("start", torch.tensor(start, dtype=torch.float32))
-        self.register_buffer("goal", torch.tensor(goal, dtype=torch.float32))
+        self.sx, self.sy = float(start[0]), float(start[1])
+        self.gx, self.gy = float(goal[0]), float(goal[1])
+        self.dx, self.dy = self.gx - self.sx, self.gy - self.sy
+        length = math.hypot(self.dx, self.dy)
+        if length == 0:
+            raise ValueError("goal: must differ from start")
+        self.inv_length = 1.0 / length
         self.dt = float(dt)
         self.max_range = float(max_range)
         self.front_sensor = int(front_sensor)
         self.n_sensors = int(n_sensors)
         self.mad_to_sigma = _MAD_TO_SIGMA
+        # columns of cat([mean(4), std(4), trend(4), singles(15)]) in FEATURE_NAMES order;
+        # the four series are v, omega, min range, path deviation
+        order = [0, 4, 12, 13, 14, 15, 16, 5, 17, 2, 18, 19, 10, 20, 21, 22, 11, 23, 24, 25, 26]
+        self.register_buffer("order", torch.tensor(order, dtype=torch.long), persistent=False)
+
+    @torch.jit.unused
+    def config(self) -> dict:
+        """Constructor arguments (plain types), to rebuild the extractor elsewhere."""
+        return {"start": [self.sx, self.sy], "goal": [self.gx, self.gy], "dt": self.dt,
+                "max_range": self.max_range, "front_sensor": self.front_sensor,
+                "n_sensors": self.n_sensors}
 
     def extra_repr(self) -> str:
         return (f"dt={self.dt}, max_range={self.max_range}, front_sensor={self.front_sensor}, "
                 f"n_sensors={self.n_sensors}")
 
-    def _trend(self, z: Tensor) -> Tensor:
-        """Least-squares slope per second of each row of ``z`` (B, w)."""
-        w = z.shape[1]
-        t = torch.arange(w, dtype=z.dtype, device=z.device) * self.dt
-        tc = t - t.mean()
-        return ((z - z.mean(dim=1, keepdim=True)) * tc).sum(dim=1) / (tc * tc).sum()
-
     def forward(self, raw: Tensor) -> Tensor:
         raw = raw.to(torch.float32)
+        w = raw.shape[1]
         x = raw[:, :, 0]
         y = raw[:, :, 1]
-        th = raw[:, :, 2]
         v = raw[:, :, 3]
         om = raw[:, :, 4]
         r = raw[:, :, 5:5 + self.n_sensors]
-        acc = (v[:, 1:] - v[:, :-1]) / self.dt
         minr = r.min(dim=2).values
-        sx = self.start[0]
-        sy = self.start[1]
-        dx = self.goal[0] - sx
-        dy = self.goal[1] - sy
-        dev = (dx * (y - sy) - dy * (x - sx)).abs() / torch.sqrt(dx * dx + dy * dy)
-        gx = self.goal[0] - x
-        gy = self.goal[1] - y
-        dist = torch.sqrt(gx * gx + gy * gy)
-        bearing = torch.atan2(gy[:, -1], gx[:, -1]) - th[:, -1]
+        dev = (self.dx * (y - self.sy) - self.dy * (x - self.sx)).abs() * self.inv_length
+        # mean, std and least-squares trend (per second) of four series at once
+        series = torch.stack([v, om, minr, dev], dim=1)  # (B, 4, w)
+        mean = series.mean(dim=2)
+        centred = series - mean.unsqueeze(2)
+        std = (centred * centred).mean(dim=2).sqrt()
+        tc = (torch.arange(w, dtype=raw.dtype, device=raw.device) - 0.5 * (w - 1)) * self.dt
+        trend = (centred * tc).sum(dim=2) / (tc * tc).sum()
+        acc = (v[:, 1:] - v[:, :-1]) / self.dt
+        acc_mean = acc.mean(dim=1)
+        acc_std = (acc - acc_mean.unsqueeze(1)).pow(2).mean(dim=1).sqrt()
+        om_abs = om.abs()
+        last = raw[:, -1, :]
+        gx = self.gx - x
+        gy = self.gy - y
+        dist_first = torch.sqrt(gx[:, 0] * gx[:, 0] + gy[:, 0] * gy[:, 0])
+        dist_last = torch.sqrt(gx[:, -1] * gx[:, -1] + gy[:, -1] * gy[:, -1])
+        bearing = torch.atan2(gy[:, -1], gx[:, -1]) - last[:, 2]
         heading_err = torch.atan2(torch.sin(bearing), torch.cos(bearing)).abs()
-        # robust sensor-noise estimate from second differences over time
-        d2 = (r[:, 2:] - 2.0 * r[:, 1:-1] + r[:, :-2]).abs()
-        lim = self.max_range - 1e-4
-        valid = (r[:, 2:] < lim) & (r[:, 1:-1] < lim) & (r[:, :-2] < lim)
-        d2 = torch.where(valid, d2, torch.full_like(d2, float("nan")))
+        # robust sensor-noise estimate from second differences over time; readings at
+        # the maximum range become NaN, so every triple touching one drops out
+        rn = r.masked_fill(r >= self.max_range - 1e-4, float("nan"))
+        d2 = (rn[:, 2:] - 2.0 * rn[:, 1:-1] + rn[:, :-2]).abs()
         noise = torch.nanmedian(d2.reshape(d2.shape[0], -1), dim=1).values * self.mad_to_sigma
         noise = torch.nan_to_num(noise, nan=0.0)
-        feats = [
-            v.mean(dim=1), _std(v), v[:, -1],
-            acc.mean(dim=1), _std(acc), acc[:, -1],
-            om.abs().mean(dim=1), _std(om), om.abs().max(dim=1).values,
-            minr.mean(dim=1), minr.min(dim=1).values, minr[:, -1], self._trend(minr),
-            r.var(dim=2, unbiased=False).mean(dim=1), r[:, -1, self.front_sensor],
-            dev[:, -1], self._trend(dev), heading_err, dist[:, -1], dist[:, 0] - dist[:, -1],
-            noise,
-        ]
-        return torch.stack(feats, dim=1)
+        singles = torch.stack([
+            v[:, -1], acc_mean, acc_std, acc[:, -1], om_abs.mean(dim=1),
+            om_abs.max(dim=1).values, minr.min(dim=1).values, minr[:, -1],
+            r.var(dim=2, unbiased=False).mean(dim=1), last[:, 5 + self.front_sensor],
+            dev[:, -1], heading_err, dist_last, dist_first - dist_last, noise,
+        ], dim=1)
+        # blocks: mean (0-3), std (4-7), trend (8-11), singles (12-26) -> paper order
+        return torch.cat([mean, std, trend, singles], dim=1).index_select(1, self.order)
 
 
 def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,

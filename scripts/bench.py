@@ -3,6 +3,7 @@
     python scripts/bench.py sim          # compiled simulator vs the NumPy reference
     python scripts/bench.py features     # windows + features vs a per-window loop
     python scripts/bench.py train        # Lightning LR / MLP vs scikit-learn
+    python scripts/bench.py monitor      # exported monitor latency vs the in-Python pipeline
     python scripts/bench.py all
 
 Results are also written as JSON to ``logs/bench/<name>.json``.
@@ -204,7 +205,73 @@ def bench_train(args: argparse.Namespace) -> dict:
     return out
 
 
-BENCHES = {"sim": bench_sim, "features": bench_features, "train": bench_train}
+def bench_monitor(args: argparse.Namespace) -> dict:
+    import torch
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+
+    from navfail.data.simulated import load_episodes
+    from navfail.data.table import build_sim_table
+    from navfail.experiments.crossval import fold_meta, run_fold
+    from navfail.monitor.export import make_monitor
+    from navfail.sim import SimConfig
+
+    cfg = SimConfig.from_dict({"n_episodes": 200})
+    ep, _ = load_episodes(cfg, 0, ROOT / ".cache")
+    table = build_sim_table(ep, cfg, n_normal=5000)
+    raw = torch.from_numpy(table.raw)
+    threads = torch.get_num_threads()
+    out: dict = {"batch1_threads": 1, "throughput_threads": threads}
+    print(f"monitor  (batch-1 latency on 1 thread incl. validation and features; throughput "
+          f"at batch 4,096 on {threads} threads)")
+    for name in ("lr", "mlp", "conv1d"):
+        with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+            mc = dict(compose(name))
+        mc.pop("val_fraction")
+        mc["max_epochs"] = 2
+        res = run_fold(table, 0, lambda mc=mc: instantiate(
+            mc, _convert_="all", trainer={"enable_progress_bar": False}), "fixed", {})
+        est, dm = res.extra["estimator"], res.extra["datamodule"]
+        eager = make_monitor(est.module_.net, name, fold_meta(dm) | {"threshold": 0.5})
+        scripted = torch.jit.script(eager)
+        row = {}
+        for kind, m in (("scripted", scripted), ("eager", eager)):
+            torch.set_num_threads(1)
+            lat = []
+            with torch.inference_mode():
+                for i in range(args.latency_calls + 100):
+                    x = raw[i % len(raw)].unsqueeze(0)
+                    t = time.perf_counter()
+                    m(x)
+                    lat.append(time.perf_counter() - t)
+            lat = np.array(lat[100:]) * 1e6
+            torch.set_num_threads(threads)
+            big = raw[:4096]
+            with torch.inference_mode():
+                m(big)
+                tput = 4096 * args.repeats / sum(_timed_call(m, big) for _ in range(args.repeats))
+            row[kind] = {"p50_us": float(np.percentile(lat, 50)),
+                         "p99_us": float(np.percentile(lat, 99)), "windows_per_s": tput}
+        out[name] = row
+        s_, e_ = row["scripted"], row["eager"]
+        print(f"  {name:<7} scripted p50 {s_['p50_us']:6.0f} us  p99 {s_['p99_us']:6.0f} us  "
+              f"{s_['windows_per_s']:>10,.0f} windows/s | in-Python p50 {e_['p50_us']:6.0f} us "
+              f" p99 {e_['p99_us']:6.0f} us  {e_['windows_per_s']:>10,.0f} windows/s | p50 "
+              f"ratio {e_['p50_us'] / s_['p50_us']:.2f}x")
+    return out
+
+
+def _timed_call(m, x) -> float:
+    import torch
+
+    with torch.inference_mode():
+        t = time.perf_counter()
+        m(x)
+        return time.perf_counter() - t
+
+
+BENCHES = {"sim": bench_sim, "features": bench_features, "train": bench_train,
+           "monitor": bench_monitor}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -218,6 +285,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline-windows", type=int, default=3000)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--mlp-epochs", type=int, default=20)
+    p.add_argument("--latency-calls", type=int, default=3000)
     p.add_argument("--full-mlp", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--out-dir", type=Path, default=ROOT / "logs" / "bench")
     args = p.parse_args(argv)

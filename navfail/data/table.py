@@ -21,7 +21,13 @@ from navfail.features import (
     extract_features,
 )
 from navfail.sim import Episodes, SimConfig
-from navfail.windows import make_windows, subsample_normals, window_counts
+from navfail.windows import (
+    channel_names,
+    channel_units,
+    make_windows,
+    subsample_normals,
+    window_counts,
+)
 
 
 @dataclass
@@ -78,5 +84,8 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
         V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode, order=ws.end_row,
         info={"candidate_windows": counts_all, "windows": window_counts(ws),
               "window": window, "stride": stride, "horizon": horizon,
-              "feature_noise_sigma": feature_noise_sigma, "n_normal": n_normal},
+              "feature_noise_sigma": feature_noise_sigma, "n_normal": n_normal,
+              "feature_config": fx.config(), "data_fingerprint": cfg.fingerprint(seed),
+              "channels": list(channel_names(fx.n_sensors)),
+              "channel_units": list(channel_units(fx.n_sensors))},
     )

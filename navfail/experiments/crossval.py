@@ -39,6 +39,9 @@ def fold_meta(dm: NavDataModule) -> dict[str, Any]:
         "u_range": list(dm.u_range),
         "feature_names": list(dm.table.feature_names),
         "fold": dm.fold,
+        **{k: dm.table.info[k] for k in ("feature_config", "data_fingerprint", "channels",
+                                         "channel_units", "window", "horizon")
+           if k in dm.table.info},
     }
 
 

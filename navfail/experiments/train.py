@@ -8,6 +8,7 @@ keeps the best checkpoint, and finally prints mean +/- std over folds and writes
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -57,6 +58,17 @@ def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> N
     got = (ck.get("hyper_parameters") or {}).get("arch")
     if got != arch:
         raise ValueError(f"ckpt_path: {path} holds a {got!r} model, but model.arch is {arch!r}")
+
+
+def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float]) -> None:
+    """Record the fold's test metrics in its best checkpoint (rewritten atomically)."""
+    if not path:
+        return
+    ck = torch.load(path, map_location="cpu", weights_only=True)
+    ck.setdefault("navfail", {})["metrics"] = {k: float(v) for k, v in metrics.items()}
+    tmp = f"{path}.tmp"
+    torch.save(ck, tmp)
+    os.replace(tmp, path)
 
 
 def train(cfg: DictConfig) -> dict:
@@ -120,6 +132,7 @@ def train(cfg: DictConfig) -> dict:
             write_fold_summary(str(tb_dir), res.proba, res.target, res.cost, cfg.threshold,
                                hparams, m)
         est = res.extra["estimator"]
+        _add_metrics_to_checkpoint(getattr(est, "best_checkpoint_", None), m)
         results.append({"fold": k, **m, "fit_seconds": res.fit_seconds,
                         "n_test": len(res.target),
                         "checkpoint": getattr(est, "best_checkpoint_", None)})

@@ -75,12 +75,24 @@ class NavigationEnv(_Base):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
-        """Start a new episode (episode ``k`` of the env's seed, ``k`` counting resets)."""
+        """Start a new episode (episode ``k`` of the env's seed, ``k`` counting resets).
+
+        ``options={"episode": k, "configuration": name}`` picks the episode index
+        (its obstacles and random stream) and the operating configuration.
+        """
         if seed is not None:
             self._seed = int(seed)
             self._episode = -1
-        self._episode += 1
-        self._key = int(episode_keys(self._seed, np.array([self._episode]))[0])
+        options = dict(options or {})
+        if "configuration" in options:
+            name = options["configuration"]
+            if name not in self.cfg.scenarios:
+                raise ValueError(f"configuration: unknown {name!r}; allowed: "
+                                 f"{', '.join(sorted(self.cfg.scenarios))}")
+            self.configuration = name
+            self._p = self.cfg.scenario_vector(name)
+        self._episode = int(options["episode"]) if "episode" in options else self._episode + 1
+        self._key = episode_keys(self._seed, np.array([self._episode]))[0]  # np.uint64
         n_max = int(self._p[L.P_N_OBSTACLES])
         self.obstacles = np.zeros((max(n_max, 1), 3))
         self._n_obs = kernels.place_obstacles(self._key, self._g, n_max, self.obstacles)
@@ -98,6 +110,21 @@ class NavigationEnv(_Base):
         kernels.sense(self._key, self.t, self.x, self.y, self.theta, self.obstacles,
                       self._n_obs, self._g, self._angles, self._p[L.P_SIGMA],
                       self._p[L.P_DROPOUT], self._readings)
+
+    @property
+    def readings(self) -> np.ndarray:
+        """The current noisy range readings (a copy)."""
+        return self._readings.copy()
+
+    def state_vector(self) -> np.ndarray:
+        """The current step in the monitor's channel order: x, y, theta, v, omega, ranges."""
+        return np.concatenate([[self.x, self.y, self.theta, self.v, self.omega],
+                               self._readings]).astype(np.float32)
+
+    def controller_command(self) -> tuple[float, float]:
+        """What the built-in potential-field controller would command now."""
+        return kernels.controller(self._readings, self.x, self.y, self.theta, self._g,
+                                  self._angles, self._p[L.P_REP_SCALE], self._p[L.P_SPEED_SCALE])
 
     def _goal(self) -> tuple[float, float]:
         dx, dy = self._g[L.G_GOAL_X] - self.x, self._g[L.G_GOAL_Y] - self.y
@@ -125,9 +152,7 @@ class NavigationEnv(_Base):
     def step(self, action: np.ndarray | None) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Apply commanded (v, omega) (or the built-in controller's), advance one dt."""
         if action is None:
-            v_cmd, w_cmd = kernels.controller(self._readings, self.x, self.y, self.theta,
-                                              self._g, self._angles, self._p[L.P_REP_SCALE],
-                                              self._p[L.P_SPEED_SCALE])
+            v_cmd, w_cmd = self.controller_command()
         else:
             a = np.asarray(action, dtype=np.float64).reshape(-1)
             if a.shape != (2,) or not np.all(np.isfinite(a)):

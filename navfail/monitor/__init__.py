@@ -1,0 +1,1 @@
+"""The deployable runtime monitor: TorchScript export, streaming, closed-loop runs."""

@@ -1,0 +1,109 @@
+"""Export a trained Lightning checkpoint as one TorchScript monitor file.
+
+The file holds the feature extractor (the same torch code that built the
+training data), the fold's scalers, the network and the decision threshold,
+plus metadata (JSON, also readable as ``monitor.metadata``): channel order and
+units, window length, horizon, weighting, data hash, the test metrics the fold
+reached and the navfail version. It loads with ``torch.jit.load`` alone.
+
+Tree models (rf, xgb) have no torch graph to script and no checkpoint; export
+refuses them. Use their scikit-learn / XGBoost objects directly, or train the
+`lr`, `mlp` or `conv1d` model for deployment.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from navfail.features import FeatureExtractor
+from navfail.models.networks import ARCHS, build_net
+from navfail.monitor.module import Monitor
+
+
+def navfail_version() -> str:
+    try:
+        return version("navfail")
+    except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "unknown"
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Read a navfail Lightning checkpoint with ``weights_only=True`` and check it."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"ckpt: no such file {p}")
+    try:
+        ck = torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise ValueError(f"ckpt: {p} is not a readable checkpoint ({e})") from e
+    hp = ck.get("hyper_parameters") or {}
+    if hp.get("arch") not in ARCHS:
+        raise ValueError(f"ckpt: {p} is not a navfail Lightning model (arch "
+                         f"{hp.get('arch')!r}); exportable: {', '.join(ARCHS)}; tree models "
+                         "(rf, xgb) cannot be exported as TorchScript")
+    meta = ck.get("navfail") or {}
+    if "feature_config" not in meta:
+        raise ValueError(f"ckpt: {p} has no feature configuration (trained on UCI or with "
+                         "an older navfail); only simulated-data models can be exported")
+    return ck
+
+
+def build_monitor(ck: dict[str, Any], threshold: float | None = None) -> Monitor:
+    """The (unscripted) monitor of a loaded checkpoint."""
+    hp, meta = ck["hyper_parameters"], ck["navfail"]
+    net = build_net(hp["arch"], n_features=hp["n_features"], n_channels=hp["n_channels"],
+                    **(hp.get("net") or {}))
+    state = {k[len("net."):]: v for k, v in ck["state_dict"].items() if k.startswith("net.")}
+    net.load_state_dict(state)
+    return make_monitor(net, hp["arch"], meta, threshold)
+
+
+def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
+                 threshold: float | None = None) -> Monitor:
+    """Assemble a monitor from a trained network and its fold's metadata (scalers etc.)."""
+    hp = {"arch": arch}
+    extractor = FeatureExtractor(**meta["feature_config"])
+    thr = float(meta.get("threshold", 0.5) if threshold is None else threshold)
+    info = {
+        "channels": meta.get("channels"), "channel_units": meta.get("channel_units"),
+        "window": meta.get("window"), "horizon": meta.get("horizon"),
+        "feature_names": meta.get("feature_names"), "feature_config": meta["feature_config"],
+        "model": meta.get("model", hp["arch"]), "arch": hp["arch"],
+        "weighting": meta.get("weighting"), "data": meta.get("data"),
+        "data_fingerprint": meta.get("data_fingerprint"), "fold": meta.get("fold"),
+        "metrics": meta.get("metrics"), "threshold": thr,
+        "navfail_version": navfail_version(),
+        "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "
+                   "push(step (C,)) -> (probability, alert, ready)",
+        "dropped_reading": "a NaN or +inf range is taken as no echo (maximum range)",
+    }
+    m = Monitor(extractor, net, hp["arch"] == "conv1d",
+                torch.tensor(meta["feature_mean"]), torch.tensor(meta["feature_std"]),
+                torch.tensor(meta["raw_mean"]), torch.tensor(meta["raw_std"]), thr,
+                int(meta.get("window") or 10), json.dumps(info, sort_keys=True))
+    return m.eval()
+
+
+def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = None
+                   ) -> Path:
+    """Script the checkpoint's monitor and save it atomically to ``out``."""
+    monitor = build_monitor(load_checkpoint(ckpt), threshold)
+    scripted = torch.jit.script(monitor)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    try:
+        torch.jit.save(scripted, tmp, _extra_files={"navfail.json": monitor.metadata})
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out

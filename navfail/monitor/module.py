@@ -1,0 +1,116 @@
+"""The scripted monitor: raw window -> features -> scaler -> model -> (probability, alert).
+
+:class:`Monitor` is an ``nn.Module`` that :func:`torch.jit.script` compiles whole,
+so one file holds the path from raw sensor data to a decision and loads with
+``torch.jit.load`` where navfail is not installed.
+
+Inputs are raw windows ``(B, w, C)`` with the channels of
+``metadata["channels"]`` (pose x, y in m, heading in rad, v in m/s, omega in
+rad/s, then each range reading in m). Validation happens inside the module:
+
+- wrong rank, window length or channel count: an error naming what was expected;
+- NaN or infinite pose or velocity values, or a negative range: an error;
+- a range reading that is NaN or +inf is taken as *no echo* and replaced by the
+  maximum range, which is what a real ultrasound or LiDAR returns for a dropped
+  reading (documented safe default); ranges above the maximum are clipped to it.
+
+``push(step)`` keeps a ring buffer of the last ``w`` steps for callers that feed
+one timestep at a time at their control rate; until the buffer is full it
+returns ``ready = False`` and a NaN probability.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+from navfail.features import FeatureExtractor
+
+
+class Monitor(nn.Module):
+    """Raw windows in, failure probability and alert out."""
+
+    def __init__(self, extractor: FeatureExtractor, net: nn.Module, use_raw: bool,
+                 feature_mean: Tensor, feature_std: Tensor, raw_mean: Tensor, raw_std: Tensor,
+                 threshold: float, window: int, metadata: str = "{}") -> None:
+        super().__init__()
+        if not 0.0 <= threshold <= 1.0 or math.isnan(threshold):
+            raise ValueError(f"threshold: must be in [0, 1], got {threshold}")
+        self.extractor = extractor
+        self.net = net
+        self.use_raw = bool(use_raw)
+        self.register_buffer("feature_mean", feature_mean.to(torch.float32).reshape(-1))
+        self.register_buffer("feature_std", feature_std.to(torch.float32).reshape(-1))
+        self.register_buffer("raw_mean", raw_mean.to(torch.float32).reshape(-1))
+        self.register_buffer("raw_std", raw_std.to(torch.float32).reshape(-1))
+        self.threshold = float(threshold)
+        self.window = int(window)
+        self.n_channels = 5 + extractor.n_sensors
+        self.max_range = float(extractor.max_range)
+        self.metadata = metadata
+        self.register_buffer("ring", torch.zeros(self.window, self.n_channels))
+        self.filled = 0
+
+    def validate(self, raw: Tensor) -> Tensor:
+        """Check shape and values; return the window with dropped readings at max range."""
+        if raw.dim() != 3:
+            raise ValueError("raw: expected a batch of windows (B, w, C), got "
+                             + str(raw.dim()) + " dimensions")
+        if raw.shape[1] != self.window:
+            raise ValueError("raw: expected windows of " + str(self.window) + " steps, got "
+                             + str(raw.shape[1]))
+        if raw.shape[2] != self.n_channels:
+            raise ValueError("raw: expected " + str(self.n_channels)
+                             + " channels (x, y, theta, v, omega, ranges), got "
+                             + str(raw.shape[2]))
+        raw = raw.to(torch.float32)
+        motion = raw[:, :, :5]
+        if not bool(torch.isfinite(motion).all()):
+            raise ValueError("raw: pose or velocity (channels 0-4) contains NaN or infinite "
+                             "values")
+        ranges = raw[:, :, 5:]
+        if bool((ranges < 0).any()):
+            raise ValueError("raw: range readings must be >= 0 (NaN or +inf mean no echo)")
+        # no echo (NaN or +inf) -> maximum range; longer readings are clipped to it
+        ranges = torch.nan_to_num(ranges, nan=self.max_range, posinf=self.max_range)
+        return torch.cat([motion, ranges.clamp(max=self.max_range)], dim=2)
+
+    def probability(self, raw: Tensor) -> Tensor:
+        """Failure probability of each (validated) window."""
+        if self.use_raw:
+            x = (raw - self.raw_mean) / self.raw_std
+        else:
+            x = (self.extractor(raw) - self.feature_mean) / self.feature_std
+        return torch.sigmoid(self.net(x))
+
+    def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
+        with torch.no_grad():
+            p = self.probability(self.validate(raw))
+        return p, p >= self.threshold
+
+    @torch.jit.export
+    def push(self, step: Tensor) -> tuple[float, bool, bool]:
+        """Feed one timestep ``(C,)``; returns ``(probability, alert, ready)``."""
+        if step.dim() != 1 or step.shape[0] != self.n_channels:
+            raise ValueError("step: expected one timestep of " + str(self.n_channels)
+                             + " channels")
+        self.ring = torch.cat([self.ring[1:], step.to(torch.float32).reshape(1, -1)], dim=0)
+        if self.filled < self.window:
+            self.filled += 1
+        if self.filled < self.window:
+            return float("nan"), False, False
+        p, a = self.forward(self.ring.unsqueeze(0))
+        return float(p[0].item()), bool(a[0].item()), True
+
+    @torch.jit.export
+    def reset(self) -> None:
+        """Empty the streaming buffer (call between episodes)."""
+        self.ring = torch.zeros(self.window, self.n_channels)
+        self.filled = 0
+
+    @torch.jit.export
+    def steps_needed(self) -> int:
+        """How many more ``push`` calls before the first prediction."""
+        return self.window - self.filled

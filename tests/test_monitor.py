@@ -1,0 +1,186 @@
+"""The exported TorchScript monitor: export, navfail-free loading, parity, validation,
+streaming, and closed-loop determinism."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from tests.conftest import ROOT
+
+DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A small MLP trained by scripts/train.py and exported by scripts/export.py."""
+    import os
+
+    tmp = tmp_path_factory.mktemp("monitor")
+    env = dict(os.environ, NAVFAIL_CACHE_DIR=str(tmp / "cache"), NAVFAIL_ROOT=str(ROOT))
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "train.py"), *DATA,
+                        "model=mlp", "weighting=fixed", "fold=0", "model.max_epochs=3",
+                        "trainer.enable_progress_bar=false", "logger=none",
+                        f"hydra.run.dir={tmp}/run", f"paths.checkpoint_dir={tmp}/ckpt"],
+                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    ckpt = json.loads((tmp / "run" / "metrics.json").read_text())["folds"][0]["checkpoint"]
+    out = tmp / "monitor.pt"
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "export.py"), f"ckpt={ckpt}",
+                        f"out={out}", f"hydra.run.dir={tmp}/export"], capture_output=True,
+                       text=True, env=env, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return {"ckpt": ckpt, "monitor": out, "tmp": tmp, "env": env}
+
+
+@pytest.fixture(scope="module")
+def test_fold():
+    from navfail.data.datamodules import NavDataModule
+    from navfail.data.table import build_sim_table
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 40})
+    table = build_sim_table(simulate(cfg, 0), cfg, n_normal=800)
+    dm = NavDataModule(table, 0)
+    return table.raw[dm.idx.test]
+
+
+def test_loads_without_navfail(trained, test_fold):
+    np.save(trained["tmp"] / "x.npy", test_fold[:16])
+    code = f"""
+import sys, json
+sys.modules["navfail"] = None  # importing navfail now fails
+import numpy as np, torch
+m = torch.jit.load({str(trained["monitor"])!r})
+meta = json.loads(m.metadata)
+p, a = m(torch.from_numpy(np.load({str(trained["tmp"] / "x.npy")!r})))
+assert p.shape == (16,) and a.dtype == torch.bool
+extra = {{"navfail.json": ""}}
+torch.jit.load({str(trained["monitor"])!r}, _extra_files=extra)
+assert json.loads(extra["navfail.json"]) == meta
+print(json.dumps({{"channels": meta["channels"], "window": meta["window"],
+                  "weighting": meta["weighting"]["scheme"], "has_metrics": "hsr" in meta["metrics"],
+                  "version": meta["navfail_version"], "horizon": meta["horizon"]}}))
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    info = json.loads(r.stdout)
+    assert info["channels"] == ["x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3", "r4"]
+    assert (info["window"], info["horizon"], info["weighting"]) == (10, 50, "fixed")
+    assert info["has_metrics"] and info["version"] != "unknown"
+
+
+def test_parity_with_the_python_pipeline(trained, test_fold):
+    from navfail.features import extract_features
+    from navfail.models.lightning import LitClassifier
+
+    ck = torch.load(trained["ckpt"], map_location="cpu", weights_only=True)
+    meta = ck["navfail"]
+    lit = LitClassifier(**{k: v for k, v in ck["hyper_parameters"].items()})
+    lit.load_state_dict(ck["state_dict"])
+    lit.eval()
+    x = (extract_features(test_fold) - np.array(meta["feature_mean"], np.float32)) / np.array(
+        meta["feature_std"], np.float32)
+    with torch.inference_mode():
+        ref = torch.sigmoid(lit(torch.from_numpy(x))).numpy()
+    m = torch.jit.load(str(trained["monitor"]))
+    p, alert = m(torch.from_numpy(test_fold))
+    assert np.abs(p.numpy() - ref).max() <= 1e-6
+    assert np.array_equal(alert.numpy(), ref >= meta["threshold"])
+
+
+def test_input_validation(trained, test_fold):
+    m = torch.jit.load(str(trained["monitor"]))
+    x = torch.from_numpy(test_fold[:4].copy())
+    for bad, msg in ((x[:, :9], "windows of 10 steps"), (x[:, :, :9], "expected 10 channels"),
+                     (x[0], "batch of windows")):
+        with pytest.raises(Exception, match=msg):
+            m(bad)
+    y = x.clone()
+    y[1, 3, 2] = float("nan")
+    with pytest.raises(Exception, match="pose or velocity"):
+        m(y)
+    y = x.clone()
+    y[1, 3, 6] = -1.0
+    with pytest.raises(Exception, match="range readings must be >= 0"):
+        m(y)
+    # a dropped reading (NaN or +inf) is the same as no echo at maximum range
+    a, b, c = x.clone(), x.clone(), x.clone()
+    a[2, 5, 7], b[2, 5, 7], c[2, 5, 7] = float("nan"), float("inf"), 5.0
+    assert torch.equal(m(a)[0], m(c)[0]) and torch.equal(m(b)[0], m(c)[0])
+
+
+def test_streaming_equals_batch(trained):
+    from navfail.monitor.streaming import StreamingMonitor
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 2})
+    ep = simulate(cfg, 9)
+    s = ep.episode_slice(0)
+    steps = np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1),
+                            ep.readings], 1)[s].astype(np.float32)
+    sm = StreamingMonitor(trained["monitor"])
+    outs = [sm.push(st) for st in steps[:60]]
+    assert [o.ready for o in outs[:10]] == [False] * 9 + [True]
+    assert outs[0].steps_needed == 9 and np.isnan(outs[0].probability)
+    wins = np.stack([steps[t - 9:t + 1] for t in range(9, 60)])
+    p, _ = torch.jit.load(str(trained["monitor"]))(torch.from_numpy(wins))
+    got = np.array([o.probability for o in outs[9:]])
+    assert np.abs(got - p.numpy()).max() <= 1e-6
+    named = dict(zip(sm.channels, steps[0], strict=True))
+    sm.reset()
+    assert not sm.push(named).ready
+    with pytest.raises(ValueError, match="step: expected 10 values"):
+        sm.push([1.0, 2.0])
+
+
+def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
+    from navfail.monitor.export import export_monitor
+
+    fake = tmp_path / "rf.ckpt"
+    torch.save({"hyper_parameters": {"arch": "rf"}, "state_dict": {}}, fake)
+    with pytest.raises(ValueError, match=r"tree models .* cannot be exported"):
+        export_monitor(fake, tmp_path / "m.pt")
+    with pytest.raises(ValueError, match="no such file"):
+        export_monitor(tmp_path / "missing.ckpt", tmp_path / "m.pt")
+    assert not (tmp_path / "m.pt").exists()
+
+
+def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(trained):
+    from omegaconf import OmegaConf
+
+    from navfail.monitor.closed_loop import run_condition
+    from navfail.sim import SimConfig, simulate
+
+    with open(ROOT / "configs" / "data" / "sim_collision.yaml") as f:
+        raw = OmegaConf.load(f)
+    base = OmegaConf.merge(OmegaConf.load(ROOT / "configs" / "data" / "sim.yaml"), raw)
+    base.pop("defaults", None)
+    cfg = SimConfig.from_dict(OmegaConf.to_container(base) | {"n_episodes": 6})
+    m = torch.jit.load(str(trained["monitor"]))
+    a = run_condition(cfg, 3, 6, m)
+    b = run_condition(cfg, 3, 6, m)
+    assert json.dumps(a) == json.dumps(b)  # NaN-safe equality
+    none = run_condition(cfg, 3, 6, None)
+    assert none["timesteps"] == simulate(cfg, 3).n_steps
+    assert none["slowed_fraction"] == 0.0
+
+
+def test_closed_loop_script(tmp_path, script_env, python):
+    r = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "model=lr",
+                        "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=3",
+                        "weightings=[fixed]", f"hydra.run.dir={tmp_path}/run"],
+                       capture_output=True, text=True, env=script_env, cwd=ROOT, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    for f in ("closed_loop.json", "closed_loop.csv", "closed_loop.md", "closed_loop.png"):
+        assert (tmp_path / "run" / f).exists()
+    rows = json.loads((tmp_path / "run" / "closed_loop.json").read_text())["rows"]
+    assert [r["condition"] for r in rows] == ["no monitor", "fixed monitor"]
+    bad = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "mode=hover",
+                          f"hydra.run.dir={tmp_path}/bad"], capture_output=True, text=True,
+                         env=script_env, cwd=ROOT, timeout=300)
+    assert bad.returncode == 2 and "mode: unknown 'hover'" in bad.stderr
