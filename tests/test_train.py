@@ -60,9 +60,15 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
     assert ck["hyper_parameters"]["arch"] == "mlp"
     # resume the interrupted fit from the last checkpoint
     last = ckpt.parent / "last.ckpt"
-    r2 = run_train(["model=mlp", "fold=0", "model.max_epochs=5", "model.patience=0",
-                    f"ckpt_path={last}"], tmp_path, script_env, python, "resume")
+    r2 = run_train(["model=mlp", "weighting=adaptive", "fold=0", "model.max_epochs=5",
+                    "model.patience=0", f"ckpt_path={last}"], tmp_path, script_env, python,
+                   "resume")
     assert r2.returncode == 0, r2.stderr[-3000:]
+    # the resumed fit carries on in the same folder, from epoch 3 to 5
+    resumed = torch.load(last, map_location="cpu", weights_only=True)
+    assert resumed["epoch"] == 4
+    m2 = json.loads((tmp_path / "resume" / "metrics.json").read_text())
+    assert Path(m2["folds"][0]["checkpoint"]).parent == ckpt.parent
     # a checkpoint of another model type is refused before training
     r3 = run_train(["model=conv1d", "fold=0", f"ckpt_path={last}"], tmp_path, script_env,
                    python, "wrong")
@@ -89,14 +95,18 @@ def test_bad_input_fails_before_training(args, code, message, tmp_path, script_e
 
 def test_multirun_sweeps(tmp_path, script_env, python):
     cmd = [python, str(ROOT / "scripts" / "train.py"), "-m", *TINY, "model=lr",
-           "weighting=class_balanced,fixed", "fold=0", "logger=none", "callbacks=none",
-           f"hydra.sweep.dir={tmp_path}/sweep"]
+           "weighting=class_balanced,fixed", "fold=0", "logger=none",
+           f"hydra.sweep.dir={tmp_path}/sweep", f"paths.checkpoint_dir={tmp_path}/ckpt"]
     r = subprocess.run(cmd, capture_output=True, text=True, env=script_env, cwd=ROOT,
                        timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
     assert [json.loads(p.read_text())["weighting"]["scheme"] for p in runs] == [
         "class_balanced", "fixed"]
+    # each job keeps its own checkpoint folder (sweep name + job number); LR has one too
+    ckpts = [json.loads(p.read_text())["folds"][0]["checkpoint"] for p in runs]
+    assert all(ckpts) and len({Path(c).parent for c in ckpts}) == 2
+    assert all(Path(c).parent.parent.name.endswith(("_0", "_1")) for c in ckpts)
 
 
 def test_lightning_lr_matches_sklearn(tmp_path):

@@ -10,6 +10,7 @@ fitted on the fit partition only; the test fold is never seen by them.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -21,6 +22,8 @@ from navfail.data import splits
 from navfail.data.datasets import WindowDataset, batch_loader
 from navfail.data.table import FeatureTable
 from navfail.windows import fit_uncertainty_range, scale_uncertainty
+
+log = logging.getLogger(__name__)
 
 PROTOCOLS = ("group_kfold", "stratified", "blocked")
 WeightFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -165,7 +168,7 @@ class NavDataModule(L.LightningDataModule):
         self.u_range = fit_uncertainty_range(t.U_raw[fit])
         for name in ("fit", "val", "calibration", "test"):
             idx = getattr(self.idx, name)
-            self._datasets[name] = self._dataset(idx, train=name == "fit")
+            self._datasets[name] = self._dataset(idx, weighted=name in ("fit", "val"))
 
     def context(self, idx: np.ndarray) -> np.ndarray:
         """``(n, 3)`` context ``[V, U, P]`` with U scaled by the fit partition's range."""
@@ -173,13 +176,21 @@ class NavDataModule(L.LightningDataModule):
         return np.stack([t.V[idx], scale_uncertainty(t.U_raw[idx], self.u_range), t.P[idx]],
                         axis=1).astype(np.float32)
 
-    def _dataset(self, idx: np.ndarray, train: bool) -> WindowDataset:
+    def _dataset(self, idx: np.ndarray, weighted: bool) -> WindowDataset:
+        """Fit and validation samples carry the scheme's weights (each normalised to
+        unit mean over its own partition), so early stopping tracks the trained
+        objective; calibration and test samples carry weight 1."""
         t = self.table
         ctx = self.context(idx)
-        if train and self.weight_fn is not None:
-            w = self.weight_fn(t.cost[idx], ctx, t.target[idx])
-        else:
-            w = np.ones(len(idx))
+        w = np.ones(len(idx))
+        if weighted and self.weight_fn is not None and len(idx):
+            try:
+                w = self.weight_fn(t.cost[idx], ctx, t.target[idx])
+            except ValueError:
+                if idx is self.idx.fit:
+                    raise
+                # e.g. class_balanced on validation episodes holding one class only
+                log.warning("validation weights undefined for this fold; using 1")
         return WindowDataset(
             features=torch.from_numpy(self.feature_scaler.transform(t.features[idx])),
             raw=torch.from_numpy(self.raw_scaler.transform(t.raw[idx])),

@@ -35,6 +35,7 @@ def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
         raise ValueError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
     vf = float(cfg.pop("val_fraction", 0.0))
     res = run_fold(table, 0, lambda: instantiate(cfg, _convert_="all", seed=seed,
+                                                 threshold=threshold,
                                                  trainer={"enable_progress_bar": False}),
                    scheme, params, val_fraction=vf, threshold=threshold, seed=seed)
     est, dm = res.extra["estimator"], res.extra["datamodule"]

@@ -15,8 +15,7 @@ COLLISION = ("collision_recall", "missed_collision_cost")
 def evaluate(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
              threshold: float = 0.5) -> dict[str, float]:
     """Accuracy, precision, recall, F1, AUROC, HSR, CDR, CW-F1, FPR, missed cost,
-    and, when the data holds collisions (cost >= 25), collision recall and the
-    missed collision cost.
+    collision recall (NaN without collisions, cost >= 25) and missed collision cost.
 
     >>> r = evaluate(np.array([0.9, 0.2, 0.7, 0.1]), np.array([1, 1, 1, 0]),
     ...              np.array([25.0, 5.0, 1.0, 0.0]))
@@ -40,10 +39,10 @@ def evaluate(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
         "fpr": float(M.false_positive_rate(p, y, c, threshold=threshold)),
         "missed_cost": float(M.missed_cost(p, y, c, threshold=threshold)),
     }
-    if np.any(c >= 25):
-        coll = c >= 25
-        out["collision_recall"] = float(M.collision_recall(p, y, c, threshold=threshold))
-        out["missed_collision_cost"] = float(c[coll & (hard == 0)].sum())
+    # always present, so folds aggregate alike: NaN recall where a fold has no collision
+    coll = c >= 25
+    out["collision_recall"] = float(M.collision_recall(p, y, c, threshold=threshold))
+    out["missed_collision_cost"] = float(c[coll & (hard == 0)].sum())
     return out
 
 

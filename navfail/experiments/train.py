@@ -85,7 +85,8 @@ def train(cfg: DictConfig) -> dict:
     protocol = cfg.protocol or table.info.get("protocol", "group_kfold")
     val_fraction = float(model_cfg.pop("val_fraction", 0.0)) if is_lightning else 0.0
     out_dir = Path(HydraConfig.get().runtime.output_dir)
-    run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.parent.name.isdigit() \
+    # a multirun job folder is <sweep time>/<job number>: keep both in the name
+    run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \
         else out_dir.name
     ckpt_root = Path(cfg.paths.checkpoint_dir) / cfg.task_name / run_name
     model_name = HydraConfig.get().runtime.choices.get("model", arch or "model")
@@ -98,6 +99,7 @@ def train(cfg: DictConfig) -> dict:
         if is_lightning:
             kw["trainer"] = OmegaConf.to_container(cfg.trainer, resolve=True)
             kw["val_fraction"] = val_fraction
+            kw["threshold"] = cfg.threshold
         return instantiate(model_cfg, _convert_="all", **kw)
 
     results = []
@@ -115,9 +117,12 @@ def train(cfg: DictConfig) -> dict:
                       if cfg.logger.enabled else False)
             meta = fold_meta(dm) | {"weighting": weighting, "data": data.get("name"),
                                     "model": model_name, "threshold": cfg.threshold}
+            # resuming writes on in the checkpoint's own folder, so the best score and
+            # files recorded before the interruption carry over
+            ckpt_dir = (str(Path(cfg.ckpt_path).parent) if cfg.ckpt_path
+                        else str(ckpt_root / f"fold_{k}"))
             return {"logger": logger, "navfail_meta": meta, "ckpt_path": cfg.ckpt_path,
-                    "checkpoint_dir": str(ckpt_root / f"fold_{k}")
-                    if cfg.callbacks.model_checkpoint else None}
+                    "checkpoint_dir": ckpt_dir if cfg.callbacks.model_checkpoint else None}
 
         res = run_fold(table, k, make_estimator, weighting["scheme"],
                        dict(weighting.get("params") or {}), n_folds=cfg.n_folds,

@@ -131,6 +131,27 @@ class LitClassifier(L.LightningModule):
         checkpoint["navfail"] = self.hparams.get("navfail") or {}
 
 
+class BestStateKeeper(L.Callback):
+    """Keep a copy of the weights at the lowest ``val/loss`` in memory.
+
+    The best epoch is restored after ``fit`` whether or not checkpoints are
+    written to disk.
+    """
+
+    def __init__(self, monitor: str = "val/loss") -> None:
+        self.monitor = monitor
+        self.best: float = math.inf
+        self.state: dict[str, Tensor] | None = None
+
+    def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if trainer.sanity_checking:
+            return
+        v = trainer.callback_metrics.get(self.monitor)
+        if v is not None and float(v) < self.best:
+            self.best = float(v)
+            self.state = {k: t.detach().clone() for k, t in pl_module.state_dict().items()}
+
+
 class LightningEstimator:
     """:class:`LitClassifier` behind ``fit`` / ``predict_proba``."""
 
@@ -190,16 +211,22 @@ class LightningEstimator:
                                                      seed=self.seed)}
         cbs = list(callbacks or [])
         ckpt_cb = None
-        if eval_set is not None and len(eval_set[0]):
+        keeper = None
+        has_val = eval_set is not None and len(eval_set[0]) > 0
+        if has_val:
             val = self._dataset(*eval_set)
             loaders["val_dataloaders"] = batch_loader(val, max(bs, 8192))
             if self.patience:
                 cbs.append(EarlyStopping(monitor="val/loss", patience=self.patience,
                                          mode="min"))
-            if checkpoint_dir:
-                ckpt_cb = ModelCheckpoint(dirpath=checkpoint_dir, filename="best",
-                                          monitor="val/loss", mode="min", save_last=True)
-                cbs.append(ckpt_cb)
+            keeper = BestStateKeeper("val/loss")
+            cbs.append(keeper)
+        if checkpoint_dir:
+            # with validation: the lowest val/loss; without (LR): the converged last epoch
+            ckpt_cb = ModelCheckpoint(dirpath=checkpoint_dir, filename="best",
+                                      monitor="val/loss" if has_val else None, mode="min",
+                                      save_last=True, enable_version_counter=False)
+            cbs.append(ckpt_cb)
         kw = dict(max_epochs=self.max_epochs, logger=logger, callbacks=cbs,
                   enable_checkpointing=ckpt_cb is not None, enable_model_summary=False,
                   num_sanity_val_steps=0, deterministic=True, accelerator="cpu",
@@ -212,9 +239,9 @@ class LightningEstimator:
             warnings.filterwarnings("ignore", message=".*does not have many workers.*")
             trainer = L.Trainer(**kw)
             trainer.fit(module, ckpt_path=ckpt_path, **loaders)
+        if keeper is not None and keeper.state is not None:
+            module.load_state_dict(keeper.state)
         if ckpt_cb is not None and ckpt_cb.best_model_path:
-            state = torch.load(ckpt_cb.best_model_path, map_location="cpu", weights_only=True)
-            module.load_state_dict(state["state_dict"])
             self.best_checkpoint_ = ckpt_cb.best_model_path
         self.module_ = module.eval()
         self.trainer_ = trainer

@@ -82,6 +82,8 @@ def run_condition(cfg: SimConfig, seed: int, n_episodes: int,
         "goal_rate": float(reached.mean()),
         "mean_time_to_goal_s": float((steps[reached] - 1).mean() * dt) if reached.any()
         else float("nan"),
-        "slowed_fraction": float(sum(o.slowed_steps for o in outs) / max(steps.sum(), 1)),
+        # one decision per move: states visited minus the start
+        "slowed_fraction": float(sum(o.slowed_steps for o in outs)
+                                 / max(int((steps - 1).sum()), 1)),
         "timesteps": int(steps.sum()),
     }

@@ -87,9 +87,11 @@ def format_cv_table(summary: dict) -> str:
     lines = [f"{summary['model']} x {summary['weighting']['scheme']} on {summary['data']} "
              f"({summary['protocol']}, {len(summary['folds'])} fold(s), threshold "
              f"{summary['threshold']:g})"]
+    collisions = agg.get("collision_recall", {}).get("folds_defined", 0) > 0
     for k in CV_COLUMNS:
-        if k not in agg:
-            continue
+        if k not in agg or (k in ("collision_recall", "missed_collision_cost")
+                            and not collisions):
+            continue  # collision rows only for data that has collisions
         a = agg[k]
         if k.startswith("missed"):
             lines.append(f"  {k:<24}{a['mean']:>12,.1f} +/- {a['std']:<10,.1f}(per fold)")
