@@ -51,6 +51,9 @@ def save(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) 
             np.savez(f, **arrays, **{_MANIFEST: blob})
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a cache is shared like any file
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
