@@ -22,6 +22,7 @@ from navfail.cli import write_json
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
 from navfail.experiments.evaluation import aggregate
+from navfail.models.lightning import read_checkpoint
 from navfail.report.tensorboard import write_fold_summary
 from navfail.report.text import format_cv_table
 from navfail.weighting import weight_fn_from_config
@@ -48,13 +49,7 @@ def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> N
     if arch is None:
         raise ValueError("ckpt_path: only Lightning models (lr, mlp, conv1d) resume from a "
                          "checkpoint")
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"ckpt_path: no such file {path}")
-    try:
-        ck = torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as e:
-        raise ValueError(f"ckpt_path: {path} is not a readable checkpoint ({e})") from e
+    ck = read_checkpoint(path, "ckpt_path")
     got = (ck.get("hyper_parameters") or {}).get("arch")
     if got != arch:
         raise ValueError(f"ckpt_path: {path} holds a {got!r} model, but model.arch is {arch!r}")

@@ -25,6 +25,7 @@ import logging
 import math
 import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import lightning as L
@@ -260,6 +261,17 @@ class LightningEstimator:
 
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
         return two_columns(expit(self.decision_function(X)))
+
+
+def read_checkpoint(path: str | Path, field: str = "ckpt") -> dict[str, Any]:
+    """Load a checkpoint with ``weights_only=True``; errors name ``field`` and the file."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{field}: no such file {path}")
+    try:
+        return torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise ValueError(f"{field}: {path} is not a readable checkpoint ({e})") from e
 
 
 def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:

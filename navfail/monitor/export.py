@@ -23,6 +23,7 @@ from typing import Any
 import torch
 
 from navfail.features import FeatureExtractor
+from navfail.models.lightning import read_checkpoint
 from navfail.models.networks import ARCHS, build_net
 from navfail.monitor.module import Monitor
 
@@ -37,12 +38,7 @@ def navfail_version() -> str:
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """Read a navfail Lightning checkpoint with ``weights_only=True`` and check it."""
     p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"ckpt: no such file {p}")
-    try:
-        ck = torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as e:
-        raise ValueError(f"ckpt: {p} is not a readable checkpoint ({e})") from e
+    ck = read_checkpoint(p, "ckpt")
     hp = ck.get("hyper_parameters") or {}
     if hp.get("arch") not in ARCHS:
         raise ValueError(f"ckpt: {p} is not a navfail Lightning model (arch "
