@@ -36,11 +36,12 @@ def main(cfg: DictConfig) -> dict:
         from navfail.data.simulated import cache_path
 
         cache_path(sim_cfg, seed, cache_dir).unlink(missing_ok=True)
-    episodes, hit = load_episodes(sim_cfg, seed, cache_dir)
+    episodes, hit = run_validated(lambda: load_episodes(sim_cfg, seed, cache_dir))
     summary = summarize(episodes, sim_cfg)
     summary.update(name=sim_cfg.name, seed=seed, from_cache=hit,
                    wall_time_s=time.perf_counter() - t0)
-    summary["windows"] = summarize_windows(episodes, sim_cfg, win_cfg, seed)
+    summary["windows"] = run_validated(
+        lambda: summarize_windows(episodes, sim_cfg, win_cfg, seed))
     print(format_dataset_summary(summary))
     print(format_window_summary(summary["windows"], sim_cfg.name, summary["episodes"]))
     write_json(f"{cfg.paths.output_dir}/summary.json", summary)

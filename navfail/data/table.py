@@ -74,6 +74,10 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
     ws = make_windows(episodes, levels, window=window, stride=stride, horizon=horizon,
                       cost_ratio=cfg.labels.cost_ratio, v_max=cfg.robot.v_max,
                       max_range=cfg.sensors.max_range)
+    if len(ws) == 0:
+        raise ValueError(f"data.windows.window: no episode has {window} steps (longest "
+                         f"{int(episodes.lengths.max()) if episodes.n_episodes else 0}); "
+                         "lower the window or raise world.max_steps")
     counts_all = window_counts(ws)
     ws = ws.subset(subsample_normals(ws, n_normal, seed))
     fx = feature_extractor_for(cfg)

@@ -97,6 +97,12 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     lengths = np.zeros(n, dtype=np.int64)
     n_obs = np.zeros(n, dtype=np.int64)
     kernels.run_batch(keys, g, angles, params, obstacles, rec, readings, lengths, n_obs)
+    short = np.nonzero(n_obs < params[:, L.P_N_OBSTACLES].astype(np.int64))[0]
+    if len(short):
+        e = int(short[0])
+        raise ValueError(f"data.world.n_obstacles: only {int(n_obs[e])} of "
+                         f"{int(params[e, L.P_N_OBSTACLES])} obstacles fit clear of start and goal "
+                         f"(episode {int(ids[e])}); lower n_obstacles, keepout or radius_max")
     return _compact(rec, readings, lengths, n_obs, obstacles, conf, params, names, dtype)
 
 

@@ -110,3 +110,20 @@ def test_summary_shows_the_paper_column_only_at_the_papers_size():
          "episodes_in_contact": 0, "episodes_reaching_goal": 0, "mean_episode_length": 5.0}
     assert "paper" in format_dataset_summary(s) and "1,000,000" in format_dataset_summary(s)
     assert "paper" not in format_dataset_summary(s | {"episodes": 30})
+
+
+def test_obstacles_that_cannot_be_placed_are_an_error():
+    from navfail.sim import simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 2, "world": {"keepout": 20.0}})
+    with pytest.raises(ValueError, match=r"data\.world\.n_obstacles: only 0 of 8 obstacles fit"):
+        simulate(cfg, 0)
+
+
+def test_window_longer_than_every_episode_is_an_error():
+    from navfail.data.table import build_sim_table
+    from navfail.sim import simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 2, "world": {"max_steps": 5}})
+    with pytest.raises(ValueError, match=r"data\.windows\.window: no episode has 10 steps"):
+        build_sim_table(simulate(cfg, 0), cfg)
