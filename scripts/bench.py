@@ -154,9 +154,8 @@ def bench_train(args: argparse.Namespace) -> dict:
     def model(name, **over):
         with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
             mc = compose(name)
-        kw = {k: v for k, v in over.items()}
         mc_d = {k: v for k, v in dict(mc).items() if k != "val_fraction"}
-        return instantiate(mc_d, _convert_="all", trainer=quiet, **kw)
+        return instantiate(mc_d, _convert_="all", trainer=quiet, **over)
 
     def timed(fn):
         t = time.perf_counter()

@@ -97,8 +97,8 @@ class CostDetectionRate(_SafetyMetric):
         return F.cdr_compute(self.missed, self.total)
 
 
-class MissedCost(_SafetyMetric):
-    """Sum of the costs of missed positives (lower is better).
+class MissedCost(CostDetectionRate):
+    """Sum of the costs of missed positives (lower is better); same sums as CDR.
 
     >>> m = MissedCost()
     >>> m.update(torch.tensor([0, 1]), torch.tensor([1, 1]), torch.tensor([5.0, 1.0]))
@@ -107,10 +107,6 @@ class MissedCost(_SafetyMetric):
     """
 
     higher_is_better = False
-    _states = ("missed", "total")
-
-    def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
-        self._add(*F.cost_update(preds, target, cost, threshold=self.threshold))
 
     def compute(self) -> Tensor:
         return self.missed.clone()

@@ -64,14 +64,13 @@ def build_monitor(ck: dict[str, Any], threshold: float | None = None) -> Monitor
 def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
                  threshold: float | None = None) -> Monitor:
     """Assemble a monitor from a trained network and its fold's metadata (scalers etc.)."""
-    hp = {"arch": arch}
     extractor = FeatureExtractor(**meta["feature_config"])
     thr = float(meta.get("threshold", 0.5) if threshold is None else threshold)
     info = {
         "channels": meta.get("channels"), "channel_units": meta.get("channel_units"),
         "window": meta.get("window"), "horizon": meta.get("horizon"),
         "feature_names": meta.get("feature_names"), "feature_config": meta["feature_config"],
-        "model": meta.get("model", hp["arch"]), "arch": hp["arch"],
+        "model": meta.get("model", arch), "arch": arch,
         "weighting": meta.get("weighting"), "data": meta.get("data"),
         "data_fingerprint": meta.get("data_fingerprint"), "fold": meta.get("fold"),
         "metrics": meta.get("metrics"), "threshold": thr,
@@ -80,7 +79,7 @@ def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
                    "push(step (C,)) -> (probability, alert, ready)",
         "dropped_reading": "a NaN or +inf range is taken as no echo (maximum range)",
     }
-    m = Monitor(extractor, net, hp["arch"] == "conv1d",
+    m = Monitor(extractor, net, arch == "conv1d",
                 torch.tensor(meta["feature_mean"]), torch.tensor(meta["feature_std"]),
                 torch.tensor(meta["raw_mean"]), torch.tensor(meta["raw_std"]), thr,
                 int(meta.get("window") or 10), json.dumps(info, sort_keys=True))
