@@ -48,12 +48,21 @@ def fold_meta(dm: NavDataModule) -> dict[str, Any]:
 def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estimator],
              scheme: str, params: dict[str, Any], *, n_folds: int = 5,
              protocol: str | None = None, gap: int = 15, val_fraction: float = 0.0,
-             threshold: float = 0.5, seed: int = 0,
+             threshold: float = 0.5, seed: int = 0, cal_fraction: float = 0.0,
+             cost_for_weights: Callable[[np.ndarray], np.ndarray] | None = None,
              fit_kwargs: Callable[[NavDataModule], dict] | None = None) -> FoldResult:
-    """Train on one fold's fit partition, evaluate on its test fold."""
+    """Train on one fold's fit partition, evaluate on its test fold.
+
+    ``cal_fraction`` holds out that share of the training episodes as a
+    calibration partition (predicted into ``extra["cal_proba"]``, never trained
+    on); ``cost_for_weights`` maps the label costs to the costs the weighting
+    scheme sees (a cost-ratio sweep), while metrics keep the label costs.
+    """
+    remap = cost_for_weights or (lambda c: c)
     dm = NavDataModule(table, fold, n_folds=n_folds, protocol=protocol, gap=gap,
-                       val_fraction=val_fraction, seed=seed,
-                       weight_fn=lambda c, ctx, y: sample_weights(scheme, c, ctx, y, **params))
+                       val_fraction=val_fraction, cal_fraction=cal_fraction, seed=seed,
+                       weight_fn=lambda c, ctx, y: sample_weights(scheme, remap(c), ctx, y,
+                                                                  **params))
     dm.setup()
     est = make_estimator()
     key = est.input_kind
@@ -76,4 +85,8 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
     res = FoldResult(fold, evaluate(proba, y, c, threshold), proba, y, c, dm.idx.test,
                      t1 - t0, t2 - t1, {"estimator": est, "datamodule": dm})
     res.metrics["latency_ms_per_sample"] = 1000.0 * (t2 - t1) / max(len(y), 1)
+    if len(dm.idx.calibration):
+        res.extra["cal_proba"] = est.predict_proba(
+            dm.dataset("calibration").tensors[key].numpy())[:, 1]
+        res.extra["cal_idx"] = dm.idx.calibration
     return res

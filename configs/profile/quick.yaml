@@ -1,0 +1,27 @@
+# @package _global_
+# Every analysis end to end in about a minute: a few hundred episodes, few trees,
+# short training. For tests and a first look, not for conclusions.
+profile_name: quick
+n_folds: 3
+data:
+  sim:
+    n_episodes: 240
+    windows: {n_normal: 2500}
+  sim_collision:
+    n_episodes: 150
+models:
+  rf: {n_estimators: 10, max_depth: 6}
+  xgb: {n_estimators: 10}
+  mlp: {max_epochs: 3, patience: 2}
+  conv1d: {max_epochs: 2, patience: 1}
+  lr: {max_epochs: 5}
+analyses:
+  sensitivity:
+    lambdas: [0.0, 2.0, 4.0]
+    cost_ratios: [[1, 2, 5], [1, 5, 25]]
+  robustness:
+    scales: [0.5, 1.0, 1.5]
+  paired:
+    n_boot: 200
+  closed_loop:
+    n_episodes: 12

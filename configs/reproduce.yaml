@@ -1,0 +1,54 @@
+# python scripts/reproduce.py                      the whole paper (default profile)
+# python scripts/reproduce.py analysis=ablation    one analysis
+# python scripts/reproduce.py profile=quick        every analysis on a small dataset
+# python scripts/reproduce.py -m analysis=models,uci,ablation hydra/launcher=joblib
+#   (parallel; then `python scripts/reproduce.py analysis=report` assembles)
+defaults:
+  - data@data.sim: sim
+  - data@data.sim_collision: sim_collision
+  - data@data.uci: uci
+  - model@models.lr: lr
+  - model@models.mlp: mlp
+  - model@models.conv1d: conv1d
+  - model@models.rf: rf
+  - model@models.xgb: xgb
+  - paths: default
+  - hydra: default
+  - _self_
+  - profile: default   # after _self_: a profile overrides the settings below
+
+task_name: reproduce
+seed: 0
+n_folds: 5
+analysis: all       # all | report (assemble stored results) | a name | a list of names
+force: false        # recompute the chosen analyses even if stored
+publish: false      # also write docs/REPRODUCTION.md and docs/figures/reproduction/
+
+analyses:
+  cal_fraction: 0.2            # nested calibration share of each training fold (4.4)
+  models:
+    models: [lr, rf, xgb, mlp, conv1d]
+  uci:
+    models: [lr, rf, xgb, mlp]
+  sensitivity:
+    model: lr
+    lambdas: [0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0]
+    cost_ratios: [[1, 2, 5], [1, 3, 10], [1, 5, 25], [1, 10, 100]]
+  frontier:
+    models: [lr]
+    fprs: [0.1, 0.2, 0.3, 0.5]
+  paired:
+    n_boot: 2000
+  robustness:
+    scales: [0.5, 0.75, 1.0, 1.25, 1.5]
+  collision:
+    model: lr
+  closed_loop:
+    model: mlp
+    eval_seed: 1
+    n_episodes: 300
+    threshold: 0.5
+    mode: scale
+    speed_scale: 0.3
+    weightings: [class_balanced, fixed, dynamic, adaptive]
+    weighting_params: {}

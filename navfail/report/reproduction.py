@@ -1,0 +1,382 @@
+"""``REPRODUCTION.md`` and tidy CSV/JSON tables from the analyses' results.
+
+Every cell prints ours (with its spread over folds), the paper's value and the
+difference ``ours - paper``. The verdicts are computed from the results by
+:func:`verdicts`, never typed by hand.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable
+from itertools import pairwise
+from pathlib import Path
+from typing import Any
+
+from navfail.cli import write_json
+
+SECTIONS = (
+    ("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, sections 5.1-5.2)"),
+    ("latency", "2. Inference latency (section 5.4)"),
+    ("sensitivity", "3. Sensitivity to lambda and to the cost ratio (section 5.5)"),
+    ("uci", "4. UCI SCITOS G5 wall-following robot (Table 3, section 5.6)"),
+    ("ablation", "5. Five-condition ablation (Table 4, section 5.7)"),
+    ("matched_fpr", "6. Matched-FPR comparison and the frontier (Table 5, sections 4.4, 5.7)"),
+    ("paired", "7. Paired fold-level differences and their uncertainty (Table 6, section 5.8)"),
+    ("robustness", "8. Coefficient robustness (Table 7, section 5.9)"),
+    ("strata", "9. Risk-stratified terciles (Table 8, section 5.10)"),
+    ("collision", "10. Collision-inclusive evaluation (Table 9, section 5.11)"),
+    ("importance", "11. Feature importance (section 6.4)"),
+    ("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda curve)"),
+    ("closed_loop", "13. Closed loop with the exported monitors (beyond the paper)"),
+)
+
+COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
+          "near_miss_steps", "rank", "folds_same_sign_as_paper")
+
+
+def fmt(metric: str, x: float | None) -> str:
+    """A number as the report prints it (ASCII minus, so every cell parses)."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "n/a"
+    if metric in COUNTS or abs(x) >= 100:
+        return f"{x:,.0f}"
+    if metric.endswith("_p"):
+        return f"{x:.3f}"
+    if metric.startswith("ms_"):
+        return f"{x:.5f}"
+    if metric.endswith("_s") or metric.endswith("_s_per_fold"):
+        return f"{x:.2f}"
+    return f"{x:.3f}"
+
+
+def fmt_cell(metric: str, c: dict[str, float | None]) -> str:
+    s = fmt(metric, c["ours"])
+    if c.get("std") is not None and not math.isnan(c["std"]) and c["ours"] is not None:
+        s += f" ± {fmt(metric, c['std'])}"
+    if c.get("paper") is not None:
+        d = None if c["ours"] is None or math.isnan(c["ours"]) else c["ours"] - c["paper"]
+        sign = "+" if d is not None and d >= 0 else ""
+        s += f" (paper {fmt(metric, c['paper'])}, Δ {sign}{fmt(metric, d)})"
+    return s
+
+
+def markdown_table(t: dict[str, Any]) -> str:
+    head = "| " + " | ".join(t["labels"] + t["metrics"]) + " |"
+    lines = [f"**{t['title']}**", "", head,
+             "|" + "---|" * (len(t["labels"]) + len(t["metrics"]))]
+    for r in t["rows"]:
+        vals = [r["labels"][k] for k in t["labels"]]
+        vals += [fmt_cell(m, r["cells"][m]) if m in r["cells"] else "" for m in t["metrics"]]
+        lines.append("| " + " | ".join(vals) + " |")
+    if t.get("note"):
+        lines += ["", t["note"]]
+    return "\n".join(lines)
+
+
+def tidy_rows(analysis: str, name: str, t: dict[str, Any]) -> list[dict[str, Any]]:
+    """One record per (row, metric): ours, std, paper, difference."""
+    out = []
+    for r in t["rows"]:
+        for m in t["metrics"]:
+            c = r["cells"].get(m)
+            if c is None:
+                continue
+            diff = (c["ours"] - c["paper"] if c["paper"] is not None and c["ours"] is not None
+                    else None)
+            out.append({"analysis": analysis, "table": name,
+                        "row": "; ".join(f"{k}={v}" for k, v in r["labels"].items()),
+                        "metric": m, "ours": c["ours"], "std": c["std"],
+                        "paper": c["paper"], "diff": diff})
+    return out
+
+
+def write_tables(results: dict[str, dict], out_dir: Path) -> list[Path]:
+    """``tables/<analysis>__<table>.csv`` and ``.json`` for every table."""
+    paths = []
+    for analysis, res in results.items():
+        for name, t in res.get("tables", {}).items():
+            recs = tidy_rows(analysis, name, t)
+            base = out_dir / "tables" / f"{analysis}__{name}"
+            base.parent.mkdir(parents=True, exist_ok=True)
+            tmp = base.with_suffix(".csv.tmp")
+            with open(tmp, "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=["analysis", "table", "row", "metric", "ours",
+                                                  "std", "paper", "diff"])
+                w.writeheader()
+                w.writerows(recs)
+            tmp.replace(base.with_suffix(".csv"))
+            paths += [base.with_suffix(".csv"), write_json(base.with_suffix(".json"), recs)]
+    return paths
+
+
+# ---------------------------------------------------------------- verdicts
+
+
+def _g(results: dict, analysis: str) -> dict | None:
+    r = results.get(analysis)
+    return None if r is None else r.get("facts")
+
+
+def _v(status: str, claim: str, evidence: str) -> dict[str, str]:
+    return {"status": status, "claim": claim, "evidence": evidence}
+
+
+def _claim_fixed(R: dict) -> dict | None:
+    f = _g(R, "ablation")
+    if f is None:
+        return None
+    cb, fx = f["class_balanced"], f["fixed"]
+    up = fx["hsr"] > cb["hsr"] and fx["missed_cost"] < cb["missed_cost"]
+    close = abs(fx["fpr"] - 0.333) <= 0.1
+    ev = (f"LR HSR {cb['hsr']:.3f} -> {fx['hsr']:.3f} (paper 0.851 -> 0.985), missed cost "
+          f"{cb['missed_cost']:,.0f} -> {fx['missed_cost']:,.0f} (paper 1,940 -> 313), at FPR "
+          f"{cb['fpr']:.3f} -> {fx['fpr']:.3f} (paper 0.143 -> 0.333); HSR - FPR "
+          f"{cb['hsr'] - cb['fpr']:+.3f} -> {fx['hsr'] - fx['fpr']:+.3f}")
+    status = "holds" if up and close else "holds partly" if up else "does not hold"
+    if up and not close:
+        ev += "; the direction holds but the gain is bought at a far higher false-alarm rate"
+    return _v(status, "Fixed weighting raises LR high-severity recall from 0.851 to 0.985 and "
+              "cuts missed consequence cost from 1,940 to 313.", ev)
+
+
+def _claim_adaptive(R: dict) -> dict | None:
+    f = _g(R, "ablation")
+    if f is None:
+        return None
+    fx, ad = f["fixed"], f["adaptive"]
+    up = ad["hsr"] > fx["hsr"] and ad["missed_cost"] < fx["missed_cost"]
+    ev = (f"adaptive HSR {ad['hsr']:.3f} (paper 0.998), missed cost {ad['missed_cost']:,.0f} "
+          f"(paper 82), FPR {ad['fpr']:.3f} (paper 0.499); fixed HSR {fx['hsr']:.3f}, missed "
+          f"{fx['missed_cost']:,.0f}; adaptive HSR - FPR {ad['hsr'] - ad['fpr']:+.3f}")
+    near_trivial = ad["hsr"] - ad["fpr"] < 0.05
+    if near_trivial:
+        ev += " (close to the trivial rule that alerts on the same share at random)"
+    status = ("does not hold" if not up else "holds partly" if near_trivial or
+              abs(ad["hsr"] - 0.998) > 0.02 else "holds")
+    return _v(status, "The adaptive extension reaches HSR 0.998 and missed cost 82.", ev)
+
+
+def _claim_matched(R: dict) -> dict | None:
+    f = _g(R, "matched_fpr")
+    if f is None:
+        return None
+    d = f["d_hsr"]
+    ev = (f"at a calibrated target FPR of {f['target_fpr']:.3f}: adaptive HSR "
+          f"{f['adaptive']['hsr']:.3f} vs fixed {f['fixed']['hsr']:.3f} (paper 0.986 vs "
+          f"0.984), test FPR {f['adaptive']['fpr']:.3f} vs {f['fixed']['fpr']:.3f}")
+    status = ("holds" if 0 <= d <= 0.01 else "holds partly" if -0.01 <= d < 0
+              else "does not hold")
+    if -0.01 <= d < 0:
+        ev += "; at matched FPR adaptive is not better at all"
+    return _v(status, "Under matched false-positive rates the discriminative advantage of "
+              "adaptive weighting is modest (0.986 vs 0.984): most of the gain is a more "
+              "conservative operating point.", ev)
+
+
+def _claim_folds(R: dict) -> dict | None:
+    f = _g(R, "paired")
+    if f is None:
+        return None
+    n = len(f["deltas"]["hsr"])
+    both = sum(h > 0 and m < 0 for h, m in zip(f["deltas"]["hsr"], f["deltas"]["missed_cost"],
+                                               strict=True))
+    b = f["bootstrap"]
+    ev = (f"adaptive beats fixed on HSR and missed cost in {both}/{n} folds; mean ΔHSR "
+          f"{f['hsr']['mean']:+.3f} (95 % CI {b['hsr']['lo']:+.3f} to {b['hsr']['hi']:+.3f}; "
+          f"paper +0.011 to +0.016), Δmissed {f['missed_cost']['mean']:+,.0f} per fold (CI "
+          f"{b['missed_cost']['lo']:+,.0f} to {b['missed_cost']['hi']:+,.0f}; paper -175 to "
+          f"-264), ΔFPR {f['fpr']['mean']:+.3f} (CI {b['fpr']['lo']:+.3f} to "
+          f"{b['fpr']['hi']:+.3f}; paper +0.150 to +0.179); paired t p = "
+          f"{f['hsr']['t_p']:.3f} for HSR")
+    status = "holds" if both == n else "holds partly" if both >= n / 2 else "does not hold"
+    return _v(status, "The effect is consistent across all five folds.", ev)
+
+
+def _claim_coef(R: dict) -> dict | None:
+    f = _g(R, "robustness")
+    if f is None:
+        return None
+    s = f["scales"]
+    hs = [x["hsr"] for x in s]
+    fp = [x["fpr"] for x in s]
+    mono = all(b >= a - 1e-3 for a, b in pairwise(fp))
+    span = max(hs) - min(hs)
+    ev = (f"HSR {min(hs):.3f}-{max(hs):.3f} over scales {s[0]['scale']:g}x-{s[-1]['scale']:g}x "
+          f"(paper 0.995-0.999); FPR {fp[0]:.3f} -> {fp[-1]:.3f} "
+          f"({'monotone' if mono else 'not monotone'}; paper 0.427 -> 0.548)")
+    status = ("holds" if span <= 0.01 and mono else "holds partly" if span <= 0.03
+              else "does not hold")
+    return _v(status, "Results are stable across a threefold span of context coefficients.", ev)
+
+
+def _claim_collision(R: dict) -> dict | None:
+    f = _g(R, "collision")
+    if f is None:
+        return None
+    cb, fx, ad = f["class_balanced"], f["fixed"], f["adaptive"]
+    rec = [cb["collision_recall"], fx["collision_recall"], ad["collision_recall"]]
+    mis = [cb["missed_collision_cost"], fx["missed_collision_cost"],
+           ad["missed_collision_cost"]]
+    mono = rec[0] <= rec[1] <= rec[2] and mis[0] >= mis[1] >= mis[2]
+    ev = (f"collision recall {rec[0]:.3f} -> {rec[1]:.3f} -> {rec[2]:.3f} (paper 0.850 -> "
+          f"0.966 -> 0.984), missed collision cost {mis[0]:,.0f} -> {mis[1]:,.0f} -> "
+          f"{mis[2]:,.0f} per fold (paper 1,000 -> 225 -> 105), FPR {cb['fpr']:.3f} / "
+          f"{fx['fpr']:.3f} / {ad['fpr']:.3f} (paper 0.235 / 0.413 / 0.799); "
+          f"{f['n_collision_windows']:,} cost-25 windows (paper 1,341)")
+    up = rec[2] > rec[0] and mis[2] < mis[0]
+    status = "holds" if mono else "holds partly" if up else "does not hold"
+    return _v(status, "On the collision-inclusive data collision recall rises 0.850 -> 0.966 "
+              "(fixed) -> 0.984 (adaptive) and missed collision cost falls 1,000 -> 105, at "
+              "FPR 0.413 and 0.799.", ev)
+
+
+def _claim_lambda(R: dict) -> dict | None:
+    f = _g(R, "sensitivity")
+    if f is None:
+        return None
+    lam = f["lambda"]
+    hs, f1 = [x["hsr"] for x in lam], [x["f1"] for x in lam]
+    up = all(b >= a - 2e-3 for a, b in pairwise(hs))
+    down = all(b <= a + 2e-3 for a, b in pairwise(f1))
+    ev = (f"lambda {lam[0]['lambda']:g} -> {lam[-1]['lambda']:g}: HSR {hs[0]:.3f} -> "
+          f"{hs[-1]:.3f} (paper 0.823 -> 0.995), F1 {f1[0]:.3f} -> {f1[-1]:.3f} (paper 0.851 "
+          f"-> 0.780), FPR {lam[0]['fpr']:.3f} -> {lam[-1]['fpr']:.3f}")
+    status = "holds" if up and down else "holds partly" if hs[-1] > hs[0] else "does not hold"
+    return _v(status, "As lambda rises from 0 to 4, HSR rises monotonically while F1 falls: "
+              "lambda is a safety dial.", ev)
+
+
+def _claim_ratio(R: dict) -> dict | None:
+    f = _g(R, "sensitivity")
+    if f is None:
+        return None
+    mild = next((x for x in f["cost_ratio"] if x["ratio"] == "1:2:5"), None)
+    if mild is None:
+        return None
+    ev = (f"1:2:5 reaches HSR {mild['hsr']:.3f} (paper 0.960) at FPR {mild['fpr']:.3f}, "
+          f"against class-balanced {f['baseline_hsr']:.3f} (paper 0.851)")
+    gain = mild["hsr"] - f["baseline_hsr"]
+    status = "holds" if gain >= 0.05 else "holds partly" if gain > 0 else "does not hold"
+    return _v(status, "Even the mildest cost ratio (1:2:5) lifts HSR well above the "
+              "standard baseline.", ev)
+
+
+def _claim_uci(R: dict) -> dict | None:
+    f = _g(R, "uci")
+    if f is None or "lr/cs/stratified" not in f:
+        return None
+    s, c = f["lr/std/stratified"], f["lr/cs/stratified"]
+    b = f["lr/cs/blocked"]
+    ev = (f"stratified folds: LR HSR {s['hsr']:.3f} -> {c['hsr']:.3f} (paper 0.679 -> 1.000), "
+          f"F1 {s['f1']:.3f} -> {c['f1']:.3f} (paper 0.787 -> 0.815), FPR {s['fpr']:.3f} -> "
+          f"{c['fpr']:.3f}; blocked folds: HSR {f['lr/std/blocked']['hsr']:.3f} -> "
+          f"{b['hsr']:.3f}, F1 {f['lr/std/blocked']['f1']:.3f} -> {b['f1']:.3f}")
+    perfect, better = c["hsr"] >= 0.99, c["f1"] > s["f1"]
+    status = ("holds" if perfect and better else "holds partly" if c["hsr"] > s["hsr"]
+              else "does not hold")
+    return _v(status, "On the real SCITOS G5 data cost-sensitive LR reaches perfect HSR while "
+              "improving F1.", ev)
+
+
+def _claim_importance(R: dict) -> dict | None:
+    f = _g(R, "importance")
+    if not f:
+        return None
+    key = "rf/std" if "rf/std" in f else next(iter(f))
+    r = f[key]["rank"]
+    imp = f[key]["importance"]
+    ev = (f"{key}: min_range_current rank {r['min_range_current']} "
+          f"({imp['min_range_current']:.3f}; paper 0.412), sensor_noise rank "
+          f"{r['sensor_noise']} ({imp['sensor_noise']:.3f}; paper 0.262); our top three: "
+          f"{', '.join(f[key]['top'][:3])}")
+    top2 = {r["min_range_current"], r["sensor_noise"]} == {1, 2}
+    one = min(r["min_range_current"], r["sensor_noise"]) <= 3
+    status = "holds" if top2 else "holds partly" if one else "does not hold"
+    return _v(status, "The dominant features are current minimum range (0.412) and sensor "
+              "noise level (0.262).", ev)
+
+
+def _claim_architecture(R: dict) -> dict | None:
+    f = _g(R, "models")
+    if f is None:
+        return None
+    gains = {m.split("/")[0]: f[f"{m.split('/')[0]}/cs"]["hsr"] - f[f"{m.split('/')[0]}/std"]["hsr"]
+             for m in f}
+    if not {"lr", "xgb"} <= set(gains):
+        return None
+    order = sorted(gains, key=gains.get, reverse=True)
+    ev = "HSR gain of cost-sensitive training: " + ", ".join(
+        f"{m} {gains[m]:+.3f}" for m in order) + " (paper: lr +0.134 ... xgb +0.002)"
+    status = ("holds" if order[0] == "lr" and order[-1] == "xgb" else "holds partly"
+              if order[0] == "lr" or order[-1] == "xgb" else "does not hold")
+    return _v(status, "Cost-sensitive training helps LR most and XGBoost least.", ev)
+
+
+def _claim_strata(R: dict) -> dict | None:
+    f = _g(R, "strata")
+    if f is None:
+        return None
+    d = {k: v["d_hsr"] for k, v in f.items()}
+    checks = [d["proximity/low"] > d["proximity/high"], d["sensing/low"] > d["sensing/high"],
+              d["velocity/high"] > d["velocity/low"]]
+    ev = ", ".join(f"{k} ΔHSR {v:+.3f}" for k, v in d.items()) + (
+        " (paper proximity +0.205 / +0.002, velocity +0.003 / +0.065, sensing +0.122 / +0.001)")
+    status = ("holds" if all(checks) else "holds partly" if any(checks) else "does not hold")
+    return _v(status, "Adaptive gains are largest in the low-risk proximity and sensing bands "
+              "and in the high-velocity band.", ev)
+
+
+CLAIMS: tuple[Callable[[dict], dict | None], ...] = (
+    _claim_fixed, _claim_adaptive, _claim_matched, _claim_folds, _claim_coef, _claim_collision,
+    _claim_lambda, _claim_ratio, _claim_uci, _claim_architecture, _claim_strata,
+    _claim_importance)
+
+
+def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
+    """One verdict per claim whose analyses are in ``results``."""
+    return [v for c in CLAIMS if (v := c(results)) is not None]
+
+
+# ---------------------------------------------------------------- the report
+
+
+def render(results: dict[str, dict], meta: dict[str, Any], figure_dir: str) -> str:
+    """The whole report as Markdown; figures are linked under ``figure_dir``."""
+    out = ["# Reproduction of Ferzana, *Adaptive Cost-Sensitive Machine Learning for "
+           "Autonomous Robot Navigation Failure Prediction*", "",
+           f"Generated by `{meta['command']}` (profile `{meta['profile']}`, seed "
+           f"{meta['seed']}, {meta['n_folds']} folds). Do not edit by hand.", "",
+           "Each cell: **ours** ± std over folds (paper value, Δ = ours - paper). Missed "
+           "costs are per test fold. Where the paper gives no value the cell has ours only. "
+           "Every table with a recall gain has the FPR beside it and the two trivial rows "
+           "(predict all positive, predict all negative). Deviations from the paper's method "
+           "are listed in `docs/deviations.md`.", ""]
+    vs = verdicts(results)
+    if vs:
+        out += ["## Verdicts on the paper's claims", "",
+                "| claim | verdict | evidence (ours vs paper) |", "|---|---|---|"]
+        out += [f"| {v['claim']} | **{v['status']}** | {v['evidence']} |" for v in vs]
+        out.append("")
+    for name, title in SECTIONS:
+        if name not in results:
+            continue
+        res = results[name]
+        out += [f"## {title}", ""]
+        for t in res.get("tables", {}).values():
+            out += [markdown_table(t), ""]
+        for fig in res.get("figures", []):
+            out += [f"![{fig}]({figure_dir}/{fig})", ""]
+    out += ["## Run time and memory", "",
+            "| analysis | seconds | reused from the store |", "|---|---|---|"]
+    for name, _ in SECTIONS:
+        if name in results:
+            r = results[name]
+            out.append(f"| {name} | {r.get('seconds', float('nan')):.1f} | "
+                       f"{'yes' if r.get('reused') else 'no'} |")
+    out += ["", f"Total computing time of the analyses "
+            f"{sum(r.get('seconds', 0.0) for r in results.values()):.0f} s (as first computed); "
+            f"this invocation took {meta['wall_s']:.0f} s with a peak resident memory of "
+            f"{meta['peak_rss_mb']:,.0f} MB on {meta['machine']}.", ""]
+    return "\n".join(out)
