@@ -51,13 +51,20 @@ _MAD_TO_SIGMA = 1.0 / (0.6744897501960817 * math.sqrt(6.0))
 class FeatureExtractor(nn.Module):
     """Raw windows ``(B, w, C)`` -> features ``(B, 21)`` (float32).
 
-    Written for few tensor operations per call (series are stacked and reduced
-    together), because a monitor calls it on one window at a time.
+    Written for few tensor operations per call, because a monitor calls it on one
+    window at a time and each TorchScript operation costs about a microsecond:
+    every feature that is linear in the window (means, trends, last values,
+    centred series, goal offsets) comes out of one matrix product, the series
+    that are not (minimum range, absolute deviation, absolute turn rate) go
+    through a second one, all standard deviations through a third, and a last
+    product puts the pieces in :data:`FEATURE_NAMES` order. The matrices are
+    built for ``window`` steps; other lengths build theirs on the call.
     """
 
     def __init__(self, start: tuple[float, float] = (1.0, 1.0),
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
-                 max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5) -> None:
+                 max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
+                 window: int = 10) -> None:
         super().__init__()
         self.sx, self.sy = float(start[0]), float(start[1])
         self.gx, self.gy = float(goal[0]), float(goal[1])
@@ -65,70 +72,142 @@ class FeatureExtractor(nn.Module):
         length = math.hypot(self.dx, self.dy)
         if length == 0:
             raise ValueError("goal: must differ from start")
+        if int(window) < 3:
+            raise ValueError(f"window: must be >= 3 steps, got {window}")
         self.inv_length = 1.0 / length
         self.dt = float(dt)
         self.max_range = float(max_range)
         self.front_sensor = int(front_sensor)
         self.n_sensors = int(n_sensors)
+        self.window = int(window)
+        self.n_channels = 5 + self.n_sensors
         self.mad_to_sigma = _MAD_TO_SIGMA
-        # columns of cat([mean(4), std(4), trend(4), singles(15)]) in FEATURE_NAMES order;
-        # the four series are v, omega, min range, path deviation
-        order = [0, 4, 12, 13, 14, 15, 16, 5, 17, 2, 18, 19, 10, 20, 21, 22, 11, 23, 24, 25, 26]
-        self.register_buffer("order", torch.tensor(order, dtype=torch.long), persistent=False)
+        a1, b1, a2, m, p = self._matrices(self.window, self.n_channels)
+        self.register_buffer("a1", a1, persistent=False)
+        self.register_buffer("b1", b1, persistent=False)
+        self.register_buffer("a2", a2, persistent=False)
+        self.register_buffer("msq", m, persistent=False)
+        self.register_buffer("place", p, persistent=False)
+        self.register_buffer("second_diff", torch.tensor([1.0, -2.0, 1.0]), persistent=False)
 
     @torch.jit.unused
     def config(self) -> dict:
         """Constructor arguments (plain types), to rebuild the extractor elsewhere."""
         return {"start": [self.sx, self.sy], "goal": [self.gx, self.gy], "dt": self.dt,
                 "max_range": self.max_range, "front_sensor": self.front_sensor,
-                "n_sensors": self.n_sensors}
+                "n_sensors": self.n_sensors, "window": self.window}
 
     def extra_repr(self) -> str:
         return (f"dt={self.dt}, max_range={self.max_range}, front_sensor={self.front_sensor}, "
-                f"n_sensors={self.n_sensors}")
+                f"n_sensors={self.n_sensors}, window={self.window}")
+
+    def _matrices(self, w: int, c: int) -> list[Tensor]:
+        """``[A1, b1, A2, M, P]`` for windows of ``w`` steps and ``c`` channels.
+
+        Stage 1, ``flat @ A1 + b1`` (``flat`` the window as one row): centred v, omega
+        and acceleration series (``3w - 1``), signed path deviation (``w``), omega
+        (``w``), then v mean, v last, acceleration mean and last, goal offsets
+        (x, y) at the first and last step, heading and front range at the last.
+        Stage 2, ``[min range | |deviation| | |omega|] @ A2``: centred min range and
+        deviation (``2w``), then mean, trend, last of both and mean |omega|.
+        ``M`` turns squared centred series into the five mean squares; ``P``
+        places every piece (and the noise scale) in the output.
+        """
+        f64 = torch.float64
+        eye = torch.eye(w, dtype=f64)
+        cen = eye - 1.0 / w  # centred[t] = sum_j cen[t, j] s_j (symmetric)
+        tc = (torch.arange(w, dtype=f64) - 0.5 * (w - 1)) * self.dt
+        trend = (tc / (tc * tc).sum()).reshape(w, 1)
+        mean = torch.full((w, 1), 1.0 / w, dtype=f64)
+        last = torch.zeros(w, 1, dtype=f64)
+        last[w - 1, 0] = 1.0
+        first = torch.zeros(w, 1, dtype=f64)
+        first[0, 0] = 1.0
+        # acceleration a_t = (v_{t+1} - v_t) / dt, t < w - 1, as a (w, w - 1) map of v
+        acc = (eye[:, 1:] - eye[:, :-1]) / self.dt
+        acc_c = acc - acc.mean(dim=1, keepdim=True)
+
+        ex, ey, eth = self._channel(0, w, c), self._channel(1, w, c), self._channel(2, w, c)
+        ev, eom = self._channel(3, w, c), self._channel(4, w, c)
+        efront = self._channel(5 + self.front_sensor, w, c)
+        sdev = (self.dx * ey - self.dy * ex) * self.inv_length
+        a1 = torch.cat([ev @ cen, eom @ cen, ev @ acc_c, sdev, eom, ev @ mean, ev @ last,
+                        ev @ acc.mean(dim=1, keepdim=True), ev @ acc[:, -1:],
+                        -ex @ first, -ey @ first, -ex @ last, -ey @ last, eth @ last,
+                        efront @ last], dim=1)
+        k1 = a1.shape[1]
+        b1 = torch.zeros(k1, dtype=f64)
+        b1[3 * w - 1:4 * w - 1] = (self.dy * self.sx - self.dx * self.sy) * self.inv_length
+        s1 = 5 * w - 1  # first scalar column of stage 1
+        b1[s1 + 4] = self.gx
+        b1[s1 + 5] = self.gy
+        b1[s1 + 6] = self.gx
+        b1[s1 + 7] = self.gy
+        z = torch.zeros(w, w, dtype=f64)
+        zc = torch.zeros(w, 1, dtype=f64)
+        minr_rows = torch.cat([cen, z, mean, trend, last, zc, zc, zc, zc], dim=1)
+        dev_rows = torch.cat([z, cen, zc, zc, zc, mean, trend, last, zc], dim=1)
+        om_rows = torch.cat([z, z, zc, zc, zc, zc, zc, zc, mean], dim=1)
+        a2 = torch.cat([minr_rows, dev_rows, om_rows], dim=0)
+        k2 = a2.shape[1]
+        m = torch.zeros(5 * w - 1, 5, dtype=f64)
+        m[0:w, 0] = 1.0 / w  # v
+        m[w:2 * w, 1] = 1.0 / w  # omega
+        m[2 * w:3 * w - 1, 2] = 1.0 / (w - 1)  # acceleration
+        m[3 * w - 1:4 * w - 1, 3] = 1.0 / w  # min range
+        m[4 * w - 1:5 * w - 1, 4] = 1.0 / w  # deviation
+        # pieces: stage 1 (k1) | stage 2 (k2) | 5 std | |omega| max | min range min |
+        # range variance | heading error | distance first, last | noise
+        s2, sd = k1 + 2 * w, k1 + k2
+        src = [s1, sd, s1 + 1, s1 + 2, sd + 2, s1 + 3, s2 + 6, sd + 1, sd + 5,
+               s2, sd + 6, s2 + 2, s2 + 1, sd + 7, s1 + 9, s2 + 5, s2 + 4, sd + 8,
+               sd + 10, sd + 9, sd + 11]
+        p = torch.zeros(k1 + k2 + 12, len(src), dtype=f64)
+        for j in range(len(src)):
+            p[src[j], j] = 1.0
+        p[sd + 10, 19] = -1.0  # goal progress = distance first - distance last
+        p[sd + 11, 20] = self.mad_to_sigma
+        f32 = torch.float32
+        return [a1.to(f32), b1.to(f32), a2.to(f32), m.to(f32), p.to(f32)]
+
+    def _channel(self, ch: int, w: int, c: int) -> Tensor:
+        """``(w * c, w)``: a flattened window -> the series of channel ``ch``."""
+        e = torch.zeros(w, c, w, dtype=torch.float64)
+        e[:, ch, :] = torch.eye(w, dtype=torch.float64)
+        return e.reshape(w * c, w)
 
     def forward(self, raw: Tensor) -> Tensor:
         raw = raw.to(torch.float32)
-        w = raw.shape[1]
-        x = raw[:, :, 0]
-        y = raw[:, :, 1]
-        v = raw[:, :, 3]
-        om = raw[:, :, 4]
+        b, w, c = raw.shape[0], raw.shape[1], raw.shape[2]
+        if w == self.window and c == self.n_channels:
+            a1, b1, a2, m, p = self.a1, self.b1, self.a2, self.msq, self.place
+        else:
+            a1, b1, a2, m, p = self._matrices(w, c)
+        s1 = 5 * w - 1
+        lin1 = torch.addmm(b1, raw.reshape(b, w * c), a1)
         r = raw[:, :, 5:5 + self.n_sensors]
-        minr = r.min(dim=2).values
-        dev = (self.dx * (y - self.sy) - self.dy * (x - self.sx)).abs() * self.inv_length
-        # mean, std and least-squares trend (per second) of four series at once
-        series = torch.stack([v, om, minr, dev], dim=1)  # (B, 4, w)
-        mean = series.mean(dim=2)
-        centred = series - mean.unsqueeze(2)
-        std = (centred * centred).mean(dim=2).sqrt()
-        tc = (torch.arange(w, dtype=raw.dtype, device=raw.device) - 0.5 * (w - 1)) * self.dt
-        trend = (centred * tc).sum(dim=2) / (tc * tc).sum()
-        acc = (v[:, 1:] - v[:, :-1]) / self.dt
-        acc_mean = acc.mean(dim=1)
-        acc_std = (acc - acc_mean.unsqueeze(1)).pow(2).mean(dim=1).sqrt()
-        om_abs = om.abs()
-        last = raw[:, -1, :]
-        gx = self.gx - x
-        gy = self.gy - y
-        dist_first = torch.sqrt(gx[:, 0] * gx[:, 0] + gy[:, 0] * gy[:, 0])
-        dist_last = torch.sqrt(gx[:, -1] * gx[:, -1] + gy[:, -1] * gy[:, -1])
-        bearing = torch.atan2(gy[:, -1], gx[:, -1]) - last[:, 2]
+        minr = r.amin(dim=2)
+        om_abs = lin1[:, 4 * w - 1:s1].abs()
+        lin2 = torch.mm(torch.cat([minr, lin1[:, 3 * w - 1:4 * w - 1].abs(), om_abs], dim=1),
+                        a2)
+        centred = torch.cat([lin1[:, :3 * w - 1], lin2[:, :2 * w]], dim=1)
+        std = torch.mm(centred * centred, m).sqrt()
+        bearing = torch.atan2(lin1[:, s1 + 7:s1 + 8], lin1[:, s1 + 6:s1 + 7]) \
+            - lin1[:, s1 + 8:s1 + 9]
         heading_err = torch.atan2(torch.sin(bearing), torch.cos(bearing)).abs()
+        goal = lin1[:, s1 + 4:s1 + 8].reshape(b, 2, 2)
+        dist = (goal * goal).sum(dim=2).sqrt()
         # robust sensor-noise estimate from second differences over time; readings at
         # the maximum range become NaN, so every triple touching one drops out
         rn = r.masked_fill(r >= self.max_range - 1e-4, float("nan"))
-        d2 = (rn[:, 2:] - 2.0 * rn[:, 1:-1] + rn[:, :-2]).abs()
-        noise = torch.nanmedian(d2.reshape(d2.shape[0], -1), dim=1).values * self.mad_to_sigma
-        noise = torch.nan_to_num(noise, nan=0.0)
-        singles = torch.stack([
-            v[:, -1], acc_mean, acc_std, acc[:, -1], om_abs.mean(dim=1),
-            om_abs.max(dim=1).values, minr.min(dim=1).values, minr[:, -1],
-            r.var(dim=2, unbiased=False).mean(dim=1), last[:, 5 + self.front_sensor],
-            dev[:, -1], heading_err, dist_last, dist_first - dist_last, noise,
-        ], dim=1)
-        # blocks: mean (0-3), std (4-7), trend (8-11), singles (12-26) -> paper order
-        return torch.cat([mean, std, trend, singles], dim=1).index_select(1, self.order)
+        d2 = (rn.unfold(1, 3, 1) @ self.second_diff).abs()
+        noise = torch.nan_to_num(torch.nanmedian(d2.reshape(b, -1), dim=1, keepdim=True)
+                                 .values, nan=0.0)
+        pieces = torch.cat([lin1, lin2, std, om_abs.amax(dim=1, keepdim=True),
+                            minr.amin(dim=1, keepdim=True),
+                            r.var(dim=2, unbiased=False).mean(dim=1, keepdim=True),
+                            heading_err, dist, noise], dim=1)
+        return torch.mm(pieces, p)
 
 
 def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,

@@ -58,12 +58,13 @@ class FeatureTable:
         return FeatureTable(**kw)
 
 
-def feature_extractor_for(cfg: SimConfig) -> FeatureExtractor:
-    """The feature extractor matching a simulator config (mission, dt, sensors)."""
+def feature_extractor_for(cfg: SimConfig, window: int = 10) -> FeatureExtractor:
+    """The feature extractor matching a simulator config (mission, dt, sensors) and
+    window length."""
     angles = np.asarray(cfg.sensors.angles_deg, dtype=np.float64)
     return FeatureExtractor(start=cfg.world.start, goal=cfg.world.goal, dt=cfg.world.dt,
                             max_range=cfg.sensors.max_range, n_sensors=len(angles),
-                            front_sensor=int(np.argmin(np.abs(angles))))
+                            front_sensor=int(np.argmin(np.abs(angles))), window=window)
 
 
 def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
@@ -80,7 +81,7 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                          "lower the window or raise world.max_steps")
     counts_all = window_counts(ws)
     ws = ws.subset(subsample_normals(ws, n_normal, seed))
-    fx = feature_extractor_for(cfg)
+    fx = feature_extractor_for(cfg, window)
     feats = extract_features(ws.raw, fx)
     feats = add_range_feature_noise(feats, feature_noise_sigma, seed)
     return FeatureTable(

@@ -48,13 +48,25 @@ def select(analysis: Any) -> tuple[list[str], bool]:
     return [n for n in ORDER if n in names], True
 
 
-def analysis_key(cfg: dict[str, Any], name: str) -> str:
+def code_digest() -> str:
+    """SHA-256 of navfail's source files: a code change recomputes the analyses (their
+    cross-validations are still reused when the data did not change)."""
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parents[1]
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:
     """Hash of what analysis ``name`` depends on (the closed loop's settings only matter
     to the closed loop)."""
     analyses = {k: v for k, v in cfg["analyses"].items()
                 if k != "closed_loop" or name == "closed_loop"}
     blob = {"name": name, "data": cfg["data"], "models": cfg["models"], "seed": cfg["seed"],
-            "n_folds": cfg["n_folds"], "analyses": analyses, "v": RESULTS_VERSION}
+            "n_folds": cfg["n_folds"], "analyses": analyses, "v": RESULTS_VERSION,
+            "code": code}
     return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()
                           ).hexdigest()[:16]
 
@@ -81,8 +93,9 @@ def reproduce(cfg: DictConfig) -> Path:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     store = Path(c["paths"]["cache_dir"]) / "reproduce"
     results: dict[str, dict] = {}
+    code = code_digest()
     for name in names:
-        key = analysis_key(c, name)
+        key = analysis_key(c, name, code)
         path = store / "analyses" / f"{name}-{key}.json"
         fig_dir = store / "figures" / f"{name}-{key}"
         res = None if c["force"] else _load_result(path)

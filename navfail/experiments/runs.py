@@ -89,12 +89,24 @@ def cost_remap(ratio: tuple[float, float, float] | None
     return remap
 
 
+def table_digest(table: FeatureTable) -> str:
+    """SHA-256 of the table's samples (features, raw windows, labels, context, groups),
+    so a change anywhere upstream (simulator, windows, feature code) misses the cache."""
+    if "content_sha256" not in table.info:
+        h = hashlib.sha256()
+        for a in (table.features, table.raw, table.target, table.cost, table.V, table.U_raw,
+                  table.P, table.group, table.order):
+            h.update(np.ascontiguousarray(a).view(np.uint8).reshape(-1).data)
+        table.info["content_sha256"] = h.hexdigest()
+    return table.info["content_sha256"]
+
+
 def run_key(spec: CVSpec, model_cfg: dict, table: FeatureTable, seed: int,
             n_folds: int) -> str:
     """Hash of everything a run's predictions depend on."""
     blob = json.dumps({"spec": asdict(spec), "model": model_cfg, "seed": seed,
-                       "n_folds": n_folds, "data": table.info.get("data_fingerprint"),
-                       "n": len(table), "v": 1}, sort_keys=True, default=str)
+                       "n_folds": n_folds, "data": table_digest(table), "v": 1},
+                      sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 

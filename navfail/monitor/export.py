@@ -64,7 +64,9 @@ def build_monitor(ck: dict[str, Any], threshold: float | None = None) -> Monitor
 def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
                  threshold: float | None = None) -> Monitor:
     """Assemble a monitor from a trained network and its fold's metadata (scalers etc.)."""
-    extractor = FeatureExtractor(**meta["feature_config"])
+    # checkpoints written before the extractor knew its window carry it beside
+    extractor = FeatureExtractor(**({"window": int(meta.get("window", 10))}
+                                    | meta["feature_config"]))
     thr = float(meta.get("threshold", 0.5) if threshold is None else threshold)
     info = {
         "channels": meta.get("channels"), "channel_units": meta.get("channel_units"),

@@ -45,11 +45,20 @@ class Monitor(nn.Module):
         self.register_buffer("feature_std", feature_std.to(torch.float32).reshape(-1))
         self.register_buffer("raw_mean", raw_mean.to(torch.float32).reshape(-1))
         self.register_buffer("raw_std", raw_std.to(torch.float32).reshape(-1))
+        # (x - mean) / std as one fused x * scale + shift
+        self.register_buffer("feature_scale", 1.0 / self.feature_std, persistent=False)
+        self.register_buffer("feature_shift", -self.feature_mean / self.feature_std,
+                             persistent=False)
+        self.register_buffer("raw_scale", 1.0 / self.raw_std, persistent=False)
+        self.register_buffer("raw_shift", -self.raw_mean / self.raw_std, persistent=False)
         self.threshold = float(threshold)
         self.window = int(window)
         self.n_channels = 5 + extractor.n_sensors
         self.max_range = float(extractor.max_range)
         self.metadata = metadata
+        self.register_buffer("cap", torch.cat([torch.full((5,), math.inf),
+                                               torch.full((extractor.n_sensors,),
+                                                          self.max_range)]), persistent=False)
         self.register_buffer("ring", torch.zeros(self.window, self.n_channels))
         self.filled = 0
 
@@ -66,23 +75,23 @@ class Monitor(nn.Module):
                              + " channels (x, y, theta, v, omega, ranges), got "
                              + str(raw.shape[2]))
         raw = raw.to(torch.float32)
-        motion = raw[:, :, :5]
-        if not bool(torch.isfinite(motion).all()):
+        # x * 0 is 0 for every finite x and NaN for NaN or +-inf: one cheap reduction
+        if float((raw[:, :, :5] * 0.0).sum()) != 0.0:
             raise ValueError("raw: pose or velocity (channels 0-4) contains NaN or infinite "
                              "values")
-        ranges = raw[:, :, 5:]
-        if bool((ranges < 0).any()):
+        if bool((raw[:, :, 5:] < 0).any()):
             raise ValueError("raw: range readings must be >= 0 (NaN or +inf mean no echo)")
-        # no echo (NaN or +inf) -> maximum range; longer readings are clipped to it
-        ranges = torch.nan_to_num(ranges, nan=self.max_range, posinf=self.max_range)
-        return torch.cat([motion, ranges.clamp(max=self.max_range)], dim=2)
+        # no echo (NaN or +inf) -> maximum range; longer readings are clipped to it (the
+        # motion channels are finite here, so only ranges change)
+        return torch.minimum(torch.nan_to_num(raw, nan=self.max_range, posinf=self.max_range),
+                             self.cap)
 
     def probability(self, raw: Tensor) -> Tensor:
         """Failure probability of each (validated) window."""
         if self.use_raw:
-            x = (raw - self.raw_mean) / self.raw_std
+            x = torch.addcmul(self.raw_shift, raw, self.raw_scale)
         else:
-            x = (self.extractor(raw) - self.feature_mean) / self.feature_std
+            x = torch.addcmul(self.feature_shift, self.extractor(raw), self.feature_scale)
         return torch.sigmoid(self.net(x))
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:

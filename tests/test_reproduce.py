@@ -1,0 +1,221 @@
+"""The reproduction pipeline: profile=quick end to end, caching, the report's shape."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+
+import numpy as np
+import pytest
+
+from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
+from navfail.experiments import runs
+from navfail.experiments.reproduce import analysis_key, select
+from navfail.report.reproduction import SECTIONS, fmt_cell, verdicts
+from tests.conftest import ROOT
+
+NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?$")
+PAPER_SECTIONS = [title for name, title in SECTIONS if name != "closed_loop"]
+
+
+def reproduce(args, run_dir, env, python):
+    cmd = [python, str(ROOT / "scripts" / "reproduce.py"), "profile=quick", *args,
+           f"hydra.run.dir={run_dir}"]
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT, timeout=900)
+
+
+def sections(md: str) -> dict[str, str]:
+    parts = re.split(r"^## ", md, flags=re.M)[1:]
+    return {p.splitlines()[0].strip(): p for p in parts}
+
+
+def check_cells_parse(body: str) -> int:
+    """Every data cell of every table is a label or a number we can read back."""
+    n = 0
+    for line in body.splitlines():
+        if not line.startswith("| ") or line.startswith("|---"):
+            continue
+        for c in line.strip("|").split("|"):
+            c = c.strip()
+            m = re.match(r"^(\S+)(?: ± (\S+))?(?: \(paper (\S+), Δ (\S+)\))?$", c)
+            if m and NUMBER.match(m.group(1)):
+                float(m.group(1).replace(",", ""))
+                for g in m.groups()[1:]:
+                    if g is not None and g != "n/a":
+                        assert NUMBER.match(g), (c, g)
+                if m.group(3) and m.group(4) != "n/a":
+                    ours, ref, d = (float(m.group(i).replace(",", "")) for i in (1, 3, 4))
+                    assert abs(ours - ref - d) <= 1.01 * 10 ** -_decimals(m.group(1)), c
+                n += 1
+    return n
+
+
+def _decimals(s: str) -> int:
+    return len(s.split(".")[1]) if "." in s else 0
+
+
+def assert_report(md: str, expect: list[str]) -> None:
+    got = sections(md)
+    for title in expect:
+        assert title in got, f"missing section {title!r}"
+        body = got[title]
+        if not title.startswith("12."):
+            assert check_cells_parse(body) > 0, title
+            assert "(paper " in body, f"{title}: no paper value"
+    assert "Verdicts on the paper's claims" in got
+    assert "Run time and memory" in got
+
+
+def test_quick_profile_end_to_end_and_resume(tmp_path, script_env, python):
+    r = reproduce([], tmp_path / "a", script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = tmp_path / "a"
+    md = (out / "REPRODUCTION.md").read_text()
+    assert_report(md, [t for _, t in SECTIONS])
+    for fig in ("figure1", "figure2", "frontier", "lambda", "closed_loop"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
+    tab = json.loads((out / "tables" / "ablation__table4.json").read_text())
+    rows = {(t["row"], t["metric"]): t for t in tab}
+    fx = rows[("condition=Fixed cons.", "hsr")]
+    assert fx["paper"] == 0.985 and abs(fx["diff"] - (fx["ours"] - 0.985)) < 1e-12
+    assert rows[("condition=trivial: all positive", "fpr")]["ours"] == 1.0
+    assert "holds" in sections(md)["Verdicts on the paper's claims"]
+    # a second run reuses every stored analysis and cross-validation
+    r2 = reproduce([], tmp_path / "b", script_env, python)
+    assert r2.returncode == 0, r2.stderr[-3000:]
+    assert "[reproduce] models ..." not in r2.stdout
+    md2 = (tmp_path / "b" / "REPRODUCTION.md").read_text()
+    assert md2.split("## Run time")[0].split("\n", 3)[3] == md.split("## Run time")[0].split(
+        "\n", 3)[3]
+    # one analysis with a changed setting is recomputed from the cached runs
+    r3 = reproduce(["analysis=paired", "analyses.paired.n_boot=50"], tmp_path / "c",
+                   script_env, python)
+    assert r3.returncode == 0, r3.stderr[-3000:]
+    assert "[reproduce] paired ..." in r3.stdout and "fold 0:" not in r3.stdout + r3.stderr
+    assert list(sections((tmp_path / "c" / "REPRODUCTION.md").read_text())) == [
+        "Verdicts on the paper's claims", SECTIONS[6][1], "Run time and memory"]
+
+
+def test_corrupt_stored_result_is_recomputed(tmp_path, script_env, python):
+    r = reproduce(["analysis=robustness"], tmp_path / "a", script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    stored = list((tmp_path / "cache" / "reproduce" / "analyses").glob("robustness-*.json"))
+    assert len(stored) == 1
+    stored[0].write_text("{ truncated")
+    r = reproduce(["analysis=robustness"], tmp_path / "b", script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "discarding unreadable stored result" in r.stderr + r.stdout
+    assert json.loads(stored[0].read_text())["tables"]["table7"]["rows"]
+
+
+@pytest.mark.parametrize("arg", ["analysis=tabel4", "analysis=[models,nope]"])
+def test_unknown_analysis_is_a_clear_error(arg, tmp_path, script_env, python):
+    r = reproduce([arg], tmp_path / "a", script_env, python)
+    assert r.returncode == 2
+    assert "analysis: unknown" in r.stderr and "ablation" in r.stderr
+
+
+def test_committed_report_has_every_section():
+    md = (ROOT / "docs" / "REPRODUCTION.md").read_text()
+    assert_report(md, PAPER_SECTIONS)
+    assert "profile `default`" in md and "5 folds" in md
+    for link in re.findall(r"\]\((figures/reproduction/[^)]+)\)", md):
+        assert (ROOT / "docs" / link).exists(), link
+
+
+def test_select_orders_and_validates():
+    assert select("all") == ([n for n, _ in SECTIONS], True)
+    assert select("report")[1] is False
+    assert select(["paired", "models"]) == (["models", "paired"], True)
+    with pytest.raises(ValueError, match="analysis: unknown 'x'"):
+        select("x")
+
+
+def test_analysis_key_tracks_what_matters():
+    cfg = {"data": {"sim": {"n": 1}}, "models": {}, "seed": 0, "n_folds": 5,
+           "analyses": {"paired": {"n_boot": 10}, "closed_loop": {"n_episodes": 3}}}
+    k = analysis_key(cfg, "paired")
+    other = json.loads(json.dumps(cfg))
+    other["analyses"]["closed_loop"]["n_episodes"] = 4
+    assert analysis_key(other, "paired") == k
+    assert analysis_key(other, "closed_loop") != analysis_key(cfg, "closed_loop")
+    other["analyses"]["paired"]["n_boot"] = 11
+    assert analysis_key(other, "paired") != k
+
+
+@pytest.mark.parametrize("target", [0.0, 0.1, 0.333, 0.5, 1.0])
+def test_threshold_for_fpr_never_exceeds_target(target):
+    rng = np.random.default_rng(0)
+    p = np.round(rng.random(500), 2)  # ties
+    y = (rng.random(500) < 0.3).astype(int)
+    t = threshold_for_fpr(p, y, target)
+    fpr = ((p >= t) & (y == 0)).sum() / (y == 0).sum()
+    assert fpr <= target + 1e-12
+    lower = p[(y == 0) & (p < t)]
+    if len(lower):  # the next lower negative score would exceed the target
+        t2 = lower.max()
+        assert ((p >= t2) & (y == 0)).sum() / (y == 0).sum() > target
+
+
+def test_threshold_helpers_reject_bad_input():
+    with pytest.raises(ValueError, match="target_fpr"):
+        threshold_for_fpr(np.array([0.1]), np.array([0]), 1.5)
+    with pytest.raises(ValueError, match="no negative"):
+        threshold_for_fpr(np.array([0.1]), np.array([1]), 0.1)
+    p = np.array([0.1, 0.2, 0.6, 0.7, 0.4])
+    y = np.array([0, 0, 1, 1, 1])
+    t = threshold_max_cw_f1(p, y, np.array([0.0, 0.0, 5.0, 25.0, 1.0]))
+    assert 0.2 < t <= 0.4  # catches every positive, no negative
+
+
+def test_cost_remap_maps_levels():
+    f = runs.cost_remap((1, 2, 5))
+    np.testing.assert_array_equal(f(np.array([0, 1, 5, 25], dtype=np.float32)), [0, 1, 2, 5])
+    assert runs.cost_remap((1, 5, 25)) is None and runs.cost_remap(None) is None
+
+
+def test_cv_predictions_are_cached(tmp_path, monkeypatch):
+    from navfail.data.load import load_table
+
+    table = load_table({"kind": "uci"}, 0, None)
+    cfg = {"_target_": "navfail.models.LightningEstimator", "arch": "lr", "C": 1.0,
+           "max_epochs": 3, "batch_size": None, "patience": 0, "val_fraction": 0.0}
+    spec = runs.CVSpec.of("uci", "lr", "fixed", {"lam": 2.0}, cal_fraction=0.2,
+                          protocol="blocked")
+    a = runs.cv_predictions(spec, table, cfg, n_folds=3, store=tmp_path)
+    assert all(len(f["cal_idx"]) and len(f["cal_proba"]) == len(f["cal_idx"]) for f in a.folds)
+    assert all(not set(f["cal_idx"]) & set(f["test_idx"]) for f in a.folds)
+
+    def boom(*_, **__):
+        raise AssertionError("retrained although cached")
+
+    monkeypatch.setattr(runs, "run_fold", boom)
+    b = runs.cv_predictions(spec, table, cfg, n_folds=3, store=tmp_path)
+    for fa, fb in zip(a.folds, b.folds, strict=True):
+        np.testing.assert_array_equal(fa["proba"], fb["proba"])
+    with pytest.raises(AssertionError, match="retrained"):  # another spec is not a hit
+        runs.cv_predictions(runs.CVSpec.of("uci", "lr", "fixed", {"lam": 1.0},
+                                           protocol="blocked"), table, cfg, n_folds=3,
+                            store=tmp_path)
+
+
+def test_fmt_cell_prints_ours_paper_and_difference():
+    assert fmt_cell("hsr", {"ours": 0.9, "std": 0.01, "paper": 0.95}) == (
+        "0.900 ± 0.010 (paper 0.950, Δ -0.050)")
+    assert fmt_cell("missed_cost", {"ours": 1500.0, "std": None, "paper": 1940.0}) == (
+        "1,500 (paper 1,940, Δ -440)")
+
+
+def test_verdicts_follow_the_numbers():
+    def abl(cb_hsr, fx_hsr, fx_fpr, ad_hsr, ad_fpr):
+        return {"ablation": {"facts": {
+            "class_balanced": {"hsr": cb_hsr, "missed_cost": 1900.0, "fpr": 0.14},
+            "fixed": {"hsr": fx_hsr, "missed_cost": 300.0, "fpr": fx_fpr},
+            "adaptive": {"hsr": ad_hsr, "missed_cost": 80.0, "fpr": ad_fpr}}}}
+
+    good = {v["claim"][:20]: v["status"] for v in verdicts(abl(0.85, 0.985, 0.33, 0.998, 0.5))}
+    assert set(good.values()) == {"holds"}
+    bad = {v["claim"][:20]: v["status"] for v in verdicts(abl(0.85, 0.80, 0.9, 0.99, 0.98))}
+    assert bad["Fixed weighting rais"] == "does not hold"
+    assert bad["The adaptive extensi"] == "holds partly"  # HSR - FPR near the trivial rule
