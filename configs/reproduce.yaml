@@ -34,6 +34,8 @@ analyses:
     model: lr
     lambdas: [0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0]
     cost_ratios: [[1, 2, 5], [1, 3, 10], [1, 5, 25], [1, 10, 100]]
+  matched_fpr:
+    fprs: [0.333]              # the paper's Table 5 operating point, beside 'own'
   frontier:
     models: [lr]
     fprs: [0.1, 0.2, 0.3, 0.5]

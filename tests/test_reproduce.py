@@ -15,7 +15,7 @@ from navfail.experiments.reproduce import analysis_key, select
 from navfail.report.reproduction import SECTIONS, fmt_cell, verdicts
 from tests.conftest import ROOT
 
-NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?$")
+NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
 PAPER_SECTIONS = [title for name, title in SECTIONS if name != "closed_loop"]
 
 
@@ -60,8 +60,11 @@ def assert_report(md: str, expect: list[str]) -> None:
     for title in expect:
         assert title in got, f"missing section {title!r}"
         body = got[title]
-        if not title.startswith("12."):
-            assert check_cells_parse(body) > 0, title
+        if title.startswith("12."):  # figures only
+            assert "![" in body, title
+            continue
+        assert check_cells_parse(body) > 0, title
+        if not title.startswith("13."):  # the closed loop is beyond the paper
             assert "(paper " in body, f"{title}: no paper value"
     assert "Verdicts on the paper's claims" in got
     assert "Run time and memory" in got

@@ -288,28 +288,33 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
     t = ctx.table("sim")
     mets = ["hsr", "cw_f1", "missed_cost", "fpr"]
     fixed, adapt = _nested(ctx, "fixed"), _nested(ctx, "adaptive")
-    per: dict[str, list] = {"fixed": [], "adaptive": []}
-    targets = []
-    for k in range(ctx.n_folds):
-        fc = fixed.folds[k]
-        ci = fc["cal_idx"]
-        # the target FPR is the fixed method's own rate at 0.5 on the calibration episodes
-        tgt = evaluate(fc["cal_proba"], t.target[ci], t.cost[ci])["fpr"]
-        targets.append(tgt)
-        for name, r in (("fixed", fixed), ("adaptive", adapt)):
-            f = r.folds[k]
-            thr = threshold_for_fpr(f["cal_proba"], t.target[f["cal_idx"]], tgt)
-            ti = f["test_idx"]
-            per[name].append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr))
-    rows, facts = [], {"target_fpr": float(np.mean(targets))}
-    for name in ("fixed", "adaptive"):
-        s = aggregate(per[name])
-        rows.append(row({"method": CONDITION_NAMES[name]},
-                        summary_cells(s, mets, paper.TABLE5[name])))
-        facts[name] = {k: s[k]["mean"] for k in s}
-        facts[name + "_folds"] = [p["hsr"] for p in per[name]]
-    d = np.array(facts["adaptive_folds"]) - np.array(facts["fixed_folds"])
-    facts["d_hsr"] = float(d.mean())
+    rows, facts = [], {}
+    # "own": the fixed LR's FPR at 0.5 on each fold's calibration episodes (the paper's
+    # procedure); then the paper's reported operating point, also reached on calibration
+    for target in ["own", *[float(x) for x in ctx.analysis["matched_fpr"]["fprs"]]]:
+        per: dict[str, list] = {"fixed": [], "adaptive": []}
+        targets = []
+        for k in range(ctx.n_folds):
+            fc = fixed.folds[k]
+            ci = fc["cal_idx"]
+            tgt = (evaluate(fc["cal_proba"], t.target[ci], t.cost[ci])["fpr"]
+                   if target == "own" else target)
+            targets.append(tgt)
+            for name, r in (("fixed", fixed), ("adaptive", adapt)):
+                f = r.folds[k]
+                thr = threshold_for_fpr(f["cal_proba"], t.target[f["cal_idx"]], tgt)
+                ti = f["test_idx"]
+                per[name].append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr))
+        label = (f"fixed LR's own ({np.mean(targets):.3f})" if target == "own"
+                 else f"{target:.3f}")
+        fact = {"target_fpr": float(np.mean(targets))}
+        for name in ("fixed", "adaptive"):
+            s = aggregate(per[name])
+            rows.append(row({"target_fpr": label, "method": CONDITION_NAMES[name]},
+                            summary_cells(s, mets, paper.TABLE5[name])))
+            fact[name] = {k: s[k]["mean"] for k in s}
+        fact["d_hsr"] = fact["adaptive"]["hsr"] - fact["fixed"]["hsr"]
+        facts["own" if target == "own" else f"{target:g}"] = fact
     # the frontier: each condition at fixed target FPRs, thresholds from calibration
     fr_rows, frontier = [], {}
     for m in ctx.analysis["frontier"]["models"]:
@@ -329,12 +334,16 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
                 frontier[f"{m}/{c}/{tgt:g}"] = {k: s[k]["mean"] for k in s}
     facts["frontier"] = frontier
     return {"tables": {
-        "table5": table(f"Table 5: matched FPR, nested calibration (target FPR "
-                        f"{facts['target_fpr']:.3f})", ["method"], mets, rows,
-                        "Both LRs train on 80 % of each training fold's episodes; the target "
-                        "FPR is the fixed LR's FPR at threshold 0.5 on the other 20 % "
-                        "(calibration episodes); each method's threshold is the one reaching "
-                        "that FPR on calibration, frozen, then applied once to the test fold."),
+        "table5": table("Table 5: matched FPR, nested calibration", ["target_fpr", "method"],
+                        mets, rows,
+                        "Both LRs train on 80 % of each training fold's episodes; each "
+                        "method's threshold is the one reaching the target FPR on the other "
+                        "20 % (calibration episodes), frozen, then applied once to the test "
+                        "fold. Target 'own' is the fixed LR's FPR at threshold 0.5 on the "
+                        "calibration episodes (the paper's procedure); since our fixed LR "
+                        "runs far more conservatively than the paper's, the rows at the "
+                        "paper's own operating point (0.333) are the like-for-like "
+                        "comparison."),
         "frontier": table("Beyond the paper: HSR at fixed false-positive rates (thresholds "
                           "chosen on calibration episodes)", ["model", "condition",
                                                               "target_fpr"],

@@ -43,7 +43,7 @@ def fmt(metric: str, x: float | None) -> str:
     if metric in COUNTS or abs(x) >= 100:
         return f"{x:,.0f}"
     if metric.endswith("_p"):
-        return f"{x:.3f}"
+        return f"{x:.2g}" if x >= 1e-4 else f"{x:.1e}"
     if metric.startswith("ms_"):
         return f"{x:.5f}"
     if metric.endswith("_s") or metric.endswith("_s_per_fold"):
@@ -162,14 +162,30 @@ def _claim_matched(R: dict) -> dict | None:
     f = _g(R, "matched_fpr")
     if f is None:
         return None
-    d = f["d_hsr"]
-    ev = (f"at a calibrated target FPR of {f['target_fpr']:.3f}: adaptive HSR "
-          f"{f['adaptive']['hsr']:.3f} vs fixed {f['fixed']['hsr']:.3f} (paper 0.986 vs "
-          f"0.984), test FPR {f['adaptive']['fpr']:.3f} vs {f['fixed']['fpr']:.3f}")
-    status = ("holds" if 0 <= d <= 0.01 else "holds partly" if -0.01 <= d < 0
-              else "does not hold")
-    if -0.01 <= d < 0:
-        ev += "; at matched FPR adaptive is not better at all"
+    ds, parts = [], []
+    for key, fact in f.items():
+        if not isinstance(fact, dict) or "d_hsr" not in fact:
+            continue
+        ds.append(fact["d_hsr"])
+        parts.append(f"at target FPR {fact['target_fpr']:.3f}"
+                     f"{' (the fixed LR own, calibrated)' if key == 'own' else ''}: adaptive "
+                     f"HSR {fact['adaptive']['hsr']:.3f} vs fixed {fact['fixed']['hsr']:.3f}, "
+                     f"test FPR {fact['adaptive']['fpr']:.3f} vs {fact['fixed']['fpr']:.3f}")
+    if not ds:
+        return None
+    ev = "; ".join(parts) + " (paper 0.986 vs 0.984 at 0.333)"
+    if all(0 <= d <= 0.01 for d in ds):
+        status = "holds"
+    elif all(-0.01 <= d <= 0.01 for d in ds):
+        status = "holds partly"
+        ev += "; the gain is a conservative operating point, but at matched FPR adaptive is "
+        ev += "no better (or slightly worse)"
+    elif all(d < 0 for d in ds):
+        status = "holds partly"
+        ev += ("; the gain is all operating point: at matched FPR adaptive ranks worse than "
+               "fixed")
+    else:
+        status = "does not hold"
     return _v(status, "Under matched false-positive rates the discriminative advantage of "
               "adaptive weighting is modest (0.986 vs 0.984): most of the gain is a more "
               "conservative operating point.", ev)
@@ -189,7 +205,7 @@ def _claim_folds(R: dict) -> dict | None:
           f"{b['missed_cost']['lo']:+,.0f} to {b['missed_cost']['hi']:+,.0f}; paper -175 to "
           f"-264), ΔFPR {f['fpr']['mean']:+.3f} (CI {b['fpr']['lo']:+.3f} to "
           f"{b['fpr']['hi']:+.3f}; paper +0.150 to +0.179); paired t p = "
-          f"{f['hsr']['t_p']:.3f} for HSR")
+          f"{f['hsr']['t_p']:.2g} for HSR")
     status = "holds" if both == n else "holds partly" if both >= n / 2 else "does not hold"
     return _v(status, "The effect is consistent across all five folds.", ev)
 
