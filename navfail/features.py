@@ -82,11 +82,12 @@ class FeatureExtractor(nn.Module):
         self.window = int(window)
         self.n_channels = 5 + self.n_sensors
         self.mad_to_sigma = _MAD_TO_SIGMA
-        a1, b1, a2, m, p = self._matrices(self.window, self.n_channels)
+        a1, b1, a2, m1, m2, p = self._matrices(self.window, self.n_channels)
         self.register_buffer("a1", a1, persistent=False)
         self.register_buffer("b1", b1, persistent=False)
         self.register_buffer("a2", a2, persistent=False)
-        self.register_buffer("msq", m, persistent=False)
+        self.register_buffer("m1", m1, persistent=False)
+        self.register_buffer("m2", m2, persistent=False)
         self.register_buffer("place", p, persistent=False)
         self.register_buffer("second_diff", torch.tensor([1.0, -2.0, 1.0]), persistent=False)
 
@@ -102,7 +103,7 @@ class FeatureExtractor(nn.Module):
                 f"n_sensors={self.n_sensors}, window={self.window}")
 
     def _matrices(self, w: int, c: int) -> list[Tensor]:
-        """``[A1, b1, A2, M, P]`` for windows of ``w`` steps and ``c`` channels.
+        """``[A1, b1, A2, M1, M2, P]`` for windows of ``w`` steps and ``c`` channels.
 
         Stage 1, ``flat @ A1 + b1`` (``flat`` the window as one row): centred v, omega
         and acceleration series (``3w - 1``), signed path deviation (``w``), omega
@@ -110,7 +111,8 @@ class FeatureExtractor(nn.Module):
         (x, y) at the first and last step, heading and front range at the last.
         Stage 2, ``[min range | |deviation| | |omega|] @ A2``: centred min range and
         deviation (``2w``), then mean, trend, last of both and mean |omega|.
-        ``M`` turns squared centred series into the five mean squares; ``P``
+        ``M1`` and ``M2`` turn the squared columns of each stage into the five mean
+        squares of the centred series; ``P``
         places every piece (and the noise scale) in the output.
         """
         f64 = torch.float64
@@ -150,12 +152,13 @@ class FeatureExtractor(nn.Module):
         om_rows = torch.cat([z, z, zc, zc, zc, zc, zc, zc, mean], dim=1)
         a2 = torch.cat([minr_rows, dev_rows, om_rows], dim=0)
         k2 = a2.shape[1]
-        m = torch.zeros(5 * w - 1, 5, dtype=f64)
-        m[0:w, 0] = 1.0 / w  # v
-        m[w:2 * w, 1] = 1.0 / w  # omega
-        m[2 * w:3 * w - 1, 2] = 1.0 / (w - 1)  # acceleration
-        m[3 * w - 1:4 * w - 1, 3] = 1.0 / w  # min range
-        m[4 * w - 1:5 * w - 1, 4] = 1.0 / w  # deviation
+        m1 = torch.zeros(k1, 5, dtype=f64)  # squared stage-1 columns -> mean squares
+        m1[0:w, 0] = 1.0 / w  # v
+        m1[w:2 * w, 1] = 1.0 / w  # omega
+        m1[2 * w:3 * w - 1, 2] = 1.0 / (w - 1)  # acceleration
+        m2 = torch.zeros(k2, 5, dtype=f64)  # squared stage-2 columns
+        m2[0:w, 3] = 1.0 / w  # min range
+        m2[w:2 * w, 4] = 1.0 / w  # deviation
         # pieces: stage 1 (k1) | stage 2 (k2) | 5 std | |omega| max | min range min |
         # range variance | heading error | distance first, last | noise
         s2, sd = k1 + 2 * w, k1 + k2
@@ -168,7 +171,7 @@ class FeatureExtractor(nn.Module):
         p[sd + 10, 19] = -1.0  # goal progress = distance first - distance last
         p[sd + 11, 20] = self.mad_to_sigma
         f32 = torch.float32
-        return [a1.to(f32), b1.to(f32), a2.to(f32), m.to(f32), p.to(f32)]
+        return [a1.to(f32), b1.to(f32), a2.to(f32), m1.to(f32), m2.to(f32), p.to(f32)]
 
     def _channel(self, ch: int, w: int, c: int) -> Tensor:
         """``(w * c, w)``: a flattened window -> the series of channel ``ch``."""
@@ -180,9 +183,9 @@ class FeatureExtractor(nn.Module):
         raw = raw.to(torch.float32)
         b, w, c = raw.shape[0], raw.shape[1], raw.shape[2]
         if w == self.window and c == self.n_channels:
-            a1, b1, a2, m, p = self.a1, self.b1, self.a2, self.msq, self.place
+            a1, b1, a2, m1, m2, p = self.a1, self.b1, self.a2, self.m1, self.m2, self.place
         else:
-            a1, b1, a2, m, p = self._matrices(w, c)
+            a1, b1, a2, m1, m2, p = self._matrices(w, c)
         s1 = 5 * w - 1
         lin1 = torch.addmm(b1, raw.reshape(b, w * c), a1)
         r = raw[:, :, 5:5 + self.n_sensors]
@@ -190,13 +193,12 @@ class FeatureExtractor(nn.Module):
         om_abs = lin1[:, 4 * w - 1:s1].abs()
         lin2 = torch.mm(torch.cat([minr, lin1[:, 3 * w - 1:4 * w - 1].abs(), om_abs], dim=1),
                         a2)
-        centred = torch.cat([lin1[:, :3 * w - 1], lin2[:, :2 * w]], dim=1)
-        std = torch.mm(centred * centred, m).sqrt()
+        # mean squares of the five centred series (m1 reads stage 1, m2 stage 2)
+        std = torch.addmm(torch.mm(lin1 * lin1, m1), lin2 * lin2, m2).sqrt()
         bearing = torch.atan2(lin1[:, s1 + 7:s1 + 8], lin1[:, s1 + 6:s1 + 7]) \
             - lin1[:, s1 + 8:s1 + 9]
         heading_err = torch.atan2(torch.sin(bearing), torch.cos(bearing)).abs()
-        goal = lin1[:, s1 + 4:s1 + 8].reshape(b, 2, 2)
-        dist = (goal * goal).sum(dim=2).sqrt()
+        dist = torch.linalg.vector_norm(lin1[:, s1 + 4:s1 + 8].reshape(b, 2, 2), dim=2)
         # robust sensor-noise estimate from second differences over time; readings at
         # the maximum range become NaN, so every triple touching one drops out
         rn = r.masked_fill(r >= self.max_range - 1e-4, float("nan"))
