@@ -222,3 +222,20 @@ def test_verdicts_follow_the_numbers():
     bad = {v["claim"][:20]: v["status"] for v in verdicts(abl(0.85, 0.80, 0.9, 0.99, 0.98))}
     assert bad["Fixed weighting rais"] == "does not hold"
     assert bad["The adaptive extensi"] == "holds partly"  # HSR - FPR near the trivial rule
+
+
+def test_parallel_analyses_then_report(tmp_path, script_env, python):
+    cmd = [python, str(ROOT / "scripts" / "reproduce.py"), "-m", "profile=quick",
+           "analysis=robustness,paired", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+           f"hydra.sweep.dir={tmp_path}/sweep"]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=script_env, cwd=ROOT,
+                       timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (tmp_path / "sweep" / "0" / "REPRODUCTION.md").exists()
+    assert (tmp_path / "sweep" / "1" / "REPRODUCTION.md").exists()
+    r = reproduce(["analysis=report"], tmp_path / "report", script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert " ...\n" not in r.stdout  # nothing computed, only assembled
+    got = list(sections((tmp_path / "report" / "REPRODUCTION.md").read_text()))
+    assert got == ["Verdicts on the paper's claims", SECTIONS[6][1], SECTIONS[7][1],
+                   "Run time and memory"]

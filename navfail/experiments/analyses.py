@@ -187,28 +187,34 @@ def sensitivity(ctx: Context) -> dict[str, Any]:
     t = ctx.table("sim")
     cfg = ctx.analysis["sensitivity"]
     mets = ["hsr", "f1", "fpr", "cdr", "missed_cost"]
+    shown = [*mets, "hsr_lift"]
     lam_rows, lam_facts = [], []
     for lam in cfg["lambdas"]:
         s = ctx.run("sim", cfg["model"], "fixed", {"lam": float(lam)}).summary(t)
-        lam_rows.append(row({"lambda": f"{float(lam):g}"},
-                            summary_cells(s, mets, paper.LAMBDA_SWEEP.get(float(lam)))))
+        lam_rows.append(row({"lambda": f"{float(lam):g}"}, with_lift(
+            summary_cells(s, mets, paper.LAMBDA_SWEEP.get(float(lam))))))
         lam_facts.append({"lambda": float(lam), **{k: s[k]["mean"] for k in mets}})
     ratio_rows, ratio_facts = [], []
     for r in cfg["cost_ratios"]:
         r = tuple(float(x) for x in r)
         s = ctx.run("sim", cfg["model"], "fixed", cost_ratio=r).summary(t)
         name = ":".join(f"{x:g}" for x in (1.0, *r[1:])) if r[0] == 1 else str(r)
-        ratio_rows.append(row({"costs": name}, summary_cells(
-            s, mets, paper.COST_RATIO.get(tuple(int(x) for x in r)))))
+        ratio_rows.append(row({"costs": name}, with_lift(summary_cells(
+            s, mets, paper.COST_RATIO.get(tuple(int(x) for x in r))))))
         ratio_facts.append({"ratio": name, **{k: s[k]["mean"] for k in mets}})
-    base = ctx.run("sim", cfg["model"], STD).summary(t)
+    base_run = ctx.run("sim", cfg["model"], STD)
+    base = base_run.summary(t)
     ratio_rows.append(row({"costs": "class-balanced (baseline)"},
-                          summary_cells(base, mets, {"hsr": 0.851})))
+                          with_lift(summary_cells(base, mets, {"hsr": 0.851}))))
+    for key, rows_ in (("lambda", lam_rows), ("costs", ratio_rows)):
+        rows_ += [row(r["labels"], with_lift(r["cells"])) for r in trivial_rows(
+            t, test_folds(base_run), mets, lambda n, key=key: {key: CONDITION_NAMES[n]})]
     return {"tables": {
         "lambda": table("Section 5.5: lambda sweep (LR, fixed w = 1 + lambda c)", ["lambda"],
-                        mets, lam_rows, "The paper gives the end points only."),
+                        shown, lam_rows, "The paper gives the end points only. " + lift_note()),
         "cost_ratio": table("Section 5.5: cost ratio of the weights (LR, lambda 2); metrics "
-                            "always use the label costs 1:5:25", ["costs"], mets, ratio_rows)},
+                            "always use the label costs 1:5:25", ["costs"], shown, ratio_rows,
+                            lift_note())},
         "facts": {"lambda": lam_facts, "cost_ratio": ratio_facts,
                   "baseline_hsr": base["hsr"]["mean"]}}
 
@@ -449,13 +455,16 @@ def robustness(ctx: Context) -> dict[str, Any]:
     mets = ["hsr", "cdr", "missed_cost", "fpr", "f1"]
     rows, facts = [], []
     for sc in ctx.analysis["robustness"]["scales"]:
-        s = ctx.run("sim", "lr", "adaptive", {"coef_scale": float(sc)}).summary(t)
+        run = ctx.run("sim", "lr", "adaptive", {"coef_scale": float(sc)})
+        s = run.summary(t)
         rows.append(row({"scale": f"{float(sc):g}x"},
-                        summary_cells(s, mets, paper.TABLE7.get(float(sc)))))
+                        with_lift(summary_cells(s, mets, paper.TABLE7.get(float(sc))))))
         facts.append({"scale": float(sc), **{k: s[k]["mean"] for k in mets}})
+    rows += [row(r["labels"], with_lift(r["cells"])) for r in trivial_rows(
+        t, test_folds(run), mets, lambda n: {"scale": CONDITION_NAMES[n]})]
     return {"tables": {"table7": table("Table 7: coefficient robustness (adaptive LR)",
-                                       ["scale"], mets, rows,
-                                       "The paper omits 0.75x and 1.25x.")},
+                                       ["scale"], [*mets, "hsr_lift"], rows,
+                                       "The paper omits 0.75x and 1.25x. " + lift_note())},
             "facts": {"scales": facts}}
 
 
@@ -594,8 +603,11 @@ def figures(ctx: Context) -> dict[str, Any]:
     for c in ("class_balanced", "fixed", "dynamic", "adaptive"):
         p, idx = ctx.run("sim", "lr", c).pooled(t)
         curves[CONDITION_NAMES[c]] = F.sweep(p, t.target[idx], t.cost[idx], ctx.n_folds)
+    tm = aggregate(threshold_moving_metrics(ctx, t))
+    ours_tm = {k: tm[k]["mean"] for k in ("hsr", "fpr", "missed_cost")}
     names.append(F.frontier(curves, {CONDITION_NAMES[c]: paper.TABLE4[c] for c in CONDITIONS},
-                            ctx.fig_dir / "frontier.png"))
+                            ctx.fig_dir / "frontier.png",
+                            extra={f"{CONDITION_NAMES['threshold_moving']} (ours)": ours_tm}))
     cfg = ctx.analysis["sensitivity"]
     lam = [(float(v), ctx.run("sim", cfg["model"], "fixed", {"lam": float(v)}).summary(t))
            for v in cfg["lambdas"]]

@@ -121,7 +121,8 @@ def reproduce(cfg: DictConfig) -> Path:
             "profile": c.get("profile_name", "default"), "seed": c["seed"],
             "n_folds": c["n_folds"], "wall_s": time.perf_counter() - t0,
             # ru_maxrss is KiB on Linux, bytes on macOS
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+            "peak_rss_mb": max(resource.getrusage(who).ru_maxrss for who in
+                               (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
             / (1024 ** 2 if sys.platform == "darwin" else 1024),
             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
     (out_dir / "REPRODUCTION.md").write_text(render(results, meta, "figures"))

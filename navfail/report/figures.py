@@ -84,9 +84,14 @@ def sweep(proba: np.ndarray, target: np.ndarray, cost: np.ndarray, n_folds: int,
 
 
 def frontier(curves: dict[str, dict[str, np.ndarray]], points: dict[str, dict[str, Any]],
-             path: Path) -> str:
-    """The safety frontier: HSR and missed cost against FPR, one curve per condition."""
+             path: Path, extra: dict[str, dict[str, float]] | None = None) -> str:
+    """The safety frontier: HSR and missed cost against FPR, one curve per condition;
+    ``points`` are the paper's operating points, ``extra`` our other ones."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    for name, p in (extra or {}).items():
+        for ax, metric in zip(axes, ("hsr", "missed_cost"), strict=True):
+            ax.plot(p["fpr"], p[metric], "s", ms=7, color="#555555",
+                    label=name if ax is axes[0] else None)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (name, s) in enumerate(curves.items()):
         col = colors[i % len(colors)]
