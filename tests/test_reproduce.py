@@ -239,3 +239,13 @@ def test_parallel_analyses_then_report(tmp_path, script_env, python):
     got = list(sections((tmp_path / "report" / "REPRODUCTION.md").read_text()))
     assert got == ["Verdicts on the paper's claims", SECTIONS[6][1], SECTIONS[7][1],
                    "Run time and memory"]
+
+
+def test_same_seed_same_tables_in_a_fresh_store(tmp_path, script_env, python):
+    outs = []
+    for name in ("a", "b"):
+        env = dict(script_env, NAVFAIL_CACHE_DIR=str(tmp_path / f"cache_{name}"))
+        r = reproduce(["analysis=[ablation,strata]"], tmp_path / name, env, python)
+        assert r.returncode == 0, r.stderr[-3000:]
+        outs.append({p.name: p.read_bytes() for p in (tmp_path / name / "tables").glob("*.csv")})
+    assert outs[0] == outs[1] and len(outs[0]) == 2

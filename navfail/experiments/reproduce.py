@@ -49,11 +49,16 @@ def select(analysis: Any) -> tuple[list[str], bool]:
 
 
 def code_digest() -> str:
-    """SHA-256 of navfail's source files: a code change recomputes the analyses (their
-    cross-validations are still reused when the data did not change)."""
+    """SHA-256 of the navfail source that computes results: a change there recomputes the
+    analyses (their cross-validations are still reused when the data did not change).
+    Rendering (``navfail.report``) and this orchestration are left out: the report is
+    re-rendered on every invocation."""
     h = hashlib.sha256()
     root = Path(__file__).resolve().parents[1]
+    skip = {Path(__file__).resolve()}
     for f in sorted(root.rglob("*.py")):
+        if f.resolve() in skip or f.relative_to(root).parts[0] == "report":
+            continue
         h.update(str(f.relative_to(root)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()

@@ -167,8 +167,8 @@ def _claim_matched(R: dict) -> dict | None:
         if not isinstance(fact, dict) or "d_hsr" not in fact:
             continue
         ds.append(fact["d_hsr"])
-        parts.append(f"at target FPR {fact['target_fpr']:.3f}"
-                     f"{' (the fixed LR own, calibrated)' if key == 'own' else ''}: adaptive "
+        own = " (the fixed LR's own, calibrated)" if key == "own" else ""
+        parts.append(f"at target FPR {fact['target_fpr']:.3f}{own}: adaptive "
                      f"HSR {fact['adaptive']['hsr']:.3f} vs fixed {fact['fixed']['hsr']:.3f}, "
                      f"test FPR {fact['adaptive']['fpr']:.3f} vs {fact['fixed']['fpr']:.3f}")
     if not ds:
@@ -339,7 +339,13 @@ def _claim_strata(R: dict) -> dict | None:
               d["velocity/high"] > d["velocity/low"]]
     ev = ", ".join(f"{k} ΔHSR {v:+.3f}" for k, v in d.items()) + (
         " (paper proximity +0.205 / +0.002, velocity +0.003 / +0.065, sensing +0.122 / +0.001)")
-    status = ("holds" if all(checks) else "holds partly" if any(checks) else "does not hold")
+    # the paper's gains in the bands it highlights: proximity low, sensing low, velocity high
+    big = (d["proximity/low"] >= 0.1 and d["sensing/low"] >= 0.06
+           and d["velocity/high"] >= 0.03)
+    status = ("holds" if all(checks) and big else "holds partly" if any(checks)
+              else "does not hold")
+    if all(checks) and not big:
+        ev += "; the pattern holds, but the gains are several times smaller than the paper's"
     return _v(status, "Adaptive gains are largest in the low-risk proximity and sensing bands "
               "and in the high-velocity band.", ev)
 
