@@ -49,6 +49,8 @@ class Context:
         self.store = Path(store)
         self.fig_dir = Path(fig_dir)
         self._tables: dict[str, FeatureTable] = {}
+        #: fit + predict seconds of every cross-validation used, as first computed
+        self.cv_seconds: dict[CVSpec, float] = {}
 
     def table(self, data: str) -> FeatureTable:
         if data not in self._tables:
@@ -61,8 +63,10 @@ class Context:
             **kw: Any) -> CVRun:
         p = dict(DEFAULTS[scheme]) | dict(params or {})
         spec = CVSpec.of(data, model, scheme, p, **kw)
-        return cv_predictions(spec, self.table(data), self.cfg["models"][model],
-                              seed=self.seed, n_folds=self.n_folds, store=self.store / "runs")
+        run = cv_predictions(spec, self.table(data), self.cfg["models"][model],
+                             seed=self.seed, n_folds=self.n_folds, store=self.store / "runs")
+        self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
+        return run
 
     @property
     def analysis(self) -> dict[str, Any]:
@@ -666,4 +670,5 @@ def run_analysis(name: str, ctx: Context) -> dict[str, Any]:
     t0 = time.perf_counter()
     out = ANALYSES[name](ctx)
     out["seconds"] = time.perf_counter() - t0
+    out["cv_seconds"] = sum(ctx.cv_seconds.values())
     return out

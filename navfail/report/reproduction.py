@@ -391,14 +391,18 @@ def render(results: dict[str, dict], meta: dict[str, Any], figure_dir: str) -> s
         for fig in res.get("figures", []):
             out += [f"![{fig}]({figure_dir}/{fig})", ""]
     out += ["## Run time and memory", "",
-            "| analysis | seconds | reused from the store |", "|---|---|---|"]
+            "| analysis | wall s when computed | fit + predict s of the cross-validations it "
+            "uses | reused from the store |", "|---|---|---|---|"]
     for name, _ in SECTIONS:
         if name in results:
             r = results[name]
             out.append(f"| {name} | {r.get('seconds', float('nan')):.1f} | "
+                       f"{r.get('cv_seconds', 0.0):.1f} | "
                        f"{'yes' if r.get('reused') else 'no'} |")
-    out += ["", f"Total computing time of the analyses "
-            f"{sum(r.get('seconds', 0.0) for r in results.values()):.0f} s (as first computed); "
-            f"this invocation took {meta['wall_s']:.0f} s with a peak resident memory of "
-            f"{meta['peak_rss_mb']:,.0f} MB on {meta['machine']}.", ""]
+    out += ["", "Cross-validations are shared through the store, so an analysis computed "
+            "after another one found its runs ready: its wall time is then short, while the "
+            "third column keeps what those runs cost when they were first trained "
+            "(shared runs count in every analysis that uses them).",
+            "", f"This invocation took {meta['wall_s']:.0f} s with a peak resident memory "
+            f"of {meta['peak_rss_mb']:,.0f} MB on {meta['machine']}.", ""]
     return "\n".join(out)
