@@ -240,9 +240,12 @@ def uci(ctx: Context) -> dict[str, Any]:
                 rows.append(row({"model": m, "approach": a, "folds": proto},
                                 with_lift(summary_cells(s, mets[:-1], ref))))
                 facts[f"{m}/{a}/{proto}"] = {k: s[k]["mean"] for k in s}
-    rows += [row(r["labels"], with_lift(r["cells"])) for r in trivial_rows(
-        t, test_folds(run), mets[:-1],
-        lambda n: {"model": CONDITION_NAMES[n], "approach": "-", "folds": "blocked"})]
+    for proto in ("stratified", "blocked"):
+        folds = test_folds(ctx.run("uci", "lr", STD, protocol=proto))
+        triv = trivial_rows(t, folds, mets[:-1], lambda n, p=proto: {
+            "model": CONDITION_NAMES[n], "approach": "-", "folds": p})
+        rows += [row(r["labels"], with_lift(r["cells"])) for r in triv]
+        facts[f"all_positive/{proto}"] = {k: c["ours"] for k, c in triv[0]["cells"].items()}
     return {"tables": {"table3": table(
         "Table 3: UCI SCITOS G5 wall-following (5-fold)", ["model", "approach", "folds"],
         mets, rows,

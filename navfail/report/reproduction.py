@@ -290,8 +290,17 @@ def _claim_uci(R: dict) -> dict | None:
           f"{c['fpr']:.3f}; blocked folds: HSR {f['lr/std/blocked']['hsr']:.3f} -> "
           f"{b['hsr']:.3f}, F1 {f['lr/std/blocked']['f1']:.3f} -> {b['f1']:.3f}")
     perfect, better = c["hsr"] >= 0.99, c["f1"] > s["f1"]
-    status = ("holds" if perfect and better else "holds partly" if c["hsr"] > s["hsr"]
-              else "does not hold")
+    near_trivial = c["hsr"] - c["fpr"] < 0.05
+    status = ("holds" if perfect and better and not near_trivial
+              else "holds partly" if c["hsr"] > s["hsr"] else "does not hold")
+    if near_trivial:
+        ev += (f"; but at FPR {c['fpr']:.3f} cost-sensitive LR alerts on almost every window: "
+               f"HSR - FPR {c['hsr'] - c['fpr']:+.3f}, close to the predict-all-positive rule")
+    triv = f.get("all_positive/stratified")
+    if triv is not None:
+        ev += (f"; that trivial rule itself scores F1 {triv['f1']:.3f}, HSR {triv['hsr']:.3f}, "
+               f"CW-F1 {triv['cw_f1']:.3f} on the stratified folds (paper's cost-sensitive LR: "
+               "0.815, 1.000, 0.954)")
     return _v(status, "On the real SCITOS G5 data cost-sensitive LR reaches perfect HSR while "
               "improving F1.", ev)
 
