@@ -1,1 +1,1 @@
-"""Experiments: cross-validation and (later) one function per paper analysis."""
+"""Experiments: cross-validation, the train job, the closed loop and the paper's analyses."""

@@ -382,15 +382,13 @@ def _pooled_episode_bootstrap(t: FeatureTable, a: CVRun, b: CVRun, n_boot: int, 
     hard_a, hard_b = pa >= 0.5, pb >= 0.5
     high, neg = c >= 5, y == 0
 
-    def per_group(mask: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
-        return np.bincount(inv, weights=mask.astype(np.float64) if w is None else w,
-                           minlength=len(groups))
+    def per_group(w: np.ndarray) -> np.ndarray:  # sum of w over each test episode
+        return np.bincount(inv, weights=w.astype(np.float64), minlength=len(groups))
 
     n_high, n_neg = per_group(high), per_group(neg)
     det = {k: per_group(high & h) for k, h in (("a", hard_a), ("b", hard_b))}
     fp = {k: per_group(neg & h) for k, h in (("a", hard_a), ("b", hard_b))}
-    miss = {k: per_group(y == 1, c * (y == 1) * (~h)) for k, h in (("a", hard_a),
-                                                                    ("b", hard_b))}
+    miss = {k: per_group(c * ((y == 1) & ~h)) for k, h in (("a", hard_a), ("b", hard_b))}
     rng = np.random.default_rng(seed)
     counts = rng.multinomial(len(groups), np.full(len(groups), 1 / len(groups)), size=n_boot)
     out = {}
