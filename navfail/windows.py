@@ -29,9 +29,8 @@ def channel_units(n_sensors: int = 5) -> tuple[str, ...]:
     return ("m", "m", "rad", "m/s", "rad/s", *("m",) * n_sensors)
 
 
-#: Channels (and units) with the paper's five sensors.
+#: Channels with the paper's five sensors.
 CHANNELS = channel_names(5)
-CHANNEL_UNITS = channel_units(5)
 
 
 @dataclass(frozen=True)
@@ -101,7 +100,7 @@ class WindowSet:
 
     def context(self, u_range: tuple[float, float]) -> np.ndarray:
         """``(N, 3)`` context ``[V, U, P]`` with U min-max scaled by ``u_range``."""
-        return np.stack([self.V, scale_uncertainty(self.U_raw, u_range), self.P], axis=1)
+        return context_matrix(self.V, self.U_raw, self.P, u_range)
 
 
 @nb.njit(cache=True)
@@ -178,6 +177,12 @@ def scale_uncertainty(u_raw: np.ndarray, u_range: tuple[float, float]) -> np.nda
     if not hi > lo:
         return np.zeros_like(np.asarray(u_raw, dtype=np.float32))
     return np.clip((np.asarray(u_raw, dtype=np.float32) - lo) / (hi - lo), 0.0, 1.0)
+
+
+def context_matrix(V: np.ndarray, U_raw: np.ndarray, P: np.ndarray,
+                   u_range: tuple[float, float]) -> np.ndarray:
+    """``(N, 3)`` float32 context ``[V, U, P]``, U scaled by a training-fold ``u_range``."""
+    return np.stack([V, scale_uncertainty(U_raw, u_range), P], axis=1).astype(np.float32)
 
 
 def fit_uncertainty_range(u_raw: np.ndarray) -> tuple[float, float]:

@@ -32,6 +32,16 @@ def _best(fn, repeats: int) -> float:
     return min(times)
 
 
+def _estimator(name: str, **over):
+    """``(factory, val_fraction)`` for ``configs/model/<name>.yaml`` with overrides."""
+    from hydra import compose, initialize_config_dir
+
+    from navfail.models.factory import estimator_factory
+
+    with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+        return estimator_factory({**dict(compose(name)), **over})
+
+
 def bench_sim(args: argparse.Namespace) -> dict:
     import numba
 
@@ -126,8 +136,6 @@ def bench_train(args: argparse.Namespace) -> dict:
     import warnings
 
     import torch
-    from hydra import compose, initialize_config_dir
-    from hydra.utils import instantiate
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.linear_model import LogisticRegression
     from sklearn.metrics import roc_auc_score
@@ -149,13 +157,9 @@ def bench_train(args: argparse.Namespace) -> dict:
     fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors
     X, y, w = fit["features"].numpy(), fit["target"].numpy().astype(int), fit["weight"].numpy()
     Xt, yt = test["features"].numpy(), test["target"].numpy().astype(int)
-    quiet = {"enable_progress_bar": False}
 
     def model(name, **over):
-        with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
-            mc = compose(name)
-        mc_d = {k: v for k, v in dict(mc).items() if k != "val_fraction"}
-        return instantiate(mc_d, _convert_="all", trainer=quiet, **over)
+        return _estimator(name, **over)[0]()
 
     def timed(fn):
         t = time.perf_counter()
@@ -191,13 +195,10 @@ def bench_train(args: argparse.Namespace) -> dict:
           f"{t_sk_mlp:.2f} s -> {out['mlp_ratio']:.2f}x the time (goal < 1x); AUROC "
           f"{out['mlp_auroc'][0]:.4f} vs {out['mlp_auroc'][1]:.4f}")
     if args.full_mlp:
-        with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
-            mc = dict(compose("mlp"))
-        vf = mc.pop("val_fraction")
+        factory, vf = _estimator("mlp")
         t0 = time.perf_counter()
         for k in range(5):
-            run_fold(table, k, lambda: instantiate(mc, _convert_="all", trainer=quiet),
-                     "adaptive", {}, val_fraction=vf)
+            run_fold(table, k, factory, "adaptive", {}, val_fraction=vf)
         out["mlp_5fold_s"] = time.perf_counter() - t0
         print(f"  whole 5-fold MLP x adaptive run (early stopping): {out['mlp_5fold_s']:.1f} s "
               f"(goal < 120 s)")
@@ -206,8 +207,6 @@ def bench_train(args: argparse.Namespace) -> dict:
 
 def bench_monitor(args: argparse.Namespace) -> dict:
     import torch
-    from hydra import compose, initialize_config_dir
-    from hydra.utils import instantiate
 
     from navfail.data.simulated import load_episodes
     from navfail.data.table import build_sim_table
@@ -224,12 +223,7 @@ def bench_monitor(args: argparse.Namespace) -> dict:
     print(f"monitor  (batch-1 latency on 1 thread incl. validation and features; throughput "
           f"at batch 4,096 on {threads} threads)")
     for name in ("lr", "mlp", "conv1d"):
-        with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
-            mc = dict(compose(name))
-        mc.pop("val_fraction")
-        mc["max_epochs"] = 2
-        res = run_fold(table, 0, lambda mc=mc: instantiate(
-            mc, _convert_="all", trainer={"enable_progress_bar": False}), "fixed", {})
+        res = run_fold(table, 0, _estimator(name, max_epochs=2)[0], "fixed", {})
         est, dm = res.extra["estimator"], res.extra["datamodule"]
         eager = make_monitor(est.module_.net, name, fold_meta(dm) | {"threshold": 0.5})
         scripted = torch.jit.script(eager)

@@ -184,3 +184,17 @@ def test_closed_loop_script(tmp_path, script_env, python):
                           f"hydra.run.dir={tmp_path}/bad"], capture_output=True, text=True,
                          env=script_env, cwd=ROOT, timeout=300)
     assert bad.returncode == 2 and "mode: unknown 'hover'" in bad.stderr
+
+
+def test_push_checks_each_step_as_it_arrives(trained, test_fold):
+    m = torch.jit.load(str(trained["monitor"]))
+    m.reset()
+    bad = torch.from_numpy(test_fold[0, 0].copy())
+    bad[0] = float("nan")
+    with pytest.raises(Exception, match="step: pose or velocity"):
+        m.push(bad)  # the first step, long before the buffer is full
+    assert m.steps_needed() == 10  # the bad step never entered the buffer
+    dropped = torch.from_numpy(test_fold[0, 0].copy())
+    dropped[6] = float("inf")  # no echo: kept, as the maximum range
+    m.push(dropped)
+    assert m.steps_needed() == 9

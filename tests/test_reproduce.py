@@ -112,11 +112,22 @@ def test_corrupt_stored_result_is_recomputed(tmp_path, script_env, python):
     assert json.loads(stored[0].read_text())["tables"]["table7"]["rows"]
 
 
-@pytest.mark.parametrize("arg", ["analysis=tabel4", "analysis=[models,nope]"])
-def test_unknown_analysis_is_a_clear_error(arg, tmp_path, script_env, python):
+@pytest.mark.parametrize("arg,message", [
+    ("analysis=tabel4", "analysis: unknown 'tabel4'; allowed: all, report, models"),
+    ("analysis=[models,nope]", "analysis: unknown 'nope'"),
+    ("analyses.models.models=[lr,svm]", "analyses.models.models: unknown model 'svm'; allowed:"),
+    ("analyses.frontier.fprs=[0.1,1.5]", "analyses.frontier.fprs: every value must be a number"),
+    ("analyses.sensitivity.cost_ratios=[[1,2]]", "analyses.sensitivity.cost_ratios: each ratio"),
+    ("analyses.closed_loop.mode=brake", "analyses.closed_loop.mode: unknown 'brake'"),
+    ("+analyses.closed_loop.weighting_params.fixd.lam=1",
+     "analyses.closed_loop.weighting_params.fixd: not among the weightings"),
+])
+def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path, script_env,
+                                                       python):
     r = reproduce([arg], tmp_path / "a", script_env, python)
-    assert r.returncode == 2
-    assert "analysis: unknown" in r.stderr and "ablation" in r.stderr
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert message in r.stderr
+    assert not (tmp_path / "cache").exists()  # failed before simulating anything
 
 
 def test_committed_report_has_every_section():

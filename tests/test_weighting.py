@@ -75,3 +75,10 @@ def test_bad_input_names_the_argument(kwargs, match):
     scheme = kw.pop("scheme")
     with pytest.raises(ValueError, match=match):
         sample_weights(scheme, **kw)
+
+
+def test_weighting_config_rejects_unknown_fields():
+    from navfail.weighting import weight_fn_from_config
+
+    with pytest.raises(ValueError, match=r"weighting\.param: unknown field; allowed: scheme"):
+        weight_fn_from_config({"scheme": "fixed", "param": {"lam": 9.0}})

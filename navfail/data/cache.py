@@ -76,15 +76,17 @@ def load(path: str | Path, expect_meta: dict[str, Any] | None = None
                 raise CacheError(f"{path}: arrays {sorted(names - {_MANIFEST})} do not match "
                                  f"the manifest {sorted(expected)}")
             arrays = {k: z[k] for k in expected}
+            meta = manifest["meta"]
     except CacheError:
         raise
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile,
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile,
             json.JSONDecodeError, UnicodeDecodeError) as e:
         raise CacheError(f"{path}: unreadable cache ({type(e).__name__}: {e})") from e
     for k, a in arrays.items():
         if _digest(a) != expected[k]:
             raise CacheError(f"{path}: array {k!r} fails its sha256 check")
-    meta = manifest["meta"]
+    if not isinstance(meta, dict):
+        raise CacheError(f"{path}: manifest meta is not a mapping")
     if expect_meta is not None:
         for k, v in expect_meta.items():
             if meta.get(k) != v:

@@ -21,7 +21,7 @@ import torch
 from navfail.data import splits
 from navfail.data.datasets import WindowDataset, batch_loader
 from navfail.data.table import FeatureTable
-from navfail.windows import fit_uncertainty_range, scale_uncertainty
+from navfail.windows import context_matrix, fit_uncertainty_range
 
 log = logging.getLogger(__name__)
 
@@ -167,27 +167,26 @@ class NavDataModule(L.LightningDataModule):
         self.raw_scaler = Standardizer.fit(t.raw[fit], axis=(0, 1))
         self.u_range = fit_uncertainty_range(t.U_raw[fit])
         for name in ("fit", "val", "calibration", "test"):
-            idx = getattr(self.idx, name)
-            self._datasets[name] = self._dataset(idx, weighted=name in ("fit", "val"))
+            self._datasets[name] = self._dataset(name)
 
     def context(self, idx: np.ndarray) -> np.ndarray:
         """``(n, 3)`` context ``[V, U, P]`` with U scaled by the fit partition's range."""
         t = self.table
-        return np.stack([t.V[idx], scale_uncertainty(t.U_raw[idx], self.u_range), t.P[idx]],
-                        axis=1).astype(np.float32)
+        return context_matrix(t.V[idx], t.U_raw[idx], t.P[idx], self.u_range)
 
-    def _dataset(self, idx: np.ndarray, weighted: bool) -> WindowDataset:
+    def _dataset(self, name: str) -> WindowDataset:
         """Fit and validation samples carry the scheme's weights (each normalised to
         unit mean over its own partition), so early stopping tracks the trained
         objective; calibration and test samples carry weight 1."""
         t = self.table
+        idx = getattr(self.idx, name)
         ctx = self.context(idx)
         w = np.ones(len(idx))
-        if weighted and self.weight_fn is not None and len(idx):
+        if name in ("fit", "val") and self.weight_fn is not None and len(idx):
             try:
                 w = self.weight_fn(t.cost[idx], ctx, t.target[idx])
             except ValueError:
-                if idx is self.idx.fit:
+                if name == "fit":
                     raise
                 # e.g. class_balanced on validation episodes holding one class only
                 log.warning("validation weights undefined for this fold; using 1")

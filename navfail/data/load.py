@@ -31,8 +31,13 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
         if unknown:
             raise ValueError(f"data.{unknown[0]}: unknown field for kind uci; allowed: "
                              f"{', '.join(sorted(allowed))}")
-        return build_uci_table(data.get("path"), window=int(data.get("window", 10)),
-                               horizon=int(data.get("horizon", 5)),
-                               verify=bool(data.get("verify", True)),
-                               protocol=str(data.get("protocol", "stratified")))
+        window, horizon = data.get("window", 10), data.get("horizon", 5)
+        for name, v, low in (("window", window, 2), ("horizon", horizon, 1)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ValueError(f"data.{name}: must be an integer >= {low}, got {v!r}")
+        verify = data.get("verify", True)
+        if not isinstance(verify, bool):
+            raise ValueError(f"data.verify: must be true or false, got {verify!r}")
+        return build_uci_table(data.get("path"), window=window, horizon=horizon,
+                               verify=verify, protocol=str(data.get("protocol", "stratified")))
     raise ValueError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")

@@ -9,7 +9,13 @@ import numpy as np
 from navfail import labels
 from navfail.data import cache
 from navfail.sim import Episodes, SimConfig, simulate
-from navfail.windows import WindowConfig, make_windows, subsample_normals, window_counts
+from navfail.windows import (
+    WindowConfig,
+    WindowSet,
+    make_windows,
+    subsample_normals,
+    window_counts,
+)
 
 
 def cache_path(cfg: SimConfig, seed: int, cache_dir: str | Path) -> Path:
@@ -40,6 +46,14 @@ def label_episodes(ep: Episodes, cfg: SimConfig) -> np.ndarray:
     return labels.severity(ep.min_distance, ep.path_deviation,
                            path_deviation_m=lb.path_deviation_m,
                            near_miss_m=lb.near_miss_m, collision_m=lb.collision_m)
+
+
+def sim_windows(ep: Episodes, cfg: SimConfig, window: int, stride: int, horizon: int
+                ) -> WindowSet:
+    """Labelled windows of simulated episodes, with the config's costs and scales."""
+    return make_windows(ep, label_episodes(ep, cfg), window=window, stride=stride,
+                        horizon=horizon, cost_ratio=cfg.labels.cost_ratio,
+                        v_max=cfg.robot.v_max, max_range=cfg.sensors.max_range)
 
 
 def summarize(ep: Episodes, cfg: SimConfig) -> dict:
@@ -74,9 +88,7 @@ def summarize(ep: Episodes, cfg: SimConfig) -> dict:
 
 def summarize_windows(ep: Episodes, cfg: SimConfig, wcfg: WindowConfig, seed: int) -> dict:
     """Window counts and shares before and after majority-class subsampling."""
-    ws = make_windows(ep, label_episodes(ep, cfg), window=wcfg.window, stride=wcfg.stride,
-                      horizon=wcfg.horizon, cost_ratio=cfg.labels.cost_ratio,
-                      v_max=cfg.robot.v_max, max_range=cfg.sensors.max_range)
+    ws = sim_windows(ep, cfg, wcfg.window, wcfg.stride, wcfg.horizon)
     sub = ws.subset(subsample_normals(ws, wcfg.n_normal, seed))
     return {"config": {"window": wcfg.window, "stride": wcfg.stride, "horizon": wcfg.horizon,
                        "n_normal": wcfg.n_normal},

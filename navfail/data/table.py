@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from navfail.data.simulated import label_episodes
+from navfail.data.simulated import sim_windows
 from navfail.features import (
     FEATURE_NAMES,
     FeatureExtractor,
@@ -24,7 +24,6 @@ from navfail.sim import Episodes, SimConfig
 from navfail.windows import (
     channel_names,
     channel_units,
-    make_windows,
     subsample_normals,
     window_counts,
 )
@@ -71,10 +70,7 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                     stride: int = 3, horizon: int = 50, n_normal: int | None = 30_000,
                     feature_noise_sigma: float = 0.1, seed: int = 0) -> FeatureTable:
     """Windows -> subsample -> features -> (optional) range-feature noise."""
-    levels = label_episodes(episodes, cfg)
-    ws = make_windows(episodes, levels, window=window, stride=stride, horizon=horizon,
-                      cost_ratio=cfg.labels.cost_ratio, v_max=cfg.robot.v_max,
-                      max_range=cfg.sensors.max_range)
+    ws = sim_windows(episodes, cfg, window, stride, horizon)
     if len(ws) == 0:
         raise ValueError(f"data.windows.window: no episode has {window} steps (longest "
                          f"{int(episodes.lengths.max()) if episodes.n_episodes else 0}); "

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from navfail.data.table import FeatureTable
+from navfail.labels import cost_of
 
 DATA_DIR = Path(__file__).resolve().parent / "uci_wall_following"
 DEFAULT_PATH = DATA_DIR / "sensor_readings_24.data"
@@ -142,7 +143,7 @@ def build_uci_table(path: str | Path | None = None, *, window: int = 10, horizon
     ends = np.arange(window - 1, len(r) - horizon)
     ahead = np.stack([level_t[ends + k] for k in range(1, horizon + 1)], axis=1).max(axis=1)
     wins = r[ends[:, None] - (window - 1) + np.arange(window)[None, :]]
-    cost = np.select([ahead == 2, ahead == 1], [5.0, 1.0], 0.0).astype(np.float32)
+    cost = cost_of(ahead)  # levels 1 and 2: the primary scale's 1 and 5
     d = wins[:, -1].min(axis=1)
     dmax = float(r.max())
     return FeatureTable(

@@ -16,10 +16,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
 from navfail import paper
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
+from navfail.cli import copy_file
 from navfail.data.datamodules import fold_indices
 from navfail.data.load import load_table
 from navfail.data.table import FeatureTable
@@ -28,6 +30,7 @@ from navfail.experiments.runs import CVRun, CVSpec, cv_predictions
 from navfail.weighting import DEFAULTS
 
 STD, CS = "class_balanced", "fixed"
+LIFT = "hsr_lift"
 APPROACH = {"std": STD, "cs": CS}
 CONDITIONS = ("class_balanced", "threshold_moving", "fixed", "dynamic", "adaptive")
 CONDITION_NAMES = {"class_balanced": "Class-bal.", "threshold_moving": "Thresh-move",
@@ -97,8 +100,13 @@ def row(labels: dict[str, Any], cells: dict[str, dict]) -> dict[str, Any]:
 
 def summary_cells(summary: dict[str, dict], metrics: list[str],
                   ref: dict[str, float] | None = None) -> dict[str, dict]:
+    """Cells of ``metrics`` from an aggregate; ``hsr_lift`` (HSR - FPR) is derived."""
     ref = ref or {}
-    return {m: cell(summary[m]["mean"], ref.get(m), summary[m]["std"]) for m in metrics}
+    cells = {m: cell(summary[m]["mean"], ref.get(m), summary[m]["std"])
+             for m in metrics if m != LIFT}
+    if LIFT in metrics:
+        cells[LIFT] = cell(summary["hsr"]["mean"] - summary["fpr"]["mean"])
+    return cells
 
 
 def trivial_rows(t: FeatureTable, folds: list[np.ndarray], metrics: list[str],
@@ -121,12 +129,6 @@ def lift_note() -> str:
             "the two trivial rows). A lift near 0 is no better than trivial.")
 
 
-def with_lift(cells: dict[str, dict]) -> dict[str, dict]:
-    h, f = cells["hsr"]["ours"], cells["fpr"]["ours"]
-    cells["hsr_lift"] = cell(h - f if h is not None and f is not None else None)
-    return cells
-
-
 # ---------------------------------------------------------------- 1, 2: models, latency
 
 
@@ -144,14 +146,13 @@ def models(ctx: Context) -> dict[str, Any]:
             rows1.append(row({"model": m, "approach": a},
                              summary_cells(s, std_m, paper.TABLE1.get((m, a)))))
             rows2.append(row({"model": m, "approach": a},
-                             with_lift(summary_cells(s, cs_m[:-1], paper.TABLE2.get((m, a))))))
+                             summary_cells(s, cs_m, paper.TABLE2.get((m, a)))))
             facts[f"{m}/{a}"] = {k: s[k]["mean"] for k in s}
     folds = test_folds(run)
     rows1 += trivial_rows(t, folds, std_m, lambda n: {"model": CONDITION_NAMES[n],
                                                        "approach": "-"})
-    rows2 += [row(r["labels"], with_lift(r["cells"])) for r in
-              trivial_rows(t, folds, cs_m[:-1], lambda n: {"model": CONDITION_NAMES[n],
-                                                            "approach": "-"})]
+    rows2 += trivial_rows(t, folds, cs_m, lambda n: {"model": CONDITION_NAMES[n],
+                                                      "approach": "-"})
     return {"tables": {
         "table1": table("Table 1: standard metrics (episode-level GroupKFold)",
                         ["model", "approach"], std_m, rows1,
@@ -195,24 +196,24 @@ def sensitivity(ctx: Context) -> dict[str, Any]:
     lam_rows, lam_facts = [], []
     for lam in cfg["lambdas"]:
         s = ctx.run("sim", cfg["model"], "fixed", {"lam": float(lam)}).summary(t)
-        lam_rows.append(row({"lambda": f"{float(lam):g}"}, with_lift(
-            summary_cells(s, mets, paper.LAMBDA_SWEEP.get(float(lam))))))
+        lam_rows.append(row({"lambda": f"{float(lam):g}"},
+                            summary_cells(s, shown, paper.LAMBDA_SWEEP.get(float(lam)))))
         lam_facts.append({"lambda": float(lam), **{k: s[k]["mean"] for k in mets}})
     ratio_rows, ratio_facts = [], []
     for r in cfg["cost_ratios"]:
         r = tuple(float(x) for x in r)
         s = ctx.run("sim", cfg["model"], "fixed", cost_ratio=r).summary(t)
         name = ":".join(f"{x:g}" for x in (1.0, *r[1:])) if r[0] == 1 else str(r)
-        ratio_rows.append(row({"costs": name}, with_lift(summary_cells(
-            s, mets, paper.COST_RATIO.get(tuple(int(x) for x in r))))))
+        ratio_rows.append(row({"costs": name}, summary_cells(
+            s, shown, paper.COST_RATIO.get(tuple(int(x) for x in r)))))
         ratio_facts.append({"ratio": name, **{k: s[k]["mean"] for k in mets}})
     base_run = ctx.run("sim", cfg["model"], STD)
     base = base_run.summary(t)
     ratio_rows.append(row({"costs": "class-balanced (baseline)"},
-                          with_lift(summary_cells(base, mets, {"hsr": 0.851}))))
+                          summary_cells(base, shown, paper.TABLE2[("lr", "std")])))
     for key, rows_ in (("lambda", lam_rows), ("costs", ratio_rows)):
-        rows_ += [row(r["labels"], with_lift(r["cells"])) for r in trivial_rows(
-            t, test_folds(base_run), mets, lambda n, key=key: {key: CONDITION_NAMES[n]})]
+        rows_ += trivial_rows(t, test_folds(base_run), shown,
+                              lambda n, key=key: {key: CONDITION_NAMES[n]})
     return {"tables": {
         "lambda": table("Section 5.5: lambda sweep (LR, fixed w = 1 + lambda c)", ["lambda"],
                         shown, lam_rows, "The paper gives the end points only. " + lift_note()),
@@ -238,13 +239,13 @@ def uci(ctx: Context) -> dict[str, Any]:
                 s = run.summary(t)
                 ref = paper.TABLE3.get((m, a)) if proto == "stratified" else None
                 rows.append(row({"model": m, "approach": a, "folds": proto},
-                                with_lift(summary_cells(s, mets[:-1], ref))))
+                                summary_cells(s, mets, ref)))
                 facts[f"{m}/{a}/{proto}"] = {k: s[k]["mean"] for k in s}
     for proto in ("stratified", "blocked"):
         folds = test_folds(ctx.run("uci", "lr", STD, protocol=proto))
-        triv = trivial_rows(t, folds, mets[:-1], lambda n, p=proto: {
+        triv = trivial_rows(t, folds, mets, lambda n, p=proto: {
             "model": CONDITION_NAMES[n], "approach": "-", "folds": p})
-        rows += [row(r["labels"], with_lift(r["cells"])) for r in triv]
+        rows += triv
         facts[f"all_positive/{proto}"] = {k: c["ours"] for k, c in triv[0]["cells"].items()}
     return {"tables": {"table3": table(
         "Table 3: UCI SCITOS G5 wall-following (5-fold)", ["model", "approach", "folds"],
@@ -283,11 +284,10 @@ def ablation(ctx: Context) -> dict[str, Any]:
                else ctx.run("sim", "lr", c).fold_metrics(t))
         s = aggregate(per)
         rows.append(row({"condition": CONDITION_NAMES[c]},
-                        with_lift(summary_cells(s, mets[:-1], paper.TABLE4[c]))))
+                        summary_cells(s, mets, paper.TABLE4[c])))
         facts[c] = {k: s[k]["mean"] for k in s}
-    rows += [row(r["labels"], with_lift(r["cells"])) for r in trivial_rows(
-        t, test_folds(ctx.run("sim", "lr", "fixed")), mets[:-1],
-        lambda n: {"condition": CONDITION_NAMES[n]})]
+    rows += trivial_rows(t, test_folds(ctx.run("sim", "lr", "fixed")), mets,
+                         lambda n: {"condition": CONDITION_NAMES[n]})
     return {"tables": {"table4": table(
         "Table 4: ablation (LR, episode-level GroupKFold, threshold 0.5)", ["condition"], mets,
         rows, "Threshold-moving: the class-balanced LR trained on 80 % of the training "
@@ -342,8 +342,8 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
                 s = aggregate(pf)
                 fr_rows.append(row({"model": m, "condition": CONDITION_NAMES[c],
                                     "target_fpr": f"{tgt:g}"},
-                                   with_lift(summary_cells(s, ["hsr", "fpr", "missed_cost",
-                                                               "cw_f1"]))))
+                                   summary_cells(s, ["hsr", "fpr", "missed_cost", "cw_f1",
+                                                     LIFT])))
                 frontier[f"{m}/{c}/{tgt:g}"] = {k: s[k]["mean"] for k in s}
     facts["frontier"] = frontier
     return {"tables": {
@@ -373,8 +373,8 @@ def _pooled_episode_bootstrap(t: FeatureTable, a: CVRun, b: CVRun, n_boot: int, 
                               n_folds: int) -> dict[str, dict[str, float]]:
     """95 % interval of (b - a) for HSR, FPR and missed cost per fold, resampling test
     episodes with replacement (each episode's windows move together)."""
-    pa, idx = a.pooled(t)
-    pb, idx_b = b.pooled(t)
+    pa, idx = a.pooled()
+    pb, idx_b = b.pooled()
     order_a, order_b = np.argsort(idx), np.argsort(idx_b)
     pa, pb, idx = pa[order_a], pb[order_b], idx[order_a]
     y, c, g = t.target[idx].astype(np.int64), t.cost[idx].astype(np.float64), t.group[idx]
@@ -457,18 +457,17 @@ def paired(ctx: Context) -> dict[str, Any]:
 def robustness(ctx: Context) -> dict[str, Any]:
     """Table 7: adaptive LR with every context coefficient scaled."""
     t = ctx.table("sim")
-    mets = ["hsr", "cdr", "missed_cost", "fpr", "f1"]
+    mets = ["hsr", "cdr", "missed_cost", "fpr", "f1", LIFT]
     rows, facts = [], []
     for sc in ctx.analysis["robustness"]["scales"]:
         run = ctx.run("sim", "lr", "adaptive", {"coef_scale": float(sc)})
         s = run.summary(t)
         rows.append(row({"scale": f"{float(sc):g}x"},
-                        with_lift(summary_cells(s, mets, paper.TABLE7.get(float(sc))))))
-        facts.append({"scale": float(sc), **{k: s[k]["mean"] for k in mets}})
-    rows += [row(r["labels"], with_lift(r["cells"])) for r in trivial_rows(
-        t, test_folds(run), mets, lambda n: {"scale": CONDITION_NAMES[n]})]
+                        summary_cells(s, mets, paper.TABLE7.get(float(sc)))))
+        facts.append({"scale": float(sc), **{k: s[k]["mean"] for k in mets if k != LIFT}})
+    rows += trivial_rows(t, test_folds(run), mets, lambda n: {"scale": CONDITION_NAMES[n]})
     return {"tables": {"table7": table("Table 7: coefficient robustness (adaptive LR)",
-                                       ["scale"], [*mets, "hsr_lift"], rows,
+                                       ["scale"], mets, rows,
                                        "The paper omits 0.75x and 1.25x. " + lift_note())},
             "facts": {"scales": facts}}
 
@@ -484,13 +483,14 @@ def strata(ctx: Context) -> dict[str, Any]:
     t = ctx.table("sim")
     fx, ad = ctx.run("sim", "lr", "fixed"), ctx.run("sim", "lr", "adaptive")
     rows, facts = [], {}
+    train = [fold_indices(t, k, n_folds=ctx.n_folds).fit for k in range(ctx.n_folds)]
     for var, attr in STRATA.items():
         x = getattr(t, attr).astype(np.float64)
+        terciles = [np.quantile(x[tr], [1 / 3, 2 / 3]) for tr in train]
         for band in ("low", "high"):
             sel = {"fixed": [], "adaptive": []}
             for k in range(ctx.n_folds):
-                tr = fold_indices(t, k, n_folds=ctx.n_folds).fit
-                lo, hi = np.quantile(x[tr], [1 / 3, 2 / 3])
+                lo, hi = terciles[k]
                 for name, r in (("fixed", fx), ("adaptive", ad)):
                     f = r.folds[k]
                     ti = f["test_idx"]
@@ -538,10 +538,9 @@ def collision(ctx: Context) -> dict[str, Any]:
         run = ctx.run("sim_collision", model, c)
         s = run.summary(t)
         rows.append(row({"method": CONDITION_NAMES[c]},
-                        with_lift(summary_cells(s, mets[:-1], paper.TABLE9[c]))))
+                        summary_cells(s, mets, paper.TABLE9[c])))
         facts[c] = {k: s[k]["mean"] for k in s}
-    rows += [row(r["labels"], with_lift(r["cells"])) for r in trivial_rows(
-        t, test_folds(run), mets[:-1], lambda n: {"method": CONDITION_NAMES[n]})]
+    rows += trivial_rows(t, test_folds(run), mets, lambda n: {"method": CONDITION_NAMES[n]})
     n25 = int((t.cost >= 25).sum())
     facts["n_collision_windows"] = n25
     return {"tables": {"table9": table(
@@ -606,7 +605,7 @@ def figures(ctx: Context) -> dict[str, Any]:
     names.append(F.figure2(fig2, paper.TABLE9, ctx.fig_dir / "figure2.png"))
     curves = {}
     for c in ("class_balanced", "fixed", "dynamic", "adaptive"):
-        p, idx = ctx.run("sim", "lr", c).pooled(t)
+        p, idx = ctx.run("sim", "lr", c).pooled()
         curves[CONDITION_NAMES[c]] = F.sweep(p, t.target[idx], t.cost[idx], ctx.n_folds)
     tm = aggregate(threshold_moving_metrics(ctx, t))
     ours_tm = {k: tm[k]["mean"] for k in ("hsr", "fpr", "missed_cost")}
@@ -623,20 +622,23 @@ def figures(ctx: Context) -> dict[str, Any]:
 # ---------------------------------------------------------------- 13: closed loop
 
 
+def closed_loop_config(cfg: dict[str, Any]) -> DictConfig:
+    """The ``scripts/closed_loop.py`` config the reproduction's closed loop runs."""
+    cl = dict(cfg["analyses"]["closed_loop"])
+    return OmegaConf.create({"data": cfg["data"]["sim_collision"],
+                             "model": cfg["models"][cl.pop("model")],
+                             "paths": cfg["paths"], "seed": cfg["seed"], **cl})
+
+
 def closed_loop(ctx: Context) -> dict[str, Any]:
     """Beyond the paper: the monitors in the loop of the collision-inclusive simulator."""
-    from omegaconf import OmegaConf
-
     from navfail.experiments.closed_loop import closed_loop_experiment
 
-    cl = dict(ctx.analysis["closed_loop"])
-    cfg = OmegaConf.create({"data": ctx.cfg["data"]["sim_collision"],
-                            "model": ctx.cfg["models"][cl.pop("model")],
-                            "paths": ctx.cfg["paths"], "seed": ctx.seed, **cl})
+    cfg = closed_loop_config(ctx.cfg)
     out = ctx.fig_dir / "closed_loop"
     out.mkdir(parents=True, exist_ok=True)
     rows = closed_loop_experiment(cfg, out)
-    (ctx.fig_dir / "closed_loop.png").write_bytes((out / "closed_loop.png").read_bytes())
+    copy_file(out / "closed_loop.png", ctx.fig_dir / "closed_loop.png")
     base = rows[0]
     trows = []
     for r in rows:

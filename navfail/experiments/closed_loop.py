@@ -7,18 +7,17 @@ drives the same episodes of an unseen evaluation seed.
 
 from __future__ import annotations
 
-import csv
 import time
 from pathlib import Path
 from typing import Any
 
 import torch
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.cli import write_json
+from navfail.cli import atomic_write, write_csv, write_json, write_text
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
+from navfail.models.factory import estimator_factory, is_lightning
 from navfail.monitor.closed_loop import MODES, run_condition
 from navfail.monitor.export import make_monitor
 from navfail.sim import SimConfig
@@ -30,25 +29,25 @@ COLUMNS = ("condition", "collisions", "collision_rate", "near_miss_steps", "goal
 
 def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
                   threshold: float) -> tuple[torch.jit.ScriptModule, dict]:
-    cfg = dict(model_cfg)
-    if cfg.get("_target_") != "navfail.models.LightningEstimator":
+    if not is_lightning(model_cfg):
         raise ValueError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
-    vf = float(cfg.pop("val_fraction", 0.0))
-    res = run_fold(table, 0, lambda: instantiate(cfg, _convert_="all", seed=seed,
-                                                 threshold=threshold,
-                                                 trainer={"enable_progress_bar": False}),
-                   scheme, params, val_fraction=vf, threshold=threshold, seed=seed)
+    factory, vf = estimator_factory(model_cfg, seed, threshold)
+    res = run_fold(table, 0, factory, scheme, params, val_fraction=vf, threshold=threshold,
+                   seed=seed)
     est, dm = res.extra["estimator"], res.extra["datamodule"]
     meta = fold_meta(dm) | {"threshold": threshold, "weighting": {"scheme": scheme}}
-    monitor = make_monitor(est.module_.net, cfg["arch"], meta, threshold)
+    monitor = make_monitor(est.module_.net, model_cfg["arch"], meta, threshold)
     return torch.jit.script(monitor), res.metrics
 
 
-def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
-    data = OmegaConf.to_container(cfg.data, resolve=True)
-    sim_cfg = SimConfig.from_dict(data)
+def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
+    """Validate a closed-loop config before any work; returns the simulator config and
+    the weighting parameters of each scheme."""
+    sim_cfg = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
     if cfg.mode not in MODES:
         raise ValueError(f"mode: unknown {cfg.mode!r}; allowed: {', '.join(MODES)}")
+    if not 0.0 <= cfg.speed_scale <= 1.0:
+        raise ValueError(f"speed_scale: must be in [0, 1], got {cfg.speed_scale}")
     weightings = list(cfg.weightings)
     for w in weightings:
         if w not in SCHEMES:
@@ -58,6 +57,23 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
                          f"got {cfg.n_episodes}")
     if cfg.eval_seed == cfg.seed:
         raise ValueError("eval_seed: must differ from seed, so monitors drive unseen episodes")
+    if not is_lightning(OmegaConf.to_container(cfg.model, resolve=True)):
+        raise ValueError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
+    given = OmegaConf.to_container(cfg.weighting_params, resolve=True) or {}
+    unknown = sorted(set(given) - set(weightings))
+    if unknown:
+        raise ValueError(f"weighting_params.{unknown[0]}: not among the weightings; allowed: "
+                         f"{', '.join(weightings)}")
+    params = {w: dict(given.get(w) or {}) for w in weightings}
+    for w, p in params.items():
+        weight_fn_from_config({"scheme": w, "params": p})
+    return sim_cfg, params
+
+
+def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
+    sim_cfg, params = check_config(cfg)
+    weightings = list(params)
+    data = OmegaConf.to_container(cfg.data, resolve=True)
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
     rows = []
@@ -68,9 +84,7 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
                  "test_fpr": float("nan")})
     print(_row(rows[-1]), flush=True)
     for w in weightings:
-        params = dict(OmegaConf.to_container(cfg.weighting_params, resolve=True).get(w) or {})
-        weight_fn_from_config({"scheme": w, "params": params})
-        monitor, m = train_monitor(table, model_cfg, w, params, cfg.seed, cfg.threshold)
+        monitor, m = train_monitor(table, model_cfg, w, params[w], cfg.seed, cfg.threshold)
         r = run_condition(sim_cfg, cfg.eval_seed, cfg.n_episodes, monitor, cfg.mode,
                           cfg.speed_scale)
         rows.append({"condition": f"{w} monitor", **r, "test_hsr": m["hsr"],
@@ -80,11 +94,8 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
                                               "speed_scale": cfg.speed_scale,
                                               "eval_seed": cfg.eval_seed,
                                               "wall_time_s": time.perf_counter() - t0})
-    with open(out_dir / "closed_loop.csv", "w", newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-        wr.writeheader()
-        wr.writerows(rows)
-    (out_dir / "closed_loop.md").write_text(markdown_table(rows) + "\n")
+    write_csv(out_dir / "closed_loop.csv", rows, COLUMNS)
+    write_text(out_dir / "closed_loop.md", markdown_table(rows) + "\n")
     figure(rows, out_dir / "closed_loop.png")
     return rows
 
@@ -125,5 +136,5 @@ def figure(rows: list[dict], path: Path) -> None:
         ax.tick_params(axis="x", rotation=45, labelsize=8)
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
     plt.close(fig)

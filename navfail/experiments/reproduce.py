@@ -14,9 +14,9 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import math
 import platform
 import resource
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -25,7 +25,7 @@ from typing import Any
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.cli import write_json
+from navfail.cli import copy_file, write_json, write_text
 from navfail.experiments.analyses import ANALYSES, Context, run_analysis
 from navfail.report.reproduction import SECTIONS, render, write_tables
 
@@ -64,6 +64,53 @@ def code_digest() -> str:
     return h.hexdigest()
 
 
+def _numbers(name: str, values: Any, low: float, high: float = math.inf) -> None:
+    vals = values if isinstance(values, list | tuple) else [values]
+    for v in vals:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not low <= v <= high:
+            raise ValueError(f"{name}: every value must be a number in [{low:g}, {high:g}], "
+                             f"got {v!r}")
+
+
+def check_config(c: dict[str, Any]) -> None:
+    """Validate the reproduction settings before any work, naming the field."""
+    from navfail.experiments.analyses import closed_loop_config
+    from navfail.experiments.closed_loop import check_config as check_closed_loop
+
+    n = c["n_folds"]
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+        raise ValueError(f"n_folds: must be an integer >= 2, got {n!r}")
+    a = c["analyses"]
+    models = list(c["models"])
+    uses = {"analyses.models.models": a["models"]["models"],
+            "analyses.uci.models": a["uci"]["models"],
+            "analyses.frontier.models": a["frontier"]["models"],
+            "analyses.sensitivity.model": [a["sensitivity"]["model"]],
+            "analyses.collision.model": [a["collision"]["model"]],
+            "analyses.closed_loop.model": [a["closed_loop"]["model"]]}
+    for field, names in uses.items():
+        for m in names:
+            if m not in models:
+                raise ValueError(f"{field}: unknown model {m!r}; allowed: {', '.join(models)}")
+    _numbers("analyses.cal_fraction", a["cal_fraction"], 0.01, 0.99)
+    _numbers("analyses.matched_fpr.fprs", a["matched_fpr"]["fprs"], 0.0, 1.0)
+    _numbers("analyses.frontier.fprs", a["frontier"]["fprs"], 0.0, 1.0)
+    _numbers("analyses.sensitivity.lambdas", a["sensitivity"]["lambdas"], 0.0)
+    _numbers("analyses.robustness.scales", a["robustness"]["scales"], 0.0)
+    for r in a["sensitivity"]["cost_ratios"]:
+        if not isinstance(r, list | tuple) or len(r) != 3:
+            raise ValueError(f"analyses.sensitivity.cost_ratios: each ratio needs three costs "
+                             f"(path deviation, near-miss, collision), got {r!r}")
+        _numbers("analyses.sensitivity.cost_ratios", r, 0.0)
+    nb = a["paired"]["n_boot"]
+    if isinstance(nb, bool) or not isinstance(nb, int) or nb < 1:
+        raise ValueError(f"analyses.paired.n_boot: must be an integer >= 1, got {nb!r}")
+    try:
+        check_closed_loop(closed_loop_config(c))
+    except ValueError as e:
+        raise ValueError(f"analyses.closed_loop.{e}") from None
+
+
 def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:
     """Hash of what analysis ``name`` depends on (the closed loop's settings only matter
     to the closed loop)."""
@@ -95,6 +142,7 @@ def reproduce(cfg: DictConfig) -> Path:
     t0 = time.perf_counter()
     c = OmegaConf.to_container(cfg, resolve=True)
     names, compute = select(c["analysis"])
+    check_config(c)
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     store = Path(c["paths"]["cache_dir"]) / "reproduce"
     results: dict[str, dict] = {}
@@ -116,8 +164,7 @@ def reproduce(cfg: DictConfig) -> Path:
             print(f"[reproduce] {name}: nothing stored for this config, skipped", flush=True)
             continue
         for fig in res.get("figures", []):
-            (out_dir / "figures").mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(fig_dir / fig, out_dir / "figures" / fig)
+            copy_file(fig_dir / fig, out_dir / "figures" / fig)
         results[name] = res
     write_tables(results, out_dir)
     write_json(out_dir / "results.json", results)
@@ -130,16 +177,13 @@ def reproduce(cfg: DictConfig) -> Path:
                                (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
             / (1024 ** 2 if sys.platform == "darwin" else 1024),
             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
-    (out_dir / "REPRODUCTION.md").write_text(render(results, meta, "figures"))
+    write_text(out_dir / "REPRODUCTION.md", render(results, meta, "figures"))
     if c["publish"]:
         docs = Path(c["paths"]["root_dir"]) / "docs"
         figs = docs / "figures" / "reproduction"
-        figs.mkdir(parents=True, exist_ok=True)
         for f in (out_dir / "figures").glob("*.png"):
-            shutil.copyfile(f, figs / f.name)
-        tmp = docs / "REPRODUCTION.md.tmp"
-        tmp.write_text(render(results, meta, "figures/reproduction"))
-        tmp.replace(docs / "REPRODUCTION.md")
+            copy_file(f, figs / f.name)
+        write_text(docs / "REPRODUCTION.md", render(results, meta, "figures/reproduction"))
     print(f"report: {out_dir / 'REPRODUCTION.md'}")
     return out_dir
 

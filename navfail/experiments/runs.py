@@ -21,16 +21,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hydra.utils import instantiate
 
 from navfail.data import cache
 from navfail.data.table import FeatureTable
 from navfail.experiments.crossval import run_fold
 from navfail.experiments.evaluation import aggregate, evaluate
+from navfail.models.factory import estimator_factory
 
 log = logging.getLogger(__name__)
 
-LIGHTNING_TARGET = "navfail.models.LightningEstimator"
 STANDARD_COSTS = (1.0, 5.0, 25.0)
 
 
@@ -67,7 +66,7 @@ class CVRun:
     def summary(self, table: FeatureTable, threshold: float = 0.5) -> dict[str, dict]:
         return aggregate(self.fold_metrics(table, threshold))
 
-    def pooled(self, table: FeatureTable) -> tuple[np.ndarray, np.ndarray]:
+    def pooled(self) -> tuple[np.ndarray, np.ndarray]:
         """All test predictions (every sample once) and their indices into the table."""
         idx = np.concatenate([f["test_idx"] for f in self.folds])
         return np.concatenate([f["proba"] for f in self.folds]), idx
@@ -110,24 +109,6 @@ def run_key(spec: CVSpec, model_cfg: dict, table: FeatureTable, seed: int,
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def make_estimator_factory(model_cfg: dict, seed: int, threshold: float = 0.5
-                           ) -> tuple[Callable[[], Any], float]:
-    """``(factory, val_fraction)`` for a resolved ``model/`` config mapping."""
-    cfg = dict(model_cfg)
-    lightning = cfg.get("_target_") == LIGHTNING_TARGET
-    vf = float(cfg.pop("val_fraction", 0.0)) if lightning else 0.0
-    extra: dict[str, Any] = {"seed": seed}
-    if lightning:
-        extra |= {"threshold": threshold, "val_fraction": vf,
-                  "trainer": {"enable_progress_bar": False, "enable_model_summary": False,
-                              "logger": False}}
-
-    def factory() -> Any:
-        return instantiate(cfg, _convert_="all", **extra)
-
-    return factory, vf
-
-
 def cv_predictions(spec: CVSpec, table: FeatureTable, model_cfg: dict, *, seed: int = 0,
                    n_folds: int = 5, store: str | Path | None = None) -> CVRun:
     """Run (or load) the cross-validation ``spec`` on ``table``."""
@@ -135,7 +116,7 @@ def cv_predictions(spec: CVSpec, table: FeatureTable, model_cfg: dict, *, seed: 
     path = Path(store) / f"{spec.data}-{spec.model}-{spec.scheme}-{key}.npz" if store else None
 
     def build() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        factory, vf = make_estimator_factory(model_cfg, seed)
+        factory, vf = estimator_factory(model_cfg, seed)
         arrays: dict[str, np.ndarray] = {}
         seconds = []
         for k in range(n_folds):

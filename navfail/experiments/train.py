@@ -15,19 +15,17 @@ from typing import Any
 
 import torch
 from hydra.core.hydra_config import HydraConfig
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.cli import write_json
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
 from navfail.experiments.evaluation import aggregate
+from navfail.models.factory import estimator_factory, is_lightning
 from navfail.models.lightning import read_checkpoint
 from navfail.report.tensorboard import write_fold_summary
 from navfail.report.text import format_cv_table
 from navfail.weighting import weight_fn_from_config
-
-LIGHTNING_TARGET = "navfail.models.LightningEstimator"
 
 
 def _check_fold(fold: Any, n_folds: int) -> list[int]:
@@ -72,13 +70,14 @@ def train(cfg: DictConfig) -> dict:
     weight_fn_from_config(weighting)  # validate before any work
     folds = _check_fold(cfg.fold, cfg.n_folds)
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
-    is_lightning = model_cfg.get("_target_") == LIGHTNING_TARGET
-    arch = model_cfg.get("arch") if is_lightning else None
+    lightning = is_lightning(model_cfg)
+    arch = model_cfg.get("arch") if lightning else None
     _check_checkpoint(cfg.ckpt_path, arch, folds)
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
     protocol = cfg.protocol or table.info.get("protocol", "group_kfold")
-    val_fraction = float(model_cfg.pop("val_fraction", 0.0)) if is_lightning else 0.0
+    make_estimator, val_fraction = estimator_factory(
+        model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     # a multirun job folder is <sweep time>/<job number>: keep both in the name
     run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \
@@ -89,21 +88,13 @@ def train(cfg: DictConfig) -> dict:
                "data": data.get("name", "?"), "seed": cfg.seed, "threshold": cfg.threshold,
                **{f"w_{k}": v for k, v in (weighting.get("params") or {}).items()}}
 
-    def make_estimator():
-        kw: dict[str, Any] = {"seed": cfg.seed}
-        if is_lightning:
-            kw["trainer"] = OmegaConf.to_container(cfg.trainer, resolve=True)
-            kw["val_fraction"] = val_fraction
-            kw["threshold"] = cfg.threshold
-        return instantiate(model_cfg, _convert_="all", **kw)
-
     results = []
     t_start = time.perf_counter()
     for k in folds:
         tb_dir = out_dir / "tensorboard" / f"fold_{k}"
 
         def fit_kwargs(dm, k=k, tb_dir=tb_dir):
-            if not is_lightning:
+            if not lightning:
                 return {}
             from lightning.pytorch.loggers import TensorBoardLogger
 

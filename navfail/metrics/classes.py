@@ -146,4 +146,4 @@ class FalsePositiveRate(_SafetyMetric):
         self._add(*F.fpr_update(preds, target, cost, threshold=self.threshold))
 
     def compute(self) -> Tensor:
-        return F._div(self.fp, self.negatives)
+        return F.fpr_compute(self.fp, self.negatives)

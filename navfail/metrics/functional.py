@@ -165,6 +165,10 @@ def fpr_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
 
 # ---------------------------------------------------------------- the metrics
 
+def fpr_compute(fp: Tensor, negatives: Tensor) -> Tensor:
+    return _div(fp, negatives)
+
+
 def high_severity_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
                          threshold: float = 0.5,
                          min_cost: float = HIGH_SEVERITY_COST) -> Tensor:
@@ -187,9 +191,7 @@ def collision_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
     >>> collision_recall([1, 0], [1, 1], [5.0, 5.0]).isnan().item()
     True
     """
-    check_min_cost(min_cost)
-    return recall_compute(*recall_at_cost_update(preds, target, cost, threshold=threshold,
-                                                 min_cost=min_cost))
+    return high_severity_recall(preds, target, cost, threshold=threshold, min_cost=min_cost)
 
 
 def missed_cost(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
@@ -230,4 +232,4 @@ def false_positive_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
     >>> float(false_positive_rate([1, 0, 0, 1], [0, 0, 0, 1], [0, 0, 0, 5.0]))
     0.3333333333333333
     """
-    return _div(*fpr_update(preds, target, cost, threshold=threshold))
+    return fpr_compute(*fpr_update(preds, target, cost, threshold=threshold))

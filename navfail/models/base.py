@@ -16,8 +16,6 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-INPUT_KINDS = ("features", "raw")
-
 
 @runtime_checkable
 class Estimator(Protocol):

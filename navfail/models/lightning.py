@@ -172,8 +172,10 @@ class LightningEstimator:
         self.patience = patience
         self.seed = seed
         self.threshold = threshold
-        self.val_fraction = val_fraction
         self.C = C
+        # the data module holds the validation episodes out; kept so that a model config
+        # (which carries it) instantiates as it is
+        self.val_fraction = val_fraction
         self.trainer_kwargs = dict(trainer or {})
         self.input_kind = "raw" if arch == "conv1d" else "features"
         self.module_: LitClassifier | None = None

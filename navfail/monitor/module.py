@@ -74,16 +74,19 @@ class Monitor(nn.Module):
             raise ValueError("raw: expected " + str(self.n_channels)
                              + " channels (x, y, theta, v, omega, ranges), got "
                              + str(raw.shape[2]))
-        raw = raw.to(torch.float32)
+        return self._clean(raw.to(torch.float32), "raw")
+
+    def _clean(self, x: Tensor, name: str) -> Tensor:
+        """Value checks on ``(..., C)`` readings, then dropped ranges at max range."""
         # x * 0 is 0 for every finite x and NaN for NaN or +-inf: one cheap reduction
-        if float((raw[:, :, :5] * 0.0).sum()) != 0.0:
-            raise ValueError("raw: pose or velocity (channels 0-4) contains NaN or infinite "
-                             "values")
-        if bool((raw[:, :, 5:] < 0).any()):
-            raise ValueError("raw: range readings must be >= 0 (NaN or +inf mean no echo)")
+        if float((x[..., :5] * 0.0).sum()) != 0.0:
+            raise ValueError(name + ": pose or velocity (channels 0-4) contains NaN or "
+                             "infinite values")
+        if bool((x[..., 5:] < 0).any()):
+            raise ValueError(name + ": range readings must be >= 0 (NaN or +inf mean no echo)")
         # no echo (NaN or +inf) -> maximum range; longer readings are clipped to it (the
         # motion channels are finite here, so only ranges change)
-        return torch.minimum(torch.nan_to_num(raw, nan=self.max_range, posinf=self.max_range),
+        return torch.minimum(torch.nan_to_num(x, nan=self.max_range, posinf=self.max_range),
                              self.cap)
 
     def probability(self, raw: Tensor) -> Tensor:
@@ -94,9 +97,13 @@ class Monitor(nn.Module):
             x = torch.addcmul(self.feature_shift, self.extractor(raw), self.feature_scale)
         return torch.sigmoid(self.net(x))
 
-    def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
+    def _scored(self, clean: Tensor) -> Tensor:
         with torch.no_grad():
-            p = self.probability(self.validate(raw))
+            p = self.probability(clean)
+        return p
+
+    def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
+        p = self._scored(self.validate(raw))
         return p, p >= self.threshold
 
     @torch.jit.export
@@ -105,13 +112,15 @@ class Monitor(nn.Module):
         if step.dim() != 1 or step.shape[0] != self.n_channels:
             raise ValueError("step: expected one timestep of " + str(self.n_channels)
                              + " channels")
-        self.ring = torch.cat([self.ring[1:], step.to(torch.float32).reshape(1, -1)], dim=0)
+        # each step is checked as it arrives, so the buffer only ever holds clean steps
+        clean = self._clean(step.to(torch.float32).reshape(1, -1), "step")
+        self.ring = torch.cat([self.ring[1:], clean], dim=0)
         if self.filled < self.window:
             self.filled += 1
         if self.filled < self.window:
             return float("nan"), False, False
-        p, a = self.forward(self.ring.unsqueeze(0))
-        return float(p[0].item()), bool(a[0].item()), True
+        p = self._scored(self.ring.unsqueeze(0))[0]
+        return float(p.item()), bool((p >= self.threshold).item()), True
 
     @torch.jit.export
     def reset(self) -> None:

@@ -11,14 +11,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from navfail import metrics as M
+from navfail.cli import atomic_write
+from navfail.report.tensorboard import threshold_sweep
 
 OURS, PAPER = "#4c72b0", "#c44e52"
 
 
 def _save(fig: plt.Figure, path: Path) -> str:
     fig.tight_layout()
-    fig.savefig(path)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
     plt.close(fig)
     return path.name
 
@@ -26,6 +27,8 @@ def _save(fig: plt.Figure, path: Path) -> str:
 def figure1(results: dict[str, dict[str, dict]], t1: dict, t2: dict, path: Path) -> str:
     """F1, HSR and CW-F1 per model, standard vs cost-sensitive; the paper's as markers."""
     models = list(results)
+    # the paper's Table 1 and 2 values of each (model, approach), merged per key
+    ref_tab = {k: {**t1.get(k, {}), **t2.get(k, {})} for k in t1.keys() | t2.keys()}
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), dpi=110)
     x = np.arange(len(models))
     for ax, (metric, title) in zip(axes, (("f1", "F1"), ("hsr", "high-severity recall"),
@@ -35,7 +38,7 @@ def figure1(results: dict[str, dict[str, dict]], t1: dict, t2: dict, path: Path)
             err = [results[m][a][metric]["std"] for m in models]
             ax.bar(x + (j - 0.5) * 0.38, ours, 0.38, yerr=err, color=OURS, alpha=shade,
                    label=f"ours {a}")
-            ref = [(t1 | t2).get((m, a), {}).get(metric, np.nan) for m in models]
+            ref = [ref_tab.get((m, a), {}).get(metric, np.nan) for m in models]
             ax.plot(x + (j - 0.5) * 0.38, ref, "D", color=PAPER, ms=5,
                     label="paper" if j == 1 else None, alpha=shade)
         ax.set_xticks(x, models)
@@ -73,14 +76,12 @@ def figure2(results: dict[str, dict], t9: dict, path: Path) -> str:
 def sweep(proba: np.ndarray, target: np.ndarray, cost: np.ndarray, n_folds: int,
           n: int = 201) -> dict[str, np.ndarray]:
     """HSR, FPR and missed cost per fold as the threshold moves (pooled test folds)."""
-    ts = np.linspace(0.0, 1.0, n)
-    hsr = [float(M.high_severity_recall(proba, target, cost, threshold=t)) for t in ts]
-    fpr = [float(M.false_positive_rate(proba, target, cost, threshold=t)) for t in ts]
-    missed = [float(M.missed_cost(proba, target, cost, threshold=t)) for t in ts]
+    s = threshold_sweep(proba, target, cost, n)
     # close the curve at "never alert" (a threshold above 1)
     total = float(np.asarray(cost, dtype=np.float64)[np.asarray(target) == 1].sum())
-    return {"threshold": np.append(ts, np.inf), "hsr": np.array([*hsr, 0.0]),
-            "fpr": np.array([*fpr, 0.0]), "missed_cost": np.array([*missed, total]) / n_folds}
+    return {"threshold": np.append(s["threshold"], np.inf), "hsr": np.append(s["hsr"], 0.0),
+            "fpr": np.append(s["fpr"], 0.0),
+            "missed_cost": np.append(s["missed_cost"], total) / n_folds}
 
 
 def frontier(curves: dict[str, dict[str, np.ndarray]], points: dict[str, dict[str, Any]],

@@ -7,14 +7,13 @@ difference ``ours - paper``. The verdicts are computed from the results by
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Callable
 from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
-from navfail.cli import write_json
+from navfail.cli import write_csv, write_json
 
 SECTIONS = (
     ("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, sections 5.1-5.2)"),
@@ -99,14 +98,8 @@ def write_tables(results: dict[str, dict], out_dir: Path) -> list[Path]:
         for name, t in res.get("tables", {}).items():
             recs = tidy_rows(analysis, name, t)
             base = out_dir / "tables" / f"{analysis}__{name}"
-            base.parent.mkdir(parents=True, exist_ok=True)
-            tmp = base.with_suffix(".csv.tmp")
-            with open(tmp, "w", newline="") as f:
-                w = csv.DictWriter(f, fieldnames=["analysis", "table", "row", "metric", "ours",
-                                                  "std", "paper", "diff"])
-                w.writeheader()
-                w.writerows(recs)
-            tmp.replace(base.with_suffix(".csv"))
+            write_csv(base.with_suffix(".csv"), recs, ["analysis", "table", "row", "metric",
+                                                       "ours", "std", "paper", "diff"])
             paths += [base.with_suffix(".csv"), write_json(base.with_suffix(".json"), recs)]
     return paths
 

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from navfail.experiments.evaluation import COLLISION, SAFETY, STANDARD
 from navfail.paper import dataset_reference, window_reference
+
+
+def _row(label: str, ours: str, paper: str = "") -> str:
+    return f"  {label:<24}{ours:>14}{paper:>14}"
 
 
 def format_dataset_summary(s: dict) -> str:
@@ -10,28 +15,25 @@ def format_dataset_summary(s: dict) -> str:
     ref = dataset_reference(s.get("name", "")) or {}
     rshares = ref.get("shares", {})
 
-    def row(label: str, ours: str, paper: str = "") -> str:
-        return f"  {label:<24}{ours:>14}{paper:>14}"
-
     if ref and s["episodes"] != ref["episodes"]:
         ref, rshares = {}, {}  # the paper's figures are for its own dataset size
     lines = [f"dataset {s.get('name', '?')} (seed {s.get('seed', '?')})"
              + ("  [from cache]" if s.get("from_cache") else ""),
-             row("", "navfail", "paper" if ref else "")]
-    lines.append(row("episodes", f"{s['episodes']:,}", f"{ref['episodes']:,}" if ref else ""))
-    lines.append(row("timesteps", f"{s['timesteps']:,}",
+             _row("", "navfail", "paper" if ref else "")]
+    lines.append(_row("episodes", f"{s['episodes']:,}", f"{ref['episodes']:,}" if ref else ""))
+    lines.append(_row("timesteps", f"{s['timesteps']:,}",
                      f"{ref['timesteps']:,}" if ref else ""))
     for k in ("normal", "path_deviation", "near_miss", "collision"):
-        lines.append(row(f"{k} share", f"{100 * s['shares'][k]:.2f}%",
+        lines.append(_row(f"{k} share", f"{100 * s['shares'][k]:.2f}%",
                          f"{100 * rshares[k]:.2f}%" if k in rshares else ""))
-    lines.append(row("episodes in contact", f"{s['episodes_in_contact']:,}",
+    lines.append(_row("episodes in contact", f"{s['episodes_in_contact']:,}",
                      f"{ref['episodes_in_contact']:,}" if ref else ""))
     if "collision_timesteps" in s:
-        lines.append(row("collision timesteps", f"{s['collision_timesteps']:,}"))
-    lines.append(row("episodes reaching goal", f"{s['episodes_reaching_goal']:,}"))
-    lines.append(row("mean episode length", f"{s['mean_episode_length']:.1f}"))
+        lines.append(_row("collision timesteps", f"{s['collision_timesteps']:,}"))
+    lines.append(_row("episodes reaching goal", f"{s['episodes_reaching_goal']:,}"))
+    lines.append(_row("mean episode length", f"{s['mean_episode_length']:.1f}"))
     if "wall_time_s" in s:
-        lines.append(row("wall time", f"{s['wall_time_s']:.2f} s"))
+        lines.append(_row("wall time", f"{s['wall_time_s']:.2f} s"))
     lines.append("  per configuration (episodes, path_deviation / near_miss / collision):")
     for name, c in s.get("per_configuration", {}).items():
         sh = c["shares"]
@@ -52,33 +54,29 @@ def format_window_summary(w: dict, name: str, episodes: int | None = None) -> st
     c, s = w["candidate"], w["subsampled"]
     cfg = w["config"]
 
-    def row(label: str, ours: str, paper: str = "") -> str:
-        return f"  {label:<24}{ours:>14}{paper:>14}"
-
     def num(k: str) -> str:
         return f"{ref[k]:,}" if k in ref else ""
 
     rs = ref.get("candidate_shares", {})
     lines = [f"windows (w={cfg['window']}, stride={cfg['stride']}, h={cfg['horizon']})",
-             row("candidate windows", f"{c['windows']:,}", num("candidate_windows"))]
+             _row("candidate windows", f"{c['windows']:,}", num("candidate_windows"))]
     for k in ("normal", "path_deviation", "near_miss", "collision"):
-        lines.append(row(f"  {k}", f"{100 * c[k]:.2f}%",
+        lines.append(_row(f"  {k}", f"{100 * c[k]:.2f}%",
                          f"{100 * rs[k]:.2f}%" if k in rs else ""))
-    lines.append(row("  failure windows", f"{c['failure']:,}"))
+    lines.append(_row("  failure windows", f"{c['failure']:,}"))
     if "collision_windows" in ref:
-        lines.append(row("  collision windows", f"{round(c['collision'] * c['windows']):,}",
+        lines.append(_row("  collision windows", f"{round(c['collision'] * c['windows']):,}",
                          num("collision_windows")))
-        lines.append(row("  failure rate", f"{100 * c['failure'] / max(c['windows'], 1):.1f}%",
+        lines.append(_row("  failure rate", f"{100 * c['failure'] / max(c['windows'], 1):.1f}%",
                          f"{100 * ref['failure_rate']:.1f}%"))
-    lines.append(row(f"after subsampling (n_normal={cfg['n_normal']})", ""))
-    lines.append(row("  windows", f"{s['windows']:,}", num("subsampled_windows")))
-    lines.append(row("  normal", f"{s['windows'] - s['failure']:,}", num("subsampled_normal")))
-    lines.append(row("  failure", f"{s['failure']:,}", num("subsampled_failure")))
+    lines.append(_row(f"after subsampling (n_normal={cfg['n_normal']})", ""))
+    lines.append(_row("  windows", f"{s['windows']:,}", num("subsampled_windows")))
+    lines.append(_row("  normal", f"{s['windows'] - s['failure']:,}", num("subsampled_normal")))
+    lines.append(_row("  failure", f"{s['failure']:,}", num("subsampled_failure")))
     return "\n".join(lines)
 
 
-CV_COLUMNS = ("accuracy", "precision", "recall", "f1", "auroc", "hsr", "cdr", "cw_f1", "fpr",
-              "missed_cost", "collision_recall", "missed_collision_cost")
+CV_COLUMNS = STANDARD + SAFETY + COLLISION
 
 
 def format_cv_table(summary: dict) -> str:

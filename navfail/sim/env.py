@@ -50,14 +50,9 @@ class NavigationEnv(_Base):
     def __init__(self, cfg: SimConfig | None = None, configuration: str | None = None,
                  seed: int = 0) -> None:
         self.cfg = cfg or SimConfig()
-        names = self.cfg.configuration_names
-        self.configuration = configuration or names[0]
-        if self.configuration not in self.cfg.scenarios:
-            raise ValueError(f"configuration: unknown {self.configuration!r}; allowed: "
-                             f"{', '.join(sorted(self.cfg.scenarios))}")
+        self._set_configuration(configuration or self.cfg.configuration_names[0])
         self._g = self.cfg.global_vector()
         self._angles = self.cfg.sensor_angles()
-        self._p = self.cfg.scenario_vector(self.configuration)
         self._seed = int(seed)
         self._episode = -1
         n = len(self._angles)
@@ -73,6 +68,13 @@ class NavigationEnv(_Base):
                 np.array([self.cfg.robot.v_max, self.cfg.robot.omega_max], dtype=np.float32),
                 dtype=np.float32)
 
+    def _set_configuration(self, name: str) -> None:
+        if name not in self.cfg.scenarios:
+            raise ValueError(f"configuration: unknown {name!r}; allowed: "
+                             f"{', '.join(sorted(self.cfg.scenarios))}")
+        self.configuration = name
+        self._p = self.cfg.scenario_vector(name)
+
     def reset(self, *, seed: int | None = None, options: dict | None = None
               ) -> tuple[np.ndarray, dict]:
         """Start a new episode (episode ``k`` of the env's seed, ``k`` counting resets).
@@ -85,12 +87,7 @@ class NavigationEnv(_Base):
             self._episode = -1
         options = dict(options or {})
         if "configuration" in options:
-            name = options["configuration"]
-            if name not in self.cfg.scenarios:
-                raise ValueError(f"configuration: unknown {name!r}; allowed: "
-                                 f"{', '.join(sorted(self.cfg.scenarios))}")
-            self.configuration = name
-            self._p = self.cfg.scenario_vector(name)
+            self._set_configuration(options["configuration"])
         self._episode = int(options["episode"]) if "episode" in options else self._episode + 1
         self._key = episode_keys(self._seed, np.array([self._episode]))[0]  # np.uint64
         n_max = int(self._p[L.P_N_OBSTACLES])

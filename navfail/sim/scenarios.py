@@ -29,8 +29,6 @@ import numpy as np
 
 from navfail.sim import layout as L
 
-PRIMARY_CONFIGURATIONS = ("normal", "noisy", "drift", "aggressive", "dropout", "drift_noisy")
-
 
 @dataclass(frozen=True)
 class World:

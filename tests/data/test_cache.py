@@ -92,3 +92,14 @@ def test_simulated_dataset_cache_hit_and_key(tmp_path):
     other = SimConfig.from_dict({"n_episodes": 5, "world": {"n_obstacles": 9}})
     assert cache_path(other, 0, tmp_path) != cache_path(cfg, 0, tmp_path)
     assert cache_path(cfg, 1, tmp_path) != cache_path(cfg, 0, tmp_path)
+
+
+@pytest.mark.parametrize("manifest", [b'{"sha256": {}}', b'[1, 2]', b'{"sha256": {}, "meta": 3}'])
+def test_malformed_manifest_is_rebuilt(tmp_path, manifest):
+    path = tmp_path / "c.npz"
+    np.savez(path, __manifest__=np.frombuffer(manifest, dtype=np.uint8))
+    with pytest.raises(cache.CacheError):
+        cache.load(path)
+    _, meta, hit = cache.load_or_build(
+        path, lambda: ({"a": np.arange(3)}, {"k": 1}), expect_meta={"k": 1})
+    assert not hit and meta == {"k": 1} and cache.load(path)[1] == {"k": 1}

@@ -72,3 +72,16 @@ def test_blocked_validation_and_calibration_keep_the_gap():
         for name, held in parts.items():
             d = np.abs(t.order[ix.fit][:, None] - t.order[held][None, :]).min()
             assert d > 15, (fold, name, d)
+
+
+@pytest.mark.parametrize("field,value,message", [
+    ("window", "ten", "data.window: must be an integer >= 2"),
+    ("window", 3.7, "data.window: must be an integer >= 2"),
+    ("horizon", 0, "data.horizon: must be an integer >= 1"),
+    ("verify", "false", "data.verify: must be true or false"),
+])
+def test_uci_config_fields_are_checked(field, value, message):
+    from navfail.data.load import load_table
+
+    with pytest.raises(ValueError, match=message):
+        load_table({"kind": "uci", field: value}, 0, None)
