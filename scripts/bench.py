@@ -251,7 +251,39 @@ def bench_monitor(args: argparse.Namespace) -> dict:
               f"{s_['windows_per_s']:>10,.0f} windows/s | in-Python p50 {e_['p50_us']:6.0f} us "
               f" p99 {e_['p99_us']:6.0f} us  {e_['windows_per_s']:>10,.0f} windows/s | p50 "
               f"ratio {e_['p50_us'] / s_['p50_us']:.2f}x")
+    out["features"] = _bench_extractor(raw, args.latency_calls)
+    f = out["features"]
+    print(f"  features alone: scripted extractor p50 {f['scripted_p50_us']:.0f} us "
+          f"({f['aten_ops']} aten operations in its graph) | NumPy per-window loop p50 "
+          f"{f['numpy_p50_us']:.0f} us | ratio {f['numpy_p50_us'] / f['scripted_p50_us']:.2f}x")
     return out
+
+
+def _bench_extractor(raw, calls: int) -> dict:
+    """Batch-1 latency of the scripted feature extractor beside the NumPy reference."""
+    import torch
+
+    from navfail.features import FeatureExtractor, features_one_window
+
+    fx = torch.jit.script(FeatureExtractor())
+    ops = sum(1 for n in fx.graph.nodes() if n.kind().startswith("aten::"))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    lat: dict[str, list[float]] = {}
+    # one loop per side: interleaving them would run each with the other's caches
+    for kind, fn in (("scripted", fx), ("numpy", lambda x: features_one_window(x[0].numpy()))):
+        times = []
+        with torch.inference_mode():
+            for i in range(calls + 100):
+                x = raw[i % len(raw)].unsqueeze(0)
+                t = time.perf_counter()
+                fn(x)
+                times.append(time.perf_counter() - t)
+        lat[kind] = times[100:]
+    torch.set_num_threads(threads)
+    return {"aten_ops": ops,
+            **{f"{k}_p50_us": float(np.percentile(np.array(v) * 1e6, 50))
+               for k, v in lat.items()}}
 
 
 def _timed_call(m, x) -> float:
