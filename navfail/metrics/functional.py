@@ -124,6 +124,7 @@ def _div(num: Tensor, den: Tensor) -> Tensor:
 def recall_at_cost_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
                           threshold: float = 0.5, min_cost: float) -> tuple[Tensor, Tensor]:
     """(detected, total) over positives with cost >= ``min_cost``."""
+    min_cost = check_min_cost(min_cost)
     p, y, c = _inputs(preds, target, cost, threshold)
     sel = y & (c >= min_cost)
     return (p & sel).sum().to(torch.float64), sel.sum().to(torch.float64)
@@ -177,7 +178,6 @@ def high_severity_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *
     >>> float(high_severity_recall([1, 0, 1], [1, 1, 1], [5.0, 25.0, 1.0]))
     0.5
     """
-    check_min_cost(min_cost)
     return recall_compute(*recall_at_cost_update(preds, target, cost, threshold=threshold,
                                                  min_cost=min_cost))
 
