@@ -64,7 +64,7 @@ class FeatureExtractor(nn.Module):
     def __init__(self, start: tuple[float, float] = (1.0, 1.0),
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
                  max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
-                 window: int = 10) -> None:
+                 window: int = 10, clearance: bool = False) -> None:
         super().__init__()
         self.sx, self.sy = float(start[0]), float(start[1])
         self.gx, self.gy = float(goal[0]), float(goal[1])
@@ -80,7 +80,9 @@ class FeatureExtractor(nn.Module):
         self.front_sensor = int(front_sensor)
         self.n_sensors = int(n_sensors)
         self.window = int(window)
-        self.n_channels = 5 + self.n_sensors
+        # sensing "paper": the minimum-range series is the clearance channel (last)
+        self.clearance = bool(clearance)
+        self.n_channels = 5 + self.n_sensors + int(self.clearance)
         self.mad_to_sigma = _MAD_TO_SIGMA
         a1, b1, a2, m1, m2, p = self._matrices(self.window, self.n_channels)
         self.register_buffer("a1", a1, persistent=False)
@@ -96,11 +98,12 @@ class FeatureExtractor(nn.Module):
         """Constructor arguments (plain types), to rebuild the extractor elsewhere."""
         return {"start": [self.sx, self.sy], "goal": [self.gx, self.gy], "dt": self.dt,
                 "max_range": self.max_range, "front_sensor": self.front_sensor,
-                "n_sensors": self.n_sensors, "window": self.window}
+                "n_sensors": self.n_sensors, "window": self.window,
+                "clearance": self.clearance}
 
     def extra_repr(self) -> str:
         return (f"dt={self.dt}, max_range={self.max_range}, front_sensor={self.front_sensor}, "
-                f"n_sensors={self.n_sensors}, window={self.window}")
+                f"n_sensors={self.n_sensors}, window={self.window}, clearance={self.clearance}")
 
     def _matrices(self, w: int, c: int) -> list[Tensor]:
         """``[A1, b1, A2, M1, M2, P]`` for windows of ``w`` steps and ``c`` channels.
@@ -189,7 +192,10 @@ class FeatureExtractor(nn.Module):
         s1 = 5 * w - 1
         lin1 = torch.addmm(b1, raw.reshape(b, w * c), a1)
         r = raw[:, :, 5:5 + self.n_sensors]
-        minr = r.amin(dim=2)
+        if self.clearance:
+            minr = raw[:, :, 5 + self.n_sensors]
+        else:
+            minr = r.amin(dim=2)
         om_abs = lin1[:, 4 * w - 1:s1].abs()
         lin2 = torch.mm(torch.cat([minr, lin1[:, 3 * w - 1:4 * w - 1].abs(), om_abs], dim=1),
                         a2)
@@ -217,8 +223,8 @@ def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,
     """Features of many raw windows, in chunks to bound memory (float32 ``(N, 21)``)."""
     fx = extractor or FeatureExtractor()
     raw = np.asarray(raw, dtype=np.float32)
-    if raw.ndim != 3 or raw.shape[2] < 5 + fx.n_sensors or raw.shape[1] < 3:
-        raise ValueError(f"raw: need windows (N, w >= 3, C >= {5 + fx.n_sensors}), "
+    if raw.ndim != 3 or raw.shape[2] < fx.n_channels or raw.shape[1] < 3:
+        raise ValueError(f"raw: need windows (N, w >= 3, C >= {fx.n_channels}), "
                          f"got shape {raw.shape}")
     out = np.empty((raw.shape[0], N_FEATURES), dtype=np.float32)
     with torch.inference_mode():
@@ -244,8 +250,8 @@ def add_range_feature_noise(features: np.ndarray, sigma: float, seed: int) -> np
 
 
 def features_one_window(window: np.ndarray, start=(1.0, 1.0), goal=(19.0, 19.0),
-                        dt: float = 0.1, max_range: float = 5.0, front_sensor: int = 2
-                        ) -> np.ndarray:
+                        dt: float = 0.1, max_range: float = 5.0, front_sensor: int = 2,
+                        clearance: bool = False) -> np.ndarray:
     """The 21 features of one window with a plain per-window NumPy loop.
 
     The straightforward baseline for ``scripts/bench.py features`` and the
@@ -255,7 +261,7 @@ def features_one_window(window: np.ndarray, start=(1.0, 1.0), goal=(19.0, 19.0),
     x, y, th, v, om = (w[:, i] for i in range(5))
     r = w[:, 5:10]
     acc = np.diff(v) / dt
-    minr = r.min(axis=1)
+    minr = w[:, 10] if clearance else r.min(axis=1)
     t = np.arange(len(v)) * dt
 
     def slope(z):

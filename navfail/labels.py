@@ -23,21 +23,42 @@ SEVERITY_NAMES = ("normal", "path_deviation", "near_miss", "collision")
 
 def severity(min_distance: np.ndarray, path_deviation: np.ndarray, *,
              path_deviation_m: float = 3.0, near_miss_m: float = 0.8,
-             collision_m: float = 0.2) -> np.ndarray:
+             collision_m: float = 0.2, near_miss_distance: np.ndarray | None = None
+             ) -> np.ndarray:
     """Severity level of each timestep from the true obstacle distance and path deviation.
 
     Thresholds are strict: exactly 3 m of deviation, 0.8 m or 0.2 m of clearance
-    are not yet an event.
+    are not yet an event. ``near_miss_distance`` (default ``min_distance``) is the
+    distance the near-miss threshold reads, e.g. only what the sensors can see;
+    collisions always read the true distance (contact is physical).
     """
     d = np.asarray(min_distance)
     dev = np.asarray(path_deviation)
-    if d.shape != dev.shape:
-        raise ValueError(f"path_deviation: shape {dev.shape} differs from min_distance {d.shape}")
+    near = d if near_miss_distance is None else np.asarray(near_miss_distance)
+    if d.shape != dev.shape or near.shape != d.shape:
+        raise ValueError(f"path_deviation / near_miss_distance: shapes {dev.shape} / "
+                         f"{near.shape} differ from min_distance {d.shape}")
     out = np.zeros(d.shape, dtype=np.int8)
     out[dev > path_deviation_m] = PATH_DEVIATION
-    out[d < near_miss_m] = NEAR_MISS
+    out[near < near_miss_m] = NEAR_MISS
     out[d < collision_m] = COLLISION
     return out
+
+
+def severity_for(cfg, min_distance: np.ndarray, path_deviation: np.ndarray,
+                 visible_distance: np.ndarray) -> np.ndarray:
+    """Severity under a simulator config's thresholds and sensing mode.
+
+    ``sensing: paper`` labels near-misses from the true clearance (the paper's
+    definition); ``sensing: sensed`` only from what the beams can see
+    (``visible_distance``, the noise-free smallest beam range), so the label is
+    observable by the beam features.
+    """
+    lb = cfg.labels
+    near = visible_distance if cfg.sensing == "sensed" else None
+    return severity(min_distance, path_deviation, path_deviation_m=lb.path_deviation_m,
+                    near_miss_m=lb.near_miss_m, collision_m=lb.collision_m,
+                    near_miss_distance=near)
 
 
 def cost_of(levels: np.ndarray, cost_ratio: Sequence[float] = (1.0, 5.0, 25.0)) -> np.ndarray:

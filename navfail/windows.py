@@ -20,13 +20,16 @@ import numpy as np
 from navfail import labels as lab
 
 
-def channel_names(n_sensors: int = 5) -> tuple[str, ...]:
-    """Raw per-step channels a window keeps, in order: pose, velocities, readings."""
-    return ("x", "y", "theta", "v", "omega", *(f"r{i}" for i in range(n_sensors)))
+def channel_names(n_sensors: int = 5, clearance: bool = False) -> tuple[str, ...]:
+    """Raw per-step channels a window keeps, in order: pose, velocities, readings, and
+    the clearance channel where the sensing mode has one (``paper``)."""
+    return ("x", "y", "theta", "v", "omega", *(f"r{i}" for i in range(n_sensors)),
+            *(("clearance",) if clearance else ()))
 
 
-def channel_units(n_sensors: int = 5) -> tuple[str, ...]:
-    return ("m", "m", "rad", "m/s", "rad/s", *("m",) * n_sensors)
+def channel_units(n_sensors: int = 5, clearance: bool = False) -> tuple[str, ...]:
+    return ("m", "m", "rad", "m/s", "rad/s", *("m",) * n_sensors,
+            *(("m",) if clearance else ()))
 
 
 #: Channels with the paper's five sensors.
@@ -41,7 +44,7 @@ class WindowConfig:
     stride: int = 3
     horizon: int = 50
     n_normal: int | None = 30_000
-    feature_noise_sigma: float = 0.1
+    feature_noise_sigma: float = 0.0
 
     @classmethod
     def from_dict(cls, d: dict | None, prefix: str = "data.windows") -> WindowConfig:
@@ -86,6 +89,7 @@ class WindowSet:
     U_raw: np.ndarray  # float32 (N,) unscaled sensing uncertainty
     P: np.ndarray  # float32 (N,)
     configuration: np.ndarray  # int8 (N,)
+    layout: np.ndarray  # int32 (N,) obstacle-map id of the window's episode
 
     def __len__(self) -> int:
         return len(self.target)
@@ -128,8 +132,12 @@ def window_ends(offsets: np.ndarray, window: int, stride: int) -> np.ndarray:
 
 def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int = 3,
                  horizon: int = 50, cost_ratio: tuple[float, float, float] = (1.0, 5.0, 25.0),
-                 v_max: float = 1.5, max_range: float = 5.0) -> WindowSet:
+                 v_max: float = 1.5, max_range: float = 5.0, clearance: bool = False
+                 ) -> WindowSet:
     """Cut an :class:`~navfail.sim.Episodes` record into labelled windows.
+
+    ``clearance=True`` (sensing ``paper``) appends the clearance channel and takes
+    the proximity context P from it instead of the smallest reading.
 
     >>> from navfail.sim import SimConfig, simulate
     >>> from navfail.data.simulated import label_episodes
@@ -151,12 +159,14 @@ def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int 
     ends = window_ends(episodes.offsets, window, stride)
     ahead = _forward_max(levels, episodes.offsets.astype(np.int64), int(horizon))[ends]
     rows = ends[:, None] - (window - 1) + np.arange(window)[None, :]
+    extra = [episodes.clearance[:, None]] if clearance else []
     per_step = np.concatenate(
         [np.stack([episodes.x, episodes.y, episodes.theta, episodes.v, episodes.omega],
-                  axis=1), episodes.readings], axis=1).astype(np.float32)
+                  axis=1), episodes.readings, *extra], axis=1).astype(np.float32)
     last = episodes.readings[ends].astype(np.float64)
     V = np.clip(episodes.v[ends] / v_max, 0.0, 1.0)
-    P = 1.0 - np.minimum(last.min(axis=1), max_range) / max_range
+    d = episodes.clearance[ends].astype(np.float64) if clearance else last.min(axis=1)
+    P = 1.0 - np.minimum(d, max_range) / max_range
     return WindowSet(
         raw=per_step[rows],
         target=(ahead > 0).astype(np.int8),
@@ -168,6 +178,7 @@ def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int 
         U_raw=last.std(axis=1).astype(np.float32),
         P=P.astype(np.float32),
         configuration=episodes.configuration[ends],
+        layout=episodes.layout[episodes.episode[ends]].astype(np.int32),
     )
 
 

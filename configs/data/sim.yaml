@@ -5,6 +5,16 @@ kind: sim
 name: sim
 n_episodes: 2000
 cache: true
+# obstacle maps: per_episode (a new map every episode), shared (n_layouts maps drawn
+# from layout_seed, independent of the episode seed), fixed (one map);
+# the default rule is in docs/simulator.md ("Layouts")
+layouts: shared
+n_layouts: 10
+layout_seed: 0
+# paper: proximity features from a noisy clearance channel, near-miss from the true
+# clearance (section 3.6); sensed: beams only, near-miss only where a beam sees it
+sensing: paper
+protocol: group_kfold   # group_kfold (by episode, the paper's) | layout_kfold (unseen maps)
 terminate_on_contact: false
 world:
   arena_size: 20.0
@@ -17,6 +27,7 @@ world:
   goal_tolerance: 0.5
   max_steps: 500
   dt: 0.1
+  walls: false          # true: walls are obstacles for the rays and for the labels alike
 robot:
   v_max: 1.5
   a_max: 1.0            # m/s^2
@@ -25,6 +36,7 @@ robot:
 sensors:
   angles_deg: [-90.0, -45.0, 0.0, 45.0, 90.0]
   max_range: 5.0
+  clearance_sigma: 0.1  # clearance-channel noise: max(this, the configuration's sigma)
 controller:
   k_att: 1.0            # attraction (unit vector to the goal, scaled)
   k_rep: 2.0            # repulsion k (1/r - 1/d0) / r^2 per sensed range r < d0
@@ -57,4 +69,4 @@ windows:
   stride: 3
   horizon: 50
   n_normal: 30000           # normal windows kept after subsampling (null: keep all)
-  feature_noise_sigma: 0.1  # noise on range-derived features, offline datasets only
+  feature_noise_sigma: 0.0  # extra noise on the six proximity features, offline only (docs/deviations.md)

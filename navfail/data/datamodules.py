@@ -25,7 +25,7 @@ from navfail.windows import context_matrix, fit_uncertainty_range
 
 log = logging.getLogger(__name__)
 
-PROTOCOLS = ("group_kfold", "stratified", "blocked")
+PROTOCOLS = ("group_kfold", "layout_kfold", "stratified", "blocked")
 WeightFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -68,14 +68,18 @@ def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol: unknown {protocol!r}; allowed: {', '.join(PROTOCOLS)}")
     continuous = bool(table.info.get("continuous", False))
-    if protocol == "group_kfold" and continuous:
-        raise ValueError("protocol: group_kfold needs episodes, but this table is one "
+    if protocol in ("group_kfold", "layout_kfold") and continuous:
+        raise ValueError(f"protocol: {protocol} needs episodes, but this table is one "
                          "continuous recording; use stratified (the paper's) or blocked")
+    if protocol == "layout_kfold" and table.layout is None:
+        raise ValueError("protocol: layout_kfold needs layout ids, which this table lacks")
     if isinstance(fold, bool) or not isinstance(fold, int | np.integer) or not (
             0 <= fold < n_folds):
         raise ValueError(f"fold: must be an integer in [0, {n_folds}), got {fold!r}")
     if protocol == "group_kfold":
         folds = splits.group_kfold(table.group, n_folds)
+    elif protocol == "layout_kfold":
+        folds = splits.group_kfold(table.layout, n_folds, unit="layouts")
     elif protocol == "stratified":
         folds = splits.stratified_kfold(table.target, n_folds, seed)
     else:
@@ -96,6 +100,9 @@ def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
             fit, held = _carve_block(fit, table.order, frac, gap, name)
         elif protocol == "stratified":
             fit, held = _carve_random(fit, table.target, frac, s, name)
+        elif protocol == "layout_kfold" and len(np.unique(table.layout[fit])) >= 2:
+            # held-out maps for validation and calibration too, when there are enough
+            fit, held = splits.split_by_group(fit, table.layout, frac, s, name)
         else:
             fit, held = splits.split_by_group(fit, table.group, frac, s, name)
         if name == "cal_fraction":

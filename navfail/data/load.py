@@ -24,7 +24,8 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
         ep, _ = load_episodes(cfg, seed, cache_dir if data.get("cache", True) else None)
         return build_sim_table(ep, cfg, window=wcfg.window, stride=wcfg.stride,
                                horizon=wcfg.horizon, n_normal=wcfg.n_normal,
-                               feature_noise_sigma=wcfg.feature_noise_sigma, seed=seed)
+                               feature_noise_sigma=wcfg.feature_noise_sigma, seed=seed,
+                               protocol=_sim_protocol(data.get("protocol", "group_kfold")))
     if kind == "uci":
         allowed = {"kind", "name", "path", "verify", "window", "horizon", "protocol", "gap"}
         unknown = sorted(set(data) - allowed)
@@ -41,3 +42,14 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
         return build_uci_table(data.get("path"), window=window, horizon=horizon,
                                verify=verify, protocol=str(data.get("protocol", "stratified")))
     raise ValueError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")
+
+
+#: Fold protocols for simulated episodes: by episode (the paper's) or by map.
+SIM_PROTOCOLS = ("group_kfold", "layout_kfold")
+
+
+def _sim_protocol(protocol: object) -> str:
+    if protocol not in SIM_PROTOCOLS:
+        raise ValueError(f"data.protocol: unknown {protocol!r} for simulated data; allowed: "
+                         f"{', '.join(SIM_PROTOCOLS)}")
+    return str(protocol)

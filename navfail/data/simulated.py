@@ -42,10 +42,7 @@ def load_episodes(cfg: SimConfig, seed: int, cache_dir: str | Path | None
 
 def label_episodes(ep: Episodes, cfg: SimConfig) -> np.ndarray:
     """Severity level of every timestep under the configured thresholds."""
-    lb = cfg.labels
-    return labels.severity(ep.min_distance, ep.path_deviation,
-                           path_deviation_m=lb.path_deviation_m,
-                           near_miss_m=lb.near_miss_m, collision_m=lb.collision_m)
+    return labels.severity_for(cfg, ep.min_distance, ep.path_deviation, ep.visible_distance)
 
 
 def sim_windows(ep: Episodes, cfg: SimConfig, window: int, stride: int, horizon: int
@@ -53,7 +50,35 @@ def sim_windows(ep: Episodes, cfg: SimConfig, window: int, stride: int, horizon:
     """Labelled windows of simulated episodes, with the config's costs and scales."""
     return make_windows(ep, label_episodes(ep, cfg), window=window, stride=stride,
                         horizon=horizon, cost_ratio=cfg.labels.cost_ratio,
-                        v_max=cfg.robot.v_max, max_range=cfg.sensors.max_range)
+                        v_max=cfg.robot.v_max, max_range=cfg.sensors.max_range,
+                        clearance=cfg.sensing == "paper")
+
+
+def event_lengths(levels: np.ndarray, offsets: np.ndarray, level: int = labels.NEAR_MISS
+                  ) -> np.ndarray:
+    """Lengths (steps) of the runs of consecutive timesteps at ``level`` or worse,
+    runs never crossing an episode boundary.
+
+    >>> event_lengths(np.array([0, 2, 2, 0, 3, 2, 2]), np.array([0, 5, 7]))
+    array([2, 1, 2])
+    """
+    hit = np.asarray(levels) >= level
+    first = np.zeros(len(hit), dtype=bool)
+    starts = np.asarray(offsets[:-1], dtype=np.int64)
+    first[starts[starts < len(hit)]] = True
+    start = hit & (first | ~np.concatenate([[False], hit[:-1]]))
+    run_id = np.cumsum(start) * hit
+    return np.bincount(run_id[hit])[1:] if hit.any() else np.zeros(0, dtype=np.int64)
+
+
+def event_summary(lengths: np.ndarray, dt: float) -> dict:
+    """Distribution of event lengths: count, mean, quantiles (steps) and mean seconds."""
+    if len(lengths) == 0:
+        return {"events": 0}
+    q = np.percentile(lengths, [10, 25, 50, 75, 90])
+    return {"events": int(len(lengths)), "mean_steps": float(lengths.mean()),
+            "mean_s": float(lengths.mean() * dt), "max_steps": int(lengths.max()),
+            **{f"p{p}_steps": float(v) for p, v in zip((10, 25, 50, 75, 90), q, strict=True)}}
 
 
 def summarize(ep: Episodes, cfg: SimConfig) -> dict:
@@ -82,14 +107,32 @@ def summarize(ep: Episodes, cfg: SimConfig) -> dict:
         "collision_timesteps": int((levels == labels.COLLISION).sum()),
         "episodes_reaching_goal": int(reached.sum()),
         "mean_episode_length": float(ep.lengths.mean()) if ep.n_episodes else 0.0,
+        "layouts": {"mode": cfg.layouts, "distinct": int(len(np.unique(ep.layout))),
+                    "layout_seed": cfg.layout_seed},
+        "sensing": cfg.sensing,
+        "near_miss_events": event_summary(event_lengths(levels, ep.offsets), cfg.world.dt),
         "per_configuration": per_conf,
     }
 
 
 def summarize_windows(ep: Episodes, cfg: SimConfig, wcfg: WindowConfig, seed: int) -> dict:
     """Window counts and shares before and after majority-class subsampling."""
-    ws = sim_windows(ep, cfg, wcfg.window, wcfg.stride, wcfg.horizon)
+    levels = label_episodes(ep, cfg)
+    ws = make_windows(ep, levels, window=wcfg.window, stride=wcfg.stride,
+                      horizon=wcfg.horizon, cost_ratio=cfg.labels.cost_ratio,
+                      v_max=cfg.robot.v_max, max_range=cfg.sensors.max_range,
+                      clearance=cfg.sensing == "paper")
     sub = ws.subset(subsample_normals(ws, wcfg.n_normal, seed))
     return {"config": {"window": wcfg.window, "stride": wcfg.stride, "horizon": wcfg.horizon,
                        "n_normal": wcfg.n_normal},
-            "candidate": window_counts(ws), "subsampled": window_counts(sub)}
+            "candidate": window_counts(ws), "subsampled": window_counts(sub),
+            "near_miss_in_event_share": in_event_share(ws, levels)}
+
+
+def in_event_share(ws: WindowSet, levels: np.ndarray) -> float:
+    """Share of near-miss windows (worst level ahead = near-miss) whose last step is
+    itself inside the event, the rest being precursors up to ``horizon`` steps ahead."""
+    nm = ws.severity == labels.NEAR_MISS
+    if not nm.any():
+        return float("nan")
+    return float((levels[ws.end_row[nm]] >= labels.NEAR_MISS).mean())

@@ -35,10 +35,11 @@ def _check_splits(n_splits: int, n_units: int, unit: str) -> None:
                          f"got {n_units}")
 
 
-def group_kfold(groups: np.ndarray, n_splits: int = 5) -> list[Split]:
-    """Episode-level folds: ``[(train_idx, test_idx), ...]``."""
+def group_kfold(groups: np.ndarray, n_splits: int = 5, unit: str = "episodes"
+                ) -> list[Split]:
+    """Group-level folds (episodes, or layouts for unseen maps): ``[(train, test), ...]``."""
     groups = np.asarray(groups)
-    _check_splits(n_splits, len(np.unique(groups)), "episodes")
+    _check_splits(n_splits, len(np.unique(groups)), unit)
     gkf = GroupKFold(n_splits=n_splits)
     return [(np.sort(tr), np.sort(te))
             for tr, te in gkf.split(np.zeros(len(groups)), groups=groups)]

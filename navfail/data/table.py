@@ -43,6 +43,7 @@ class FeatureTable:
     P: np.ndarray  # float32 (N,)
     group: np.ndarray  # int (N,) episode id (or time-block id)
     order: np.ndarray  # int64 (N,) position in time / record row (for blocked folds)
+    layout: np.ndarray | None = None  # int (N,) obstacle-map id (layout_kfold), if any
     feature_names: tuple[str, ...] = FEATURE_NAMES
     info: dict[str, Any] = field(default_factory=dict)
 
@@ -52,8 +53,9 @@ class FeatureTable:
     def subset(self, idx: np.ndarray) -> FeatureTable:
         kw = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         for k in ("features", "raw", "target", "cost", "severity", "V", "U_raw", "P",
-                  "group", "order"):
-            kw[k] = kw[k][idx]
+                  "group", "order", "layout"):
+            if kw[k] is not None:
+                kw[k] = kw[k][idx]
         return FeatureTable(**kw)
 
 
@@ -63,12 +65,14 @@ def feature_extractor_for(cfg: SimConfig, window: int = 10) -> FeatureExtractor:
     angles = np.asarray(cfg.sensors.angles_deg, dtype=np.float64)
     return FeatureExtractor(start=cfg.world.start, goal=cfg.world.goal, dt=cfg.world.dt,
                             max_range=cfg.sensors.max_range, n_sensors=len(angles),
-                            front_sensor=int(np.argmin(np.abs(angles))), window=window)
+                            front_sensor=int(np.argmin(np.abs(angles))), window=window,
+                            clearance=cfg.sensing == "paper")
 
 
 def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                     stride: int = 3, horizon: int = 50, n_normal: int | None = 30_000,
-                    feature_noise_sigma: float = 0.1, seed: int = 0) -> FeatureTable:
+                    feature_noise_sigma: float = 0.0, seed: int = 0,
+                    protocol: str = "group_kfold") -> FeatureTable:
     """Windows -> subsample -> features -> (optional) range-feature noise."""
     ws = sim_windows(episodes, cfg, window, stride, horizon)
     if len(ws) == 0:
@@ -83,10 +87,13 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
     return FeatureTable(
         features=feats, raw=ws.raw, target=ws.target, cost=ws.cost, severity=ws.severity,
         V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode, order=ws.end_row,
-        info={"candidate_windows": counts_all, "windows": window_counts(ws),
+        layout=ws.layout,
+        info={"protocol": protocol, "sensing": cfg.sensing,
+              "layouts": {"mode": cfg.layouts, "distinct": cfg.layout_count,
+                          "layout_seed": cfg.layout_seed},"candidate_windows": counts_all, "windows": window_counts(ws),
               "window": window, "stride": stride, "horizon": horizon,
               "feature_noise_sigma": feature_noise_sigma, "n_normal": n_normal,
               "feature_config": fx.config(), "data_fingerprint": cfg.fingerprint(seed),
-              "channels": list(channel_names(fx.n_sensors)),
-              "channel_units": list(channel_units(fx.n_sensors))},
+              "channels": list(channel_names(fx.n_sensors, fx.clearance)),
+              "channel_units": list(channel_units(fx.n_sensors, fx.clearance))},
     )

@@ -40,7 +40,8 @@ def fold_meta(dm: NavDataModule) -> dict[str, Any]:
         "feature_names": list(dm.table.feature_names),
         "fold": dm.fold,
         **{k: dm.table.info[k] for k in ("feature_config", "data_fingerprint", "channels",
-                                         "channel_units", "window", "horizon")
+                                         "channel_units", "window", "horizon", "sensing",
+                                         "layouts")
            if k in dm.table.info},
     }
 

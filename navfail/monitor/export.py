@@ -76,10 +76,15 @@ def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
         "weighting": meta.get("weighting"), "data": meta.get("data"),
         "data_fingerprint": meta.get("data_fingerprint"), "fold": meta.get("fold"),
         "metrics": meta.get("metrics"), "threshold": thr,
+        "sensing": meta.get("sensing", "sensed"), "layouts": meta.get("layouts"),
         "navfail_version": navfail_version(),
         "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "
                    "push(step (C,)) -> (probability, alert, ready)",
         "dropped_reading": "a NaN or +inf range is taken as no echo (maximum range)",
+        "clearance": ("channel 'clearance': distance (m) from the robot centre to the nearest "
+                      "obstacle surface in any direction (a 360-degree scan or a costmap), "
+                      "capped at the maximum range; NaN or +inf: nothing within range")
+        if "clearance" in (meta.get("channels") or []) else None,
     }
     m = Monitor(extractor, net, arch == "conv1d",
                 torch.tensor(meta["feature_mean"]), torch.tensor(meta["feature_std"]),

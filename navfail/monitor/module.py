@@ -53,11 +53,12 @@ class Monitor(nn.Module):
         self.register_buffer("raw_shift", -self.raw_mean / self.raw_std, persistent=False)
         self.threshold = float(threshold)
         self.window = int(window)
-        self.n_channels = 5 + extractor.n_sensors
+        self.n_channels = extractor.n_channels
         self.max_range = float(extractor.max_range)
         self.metadata = metadata
+        # ranges and (sensing "paper") the clearance channel are capped at the max range
         self.register_buffer("cap", torch.cat([torch.full((5,), math.inf),
-                                               torch.full((extractor.n_sensors,),
+                                               torch.full((self.n_channels - 5,),
                                                           self.max_range)]), persistent=False)
         self.register_buffer("ring", torch.zeros(self.window, self.n_channels))
         self.filled = 0
@@ -72,7 +73,7 @@ class Monitor(nn.Module):
                              + str(raw.shape[1]))
         if raw.shape[2] != self.n_channels:
             raise ValueError("raw: expected " + str(self.n_channels)
-                             + " channels (x, y, theta, v, omega, ranges), got "
+                             + " channels (x, y, theta, v, omega, ranges[, clearance]), got "
                              + str(raw.shape[2]))
         return self._clean(raw.to(torch.float32), "raw")
 

@@ -28,7 +28,7 @@ import numpy as np
 from navfail import labels
 from navfail.sim import kernels
 from navfail.sim import layout as L
-from navfail.sim.rng import episode_keys
+from navfail.sim.rng import episode_keys, layout_keys
 from navfail.sim.scenarios import SimConfig
 
 try:  # Gymnasium is an optional extra: subclass its Env when it is there.
@@ -90,9 +90,12 @@ class NavigationEnv(_Base):
             self._set_configuration(options["configuration"])
         self._episode = int(options["episode"]) if "episode" in options else self._episode + 1
         self._key = episode_keys(self._seed, np.array([self._episode]))[0]  # np.uint64
+        self.layout = self._layout_of(self._episode)
+        lkey = (self._key if self.cfg.layouts == "per_episode"
+                else layout_keys(self.cfg.layout_seed, np.array([self.layout]))[0])
         n_max = int(self._p[L.P_N_OBSTACLES])
         self.obstacles = np.zeros((max(n_max, 1), 3))
-        self._n_obs = kernels.place_obstacles(self._key, self._g, n_max, self.obstacles)
+        self._n_obs = kernels.place_obstacles(lkey, self._g, n_max, self.obstacles)
         g = self._g
         self.x, self.y = g[L.G_START_X], g[L.G_START_Y]
         self.theta = float(np.arctan2(g[L.G_GOAL_Y] - self.y, g[L.G_GOAL_X] - self.x))
@@ -103,20 +106,42 @@ class NavigationEnv(_Base):
         self._sense()
         return self._obs(), self._info()
 
+    def _layout_of(self, episode: int) -> int:
+        """The map of episode ``episode``: as in the batch simulator for the dataset's
+        episodes; beyond them, shared maps repeat in turn."""
+        if self.cfg.layouts == "per_episode":
+            return episode
+        if self.cfg.layouts == "fixed":
+            return 0
+        if episode < self.cfg.n_episodes:
+            return int(self.cfg.assign_layouts(self._seed)[episode])
+        return episode % self.cfg.n_layouts
+
     def _sense(self) -> None:
-        kernels.sense(self._key, self.t, self.x, self.y, self.theta, self.obstacles,
-                      self._n_obs, self._g, self._angles, self._p[L.P_SIGMA],
-                      self._p[L.P_DROPOUT], self._readings)
+        self._visible = kernels.sense(self._key, self.t, self.x, self.y, self.theta,
+                                      self.obstacles, self._n_obs, self._g, self._angles,
+                                      self._p[L.P_SIGMA], self._p[L.P_DROPOUT], self._readings)
+        self._d_obs = kernels.min_surface_distance(self.x, self.y, self.obstacles, self._n_obs,
+                                                   self._g)
+        self._clearance = kernels.noisy_clearance(self._key, self.t, self._d_obs, self._g,
+                                                  self._p[L.P_SIGMA])
 
     @property
     def readings(self) -> np.ndarray:
         """The current noisy range readings (a copy)."""
         return self._readings.copy()
 
+    @property
+    def clearance(self) -> float:
+        """The current noisy clearance channel (``sensing: paper``)."""
+        return float(self._clearance)
+
     def state_vector(self) -> np.ndarray:
-        """The current step in the monitor's channel order: x, y, theta, v, omega, ranges."""
+        """The current step in the monitor's channel order: x, y, theta, v, omega, ranges,
+        and the clearance channel when the dataset's sensing is ``paper``."""
+        extra = [self._clearance] if self.cfg.sensing == "paper" else []
         return np.concatenate([[self.x, self.y, self.theta, self.v, self.omega],
-                               self._readings]).astype(np.float32)
+                               self._readings, extra]).astype(np.float32)
 
     def controller_command(self) -> tuple[float, float]:
         """What the built-in potential-field controller would command now."""
@@ -132,13 +157,11 @@ class NavigationEnv(_Base):
         return np.concatenate([self._readings, [self.v, self.omega, d, b]]).astype(np.float32)
 
     def _info(self) -> dict[str, Any]:
-        d_obs = kernels.min_surface_distance(self.x, self.y, self.obstacles, self._n_obs)
+        d_obs = self._d_obs
         dev = kernels.path_deviation(self.x, self.y, self._g)
-        lb = self.cfg.labels
-        level = int(labels.severity(np.array(d_obs), np.array(dev),
-                                    path_deviation_m=lb.path_deviation_m,
-                                    near_miss_m=lb.near_miss_m, collision_m=lb.collision_m))
-        cost = float(labels.cost_of(np.array(level), lb.cost_ratio))
+        level = int(labels.severity_for(self.cfg, np.array(d_obs), np.array(dev),
+                                        np.array(self._visible)))
+        cost = float(labels.cost_of(np.array(level), self.cfg.labels.cost_ratio))
         return {"severity": level, "cost": cost,
                 "cost_path_deviation": cost if level == labels.PATH_DEVIATION else 0.0,
                 "cost_near_miss": cost if level == labels.NEAR_MISS else 0.0,

@@ -9,11 +9,11 @@ import numpy as np
 
 from navfail.sim import kernels
 from navfail.sim import layout as L
-from navfail.sim.rng import episode_keys
+from navfail.sim.rng import episode_keys, layout_keys
 from navfail.sim.scenarios import SimConfig
 
 #: Bump when a change to the kernels changes the simulated bytes (invalidates caches).
-SIMULATOR_VERSION = 1
+SIMULATOR_VERSION = 2
 
 
 @dataclass
@@ -36,11 +36,14 @@ class Episodes:
     min_distance: np.ndarray  # true distance to the nearest obstacle surface
     path_deviation: np.ndarray  # perpendicular distance to the start-goal line
     distance_to_goal: np.ndarray
+    clearance: np.ndarray  # noisy clearance channel (true clearance + noise, clipped)
+    visible_distance: np.ndarray  # noise-free smallest beam range (what the rays can see)
     configuration: np.ndarray  # int8 (T,) index into configuration_names
     sigma: np.ndarray  # float32 (T,) the configuration's sensor-noise sigma
     offsets: np.ndarray  # int64 (n_episodes + 1,)
     obstacles: np.ndarray  # float32 (n_episodes, max_obstacles, 3): cx, cy, r
     n_obstacles: np.ndarray  # int16 (n_episodes,)
+    layout: np.ndarray  # int32 (n_episodes,) obstacle-map id of each episode
     configuration_names: tuple[str, ...] = ()
 
     @property
@@ -91,24 +94,27 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     t_max = cfg.world.max_steps
     max_obs = int(max(1, params[:, L.P_N_OBSTACLES].max())) if n else 1
     keys = episode_keys(seed, ids)
+    layout = cfg.assign_layouts(seed)[ids]
+    lkeys = keys if cfg.layouts == "per_episode" else layout_keys(cfg.layout_seed, layout)
     rec = np.zeros((n, t_max, L.R_SIZE))
     readings = np.zeros((n, t_max, len(angles)))
     obstacles = np.zeros((n, max_obs, 3))
     lengths = np.zeros(n, dtype=np.int64)
     n_obs = np.zeros(n, dtype=np.int64)
-    kernels.run_batch(keys, g, angles, params, obstacles, rec, readings, lengths, n_obs)
+    kernels.run_batch(keys, lkeys, g, angles, params, obstacles, rec, readings, lengths, n_obs)
     short = np.nonzero(n_obs < params[:, L.P_N_OBSTACLES].astype(np.int64))[0]
     if len(short):
         e = int(short[0])
         raise ValueError(f"data.world.n_obstacles: only {int(n_obs[e])} of "
                          f"{int(params[e, L.P_N_OBSTACLES])} obstacles fit clear of start and goal "
                          f"(episode {int(ids[e])}); lower n_obstacles, keepout or radius_max")
-    return _compact(rec, readings, lengths, n_obs, obstacles, conf, params, names, dtype)
+    return _compact(rec, readings, lengths, n_obs, obstacles, conf, params, names, dtype,
+                    layout)
 
 
 def _compact(rec: np.ndarray, readings: np.ndarray, lengths: np.ndarray, n_obs: np.ndarray,
              obstacles: np.ndarray, conf: np.ndarray, params: np.ndarray,
-             names: tuple[str, ...], dtype: type) -> Episodes:
+             names: tuple[str, ...], dtype: type, layout: np.ndarray) -> Episodes:
     n, t_max = rec.shape[:2]
     mask = np.arange(t_max)[None, :] < lengths[:, None]
     flat = rec[mask].astype(dtype)
@@ -125,6 +131,7 @@ def _compact(rec: np.ndarray, readings: np.ndarray, lengths: np.ndarray, n_obs: 
         offsets=offsets,
         obstacles=obstacles.astype(np.float32),
         n_obstacles=n_obs.astype(np.int16),
+        layout=np.asarray(layout, dtype=np.int32),
         configuration_names=tuple(names),
         **cols,
     )

@@ -12,6 +12,7 @@ import numpy as np
 
 from navfail.sim import layout as L
 from navfail.sim.rng import (
+    STREAM_CLEARANCE,
     STREAM_DRIFT,
     STREAM_DROPOUT,
     STREAM_EPISODE,
@@ -67,12 +68,17 @@ def ray_walls(px: float, py: float, ux: float, uy: float, size: float) -> float:
 @nb.njit(cache=True)
 def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: int,
                 g: np.ndarray, angles: np.ndarray, out: np.ndarray) -> None:
-    """Noise-free range of each sensor ray, capped at the maximum range."""
+    """Noise-free range of each sensor ray, capped at the maximum range.
+
+    Walls stop a ray only when the world has walls (``G_WALLS``); otherwise the
+    arena's edge bounds the pose but is not an obstacle, for rays and labels alike.
+    """
+    walls = g[L.G_WALLS] > 0.0
     for i in range(angles.shape[0]):
         a = theta + angles[i]
         ux = np.cos(a)
         uy = np.sin(a)
-        d = ray_walls(x, y, ux, uy, g[L.G_ARENA])
+        d = ray_walls(x, y, ux, uy, g[L.G_ARENA]) if walls else np.inf
         for j in range(n_obs):
             d = min(d, ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1], obstacles[j, 2]))
         out[i] = min(d, g[L.G_MAX_RANGE])
@@ -81,26 +87,46 @@ def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: 
 @nb.njit(cache=True)
 def sense(key: int, t: int, x: float, y: float, theta: float, obstacles: np.ndarray,
           n_obs: int, g: np.ndarray, angles: np.ndarray, sigma: float, dropout: float,
-          out: np.ndarray) -> None:
-    """Noisy readings: true range + N(0, sigma^2), clipped to [0, max]; dropout -> max."""
+          out: np.ndarray) -> float:
+    """Noisy readings: true range + N(0, sigma^2), clipped to [0, max]; dropout -> max.
+
+    Returns the smallest noise-free range (what the beams could see at best).
+    """
     true_ranges(x, y, theta, obstacles, n_obs, g, angles, out)
     n = angles.shape[0]
     rmax = g[L.G_MAX_RANGE]
+    visible = rmax
     for i in range(n):
+        visible = min(visible, out[i])
         r = out[i] + sigma * normal(key, STREAM_SENSOR_NOISE, t * n + i)
         r = min(max(r, 0.0), rmax)
         if dropout > 0.0 and uniform(key, STREAM_DROPOUT, t * n + i) < dropout:
             r = rmax
         out[i] = r
+    return visible
 
 
 @nb.njit(cache=True)
-def min_surface_distance(x: float, y: float, obstacles: np.ndarray, n_obs: int) -> float:
-    """True distance from the robot centre to the nearest obstacle surface."""
+def min_surface_distance(x: float, y: float, obstacles: np.ndarray, n_obs: int,
+                         g: np.ndarray) -> float:
+    """True distance from the robot centre to the nearest obstacle surface (or wall,
+    when the world has walls)."""
     d = np.inf
+    if g[L.G_WALLS] > 0.0:
+        size = g[L.G_ARENA]
+        d = min(min(x, size - x), min(y, size - y))
     for j in range(n_obs):
         d = min(d, np.hypot(x - obstacles[j, 0], y - obstacles[j, 1]) - obstacles[j, 2])
     return d
+
+
+@nb.njit(cache=True)
+def noisy_clearance(key: int, t: int, d: float, g: np.ndarray, sigma: float) -> float:
+    """The clearance channel: true clearance + N(0, max(clearance_sigma, sigma)^2),
+    clipped to [0, max range] (what a 360-degree scan or a costmap reports)."""
+    s = max(g[L.G_CLEARANCE_SIGMA], sigma)
+    c = d + s * normal(key, STREAM_CLEARANCE, t)
+    return min(max(c, 0.0), g[L.G_MAX_RANGE])
 
 
 @nb.njit(cache=True)
@@ -218,10 +244,14 @@ def drift_step(key: int, t: int, bias: float, rate: float, g: np.ndarray) -> flo
 
 
 @nb.njit(cache=True)
-def run_episode(key: int, g: np.ndarray, angles: np.ndarray, p: np.ndarray,
+def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p: np.ndarray,
                 obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray) -> tuple:
-    """Simulate one episode into ``rec[t, :]`` and ``readings[t, :]``; returns (length, n_obs)."""
-    n_obs = place_obstacles(key, g, int(p[L.P_N_OBSTACLES]), obstacles)
+    """Simulate one episode into ``rec[t, :]`` and ``readings[t, :]``; returns (length, n_obs).
+
+    The obstacles come from ``layout_key`` (the episode's own key for a new map
+    every episode, a shared layout's key otherwise); everything else from ``key``.
+    """
+    n_obs = place_obstacles(layout_key, g, int(p[L.P_N_OBSTACLES]), obstacles)
     x = g[L.G_START_X]
     y = g[L.G_START_Y]
     theta = np.arctan2(g[L.G_GOAL_Y] - y, g[L.G_GOAL_X] - x)
@@ -232,9 +262,9 @@ def run_episode(key: int, g: np.ndarray, angles: np.ndarray, p: np.ndarray,
     max_steps = int(g[L.G_MAX_STEPS])
     length = max_steps
     for t in range(max_steps):
-        sense(key, t, x, y, theta, obstacles, n_obs, g, angles, p[L.P_SIGMA],
-              p[L.P_DROPOUT], readings[t])
-        d_obs = min_surface_distance(x, y, obstacles, n_obs)
+        visible = sense(key, t, x, y, theta, obstacles, n_obs, g, angles, p[L.P_SIGMA],
+                        p[L.P_DROPOUT], readings[t])
+        d_obs = min_surface_distance(x, y, obstacles, n_obs, g)
         d_goal = np.hypot(g[L.G_GOAL_X] - x, g[L.G_GOAL_Y] - y)
         v_cmd, w_cmd = controller(readings[t], x, y, theta, g, angles,
                                   p[L.P_REP_SCALE], p[L.P_SPEED_SCALE])
@@ -249,6 +279,8 @@ def run_episode(key: int, g: np.ndarray, angles: np.ndarray, p: np.ndarray,
         r[L.R_MIN_DIST] = d_obs
         r[L.R_PATH_DEV] = path_deviation(x, y, g)
         r[L.R_DIST_GOAL] = d_goal
+        r[L.R_CLEARANCE] = noisy_clearance(key, t, d_obs, g, p[L.P_SIGMA])
+        r[L.R_VISIBLE] = visible
         if d_goal < g[L.G_GOAL_TOL] or (
             g[L.G_TERMINATE_ON_CONTACT] > 0.0 and d_obs < g[L.G_CONTACT_DIST]
         ):
@@ -260,11 +292,12 @@ def run_episode(key: int, g: np.ndarray, angles: np.ndarray, p: np.ndarray,
 
 
 @nb.njit(cache=True, parallel=True)
-def run_batch(keys: np.ndarray, g: np.ndarray, angles: np.ndarray, params: np.ndarray,
+def run_batch(keys: np.ndarray, layout_keys: np.ndarray, g: np.ndarray, angles: np.ndarray, params: np.ndarray,
               obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray,
               lengths: np.ndarray, n_obs: np.ndarray) -> None:
     """Run ``len(keys)`` episodes in parallel into preallocated buffers."""
     for e in nb.prange(keys.shape[0]):
-        length, n = run_episode(keys[e], g, angles, params[e], obstacles[e], rec[e], readings[e])
+        length, n = run_episode(keys[e], layout_keys[e], g, angles, params[e], obstacles[e],
+                                rec[e], readings[e])
         lengths[e] = length
         n_obs[e] = n

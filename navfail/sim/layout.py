@@ -37,7 +37,9 @@ G_RADIUS_MAX = 26
 G_KEEPOUT = 27
 G_FRONT_HALF_ANGLE = 28
 G_K_TAN = 29
-G_SIZE = 30
+G_WALLS = 30  # 1: walls are obstacles for the rays and for the clearance
+G_CLEARANCE_SIGMA = 31
+G_SIZE = 32
 
 # Per-episode parameter rows ``p[e]``.
 P_SIGMA = 0
@@ -59,9 +61,11 @@ R_OMEGA_CMD = 6
 R_MIN_DIST = 7
 R_PATH_DEV = 8
 R_DIST_GOAL = 9
-R_SIZE = 10
+R_CLEARANCE = 10  # noisy clearance (what a 360-degree scan or a costmap reports)
+R_VISIBLE = 11  # noise-free nearest obstacle along the beams (what the rays can see)
+R_SIZE = 12
 
 RECORD_NAMES = (
     "x", "y", "theta", "v", "omega", "v_cmd", "omega_cmd",
-    "min_distance", "path_deviation", "distance_to_goal",
+    "min_distance", "path_deviation", "distance_to_goal", "clearance", "visible_distance",
 )

@@ -12,12 +12,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from navfail.sim.rng import (
+    STREAM_CLEARANCE,
     STREAM_DRIFT,
     STREAM_DROPOUT,
     STREAM_EPISODE,
     STREAM_OBSTACLES,
     STREAM_SENSOR_NOISE,
     episode_keys,
+    layout_keys,
     normal_np,
     uniform_np,
 )
@@ -30,11 +32,11 @@ def wrap(a: float) -> float:
 
 
 def ray_distances(p: np.ndarray, dirs: np.ndarray, obstacles: np.ndarray, size: float,
-                  max_range: float) -> np.ndarray:
-    """Range along each unit direction ``dirs[i]`` from ``p`` to circles or walls."""
+                  max_range: float, walls_on: bool = True) -> np.ndarray:
+    """Range along each unit direction ``dirs[i]`` from ``p`` to circles (and walls)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         tw = np.where(dirs > 0, (size - p) / dirs, np.where(dirs < 0, -p / dirs, np.inf))
-    walls = np.maximum(tw.min(axis=1), 0.0)
+    walls = np.maximum(tw.min(axis=1), 0.0) if walls_on else np.full(len(dirs), np.inf)
     if len(obstacles):
         f = p[None, :] - obstacles[:, :2]  # (m, 2)
         c = (f**2).sum(1) - obstacles[:, 2] ** 2  # (m,)
@@ -79,7 +81,9 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
     name = cfg.configuration_names[cfg.assign_configurations(seed)[episode]]
     scen: Scenario = cfg.scenarios[name]
     w, rb, sn, ct = cfg.world, cfg.robot, cfg.sensors, cfg.controller
-    obstacles = place_obstacles(key, cfg, w.n_obstacles + scen.extra_obstacles)
+    lkey = key if cfg.layouts == "per_episode" else layout_keys(
+        cfg.layout_seed, cfg.assign_layouts(seed)[[episode]])[0]
+    obstacles = place_obstacles(lkey, cfg, w.n_obstacles + scen.extra_obstacles)
     angles = np.deg2rad(np.asarray(sn.angles_deg, dtype=np.float64))
     ns = len(angles)
     start, goal = np.array(w.start), np.array(w.goal)
@@ -92,12 +96,14 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
     front_half = np.deg2rad(ct.front_half_angle_deg)
     rec: dict[str, list[float]] = {k: [] for k in (
         "x", "y", "theta", "v", "omega", "v_cmd", "omega_cmd",
-        "min_distance", "path_deviation", "distance_to_goal")}
+        "min_distance", "path_deviation", "distance_to_goal", "clearance",
+        "visible_distance")}
     readings = []
     for t in range(w.max_steps):
         bearings = theta + angles
         dirs = np.stack([np.cos(bearings), np.sin(bearings)], axis=1)
-        r = ray_distances(pos, dirs, obstacles, w.arena_size, sn.max_range)
+        r = ray_distances(pos, dirs, obstacles, w.arena_size, sn.max_range, w.walls)
+        visible = float(r.min()) if len(r) else sn.max_range
         idx = np.arange(t * ns, (t + 1) * ns)
         r = np.clip(r + scen.sigma * normal_np(key, STREAM_SENSOR_NOISE, idx), 0.0, sn.max_range)
         if scen.dropout > 0:
@@ -105,6 +111,12 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
         readings.append(r)
         d_obs = (np.min(np.hypot(*(pos[None, :] - obstacles[:, :2]).T) - obstacles[:, 2])
                  if len(obstacles) else np.inf)
+        if w.walls:
+            d_obs = min(d_obs, float(np.min(np.minimum(pos, w.arena_size - pos))))
+        c_sigma = max(sn.clearance_sigma, scen.sigma)
+        clearance = float(np.clip(d_obs + c_sigma * normal_np(key, STREAM_CLEARANCE,
+                                                              np.array([t]))[0],
+                                  0.0, sn.max_range))
         to_goal = goal - pos
         d_goal = float(np.hypot(*to_goal))
         # potential field on the sensed ranges
@@ -129,7 +141,8 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
         for k, val in (("x", pos[0]), ("y", pos[1]), ("theta", theta), ("v", v),
                        ("omega", omega), ("v_cmd", v_cmd), ("omega_cmd", w_cmd),
                        ("min_distance", d_obs), ("path_deviation", dev),
-                       ("distance_to_goal", d_goal)):
+                       ("distance_to_goal", d_goal), ("clearance", clearance),
+                       ("visible_distance", visible)):
             rec[k].append(float(val))
         if d_goal < w.goal_tolerance or (cfg.terminate_on_contact
                                          and d_obs < cfg.labels.collision_m):

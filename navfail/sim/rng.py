@@ -23,6 +23,7 @@ STREAM_DROPOUT = 2
 STREAM_DRIFT = 3
 STREAM_OBSTACLES = 4
 STREAM_EPISODE = 5
+STREAM_CLEARANCE = 6
 
 _GOLDEN = 0x9E3779B97F4A7C15
 _M1 = 0xBF58476D1CE4E5B9
@@ -74,6 +75,20 @@ def normal_np(key: np.uint64 | int, stream: int, index: np.ndarray) -> np.ndarra
     u1 = uniform_np(key, stream, 2 * idx)
     u2 = uniform_np(key, stream, 2 * idx + np.uint64(1))
     return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+def layout_keys(layout_seed: int, layout_ids: np.ndarray) -> np.ndarray:
+    """Per-layout 64-bit keys: layout ``k`` uses ``SeedSequence(layout_seed, spawn_key=(1, k))``.
+
+    A key space of its own (episode keys have a one-element spawn key), so a
+    shared map never reuses an episode's random numbers.
+    """
+    ids = np.asarray(layout_ids, dtype=np.int64)
+    return np.array(
+        [np.random.SeedSequence(layout_seed, spawn_key=(1, int(k))).generate_state(1, np.uint64)[0]
+         for k in ids],
+        dtype=np.uint64,
+    )
 
 
 def episode_keys(seed: int, episode_ids: np.ndarray) -> np.ndarray:

@@ -44,6 +44,7 @@ class World:
     goal_tolerance: float = 0.5
     max_steps: int = 500
     dt: float = 0.1
+    walls: bool = False
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,7 @@ class Sensors:
 
     angles_deg: tuple[float, ...] = (-90.0, -45.0, 0.0, 45.0, 90.0)
     max_range: float = 5.0
+    clearance_sigma: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -120,12 +122,22 @@ def _default_mix() -> dict[str, float]:
             "dropout": 0.10, "drift_noisy": 0.10}
 
 
+#: How obstacle maps are drawn: a new one per episode, K shared ones, or one.
+LAYOUT_MODES = ("per_episode", "shared", "fixed")
+#: What the proximity features and the near-miss label see (docs/simulator.md).
+SENSING_MODES = ("paper", "sensed")
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """The whole simulated dataset: size, physics, scenarios and their mix."""
 
     name: str = "sim"
     n_episodes: int = 2000
+    layouts: str = "shared"
+    n_layouts: int = 10
+    layout_seed: int = 0
+    sensing: str = "paper"
     world: World = field(default_factory=World)
     robot: Robot = field(default_factory=Robot)
     sensors: Sensors = field(default_factory=Sensors)
@@ -139,10 +151,12 @@ class SimConfig:
     def from_dict(cls, d: Mapping[str, Any], prefix: str = "data") -> SimConfig:
         """Build and validate from a mapping; unknown keys and bad values raise ValueError."""
         d = dict(d)
-        allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind", "windows"}
+        allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind", "windows",
+                                                               "protocol"}
         _reject_unknown(d, allowed, prefix)
         kw: dict[str, Any] = {}
-        for name in ("name", "n_episodes", "terminate_on_contact"):
+        for name in ("name", "n_episodes", "terminate_on_contact", "layouts", "n_layouts",
+                     "layout_seed", "sensing"):
             if name in d:
                 kw[name] = d[name]
         for name, typ in (("world", World), ("robot", Robot), ("sensors", Sensors),
@@ -169,6 +183,18 @@ class SimConfig:
         n = self.n_episodes
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n <= 0:
             raise ValueError(f"{prefix}.n_episodes: must be a positive integer, got {n!r}")
+        if self.layouts not in LAYOUT_MODES:
+            raise ValueError(f"{prefix}.layouts: unknown {self.layouts!r}; allowed: "
+                             f"{', '.join(LAYOUT_MODES)}")
+        if self.sensing not in SENSING_MODES:
+            raise ValueError(f"{prefix}.sensing: unknown {self.sensing!r}; allowed: "
+                             f"{', '.join(SENSING_MODES)}")
+        k = self.n_layouts
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
+            raise ValueError(f"{prefix}.n_layouts: must be a positive integer, got {k!r}")
+        ls = self.layout_seed
+        if isinstance(ls, bool) or not isinstance(ls, int | np.integer) or ls < 0:
+            raise ValueError(f"{prefix}.layout_seed: must be an integer >= 0, got {ls!r}")
         w = self.world
         _positive(w.arena_size, f"{prefix}.world.arena_size")
         _positive(w.dt, f"{prefix}.world.dt")
@@ -196,6 +222,7 @@ class SimConfig:
         if len(self.sensors.angles_deg) < 1:
             raise ValueError(f"{prefix}.sensors.angles_deg: needs at least one bearing")
         _positive(self.sensors.max_range, f"{prefix}.sensors.max_range")
+        _nonneg(self.sensors.clearance_sigma, f"{prefix}.sensors.clearance_sigma")
         c = self.controller
         for nm in ("k_att", "influence", "k_heading", "cruise", "slow_dist", "repulsion_cap"):
             _positive(getattr(c, nm), f"{prefix}.controller.{nm}")
@@ -240,6 +267,29 @@ class SimConfig:
                              f"got {list(lb.cost_ratio)}")
 
     # ----------------------------------------------------------------- derived
+    @property
+    def layout_count(self) -> int:
+        """Number of distinct obstacle maps: n_episodes, n_layouts or 1."""
+        return {"per_episode": self.n_episodes, "shared": self.n_layouts,
+                "fixed": 1}[self.layouts]
+
+    def assign_layouts(self, seed: int) -> np.ndarray:
+        """Layout id of every episode.
+
+        ``per_episode``: episode k has map k. ``shared``: each of the ``n_layouts``
+        maps gets an equal share of episodes (counts differ by at most one),
+        shuffled by a stream of the episode seed. ``fixed``: map 0 everywhere.
+        The maps themselves come from ``layout_seed`` only (:func:`layout_keys`).
+        """
+        n = self.n_episodes
+        if self.layouts == "per_episode":
+            return np.arange(n, dtype=np.int32)
+        if self.layouts == "fixed":
+            return np.zeros(n, dtype=np.int32)
+        ids = (np.arange(n) % self.n_layouts).astype(np.int32)
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 5)))
+        return ids[rng.permutation(n)]
+
     @property
     def configuration_names(self) -> tuple[str, ...]:
         """Names of the configurations with a positive share, in mix order."""
@@ -289,6 +339,8 @@ class SimConfig:
         g[L.G_KEEPOUT] = w.keepout
         g[L.G_FRONT_HALF_ANGLE] = np.deg2rad(c.front_half_angle_deg)
         g[L.G_K_TAN] = c.k_tangential
+        g[L.G_WALLS] = float(w.walls)
+        g[L.G_CLEARANCE_SIGMA] = s.clearance_sigma
         return g
 
     def sensor_angles(self) -> np.ndarray:
