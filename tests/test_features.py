@@ -79,7 +79,7 @@ def test_bad_raw_shape():
 def test_sensor_layout_follows_the_config():
     from navfail.data.table import build_sim_table
 
-    cfg = SimConfig.from_dict({"n_episodes": 6, "sensors": {
+    cfg = SimConfig.from_dict({"n_episodes": 6, "sensing": "sensed", "sensors": {
         "angles_deg": [-90, -60, -30, 0, 30, 60, 90]}})
     t = build_sim_table(simulate(cfg, 0), cfg, n_normal=None)
     assert t.raw.shape[2] == 5 + 7

@@ -9,7 +9,7 @@ cache: true
 # from layout_seed, independent of the episode seed), fixed (one map);
 # the default rule is in docs/simulator.md ("Layouts")
 layouts: shared
-n_layouts: 10
+n_layouts: 100
 layout_seed: 0
 # paper: proximity features from a noisy clearance channel, near-miss from the true
 # clearance (section 3.6); sensed: beams only, near-miss only where a beam sees it
@@ -39,24 +39,24 @@ sensors:
   clearance_sigma: 0.1  # clearance-channel noise: max(this, the configuration's sigma)
 controller:
   k_att: 1.0            # attraction (unit vector to the goal, scaled)
-  k_rep: 2.0            # repulsion k (1/r - 1/d0) / r^2 per sensed range r < d0
+  k_rep: 2.5            # repulsion k (1/r - 1/d0) / r^2 per sensed range r < d0
   k_tangential: 1.0     # vortex share of the repulsion (escapes local minima)
   influence: 2.5        # d0, metres
   k_heading: 2.0        # omega = k_heading * heading error
   cruise: 0.4           # cruise speed as a fraction of v_max
-  slow_dist: 1.5        # front range below which speed is reduced ...
+  slow_dist: 2.25       # front range below which speed is reduced ...
   stop_dist: 0.3        # ... to zero at this range
-  front_half_angle_deg: 50.0
+  front_half_angle_deg: 90.0  # "front" = every beam within this bearing (all five)
   bounded: false        # cap the repulsive magnitude (collision variant)
   repulsion_cap: 2.0
   drift_noise: 0.02     # random-walk part of the drift perturbation, rad/s/sqrt(s)
 scenarios:
   normal:      {sigma: 0.05, dropout: 0.0, drift_rate: 0.0,  repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
   noisy:       {sigma: 0.15, dropout: 0.0, drift_rate: 0.0,  repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
-  drift:       {sigma: 0.05, dropout: 0.0, drift_rate: 0.02, repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
+  drift:       {sigma: 0.05, dropout: 0.0, drift_rate: 0.015, repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
   aggressive:  {sigma: 0.05, dropout: 0.0, drift_rate: 0.0,  repulsion_scale: 0.3, speed_scale: 1.0, extra_obstacles: 0}
   dropout:     {sigma: 0.05, dropout: 0.3, drift_rate: 0.0,  repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
-  drift_noisy: {sigma: 0.15, dropout: 0.0, drift_rate: 0.02, repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
+  drift_noisy: {sigma: 0.15, dropout: 0.0, drift_rate: 0.015, repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
 mix: {normal: 0.40, noisy: 0.10, drift: 0.15, aggressive: 0.15, dropout: 0.10, drift_noisy: 0.10}
 labels:
   path_deviation_m: 3.0

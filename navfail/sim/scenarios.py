@@ -71,14 +71,14 @@ class Controller:
     """Potential-field controller acting on the sensed ranges."""
 
     k_att: float = 1.0
-    k_rep: float = 2.0
+    k_rep: float = 2.5
     k_tangential: float = 1.0
     influence: float = 2.5
     k_heading: float = 2.0
     cruise: float = 0.4
-    slow_dist: float = 1.5
+    slow_dist: float = 2.25
     stop_dist: float = 0.3
-    front_half_angle_deg: float = 50.0
+    front_half_angle_deg: float = 90.0
     bounded: bool = False
     repulsion_cap: float = 2.0
     drift_noise: float = 0.02
@@ -110,10 +110,10 @@ def _default_scenarios() -> dict[str, Scenario]:
     return {
         "normal": Scenario(sigma=0.05),
         "noisy": Scenario(sigma=0.15),
-        "drift": Scenario(sigma=0.05, drift_rate=0.02),
+        "drift": Scenario(sigma=0.05, drift_rate=0.015),
         "aggressive": Scenario(sigma=0.05, repulsion_scale=0.3),
         "dropout": Scenario(sigma=0.05, dropout=0.3),
-        "drift_noisy": Scenario(sigma=0.15, drift_rate=0.02),
+        "drift_noisy": Scenario(sigma=0.15, drift_rate=0.015),
     }
 
 
@@ -135,7 +135,7 @@ class SimConfig:
     name: str = "sim"
     n_episodes: int = 2000
     layouts: str = "shared"
-    n_layouts: int = 10
+    n_layouts: int = 100
     layout_seed: int = 0
     sensing: str = "paper"
     world: World = field(default_factory=World)

@@ -82,7 +82,7 @@ def test_batches_are_slices_with_weights(table):
     dm.setup()
     batch = next(iter(dm.train_dataloader()))
     assert batch["features"].shape == (256, 21)
-    assert batch["raw"].shape == (256, 10, 10)
+    assert batch["raw"].shape == (256, 10, 11)  # five ranges and the clearance channel
     assert set(batch) >= {"target", "cost", "context", "weight", "group"}
     w = dm.dataset("fit").tensors["weight"].numpy()
     assert w.mean() == pytest.approx(1.0, rel=1e-5)

@@ -54,20 +54,26 @@ def test_true_ranges_cap_at_max_range_and_see_nearest():
 
     g[L.G_ARENA] = 20.0
     g[L.G_MAX_RANGE] = 5.0
+    g[L.G_WALLS] = 1.0
     obstacles = np.array([[4.0, 1.0, 0.5], [2.0, 1.0, 0.5]])
     angles = np.deg2rad(np.array([-90.0, 0.0, 90.0]))
     out = np.zeros(3)
     kernels.true_ranges(1.0, 1.0, 0.0, obstacles, 2, g, angles, out)
     assert out == pytest.approx([1.0, 0.5, 5.0])  # right wall at y=0, nearer circle, cap
+    g[L.G_WALLS] = 0.0  # without walls the wall at y=0 is not seen
+    kernels.true_ranges(1.0, 1.0, 0.0, obstacles, 2, g, angles, out)
+    assert out == pytest.approx([5.0, 0.5, 5.0])
 
 
 def test_min_surface_distance_and_path_deviation():
-    obstacles = np.array([[3.0, 4.0, 1.0], [10.0, 10.0, 2.0]])
-    assert kernels.min_surface_distance(0.0, 0.0, obstacles, 2) == pytest.approx(4.0)
-    assert kernels.min_surface_distance(0.0, 0.0, obstacles, 1) == pytest.approx(4.0)
     from navfail.sim import SimConfig
 
-    g = SimConfig().global_vector()
+    g = SimConfig().global_vector()  # no walls by default
+    obstacles = np.array([[3.0, 4.0, 1.0], [10.0, 10.0, 2.0]])
+    assert kernels.min_surface_distance(0.0, 0.0, obstacles, 2, g) == pytest.approx(4.0)
+    assert kernels.min_surface_distance(0.0, 0.0, obstacles, 1, g) == pytest.approx(4.0)
+    gw = SimConfig.from_dict({"world": {"walls": True}}).global_vector()
+    assert kernels.min_surface_distance(1.0, 2.0, obstacles, 2, gw) == pytest.approx(1.0)
     assert kernels.path_deviation(1.0, 1.0, g) == pytest.approx(0.0)
     assert kernels.path_deviation(1.0, 5.0, g) == pytest.approx(4 / math.sqrt(2))
     assert kernels.path_deviation(10.0, 10.0, g) == pytest.approx(0.0, abs=1e-12)

@@ -27,9 +27,12 @@ def test_compiled_matches_reference(over, seed):
         s = ep.episode_slice(k)
         assert s.stop - s.start == len(ref.records["x"]), f"episode {k}: length differs"
         for name in RECORD_NAMES:
-            np.testing.assert_allclose(getattr(ep, name)[s], ref.records[name], rtol=0,
-                                       atol=1e-9, err_msg=f"episode {k}: {name}")
-        np.testing.assert_allclose(ep.readings[s], ref.readings, rtol=0, atol=1e-9)
+            # 1e-8: the two sum forces in a different order; over 500 steps of
+            # feedback the float64 rounding difference grows to about 1e-9, and a
+            # grazing ray (ray-circle root near zero) amplifies it relative to the range
+            np.testing.assert_allclose(getattr(ep, name)[s], ref.records[name], rtol=1e-8,
+                                       atol=1e-8, err_msg=f"episode {k}: {name}")
+        np.testing.assert_allclose(ep.readings[s], ref.readings, rtol=1e-8, atol=1e-8)
         n = int(ep.n_obstacles[k])
         np.testing.assert_allclose(ep.obstacles[k, :n], ref.obstacles, atol=1e-12)
         seen.add(ep.configuration_names[ep.configuration[s.start]])
