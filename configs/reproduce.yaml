@@ -54,3 +54,14 @@ analyses:
     speed_scale: 0.3
     weightings: [class_balanced, fixed, dynamic, adaptive]
     weighting_params: {}
+  scenarios:
+    layout_seeds: [0, 1, 2]   # headline figures as mean +/- std over these map draws
+    weightings: [class_balanced, fixed, dynamic, adaptive]
+    tree_model: xgb
+    variants:                 # each changes the default data config at layout seed 0
+      per_episode_maps: {layouts: per_episode}
+      sensed: {sensing: sensed}
+      before_issue_10: {layouts: per_episode, sensing: sensed, world: {walls: true}}
+  unseen_maps:
+    models: [lr, xgb]
+    weightings: [class_balanced, fixed, adaptive]

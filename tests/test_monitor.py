@@ -69,13 +69,14 @@ print(json.dumps({{"channels": meta["channels"], "window": meta["window"],
                        timeout=120)
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
-    assert info["channels"] == ["x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3", "r4"]
+    assert info["channels"] == ["x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3", "r4",
+                                "clearance"]
     assert (info["window"], info["horizon"], info["weighting"]) == (10, 50, "fixed")
     assert info["has_metrics"] and info["version"] != "unknown"
 
 
 def test_parity_with_the_python_pipeline(trained, test_fold):
-    from navfail.features import extract_features
+    from navfail.features import FeatureExtractor, extract_features
     from navfail.models.lightning import LitClassifier
 
     ck = torch.load(trained["ckpt"], map_location="cpu", weights_only=True)
@@ -83,7 +84,8 @@ def test_parity_with_the_python_pipeline(trained, test_fold):
     lit = LitClassifier(**{k: v for k, v in ck["hyper_parameters"].items()})
     lit.load_state_dict(ck["state_dict"])
     lit.eval()
-    x = (extract_features(test_fold) - np.array(meta["feature_mean"], np.float32)) / np.array(
+    fx = FeatureExtractor(**meta["feature_config"])  # the fold's (clearance channel) setup
+    x = (extract_features(test_fold, fx) - np.array(meta["feature_mean"], np.float32)) / np.array(
         meta["feature_std"], np.float32)
     with torch.inference_mode():
         ref = torch.sigmoid(lit(torch.from_numpy(x))).numpy()
@@ -96,7 +98,7 @@ def test_parity_with_the_python_pipeline(trained, test_fold):
 def test_input_validation(trained, test_fold):
     m = torch.jit.load(str(trained["monitor"]))
     x = torch.from_numpy(test_fold[:4].copy())
-    for bad, msg in ((x[:, :9], "windows of 10 steps"), (x[:, :, :9], "expected 10 channels"),
+    for bad, msg in ((x[:, :9], "windows of 10 steps"), (x[:, :, :9], "expected 11 channels"),
                      (x[0], "batch of windows")):
         with pytest.raises(Exception, match=msg):
             m(bad)
@@ -122,7 +124,7 @@ def test_streaming_equals_batch(trained):
     ep = simulate(cfg, 9)
     s = ep.episode_slice(0)
     steps = np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1),
-                            ep.readings], 1)[s].astype(np.float32)
+                            ep.readings, ep.clearance[:, None]], 1)[s].astype(np.float32)
     sm = StreamingMonitor(trained["monitor"])
     outs = [sm.push(st) for st in steps[:60]]
     assert [o.ready for o in outs[:10]] == [False] * 9 + [True]
@@ -134,7 +136,7 @@ def test_streaming_equals_batch(trained):
     named = dict(zip(sm.channels, steps[0], strict=True))
     sm.reset()
     assert not sm.push(named).ready
-    with pytest.raises(ValueError, match="step: expected 10 values"):
+    with pytest.raises(ValueError, match="step: expected 11 values"):
         sm.push([1.0, 2.0])
 
 

@@ -25,3 +25,11 @@ analyses:
     n_boot: 200
   closed_loop:
     n_episodes: 12
+  scenarios:
+    layout_seeds: [0, 1]
+    weightings: [class_balanced, fixed]
+    variants:
+      sensed: {sensing: sensed}
+  unseen_maps:
+    models: [lr]
+    weightings: [class_balanced]

@@ -76,7 +76,7 @@ def event_summary(lengths: np.ndarray, dt: float) -> dict:
     if len(lengths) == 0:
         return {"events": 0}
     q = np.percentile(lengths, [10, 25, 50, 75, 90])
-    return {"events": int(len(lengths)), "mean_steps": float(lengths.mean()),
+    return {"events": len(lengths), "mean_steps": float(lengths.mean()),
             "mean_s": float(lengths.mean() * dt), "max_steps": int(lengths.max()),
             **{f"p{p}_steps": float(v) for p, v in zip((10, 25, 50, 75, 90), q, strict=True)}}
 
@@ -107,7 +107,7 @@ def summarize(ep: Episodes, cfg: SimConfig) -> dict:
         "collision_timesteps": int((levels == labels.COLLISION).sum()),
         "episodes_reaching_goal": int(reached.sum()),
         "mean_episode_length": float(ep.lengths.mean()) if ep.n_episodes else 0.0,
-        "layouts": {"mode": cfg.layouts, "distinct": int(len(np.unique(ep.layout))),
+        "layouts": {"mode": cfg.layouts, "distinct": len(np.unique(ep.layout)),
                     "layout_seed": cfg.layout_seed},
         "sensing": cfg.sensing,
         "near_miss_events": event_summary(event_lengths(levels, ep.offsets), cfg.world.dt),

@@ -660,11 +660,132 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
         "facts": {"rows": rows, "baseline_collisions": base["collisions"]}}
 
 
+# ---------------------------------------------------------------- 14, 15: the simulator
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out.get(k) or {}, v) if isinstance(v, dict) else v
+    return out
+
+
+def _variant(ctx: Context, name: str, over: dict[str, Any]) -> str:
+    """Register the primary data config with ``over`` applied, as data key ``name``."""
+    key = f"sim[{name}]"
+    ctx.cfg["data"][key] = _merge(ctx.cfg["data"]["sim"], over)
+    return key
+
+
+def _headline(ctx: Context, key: str, weightings: list[str], tree: str
+              ) -> dict[str, dict[str, float]]:
+    """LR under each weighting and the tree model (class-balanced) on data ``key``."""
+    t = ctx.table(key)
+    out = {}
+    for w in weightings:
+        out[f"lr/{w}"] = {k: v["mean"] for k, v in ctx.run(key, "lr", w).summary(t).items()}
+    out[f"{tree}/class_balanced"] = {k: v["mean"] for k, v in
+                                     ctx.run(key, tree, STD).summary(t).items()}
+    out["composition"] = composition(t)
+    return out
+
+
+def composition(t: FeatureTable) -> dict[str, int]:
+    """Windows by worst severity ahead: normal, path deviation, near-miss, collision."""
+    c = np.bincount(t.severity.astype(np.int64), minlength=4)
+    return {"normal": int(c[0]), "path_deviation": int(c[1]), "near_miss": int(c[2]),
+            "collision": int(c[3])}
+
+
+def scenarios(ctx: Context) -> dict[str, Any]:
+    """How the headline results depend on the simulator: the default over several layout
+    seeds (mean +/- std over seeds), then per-episode maps and beam-only sensing."""
+    a = ctx.analysis["scenarios"]
+    ws, tree = list(a["weightings"]), str(a["tree_model"])
+    mets = ["auroc", "hsr", "fpr", "hsr_lift", "missed_cost"]
+    per_seed = {ls: _headline(ctx, _variant(ctx, f"layout_seed={ls}", {"layout_seed": ls}),
+                              ws, tree) for ls in a["layout_seeds"]}
+    variants = {"default": per_seed}
+    for name, over in (a.get("variants") or {}).items():
+        variants[name] = {0: _headline(ctx, _variant(ctx, name, over), ws, tree)}
+    rows, facts = [], {}
+    for vname, by_seed in variants.items():
+        facts[vname] = {}
+        for cond in [*(f"lr/{w}" for w in ws), f"{tree}/class_balanced"]:
+            vals = {m: [by_seed[s][cond][m] for s in by_seed] for m in
+                    ("auroc", "hsr", "fpr", "missed_cost")}
+            vals["hsr_lift"] = [h - f for h, f in zip(vals["hsr"], vals["fpr"], strict=True)]
+            many = len(by_seed) > 1
+            cells = {m: cell(float(np.mean(v)), None, float(np.std(v)) if many else None)
+                     for m, v in vals.items()}
+            model, w = cond.split("/")
+            ref = (paper.TABLE4.get(w) if model == "lr" else None) or {}
+            for m in ("hsr", "fpr", "missed_cost"):
+                cells[m]["paper"] = _f(ref.get(m))
+            if model == "lr" and w == STD:
+                cells["auroc"]["paper"] = _f(paper.TABLE1[("lr", "std")]["auroc"])
+            if model == tree:
+                cells["auroc"]["paper"] = _f((paper.TABLE1.get((tree, "std")) or {})
+                                             .get("auroc"))
+            rows.append(row({"simulator": vname, "layout_seeds": len(by_seed), "model": model,
+                             "weighting": w}, {m: cells[m] for m in mets}))
+            facts[vname][cond] = {m: float(np.mean(v)) for m, v in vals.items()}
+        comp = [by_seed[s]["composition"] for s in by_seed]
+        facts[vname]["composition"] = {k: float(np.mean([c[k] for c in comp]))
+                                       for k in comp[0]}
+    comp_rows = [row({"simulator": v, "layout_seeds": len(variants[v])},
+                     {k: cell(facts[v]["composition"][k]) for k in
+                      ("normal", "path_deviation", "near_miss", "collision")})
+                 for v in variants]
+    return {"tables": {
+        "headline": table("How the headline results depend on the simulator (LR ablation "
+                          "conditions and the class-balanced tree model, threshold 0.5)",
+                          ["simulator", "layout_seeds", "model", "weighting"], mets, rows,
+                          "default: shared maps and the clearance channel (sensing "
+                          "'paper'), mean +/- std over the layout seeds; the other rows "
+                          "change one or two settings of the default at layout seed 0 "
+                          "(configs/reproduce.yaml, analyses.scenarios.variants). The "
+                          "paper's values are its Table 4 (LR) and Table 1 (AUROC). "
+                          + lift_note()),
+        "composition": table("Sample composition (windows after majority subsampling, "
+                             "by worst severity ahead; mean over layout seeds)",
+                             ["simulator", "layout_seeds"],
+                             ["normal", "path_deviation", "near_miss", "collision"],
+                             comp_rows, "The paper: 30,000 normal and 23,088 failure windows "
+                             "(11,584 path deviation, 11,495 near-miss, section 4.1).")},
+        "facts": facts}
+
+
+def unseen_maps(ctx: Context) -> dict[str, Any]:
+    """Beyond the paper: folds grouped by map (``layout_kfold``), so no test map is seen in
+    training, beside the episode-level folds on the same data."""
+    a = ctx.analysis["unseen_maps"]
+    t = ctx.table("sim")
+    mets = ["auroc", "hsr", "fpr", "hsr_lift", "missed_cost"]
+    rows, facts = [], {}
+    for m in a["models"]:
+        for w in a["weightings"]:
+            for proto in ("group_kfold", "layout_kfold"):
+                s = ctx.run("sim", m, w, protocol=proto).summary(t)
+                rows.append(row({"model": m, "weighting": w, "protocol": proto},
+                                summary_cells(s, mets)))
+                facts[f"{m}/{w}/{proto}"] = {k: s[k]["mean"] for k in s}
+    return {"tables": {"unseen_maps": table(
+        "Unseen maps: episode-level folds against folds grouped by map (layout_kfold)",
+        ["model", "weighting", "protocol"], mets, rows,
+        f"{t.info.get('layouts', {}).get('distinct', '?')} shared maps; layout_kfold puts "
+        "every episode of a map in the same fold (and holds out whole maps for "
+        "calibration and validation), so a test map was never seen in training. "
+        + lift_note())},
+        "facts": facts}
+
+
 ANALYSES: dict[str, Callable[[Context], dict[str, Any]]] = {
     "models": models, "latency": latency, "sensitivity": sensitivity, "uci": uci,
     "ablation": ablation, "matched_fpr": matched_fpr, "paired": paired,
     "robustness": robustness, "strata": strata, "collision": collision,
     "importance": importance, "figures": figures, "closed_loop": closed_loop,
+    "scenarios": scenarios, "unseen_maps": unseen_maps,
 }
 
 

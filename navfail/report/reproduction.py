@@ -29,10 +29,13 @@ SECTIONS = (
     ("importance", "11. Feature importance (section 6.4)"),
     ("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda curve)"),
     ("closed_loop", "13. Closed loop with the exported monitors (beyond the paper)"),
+    ("scenarios", "14. How the conclusions depend on the simulator (beyond the paper)"),
+    ("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)"),
 )
 
 COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
-          "near_miss_steps", "rank", "folds_same_sign_as_paper")
+          "near_miss_steps", "rank", "folds_same_sign_as_paper", "normal", "path_deviation",
+          "near_miss", "collision")
 
 
 def fmt(metric: str, x: float | None) -> str:

@@ -292,8 +292,8 @@ def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p:
 
 
 @nb.njit(cache=True, parallel=True)
-def run_batch(keys: np.ndarray, layout_keys: np.ndarray, g: np.ndarray, angles: np.ndarray, params: np.ndarray,
-              obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray,
+def run_batch(keys: np.ndarray, layout_keys: np.ndarray, g: np.ndarray, angles: np.ndarray,
+              params: np.ndarray, obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray,
               lengths: np.ndarray, n_obs: np.ndarray) -> None:
     """Run ``len(keys)`` episodes in parallel into preallocated buffers."""
     for e in nb.prange(keys.shape[0]):

@@ -131,3 +131,29 @@ def test_event_statistics_in_the_summary():
     assert ev["events"] == len(lengths) and ev["mean_steps"] == pytest.approx(lengths.mean())
     assert s["layouts"] == {"mode": "shared", "distinct": len(np.unique(ep.layout)),
                             "layout_seed": 0}
+
+
+@pytest.mark.parametrize("sensing", ["paper", "sensed"])
+def test_both_sensing_modes_run_through_the_scripted_monitor(sensing):
+    import torch
+
+    from navfail.data.table import feature_extractor_for
+    from navfail.features import extract_features
+    from navfail.monitor.module import Monitor
+
+    cfg = SimConfig.from_dict({"n_episodes": 6, "sensing": sensing})
+    t = build_sim_table(simulate(cfg, 0), cfg, n_normal=None)
+    fx = feature_extractor_for(cfg)
+    torch.manual_seed(0)
+    net = torch.nn.Linear(21, 1)
+    mean, std = t.features.mean(0), t.features.std(0) + 1e-3
+    raw_c = t.raw.shape[2]
+    m = torch.jit.script(Monitor(fx, net, False, torch.tensor(mean), torch.tensor(std),
+                                 torch.zeros(raw_c), torch.ones(raw_c), 0.5, 10, "{}"))
+    p, _ = m(torch.from_numpy(t.raw[:64]))
+    with torch.no_grad():
+        ref = torch.sigmoid(net(torch.from_numpy((extract_features(t.raw[:64], fx) - mean)
+                                                 / std))).reshape(-1)
+    assert torch.allclose(p.reshape(-1), ref, atol=1e-5)
+    with pytest.raises(Exception, match=f"expected {raw_c} channels"):
+        m(torch.from_numpy(t.raw[:4, :, :9]))
