@@ -32,6 +32,17 @@ def format_dataset_summary(s: dict) -> str:
         lines.append(_row("collision timesteps", f"{s['collision_timesteps']:,}"))
     lines.append(_row("episodes reaching goal", f"{s['episodes_reaching_goal']:,}"))
     lines.append(_row("mean episode length", f"{s['mean_episode_length']:.1f}"))
+    if "layouts" in s:
+        lay = s["layouts"]
+        lines.append(_row("obstacle maps", f"{lay['distinct']:,} ({lay['mode']}, "
+                                           f"layout seed {lay['layout_seed']})"))
+        lines.append(_row("sensing", s.get("sensing", "?")))
+    ev = s.get("near_miss_events") or {}
+    if ev.get("events"):
+        lines.append(_row("near-miss events", f"{ev['events']:,}"))
+        lines.append(_row("  mean / median length",
+                         f"{ev['mean_steps']:.1f} / {ev['p50_steps']:.0f} steps",
+                         "~55 steps" if ref else ""))
     if "wall_time_s" in s:
         lines.append(_row("wall time", f"{s['wall_time_s']:.2f} s"))
     lines.append("  per configuration (episodes, path_deviation / near_miss / collision):")
@@ -73,6 +84,12 @@ def format_window_summary(w: dict, name: str, episodes: int | None = None) -> st
     lines.append(_row("  windows", f"{s['windows']:,}", num("subsampled_windows")))
     lines.append(_row("  normal", f"{s['windows'] - s['failure']:,}", num("subsampled_normal")))
     lines.append(_row("  failure", f"{s['failure']:,}", num("subsampled_failure")))
+    for k, paper_n in (("path_deviation", "11,584"), ("near_miss", "11,495"), ("collision", "")):
+        lines.append(_row(f"    {k}", f"{round(s[k] * s['windows']):,}",
+                         paper_n if ref else ""))
+    if "near_miss_in_event_share" in w:
+        lines.append(_row("near-miss windows inside the event",
+                         f"{100 * w['near_miss_in_event_share']:.1f}%", "~50%" if ref else ""))
     return "\n".join(lines)
 
 
@@ -85,6 +102,13 @@ def format_cv_table(summary: dict) -> str:
     lines = [f"{summary['model']} x {summary['weighting']['scheme']} on {summary['data']} "
              f"({summary['protocol']}, {len(summary['folds'])} fold(s), threshold "
              f"{summary['threshold']:g})"]
+    w = (summary.get("table_info") or {}).get("windows")
+    if w:
+        n = w["windows"]
+        parts = " / ".join(f"{round(w[k] * n):,}" for k in
+                           ("normal", "path_deviation", "near_miss", "collision"))
+        lines.append(f"  samples: {n:,} windows = {parts} "
+                     "(normal / path deviation / near-miss / collision)")
     collisions = agg.get("collision_recall", {}).get("folds_defined", 0) > 0
     for k in CV_COLUMNS:
         if k not in agg or (k in ("collision_recall", "missed_collision_cost")
