@@ -119,6 +119,38 @@ def _v(status: str, claim: str, evidence: str) -> dict[str, str]:
     return {"status": status, "claim": claim, "evidence": evidence}
 
 
+#: How a claimed gain is judged, printed above the verdicts.
+GAIN_RULE = ("A claimed recall gain *holds* only if it also beats the class-balanced LR's "
+             "safety frontier (its HSR with a threshold chosen on calibration episodes for the "
+             "same or a higher FPR, section 6); a gain the class-balanced model reaches by "
+             "moving its threshold is called an *operating-point effect*.")
+
+
+def _frontier(R: dict, hsr: float, fpr: float) -> tuple[bool | None, str]:
+    """Does (hsr, fpr) beat the class-balanced LR's frontier at the same or a higher FPR?"""
+    fr = (_g(R, "matched_fpr") or {}).get("frontier", {})
+    pts = sorted((v["fpr"], v["hsr"]) for k, v in fr.items()
+                 if k.startswith("lr/class_balanced/"))
+    at = [(f, h) for f, h in pts if f >= fpr - 0.01]
+    if not at:
+        top = max((f for f, _ in pts), default=float("nan"))
+        return None, (f"its FPR {fpr:.3f} lies beyond the measured class-balanced frontier "
+                      f"(FPR <= {top:.3f})")
+    f, h = at[0]
+    return hsr > h, f"class-balanced frontier at FPR {f:.3f}: HSR {h:.3f}"
+
+
+def _apply_rule(status: str, ev: str, R: dict, hsr: float, fpr: float) -> tuple[str, str]:
+    if status == "does not hold":
+        return status, ev
+    beats, note = _frontier(R, hsr, fpr)
+    if beats is False:
+        return "operating-point effect", f"{ev}; {note}"
+    if beats is None:
+        return ("holds partly" if status == "holds" else status), f"{ev}; {note}"
+    return status, f"{ev}; {note}"
+
+
 def _claim_fixed(R: dict) -> dict | None:
     f = _g(R, "ablation")
     if f is None:
@@ -133,6 +165,7 @@ def _claim_fixed(R: dict) -> dict | None:
     status = "holds" if up and close else "holds partly" if up else "does not hold"
     if up and not close:
         ev += "; the direction holds but the gain is bought at a far higher false-alarm rate"
+    status, ev = _apply_rule(status, ev, R, fx["hsr"], fx["fpr"])
     return _v(status, "Fixed weighting raises LR high-severity recall from 0.851 to 0.985 and "
               "cuts missed consequence cost from 1,940 to 313.", ev)
 
@@ -151,6 +184,12 @@ def _claim_adaptive(R: dict) -> dict | None:
         ev += " (close to the trivial rule that alerts on the same share at random)"
     status = ("does not hold" if not up else "holds partly" if near_trivial or
               abs(ad["hsr"] - 0.998) > 0.02 else "holds")
+    dyn = f.get("dynamic")
+    if dyn is not None and up and dyn["hsr"] >= ad["hsr"] and dyn["fpr"] <= ad["fpr"]:
+        status = "holds partly"
+        ev += (f"; dynamic-only weighting already reaches HSR {dyn['hsr']:.3f} at FPR "
+               f"{dyn['fpr']:.3f}, so the adaptive term adds nothing")
+    status, ev = _apply_rule(status, ev, R, ad["hsr"], ad["fpr"])
     return _v(status, "The adaptive extension reaches HSR 0.998 and missed cost 82.", ev)
 
 
@@ -239,6 +278,7 @@ def _claim_collision(R: dict) -> dict | None:
           f"{f['n_collision_windows']:,} cost-25 windows (paper 1,341)")
     up = rec[2] > rec[0] and mis[2] < mis[0]
     status = "holds" if mono else "holds partly" if up else "does not hold"
+
     return _v(status, "On the collision-inclusive data collision recall rises 0.850 -> 0.966 "
               "(fixed) -> 0.984 (adaptive) and missed collision cost falls 1,000 -> 105, at "
               "FPR 0.413 and 0.799.", ev)
@@ -271,6 +311,7 @@ def _claim_ratio(R: dict) -> dict | None:
           f"against class-balanced {f['baseline_hsr']:.3f} (paper 0.851)")
     gain = mild["hsr"] - f["baseline_hsr"]
     status = "holds" if gain >= 0.05 else "holds partly" if gain > 0 else "does not hold"
+    status, ev = _apply_rule(status, ev, R, mild["hsr"], mild["fpr"])
     return _v(status, "Even the mildest cost ratio (1:2:5) lifts HSR well above the "
               "standard baseline.", ev)
 
@@ -382,6 +423,7 @@ def render(results: dict[str, dict], meta: dict[str, Any], figure_dir: str) -> s
            "are listed in `docs/deviations.md`.", ""]
     vs = verdicts(results)
     if vs:
+        out += [GAIN_RULE, ""]
         out += ["## Verdicts on the paper's claims", "",
                 "| claim | verdict | evidence (ours vs paper) |", "|---|---|---|"]
         out += [f"| {v['claim']} | **{v['status']}** | {v['evidence']} |" for v in vs]
