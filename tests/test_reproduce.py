@@ -64,7 +64,7 @@ def assert_report(md: str, expect: list[str]) -> None:
             assert "![" in body, title
             continue
         assert check_cells_parse(body) > 0, title
-        if not title.startswith("13."):  # the closed loop is beyond the paper
+        if not title.startswith(("13.", "15.")):  # closed loop, unseen maps: beyond the paper
             assert "(paper " in body, f"{title}: no paper value"
     assert "Verdicts on the paper's claims" in got
     assert "Run time and memory" in got
@@ -221,6 +221,14 @@ def test_fmt_cell_prints_ours_paper_and_difference():
         "1,500 (paper 1,940, Δ -440)")
 
 
+def _paired(lo: float, hi: float) -> dict:
+    """Paired-analysis facts with a bootstrap HSR interval [lo, hi]."""
+    ci = {"lo": lo, "hi": hi}
+    return {"deltas": {"hsr": [0.001] * 5, "missed_cost": [-1.0] * 5},
+            "bootstrap": {"hsr": ci, "missed_cost": ci, "fpr": ci},
+            **{m: {"mean": 0.001, "t_p": 0.5} for m in ("hsr", "missed_cost", "fpr")}}
+
+
 def test_verdicts_follow_the_numbers():
     def abl(cb_hsr, fx_hsr, fx_fpr, ad_hsr, ad_fpr):
         return {"ablation": {"facts": {
@@ -233,6 +241,20 @@ def test_verdicts_follow_the_numbers():
     bad = {v["claim"][:20]: v["status"] for v in verdicts(abl(0.85, 0.80, 0.9, 0.99, 0.98))}
     assert bad["Fixed weighting rais"] == "does not hold"
     assert bad["The adaptive extensi"] == "holds partly"  # HSR - FPR near the trivial rule
+    # the sceptic's rule: a gain the class-balanced frontier reaches is an operating point
+    frontier = {"lr/class_balanced/0.3": {"hsr": 0.90, "fpr": 0.30},
+                "lr/class_balanced/0.5": {"hsr": 0.99, "fpr": 0.50}}
+    r = abl(0.85, 0.985, 0.33, 0.998, 0.5) | {"matched_fpr": {"facts": {"frontier": frontier}}}
+    got = {v["claim"][:20]: v for v in verdicts(r)}
+    assert got["Fixed weighting rais"]["status"] == "operating-point effect"
+    assert "frontier at FPR 0.500: HSR 0.990" in got["Fixed weighting rais"]["evidence"]
+    assert got["The adaptive extensi"]["status"] == "holds"  # 0.998 > 0.99 at FPR 0.5
+    frontier["lr/class_balanced/0.5"]["hsr"] = 0.95
+    r = abl(0.85, 0.985, 0.33, 0.998, 0.6) | {"matched_fpr": {"facts": {"frontier": frontier}},
+                                              "paired": {"facts": _paired(-0.001, 0.004)}}
+    got = {v["claim"][:20]: v for v in verdicts(r)}
+    assert got["Fixed weighting rais"]["status"] == "holds"
+    assert got["The adaptive extensi"]["status"] == "does not hold"  # CI includes zero
 
 
 def test_parallel_analyses_then_report(tmp_path, script_env, python):

@@ -24,11 +24,14 @@ def run_train(args, tmp_path, env, python, name="run"):
 
 @pytest.mark.parametrize("model", list(FAST))
 def test_every_model_trains_and_reports(model, tmp_path, script_env, python):
-    r = run_train([f"model={model}", "weighting=fixed", "fold=1", *FAST[model]], tmp_path,
-                  script_env, python)
+    # on unseen maps: 8 shared maps, folds grouped by map (episode folds: the tests below)
+    r = run_train([f"model={model}", "weighting=fixed", "fold=1", "data.n_layouts=8",
+                   "data.protocol=layout_kfold", *FAST[model]], tmp_path, script_env, python)
     assert r.returncode == 0, r.stderr[-3000:]
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert [f["fold"] for f in m["folds"]] == [1]
+    assert m["protocol"] == "layout_kfold"
+    assert m["table_info"]["layouts"] == {"mode": "shared", "distinct": 8, "layout_seed": 0}
     for k in ("accuracy", "precision", "recall", "f1", "auroc", "hsr", "cdr", "cw_f1", "fpr",
               "missed_cost"):
         assert k in m["aggregate"], k

@@ -89,8 +89,14 @@ def _f(x: Any) -> float | None:
 
 
 def table(title: str, labels: list[str], metrics: list[str], rows: list[dict],
-          note: str = "") -> dict[str, Any]:
-    """``rows``: ``{"labels": {...}, "cells": {metric: cell}}``."""
+          note: str = "", data: FeatureTable | None = None) -> dict[str, Any]:
+    """``rows``: ``{"labels": {...}, "cells": {metric: cell}}``; with ``data``, the note
+    ends with that table's sample composition."""
+    if data is not None:
+        c = composition(data)
+        note = (f"{note} Samples: {len(data):,} windows = {c['normal']:,} normal, "
+                f"{c['path_deviation']:,} path deviation, {c['near_miss']:,} near-miss, "
+                f"{c['collision']:,} collision.").strip()
     return {"title": title, "labels": labels, "metrics": metrics, "rows": rows, "note": note}
 
 
@@ -156,10 +162,11 @@ def models(ctx: Context) -> dict[str, Any]:
     return {"tables": {
         "table1": table("Table 1: standard metrics (episode-level GroupKFold)",
                         ["model", "approach"], std_m, rows1,
-                        "std = class-balanced, cs = fixed w = 1 + 2c. FPR is ours only: "
-                        "the paper omits it."),
+                        "std = class-balanced, cs = fixed w = 1 + 2c. The paper's Table 1 has "
+                        "no FPR column (its Table 4 gives the LR's: 0.143 and 0.333).",
+                        data=t),
         "table2": table("Table 2: cost-sensitive metrics", ["model", "approach"], cs_m, rows2,
-                        "Missed cost is per test fold. " + lift_note())},
+                        "Missed cost is per test fold. " + lift_note(), data=t)},
         "facts": facts}
 
 
@@ -216,10 +223,11 @@ def sensitivity(ctx: Context) -> dict[str, Any]:
                               lambda n, key=key: {key: CONDITION_NAMES[n]})
     return {"tables": {
         "lambda": table("Section 5.5: lambda sweep (LR, fixed w = 1 + lambda c)", ["lambda"],
-                        shown, lam_rows, "The paper gives the end points only. " + lift_note()),
+                        shown, lam_rows, "The paper gives the end points only. " + lift_note(),
+                        data=t),
         "cost_ratio": table("Section 5.5: cost ratio of the weights (LR, lambda 2); metrics "
                             "always use the label costs 1:5:25", ["costs"], shown, ratio_rows,
-                            lift_note())},
+                            lift_note(), data=t)},
         "facts": {"lambda": lam_facts, "cost_ratio": ratio_facts,
                   "baseline_hsr": base["hsr"]["mean"]}}
 
@@ -252,7 +260,7 @@ def uci(ctx: Context) -> dict[str, Any]:
         mets, rows,
         "The paper's folds are stratified by sample; neighbouring windows share 9 of 10 "
         "steps, so stratified folds leak. Blocked folds are contiguous in time with a "
-        "15-sample gap; the paper has no values for them. " + lift_note())},
+        "15-sample gap; the paper has no values for them. " + lift_note(), data=t)},
         "facts": facts}
 
 
@@ -292,7 +300,7 @@ def ablation(ctx: Context) -> dict[str, Any]:
         "Table 4: ablation (LR, episode-level GroupKFold, threshold 0.5)", ["condition"], mets,
         rows, "Threshold-moving: the class-balanced LR trained on 80 % of the training "
         "episodes, its threshold set to maximise CW-F1 on the other 20 % (calibration), "
-        "frozen, then applied to the test fold. " + lift_note())},
+        "frozen, then applied to the test fold. " + lift_note(), data=t)},
         "facts": facts}
 
 
@@ -356,13 +364,13 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
                         "calibration episodes (the paper's procedure); since our fixed LR "
                         "runs far more conservatively than the paper's, the rows at the "
                         "paper's own operating point (0.333) are the like-for-like "
-                        "comparison."),
+                        "comparison.", data=t),
         "frontier": table("Beyond the paper: HSR at fixed false-positive rates (thresholds "
                           "chosen on calibration episodes)", ["model", "condition",
                                                               "target_fpr"],
                           ["hsr", "fpr", "missed_cost", "cw_f1", "hsr_lift"], fr_rows,
                           "Methods compared where their false-alarm rates match. fpr is the "
-                          "rate reached on the test fold. " + lift_note())},
+                          "rate reached on the test fold. " + lift_note(), data=t)},
         "facts": facts}
 
 
@@ -438,7 +446,7 @@ def paired(ctx: Context) -> dict[str, Any]:
             "folds_same_sign_as_paper": cell(facts[m]["folds_in_paper_direction"], 5)}))
     return {"tables": {
         "table6": table("Table 6: paired fold-level differences (adaptive - fixed, LR)",
-                        ["fold"], mets, rows),
+                        ["fold"], mets, rows, data=t),
         "uncertainty": table(
             "Beyond the paper: uncertainty of the headline differences", ["difference"],
             ["mean_over_folds", "bootstrap_point", "ci95_lo", "ci95_hi", "paired_t_p",
@@ -468,7 +476,8 @@ def robustness(ctx: Context) -> dict[str, Any]:
     rows += trivial_rows(t, test_folds(run), mets, lambda n: {"scale": CONDITION_NAMES[n]})
     return {"tables": {"table7": table("Table 7: coefficient robustness (adaptive LR)",
                                        ["scale"], mets, rows,
-                                       "The paper omits 0.75x and 1.25x. " + lift_note())},
+                                       "The paper omits 0.75x and 1.25x. " + lift_note(),
+                                       data=t)},
             "facts": {"scales": facts}}
 
 
@@ -520,7 +529,7 @@ def strata(ctx: Context) -> dict[str, Any]:
                                "fpr_adaptive"], rows,
         "Low = at or below the training fold's first tercile, high = above its second. "
         "Test windows pooled over folds; d_missed is per fold. Sensing uses the raw "
-        "uncertainty U (terciles do not depend on its scaling).")},
+        "uncertainty U (terciles do not depend on its scaling).", data=t)},
         "facts": facts}
 
 
@@ -540,6 +549,7 @@ def collision(ctx: Context) -> dict[str, Any]:
         rows.append(row({"method": CONDITION_NAMES[c]},
                         summary_cells(s, mets, paper.TABLE9[c])))
         facts[c] = {k: s[k]["mean"] for k in s}
+        facts.setdefault("collision_recall_std", {})[c] = s["collision_recall"]["std"]
     rows += trivial_rows(t, test_folds(run), mets, lambda n: {"method": CONDITION_NAMES[n]})
     n25 = int((t.cost >= 25).sum())
     facts["n_collision_windows"] = n25
@@ -547,7 +557,7 @@ def collision(ctx: Context) -> dict[str, Any]:
         f"Table 9: collision-inclusive evaluation ({model.upper()}, {len(t):,} windows, "
         f"{n25:,} cost-25)", ["method"], mets, rows,
         "Collision recall is recall on cost-25 windows; missed costs are per test fold. "
-        + lift_note())}, "facts": facts}
+        + lift_note(), data=t)}, "facts": facts}
 
 
 # ---------------------------------------------------------------- 11: importance
@@ -776,7 +786,7 @@ def unseen_maps(ctx: Context) -> dict[str, Any]:
         f"{t.info.get('layouts', {}).get('distinct', '?')} shared maps; layout_kfold puts "
         "every episode of a map in the same fold (and holds out whole maps for "
         "calibration and validation), so a test map was never seen in training. "
-        + lift_note())},
+        + lift_note(), data=t)},
         "facts": facts}
 
 

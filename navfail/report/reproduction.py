@@ -120,10 +120,13 @@ def _v(status: str, claim: str, evidence: str) -> dict[str, str]:
 
 
 #: How a claimed gain is judged, printed above the verdicts.
-GAIN_RULE = ("A claimed recall gain *holds* only if it also beats the class-balanced LR's "
+GAIN_RULE = ("A claimed recall gain *holds* only if its paired 95 % interval (bootstrap over "
+             "test episodes, section 7) excludes zero, where the report has one, and it "
+             "beats the class-balanced LR's "
              "safety frontier (its HSR with a threshold chosen on calibration episodes for the "
              "same or a higher FPR, section 6); a gain the class-balanced model reaches by "
-             "moving its threshold is called an *operating-point effect*.")
+             "moving its threshold is called an *operating-point effect*. A step between two "
+             "methods smaller than their spread over folds is *inside fold noise*.")
 
 
 def _frontier(R: dict, hsr: float, fpr: float) -> tuple[bool | None, str]:
@@ -131,6 +134,8 @@ def _frontier(R: dict, hsr: float, fpr: float) -> tuple[bool | None, str]:
     fr = (_g(R, "matched_fpr") or {}).get("frontier", {})
     pts = sorted((v["fpr"], v["hsr"]) for k, v in fr.items()
                  if k.startswith("lr/class_balanced/"))
+    if not pts:
+        return None, ""  # no frontier in these results: the rule cannot be applied
     at = [(f, h) for f, h in pts if f >= fpr - 0.01]
     if not at:
         top = max((f for f, _ in pts), default=float("nan"))
@@ -144,6 +149,8 @@ def _apply_rule(status: str, ev: str, R: dict, hsr: float, fpr: float) -> tuple[
     if status == "does not hold":
         return status, ev
     beats, note = _frontier(R, hsr, fpr)
+    if not note:
+        return status, ev
     if beats is False:
         return "operating-point effect", f"{ev}; {note}"
     if beats is None:
@@ -189,6 +196,12 @@ def _claim_adaptive(R: dict) -> dict | None:
         status = "holds partly"
         ev += (f"; dynamic-only weighting already reaches HSR {dyn['hsr']:.3f} at FPR "
                f"{dyn['fpr']:.3f}, so the adaptive term adds nothing")
+    pb = (_g(R, "paired") or {}).get("bootstrap", {}).get("hsr")
+    if pb is not None and up:
+        ev += f"; paired ΔHSR vs fixed 95 % CI {pb['lo']:+.3f} to {pb['hi']:+.3f}"
+        if pb["lo"] <= 0 <= pb["hi"]:
+            status = "does not hold"
+            ev += " (includes zero)"
     status, ev = _apply_rule(status, ev, R, ad["hsr"], ad["fpr"])
     return _v(status, "The adaptive extension reaches HSR 0.998 and missed cost 82.", ev)
 
@@ -278,6 +291,12 @@ def _claim_collision(R: dict) -> dict | None:
           f"{f['n_collision_windows']:,} cost-25 windows (paper 1,341)")
     up = rec[2] > rec[0] and mis[2] < mis[0]
     status = "holds" if mono else "holds partly" if up else "does not hold"
+    spread = f.get("collision_recall_std") or {}
+    noise = max(spread.get("fixed") or 0.0, spread.get("adaptive") or 0.0)
+    if status == "holds" and rec[2] - rec[1] < noise:
+        status = "holds partly"
+        ev += (f"; fixed -> adaptive ({rec[2] - rec[1]:+.3f}) is inside fold noise "
+               f"(std over folds up to {noise:.3f})")
 
     return _v(status, "On the collision-inclusive data collision recall rises 0.850 -> 0.966 "
               "(fixed) -> 0.984 (adaptive) and missed collision cost falls 1,000 -> 105, at "

@@ -301,3 +301,48 @@ def run_batch(keys: np.ndarray, layout_keys: np.ndarray, g: np.ndarray, angles: 
                                 rec[e], readings[e])
         lengths[e] = length
         n_obs[e] = n
+
+
+@nb.njit(cache=True, parallel=True)
+def sense_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, obstacles: np.ndarray,
+                n_obs: np.ndarray, g: np.ndarray, angles: np.ndarray, params: np.ndarray,
+                active: np.ndarray, readings: np.ndarray, visible: np.ndarray,
+                d_obs: np.ndarray, clearance: np.ndarray, cmd: np.ndarray) -> None:
+    """Sense, measure and command every active episode at its step ``t[e]`` (lockstep).
+
+    The same scalar functions as :func:`run_episode` and the environment, so a batch of
+    episodes stepped together follows exactly the trajectories of one-by-one stepping.
+    ``state[e]`` is ``(x, y, theta, v, omega)``.
+    """
+    for e in nb.prange(keys.shape[0]):
+        if not active[e]:
+            continue
+        x, y, th = state[e, 0], state[e, 1], state[e, 2]
+        p = params[e]
+        visible[e] = sense(keys[e], t[e], x, y, th, obstacles[e], n_obs[e], g, angles,
+                           p[L.P_SIGMA], p[L.P_DROPOUT], readings[e])
+        d_obs[e] = min_surface_distance(x, y, obstacles[e], n_obs[e], g)
+        clearance[e] = noisy_clearance(keys[e], t[e], d_obs[e], g, p[L.P_SIGMA])
+        v_cmd, w_cmd = controller(readings[e], x, y, th, g, angles, p[L.P_REP_SCALE],
+                                  p[L.P_SPEED_SCALE])
+        cmd[e, 0] = v_cmd
+        cmd[e, 1] = w_cmd
+
+
+@nb.njit(cache=True, parallel=True)
+def advance_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.ndarray,
+                  rate: np.ndarray, g: np.ndarray, v_cmd: np.ndarray, w_cmd: np.ndarray,
+                  active: np.ndarray) -> None:
+    """Drift, integrate and count one step of every active episode (as the environment)."""
+    for e in nb.prange(keys.shape[0]):
+        if not active[e]:
+            continue
+        bias[e] = drift_step(keys[e], t[e], bias[e], rate[e], g)
+        x, y, th, v, w = integrate(state[e, 0], state[e, 1], state[e, 2], state[e, 3],
+                                   state[e, 4], v_cmd[e], w_cmd[e] + bias[e], g)
+        state[e, 0] = x
+        state[e, 1] = y
+        state[e, 2] = th
+        state[e, 3] = v
+        state[e, 4] = w
+        t[e] += 1

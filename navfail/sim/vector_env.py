@@ -1,0 +1,144 @@
+"""Many episodes of the navigation task stepped in lockstep (one compiled call per tick).
+
+:class:`VectorNavigation` holds the state of ``n`` episodes and advances all of
+those still running by one control tick per :meth:`~VectorNavigation.step`, with
+per-episode commands. It calls the very scalar kernels that
+:class:`~navfail.sim.env.NavigationEnv` and the batch simulator use, so episode
+``k`` follows exactly the trajectory it has when stepped alone (tested). A
+closed loop scores all episodes' windows with one batched monitor call per tick
+instead of one call per episode and tick.
+
+>>> from navfail.sim import SimConfig
+>>> venv = VectorNavigation(SimConfig.from_dict({"n_episodes": 4}), seed=0)
+>>> rows, cmd = venv.reset()
+>>> rows.shape, cmd.shape
+((4, 11), (4, 2))
+>>> severity, done = venv.step(cmd[:, 0], cmd[:, 1])
+>>> severity.shape, bool(done.any())
+((4,), False)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navfail import labels
+from navfail.sim import kernels
+from navfail.sim import layout as L
+from navfail.sim.rng import episode_keys, layout_keys
+from navfail.sim.scenarios import SimConfig
+
+
+class VectorNavigation:
+    """Episodes ``episodes`` (default ``0 .. n_episodes-1``) of dataset ``(cfg, seed)``.
+
+    Configurations and maps are those of the batch simulator for the same
+    ``(cfg, seed)``; ``configurations`` overrides the configuration names.
+    """
+
+    def __init__(self, cfg: SimConfig, seed: int, episodes: np.ndarray | None = None,
+                 configurations: list[str] | None = None) -> None:
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
+        self.cfg = cfg
+        self.seed = int(seed)
+        ids = np.arange(cfg.n_episodes) if episodes is None else np.asarray(episodes)
+        if ids.ndim != 1 or ids.size == 0 or ids.min() < 0 or ids.max() >= cfg.n_episodes:
+            raise ValueError(f"episodes: need indices in [0, {cfg.n_episodes}), got {ids!r}")
+        self.episodes = ids.astype(np.int64)
+        names = cfg.configuration_names
+        if configurations is None:
+            conf = [names[c] for c in cfg.assign_configurations(seed)[self.episodes]]
+        else:
+            conf = list(configurations)
+            bad = [c for c in conf if c not in cfg.scenarios]
+            if len(conf) != len(ids) or bad:
+                raise ValueError(f"configurations: need one known name per episode; allowed: "
+                                 f"{', '.join(sorted(cfg.scenarios))}")
+        self.configurations = conf
+        self.params = np.stack([cfg.scenario_vector(c) for c in conf])
+        self.g = cfg.global_vector()
+        self.angles = cfg.sensor_angles()
+        self.n = len(ids)
+        self.keys = episode_keys(seed, self.episodes)
+        self.layout = cfg.assign_layouts(seed)[self.episodes]
+        self._lkeys = (self.keys if cfg.layouts == "per_episode"
+                       else layout_keys(cfg.layout_seed, self.layout))
+        self.clearance_channel = cfg.sensing == "paper"
+
+    @property
+    def n_channels(self) -> int:
+        """Channels of a monitor row: pose, velocities, ranges (and clearance)."""
+        return 5 + len(self.angles) + int(self.clearance_channel)
+
+    def reset(self) -> tuple[np.ndarray, np.ndarray]:
+        """Start every episode; returns the monitor rows ``(n, C)`` and the controller's
+        commands ``(n, 2)`` at step 0."""
+        n, g = self.n, self.g
+        n_max = int(max(1, self.params[:, L.P_N_OBSTACLES].max()))
+        self.obstacles = np.zeros((n, n_max, 3))
+        self.n_obs = np.zeros(n, dtype=np.int64)
+        self.rate = np.zeros(n)
+        for e in range(n):
+            self.n_obs[e] = kernels.place_obstacles(
+                self._lkeys[e], g, int(self.params[e, L.P_N_OBSTACLES]), self.obstacles[e])
+            self.rate[e] = kernels.drift_rate(self.keys[e], g, self.params[e])
+        self.state = np.zeros((n, 5))
+        self.state[:, 0], self.state[:, 1] = g[L.G_START_X], g[L.G_START_Y]
+        self.state[:, 2] = np.arctan2(g[L.G_GOAL_Y] - g[L.G_START_Y],
+                                      g[L.G_GOAL_X] - g[L.G_START_X])
+        self.bias = np.zeros(n)
+        self.t = np.zeros(n, dtype=np.int64)
+        self.active = np.ones(n, dtype=np.bool_)
+        self.terminated = np.zeros(n, dtype=np.bool_)  # ended by goal or contact
+        self.readings = np.zeros((n, len(self.angles)))
+        self.visible = np.zeros(n)
+        self.d_obs = np.zeros(n)
+        self.clearance = np.zeros(n)
+        self.cmd = np.zeros((n, 2))
+        self._sense()
+        return self.rows(), self.cmd.copy()
+
+    def _sense(self) -> None:
+        kernels.sense_batch(self.keys, self.t, self.state, self.obstacles, self.n_obs, self.g,
+                            self.angles, self.params, self.active, self.readings,
+                            self.visible, self.d_obs, self.clearance, self.cmd)
+
+    def rows(self) -> np.ndarray:
+        """The current step of every episode in the monitor's channel order (float32)."""
+        extra = [self.clearance[:, None]] if self.clearance_channel else []
+        return np.concatenate([self.state, self.readings, *extra], axis=1).astype(np.float32)
+
+    def commands(self) -> np.ndarray:
+        """What the built-in controller commands now, ``(n, 2)`` (v, omega)."""
+        return self.cmd.copy()
+
+    def step(self, v_cmd: np.ndarray, w_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance the running episodes by one tick with commands ``(v, omega)``.
+
+        Returns the severity level reached by each episode (-1 for episodes that had
+        already ended) and ``done`` (this step ended the episode: goal, contact where
+        the dataset terminates on contact, or the step limit, as the environment).
+        """
+        v = np.ascontiguousarray(v_cmd, dtype=np.float64).reshape(self.n)
+        w = np.ascontiguousarray(w_cmd, dtype=np.float64).reshape(self.n)
+        if not (np.isfinite(v[self.active]).all() and np.isfinite(w[self.active]).all()):
+            raise ValueError("v_cmd / w_cmd: commands of running episodes must be finite")
+        was = self.active.copy()
+        kernels.advance_batch(self.keys, self.t, self.state, self.bias, self.rate, self.g, v, w,
+                              was)
+        self._sense()
+        x, y = self.state[:, 0], self.state[:, 1]
+        sx, sy, gx, gy = (self.g[i] for i in (L.G_START_X, L.G_START_Y, L.G_GOAL_X,
+                                              L.G_GOAL_Y))
+        dev = np.abs((gx - sx) * (y - sy) - (gy - sy) * (x - sx)) / np.hypot(gx - sx, gy - sy)
+        sev = labels.severity_for(self.cfg, self.d_obs, dev, self.visible).astype(np.int64)
+        term = np.hypot(gx - x, gy - y) < self.g[L.G_GOAL_TOL]
+        if self.cfg.terminate_on_contact:
+            term |= sev == labels.COLLISION
+        trunc = self.t >= int(self.g[L.G_MAX_STEPS]) - 1
+        done = was & (term | trunc)
+        self.terminated[was] = term[was]
+        self.active = was & ~done
+        sev[~was] = -1
+        return sev, done
