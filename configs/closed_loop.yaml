@@ -1,5 +1,5 @@
-# python scripts/closed_loop.py                 (monitors slow the robot on alert)
-# python scripts/closed_loop.py mode=stop_rotate model=lr
+# python scripts/closed_loop.py                 every condition under every policy
+# python scripts/closed_loop.py policies=[scale] debounce=[[1,1]] model=lr
 defaults:
   - data: sim_collision
   - model: mlp
@@ -11,8 +11,17 @@ task_name: closed_loop
 seed: 0             # training data seed
 eval_seed: 1        # the episodes every condition drives (unseen by the monitors)
 n_episodes: 300     # of the evaluation dataset
-threshold: 0.5
-mode: scale         # scale | stop_rotate
-speed_scale: 0.3    # commanded speed factor while the alert is on (mode=scale)
+threshold: 0.5      # the monitors' training-time threshold (their reported test metrics)
 weightings: [class_balanced, fixed, dynamic, adaptive]
 weighting_params: {}  # per scheme overrides, e.g. {fixed: {lam: 1.0}}
+# operating points, chosen on calibration episodes before the test and then frozen
+target_fprs: [0.02, 0.05, 0.1, 0.2]   # false-alarm budgets on the calibration episodes
+thresholds: [0.5]                      # fixed thresholds (the paper's 0.5)
+# responses: scale (speed x speed_scale while alerting), stop_rotate, graded (speed falls
+# smoothly with the probability); debounce: [on after k ticks above, off after m below]
+policies: [scale, stop_rotate, graded]
+speed_scale: 0.3
+debounce: [[1, 1], [3, 5]]
+rule_distances: [0.5, 0.8, 1.0, 1.5]   # rule monitor: slow while the clearance < d (m)
+oracle: true                           # privileged upper bound: failure within the horizon
+goal_tolerance: 0.05                   # verdict: goal rate within this of no monitor

@@ -45,15 +45,8 @@ analyses:
     scales: [0.5, 0.75, 1.0, 1.25, 1.5]
   collision:
     model: lr
-  closed_loop:
+  closed_loop:                 # overrides of configs/closed_loop.yaml (its other settings)
     model: mlp
-    eval_seed: 1
-    n_episodes: 300
-    threshold: 0.5
-    mode: scale
-    speed_scale: 0.3
-    weightings: [class_balanced, fixed, dynamic, adaptive]
-    weighting_params: {}
   scenarios:
     layout_seeds: [0, 1, 2]   # headline figures as mean +/- std over these map draws
     weightings: [class_balanced, fixed, dynamic, adaptive]

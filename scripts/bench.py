@@ -4,6 +4,7 @@
     python scripts/bench.py features     # windows + features vs a per-window loop
     python scripts/bench.py train        # Lightning LR / MLP vs scikit-learn
     python scripts/bench.py monitor      # exported monitor latency vs the in-Python pipeline
+    python scripts/bench.py closed_loop  # lockstep closed loop vs the step-by-step loop
     python scripts/bench.py all
 
 Results are also written as JSON to ``logs/bench/<name>.json``.
@@ -259,6 +260,50 @@ def bench_monitor(args: argparse.Namespace) -> dict:
     return out
 
 
+def bench_closed_loop(args: argparse.Namespace) -> dict:
+    """Monitored steps per second with the MLP monitor in the loop: all episodes in lockstep
+    with one batched monitor call per tick, against one episode and one call at a time."""
+    import torch
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from navfail.data.load import load_table
+    from navfail.experiments.closed_loop import train_monitor
+    from navfail.experiments.lockstep import LearnedMonitor, Policy, run_lockstep
+    from navfail.monitor.closed_loop import run_condition
+    from navfail.sim import SimConfig
+
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        c = compose("closed_loop", overrides=["data.n_episodes=600"])
+    data = OmegaConf.to_container(c.data, resolve=True)
+    cfg = SimConfig.from_dict(data)
+    with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+        model = {**dict(compose("mlp")), "max_epochs": 2}
+    table = load_table(data, 0, ROOT / ".cache")
+    monitor, *_ = train_monitor(table, model, "fixed", {}, 0, 0.5)
+    torch.set_num_threads(1)  # one batched call per tick; the simulator uses numba threads
+    n, ref_n = args.closed_loop_episodes, args.reference_closed_loop_episodes
+    src = LearnedMonitor(monitor, 0.5, "mlp fixed")
+    run_lockstep(cfg, 1, 4, src, Policy())  # compile
+    t = time.perf_counter()
+    out = run_lockstep(cfg, 1, n, src, Policy())
+    lock_s = time.perf_counter() - t
+    lock = float((out.steps - 1).sum()) / lock_s
+    t = time.perf_counter()
+    ref = run_condition(cfg, 1, ref_n, monitor, "scale", 0.3)
+    ref_s = time.perf_counter() - t
+    step = (ref["timesteps"] - ref_n) / ref_s
+    same = (out.steps[:ref_n] - 1).sum() == ref["timesteps"] - ref_n
+    print(f"closed_loop  (MLP monitor in the loop, collision-inclusive data, speed x0.3 on alert)"
+          f"\n  lockstep     {n} episodes: {lock:>10,.0f} monitored steps/s ({lock_s:.2f} s)"
+          f"\n  step by step {ref_n} episodes: {step:>10,.0f} monitored steps/s ({ref_s:.2f} s)"
+          f"\n  ratio {lock / step:.1f}x (target >= 50x, >= 250,000 steps/s); same steps on "
+          f"the shared episodes: {bool(same)}")
+    return {"lockstep_steps_per_s": lock, "step_by_step_steps_per_s": step,
+            "ratio": lock / step, "episodes": n, "reference_episodes": ref_n,
+            "same_steps": bool(same)}
+
+
 def _bench_extractor(raw, calls: int) -> dict:
     """Batch-1 latency of the scripted feature extractor beside the NumPy reference."""
     import torch
@@ -296,7 +341,7 @@ def _timed_call(m, x) -> float:
 
 
 BENCHES = {"sim": bench_sim, "features": bench_features, "train": bench_train,
-           "monitor": bench_monitor}
+           "monitor": bench_monitor, "closed_loop": bench_closed_loop}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -311,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--mlp-epochs", type=int, default=20)
     p.add_argument("--latency-calls", type=int, default=3000)
+    p.add_argument("--closed-loop-episodes", type=int, default=300)
+    p.add_argument("--reference-closed-loop-episodes", type=int, default=20)
     p.add_argument("--full-mlp", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--out-dir", type=Path, default=ROOT / "logs" / "bench")
     args = p.parse_args(argv)

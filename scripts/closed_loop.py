@@ -1,7 +1,7 @@
-"""Closed-loop comparison of monitors in the collision-inclusive simulator.
+"""Closed-loop frontier of monitors, rules and an oracle in the collision-inclusive simulator.
 
     python scripts/closed_loop.py
-    python scripts/closed_loop.py mode=stop_rotate n_episodes=100
+    python scripts/closed_loop.py policies=[stop_rotate] n_episodes=100
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ def main(cfg: DictConfig) -> list:
 
     out = Path(cfg.paths.output_dir)
     rows = run_validated(lambda: closed_loop_experiment(cfg, out))
-    print(markdown_table(rows))
-    print(f"table and figure in {out}")
+    print(markdown_table([r for r in rows if r["pareto"]]))
+    print(f"records (closed_loop.json), Pareto table and figure in {out}")
     return rows
 
 

@@ -25,6 +25,11 @@ analyses:
     n_boot: 200
   closed_loop:
     n_episodes: 12
+    weightings: [class_balanced, fixed]
+    target_fprs: [0.1]
+    policies: [scale, graded]
+    debounce: [[1, 1]]
+    rule_distances: [0.8]
   scenarios:
     layout_seeds: [0, 1]
     weightings: [class_balanced, fixed]

@@ -633,41 +633,61 @@ def figures(ctx: Context) -> dict[str, Any]:
 
 
 def closed_loop_config(cfg: dict[str, Any]) -> DictConfig:
-    """The ``scripts/closed_loop.py`` config the reproduction's closed loop runs."""
+    """The ``scripts/closed_loop.py`` config the reproduction's closed loop runs: the
+    settings of ``configs/closed_loop.yaml`` with ``analyses.closed_loop`` on top."""
+    base = OmegaConf.to_container(OmegaConf.load(
+        Path(cfg["paths"]["root_dir"]) / "configs" / "closed_loop.yaml"), resolve=False)
+    for k in ("defaults", "task_name"):
+        base.pop(k, None)
     cl = dict(cfg["analyses"]["closed_loop"])
-    return OmegaConf.create({"data": cfg["data"]["sim_collision"],
+    return OmegaConf.create({**base, "data": cfg["data"]["sim_collision"],
                              "model": cfg["models"][cl.pop("model")],
                              "paths": cfg["paths"], "seed": cfg["seed"], **cl})
 
 
 def closed_loop(ctx: Context) -> dict[str, Any]:
-    """Beyond the paper: the monitors in the loop of the collision-inclusive simulator."""
+    """Beyond the paper: the closed-loop frontier (monitors at frozen operating points,
+    rules, the oracle, every policy); the report shows its Pareto set."""
     from navfail.experiments.closed_loop import closed_loop_experiment
 
     cfg = closed_loop_config(ctx.cfg)
     out = ctx.fig_dir / "closed_loop"
     out.mkdir(parents=True, exist_ok=True)
-    rows = closed_loop_experiment(cfg, out)
+    records = closed_loop_experiment(cfg, out)
     copy_file(out / "closed_loop.png", ctx.fig_dir / "closed_loop.png")
-    base = rows[0]
+    import json
+
+    verdict = json.loads((out / "closed_loop.json").read_text())["verdict"]
     trows = []
-    for r in rows:
-        trows.append(row({"condition": r["condition"]}, {
-            "collisions": cell(r["collisions"]), "near_miss_steps": cell(r["near_miss_steps"]),
-            "goal_rate": cell(r["goal_rate"]),
+    for r in records:
+        if not (r["pareto"] or r["kind"] == "none"):
+            continue
+        trows.append(row({"condition": r["name"], "kind": r["kind"], "policy": r["policy"]}, {
+            "episodes_in_contact": cell(r["episodes_in_contact"]),
+            "contacts_ci_lo": cell(r["episodes_in_contact_ci95"][0]),
+            "contacts_ci_hi": cell(r["episodes_in_contact_ci95"][1]),
+            "goal_rate": cell(r["goal_rate"]), "goal_ci_lo": cell(r["goal_rate_ci95"][0]),
+            "goal_ci_hi": cell(r["goal_rate_ci95"][1]),
             "mean_time_to_goal_s": cell(r["mean_time_to_goal_s"]),
             "slowed_fraction": cell(r["slowed_fraction"]),
-            "monitor_test_hsr": cell(r["test_hsr"]), "monitor_test_fpr": cell(r["test_fpr"])}))
+            "near_miss_steps": cell(r["near_miss_steps"])}))
     return {"tables": {"closed_loop": table(
-        f"Beyond the paper: closed loop ({cfg.n_episodes} unseen episodes, mode {cfg.mode}, "
-        f"speed x{cfg.speed_scale} while alerting)", ["condition"],
-        ["collisions", "near_miss_steps", "goal_rate", "mean_time_to_goal_s",
-         "slowed_fraction", "monitor_test_hsr", "monitor_test_fpr"], trows,
-        "One MLP monitor per weighting, trained on fold 0 of the collision-inclusive "
-        "dataset, drives the same seeded episodes of an unseen seed. The paper has no "
-        "closed-loop experiment.")},
+        f"Beyond the paper: closed-loop Pareto set ({cfg.n_episodes} unseen episodes of the "
+        f"collision-inclusive simulator, {len(records)} conditions)",
+        ["condition", "kind", "policy"],
+        ["episodes_in_contact", "contacts_ci_lo", "contacts_ci_hi", "goal_rate", "goal_ci_lo",
+         "goal_ci_hi", "mean_time_to_goal_s", "slowed_fraction", "near_miss_steps"], trows,
+        "No other condition has both fewer episodes in contact and a higher goal rate than a "
+        "row of this table (95 % bootstrap intervals over episodes). Monitors: one "
+        f"{ctx.cfg['analyses']['closed_loop']['model'].upper()} per weighting trained on fold "
+        "0, thresholds chosen on its calibration episodes (false-alarm budgets) or fixed, "
+        "then frozen. Rule: slow while the clearance channel is under d. Oracle: slows "
+        "exactly when the nominal controller would meet a failure within the horizon (an "
+        "upper bound, privileged). " + verdict["text"])},
         "figures": ["closed_loop.png"],
-        "facts": {"rows": rows, "baseline_collisions": base["collisions"]}}
+        "facts": {"verdict": {k: v for k, v in verdict.items() if k != "best"},
+                  "baseline_contacts": records[0]["episodes_in_contact"],
+                  "n_conditions": len(records)}}
 
 
 # ---------------------------------------------------------------- 14, 15: the simulator

@@ -1,8 +1,13 @@
-"""The closed-loop experiment: train one monitor per weighting, drive with each.
+"""The closed-loop experiment: a frontier of monitors, rules and an oracle.
 
 Monitors are trained on fold 0 of the collision-inclusive dataset (training
-seed), then every condition (no monitor, then one monitor per weighting)
-drives the same episodes of an unseen evaluation seed.
+seed), with 20 % of the training episodes held out as calibration episodes;
+each monitor's operating points (thresholds for false-alarm budgets, and fixed
+thresholds such as the paper's 0.5) are chosen on those episodes and frozen.
+Then every condition drives the same episodes of an unseen evaluation seed, in
+lockstep (:mod:`navfail.experiments.lockstep`): no monitor; a rule that slows
+while the clearance is under d; the privileged oracle (an upper bound); every
+learned monitor at every operating point; each under every response policy.
 """
 
 from __future__ import annotations
@@ -11,43 +16,73 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from navfail.calibration import threshold_for_fpr
 from navfail.cli import atomic_write, write_csv, write_json, write_text
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
+from navfail.experiments.lockstep import (
+    POLICIES,
+    AlertSource,
+    LearnedMonitor,
+    OracleMonitor,
+    Policy,
+    RuleMonitor,
+    pareto,
+    run_lockstep,
+    summarize,
+)
 from navfail.models.factory import estimator_factory, is_lightning
-from navfail.monitor.closed_loop import MODES, run_condition
 from navfail.monitor.export import make_monitor
 from navfail.sim import SimConfig
 from navfail.weighting import SCHEMES, weight_fn_from_config
 
-COLUMNS = ("condition", "collisions", "collision_rate", "near_miss_steps", "goal_rate",
-           "mean_time_to_goal_s", "slowed_fraction", "test_hsr", "test_fpr")
+COLUMNS = ("name", "kind", "weighting", "threshold", "target_fpr", "distance", "policy",
+           "episodes", "episodes_in_contact", "goal_rate", "mean_time_to_goal_s",
+           "slowed_fraction", "near_miss_steps", "pareto")
 
 
 def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
-                  threshold: float) -> tuple[torch.jit.ScriptModule, dict]:
+                  threshold: float, cal_fraction: float = 0.2
+                  ) -> tuple[torch.jit.ScriptModule, dict, np.ndarray, np.ndarray]:
+    """A scripted monitor trained on fold 0 (calibration episodes held out); returns it,
+    its test metrics and the calibration probabilities and targets."""
     if not is_lightning(model_cfg):
         raise ValueError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
     factory, vf = estimator_factory(model_cfg, seed, threshold)
     res = run_fold(table, 0, factory, scheme, params, val_fraction=vf, threshold=threshold,
-                   seed=seed)
+                   seed=seed, cal_fraction=cal_fraction)
     est, dm = res.extra["estimator"], res.extra["datamodule"]
     meta = fold_meta(dm) | {"threshold": threshold, "weighting": {"scheme": scheme}}
     monitor = make_monitor(est.module_.net, model_cfg["arch"], meta, threshold)
-    return torch.jit.script(monitor), res.metrics
+    return (torch.jit.script(monitor), res.metrics, res.extra["cal_proba"],
+            table.target[res.extra["cal_idx"]])
 
 
 def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     """Validate a closed-loop config before any work; returns the simulator config and
     the weighting parameters of each scheme."""
     sim_cfg = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
-    if cfg.mode not in MODES:
-        raise ValueError(f"mode: unknown {cfg.mode!r}; allowed: {', '.join(MODES)}")
+    for mode in cfg.policies:
+        if mode not in POLICIES:
+            raise ValueError(f"policies: unknown {mode!r}; allowed: {', '.join(POLICIES)}")
     if not 0.0 <= cfg.speed_scale <= 1.0:
         raise ValueError(f"speed_scale: must be in [0, 1], got {cfg.speed_scale}")
+    for pair in cfg.debounce:
+        if len(pair) != 2 or any(isinstance(v, bool) or not isinstance(v, int) or v < 1
+                                 for v in pair):
+            raise ValueError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
+                             f">= 1, got {list(pair)}")
+    for name in ("target_fprs", "thresholds"):
+        for v in cfg[name]:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:
+                raise ValueError(f"{name}: every value must be a number in [0, 1], got {v!r}")
+    for d in cfg.rule_distances:
+        if isinstance(d, bool) or not isinstance(d, int | float) or not d > 0:
+            raise ValueError(f"rule_distances: every value must be a number > 0, got {d!r}")
     weightings = list(cfg.weightings)
     for w in weightings:
         if w not in SCHEMES:
@@ -70,71 +105,173 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     return sim_cfg, params
 
 
+def policies_of(cfg: DictConfig) -> list[Policy]:
+    """Every response policy of the config (modes x debounce settings)."""
+    out = []
+    for mode in cfg.policies:
+        for on, off in cfg.debounce:
+            if mode == "graded" and (on, off) != (1, 1):
+                continue  # graded has no alert state to debounce
+            out.append(Policy(str(mode), float(cfg.speed_scale), int(on), int(off)))
+    return out
+
+
 def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
+    """Every condition (none, rules, oracle, learned monitors at frozen operating points)
+    under every policy, on the same unseen episodes; writes closed_loop.{json,csv,md,png}."""
     sim_cfg, params = check_config(cfg)
-    weightings = list(params)
+    policies = policies_of(cfg)
     data = OmegaConf.to_container(cfg.data, resolve=True)
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
-    rows = []
+    dt = sim_cfg.world.dt
     t0 = time.perf_counter()
-    base = run_condition(sim_cfg, cfg.eval_seed, cfg.n_episodes, None, cfg.mode,
-                         cfg.speed_scale)
-    rows.append({"condition": "no monitor", **base, "test_hsr": float("nan"),
-                 "test_fpr": float("nan")})
-    print(_row(rows[-1]), flush=True)
-    for w in weightings:
-        monitor, m = train_monitor(table, model_cfg, w, params[w], cfg.seed, cfg.threshold)
-        r = run_condition(sim_cfg, cfg.eval_seed, cfg.n_episodes, monitor, cfg.mode,
-                          cfg.speed_scale)
-        rows.append({"condition": f"{w} monitor", **r, "test_hsr": m["hsr"],
-                     "test_fpr": m["fpr"]})
-        print(_row(rows[-1]), flush=True)
-    write_json(out_dir / "closed_loop.json", {"rows": rows, "mode": cfg.mode,
-                                              "speed_scale": cfg.speed_scale,
-                                              "eval_seed": cfg.eval_seed,
-                                              "wall_time_s": time.perf_counter() - t0})
-    write_csv(out_dir / "closed_loop.csv", rows, COLUMNS)
-    write_text(out_dir / "closed_loop.md", markdown_table(rows) + "\n")
-    figure(rows, out_dir / "closed_loop.png")
-    return rows
+    records: list[dict[str, Any]] = []
+
+    def add(source, policy: Policy, **labels: Any) -> None:
+        out = run_lockstep(sim_cfg, cfg.eval_seed, cfg.n_episodes, source, policy)
+        rec = {"name": source.name, "kind": source.kind, "weighting": None, "threshold": None,
+               "target_fpr": None, "distance": None, "policy": policy.label, **labels,
+               **summarize(out, dt, seed=cfg.eval_seed)}
+        records.append(rec)
+        print(_row(rec), flush=True)
+
+    add(AlertSource(), Policy(speed_scale=float(cfg.speed_scale)))
+    for p in policies:
+        if p.mode == "graded":
+            continue
+        for d in cfg.rule_distances:
+            add(RuleMonitor(float(d)), p, distance=float(d))
+        if cfg.oracle:
+            add(OracleMonitor(int(table.info.get("horizon", 50))), p)
+    monitors = {}
+    for w in params:
+        mon, m, cal_p, cal_y = train_monitor(table, model_cfg, w, params[w], cfg.seed,
+                                             float(cfg.threshold))
+        points = [(f"FPR {f:g}", threshold_for_fpr(cal_p, cal_y, float(f)), float(f))
+                  for f in cfg.target_fprs]
+        points += [(f"t={t:g}", float(t), None) for t in cfg.thresholds]
+        monitors[w] = {"test_hsr": m["hsr"], "test_fpr": m["fpr"],
+                       "operating_points": [{"label": a, "threshold": b, "target_fpr": c}
+                                            for a, b, c in points]}
+        for label, thr, fpr in points:
+            for p in policies:
+                add(LearnedMonitor(mon, thr, f"{w} {label}"), p, weighting=w, threshold=thr,
+                    target_fpr=fpr)
+    for rec, on in zip(records, pareto(records), strict=True):
+        rec["pareto"] = on
+    verdict = frontier_verdict(records, float(cfg.goal_tolerance))
+    write_json(out_dir / "closed_loop.json", {
+        "records": records, "monitors": monitors, "verdict": verdict,
+        "eval_seed": cfg.eval_seed, "n_episodes": cfg.n_episodes,
+        "wall_time_s": time.perf_counter() - t0})
+    write_csv(out_dir / "closed_loop.csv", records, COLUMNS)
+    write_text(out_dir / "closed_loop.md", markdown_table([r for r in records if r["pareto"]])
+               + "\n\n" + verdict["text"] + "\n")
+    figure(records, out_dir / "closed_loop.png")
+    return records
+
+
+def best_under_goal_floor(records: list[dict], floor: float) -> dict | None:
+    """The record with the fewest contacts among those whose goal rate is >= ``floor``."""
+    ok = [r for r in records if r["goal_rate"] >= floor - 1e-12]
+    return min(ok, key=lambda r: (r["episodes_in_contact"], -r["goal_rate"])) if ok else None
+
+
+def frontier_verdict(records: list[dict], tolerance: float = 0.05) -> dict[str, Any]:
+    """At a goal rate within ``tolerance`` of no monitor, the fewest contacts each family
+    reaches: class-balanced monitors, cost-sensitive monitors, the rule, the oracle."""
+    base = records[0]
+    floor = base["goal_rate"] - tolerance
+    fam = {"class-balanced monitor": [r for r in records if r["weighting"] == "class_balanced"],
+           "cost-sensitive monitor": [r for r in records if r["kind"] == "learned"
+                                      and r["weighting"] != "class_balanced"],
+           "rule": [r for r in records if r["kind"] == "rule"],
+           "oracle": [r for r in records if r["kind"] == "oracle"]}
+    best = {k: best_under_goal_floor(v, floor) for k, v in fam.items()}
+    c0 = base["episodes_in_contact"]
+    parts = []
+    for k, r in best.items():
+        parts.append(f"{k}: " + ("none keeps the goal rate" if r is None else
+                     f"{r['episodes_in_contact']} contacts ({r['name']}, {r['policy']}, goal "
+                     f"{r['goal_rate']:.3f})"))
+    cs, cb, rule = (best[k] for k in ("cost-sensitive monitor", "class-balanced monitor",
+                                      "rule"))
+
+    def contacts(r: dict | None) -> float:
+        return np.inf if r is None else r["episodes_in_contact"]
+
+    learned = min((r for r in (cs, cb) if r is not None),
+                  key=lambda r: r["episodes_in_contact"], default=None)
+    floor_met = learned is not None and contacts(learned) <= c0 / 2
+    text = (f"Rule: the fewest episodes in contact with a goal rate >= {floor:.3f} (no monitor "
+            f"{base['goal_rate']:.3f} - {tolerance:g}); no monitor: {c0} contacts. "
+            + "; ".join(parts) + ". "
+            + ("Cost-sensitive training gives a better closed-loop frontier than class-balanced "
+               "training plus a threshold" if contacts(cs) < contacts(cb) else
+               "Cost-sensitive training does not beat class-balanced training plus a threshold"
+               if contacts(cs) > contacts(cb) else
+               "Cost-sensitive and class-balanced monitors tie")
+            + (", and the best learned monitor beats the rule." if contacts(learned) <
+               contacts(rule) else ", and no learned monitor beats the rule at equal goal rate.")
+            + (f" Floor (at least halve the {c0} contacts at that goal rate): "
+               f"{'met' if floor_met else 'not met'}."))
+    return {"goal_floor": floor, "baseline_contacts": c0, "floor_met": bool(floor_met),
+            "best": best, "text": text}
 
 
 def _row(r: dict) -> str:
-    return (f"{r['condition']:<24} collisions {r['collisions']:>4}  near-miss steps "
-            f"{r['near_miss_steps']:>6}  goal {r['goal_rate']:.2f}  time to goal "
-            f"{r['mean_time_to_goal_s']:.1f} s  slowed {r['slowed_fraction']:.2f}")
+    return (f"{r['name']:<30} {r['policy']:<26} contacts {r['episodes_in_contact']:>4}  "
+            f"goal {r['goal_rate']:.3f}  time to goal {r['mean_time_to_goal_s']:.1f} s  "
+            f"slowed {r['slowed_fraction']:.2f}")
 
 
-def markdown_table(rows: list[dict]) -> str:
-    head = ("| condition | collisions (rate) | near-miss steps | goal reached | "
-            "mean time to goal (s) | time slowed | monitor test HSR / FPR |")
-    lines = [head, "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        mon = ("-" if r["test_hsr"] != r["test_hsr"]
-               else f"{r['test_hsr']:.3f} / {r['test_fpr']:.3f}")
-        lines.append(f"| {r['condition']} | {r['collisions']} ({r['collision_rate']:.3f}) | "
-                     f"{r['near_miss_steps']:,} | {r['goal_rate']:.3f} | "
-                     f"{r['mean_time_to_goal_s']:.1f} | {r['slowed_fraction']:.3f} | {mon} |")
+def markdown_table(records: list[dict]) -> str:
+    head = ("| condition | kind | policy | episodes in contact (95 % CI) | goal rate (95 % CI) "
+            "| mean time to goal (s) | time slowed | near-miss steps |")
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        c, g = r["episodes_in_contact_ci95"], r["goal_rate_ci95"]
+        lines.append(f"| {r['name']} | {r['kind']} | {r['policy']} | "
+                     f"{r['episodes_in_contact']} ({c[0]:.0f}-{c[1]:.0f}) | "
+                     f"{r['goal_rate']:.3f} ({g[0]:.3f}-{g[1]:.3f}) | "
+                     f"{r['mean_time_to_goal_s']:.1f} | {r['slowed_fraction']:.3f} | "
+                     f"{r['near_miss_steps']:,} |")
     return "\n".join(lines)
 
 
-def figure(rows: list[dict], path: Path) -> None:
+def figure(records: list[dict], path: Path) -> None:
+    """Contacts against goal rate and against time to goal, every condition, Pareto set
+    highlighted."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = [r["condition"].replace(" monitor", "") for r in rows]
-    panels = (("collisions", "episodes ending in contact"), ("goal_rate", "goal reached"),
-              ("mean_time_to_goal_s", "mean time to goal (s)"),
-              ("slowed_fraction", "fraction of time slowed"))
-    fig, axes = plt.subplots(1, 4, figsize=(14, 3.4), dpi=110)
-    for ax, (k, title) in zip(axes, panels, strict=True):
-        ax.bar(names, [r[k] for r in rows], color="#4c72b0")
-        ax.set_title(title, fontsize=10)
-        ax.tick_params(axis="x", rotation=45, labelsize=8)
-        ax.grid(axis="y", alpha=0.3)
+    colours = {"none": "black", "rule": "#dd8452", "oracle": "#55a868",
+               "class_balanced": "#4c72b0", "fixed": "#c44e52", "dynamic": "#8172b3",
+               "adaptive": "#937860"}
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), dpi=110)
+    for ax, (k, xl) in zip(axes, (("goal_rate", "goal rate"),
+                                  ("mean_time_to_goal_s", "mean time to goal (s)")),
+                           strict=True):
+        seen = set()
+        for r in records:
+            key = r["weighting"] or r["kind"]
+            ax.scatter(r[k], r["episodes_in_contact"], s=40 if r["pareto"] else 14,
+                       c=colours.get(key, "grey"), edgecolors="black" if r["pareto"] else
+                       "none", label=None if key in seen else key, alpha=0.85)
+            seen.add(key)
+        front = sorted((r for r in records if r["pareto"]), key=lambda r: r["goal_rate"])
+        if k == "goal_rate":
+            ax.plot([r["goal_rate"] for r in front], [r["episodes_in_contact"] for r in front],
+                    color="black", lw=0.8, ls="--", label="Pareto set")
+        ax.set_xlabel(xl)
+        ax.set_ylabel("episodes ending in contact")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.suptitle("Closed loop: every condition (large, outlined: Pareto set on contacts and "
+                 "goal rate)", fontsize=10)
     fig.tight_layout()
     atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
     plt.close(fig)

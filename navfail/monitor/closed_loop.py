@@ -1,4 +1,8 @@
-"""Closed loop: the collision-inclusive simulator with a monitor that slows the robot.
+"""Closed loop, one episode and one monitor call at a time: the reference implementation.
+
+The experiments drive all episodes of a condition in lockstep
+(:mod:`navfail.experiments.lockstep`); this step-by-step loop is the plain
+version they are tested against and benchmarked beside.
 
 Every condition drives the same seeded episodes. When the monitor alerts, the
 robot either scales its commanded speed (``mode="scale"``, factor

@@ -28,7 +28,7 @@ SECTIONS = (
     ("collision", "10. Collision-inclusive evaluation (Table 9, section 5.11)"),
     ("importance", "11. Feature importance (section 6.4)"),
     ("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda curve)"),
-    ("closed_loop", "13. Closed loop with the exported monitors (beyond the paper)"),
+    ("closed_loop", "13. Closed-loop frontier: monitors, rules and an oracle (beyond the paper)"),
     ("scenarios", "14. How the conclusions depend on the simulator (beyond the paper)"),
     ("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)"),
 )

@@ -346,3 +346,50 @@ def advance_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.n
         state[e, 3] = v
         state[e, 4] = w
         t[e] += 1
+
+
+@nb.njit(cache=True, parallel=True)
+def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.ndarray,
+                    rate: np.ndarray, obstacles: np.ndarray, n_obs: np.ndarray, g: np.ndarray,
+                    angles: np.ndarray, params: np.ndarray, active: np.ndarray, horizon: int,
+                    thresholds: np.ndarray, sensed: bool, out: np.ndarray) -> None:
+    """Worst severity level in the next ``horizon`` steps of each active episode if the
+    nominal controller drove from now on (the privileged oracle of the closed loop).
+
+    Uses the episode's own random streams, so it sees the very noise and drift the
+    episode will meet. ``thresholds``: path deviation, near-miss and collision metres.
+    """
+    n_s = angles.shape[0]
+    for e in nb.prange(keys.shape[0]):
+        if not active[e]:
+            out[e] = -1
+            continue
+        p = params[e]
+        x, y, th, v, w = state[e, 0], state[e, 1], state[e, 2], state[e, 3], state[e, 4]
+        b = bias[e]
+        r = np.empty(n_s)
+        worst = 0
+        max_t = int(g[L.G_MAX_STEPS])
+        for j in range(horizon + 1):
+            tt = t[e] + j
+            if tt >= max_t:
+                break
+            vis = sense(keys[e], tt, x, y, th, obstacles[e], n_obs[e], g, angles,
+                        p[L.P_SIGMA], p[L.P_DROPOUT], r)
+            d = min_surface_distance(x, y, obstacles[e], n_obs[e], g)
+            near = vis if sensed else d
+            level = 0
+            if path_deviation(x, y, g) > thresholds[0]:
+                level = 1
+            if near < thresholds[1]:
+                level = 2
+            if d < thresholds[2]:
+                level = 3
+            worst = max(worst, level)
+            if np.hypot(g[L.G_GOAL_X] - x, g[L.G_GOAL_Y] - y) < g[L.G_GOAL_TOL]:
+                break
+            v_cmd, w_cmd = controller(r, x, y, th, g, angles, p[L.P_REP_SCALE],
+                                      p[L.P_SPEED_SCALE])
+            b = drift_step(keys[e], tt, b, rate[e], g)
+            x, y, th, v, w = integrate(x, y, th, v, w, v_cmd, w_cmd + b, g)
+        out[e] = worst

@@ -1,0 +1,225 @@
+"""The closed loop in lockstep: every episode of a condition advances one tick per call.
+
+A *condition* is an alert source (no monitor, a clearance rule, a learned monitor
+at a frozen threshold, or the privileged oracle) plus a response
+:class:`Policy`. :func:`run_lockstep` drives the episodes of
+:class:`~navfail.sim.vector_env.VectorNavigation` together and scores all of
+them with one batched monitor call per tick; for the same seeds it reproduces
+the step-by-step loop of :func:`navfail.monitor.closed_loop.run_episode`
+(tested), about two orders of magnitude faster (``scripts/bench.py closed_loop``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from navfail import labels
+from navfail.sim.scenarios import SimConfig
+from navfail.sim.vector_env import VectorNavigation
+
+POLICIES = ("scale", "stop_rotate", "graded")
+
+
+@dataclass(frozen=True)
+class Policy:
+    """How the robot responds to its monitor.
+
+    ``scale``: commanded speed times ``speed_scale`` while the alert is on;
+    ``stop_rotate``: speed 0 (turning as commanded) while it is on; ``graded``:
+    speed times ``1 - (1 - speed_scale) * min(p / threshold, 1)`` for the predicted
+    probability ``p`` (smooth, no alert state; learned monitors only). The alert
+    comes on after ``on_ticks`` consecutive ticks above the threshold and goes
+    off after ``off_ticks`` consecutive ticks below it (debounce; 1 and 1: none).
+    """
+
+    mode: str = "scale"
+    speed_scale: float = 0.3
+    on_ticks: int = 1
+    off_ticks: int = 1
+
+    def __post_init__(self) -> None:
+        if self.mode not in POLICIES:
+            raise ValueError(f"policy.mode: unknown {self.mode!r}; allowed: "
+                             f"{', '.join(POLICIES)}")
+        if not 0.0 <= self.speed_scale <= 1.0:
+            raise ValueError(f"policy.speed_scale: must be in [0, 1], got {self.speed_scale}")
+        for name in ("on_ticks", "off_ticks"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"policy.{name}: must be an integer >= 1, got {v!r}")
+
+    @property
+    def label(self) -> str:
+        deb = "" if (self.on_ticks, self.off_ticks) == (1, 1) else \
+            f", debounce {self.on_ticks}/{self.off_ticks}"
+        speed = "" if self.mode == "stop_rotate" else f" x{self.speed_scale:g}"
+        return f"{self.mode}{speed}{deb}"
+
+
+class AlertSource:
+    """Per tick: which running episodes are above threshold, and a probability."""
+
+    kind = "none"
+    name = "no monitor"
+
+    def reset(self, venv: VectorNavigation) -> None:
+        self.n = venv.n
+
+    def observe(self, venv: VectorNavigation, rows: np.ndarray, active: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """``(above, probability or None, ready)`` for every episode."""
+        z = np.zeros(self.n, dtype=bool)
+        return z, None, np.ones(self.n, dtype=bool)
+
+
+class RuleMonitor(AlertSource):
+    """Alert while the clearance channel (or, without one, the smallest beam) is below ``d``."""
+
+    kind = "rule"
+
+    def __init__(self, distance: float) -> None:
+        if not distance > 0:
+            raise ValueError(f"rule distance: must be > 0, got {distance}")
+        self.distance = float(distance)
+        self.name = f"rule d={self.distance:g}"
+
+    def observe(self, venv, rows, active):
+        near = venv.clearance if venv.clearance_channel else venv.readings.min(axis=1)
+        return active & (near < self.distance), None, np.ones(self.n, dtype=bool)
+
+
+class OracleMonitor(AlertSource):
+    """Privileged upper bound: alert exactly when the nominal controller would meet a
+    failure (any severity) within ``horizon`` steps."""
+
+    kind = "oracle"
+
+    def __init__(self, horizon: int = 50) -> None:
+        self.horizon = int(horizon)
+        self.name = f"oracle (h={self.horizon})"
+
+    def observe(self, venv, rows, active):
+        return active & (venv.lookahead(self.horizon) >= 1), None, np.ones(self.n, dtype=bool)
+
+
+class LearnedMonitor(AlertSource):
+    """A (scripted) navfail monitor at a frozen threshold, fed one row per tick."""
+
+    kind = "learned"
+
+    def __init__(self, monitor: torch.nn.Module, threshold: float, name: str,
+                 window: int = 10) -> None:
+        if not 0.0 <= threshold <= 1.0:
+            raise ValueError(f"threshold: must be in [0, 1], got {threshold}")
+        self.monitor = monitor
+        self.threshold = float(threshold)
+        self.window = int(window)
+        self.name = name
+
+    def reset(self, venv):
+        super().reset(venv)
+        self.ring = np.zeros((venv.n, self.window, venv.n_channels), dtype=np.float32)
+        self.count = np.zeros(venv.n, dtype=np.int64)
+
+    def observe(self, venv, rows, active):
+        self.ring[active, :-1] = self.ring[active, 1:]
+        self.ring[active, -1] = rows[active]
+        self.count[active] += 1
+        ready = active & (self.count >= self.window)
+        prob = np.zeros(self.n)
+        idx = np.flatnonzero(ready)
+        if len(idx):
+            with torch.no_grad():
+                p, _ = self.monitor(torch.from_numpy(self.ring[idx]))
+            prob[idx] = p.numpy()
+        return ready & (prob >= self.threshold), prob, ready
+
+
+@dataclass
+class Outcome:
+    """Per-episode results of one condition."""
+
+    steps: np.ndarray  # states visited, start included (the simulator's timesteps)
+    collided: np.ndarray
+    reached: np.ndarray
+    near_miss_steps: np.ndarray
+    slowed: np.ndarray  # ticks slowed (graded: summed share of the full slow-down)
+
+
+def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
+                 policy: Policy) -> Outcome:
+    """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` together."""
+    if policy.mode == "graded" and not isinstance(source, LearnedMonitor):
+        raise ValueError("policy.mode: graded needs a learned monitor's probability")
+    venv = VectorNavigation(cfg, seed, np.arange(n_episodes))
+    rows, cmd = venv.reset()
+    source.reset(venv)
+    n = venv.n
+    steps = np.ones(n, dtype=np.int64)
+    near = np.zeros(n, dtype=np.int64)
+    slowed = np.zeros(n)
+    collided = np.zeros(n, dtype=bool)
+    alert = np.zeros(n, dtype=bool)
+    up = np.zeros(n, dtype=np.int64)
+    down = np.zeros(n, dtype=np.int64)
+    s = policy.speed_scale
+    while venv.active.any():
+        act = venv.active.copy()
+        above, prob, ready = source.observe(venv, rows, act)
+        factor = np.ones(n)
+        if policy.mode == "graded":
+            thr = max(source.threshold, 1e-9)
+            g = np.where(ready, 1.0 - (1.0 - s) * np.minimum(prob / thr, 1.0), 1.0)
+            factor = g
+            slowed[act] += (1.0 - g[act]) / max(1.0 - s, 1e-9)
+        else:
+            up = np.where(above, up + 1, 0)
+            down = np.where(above, 0, down + 1)
+            alert = np.where(up >= policy.on_ticks, True,
+                             np.where(down >= policy.off_ticks, False, alert)) & ready
+            on = alert & act
+            factor[on] = s if policy.mode == "scale" else 0.0
+            slowed[on] += 1
+        sev, _ = venv.step(cmd[:, 0] * factor, cmd[:, 1])
+        steps[act] += 1
+        near += sev == labels.NEAR_MISS
+        collided |= sev == labels.COLLISION
+        rows, cmd = venv.rows(), venv.commands()
+    return Outcome(steps, collided, venv.terminated & ~collided, near, slowed)
+
+
+def summarize(out: Outcome, dt: float, n_boot: int = 1000, seed: int = 0) -> dict:
+    """Counts, rates and 95 % bootstrap intervals over episodes (contacts, goal rate)."""
+    n = len(out.steps)
+    reached = out.reached
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 7)))
+    pick = rng.integers(0, n, size=(n_boot, n))
+    contacts = out.collided[pick].sum(axis=1)
+    goals = reached[pick].mean(axis=1)
+    moves = max(int((out.steps - 1).sum()), 1)
+    return {
+        "episodes": n,
+        "episodes_in_contact": int(out.collided.sum()),
+        "episodes_in_contact_ci95": [float(np.percentile(contacts, 2.5)),
+                                     float(np.percentile(contacts, 97.5))],
+        "goal_rate": float(reached.mean()),
+        "goal_rate_ci95": [float(np.percentile(goals, 2.5)), float(np.percentile(goals, 97.5))],
+        "mean_time_to_goal_s": float((out.steps[reached] - 1).mean() * dt) if reached.any()
+        else float("nan"),
+        "slowed_fraction": float(out.slowed.sum() / moves),
+        "near_miss_steps": int(out.near_miss_steps.sum()),
+        "timesteps": int(out.steps.sum()),
+    }
+
+
+def pareto(records: list[dict]) -> list[bool]:
+    """Which records no other record beats on both contacts (fewer) and goal rate (higher)."""
+    pts = [(r["episodes_in_contact"], r["goal_rate"]) for r in records]
+    out = []
+    for c, g in pts:
+        dominated = any((c2 <= c and g2 >= g) and (c2 < c or g2 > g) for c2, g2 in pts)
+        out.append(not dominated)
+    return out

@@ -1,0 +1,118 @@
+"""The lockstep closed loop: same trajectories as step by step, policies, rules, oracle,
+Pareto set and the verdict rule."""
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from navfail.experiments.closed_loop import frontier_verdict
+from navfail.experiments.lockstep import (
+    AlertSource,
+    LearnedMonitor,
+    OracleMonitor,
+    Policy,
+    RuleMonitor,
+    pareto,
+    run_lockstep,
+    summarize,
+)
+from navfail.monitor.closed_loop import run_episode
+from navfail.sim import SimConfig
+from navfail.sim.env import NavigationEnv
+from tests.conftest import ROOT
+
+N = 8
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    """The collision-inclusive config and a small LR monitor trained on it."""
+    from navfail.data.load import load_table
+    from navfail.experiments.closed_loop import train_monitor
+
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        c = compose("closed_loop", overrides=["data.n_episodes=60",
+                                              "data.windows.n_normal=1500", "model=lr",
+                                              "model.max_epochs=5"])
+    data = OmegaConf.to_container(c.data, resolve=True)
+    cfg = SimConfig.from_dict(data)
+    table = load_table(data, 0, tmp_path_factory.mktemp("cache"))
+    monitor, *_ = train_monitor(table, OmegaConf.to_container(c.model), "fixed",
+                                             {}, 0, 0.5)
+    return cfg, monitor
+
+
+def _reference(cfg, monitor, mode="scale", speed=0.3):
+    names, confs = cfg.configuration_names, cfg.assign_configurations(1)
+    env = NavigationEnv(cfg, configuration=names[0], seed=1)
+    return [run_episode(env, k, names[confs[k]], monitor, mode, speed) for k in range(N)]
+
+
+@pytest.mark.parametrize("mode", ["scale", "stop_rotate"])
+def test_lockstep_reproduces_the_step_by_step_loop(setup, mode):
+    cfg, monitor = setup
+    for source, mon in ((AlertSource(), None), (LearnedMonitor(monitor, 0.5, "lr"), monitor)):
+        out = run_lockstep(cfg, 1, N, source, Policy(mode, 0.3))
+        ref = _reference(cfg, mon, mode)
+        assert out.steps.tolist() == [r.steps for r in ref]
+        assert out.collided.tolist() == [r.collided for r in ref]
+        assert out.reached.tolist() == [r.reached_goal for r in ref]
+        assert out.near_miss_steps.tolist() == [r.near_miss_steps for r in ref]
+        assert out.slowed.astype(int).tolist() == [r.slowed_steps for r in ref]
+
+
+def test_policies_rules_and_oracle_change_the_loop(setup):
+    cfg, monitor = setup
+    base = run_lockstep(cfg, 1, N, AlertSource(), Policy())
+    assert base.slowed.sum() == 0
+    slow = run_lockstep(cfg, 1, N, RuleMonitor(100.0), Policy("scale", 0.5))  # always on
+    assert (slow.slowed == slow.steps - 1).all()
+    assert slow.steps.sum() > base.steps.sum()  # half speed: longer episodes
+    stop = run_lockstep(cfg, 1, N, RuleMonitor(100.0), Policy("stop_rotate"))
+    assert not stop.reached.any()  # never moves forward
+    deb = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.5, "lr"), Policy("scale", 0.3, 3, 5))
+    plain = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.5, "lr"), Policy("scale", 0.3))
+    assert deb.slowed.sum() != plain.slowed.sum()
+    graded = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.5, "lr"), Policy("graded", 0.3))
+    assert 0 < graded.slowed.sum() and not np.allclose(graded.slowed, np.round(graded.slowed))
+    oracle = run_lockstep(cfg, 1, N, OracleMonitor(50), Policy())
+    assert oracle.slowed.sum() > 0
+    with pytest.raises(ValueError, match="graded needs a learned monitor"):
+        run_lockstep(cfg, 1, N, RuleMonitor(1.0), Policy("graded"))
+
+
+def test_policy_validation():
+    with pytest.raises(ValueError, match=r"policy\.mode: unknown 'brake'"):
+        Policy("brake")
+    with pytest.raises(ValueError, match=r"policy\.on_ticks"):
+        Policy(on_ticks=0)
+
+
+def test_summary_pareto_and_verdict():
+    rng = np.random.default_rng(0)
+
+    class Out:
+        steps = rng.integers(100, 500, 50)
+        collided = rng.random(50) < 0.2
+        reached = ~collided & (rng.random(50) < 0.8)
+        near_miss_steps = rng.integers(0, 10, 50)
+        slowed = np.zeros(50)
+
+    s = summarize(Out(), 0.1, n_boot=500)
+    lo, hi = s["episodes_in_contact_ci95"]
+    assert lo <= s["episodes_in_contact"] <= hi and s["goal_rate_ci95"][0] <= s["goal_rate"]
+
+    def rec(name, kind, w, c, g):
+        return {"name": name, "kind": kind, "weighting": w, "policy": "scale x0.3",
+                "episodes_in_contact": c, "goal_rate": g}
+
+    recs = [rec("none", "none", None, 40, 0.80), rec("rule", "rule", None, 30, 0.78),
+            rec("cb", "learned", "class_balanced", 25, 0.77),
+            rec("fx", "learned", "fixed", 15, 0.76), rec("fx2", "learned", "fixed", 5, 0.40)]
+    assert pareto(recs) == [True, True, True, True, True]
+    assert pareto([*recs, rec("dom", "rule", None, 50, 0.5)])[-1] is False
+    v = frontier_verdict(recs, 0.05)
+    assert v["best"]["cost-sensitive monitor"]["name"] == "fx"
+    assert v["floor_met"]  # 15 <= 40 / 2 at goal rate >= 0.75
+    assert "better closed-loop frontier" in v["text"] and "beats the rule" in v["text"]
