@@ -23,5 +23,7 @@ policies: [scale, stop_rotate, graded]
 speed_scale: 0.3
 debounce: [[1, 1], [3, 5]]
 rule_distances: [0.5, 0.8, 1.0, 1.5]   # rule monitor: slow while the clearance < d (m)
-oracle: true                           # privileged upper bound: failure within the horizon
+oracle_levels: [1, 2]   # privileged upper bound: slow when a failure of this level or worse
+                        # (1 any failure, the monitors' target; 2 near-miss or collision)
+                        # lies within the horizon
 goal_tolerance: 0.05                   # verdict: goal rate within this of no monitor

@@ -77,7 +77,8 @@ def test_policies_rules_and_oracle_change_the_loop(setup):
     graded = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.5, "lr"), Policy("graded", 0.3))
     assert 0 < graded.slowed.sum() and not np.allclose(graded.slowed, np.round(graded.slowed))
     oracle = run_lockstep(cfg, 1, N, OracleMonitor(50), Policy())
-    assert oracle.slowed.sum() > 0
+    high = run_lockstep(cfg, 1, N, OracleMonitor(50, min_level=2), Policy())
+    assert oracle.slowed.sum() > high.slowed.sum() > 0  # near-misses are a subset of failures
     with pytest.raises(ValueError, match="graded needs a learned monitor"):
         run_lockstep(cfg, 1, N, RuleMonitor(1.0), Policy("graded"))
 
@@ -113,6 +114,8 @@ def test_summary_pareto_and_verdict():
     assert pareto(recs) == [True, True, True, True, True]
     assert pareto([*recs, rec("dom", "rule", None, 50, 0.5)])[-1] is False
     v = frontier_verdict(recs, 0.05)
-    assert v["best"]["cost-sensitive monitor"]["name"] == "fx"
+    assert v["best"][0]["cost-sensitive monitor"]["name"] == "fx"
     assert v["floor_met"]  # 15 <= 40 / 2 at goal rate >= 0.75
-    assert "better closed-loop frontier" in v["text"] and "beats the rule" in v["text"]
+    assert v["goal_floors"][1:] == [0.6, 0.5, 0.4, 0.3, 0.2]
+    assert v["best"][4]["cost-sensitive monitor"]["name"] == "fx2"  # 5 contacts at >= 0.3
+    assert v["cost_sensitive_better_floors"] == 6 and v["learned_beats_rule_floors"] == 6

@@ -175,17 +175,24 @@ def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(train
 def test_closed_loop_script(tmp_path, script_env, python):
     r = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "model=lr",
                         "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=3",
-                        "weightings=[fixed]", f"hydra.run.dir={tmp_path}/run"],
+                        "weightings=[fixed]", "policies=[scale]", "debounce=[[1,1]]",
+                        "rule_distances=[0.8]", "oracle_levels=[1]", "target_fprs=[0.1]",
+                        f"hydra.run.dir={tmp_path}/run"],
                        capture_output=True, text=True, env=script_env, cwd=ROOT, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     for f in ("closed_loop.json", "closed_loop.csv", "closed_loop.md", "closed_loop.png"):
         assert (tmp_path / "run" / f).exists()
-    rows = json.loads((tmp_path / "run" / "closed_loop.json").read_text())["rows"]
-    assert [r["condition"] for r in rows] == ["no monitor", "fixed monitor"]
-    bad = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "mode=hover",
+    out = json.loads((tmp_path / "run" / "closed_loop.json").read_text())
+    assert [r["name"] for r in out["records"]] == [
+        "no monitor", "rule d=0.8", "oracle (any failure, h=50)", "fixed FPR 0.1",
+        "fixed t=0.5"]
+    assert [r["kind"] for r in out["records"]] == ["none", "rule", "oracle", "learned",
+                                                   "learned"]
+    assert "Floor of the issue" in out["verdict"]["text"]
+    bad = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "policies=[hover]",
                           f"hydra.run.dir={tmp_path}/bad"], capture_output=True, text=True,
                          env=script_env, cwd=ROOT, timeout=300)
-    assert bad.returncode == 2 and "mode: unknown 'hover'" in bad.stderr
+    assert bad.returncode == 2 and "policies: unknown 'hover'" in bad.stderr
 
 
 def test_push_checks_each_step_as_it_arrives(trained, test_fold):

@@ -118,7 +118,8 @@ def test_corrupt_stored_result_is_recomputed(tmp_path, script_env, python):
     ("analyses.models.models=[lr,svm]", "analyses.models.models: unknown model 'svm'; allowed:"),
     ("analyses.frontier.fprs=[0.1,1.5]", "analyses.frontier.fprs: every value must be a number"),
     ("analyses.sensitivity.cost_ratios=[[1,2]]", "analyses.sensitivity.cost_ratios: each ratio"),
-    ("analyses.closed_loop.mode=brake", "analyses.closed_loop.mode: unknown 'brake'"),
+    ("+analyses.closed_loop.policies=[brake]",
+     "analyses.closed_loop.policies: unknown 'brake'"),
     ("+analyses.closed_loop.weighting_params.fixd.lam=1",
      "analyses.closed_loop.weighting_params.fixd: not among the weightings"),
 ])

@@ -142,8 +142,8 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
             continue
         for d in cfg.rule_distances:
             add(RuleMonitor(float(d)), p, distance=float(d))
-        if cfg.oracle:
-            add(OracleMonitor(int(table.info.get("horizon", 50))), p)
+        for level in cfg.oracle_levels:
+            add(OracleMonitor(int(table.info.get("horizon", 50)), int(level)), p)
     monitors = {}
     for w in params:
         mon, m, cal_p, cal_y = train_monitor(table, model_cfg, w, params[w], cfg.seed,
@@ -179,45 +179,51 @@ def best_under_goal_floor(records: list[dict], floor: float) -> dict | None:
 
 
 def frontier_verdict(records: list[dict], tolerance: float = 0.05) -> dict[str, Any]:
-    """At a goal rate within ``tolerance`` of no monitor, the fewest contacts each family
-    reaches: class-balanced monitors, cost-sensitive monitors, the rule, the oracle."""
+    """Fewest episodes in contact each family reaches at a goal rate within ``tolerance``
+    of no monitor (the issue's floor), and at lower goal-rate floors down to 0.2, for the
+    families: class-balanced monitors, cost-sensitive monitors, the rule, the oracle."""
     base = records[0]
-    floor = base["goal_rate"] - tolerance
+    c0 = base["episodes_in_contact"]
+    top = base["goal_rate"] - tolerance
+    floors = [top, *[f for f in (0.6, 0.5, 0.4, 0.3, 0.2) if f < top - 1e-9]]
     fam = {"class-balanced monitor": [r for r in records if r["weighting"] == "class_balanced"],
            "cost-sensitive monitor": [r for r in records if r["kind"] == "learned"
                                       and r["weighting"] != "class_balanced"],
            "rule": [r for r in records if r["kind"] == "rule"],
            "oracle": [r for r in records if r["kind"] == "oracle"]}
-    best = {k: best_under_goal_floor(v, floor) for k, v in fam.items()}
-    c0 = base["episodes_in_contact"]
-    parts = []
-    for k, r in best.items():
-        parts.append(f"{k}: " + ("none keeps the goal rate" if r is None else
-                     f"{r['episodes_in_contact']} contacts ({r['name']}, {r['policy']}, goal "
-                     f"{r['goal_rate']:.3f})"))
-    cs, cb, rule = (best[k] for k in ("cost-sensitive monitor", "class-balanced monitor",
-                                      "rule"))
+    table = [{"goal_floor": f, **{k: best_under_goal_floor(v, f) for k, v in fam.items()}}
+             for f in floors]
 
-    def contacts(r: dict | None) -> float:
+    def n(r: dict | None) -> float:
         return np.inf if r is None else r["episodes_in_contact"]
 
-    learned = min((r for r in (cs, cb) if r is not None),
-                  key=lambda r: r["episodes_in_contact"], default=None)
-    floor_met = learned is not None and contacts(learned) <= c0 / 2
-    text = (f"Rule: the fewest episodes in contact with a goal rate >= {floor:.3f} (no monitor "
-            f"{base['goal_rate']:.3f} - {tolerance:g}); no monitor: {c0} contacts. "
-            + "; ".join(parts) + ". "
-            + ("Cost-sensitive training gives a better closed-loop frontier than class-balanced "
-               "training plus a threshold" if contacts(cs) < contacts(cb) else
-               "Cost-sensitive training does not beat class-balanced training plus a threshold"
-               if contacts(cs) > contacts(cb) else
-               "Cost-sensitive and class-balanced monitors tie")
-            + (", and the best learned monitor beats the rule." if contacts(learned) <
-               contacts(rule) else ", and no learned monitor beats the rule at equal goal rate.")
-            + (f" Floor (at least halve the {c0} contacts at that goal rate): "
-               f"{'met' if floor_met else 'not met'}."))
-    return {"goal_floor": floor, "baseline_contacts": c0, "floor_met": bool(floor_met),
-            "best": best, "text": text}
+    cs_better = sum(n(t["cost-sensitive monitor"]) < n(t["class-balanced monitor"])
+                    for t in table)
+    cb_better = sum(n(t["cost-sensitive monitor"]) > n(t["class-balanced monitor"])
+                    for t in table)
+    beat_rule = sum(min(n(t["cost-sensitive monitor"]), n(t["class-balanced monitor"]))
+                    < n(t["rule"]) for t in table)
+    first = table[0]
+    learned = min(n(first["cost-sensitive monitor"]), n(first["class-balanced monitor"]))
+    floor_met = learned <= c0 / 2
+    lines = []
+    for t in table:
+        parts = [f"{k} " + ("-" if t[k] is None else str(t[k]["episodes_in_contact"]))
+                 for k in fam]
+        lines.append(f"goal rate >= {t['goal_floor']:.3f}: " + ", ".join(parts))
+    text = (f"Rule of the verdict: at each goal-rate floor, the fewest episodes in contact "
+            f"of each family ('-': none keeps that goal rate); the first floor is no "
+            f"monitor's goal rate {base['goal_rate']:.3f} minus {tolerance:g}, and no monitor "
+            f"has {c0} contacts. " + "; ".join(lines) + ". "
+            f"Cost-sensitive training gives fewer contacts than class-balanced training plus "
+            f"a threshold at {cs_better} of {len(table)} floors, more at {cb_better}; a "
+            f"learned monitor beats the rule at {beat_rule} of {len(table)} floors. Floor of "
+            f"the issue (at least halve the {c0} contacts within {tolerance:g} of no "
+            f"monitor's goal rate): {'met' if floor_met else 'not met'}.")
+    return {"goal_floors": floors, "baseline_contacts": c0, "floor_met": bool(floor_met),
+            "cost_sensitive_better_floors": int(cs_better),
+            "class_balanced_better_floors": int(cb_better),
+            "learned_beats_rule_floors": int(beat_rule), "best": table, "text": text}
 
 
 def _row(r: dict) -> str:

@@ -93,16 +93,22 @@ class RuleMonitor(AlertSource):
 
 class OracleMonitor(AlertSource):
     """Privileged upper bound: alert exactly when the nominal controller would meet a
-    failure (any severity) within ``horizon`` steps."""
+    failure of severity level ``min_level`` or worse (1: any failure, the monitors'
+    training target; 2: near-miss or collision) within ``horizon`` steps."""
 
     kind = "oracle"
 
-    def __init__(self, horizon: int = 50) -> None:
+    def __init__(self, horizon: int = 50, min_level: int = 1) -> None:
+        if min_level not in (1, 2, 3):
+            raise ValueError(f"oracle level: must be 1, 2 or 3, got {min_level!r}")
         self.horizon = int(horizon)
-        self.name = f"oracle (h={self.horizon})"
+        self.min_level = int(min_level)
+        what = {1: "any failure", 2: "near-miss or worse", 3: "collision"}[self.min_level]
+        self.name = f"oracle ({what}, h={self.horizon})"
 
     def observe(self, venv, rows, active):
-        return active & (venv.lookahead(self.horizon) >= 1), None, np.ones(self.n, dtype=bool)
+        return (active & (venv.lookahead(self.horizon) >= self.min_level), None,
+                np.ones(self.n, dtype=bool))
 
 
 class LearnedMonitor(AlertSource):

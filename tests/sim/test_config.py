@@ -83,7 +83,8 @@ def test_script_writes_summary(tmp_path, script_env, python):
     for k in ("timesteps", "episodes_in_contact", "mean_episode_length", "wall_time_s"):
         assert k in s
     assert "timesteps" in r.stdout
-    assert "paper" not in r.stdout  # the paper's figures are for 2,000 episodes, not 30
+    # the paper's figures are for 2,000 episodes, not 30: no paper column in the header
+    assert "paper" not in r.stdout.splitlines()[1]
     _run(["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run2"],
               script_env, python)
     assert json.loads((tmp_path / "run2" / "summary.json").read_text())["from_cache"] is True
