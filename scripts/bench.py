@@ -281,7 +281,7 @@ def bench_closed_loop(args: argparse.Namespace) -> dict:
         model = {**dict(compose("mlp")), "max_epochs": 2}
     table = load_table(data, 0, ROOT / ".cache")
     monitor, *_ = train_monitor(table, model, "fixed", {}, 0, 0.5)
-    torch.set_num_threads(1)  # one batched call per tick; the simulator uses numba threads
+    # torch and numba take turns within a tick, so both may use every core
     n, ref_n = args.closed_loop_episodes, args.reference_closed_loop_episodes
     src = LearnedMonitor(monitor, 0.5, "mlp fixed")
     run_lockstep(cfg, 1, 4, src, Policy())  # compile

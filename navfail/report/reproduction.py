@@ -35,7 +35,7 @@ SECTIONS = (
 
 COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
           "near_miss_steps", "rank", "folds_same_sign_as_paper", "normal", "path_deviation",
-          "near_miss", "collision")
+          "near_miss", "collision", "episodes_in_contact", "contacts_ci_lo", "contacts_ci_hi")
 
 
 def fmt(metric: str, x: float | None) -> str:
@@ -415,10 +415,21 @@ def _claim_strata(R: dict) -> dict | None:
               "and in the high-velocity band.", ev)
 
 
+def _claim_closed_loop(R: dict) -> dict | None:
+    f = _g(R, "closed_loop")
+    if f is None or "verdict" not in f:
+        return None
+    v = f["verdict"]
+    status = "holds" if v["floor_met"] else "does not hold"
+    return _v(status, "(Beyond the paper) A learned monitor keeps the goal rate within 0.05 of "
+              "no monitor while at least halving the episodes that end in contact.",
+              v["text"])
+
+
 CLAIMS: tuple[Callable[[dict], dict | None], ...] = (
     _claim_fixed, _claim_adaptive, _claim_matched, _claim_folds, _claim_coef, _claim_collision,
     _claim_lambda, _claim_ratio, _claim_uci, _claim_architecture, _claim_strata,
-    _claim_importance)
+    _claim_importance, _claim_closed_loop)
 
 
 def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
