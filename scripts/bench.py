@@ -263,7 +263,6 @@ def bench_monitor(args: argparse.Namespace) -> dict:
 def bench_closed_loop(args: argparse.Namespace) -> dict:
     """Monitored steps per second with the MLP monitor in the loop: all episodes in lockstep
     with one batched monitor call per tick, against one episode and one call at a time."""
-    import torch
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
