@@ -17,7 +17,8 @@ maximum range (dropouts and open space carry no noise information).
 >>> fx = FeatureExtractor()
 >>> fx(torch.zeros(4, 10, 10) + 1.0).shape
 torch.Size([4, 21])
->>> scripted = torch.jit.script(fx)
+>>> from navfail.monitor.module import script
+>>> scripted = script(fx)
 """
 
 from __future__ import annotations
@@ -83,6 +84,10 @@ class FeatureExtractor(nn.Module):
         # sensing "paper": the minimum-range series is the clearance channel (last)
         self.clearance = bool(clearance)
         self.n_channels = 5 + self.n_sensors + int(self.clearance)
+        # for exporters (ONNX) without nanmedian or a correct unfold: the median by sort
+        # and gather, second differences by slices (same values up to rounding); off by
+        # default, the TorchScript graph keeps nanmedian and unfold
+        self.sort_median = False
         self.mad_to_sigma = _MAD_TO_SIGMA
         a1, b1, a2, m1, m2, p = self._matrices(self.window, self.n_channels)
         self.register_buffer("a1", a1, persistent=False)
@@ -208,9 +213,18 @@ class FeatureExtractor(nn.Module):
         # robust sensor-noise estimate from second differences over time; readings at
         # the maximum range become NaN, so every triple touching one drops out
         rn = r.masked_fill(r >= self.max_range - 1e-4, float("nan"))
-        d2 = (rn.unfold(1, 3, 1) @ self.second_diff).abs()
-        noise = torch.nan_to_num(torch.nanmedian(d2.reshape(b, -1), dim=1, keepdim=True)
-                                 .values, nan=0.0)
+        if self.sort_median:  # portable: slices (unfold does not export to ONNX correctly)
+            flat = (rn[:, 2:] - 2.0 * rn[:, 1:-1] + rn[:, :-2]).abs().reshape(b, -1)
+        else:
+            flat = (rn.unfold(1, 3, 1) @ self.second_diff).abs().reshape(b, -1)
+        if self.sort_median:  # the lower median of the non-NaN values, as nanmedian
+            nan = torch.isnan(flat)
+            srt = torch.where(nan, torch.full_like(flat, float("inf")), flat).sort(dim=1).values
+            k = (~nan).sum(dim=1, keepdim=True)
+            med = srt.gather(1, torch.clamp(torch.div(k - 1, 2, rounding_mode="floor"), min=0))
+            noise = torch.where(k > 0, med, torch.zeros_like(med))
+        else:
+            noise = torch.nan_to_num(torch.nanmedian(flat, dim=1, keepdim=True).values, nan=0.0)
         # variance across sensors, centred by hand: aten::var over a 5-wide last dimension
         # takes a slow per-row path (7x slower at batch 300)
         rc = r - r.mean(dim=2, keepdim=True)

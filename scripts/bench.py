@@ -213,6 +213,7 @@ def bench_monitor(args: argparse.Namespace) -> dict:
     from navfail.data.table import build_sim_table
     from navfail.experiments.crossval import fold_meta, run_fold
     from navfail.monitor.export import make_monitor
+    from navfail.monitor.module import script
     from navfail.sim import SimConfig
 
     cfg = SimConfig.from_dict({"n_episodes": 200})
@@ -227,9 +228,9 @@ def bench_monitor(args: argparse.Namespace) -> dict:
         res = run_fold(table, 0, _estimator(name, max_epochs=2)[0], "fixed", {})
         est, dm = res.extra["estimator"], res.extra["datamodule"]
         eager = make_monitor(est.module_.net, name, fold_meta(dm) | {"threshold": 0.5})
-        scripted = torch.jit.script(eager)
+        scripted = script(eager)
         row = {}
-        for kind, m in (("scripted", scripted), ("eager", eager)):
+        for kind, m in (("scripted", scripted), ("eager", eager), *_portable(eager)):
             torch.set_num_threads(1)
             lat = []
             with torch.inference_mode():
@@ -247,6 +248,14 @@ def bench_monitor(args: argparse.Namespace) -> dict:
             row[kind] = {"p50_us": float(np.percentile(lat, 50)),
                          "p99_us": float(np.percentile(lat, 99)), "windows_per_s": tput}
         out[name] = row
+        with torch.inference_mode():
+            ref = scripted(raw[:4096])[0].numpy()
+        for kind, m in _portable(eager):
+            row[kind]["max_abs_diff_vs_scripted"] = float(
+                np.abs(np.asarray(m(raw[:4096])[0]) - ref).max())
+            print(f"  {name:<7} {kind:<8} p50 {row[kind]['p50_us']:6.0f} us  p99 "
+                  f"{row[kind]['p99_us']:6.0f} us  {row[kind]['windows_per_s']:>10,.0f} "
+                  f"windows/s  (max |p - TorchScript| {row[kind]['max_abs_diff_vs_scripted']:.1e})")
         s_, e_ = row["scripted"], row["eager"]
         print(f"  {name:<7} scripted p50 {s_['p50_us']:6.0f} us  p99 {s_['p99_us']:6.0f} us  "
               f"{s_['windows_per_s']:>10,.0f} windows/s | in-Python p50 {e_['p50_us']:6.0f} us "
@@ -303,13 +312,42 @@ def bench_closed_loop(args: argparse.Namespace) -> dict:
             "same_steps": bool(same)}
 
 
+_PORTABLE: dict = {}
+
+
+def _portable(eager) -> list[tuple[str, object]]:
+    """The monitor as ONNX (ONNX Runtime) and as a torch.export program, callable on a
+    torch batch; built once per monitor."""
+    import tempfile
+
+    import torch
+
+    from navfail.monitor.formats import export_onnx, export_program, load_program, onnx_session
+
+    if id(eager) not in _PORTABLE:
+        d = Path(tempfile.mkdtemp())
+        sess, _ = onnx_session(export_onnx(eager, d / "m.onnx"))
+        prog, _ = load_program(export_program(eager, d / "m.pt2"))
+
+        def run_onnx(x):
+            return sess.run(None, {"raw": x.numpy()})
+
+        def run_prog(x):
+            with torch.no_grad():
+                return prog(x)
+
+        _PORTABLE[id(eager)] = [("onnx", run_onnx), ("export", run_prog)]
+    return _PORTABLE[id(eager)]
+
+
 def _bench_extractor(raw, calls: int) -> dict:
     """Batch-1 latency of the scripted feature extractor beside the NumPy reference."""
     import torch
 
     from navfail.features import FeatureExtractor, features_one_window
+    from navfail.monitor.module import script
 
-    fx = torch.jit.script(FeatureExtractor())
+    fx = script(FeatureExtractor())
     ops = sum(1 for n in fx.graph.nodes() if n.kind().startswith("aten::"))
     threads = torch.get_num_threads()
     torch.set_num_threads(1)

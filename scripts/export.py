@@ -1,7 +1,9 @@
-"""Export a trained checkpoint as a TorchScript monitor.
+"""Export a trained checkpoint as a monitor: TorchScript, ONNX or a torch.export program.
 
     python scripts/export.py ckpt=checkpoints/train/<run>/fold_0/best.ckpt
     python scripts/export.py ckpt=... threshold=0.3 out=monitor.pt
+    python scripts/export.py ckpt=... format=onnx      # -> <ckpt>.monitor.onnx
+    python scripts/export.py ckpt=... format=export    # -> <ckpt>.monitor.pt2
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ def main(cfg: DictConfig) -> str:
     from pathlib import Path
 
     from navfail.cli import run_validated, write_json
-    from navfail.monitor.export import export_monitor
+    from navfail.monitor.export import SUFFIX, export_monitor
 
     def go() -> str:
         if not cfg.ckpt:
@@ -27,10 +29,12 @@ def main(cfg: DictConfig) -> str:
                              "ckpt=checkpoints/train/<run>/fold_0/best.ckpt")
         if cfg.threshold is not None and not 0.0 <= float(cfg.threshold) <= 1.0:
             raise ValueError(f"threshold: must be in [0, 1], got {cfg.threshold}")
-        out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(".monitor.pt")
-        path = export_monitor(cfg.ckpt, out, cfg.threshold)
+        if cfg.format not in SUFFIX:
+            raise ValueError(f"format: unknown {cfg.format!r}; allowed: {', '.join(SUFFIX)}")
+        out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(SUFFIX[cfg.format])
+        path = export_monitor(cfg.ckpt, out, cfg.threshold, cfg.format)
         write_json(Path(cfg.paths.output_dir) / "export.json",
-                   {"ckpt": str(cfg.ckpt), "monitor": str(path)})
+                   {"ckpt": str(cfg.ckpt), "monitor": str(path), "format": cfg.format})
         print(f"monitor written to {path}")
         return str(path)
 

@@ -35,7 +35,9 @@ def test_torch_features_match_per_window_numpy_loop(windows):
 
 def test_scripted_equals_eager(windows):
     fx = FeatureExtractor()
-    scripted = torch.jit.script(fx)
+    from navfail.monitor.module import script
+
+    scripted = script(fx)
     x = torch.from_numpy(windows.raw[:500])
     torch.testing.assert_close(scripted(x), fx(x), rtol=0, atol=0)
 

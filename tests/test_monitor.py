@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from navfail.monitor.module import load_script
 from tests.conftest import ROOT
 
 DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
@@ -89,14 +90,14 @@ def test_parity_with_the_python_pipeline(trained, test_fold):
         meta["feature_std"], np.float32)
     with torch.inference_mode():
         ref = torch.sigmoid(lit(torch.from_numpy(x))).numpy()
-    m = torch.jit.load(str(trained["monitor"]))
+    m = load_script(trained["monitor"])
     p, alert = m(torch.from_numpy(test_fold))
     assert np.abs(p.numpy() - ref).max() <= 1e-6
     assert np.array_equal(alert.numpy(), ref >= meta["threshold"])
 
 
 def test_input_validation(trained, test_fold):
-    m = torch.jit.load(str(trained["monitor"]))
+    m = load_script(trained["monitor"])
     x = torch.from_numpy(test_fold[:4].copy())
     for bad, msg in ((x[:, :9], "windows of 10 steps"), (x[:, :, :9], "expected 11 channels"),
                      (x[0], "batch of windows")):
@@ -130,7 +131,7 @@ def test_streaming_equals_batch(trained):
     assert [o.ready for o in outs[:10]] == [False] * 9 + [True]
     assert outs[0].steps_needed == 9 and np.isnan(outs[0].probability)
     wins = np.stack([steps[t - 9:t + 1] for t in range(9, 60)])
-    p, _ = torch.jit.load(str(trained["monitor"]))(torch.from_numpy(wins))
+    p, _ = load_script(trained["monitor"])(torch.from_numpy(wins))
     got = np.array([o.probability for o in outs[9:]])
     assert np.abs(got - p.numpy()).max() <= 1e-6
     named = dict(zip(sm.channels, steps[0], strict=True))
@@ -163,7 +164,7 @@ def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(train
     base = OmegaConf.merge(OmegaConf.load(ROOT / "configs" / "data" / "sim.yaml"), raw)
     base.pop("defaults", None)
     cfg = SimConfig.from_dict(OmegaConf.to_container(base) | {"n_episodes": 6})
-    m = torch.jit.load(str(trained["monitor"]))
+    m = load_script(trained["monitor"])
     a = run_condition(cfg, 3, 6, m)
     b = run_condition(cfg, 3, 6, m)
     assert json.dumps(a) == json.dumps(b)  # NaN-safe equality
@@ -196,7 +197,7 @@ def test_closed_loop_script(tmp_path, script_env, python):
 
 
 def test_push_checks_each_step_as_it_arrives(trained, test_fold):
-    m = torch.jit.load(str(trained["monitor"]))
+    m = load_script(trained["monitor"])
     m.reset()
     bad = torch.from_numpy(test_fold[0, 0].copy())
     bad[0] = float("nan")
@@ -207,3 +208,72 @@ def test_push_checks_each_step_as_it_arrives(trained, test_fold):
     dropped[6] = float("inf")  # no echo: kept, as the maximum range
     m.push(dropped)
     assert m.steps_needed() == 9
+
+
+@pytest.fixture(scope="module")
+def portable(trained):
+    """The trained monitor exported as ONNX and as a torch.export program."""
+    from navfail.monitor.export import export_monitor
+
+    tmp = trained["tmp"]
+    return {"onnx": export_monitor(trained["ckpt"], tmp / "m.onnx", fmt="onnx"),
+            "export": export_monitor(trained["ckpt"], tmp / "m.pt2", fmt="export")}
+
+
+def _edge_windows(test_fold: np.ndarray, n: int = 10_000) -> np.ndarray:
+    """``n`` windows: the test fold tiled, a third with dropouts (NaN, +inf), readings at
+    and beyond the maximum range, and zero velocity."""
+    rng = np.random.default_rng(0)
+    x = np.resize(test_fold, (n, *test_fold.shape[1:])).copy()
+    rows = rng.random(n)
+    ranges = x[:, :, 5:]
+    drop = (rows < 0.33)[:, None, None] & (rng.random(ranges.shape) < 0.3)
+    ranges[drop] = np.where(rng.random(int(drop.sum())) < 0.5, np.nan, np.inf)
+    far = (rows >= 0.33) & (rows < 0.5)
+    ranges[far] = np.where(rng.random(ranges[far].shape) < 0.5, 5.0, 7.5)
+    x[(rows >= 0.5) & (rows < 0.6), :, 3:5] = 0.0
+    return x.astype(np.float32)
+
+
+def _three(trained, portable, x: np.ndarray) -> dict[str, np.ndarray]:
+    from navfail.monitor.formats import load_program, onnx_session
+
+    out = {"torchscript": load_script(trained["monitor"])(torch.from_numpy(x))[0]
+           .numpy()}
+    sess, meta = onnx_session(portable["onnx"])
+    out["onnx"] = sess.run(None, {"raw": x})[0]
+    prog, meta2 = load_program(portable["export"])
+    with torch.no_grad():
+        out["export"] = prog(torch.from_numpy(x))[0].numpy()
+    assert meta == meta2 == json.loads(load_script(trained["monitor"]).metadata)
+    return out
+
+
+def test_three_formats_agree_on_ten_thousand_windows(trained, portable, test_fold):
+    x = _edge_windows(test_fold)
+    p = _three(trained, portable, x)
+    for fmt in ("onnx", "export"):
+        assert p[fmt].shape == (10_000,)
+        assert np.abs(p[fmt] - p["torchscript"]).max() <= 1e-5, fmt
+
+
+def test_portable_formats_fail_safe(trained, portable, test_fold):
+    from navfail.monitor.formats import load_program, onnx_session
+
+    x = np.repeat(test_fold[:1], 4, axis=0).astype(np.float32)
+    x[0, 3, 0] = np.nan  # pose not a number
+    x[1, 2, 3] = np.float32(3e38)  # velocity at the float32 limit
+    x[2, 5, 6] = -1.0  # a negative range
+    sess, _ = onnx_session(portable["onnx"])
+    prog, _ = load_program(portable["export"])
+    thr = json.loads(load_script(trained["monitor"]).metadata)["threshold"]
+    with torch.no_grad():
+        prog_out = [t.numpy() for t in prog(torch.from_numpy(x))]
+    for p, alert in (sess.run(None, {"raw": x}), prog_out):
+        assert not np.isnan(p).any()  # never NaN, even at the float32 limit
+        assert p[0] == 1.0 and p[2] == 1.0 and alert[0] and alert[2]  # fail-safe alert
+        np.testing.assert_array_equal(alert, p >= thr)
+    with pytest.raises(Exception):  # noqa: B017 - the runtimes raise their own errors
+        sess.run(None, {"raw": x[:, :, :9]})
+    with pytest.raises(Exception):  # noqa: B017
+        prog(torch.from_numpy(x[:, :, :9]))

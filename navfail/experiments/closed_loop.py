@@ -37,6 +37,7 @@ from navfail.experiments.lockstep import (
 )
 from navfail.models.factory import estimator_factory, is_lightning
 from navfail.monitor.export import make_monitor
+from navfail.monitor.module import script
 from navfail.sim import SimConfig
 from navfail.weighting import SCHEMES, weight_fn_from_config
 
@@ -58,7 +59,7 @@ def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
     est, dm = res.extra["estimator"], res.extra["datamodule"]
     meta = fold_meta(dm) | {"threshold": threshold, "weighting": {"scheme": scheme}}
     monitor = make_monitor(est.module_.net, model_cfg["arch"], meta, threshold)
-    return (torch.jit.script(monitor), res.metrics, res.extra["cal_proba"],
+    return (script(monitor), res.metrics, res.extra["cal_proba"],
             table.target[res.extra["cal_idx"]])
 
 

@@ -25,7 +25,7 @@ import torch
 from navfail.features import FeatureExtractor
 from navfail.models.lightning import read_checkpoint
 from navfail.models.networks import ARCHS, build_net
-from navfail.monitor.module import Monitor
+from navfail.monitor.module import Monitor, save_script, script
 
 
 def navfail_version() -> str:
@@ -93,17 +93,28 @@ def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
     return m.eval()
 
 
-def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = None
-                   ) -> Path:
-    """Script the checkpoint's monitor and save it atomically to ``out``."""
+SUFFIX = {"torchscript": ".monitor.pt", "onnx": ".monitor.onnx", "export": ".monitor.pt2"}
+
+
+def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = None,
+                   fmt: str = "torchscript") -> Path:
+    """Save the checkpoint's monitor atomically to ``out`` as TorchScript (``.pt``), ONNX
+    (``.onnx``) or a ``torch.export`` program (``.pt2``); see :mod:`navfail.monitor.formats`."""
+    if fmt not in SUFFIX:
+        raise ValueError(f"format: unknown {fmt!r}; allowed: {', '.join(SUFFIX)}")
     monitor = build_monitor(load_checkpoint(ckpt), threshold)
-    scripted = torch.jit.script(monitor)
+    if fmt != "torchscript":
+        from navfail.monitor import formats
+
+        save = formats.export_onnx if fmt == "onnx" else formats.export_program
+        return save(monitor, out)
+    scripted = script(monitor)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
     os.close(fd)
     try:
-        torch.jit.save(scripted, tmp, _extra_files={"navfail.json": monitor.metadata})
+        save_script(scripted, tmp, {"navfail.json": monitor.metadata})
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -22,6 +22,8 @@ returns ``ready = False`` and a NaN probability.
 from __future__ import annotations
 
 import math
+import warnings
+from pathlib import Path
 
 import torch
 from torch import Tensor, nn
@@ -133,3 +135,33 @@ class Monitor(nn.Module):
     def steps_needed(self) -> int:
         """How many more ``push`` calls before the first prediction."""
         return self.window - self.filled
+
+
+# TorchScript is the monitor format users asked for; torch 2.13 marks torch.jit.script /
+# save / load deprecated. navfail calls them deliberately, only through these three
+# helpers, and silences exactly that deprecation here (ONNX and torch.export are the
+# formats that outlive it: navfail.monitor.formats).
+_JIT_DEPRECATED = r"`torch\.jit\.(script|save|load)` is deprecated"
+
+
+def script(module: torch.nn.Module) -> torch.jit.ScriptModule:
+    """``torch.jit.script`` without its deprecation warning (deliberate use)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
+        return torch.jit.script(module)
+
+
+def save_script(module: torch.jit.ScriptModule, path: str | Path, extra: dict) -> None:
+    """``torch.jit.save`` with extra files, without its deprecation warning."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
+        torch.jit.save(module, str(path), _extra_files=extra)
+
+
+def load_script(path: str | Path) -> torch.jit.ScriptModule:
+    """``torch.jit.load`` without its deprecation warning. The file is code: load only
+    monitors from a trusted source."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
+        return torch.jit.load(str(path))
+

@@ -1,10 +1,13 @@
 """Feed a monitor one timestep at a time, at the robot's control rate.
 
->>> import torch
->>> from navfail.monitor.streaming import StreamingMonitor
->>> # monitor = StreamingMonitor("monitor.pt")        # a file from scripts/export.py
->>> # out = monitor.push([x, y, theta, v, omega, r0, r1, r2, r3, r4])
->>> # if out.ready and out.alert: slow_down()
+Usage (``monitor.pt`` from ``scripts/export.py``; ``tests/test_monitor.py`` runs it)::
+
+    monitor = StreamingMonitor("monitor.pt")
+    out = monitor.push({"x": x, "y": y, "theta": theta, "v": v, "omega": omega,
+                        "r0": r0, "r1": r1, "r2": r2, "r3": r3, "r4": r4,
+                        "clearance": clearance})
+    if out.ready and out.alert:
+        slow_down()
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+
+from navfail.monitor.module import load_script
 
 
 @dataclass(frozen=True)
@@ -36,7 +41,7 @@ class StreamingMonitor:
     """
 
     def __init__(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
-        self.module = torch.jit.load(str(monitor)) if isinstance(monitor, str | Path) else monitor
+        self.module = load_script(monitor) if isinstance(monitor, str | Path) else monitor
         self.metadata = json.loads(self.module.metadata)
         self.channels: list[str] = list(self.metadata["channels"])
         self.module.reset()

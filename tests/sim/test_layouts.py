@@ -139,7 +139,7 @@ def test_both_sensing_modes_run_through_the_scripted_monitor(sensing):
 
     from navfail.data.table import feature_extractor_for
     from navfail.features import extract_features
-    from navfail.monitor.module import Monitor
+    from navfail.monitor.module import Monitor, script
 
     cfg = SimConfig.from_dict({"n_episodes": 6, "sensing": sensing})
     t = build_sim_table(simulate(cfg, 0), cfg, n_normal=None)
@@ -148,7 +148,7 @@ def test_both_sensing_modes_run_through_the_scripted_monitor(sensing):
     net = torch.nn.Linear(21, 1)
     mean, std = t.features.mean(0), t.features.std(0) + 1e-3
     raw_c = t.raw.shape[2]
-    m = torch.jit.script(Monitor(fx, net, False, torch.tensor(mean), torch.tensor(std),
+    m = script(Monitor(fx, net, False, torch.tensor(mean), torch.tensor(std),
                                  torch.zeros(raw_c), torch.ones(raw_c), 0.5, 10, "{}"))
     p, _ = m(torch.from_numpy(t.raw[:64]))
     with torch.no_grad():

@@ -1,0 +1,129 @@
+"""Monitor files beyond TorchScript: ONNX (ONNX Runtime, Python or C++) and ``torch.export``.
+
+Both formats hold :class:`PortableMonitor`: the very feature extractor, scalers,
+network and threshold of the TorchScript :class:`~navfail.monitor.module.Monitor`,
+with the same inputs (raw windows ``(B, w, C)``) and outputs ``(probability,
+alert)``. A graph in these formats cannot raise on bad values, so validation
+becomes a **fail-safe**: a window whose pose or velocity is not finite, or that
+has a negative range, or whose probability would not be a number, scores
+probability 1.0 and alert True (never NaN, never silence). A NaN or +inf range
+is "no echo" (the maximum range), as in the TorchScript monitor. Wrong shapes
+are refused by the runtime (ONNX input shape; the exported program's guards).
+The streaming ``push`` interface is the TorchScript monitor's; callers of these
+formats keep the last ``w`` rows themselves.
+
+Metadata (the TorchScript monitor's JSON) is the ONNX model's ``navfail.json``
+metadata property, and the ``navfail.json`` extra file of the ``.pt2`` archive.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import tempfile
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from torch import Tensor, nn
+
+from navfail.monitor.module import Monitor
+
+FORMATS = ("torchscript", "onnx", "export")
+
+
+class PortableMonitor(nn.Module):
+    """The monitor's scoring path with fail-safe validation (no exceptions in the graph)."""
+
+    def __init__(self, monitor: Monitor) -> None:
+        super().__init__()
+        self.extractor = copy.deepcopy(monitor.extractor)
+        self.extractor.sort_median = True  # nanmedian has no ONNX form; same values
+        self.net = monitor.net
+        self.use_raw = monitor.use_raw
+        self.threshold = monitor.threshold
+        self.max_range = monitor.max_range
+        for name in ("feature_scale", "feature_shift", "raw_scale", "raw_shift", "cap"):
+            self.register_buffer(name, getattr(monitor, name).clone(), persistent=False)
+
+    def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
+        x = raw.to(torch.float32)
+        motion, ranges = x[:, :, :5], x[:, :, 5:]
+        finite = torch.isfinite(motion)
+        bad = (~finite).flatten(1).any(dim=1) | (ranges < 0).flatten(1).any(dim=1)
+        motion = torch.where(finite, motion, torch.zeros_like(motion))
+        ranges = torch.clamp(torch.nan_to_num(ranges, nan=self.max_range,
+                                              posinf=self.max_range), min=0.0)
+        clean = torch.minimum(torch.cat([motion, ranges], dim=2), self.cap)
+        if self.use_raw:
+            z = clean * self.raw_scale + self.raw_shift
+        else:
+            z = self.extractor(clean) * self.feature_scale + self.feature_shift
+        p = torch.sigmoid(self.net(z)).reshape(-1)
+        p = torch.where(bad | torch.isnan(p), torch.ones_like(p), p)
+        return p, p >= self.threshold
+
+
+def _atomic(out: Path, write: Callable[[str], None]) -> Path:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out
+
+
+def _example(monitor: Monitor) -> Tensor:
+    return torch.full((2, monitor.window, monitor.n_channels), 1.0)
+
+
+def export_program(monitor: Monitor, out: str | Path) -> Path:
+    """Save the monitor as a ``torch.export`` program (``.pt2``), batch size dynamic."""
+    portable = PortableMonitor(monitor).eval()
+    batch = torch.export.Dim("batch", min=1, max=1_000_000)
+    with torch.no_grad():
+        ep = torch.export.export(portable, (_example(monitor),),
+                                 dynamic_shapes={"raw": {0: batch}})
+    return _atomic(Path(out), lambda tmp: torch.export.save(
+        ep, tmp, extra_files={"navfail.json": monitor.metadata}))
+
+
+def load_program(path: str | Path) -> tuple[Callable, dict]:
+    """``(callable, metadata)`` of a ``.pt2`` monitor; the file is code: trusted sources only."""
+    extra = {"navfail.json": ""}
+    ep = torch.export.load(str(path), extra_files=extra)
+    return ep.module(), json.loads(extra["navfail.json"])
+
+
+def export_onnx(monitor: Monitor, out: str | Path) -> Path:
+    """Save the monitor as an ONNX model (opset 18), batch size dynamic."""
+    import onnx
+
+    portable = PortableMonitor(monitor).eval()
+    # torch 2.13's own ONNX exporter trips pytree's LeafSpec deprecation internally
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)`",
+                                category=FutureWarning)
+        prog = torch.onnx.export(portable, (_example(monitor),), dynamo=True,
+                                 input_names=["raw"], output_names=["probability", "alert"],
+                                 dynamic_shapes={"raw": {0: torch.export.Dim("batch")}},
+                                 opset_version=18, verbose=False)
+    model = prog.model_proto
+    entry = model.metadata_props.add()
+    entry.key, entry.value = "navfail.json", monitor.metadata
+    return _atomic(Path(out), lambda tmp: onnx.save(model, tmp))
+
+
+def onnx_session(path: str | Path):
+    """``(onnxruntime.InferenceSession, metadata)`` of an ONNX monitor."""
+    import onnxruntime as ort
+
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    meta = json.loads(sess.get_modelmeta().custom_metadata_map["navfail.json"])
+    return sess, meta
