@@ -224,48 +224,39 @@ def bench_monitor(args: argparse.Namespace) -> dict:
     out: dict = {"batch1_threads": 1, "throughput_threads": threads}
     print(f"monitor  (batch-1 latency on 1 thread incl. validation and features; throughput "
           f"at batch 4,096 on {threads} threads)")
+    monitors = {}
     for name in ("lr", "mlp", "conv1d"):
         res = run_fold(table, 0, _estimator(name, max_epochs=2)[0], "fixed", {})
         est, dm = res.extra["estimator"], res.extra["datamodule"]
         eager = make_monitor(est.module_.net, name, fold_meta(dm) | {"threshold": 0.5})
         scripted = script(eager)
-        row = {}
-        for kind, m in (("scripted", scripted), ("eager", eager), *_portable(eager)):
-            torch.set_num_threads(1)
-            lat = []
-            with torch.inference_mode():
-                for i in range(args.latency_calls + 100):
-                    x = raw[i % len(raw)].unsqueeze(0)
-                    t = time.perf_counter()
-                    m(x)
-                    lat.append(time.perf_counter() - t)
-            lat = np.array(lat[100:]) * 1e6
-            torch.set_num_threads(threads)
-            big = raw[:4096]
-            with torch.inference_mode():
-                m(big)
-                tput = 4096 * args.repeats / sum(_timed_call(m, big) for _ in range(args.repeats))
-            row[kind] = {"p50_us": float(np.percentile(lat, 50)),
-                         "p99_us": float(np.percentile(lat, 99)), "windows_per_s": tput}
+        monitors[name] = (eager, scripted)
+        row = {kind: _latency(m, raw, args, threads)
+               for kind, m in (("scripted", scripted), ("eager", eager))}
         out[name] = row
-        with torch.inference_mode():
-            ref = scripted(raw[:4096])[0].numpy()
-        for kind, m in _portable(eager):
-            row[kind]["max_abs_diff_vs_scripted"] = float(
-                np.abs(np.asarray(m(raw[:4096])[0]) - ref).max())
-            print(f"  {name:<7} {kind:<8} p50 {row[kind]['p50_us']:6.0f} us  p99 "
-                  f"{row[kind]['p99_us']:6.0f} us  {row[kind]['windows_per_s']:>10,.0f} "
-                  f"windows/s  (max |p - TorchScript| {row[kind]['max_abs_diff_vs_scripted']:.1e})")
         s_, e_ = row["scripted"], row["eager"]
         print(f"  {name:<7} scripted p50 {s_['p50_us']:6.0f} us  p99 {s_['p99_us']:6.0f} us  "
               f"{s_['windows_per_s']:>10,.0f} windows/s | in-Python p50 {e_['p50_us']:6.0f} us "
               f" p99 {e_['p99_us']:6.0f} us  {e_['windows_per_s']:>10,.0f} windows/s | p50 "
               f"ratio {e_['p50_us'] / s_['p50_us']:.2f}x")
-    out["features"] = _bench_extractor(raw, args.latency_calls)
+    out["features"] = _bench_extractor(raw, args.latency_calls, table.info["feature_config"])
     f = out["features"]
     print(f"  features alone: scripted extractor p50 {f['scripted_p50_us']:.0f} us "
           f"({f['aten_ops']} aten operations in its graph) | NumPy per-window loop p50 "
           f"{f['numpy_p50_us']:.0f} us | ratio {f['numpy_p50_us'] / f['scripted_p50_us']:.2f}x")
+    # the portable formats last: exporting leaves TorchScript slower in the same process
+    for name, (eager, scripted) in monitors.items():
+        with torch.inference_mode():
+            ref = scripted(raw[:4096])[0].numpy()
+        for kind, m in _portable(eager):
+            r = _latency(m, raw, args, threads)
+            r["max_abs_diff_vs_scripted"] = float(np.abs(np.asarray(m(raw[:4096])[0])
+                                                         - ref).max())
+            out[name][kind] = r
+            ratio = out[name]["scripted"]["p50_us"] / r["p50_us"]
+            print(f"  {name:<7} {kind:<8} p50 {r['p50_us']:6.0f} us  p99 {r['p99_us']:6.0f} us "
+                  f" {r['windows_per_s']:>10,.0f} windows/s | TorchScript p50 / this "
+                  f"{ratio:.2f}x | max |p - TorchScript| {r['max_abs_diff_vs_scripted']:.1e}")
     return out
 
 
@@ -312,6 +303,28 @@ def bench_closed_loop(args: argparse.Namespace) -> dict:
             "same_steps": bool(same)}
 
 
+def _latency(m, raw, args, threads: int) -> dict:
+    """Batch-1 latency on one thread and throughput at batch 4,096 on ``threads``."""
+    import torch
+
+    torch.set_num_threads(1)
+    lat = []
+    with torch.inference_mode():
+        for i in range(args.latency_calls + 100):
+            x = raw[i % len(raw)].unsqueeze(0)
+            t = time.perf_counter()
+            m(x)
+            lat.append(time.perf_counter() - t)
+    lat = np.array(lat[100:]) * 1e6
+    torch.set_num_threads(threads)
+    big = raw[:4096]
+    with torch.inference_mode():
+        m(big)
+        tput = 4096 * args.repeats / sum(_timed_call(m, big) for _ in range(args.repeats))
+    return {"p50_us": float(np.percentile(lat, 50)), "p99_us": float(np.percentile(lat, 99)),
+            "windows_per_s": tput}
+
+
 _PORTABLE: dict = {}
 
 
@@ -340,20 +353,22 @@ def _portable(eager) -> list[tuple[str, object]]:
     return _PORTABLE[id(eager)]
 
 
-def _bench_extractor(raw, calls: int) -> dict:
+def _bench_extractor(raw, calls: int, feature_config: dict) -> dict:
     """Batch-1 latency of the scripted feature extractor beside the NumPy reference."""
     import torch
 
     from navfail.features import FeatureExtractor, features_one_window
     from navfail.monitor.module import script
 
-    fx = script(FeatureExtractor())
+    fx = script(FeatureExtractor(**feature_config))  # the data's channels (clearance)
+    clearance = bool(feature_config.get("clearance", False))
     ops = sum(1 for n in fx.graph.nodes() if n.kind().startswith("aten::"))
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     lat: dict[str, list[float]] = {}
     # one loop per side: interleaving them would run each with the other's caches
-    for kind, fn in (("scripted", fx), ("numpy", lambda x: features_one_window(x[0].numpy()))):
+    for kind, fn in (("scripted", fx), ("numpy", lambda x: features_one_window(x[0].numpy(),
+                                                                   clearance=clearance))):
         times = []
         with torch.inference_mode():
             for i in range(calls + 100):
