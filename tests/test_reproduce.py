@@ -283,3 +283,16 @@ def test_same_seed_same_tables_in_a_fresh_store(tmp_path, script_env, python):
         assert r.returncode == 0, r.stderr[-3000:]
         outs.append({p.name: p.read_bytes() for p in (tmp_path / name / "tables").glob("*.csv")})
     assert outs[0] == outs[1] and len(outs[0]) == 2
+
+
+def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
+    """A derived data config must not leak into the config other analyses are keyed by."""
+    from navfail.experiments.analyses import Context, _variant
+
+    cfg = {"seed": 0, "n_folds": 3, "data": {"sim": {"n_episodes": 10, "layouts": "shared"}},
+           "paths": {"cache_dir": str(tmp_path)}, "analyses": {}}
+    ctx = Context(cfg, tmp_path, tmp_path)
+    key = _variant(ctx, "sensed", {"sensing": "sensed"})
+    assert set(cfg["data"]) == {"sim"}
+    assert ctx.derived_data[key] == {"n_episodes": 10, "layouts": "shared", "sensing": "sensed"}
+    assert ctx.table(key).info["sensing"] == "sensed"

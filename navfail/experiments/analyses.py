@@ -52,12 +52,15 @@ class Context:
         self.store = Path(store)
         self.fig_dir = Path(fig_dir)
         self._tables: dict[str, FeatureTable] = {}
+        #: data configs an analysis derives (simulator variants), kept out of ``cfg`` so
+        #: they never enter another analysis's store key
+        self.derived_data: dict[str, dict[str, Any]] = {}
         #: fit + predict seconds of every cross-validation used, as first computed
         self.cv_seconds: dict[CVSpec, float] = {}
 
     def table(self, data: str) -> FeatureTable:
         if data not in self._tables:
-            spec = self.cfg["data"][data]
+            spec = self.derived_data.get(data) or self.cfg["data"][data]
             self._tables[data] = load_table(spec, self.seed, self.cfg["paths"]["cache_dir"])
             self._tables[data].info.setdefault("gap", int(spec.get("gap", 15)))
         return self._tables[data]
@@ -703,7 +706,7 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 def _variant(ctx: Context, name: str, over: dict[str, Any]) -> str:
     """Register the primary data config with ``over`` applied, as data key ``name``."""
     key = f"sim[{name}]"
-    ctx.cfg["data"][key] = _merge(ctx.cfg["data"]["sim"], over)
+    ctx.derived_data[key] = _merge(ctx.cfg["data"]["sim"], over)
     return key
 
 

@@ -415,6 +415,34 @@ def _claim_strata(R: dict) -> dict | None:
               "and in the high-velocity band.", ev)
 
 
+def _claim_floors(R: dict) -> dict | None:
+    """Issue #10's floors on the default scenario (means over layout seeds)."""
+    f = (_g(R, "scenarios") or {}).get("default")
+    if not f or "lr/class_balanced" not in f:
+        return None
+    cb, fx = f["lr/class_balanced"], f.get("lr/fixed")
+    tree = next((v for k, v in f.items() if k.endswith("/class_balanced")
+                 and not k.startswith("lr/")), None)
+    checks = [("LR class-balanced AUROC >= 0.92", cb["auroc"] >= 0.92, f"{cb['auroc']:.3f}"),
+              ("LR class-balanced HSR >= 0.80 at FPR <= 0.18",
+               cb["hsr"] >= 0.80 and cb["fpr"] <= 0.18,
+               f"HSR {cb['hsr']:.3f} at FPR {cb['fpr']:.3f}")]
+    if fx is not None:
+        checks.append(("LR fixed HSR >= 0.97 at FPR <= 0.45",
+                       fx["hsr"] >= 0.97 and fx["fpr"] <= 0.45,
+                       f"HSR {fx['hsr']:.3f} at FPR {fx['fpr']:.3f}"))
+    if tree is not None:
+        checks.append(("tree model (class-balanced) AUROC >= 0.98", tree["auroc"] >= 0.98,
+                       f"{tree['auroc']:.3f}"))
+    met = sum(ok for _, ok, _ in checks)
+    ev = "; ".join(f"{name}: {val} ({'met' if ok else 'not met'})" for name, ok, val in checks)
+    ev += (". The maps and the controller were set by rules on label statistics only "
+           "(docs/simulator.md); section 14 shows what each simulator setting changes.")
+    status = ("holds" if met == len(checks) else "holds partly" if met else "does not hold")
+    return _v(status, "(Beyond the paper) The default scenario reaches the simulator floors "
+              "of issue #10 (means over layout seeds).", ev)
+
+
 def _claim_closed_loop(R: dict) -> dict | None:
     f = _g(R, "closed_loop")
     if f is None or "verdict" not in f:
@@ -429,7 +457,7 @@ def _claim_closed_loop(R: dict) -> dict | None:
 CLAIMS: tuple[Callable[[dict], dict | None], ...] = (
     _claim_fixed, _claim_adaptive, _claim_matched, _claim_folds, _claim_coef, _claim_collision,
     _claim_lambda, _claim_ratio, _claim_uci, _claim_architecture, _claim_strata,
-    _claim_importance, _claim_closed_loop)
+    _claim_importance, _claim_floors, _claim_closed_loop)
 
 
 def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
