@@ -92,19 +92,19 @@ def bench_sim(args: argparse.Namespace) -> dict:
 def bench_features(args: argparse.Namespace) -> dict:
     import torch
 
-    from navfail.data.simulated import label_episodes
+    from navfail.data.simulated import sim_windows
+    from navfail.data.table import feature_extractor_for
     from navfail.features import extract_features, features_one_window
     from navfail.sim import SimConfig, simulate
-    from navfail.windows import make_windows
 
     cfg = SimConfig.from_dict({"n_episodes": args.episodes})
     ep = simulate(cfg, 0)
-    levels = label_episodes(ep, cfg)
-    make_windows(ep, levels)  # compile the window kernel before timing
+    fx = feature_extractor_for(cfg)  # the pipeline's extractor (clearance channel)
+    sim_windows(ep, cfg, 10, 3, 50)  # compile the window kernel before timing
 
     def pipeline():
-        ws = make_windows(ep, levels)
-        return ws, extract_features(ws.raw)
+        ws = sim_windows(ep, cfg, 10, 3, 50)
+        return ws, extract_features(ws.raw, fx)
 
     t0 = time.perf_counter()
     ws, feats = pipeline()
@@ -113,7 +113,7 @@ def bench_features(args: argparse.Namespace) -> dict:
     n = min(args.baseline_windows, len(ws))
     idx = np.linspace(0, len(ws) - 1, n).astype(np.int64)
     t0 = time.perf_counter()
-    base = np.stack([features_one_window(ws.raw[i]) for i in idx])
+    base = np.stack([features_one_window(ws.raw[i], clearance=fx.clearance) for i in idx])
     t_base = time.perf_counter() - t0
     err = float(np.abs(base - feats[idx]).max())
     ours_rate = len(ws) / best
