@@ -128,3 +128,16 @@ def test_window_longer_than_every_episode_is_an_error():
     cfg = SimConfig.from_dict({"n_episodes": 2, "world": {"max_steps": 5}})
     with pytest.raises(ValueError, match=r"data\.windows\.window: no episode has 10 steps"):
         build_sim_table(simulate(cfg, 0), cfg)
+
+
+def test_simconfig_defaults_equal_the_primary_yaml():
+    """configs/data/sim.yaml and SimConfig() describe the same dataset (one source of
+    truth for the simulator's defaults, pinned)."""
+    import yaml
+
+    from tests.conftest import ROOT
+
+    d = yaml.safe_load((ROOT / "configs" / "data" / "sim.yaml").read_text())
+    for k in ("windows", "cache", "kind", "protocol"):
+        d.pop(k, None)
+    assert SimConfig.from_dict(d).to_dict() == SimConfig().to_dict()
