@@ -54,7 +54,13 @@ analyses:
     variants:                 # each changes the default data config at layout seed 0
       per_episode_maps: {layouts: per_episode}
       sensed: {sensing: sensed}
-      before_issue_10: {layouts: per_episode, sensing: sensed, world: {walls: true}}
+      old_controller_sensed:  # pre-#10 maps, walls and controller, beam-only sensing
+        layouts: per_episode
+        sensing: sensed
+        world: {walls: true}
+        controller: {front_half_angle_deg: 50.0, slow_dist: 1.5, k_rep: 2.0}
+        scenarios: {drift: {drift_rate: 0.02}, drift_noisy: {drift_rate: 0.02}}
+        windows: {feature_noise_sigma: 0.1}
   unseen_maps:
     models: [lr, xgb]
     weightings: [class_balanced, fixed, adaptive]

@@ -32,6 +32,9 @@ def main(cfg: DictConfig) -> str:
         if cfg.format not in SUFFIX:
             raise ValueError(f"format: unknown {cfg.format!r}; allowed: {', '.join(SUFFIX)}")
         out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(SUFFIX[cfg.format])
+        want = SUFFIX[cfg.format].rsplit(".", 1)[-1]
+        if out.suffix != f".{want}":
+            raise ValueError(f"out: a {cfg.format} monitor file ends in .{want}, got {out}")
         path = export_monitor(cfg.ckpt, out, cfg.threshold, cfg.format)
         write_json(Path(cfg.paths.output_dir) / "export.json",
                    {"ckpt": str(cfg.ckpt), "monitor": str(path), "format": cfg.format})

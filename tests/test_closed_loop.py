@@ -43,23 +43,29 @@ def setup(tmp_path_factory):
     return cfg, monitor
 
 
-def _reference(cfg, monitor, mode="scale", speed=0.3):
+def _reference(cfg, monitor, mode="scale", speed=0.3, threshold=0.5):
     names, confs = cfg.configuration_names, cfg.assign_configurations(1)
     env = NavigationEnv(cfg, configuration=names[0], seed=1)
+    if monitor is not None:
+        monitor.threshold = threshold  # the scripted monitor's push reads its threshold
     return [run_episode(env, k, names[confs[k]], monitor, mode, speed) for k in range(N)]
 
 
 @pytest.mark.parametrize("mode", ["scale", "stop_rotate"])
 def test_lockstep_reproduces_the_step_by_step_loop(setup, mode):
     cfg, monitor = setup
-    for source, mon in ((AlertSource(), None), (LearnedMonitor(monitor, 0.5, "lr"), monitor)):
+    # threshold 0.99: some episodes slowed, some reaching the goal (0.5 slows all of them)
+    for source, mon in ((AlertSource(), None), (LearnedMonitor(monitor, 0.99, "lr"), monitor)):
         out = run_lockstep(cfg, 1, N, source, Policy(mode, 0.3))
-        ref = _reference(cfg, mon, mode)
+        ref = _reference(cfg, mon, mode, threshold=getattr(source, "threshold", 0.5))
         assert out.steps.tolist() == [r.steps for r in ref]
         assert out.collided.tolist() == [r.collided for r in ref]
         assert out.reached.tolist() == [r.reached_goal for r in ref]
         assert out.near_miss_steps.tolist() == [r.near_miss_steps for r in ref]
         assert out.slowed.astype(int).tolist() == [r.slowed_steps for r in ref]
+        assert out.reached.any()  # the comparison sees episodes of different lengths
+        if mon is not None:
+            assert 0 < out.slowed.sum() < (out.steps - 1).sum()
 
 
 def test_policies_rules_and_oracle_change_the_loop(setup):

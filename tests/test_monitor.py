@@ -271,8 +271,12 @@ def test_portable_formats_fail_safe(trained, portable, test_fold):
         prog_out = [t.numpy() for t in prog(torch.from_numpy(x))]
     for p, alert in (sess.run(None, {"raw": x}), prog_out):
         assert not np.isnan(p).any()  # never NaN, even at the float32 limit
-        assert p[0] == 1.0 and p[2] == 1.0 and alert[0] and alert[2]  # fail-safe alert
+        assert (p[:3] == 1.0).all() and alert[:3].all()  # fail-safe alerts
         np.testing.assert_array_equal(alert, p >= thr)
+    # TorchScript raises on NaN pose and negative ranges; at the float32 limit it alerts
+    ts = load_script(trained["monitor"])
+    p, alert = ts(torch.from_numpy(x[1:2]))
+    assert p.item() == 1.0 and bool(alert.item())
     with pytest.raises(Exception):  # noqa: B017 - the runtimes raise their own errors
         sess.run(None, {"raw": x[:, :, :9]})
     with pytest.raises(Exception):  # noqa: B017

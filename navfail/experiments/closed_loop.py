@@ -73,10 +73,22 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     if not 0.0 <= cfg.speed_scale <= 1.0:
         raise ValueError(f"speed_scale: must be in [0, 1], got {cfg.speed_scale}")
     for pair in cfg.debounce:
-        if len(pair) != 2 or any(isinstance(v, bool) or not isinstance(v, int) or v < 1
-                                 for v in pair):
+        if (isinstance(pair, str | int | float) or len(pair) != 2
+                or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in pair)):
             raise ValueError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
-                             f">= 1, got {list(pair)}")
+                             f">= 1, got {pair!r}")
+    for level in cfg.oracle_levels:
+        if isinstance(level, bool) or level not in (1, 2, 3) or not isinstance(level, int):
+            raise ValueError(f"oracle_levels: each must be 1 (any failure), 2 (near-miss or "
+                             f"worse) or 3 (collision), got {level!r}")
+    for name in ("threshold", "goal_tolerance"):
+        v = cfg[name]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:
+            raise ValueError(f"{name}: must be a number in [0, 1], got {v!r}")
+    for name in ("seed", "eval_seed", "n_episodes"):
+        v = cfg[name]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"{name}: must be an integer >= 0, got {v!r}")
     for name in ("target_fprs", "thresholds"):
         for v in cfg[name]:
             if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:

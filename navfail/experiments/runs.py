@@ -93,8 +93,11 @@ def table_digest(table: FeatureTable) -> str:
     so a change anywhere upstream (simulator, windows, feature code) misses the cache."""
     if "content_sha256" not in table.info:
         h = hashlib.sha256()
-        for a in (table.features, table.raw, table.target, table.cost, table.V, table.U_raw,
-                  table.P, table.group, table.order):
+        arrays = [table.features, table.raw, table.target, table.cost, table.V, table.U_raw,
+                  table.P, table.group, table.order]
+        if table.layout is not None:  # folds by map read it
+            arrays.append(table.layout)
+        for a in arrays:
             h.update(np.ascontiguousarray(a).view(np.uint8).reshape(-1).data)
         table.info["content_sha256"] = h.hexdigest()
     return table.info["content_sha256"]
@@ -102,9 +105,12 @@ def table_digest(table: FeatureTable) -> str:
 
 def run_key(spec: CVSpec, model_cfg: dict, table: FeatureTable, seed: int,
             n_folds: int) -> str:
-    """Hash of everything a run's predictions depend on."""
+    """Hash of everything a run's predictions depend on, the protocol as resolved (the
+    table's own when the spec leaves it open) and the blocked folds' gap included."""
     blob = json.dumps({"spec": asdict(spec), "model": model_cfg, "seed": seed,
-                       "n_folds": n_folds, "data": table_digest(table), "v": 1},
+                       "n_folds": n_folds, "data": table_digest(table), "v": 2,
+                       "protocol": spec.protocol or table.info.get("protocol", "group_kfold"),
+                       "gap": int(table.info.get("gap", 15))},
                       sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 

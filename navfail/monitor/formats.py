@@ -103,7 +103,12 @@ def load_program(path: str | Path) -> tuple[Callable, dict]:
 
 def export_onnx(monitor: Monitor, out: str | Path) -> Path:
     """Save the monitor as an ONNX model (opset 18), batch size dynamic."""
-    import onnx
+    try:
+        import onnx
+        import onnxscript  # noqa: F401  (torch's ONNX exporter needs it)
+    except ImportError as e:
+        raise ValueError(f"format: onnx needs the onnx extra ({e.name} is missing): "
+                         "pip install 'navfail[onnx]'") from None
 
     portable = PortableMonitor(monitor).eval()
     # torch 2.13's own ONNX exporter trips pytree's LeafSpec deprecation internally

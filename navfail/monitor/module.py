@@ -12,7 +12,9 @@ rad/s, then each range reading in m). Validation happens inside the module:
 - NaN or infinite pose or velocity values, or a negative range: an error;
 - a range reading that is NaN or +inf is taken as *no echo* and replaced by the
   maximum range, which is what a real ultrasound or LiDAR returns for a dropped
-  reading (documented safe default); ranges above the maximum are clipped to it.
+  reading (documented safe default); ranges above the maximum are clipped to it;
+- finite but extreme values that overflow the features to a NaN probability
+  score probability 1 (an alert): the monitor never answers NaN and silence.
 
 ``push(step)`` keeps a ring buffer of the last ``w`` steps for callers that feed
 one timestep at a time at their control rate; until the buffer is full it
@@ -103,7 +105,9 @@ class Monitor(nn.Module):
     def _scored(self, clean: Tensor) -> Tensor:
         with torch.no_grad():
             p = self.probability(clean)
-        return p
+        # fail safe: finite but extreme inputs (e.g. 3e38) can overflow the features to a
+        # NaN probability; such a window alerts with probability 1, never NaN and silence
+        return torch.nan_to_num(p, nan=1.0)
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
         p = self._scored(self.validate(raw))

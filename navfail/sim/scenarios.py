@@ -174,6 +174,9 @@ class SimConfig:
             if not isinstance(mix, Mapping):
                 raise ValueError(f"{prefix}.mix: must be a mapping of configuration -> share")
             kw["mix"] = {str(k): _as_float(v, f"{prefix}.mix.{k}") for k, v in mix.items()}
+        if d.get("protocol", "group_kfold") not in ("group_kfold", "layout_kfold"):
+            raise ValueError(f"{prefix}.protocol: unknown {d['protocol']!r} for simulated data; "
+                             "allowed: group_kfold, layout_kfold")
         cfg = cls(**kw)
         cfg.validate(prefix)
         return cfg

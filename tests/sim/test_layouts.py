@@ -110,6 +110,21 @@ def test_sensing_modes_through_table_env_and_features(sensing, channels):
     assert row.shape == (channels,)
     assert t.order[0] == 9  # the first window ends at step 9 of episode 0
     np.testing.assert_allclose(row, t.raw[0, 0], atol=1e-5)  # the env's step 0 is its row 0
+    # the whole episode: every row and every label of the batch simulator
+    s = ep.episode_slice(0)
+    steps = np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1), ep.readings,
+                            *([ep.clearance[:, None]] if sensing == "paper" else [])], 1)[s]
+    levels = label_episodes(ep, cfg)[s]
+    rows, sev = [row], [env._info()["severity"]]
+    while True:
+        _, _, term, trunc, info = env.step(None)
+        rows.append(env.state_vector())
+        sev.append(info["severity"])
+        if term or trunc:
+            break
+    assert len(rows) == s.stop - s.start
+    np.testing.assert_allclose(np.array(rows), steps, atol=1e-4)
+    assert sev == levels.tolist()
 
 
 def test_layout_kfold_never_tests_on_a_training_map():
