@@ -25,7 +25,7 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
         return build_sim_table(ep, cfg, window=wcfg.window, stride=wcfg.stride,
                                horizon=wcfg.horizon, n_normal=wcfg.n_normal,
                                feature_noise_sigma=wcfg.feature_noise_sigma, seed=seed,
-                               protocol=_sim_protocol(data.get("protocol", "group_kfold")))
+                               protocol=str(data.get("protocol", "group_kfold")))
     if kind == "uci":
         allowed = {"kind", "name", "path", "verify", "window", "horizon", "protocol", "gap"}
         unknown = sorted(set(data) - allowed)
@@ -43,13 +43,3 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
                                verify=verify, protocol=str(data.get("protocol", "stratified")))
     raise ValueError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")
 
-
-#: Fold protocols for simulated episodes: by episode (the paper's) or by map.
-SIM_PROTOCOLS = ("group_kfold", "layout_kfold")
-
-
-def _sim_protocol(protocol: object) -> str:
-    if protocol not in SIM_PROTOCOLS:
-        raise ValueError(f"data.protocol: unknown {protocol!r} for simulated data; allowed: "
-                         f"{', '.join(SIM_PROTOCOLS)}")
-    return str(protocol)

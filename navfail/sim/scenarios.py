@@ -126,6 +126,8 @@ def _default_mix() -> dict[str, float]:
 LAYOUT_MODES = ("per_episode", "shared", "fixed")
 #: What the proximity features and the near-miss label see (docs/simulator.md).
 SENSING_MODES = ("paper", "sensed")
+#: Fold protocols for simulated episodes: by episode (the paper's) or by map.
+SIM_PROTOCOLS = ("group_kfold", "layout_kfold")
 
 
 @dataclass(frozen=True)
@@ -174,9 +176,9 @@ class SimConfig:
             if not isinstance(mix, Mapping):
                 raise ValueError(f"{prefix}.mix: must be a mapping of configuration -> share")
             kw["mix"] = {str(k): _as_float(v, f"{prefix}.mix.{k}") for k, v in mix.items()}
-        if d.get("protocol", "group_kfold") not in ("group_kfold", "layout_kfold"):
+        if d.get("protocol", "group_kfold") not in SIM_PROTOCOLS:
             raise ValueError(f"{prefix}.protocol: unknown {d['protocol']!r} for simulated data; "
-                             "allowed: group_kfold, layout_kfold")
+                             f"allowed: {', '.join(SIM_PROTOCOLS)}")
         cfg = cls(**kw)
         cfg.validate(prefix)
         return cfg
@@ -270,12 +272,6 @@ class SimConfig:
                              f"got {list(lb.cost_ratio)}")
 
     # ----------------------------------------------------------------- derived
-    @property
-    def layout_count(self) -> int:
-        """Number of distinct obstacle maps: n_episodes, n_layouts or 1."""
-        return {"per_episode": self.n_episodes, "shared": self.n_layouts,
-                "fixed": 1}[self.layouts]
-
     def assign_layouts(self, seed: int) -> np.ndarray:
         """Layout id of every episode.
 
