@@ -239,6 +239,7 @@ def bench_monitor(args: argparse.Namespace) -> dict:
               f"{s_['windows_per_s']:>10,.0f} windows/s | in-Python p50 {e_['p50_us']:6.0f} us "
               f" p99 {e_['p99_us']:6.0f} us  {e_['windows_per_s']:>10,.0f} windows/s | p50 "
               f"ratio {e_['p50_us'] / s_['p50_us']:.2f}x")
+    out["push"] = _bench_push(monitors, table, args.latency_calls)
     out["features"] = _bench_extractor(raw, args.latency_calls, table.info["feature_config"])
     f = out["features"]
     print(f"  features alone: scripted extractor p50 {f['scripted_p50_us']:.0f} us "
@@ -351,6 +352,52 @@ def _portable(eager) -> list[tuple[str, object]]:
 
         _PORTABLE[id(eager)] = [("onnx", run_onnx), ("export", run_prog)]
     return _PORTABLE[id(eager)]
+
+
+def _bench_push(monitors: dict, table, calls: int) -> dict:
+    """Streaming latency at batch 1 on one thread: ``StreamingMonitor.push`` (incremental
+    window statistics) against the scripted module's ``push`` (the whole window again),
+    on the same stream of simulated steps."""
+    import torch
+
+    from navfail.monitor.streaming import StreamingMonitor
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 4})
+    ep = simulate(cfg, 11)
+    cols = [ep.x, ep.y, ep.theta, ep.v, ep.omega, *ep.readings.T]
+    if table.info["feature_config"].get("clearance", False):
+        cols.append(ep.clearance)
+    steps = np.stack(cols, 1).astype(np.float32)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    out: dict = {}
+    print(f"  push (one timestep, batch 1, 1 thread, {calls:,} calls after 100 warm-up)")
+    for name, (_, scripted) in monitors.items():
+        sm = StreamingMonitor(scripted)
+        row: dict = {}
+        for kind, fn in (("incremental", sm.push),
+                         ("full_window", lambda s, m=scripted: m.push(torch.from_numpy(s)))):
+            sm.reset()
+            scripted.reset()
+            lat = []
+            with torch.inference_mode():
+                for i in range(calls + 100):
+                    st = steps[i % len(steps)]
+                    t = time.perf_counter()
+                    fn(st)
+                    lat.append(time.perf_counter() - t)
+            lat_us = np.array(lat[100:]) * 1e6
+            row[kind] = {"p50_us": float(np.percentile(lat_us, 50)),
+                         "p99_us": float(np.percentile(lat_us, 99))}
+        out[name] = row
+        i_, f_ = row["incremental"], row["full_window"]
+        print(f"  {name:<7} StreamingMonitor.push p50 {i_['p50_us']:6.1f} us  p99 "
+              f"{i_['p99_us']:6.1f} us | module.push (whole window) p50 {f_['p50_us']:6.1f} us"
+              f"  p99 {f_['p99_us']:6.1f} us | p50 ratio {f_['p50_us'] / i_['p50_us']:.2f}x "
+              f"(target <= 30 us)")
+    torch.set_num_threads(threads)
+    return out
 
 
 def _bench_extractor(raw, calls: int, feature_config: dict) -> dict:

@@ -273,11 +273,108 @@ def test_portable_formats_fail_safe(trained, portable, test_fold):
         assert not np.isnan(p).any()  # never NaN, even at the float32 limit
         assert (p[:3] == 1.0).all() and alert[:3].all()  # fail-safe alerts
         np.testing.assert_array_equal(alert, p >= thr)
-    # TorchScript raises on NaN pose and negative ranges; at the float32 limit it alerts
+    # TorchScript raises on NaN pose, impossible velocity and negative ranges
     ts = load_script(trained["monitor"])
-    p, alert = ts(torch.from_numpy(x[1:2]))
-    assert p.item() == 1.0 and bool(alert.item())
+    with pytest.raises(Exception, match="channel 'v' is NaN, infinite or beyond"):
+        ts(torch.from_numpy(x[1:2]))
     with pytest.raises(Exception):  # noqa: B017 - the runtimes raise their own errors
         sess.run(None, {"raw": x[:, :, :9]})
     with pytest.raises(Exception):  # noqa: B017
         prog(torch.from_numpy(x[:, :, :9]))
+
+
+def _edge_stream(n_episodes: int = 3, seed: int = 9) -> np.ndarray:
+    """Simulated steps of several episodes back to back, with dropouts (NaN, +inf),
+    readings at and beyond the maximum range, and standstills, as one stream."""
+    from navfail.sim import SimConfig, simulate
+
+    ep = simulate(SimConfig.from_dict({"n_episodes": n_episodes}), seed)
+    steps = np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1),
+                            ep.readings, ep.clearance[:, None]], 1).astype(np.float32)
+    rng = np.random.default_rng(1)
+    n = len(steps)
+    r = steps[:, 5:]
+    kind = rng.random(n)
+    drop = (kind < 0.1)[:, None] & (rng.random(r.shape) < 0.4)
+    r[drop] = np.where(rng.random(int(drop.sum())) < 0.5, np.nan, np.inf)
+    far = (kind >= 0.1) & (kind < 0.2)
+    r[far] = np.where(rng.random(r[far].shape) < 0.5, 5.0, 7.5)
+    steps[(kind >= 0.2) & (kind < 0.3), 3:5] = 0.0
+    return steps
+
+
+def _windows(steps: np.ndarray, w: int = 10) -> np.ndarray:
+    return np.lib.stride_tricks.sliding_window_view(steps, w, axis=0).transpose(0, 2, 1)
+
+
+def test_incremental_statistics_equal_the_full_recomputation():
+    """Over a stream longer than the re-summation period, with edge cases, the running
+    statistics give the scripted extractor's features on every window."""
+    from navfail.features import FeatureExtractor
+    from navfail.monitor.incremental import RESYNC, WindowStatistics
+    from navfail.monitor.module import Monitor
+
+    steps = _edge_stream(n_episodes=6)
+    assert len(steps) > 2 * RESYNC
+    fx = FeatureExtractor(clearance=True)
+    m = Monitor(fx, torch.nn.Identity(), False, torch.zeros(21), torch.ones(21),
+                torch.zeros(11), torch.ones(11), 0.5, 10)
+    clean = m._clean(torch.from_numpy(steps), "raw").numpy()
+    full = fx(torch.from_numpy(_windows(clean).copy())).numpy()
+    ws = WindowStatistics(clearance=True)
+    got = [ws.features() for row in clean.tolist() if ws.push(row)]
+    assert len(got) == len(full)
+    err = np.abs(np.array(got) - full) / np.maximum(np.abs(full), 1.0)
+    assert err.max() <= 1e-5  # float32 rounding of the scripted extractor
+    with pytest.raises(RuntimeError, match="more steps needed"):
+        WindowStatistics().features()
+
+
+@pytest.mark.parametrize("arch", ["lr", "mlp", "conv1d"])
+def test_streaming_push_equals_the_batch_monitor(arch):
+    """``StreamingMonitor.push`` (incremental statistics, NumPy network for lr/mlp) gives
+    the scripted monitor's batch probabilities and alerts on every window of a stream."""
+    from navfail.features import FeatureExtractor
+    from navfail.models.networks import build_net
+    from navfail.monitor.module import Monitor, script
+    from navfail.monitor.streaming import StreamingMonitor
+
+    torch.manual_seed(0)
+    net = build_net(arch, n_features=21, n_channels=11).eval()
+    meta = json.dumps({"channels": ["x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3",
+                                    "r4", "clearance"]})
+    m = script(Monitor(FeatureExtractor(clearance=True), net, arch == "conv1d",
+                       torch.randn(21), torch.rand(21) + 0.5, torch.randn(11),
+                       torch.rand(11) + 0.5, 0.5, 10, meta))
+    steps = _edge_stream(n_episodes=2, seed=4)[:600]
+    sm = StreamingMonitor(m)
+    assert sm.fast is not None
+    outs = [sm.push(st) for st in steps]
+    p, alert = m(torch.from_numpy(_windows(steps).copy()))
+    got = np.array([o.probability for o in outs[9:]])
+    assert np.abs(got - p.numpy()).max() <= 1e-5
+    sure = np.abs(p.numpy() - 0.5) > 1e-5
+    assert np.array_equal(np.array([o.alert for o in outs[9:]])[sure], alert.numpy()[sure])
+    sm.fast = None  # any other network: the monitor's own TorchScript network
+    sm.reset()
+    slow = np.array([sm.push(st).probability for st in steps[:40]])
+    assert np.abs(slow[9:] - got[:31]).max() <= 1e-5
+
+
+def test_streaming_push_refuses_bad_steps_and_keeps_its_buffer(trained):
+    from navfail.monitor.streaming import StreamingMonitor
+
+    sm = StreamingMonitor(trained["monitor"])
+    good = [1.0, 1.0, 0.5, 0.4, 0.0, 2.0, 3.0, 4.0, 5.0, 5.0, 1.5]
+    for _ in range(4):
+        sm.push(good)
+    for bad, msg in (([*good[:3], float("nan"), *good[4:]], "channel 'v' is nan"),
+                     ([*good[:1], 2e6, *good[2:]], "channel 'y' is 2000000"),
+                     ([*good[:6], -0.5, *good[7:]], "range reading 'r1' is -0.5"),
+                     (["a"] * 11, "expected 11 numbers"),
+                     ({"x": 1.0}, "missing channels")):
+        with pytest.raises(ValueError, match=msg):
+            sm.push(bad)
+    assert sm.steps_needed() == 6  # no bad step entered the buffer
+    dropped = [*good[:5], float("inf"), float("nan"), *good[7:]]
+    assert sm.push(dropped).steps_needed == 5  # no echo: kept, as the maximum range

@@ -4,7 +4,8 @@ Both formats hold :class:`PortableMonitor`: the very feature extractor, scalers,
 network and threshold of the TorchScript :class:`~navfail.monitor.module.Monitor`,
 with the same inputs (raw windows ``(B, w, C)``) and outputs ``(probability,
 alert)``. A graph in these formats cannot raise on bad values, so validation
-becomes a **fail-safe**: a window whose pose or velocity is not finite, or that
+becomes a **fail-safe**: a window whose pose or velocity is not finite or beyond
+:data:`~navfail.monitor.module.MOTION_LIMIT` in magnitude, or that
 has a negative range, or whose probability would not be a number, scores
 probability 1.0 and alert True (never NaN, never silence). A NaN or +inf range
 is "no echo" (the maximum range), as in the TorchScript monitor. Wrong shapes
@@ -29,7 +30,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from navfail.monitor.module import Monitor
+from navfail.monitor.module import MOTION_LIMIT, Monitor
 
 FORMATS = ("torchscript", "onnx", "export")
 
@@ -51,7 +52,7 @@ class PortableMonitor(nn.Module):
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
         x = raw.to(torch.float32)
         motion, ranges = x[:, :, :5], x[:, :, 5:]
-        finite = torch.isfinite(motion)
+        finite = motion.abs() <= MOTION_LIMIT  # False for NaN
         bad = (~finite).flatten(1).any(dim=1) | (ranges < 0).flatten(1).any(dim=1)
         motion = torch.where(finite, motion, torch.zeros_like(motion))
         ranges = torch.clamp(torch.nan_to_num(ranges, nan=self.max_range,

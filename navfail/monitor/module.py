@@ -9,12 +9,15 @@ Inputs are raw windows ``(B, w, C)`` with the channels of
 rad/s, then each range reading in m). Validation happens inside the module:
 
 - wrong rank, window length or channel count: an error naming what was expected;
-- NaN or infinite pose or velocity values, or a negative range: an error;
+- pose or velocity values that are NaN, infinite or beyond :data:`MOTION_LIMIT`
+  in magnitude (no robot is a million metres from its start or turns a million
+  rad/s; beyond that the float32 features would overflow), or a negative range:
+  an error naming the channel;
 - a range reading that is NaN or +inf is taken as *no echo* and replaced by the
   maximum range, which is what a real ultrasound or LiDAR returns for a dropped
   reading (documented safe default); ranges above the maximum are clipped to it;
-- finite but extreme values that overflow the features to a NaN probability
-  score probability 1 (an alert): the monitor never answers NaN and silence.
+- a network that still answers NaN scores probability 1 (an alert): the monitor
+  never answers NaN and silence.
 
 ``push(step)`` keeps a ring buffer of the last ``w`` steps for callers that feed
 one timestep at a time at their control rate; until the buffer is full it
@@ -31,6 +34,10 @@ import torch
 from torch import Tensor, nn
 
 from navfail.features import FeatureExtractor
+
+#: Largest magnitude accepted for pose (m, rad) and velocity (m/s, rad/s) readings.
+MOTION_LIMIT = 1e6
+MOTION_CHANNELS = ("x", "y", "theta", "v", "omega")
 
 
 class Monitor(nn.Module):
@@ -59,6 +66,7 @@ class Monitor(nn.Module):
         self.window = int(window)
         self.n_channels = extractor.n_channels
         self.max_range = float(extractor.max_range)
+        self.motion_limit = MOTION_LIMIT
         self.metadata = metadata
         # ranges and (sensing "paper") the clearance channel are capped at the max range
         self.register_buffer("cap", torch.cat([torch.full((5,), math.inf),
@@ -83,16 +91,24 @@ class Monitor(nn.Module):
 
     def _clean(self, x: Tensor, name: str) -> Tensor:
         """Value checks on ``(..., C)`` readings, then dropped ranges at max range."""
-        # x * 0 is 0 for every finite x and NaN for NaN or +-inf: one cheap reduction
-        if float((x[..., :5] * 0.0).sum()) != 0.0:
-            raise ValueError(name + ": pose or velocity (channels 0-4) contains NaN or "
-                             "infinite values")
+        # the largest magnitude is NaN if any value is: one reduction covers both cases
+        if not float(x[..., :5].abs().amax()) <= self.motion_limit:
+            raise ValueError(name + ": " + self._motion_error(x))
         if bool((x[..., 5:] < 0).any()):
             raise ValueError(name + ": range readings must be >= 0 (NaN or +inf mean no echo)")
         # no echo (NaN or +inf) -> maximum range; longer readings are clipped to it (the
         # motion channels are finite here, so only ranges change)
         return torch.minimum(torch.nan_to_num(x, nan=self.max_range, posinf=self.max_range),
                              self.cap)
+
+    def _motion_error(self, x: Tensor) -> str:
+        ok = (x[..., :5].abs() <= self.motion_limit).reshape(-1, 5).all(dim=0)
+        names = ["x", "y", "theta", "v", "omega"]
+        for k in range(5):
+            if not bool(ok[k]):
+                return ("pose or velocity channel '" + names[k] + "' is NaN, infinite or "
+                        "beyond +-1e6 (channels 0-4 must be finite and physically possible)")
+        return "pose or velocity channels 0-4 are invalid"
 
     def probability(self, raw: Tensor) -> Tensor:
         """Failure probability of each (validated) window."""
@@ -105,8 +121,8 @@ class Monitor(nn.Module):
     def _scored(self, clean: Tensor) -> Tensor:
         with torch.no_grad():
             p = self.probability(clean)
-        # fail safe: finite but extreme inputs (e.g. 3e38) can overflow the features to a
-        # NaN probability; such a window alerts with probability 1, never NaN and silence
+        # fail safe: a probability that is not a number (a network that overflows) alerts
+        # with probability 1, never NaN and silence
         return torch.nan_to_num(p, nan=1.0)
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:

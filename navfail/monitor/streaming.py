@@ -8,19 +8,32 @@ Usage (``monitor.pt`` from ``scripts/export.py``; ``tests/test_monitor.py`` runs
                         "clearance": clearance})
     if out.ready and out.alert:
         slow_down()
+
+Each step is checked as it arrives with the monitor's own rules (NaN or infinite
+pose or velocity, or beyond :data:`navfail.monitor.module.MOTION_LIMIT`: an error
+naming the channel; a negative range: an error; NaN or +inf range: no echo, the
+maximum range). The window's features are then updated incrementally
+(:class:`navfail.monitor.incremental.WindowStatistics`) instead of recomputed,
+and the project's networks (logistic, MLP, 1D-conv) run as NumPy products of
+their own weights (:func:`~navfail.monitor.incremental.numpy_network`; any other
+network runs as the monitor's TorchScript network), so a tick costs a fraction
+of a full window (``scripts/bench.py monitor`` measures both).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 
-from navfail.monitor.module import load_script
+from navfail.monitor.incremental import WindowStatistics, numpy_network
+from navfail.monitor.module import MOTION_CHANNELS, MOTION_LIMIT, load_script
 
 
 @dataclass(frozen=True)
@@ -37,29 +50,103 @@ class StreamingMonitor:
     """A TorchScript monitor (file or module) behind ``push(step) -> Prediction``.
 
     ``step`` is a sequence in the monitor's channel order, or a mapping from
-    channel name (``metadata["channels"]``) to value.
+    channel name (``metadata["channels"]``) to value. Probabilities equal the
+    monitor's batch answer on the same window up to float32 rounding.
     """
 
     def __init__(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
         self.module = load_script(monitor) if isinstance(monitor, str | Path) else monitor
-        self.metadata = json.loads(self.module.metadata)
+        m = self.module
+        self.metadata = json.loads(m.metadata)
         self.channels: list[str] = list(self.metadata["channels"])
-        self.module.reset()
+        fx = m.extractor
+        self.window = int(m.window)
+        self.n_channels = int(m.n_channels)
+        self.max_range = float(m.max_range)
+        self.threshold = float(m.threshold)
+        self.use_raw = bool(m.use_raw)
+        self.net = m.net
+        scale, shift = (m.raw_scale, m.raw_shift) if self.use_raw else (m.feature_scale,
+                                                                       m.feature_shift)
+        self.scale, self.shift = scale.detach().clone(), shift.detach().clone()
+        # the project's networks run as NumPy products of their weights, scaler folded in
+        self.fast = numpy_network(self.net, self.scale, self.shift,
+                                  self.window)
+        self.stats = WindowStatistics(
+            start=(float(fx.sx), float(fx.sy)), goal=(float(fx.gx), float(fx.gy)),
+            dt=float(fx.dt), max_range=float(fx.max_range), front_sensor=int(fx.front_sensor),
+            n_sensors=int(fx.n_sensors), window=self.window, clearance=bool(fx.clearance))
+        self.rows: deque[list[float]] = deque(maxlen=self.window)
 
     def push(self, step: Sequence[float] | Mapping[str, float] | torch.Tensor) -> Prediction:
+        """Feed one timestep; a bad step raises and leaves the buffer unchanged."""
+        row = self._clean(step)
+        if self.use_raw:  # the network reads the raw window: no statistics to keep
+            self.rows.append(row)
+            ready = len(self.rows) == self.window
+        else:
+            ready = self.stats.push(row)
+        if not ready:
+            return Prediction(math.nan, False, False, self.steps_needed())
+        if self.fast is not None:
+            z = self.fast(list(self.rows) if self.use_raw else self.stats.features())
+        else:
+            z = self._net_logit()
+        p = _sigmoid(z)
+        if p != p:  # fail safe, as the batch monitor: never NaN and silence
+            p = 1.0
+        return Prediction(p, p >= self.threshold, True, 0)
+
+    def _net_logit(self) -> float:
+        with torch.no_grad():
+            if self.use_raw:
+                x = torch.tensor(list(self.rows), dtype=torch.float32)
+            else:
+                x = torch.tensor(self.stats.features(), dtype=torch.float32)
+            return float(self.net(torch.addcmul(self.shift, x, self.scale).unsqueeze(0)))
+
+    def _clean(self, step) -> list[float]:
         if isinstance(step, Mapping):
             missing = [c for c in self.channels if c not in step]
             if missing:
                 raise ValueError(f"step: missing channels {missing}; expected {self.channels}")
-            step = [float(step[c]) for c in self.channels]
-        t = torch.as_tensor(step, dtype=torch.float32).reshape(-1)
-        if t.numel() != len(self.channels):
-            raise ValueError(f"step: expected {len(self.channels)} values ({self.channels}), "
-                             f"got {t.numel()}")
-        p, alert, ready = self.module.push(t)
-        return Prediction(p if ready else math.nan, bool(alert), bool(ready),
-                          int(self.module.steps_needed()))
+            step = [step[c] for c in self.channels]
+        try:
+            row = np.asarray(step, dtype=np.float32).reshape(-1).tolist()
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"step: expected {self.n_channels} numbers ({self.channels}), "
+                             f"got {step!r:.80}") from e
+        if len(row) != self.n_channels:
+            raise ValueError(f"step: expected {self.n_channels} values ({self.channels}), "
+                             f"got {len(row)}")
+        for k in range(5):
+            if not abs(row[k]) <= MOTION_LIMIT:
+                raise ValueError(f"step: pose or velocity channel {MOTION_CHANNELS[k]!r} is "
+                                 f"{row[k]}; must be finite and within +-{MOTION_LIMIT:g}")
+        mr = self.max_range
+        for k in range(5, self.n_channels):
+            r = row[k]
+            if r < 0:
+                raise ValueError(f"step: range reading {self.channels[k]!r} is {r}; must be "
+                                 ">= 0 (NaN or +inf mean no echo)")
+            if not r <= mr:  # no echo (NaN, +inf) or beyond the maximum range
+                row[k] = mr
+        return row
+
+    def steps_needed(self) -> int:
+        """How many more ``push`` calls before the first prediction."""
+        return self.window - len(self.rows if self.use_raw else self.stats.rows)
 
     def reset(self) -> None:
         """Forget the buffered steps (start of a new episode)."""
-        self.module.reset()
+        self.rows.clear()
+        self.stats.reset()
+
+
+def _sigmoid(z: float) -> float:
+    if z != z:
+        return z
+    if z >= 0:
+        return 1.0 / (1.0 + math.exp(-z))
+    e = math.exp(z)
+    return e / (1.0 + e)

@@ -1,0 +1,327 @@
+"""The 21 window features updated one timestep at a time, for :class:`StreamingMonitor`.
+
+A monitor fed at the control rate sees each timestep once; recomputing the whole
+window on every tick (:class:`navfail.features.FeatureExtractor`, about 80 tensor
+operations) costs most of a streaming call. :class:`WindowStatistics` keeps the
+running sums that the features are made of instead, so a tick is a few dozen
+float operations in plain Python:
+
+- means, standard deviations and trends from running sums ``sum s``, ``sum s^2``
+  and ``sum j * s`` over the window (position ``j``), updated by adding the new
+  step and removing the oldest; re-summed exactly every :data:`RESYNC` ticks so
+  rounding cannot drift over a long run;
+- minima and maxima over the (short) buffered series;
+- the sensor-noise feature from a sorted list of the window's absolute second
+  differences: each tick removes the oldest triple's values and inserts the
+  newest (``bisect``), and the lower median is one index.
+
+It computes in float64 from the float32 readings the scripted extractor sees; the
+two agree to float32 rounding (``tests/test_monitor.py`` checks the features and
+the probabilities against the full recomputation over long streams).
+
+>>> ws = WindowStatistics(window=3, clearance=False)
+>>> [ws.push([1.0, 1.0, 0.0, 0.5, 0.0, 5.0, 5.0, 2.0, 5.0, 5.0]) for _ in range(3)][-1]
+True
+>>> round(ws.features()[9], 6)  # min_range_mean
+2.0
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from bisect import bisect_left, insort
+from collections import deque
+from collections.abc import Callable
+from functools import partial
+
+import numpy as np
+from torch import Tensor, nn
+
+from navfail.features import _MAD_TO_SIGMA
+
+#: Ticks between exact re-summations of the running sums.
+RESYNC = 1024
+
+
+class WindowStatistics:
+    """Running window statistics over *clean* steps (validated, no-echo at max range)."""
+
+    def __init__(self, start: tuple[float, float] = (1.0, 1.0),
+                 goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
+                 max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
+                 window: int = 10, clearance: bool = False) -> None:
+        if int(window) < 3:
+            raise ValueError(f"window: must be >= 3 steps, got {window}")
+        self.w = int(window)
+        self.dt = float(dt)
+        self.sx, self.sy = float(start[0]), float(start[1])
+        self.gx, self.gy = float(goal[0]), float(goal[1])
+        dx, dy = self.gx - self.sx, self.gy - self.sy
+        length = math.hypot(dx, dy)
+        if length == 0:
+            raise ValueError("goal: must differ from start")
+        self.dev_a, self.dev_b = -dy / length, dx / length  # dev = a (x - sx) + b (y - sy)
+        self.front = 5 + int(front_sensor)
+        self.n_sensors = int(n_sensors)
+        self.clearance = bool(clearance)
+        # the extractor masks readings at the maximum range by a float32 comparison
+        self.noise_cut = float(_float32(float(max_range) - 1e-4))
+        c = 0.5 * (self.w - 1)
+        self.trend_c = c
+        self.trend_den = self.dt * sum((j - c) ** 2 for j in range(self.w))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every buffered step (start of a new episode)."""
+        w = self.w
+        self.rows: deque[list[float]] = deque(maxlen=w)
+        # per-step series, oldest first
+        self.v: deque[float] = deque(maxlen=w)
+        self.om: deque[float] = deque(maxlen=w)
+        self.acc: deque[float] = deque(maxlen=w - 1)
+        self.minr: deque[float] = deque(maxlen=w)
+        self.dev: deque[float] = deque(maxlen=w)
+        self.rvar: deque[float] = deque(maxlen=w)
+        self.dist: deque[float] = deque(maxlen=w)
+        self.triples: deque[list[float]] = deque(maxlen=w - 2)
+        self.sorted_d2: list[float] = []
+        self.ticks = 0
+        self._resum()
+
+    def _resum(self) -> None:
+        """Exact sums of the buffered series (no accumulated rounding)."""
+        self.sv, self.qv = sum(self.v), sum(s * s for s in self.v)
+        self.som, self.qom = sum(self.om), sum(s * s for s in self.om)
+        self.sabs = sum(abs(s) for s in self.om)
+        self.sa, self.qa = sum(self.acc), sum(s * s for s in self.acc)
+        self.sm, self.tm = sum(self.minr), sum(j * s for j, s in enumerate(self.minr))
+        self.sd, self.td = sum(self.dev), sum(j * s for j, s in enumerate(self.dev))
+        self.srv = sum(self.rvar)
+
+    @property
+    def ready(self) -> bool:
+        return len(self.rows) == self.w
+
+    def push(self, row: list[float]) -> bool:
+        """Add one clean step ``[x, y, theta, v, omega, r0.., (clearance)]``; returns
+        whether a whole window is buffered."""
+        w, full = self.w, len(self.rows) == self.w
+        ranges = row[5:5 + self.n_sensors]
+        x, y, v, om = row[0], row[1], row[3], row[4]
+        minr = row[5 + self.n_sensors] if self.clearance else min(ranges)
+        dev = abs(self.dev_a * (x - self.sx) + self.dev_b * (y - self.sy))
+        mean_r = sum(ranges) / self.n_sensors
+        rvar = sum((r - mean_r) * (r - mean_r) for r in ranges) / self.n_sensors
+        dist = math.hypot(self.gx - x, self.gy - y)
+        acc = (v - self.v[-1]) / self.dt if self.v else None
+        # drop the oldest step's share of every sum (the deques drop it on append)
+        if full:
+            v0, om0, m0, d0 = self.v[0], self.om[0], self.minr[0], self.dev[0]
+            self.sv -= v0
+            self.qv -= v0 * v0
+            self.som -= om0
+            self.qom -= om0 * om0
+            self.sabs -= abs(om0)
+            # sum j s over the shifted window: every j falls by one, the oldest leaves
+            self.sm -= m0
+            self.tm -= self.sm
+            self.sd -= d0
+            self.td -= self.sd
+            self.srv -= self.rvar[0]
+            a0 = self.acc[0]
+            self.sa -= a0
+            self.qa -= a0 * a0
+        n = len(self.minr) if not full else w - 1  # position of the new step
+        self.sv += v
+        self.qv += v * v
+        self.som += om
+        self.qom += om * om
+        self.sabs += abs(om)
+        self.tm += n * minr
+        self.sm += minr
+        self.td += n * dev
+        self.sd += dev
+        self.srv += rvar
+        if acc is not None:
+            self.sa += acc
+            self.qa += acc * acc
+            self.acc.append(acc)
+        self.rows.append(row)
+        self.v.append(v)
+        self.om.append(om)
+        self.minr.append(minr)
+        self.dev.append(dev)
+        self.rvar.append(rvar)
+        self.dist.append(dist)
+        if len(self.rows) >= 3:
+            self._push_triple()
+        self.ticks += 1
+        if self.ticks % RESYNC == 0:
+            self._resum()
+        return len(self.rows) == w
+
+    def _push_triple(self) -> None:
+        """Second differences of the newest triple of each sensor into the sorted list."""
+        if len(self.triples) == self.w - 2:
+            for d in self.triples[0]:
+                del self.sorted_d2[bisect_left(self.sorted_d2, d)]
+        a, b, c = self.rows[-3], self.rows[-2], self.rows[-1]
+        cut = self.noise_cut
+        new = []
+        for k in range(5, 5 + self.n_sensors):
+            if a[k] < cut and b[k] < cut and c[k] < cut:
+                d = abs(c[k] - 2.0 * b[k] + a[k])
+                new.append(d)
+                insort(self.sorted_d2, d)
+        self.triples.append(new)
+
+    def features(self) -> list[float]:
+        """The 21 features of the buffered window, in ``FEATURE_NAMES`` order."""
+        w = self.w
+        if len(self.rows) != w:
+            raise RuntimeError(f"features: {w - len(self.rows)} more steps needed")
+        mv, mom, ma = self.sv / w, self.som / w, self.sa / (w - 1)
+        last = self.rows[-1]
+        bearing = math.atan2(self.gy - last[1], self.gx - last[0]) - last[2]
+        n = len(self.sorted_d2)
+        noise = self.sorted_d2[(n - 1) // 2] * _MAD_TO_SIGMA if n else 0.0
+        return [
+            mv, _std(self.qv / w, mv), self.v[-1],
+            ma, _std(self.qa / (w - 1), ma), self.acc[-1],
+            self.sabs / w, _std(self.qom / w, mom), max(abs(s) for s in self.om),
+            self.sm / w, min(self.minr), self.minr[-1],
+            (self.tm - self.trend_c * self.sm) / self.trend_den,
+            self.srv / w, last[self.front],
+            self.dev[-1], (self.td - self.trend_c * self.sd) / self.trend_den,
+            abs(math.atan2(math.sin(bearing), math.cos(bearing))),
+            self.dist[-1], self.dist[0] - self.dist[-1],
+            noise,
+        ]
+
+
+def _std(mean_square: float, mean: float) -> float:
+    return math.sqrt(max(mean_square - mean * mean, 0.0))
+
+
+def _float32(x: float) -> float:
+    return struct.unpack("f", struct.pack("f", x))[0]
+
+
+Layer = tuple[np.ndarray, np.ndarray] | None
+
+
+def numpy_network(net: nn.Module, scale: Tensor, shift: Tensor,
+                  window: int) -> Callable[[list], float] | None:
+    """The monitor's network, with its input scaler folded in, as a float64 NumPy
+    function of one input (the 21 features for ``lr`` and ``mlp``, the buffered raw
+    rows for ``conv1d``) returning the logit; ``None`` for any other network.
+
+    At batch 1 a TorchScript call costs mostly interpreter overhead (about 15 us for
+    the 128-64-32 MLP, 90 us for the 1D-conv network); a few NumPy products cost a
+    few. The weights are the network's own; dropout is the identity in a monitor
+    (evaluation mode). Tested against the network on every window of a stream.
+    """
+    name = getattr(net, "original_name", type(net).__name__)
+    s, t = _f64(scale), _f64(shift)
+    if name in ("LogisticNet", "MLPNet"):
+        chain = _chain([net.linear] if name == "LogisticNet" else list(net.layers.children()))
+        if chain is None or chain[0] is None:
+            return None
+        w, b = chain[0]
+        # (x * s + t) @ W + b = x @ (s[:, None] * W) + (t @ W + b)
+        chain[0] = (s[:, None] * w, t @ w + b)
+        return partial(_run_chain, chain)
+    if name == "Conv1DNet":
+        head = _chain(list(net.head.children()))
+        convs = [_conv(net.conv1), _conv(net.conv2)]
+        if head is None or None in convs:
+            return None
+        return _ConvRunner(convs, head, s, t, window)
+    return None
+
+
+def _f64(x: Tensor) -> np.ndarray:
+    return x.detach().double().numpy().copy()
+
+
+def _chain(mods: list[nn.Module]) -> list[Layer] | None:
+    """Linear and ReLU (and identity Dropout) layers as ``(W, b)`` / ``None``."""
+    chain: list[Layer] = []
+    for m in mods:
+        kind = getattr(m, "original_name", type(m).__name__)
+        if kind == "Linear":
+            chain.append((_f64(m.weight).T.copy(), _f64(m.bias)))
+        elif kind == "ReLU":
+            chain.append(None)
+        elif kind != "Dropout":
+            return None
+    return chain or None
+
+
+def _conv(m: nn.Module) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """A causal ``Conv1d`` (padding ``(k - 1) * dilation``, stride 1, one group, output
+    cut to the input length) as ``(W (k * C_in, C_out), b, dilation)``."""
+    w = _f64(m.weight)  # (out, in, k)
+    k, dil = w.shape[2], int(m.dilation[0])
+    if (int(m.stride[0]), int(m.groups), int(m.padding[0])) != (1, 1, (k - 1) * dil):
+        return None
+    return w.transpose(2, 1, 0).reshape(k * w.shape[1], w.shape[0]), _f64(m.bias), dil
+
+
+def _run_chain(chain: list[Layer], x: list[float] | np.ndarray) -> float:
+    h = np.asarray(x, dtype=np.float64)
+    for layer in chain:
+        if layer is None:
+            np.maximum(h, 0.0, out=h)
+        else:
+            h = h @ layer[0] + layer[1]
+    return float(h[..., 0])
+
+
+class _ConvRunner:
+    """The 1D-conv network on one window, with preallocated, zero-padded buffers that
+    the causal convolutions read through fixed strided views (im2col without
+    per-call padding). One instance per streaming monitor; not thread-safe."""
+
+    def __init__(self, convs: list, head: list[Layer], scale: np.ndarray,
+                 shift: np.ndarray, window: int) -> None:
+        self.scale, self.shift, self.w = scale, shift, window
+        self.layers = []  # per layer: (im2col view, weight, bias, output buffer)
+        c = scale.shape[0]
+        pad = np.zeros(((convs[0][0].shape[0] // c - 1) * convs[0][2] + window, c))
+        self.x = pad[-window:]
+        for i, (weight, bias, dil) in enumerate(convs):
+            k = weight.shape[0] // c
+            # row t of the im2col matrix is pad[t], pad[t + dil], ..., pad[t + (k-1) dil]
+            view = np.lib.stride_tricks.as_strided(
+                pad, shape=(window, k, c), writeable=False,
+                strides=(pad.strides[0], dil * pad.strides[0], pad.strides[1]))
+            c = weight.shape[1]
+            if i + 1 < len(convs):
+                nxt = convs[i + 1]
+                pad = np.zeros(((nxt[0].shape[0] // c - 1) * nxt[2] + window, c))
+                out = pad[-window:]
+            else:
+                out = np.zeros((window, c))
+            self.layers.append((view.reshape(window, -1) if dil == 1 else view, weight, bias,
+                                out))
+        self.h = out
+        self.z = np.zeros(2 * c)
+        # the head reads [mean over time | last step]: the mean's 1/w goes into its weights
+        w0, b0 = head[0]
+        w0 = w0.copy()
+        w0[:c] /= window
+        self.head = [(w0, b0), *head[1:]]
+
+    def __call__(self, rows: list) -> float:
+        np.multiply(np.asarray(rows, dtype=np.float64), self.scale, out=self.x)
+        self.x += self.shift
+        for cols, weight, bias, out in self.layers:
+            np.matmul(cols.reshape(self.w, -1), weight, out=out)
+            out += bias
+            np.maximum(out, 0.0, out=out)
+        c = self.h.shape[1]
+        np.add.reduce(self.h, axis=0, out=self.z[:c])
+        self.z[c:] = self.h[-1]
+        return _run_chain(self.head, self.z)
