@@ -285,18 +285,19 @@ def bench_closed_loop(args: argparse.Namespace) -> dict:
     n, ref_n = args.closed_loop_episodes, args.reference_closed_loop_episodes
     src = LearnedMonitor(monitor, 0.5, "mlp fixed")
     run_lockstep(cfg, 1, 4, src, Policy())  # compile
-    t = time.perf_counter()
     out = run_lockstep(cfg, 1, n, src, Policy())
-    lock_s = time.perf_counter() - t
+    # best of --repeats for both sides: one 0.7 s run varies by +-10 % on a shared machine
+    lock_s = _best(lambda: run_lockstep(cfg, 1, n, src, Policy()), args.repeats)
     lock = float((out.steps - 1).sum()) / lock_s
-    t = time.perf_counter()
     ref = run_condition(cfg, 1, ref_n, monitor, "scale", 0.3)
-    ref_s = time.perf_counter() - t
+    ref_s = _best(lambda: run_condition(cfg, 1, ref_n, monitor, "scale", 0.3), args.repeats)
     step = (ref["timesteps"] - ref_n) / ref_s
     same = (out.steps[:ref_n] - 1).sum() == ref["timesteps"] - ref_n
     print(f"closed_loop  (MLP monitor in the loop, collision-inclusive data, speed x0.3 on alert)"
-          f"\n  lockstep     {n} episodes: {lock:>10,.0f} monitored steps/s ({lock_s:.2f} s)"
-          f"\n  step by step {ref_n} episodes: {step:>10,.0f} monitored steps/s ({ref_s:.2f} s)"
+          f"\n  lockstep     {n} episodes: {lock:>10,.0f} monitored steps/s ({lock_s:.2f} s, "
+          f"best of {args.repeats})"
+          f"\n  step by step {ref_n} episodes: {step:>10,.0f} monitored steps/s ({ref_s:.2f} s, "
+          f"best of {args.repeats})"
           f"\n  ratio {lock / step:.1f}x (target >= 50x, >= 250,000 steps/s); same steps on "
           f"the shared episodes: {bool(same)}")
     return {"lockstep_steps_per_s": lock, "step_by_step_steps_per_s": step,

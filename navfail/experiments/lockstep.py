@@ -131,15 +131,18 @@ class LearnedMonitor(AlertSource):
         self.count = np.zeros(venv.n, dtype=np.int64)
 
     def observe(self, venv, rows, active):
-        self.ring[active, :-1] = self.ring[active, 1:]
-        self.ring[active, -1] = rows[active]
+        # every ring moves (one contiguous copy, cheaper than a masked one): an episode
+        # that has ended is never scored again, so its ring may hold anything
+        self.ring[:, :-1] = self.ring[:, 1:]
+        self.ring[:, -1] = rows
         self.count[active] += 1
         ready = active & (self.count >= self.window)
         prob = np.zeros(self.n)
         idx = np.flatnonzero(ready)
         if len(idx):
+            batch = self.ring if len(idx) == self.n else self.ring[idx]  # no copy if all
             with torch.no_grad():
-                p, _ = self.monitor(torch.from_numpy(self.ring[idx]))
+                p, _ = self.monitor(torch.from_numpy(batch))
             prob[idx] = p.numpy()
         return ready & (prob >= self.threshold), prob, ready
 
