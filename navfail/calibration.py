@@ -1,4 +1,5 @@
-"""Decision thresholds chosen on calibration data (paper section 4.4).
+"""Decision thresholds chosen on calibration data (paper section 4.4), and conformal
+risk control of the missed consequence cost (beyond the paper).
 
 Thresholds are selected on held-out *calibration* episodes and then frozen
 before the test fold is scored, so no test label touches the operating point.
@@ -12,6 +13,8 @@ before the test fold is scored, so no test label touches the operating point.
 """
 
 from __future__ import annotations
+
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -54,3 +57,167 @@ def threshold_max_cw_f1(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
     grid = np.linspace(0.005, 0.995, n_grid)
     scores = [float(M.cost_weighted_f1(p, y, cost, threshold=float(t))) for t in grid]
     return float(grid[int(np.nanargmax(scores))])
+
+
+# ---------------------------------------------------------------- conformal risk control
+
+#: Losses for :func:`crc_threshold`: which missed windows count.
+CRC_LOSSES = ("missed_cost", "missed_high_severity")
+HIGH_SEVERITY = 5.0  # near-miss and collision
+
+
+@dataclass(frozen=True)
+class CRCThreshold:
+    """A conformal-risk-control alert threshold and what it was calibrated on."""
+
+    threshold: float
+    alpha: float
+    loss: str
+    n_calibration_episodes: int
+    empirical_risk: float  # mean calibration-episode loss at the threshold
+    bound: float  # (n / (n + 1)) empirical_risk + 1 / (n + 1) <= alpha
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        return {"method": "crc", **asdict(self)}
+
+
+def episode_losses(cost: np.ndarray, episode: np.ndarray, loss: str = "missed_cost",
+                   max_cost: float = 25.0) -> tuple[np.ndarray, np.ndarray]:
+    """Each window's share of its episode's loss if it is missed, and episode indices.
+
+    The loss of an episode at threshold ``t`` is the mean over its windows of
+    ``cost * [proba < t] / max_cost`` (``loss="missed_high_severity"``: only windows
+    of cost >= 5 count), so it lies in [0, 1] and never falls as ``t`` rises.
+    """
+    if loss not in CRC_LOSSES:
+        raise ValueError(f"calibration.loss: unknown {loss!r}; allowed: {', '.join(CRC_LOSSES)}")
+    c = np.asarray(cost, dtype=np.float64).reshape(-1)
+    _, inv, counts = np.unique(np.asarray(episode).reshape(-1), return_inverse=True,
+                               return_counts=True)
+    if len(c) != len(inv):
+        raise ValueError(f"episode: {len(inv)} ids for {len(c)} windows")
+    if not (np.isfinite(c).all() and (c >= 0).all() and (c <= max_cost).all()):
+        raise ValueError(f"cost: must lie in [0, {max_cost:g}] (max_cost)")
+    if loss == "missed_high_severity":
+        c = np.where(c >= HIGH_SEVERITY, c, 0.0)
+    return c / (max_cost * counts[inv]), inv
+
+
+def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alpha: float,
+                  loss: str = "missed_cost", max_cost: float = 25.0) -> CRCThreshold:
+    """Conformal risk control (Angelopoulos et al., 2022) of the missed consequence cost.
+
+    Alerts are ``proba >= t``. On ``n`` calibration episodes, with ``R_n(t)`` the mean
+    episode loss (:func:`episode_losses`: missed cost over the episode's windows,
+    normalised by the largest cost, so bounded by ``B = 1``), the threshold is the
+    largest ``t`` (the fewest alarms) with ``(n / (n + 1)) R_n(t) + B / (n + 1) <= alpha``.
+
+    Guarantee: if the calibration episodes and a new episode are exchangeable (for
+    example drawn i.i.d. from the same scenario distribution), the expected loss of
+    the new episode at this threshold is at most ``alpha``, in expectation over the
+    draw of calibration and test episodes together (marginal, not conditional on one
+    calibration set). Exchangeability holds between episodes, not between the
+    overlapping windows of one episode, which is why the loss is one number per
+    episode. ``alpha`` below ``1 / (n + 1)`` cannot be certified with ``n`` episodes.
+
+    >>> p = np.array([0.9, 0.2, 0.8, 0.1, 0.7, 0.05] * 50)
+    >>> c = np.array([25.0, 0.0, 5.0, 0.0, 1.0, 0.0] * 50)
+    >>> ep = np.repeat(np.arange(100), 3)
+    >>> r = crc_threshold(p, c, ep, alpha=0.02)  # may miss the 0.7 window (cost 1)
+    >>> r.threshold, r.n_calibration_episodes, round(r.bound, 4)
+    (0.8, 100, 0.0165)
+    >>> crc_threshold(p, c, ep, alpha=0.05).threshold  # and the 0.8 one (cost 5)
+    0.9
+    """
+    a = float(alpha)
+    if not 0.0 < a < 1.0:
+        raise ValueError(f"calibration.alpha: must be in (0, 1), got {alpha!r}")
+    p = np.asarray(proba, dtype=np.float64).reshape(-1)
+    share, inv = episode_losses(cost, episode, loss, max_cost)
+    if len(p) != len(share) or len(p) == 0:
+        raise ValueError(f"proba: {len(p)} values for {len(share)} calibration windows")
+    if not np.isfinite(p).all():
+        raise ValueError("proba: calibration probabilities must be finite")
+    n = int(inv.max()) + 1
+    if 1.0 / (n + 1) > a:
+        need = int(np.ceil(1.0 / a - 1.0 - 1e-9))
+        raise ValueError(f"calibration.alpha: {a:g} is below the attainable floor "
+                         f"1/(n+1) = {1.0 / (n + 1):.4g} of n = {n} calibration episodes; "
+                         f"it needs at least {need} calibration episodes")
+    thr, risk = _crc_sorted(*_sort(p, share), n, [a])
+    return CRCThreshold(float(thr[0]), a, loss, n, float(risk[0]),
+                        float(n / (n + 1) * risk[0] + 1.0 / (n + 1)))
+
+
+def _sort(p: np.ndarray, share: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    o = np.argsort(p, kind="stable")
+    return p[o], share[o]
+
+
+def _crc_sorted(p: np.ndarray, share: np.ndarray, n: int,
+                alphas: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """CRC thresholds for several ``alphas`` from calibration windows sorted by ``p``
+    (``share``: each window's loss share, already divided by its episode's size).
+
+    Candidates are the distinct probabilities: at ``t = p_j`` the missed windows are
+    those with ``p < p_j`` (the exclusive prefix up to ``p_j``'s first occurrence);
+    above every probability all are missed, and the candidate is 1.0.
+    """
+    first = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
+    risk_at = (np.r_[0.0, np.cumsum(share)] / n)[first]  # R_n at each distinct p
+    cand = np.r_[p[first], 1.0]
+    risks = np.r_[risk_at, share.sum() / n]
+    ok = n / (n + 1) * risks[None, :] + 1.0 / (n + 1) <= np.asarray(alphas)[:, None] + 1e-12
+    # R_n never falls as t rises, so the feasible candidates are a prefix
+    last = ok.sum(axis=1) - 1
+    return cand[last], risks[last]
+
+
+def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
+                    episode: np.ndarray, alphas: list[float], n_splits: int = 200,
+                    cal_share: float = 0.5, seed: int = 0, loss: str = "missed_cost",
+                    max_cost: float = 25.0) -> dict[str, np.ndarray | int]:
+    """The guarantee checked empirically: over ``n_splits`` random splits of the episodes
+    into calibration (``cal_share``) and test, calibrate on one part with
+    :func:`crc_threshold`'s rule and measure on the other.
+
+    Returns arrays ``(n_splits, len(alphas))``: ``threshold``, ``realized_risk`` (mean
+    test-episode loss), ``fpr`` (test windows), NaN where ``alpha`` is below the floor
+    ``1 / (n + 1)``; and ``n_calibration_episodes``. A random split of a fixed set of
+    episodes makes calibration and test exchangeable by construction, so the mean
+    realised risk over splits should not exceed ``alpha`` beyond Monte-Carlo error.
+    """
+    if not 0.0 < cal_share < 1.0:
+        raise ValueError(f"cal_share: must be in (0, 1), got {cal_share!r}")
+    if isinstance(n_splits, bool) or not isinstance(n_splits, int) or n_splits < 1:
+        raise ValueError(f"n_splits: must be an integer >= 1, got {n_splits!r}")
+    p = np.asarray(proba, dtype=np.float64).reshape(-1)
+    share, inv = episode_losses(cost, episode, loss, max_cost)
+    neg = np.asarray(target).reshape(-1) == 0
+    o = np.argsort(p, kind="stable")
+    p, share, inv, neg = p[o], share[o], inv[o], neg[o]
+    n_ep = int(inv.max()) + 1
+    n_cal = round(cal_share * n_ep)
+    if not 1 <= n_cal < n_ep:
+        raise ValueError(f"cal_share: {cal_share} of {n_ep} episodes leaves no calibration "
+                         "or no test episode")
+    al = np.asarray(alphas, dtype=np.float64)
+    feasible = 1.0 / (n_cal + 1) <= al
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 11)))
+    out = {k: np.full((n_splits, len(al)), np.nan) for k in ("threshold", "realized_risk",
+                                                              "fpr")}
+    for s in range(n_splits):
+        cal_ep = np.zeros(n_ep, dtype=bool)
+        cal_ep[rng.permutation(n_ep)[:n_cal]] = True
+        cal = cal_ep[inv]
+        if not feasible.any():
+            break
+        thr, _ = _crc_sorted(p[cal], share[cal], n_cal, list(al[feasible]))
+        pt, st, nt = p[~cal], share[~cal], neg[~cal]
+        k = np.searchsorted(pt, thr, side="left")  # test windows with p < thr: missed
+        cum = np.r_[0.0, np.cumsum(st)]
+        cneg = np.r_[0, np.cumsum(nt)]
+        out["threshold"][s, feasible] = thr
+        out["realized_risk"][s, feasible] = cum[k] / (n_ep - n_cal)
+        out["fpr"][s, feasible] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
+    return {**out, "n_calibration_episodes": n_cal}
