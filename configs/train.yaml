@@ -4,6 +4,7 @@ defaults:
   - data: sim
   - model: mlp
   - weighting: adaptive
+  - calibration: none  # none | crc | target_fpr: each fold's threshold from held-out episodes
   - trainer: default
   - logger: tensorboard
   - callbacks: default
@@ -16,6 +17,6 @@ task_name: train
 seed: 0
 fold: null          # null: all folds; an integer in [0, n_folds) runs one
 n_folds: 5
-threshold: 0.5      # decision threshold for the reported metrics
+threshold: 0.5      # decision threshold for the reported metrics (calibration=none)
 protocol: null      # null: group_kfold for simulated data, data.protocol for UCI
 ckpt_path: null     # resume an interrupted fit (needs fold=<k>)

@@ -221,3 +221,52 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
         out["realized_risk"][s, feasible] = cum[k] / (n_ep - n_cal)
         out["fpr"][s, feasible] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
     return {**out, "n_calibration_episodes": n_cal}
+
+
+# ---------------------------------------------------------------- from a config
+
+#: ``calibration.method`` values and the settings each takes.
+METHODS = {"none": {}, "crc": {"alpha": 0.01, "loss": "missed_cost", "fraction": 0.2},
+           "target_fpr": {"target_fpr": 0.1, "fraction": 0.2}}
+
+
+def check_calibration(cfg: dict | None) -> dict:
+    """The ``calibration`` config with defaults filled in, or a clear error.
+
+    >>> check_calibration({"method": "crc", "alpha": 0.02})["fraction"]
+    0.2
+    """
+    c = dict(cfg or {"method": "none"})
+    method = c.pop("method", "none")
+    if method not in METHODS:
+        raise ValueError(f"calibration.method: unknown {method!r}; allowed: "
+                         f"{', '.join(METHODS)}")
+    unknown = sorted(set(c) - set(METHODS[method]))
+    if unknown:
+        raise ValueError(f"calibration: unknown setting(s) {unknown} for method {method!r}; "
+                         f"allowed: {sorted(METHODS[method]) or 'none'}")
+    out = {"method": method, **METHODS[method], **c}
+    for key, lo, hi in (("alpha", 0.0, 1.0), ("fraction", 0.0, 1.0), ("target_fpr", 0.0, 1.0)):
+        if key in out:
+            v = out[key]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not lo < v < hi:
+                raise ValueError(f"calibration.{key}: must be a number in ({lo:g}, {hi:g}), "
+                                 f"got {v!r}")
+            out[key] = float(v)
+    if "loss" in out and out["loss"] not in CRC_LOSSES:
+        raise ValueError(f"calibration.loss: unknown {out['loss']!r}; allowed: "
+                         f"{', '.join(CRC_LOSSES)}")
+    return out
+
+
+def calibrate(cfg: dict, proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
+              episode: np.ndarray) -> dict:
+    """The threshold of a checked ``calibration`` config on calibration windows, with
+    what it was chosen on (``threshold`` plus the method's record)."""
+    if cfg["method"] == "crc":
+        return crc_threshold(proba, cost, episode, cfg["alpha"], cfg["loss"]).as_dict()
+    if cfg["method"] == "target_fpr":
+        return {"method": "target_fpr", "target_fpr": cfg["target_fpr"],
+                "threshold": threshold_for_fpr(proba, target, cfg["target_fpr"]),
+                "n_calibration_episodes": len(np.unique(episode))}
+    raise ValueError(f"calibration.method: {cfg['method']!r} chooses no threshold")

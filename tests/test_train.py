@@ -87,6 +87,11 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
         (["fold=7"], 2, "fold: must be null (all folds) or an integer in [0, 5)"),
         (["weighting.params.lam=-2", "weighting=fixed"], 2, "lam: must be a finite number"),
         (["ckpt_path=/no/such.ckpt", "fold=0"], 2, "ckpt_path: no such file"),
+        (["calibration=crc", "+calibration.beta=1"], 2,
+         "calibration: unknown setting(s) ['beta'] for method 'crc'"),
+        (["calibration=crc", "calibration.alpha=2"], 2,
+         "calibration.alpha: must be a number in (0, 1), got 2"),
+        (["calibration=crc", "calibration.loss=worst"], 2, "calibration.loss: unknown 'worst'"),
     ],
 )
 def test_bad_input_fails_before_training(args, code, message, tmp_path, script_env, python):
@@ -161,3 +166,38 @@ def test_summary_counts_every_episode_with_contact():
                       for k in range(ep.n_episodes))
     assert s["episodes_in_contact"] == any_contact > 0
     assert s["collision_timesteps"] >= s["episodes_in_contact"]
+
+
+def test_conformal_calibration_sets_exports_and_refuses(tmp_path, script_env, python):
+    """calibration=crc: each fold's threshold comes from its calibration episodes, is
+    recorded in metrics.json and the checkpoint, and travels into the exported monitor;
+    an alpha the calibration size cannot certify fails before training."""
+    from navfail.monitor.module import load_script
+
+    args = ["model=lr", "weighting=fixed", "fold=0", "model.max_epochs=3",
+            "calibration=crc", "calibration.fraction=0.5"]
+    r = run_train([*args, "calibration.alpha=0.1"], tmp_path, script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    fold = m["folds"][0]
+    rec = fold["calibration"]
+    assert rec["method"] == "crc" and rec["alpha"] == 0.1 and rec["loss"] == "missed_cost"
+    assert rec["n_calibration_episodes"] == 16  # half of the 32 training episodes
+    assert rec["bound"] <= 0.1 and fold["threshold"] == rec["threshold"]
+    assert "CRC alpha 0.1" in r.stdout
+    out = tmp_path / "m.pt"
+    e = subprocess.run([python, str(ROOT / "scripts" / "export.py"),
+                        f"ckpt={fold['checkpoint']}", f"out={out}",
+                        f"hydra.run.dir={tmp_path}/export"], capture_output=True, text=True,
+                       env=script_env, cwd=ROOT, timeout=300)
+    assert e.returncode == 0, e.stderr[-2000:]
+    mon = load_script(out)
+    meta = json.loads(mon.metadata)
+    assert mon.threshold == meta["threshold"] == fold["threshold"]
+    assert meta["calibration"]["alpha"] == 0.1
+    assert meta["calibration"]["n_calibration_episodes"] == 16
+    bad = run_train([*args, "calibration.alpha=0.01"], tmp_path, script_env, python, "bad")
+    assert bad.returncode == 2
+    assert "below the attainable floor 1/(n+1) = 0.05882" in bad.stderr
+    assert "needs at least 99" in bad.stderr
+    assert "Epoch" not in bad.stderr  # refused before any fit

@@ -13,14 +13,17 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from navfail.calibration import calibrate, check_calibration
 from navfail.cli import write_json
+from navfail.data.datamodules import fold_indices
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
-from navfail.experiments.evaluation import aggregate
+from navfail.experiments.evaluation import aggregate, evaluate
 from navfail.models.factory import estimator_factory, is_lightning
 from navfail.models.lightning import read_checkpoint
 from navfail.report.tensorboard import write_fold_summary
@@ -53,21 +56,37 @@ def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> N
         raise ValueError(f"ckpt_path: {path} holds a {got!r} model, but model.arch is {arch!r}")
 
 
-def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float]) -> None:
-    """Record the fold's test metrics in its best checkpoint (rewritten atomically)."""
+def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float],
+                               calibration: dict | None = None) -> None:
+    """Record the fold's test metrics, and a calibrated threshold with its record, in its
+    best checkpoint (rewritten atomically); an exported monitor carries both."""
     if not path:
         return
     ck = torch.load(path, map_location="cpu", weights_only=True)
-    ck.setdefault("navfail", {})["metrics"] = {k: float(v) for k, v in metrics.items()}
+    meta = ck.setdefault("navfail", {})
+    meta["metrics"] = {k: float(v) for k, v in metrics.items()}
+    if calibration is not None:
+        meta["threshold"] = float(calibration["threshold"])
+        meta["calibration"] = calibration
     tmp = f"{path}.tmp"
     torch.save(ck, tmp)
     os.replace(tmp, path)
+
+
+def _describe(record: dict) -> str:
+    if record["method"] == "crc":
+        return (f"CRC alpha {record['alpha']:g}, {record['n_calibration_episodes']} "
+                f"calibration episodes, bound {record['bound']:.4f}")
+    return (f"FPR <= {record['target_fpr']:g} on {record['n_calibration_episodes']} "
+            "calibration episodes")
 
 
 def train(cfg: DictConfig) -> dict:
     """Run the configured cross-validation; returns what ``metrics.json`` holds."""
     weighting = OmegaConf.to_container(cfg.weighting, resolve=True)
     weight_fn_from_config(weighting)  # validate before any work
+    cal = check_calibration(OmegaConf.to_container(cfg.calibration, resolve=True)
+                            if "calibration" in cfg else None)
     folds = _check_fold(cfg.fold, cfg.n_folds)
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     lightning = is_lightning(model_cfg)
@@ -78,6 +97,18 @@ def train(cfg: DictConfig) -> dict:
     protocol = cfg.protocol or table.info.get("protocol", "group_kfold")
     make_estimator, val_fraction = estimator_factory(
         model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
+    if cal["method"] == "crc":  # an alpha the calibration size cannot certify: before work
+        for k in folds:
+            idx = fold_indices(table, k, n_folds=cfg.n_folds, protocol=protocol,
+                               gap=int(data.get("gap", 15)), val_fraction=val_fraction,
+                               cal_fraction=cal["fraction"], seed=cfg.seed)
+            n = len(np.unique(table.group[idx.calibration]))
+            if 1.0 / (n + 1) > cal["alpha"]:
+                raise ValueError(
+                    f"calibration.alpha: {cal['alpha']:g} is below the attainable floor "
+                    f"1/(n+1) = {1.0 / (n + 1):.4g} of the n = {n} calibration episodes of "
+                    f"fold {k}; it needs at least {int(np.ceil(1.0 / cal['alpha'] - 1 - 1e-9))}"
+                    " (raise calibration.fraction or the number of episodes)")
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     # a multirun job folder is <sweep time>/<job number>: keep both in the name
     run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \
@@ -114,23 +145,33 @@ def train(cfg: DictConfig) -> dict:
                        dict(weighting.get("params") or {}), n_folds=cfg.n_folds,
                        protocol=protocol, gap=int(data.get("gap", 15)),
                        val_fraction=val_fraction, threshold=cfg.threshold, seed=cfg.seed,
-                       fit_kwargs=fit_kwargs)
+                       cal_fraction=cal.get("fraction", 0.0), fit_kwargs=fit_kwargs)
+        threshold, record = float(cfg.threshold), None
+        if cal["method"] != "none":
+            ci = res.extra["cal_idx"]
+            record = calibrate(cal, res.extra["cal_proba"], table.target[ci], table.cost[ci],
+                               table.group[ci])
+            threshold = float(record["threshold"])
+            res.metrics = evaluate(res.proba, res.target, res.cost, threshold) | {
+                "latency_ms_per_sample": res.metrics["latency_ms_per_sample"]}
         m = res.metrics
         print(f"fold {k + 1}/{cfg.n_folds}: fit {res.fit_seconds:.1f} s, HSR {m['hsr']:.3f}, "
-              f"CDR {m['cdr']:.3f}, FPR {m['fpr']:.3f}, missed cost {m['missed_cost']:.0f}",
+              f"CDR {m['cdr']:.3f}, FPR {m['fpr']:.3f}, missed cost {m['missed_cost']:.0f}"
+              + (f", threshold {threshold:.4f} ({_describe(record)})" if record else ""),
               flush=True)
         if cfg.logger.enabled:
-            write_fold_summary(str(tb_dir), res.proba, res.target, res.cost, cfg.threshold,
+            write_fold_summary(str(tb_dir), res.proba, res.target, res.cost, threshold,
                                hparams, m)
         est = res.extra["estimator"]
-        _add_metrics_to_checkpoint(getattr(est, "best_checkpoint_", None), m)
-        results.append({"fold": k, **m, "fit_seconds": res.fit_seconds,
+        _add_metrics_to_checkpoint(getattr(est, "best_checkpoint_", None), m, record)
+        results.append({"fold": k, **m, "threshold": threshold, "calibration": record,
+                        "fit_seconds": res.fit_seconds,
                         "n_test": len(res.target),
                         "checkpoint": getattr(est, "best_checkpoint_", None)})
     per_fold = [{k: v for k, v in r.items() if isinstance(v, float)} for r in results]
     summary = {"model": model_name, "weighting": weighting, "data": data.get("name"),
                "protocol": protocol, "seed": cfg.seed, "threshold": cfg.threshold,
-               "folds": results, "aggregate": aggregate(per_fold),
+               "calibration": cal, "folds": results, "aggregate": aggregate(per_fold),
                "wall_time_s": time.perf_counter() - t_start,
                "n_samples": len(table), "table_info": table.info}
     print(format_cv_table(summary))

@@ -76,6 +76,10 @@ def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
         "weighting": meta.get("weighting"), "data": meta.get("data"),
         "data_fingerprint": meta.get("data_fingerprint"), "fold": meta.get("fold"),
         "metrics": meta.get("metrics"), "threshold": thr,
+        # how the threshold was chosen (conformal risk control: alpha, loss, calibration
+        # size, bound); a threshold given at export replaces it
+        "calibration": (meta.get("calibration") if threshold is None
+                        else {"method": "set at export", "threshold": thr}),
         "sensing": meta.get("sensing", "sensed"), "layouts": meta.get("layouts"),
         "navfail_version": navfail_version(),
         "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "

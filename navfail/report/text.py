@@ -99,9 +99,17 @@ CV_COLUMNS = STANDARD + SAFETY + COLLISION
 def format_cv_table(summary: dict) -> str:
     """Mean +/- std over folds of every metric of a cross-validation summary."""
     agg = summary["aggregate"]
+    cal = summary.get("calibration") or {"method": "none"}
+    if cal["method"] == "none":
+        how = f"threshold {summary['threshold']:g}"
+    else:
+        thr = [f["threshold"] for f in summary["folds"]]
+        rule = (f"CRC alpha {cal['alpha']:g}, {cal['loss']}" if cal["method"] == "crc"
+                else f"FPR <= {cal['target_fpr']:g}")
+        how = (f"thresholds from calibration episodes ({rule}): "
+               f"{min(thr):.4f}-{max(thr):.4f}")
     lines = [f"{summary['model']} x {summary['weighting']['scheme']} on {summary['data']} "
-             f"({summary['protocol']}, {len(summary['folds'])} fold(s), threshold "
-             f"{summary['threshold']:g})"]
+             f"({summary['protocol']}, {len(summary['folds'])} fold(s), {how})"]
     w = (summary.get("table_info") or {}).get("windows")
     if w:
         n = w["windows"]
