@@ -64,3 +64,14 @@ analyses:
   unseen_maps:
     models: [lr, xgb]
     weightings: [class_balanced, fixed, adaptive]
+  guarantees:                 # conformal risk control over random episode splits
+    runs:                     # cross-validations shared with the other analyses
+      - {model: lr, weightings: [class_balanced, fixed, dynamic, adaptive]}
+      - {model: xgb, weightings: [class_balanced, fixed, dynamic, adaptive]}
+      - {model: mlp, weightings: [class_balanced, fixed, dynamic, adaptive]}
+      - {model: rf, weightings: [class_balanced, fixed]}
+      - {model: conv1d, weightings: [class_balanced, fixed]}
+    alphas: [0.005, 0.01, 0.02, 0.05]
+    losses: [missed_cost, missed_high_severity]
+    n_splits: 200
+    cal_share: 0.5            # share of the test episodes that calibrates on each split

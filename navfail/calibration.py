@@ -182,8 +182,9 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     :func:`crc_threshold`'s rule and measure on the other.
 
     Returns arrays ``(n_splits, len(alphas))``: ``threshold``, ``realized_risk`` (mean
-    test-episode loss), ``fpr`` (test windows), NaN where ``alpha`` is below the floor
-    ``1 / (n + 1)``; and ``n_calibration_episodes``. A random split of a fixed set of
+    test-episode loss), ``fpr`` and ``hsr`` (test windows), NaN where ``alpha`` is below the floor
+    ``1 / (n + 1)``; ``n_calibration_episodes``; and ``risk_no_alert``, the mean episode
+    loss of a monitor that never alerts (an alpha above it is met by silence). A random split of a fixed set of
     episodes makes calibration and test exchangeable by construction, so the mean
     realised risk over splits should not exceed ``alpha`` beyond Monte-Carlo error.
     """
@@ -194,8 +195,9 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     share, inv = episode_losses(cost, episode, loss, max_cost)
     neg = np.asarray(target).reshape(-1) == 0
+    high = np.asarray(cost, dtype=np.float64).reshape(-1) >= HIGH_SEVERITY
     o = np.argsort(p, kind="stable")
-    p, share, inv, neg = p[o], share[o], inv[o], neg[o]
+    p, share, inv, neg, high = p[o], share[o], inv[o], neg[o], high[o]
     n_ep = int(inv.max()) + 1
     n_cal = round(cal_share * n_ep)
     if not 1 <= n_cal < n_ep:
@@ -205,7 +207,7 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     feasible = 1.0 / (n_cal + 1) <= al
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 11)))
     out = {k: np.full((n_splits, len(al)), np.nan) for k in ("threshold", "realized_risk",
-                                                              "fpr")}
+                                                              "fpr", "hsr")}
     for s in range(n_splits):
         cal_ep = np.zeros(n_ep, dtype=bool)
         cal_ep[rng.permutation(n_ep)[:n_cal]] = True
@@ -213,14 +215,16 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
         if not feasible.any():
             break
         thr, _ = _crc_sorted(p[cal], share[cal], n_cal, list(al[feasible]))
-        pt, st, nt = p[~cal], share[~cal], neg[~cal]
+        pt, st, nt, ht = p[~cal], share[~cal], neg[~cal], high[~cal]
         k = np.searchsorted(pt, thr, side="left")  # test windows with p < thr: missed
         cum = np.r_[0.0, np.cumsum(st)]
-        cneg = np.r_[0, np.cumsum(nt)]
+        cneg, chigh = np.r_[0, np.cumsum(nt)], np.r_[0, np.cumsum(ht)]
         out["threshold"][s, feasible] = thr
         out["realized_risk"][s, feasible] = cum[k] / (n_ep - n_cal)
         out["fpr"][s, feasible] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
-    return {**out, "n_calibration_episodes": n_cal}
+        out["hsr"][s, feasible] = (chigh[-1] - chigh[k]) / max(int(chigh[-1]), 1)
+    return {**out, "n_calibration_episodes": n_cal,
+            "risk_no_alert": float(share.sum() / n_ep)}
 
 
 # ---------------------------------------------------------------- from a config

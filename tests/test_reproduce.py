@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import re
 import subprocess
@@ -64,7 +65,7 @@ def assert_report(md: str, expect: list[str]) -> None:
             assert "![" in body, title
             continue
         assert check_cells_parse(body) > 0, title
-        if not title.startswith(("13.", "15.")):  # closed loop, unseen maps: beyond the paper
+        if not title.startswith(("13.", "15.", "16.")):  # beyond the paper
             assert "(paper " in body, f"{title}: no paper value"
     assert "Verdicts on the paper's claims" in got
     assert "Run time and memory" in got
@@ -76,8 +77,18 @@ def test_quick_profile_end_to_end_and_resume(tmp_path, script_env, python):
     out = tmp_path / "a"
     md = (out / "REPRODUCTION.md").read_text()
     assert_report(md, [t for _, t in SECTIONS])
-    for fig in ("figure1", "figure2", "frontier", "lambda", "closed_loop"):
+    for fig in ("figure1", "figure2", "frontier", "lambda", "closed_loop", "guarantees"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
+    # conformal risk control: the tidy table, and the guarantee on the quick data
+    with open(out / "tables" / "guarantees__crc.csv") as f:
+        crc = list(csv.DictReader(f))
+    assert list(crc[0])[:8] == ["model", "weighting", "alpha", "realized_risk_mean",
+                                "realized_risk_p90", "fpr_mean", "threshold_mean",
+                                "n_calibration_episodes"]
+    done = [r for r in crc if r["realized_risk_mean"]]
+    assert done and all(float(r["realized_risk_mean"]) <= float(r["alpha"]) + 0.002
+                        for r in done)
+    assert {r["alpha"] for r in crc} - {r["alpha"] for r in done} == {"0.005"}  # n = 120
     tab = json.loads((out / "tables" / "ablation__table4.json").read_text())
     rows = {(t["row"], t["metric"]): t for t in tab}
     fx = rows[("condition=Fixed cons.", "hsr")]
@@ -118,6 +129,9 @@ def test_corrupt_stored_result_is_recomputed(tmp_path, script_env, python):
     ("analyses.models.models=[lr,svm]", "analyses.models.models: unknown model 'svm'; allowed:"),
     ("analyses.frontier.fprs=[0.1,1.5]", "analyses.frontier.fprs: every value must be a number"),
     ("analyses.sensitivity.cost_ratios=[[1,2]]", "analyses.sensitivity.cost_ratios: each ratio"),
+    ("analyses.guarantees.losses=[worst]", "analyses.guarantees.losses: unknown 'worst'"),
+    ("analyses.guarantees.runs=[{model: svm, weightings: [fixed]}]",
+     "analyses.guarantees.runs: unknown model 'svm'"),
     ("+analyses.closed_loop.policies=[brake]",
      "analyses.closed_loop.policies: unknown 'brake'"),
     ("+analyses.closed_loop.weighting_params.fixd.lam=1",

@@ -38,3 +38,7 @@ analyses:
   unseen_maps:
     models: [lr]
     weightings: [class_balanced]
+  guarantees:
+    runs:
+      - {model: lr, weightings: [class_balanced, fixed]}
+    n_splits: 100

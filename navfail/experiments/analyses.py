@@ -23,99 +23,28 @@ from navfail import paper
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.cli import copy_file
 from navfail.data.datamodules import fold_indices
-from navfail.data.load import load_table
 from navfail.data.table import FeatureTable
 from navfail.experiments.evaluation import aggregate, evaluate
-from navfail.experiments.runs import CVRun, CVSpec, cv_predictions
-from navfail.weighting import DEFAULTS
+from navfail.experiments.guarantees import guarantees
+from navfail.experiments.results import (
+    LIFT,
+    Context,
+    cell,
+    composition,
+    opt_float,
+    row,
+    summary_cells,
+    table,
+)
+from navfail.experiments.runs import CVRun
 
 STD, CS = "class_balanced", "fixed"
-LIFT = "hsr_lift"
 APPROACH = {"std": STD, "cs": CS}
 CONDITIONS = ("class_balanced", "threshold_moving", "fixed", "dynamic", "adaptive")
 CONDITION_NAMES = {"class_balanced": "Class-bal.", "threshold_moving": "Thresh-move",
                    "fixed": "Fixed cons.", "dynamic": "Dyn. only", "adaptive": "Dyn.+adapt.",
                    "all_positive": "trivial: all positive",
                    "all_negative": "trivial: all negative"}
-
-
-# ---------------------------------------------------------------- the context
-
-
-class Context:
-    """Resolved reproduction config, loaded tables and the run cache."""
-
-    def __init__(self, cfg: dict[str, Any], store: Path, fig_dir: Path) -> None:
-        self.cfg = cfg
-        self.seed = int(cfg["seed"])
-        self.n_folds = int(cfg["n_folds"])
-        self.store = Path(store)
-        self.fig_dir = Path(fig_dir)
-        self._tables: dict[str, FeatureTable] = {}
-        #: data configs an analysis derives (simulator variants), kept out of ``cfg`` so
-        #: they never enter another analysis's store key
-        self.derived_data: dict[str, dict[str, Any]] = {}
-        #: fit + predict seconds of every cross-validation used, as first computed
-        self.cv_seconds: dict[CVSpec, float] = {}
-
-    def table(self, data: str) -> FeatureTable:
-        if data not in self._tables:
-            spec = self.derived_data.get(data) or self.cfg["data"][data]
-            self._tables[data] = load_table(spec, self.seed, self.cfg["paths"]["cache_dir"])
-            self._tables[data].info.setdefault("gap", int(spec.get("gap", 15)))
-        return self._tables[data]
-
-    def run(self, data: str, model: str, scheme: str, params: dict | None = None,
-            **kw: Any) -> CVRun:
-        p = dict(DEFAULTS[scheme]) | dict(params or {})
-        spec = CVSpec.of(data, model, scheme, p, **kw)
-        run = cv_predictions(spec, self.table(data), self.cfg["models"][model],
-                             seed=self.seed, n_folds=self.n_folds, store=self.store / "runs")
-        self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
-        return run
-
-    @property
-    def analysis(self) -> dict[str, Any]:
-        return self.cfg["analyses"]
-
-
-# ---------------------------------------------------------------- tables and cells
-
-
-def cell(ours: float, paper_value: float | None = None, std: float | None = None
-         ) -> dict[str, float | None]:
-    return {"ours": _f(ours), "std": _f(std), "paper": _f(paper_value)}
-
-
-def _f(x: Any) -> float | None:
-    return None if x is None else float(x)
-
-
-def table(title: str, labels: list[str], metrics: list[str], rows: list[dict],
-          note: str = "", data: FeatureTable | None = None) -> dict[str, Any]:
-    """``rows``: ``{"labels": {...}, "cells": {metric: cell}}``; with ``data``, the note
-    ends with that table's sample composition."""
-    if data is not None:
-        c = composition(data)
-        note = (f"{note} Samples: {len(data):,} windows = {c['normal']:,} normal, "
-                f"{c['path_deviation']:,} path deviation, {c['near_miss']:,} near-miss, "
-                f"{c['collision']:,} collision.").strip()
-    return {"title": title, "labels": labels, "metrics": metrics, "rows": rows, "note": note}
-
-
-def row(labels: dict[str, Any], cells: dict[str, dict]) -> dict[str, Any]:
-    return {"labels": {k: str(v) for k, v in labels.items()}, "cells": cells}
-
-
-def summary_cells(summary: dict[str, dict], metrics: list[str],
-                  ref: dict[str, float] | None = None) -> dict[str, dict]:
-    """Cells of ``metrics`` from an aggregate; ``hsr_lift`` (HSR - FPR) is derived."""
-    ref = ref or {}
-    cells = {m: cell(summary[m]["mean"], ref.get(m), summary[m]["std"])
-             for m in metrics if m != LIFT}
-    if LIFT in metrics:
-        cells[LIFT] = cell(summary["hsr"]["mean"] - summary["fpr"]["mean"])
-    return cells
 
 
 def trivial_rows(t: FeatureTable, folds: list[np.ndarray], metrics: list[str],
@@ -723,13 +652,6 @@ def _headline(ctx: Context, key: str, weightings: list[str], tree: str
     return out
 
 
-def composition(t: FeatureTable) -> dict[str, int]:
-    """Windows by worst severity ahead: normal, path deviation, near-miss, collision."""
-    c = np.bincount(t.severity.astype(np.int64), minlength=4)
-    return {"normal": int(c[0]), "path_deviation": int(c[1]), "near_miss": int(c[2]),
-            "collision": int(c[3])}
-
-
 def scenarios(ctx: Context) -> dict[str, Any]:
     """How the headline results depend on the simulator: the default over several layout
     seeds (mean +/- std over seeds), then per-episode maps and beam-only sensing."""
@@ -754,11 +676,11 @@ def scenarios(ctx: Context) -> dict[str, Any]:
             model, w = cond.split("/")
             ref = (paper.TABLE4.get(w) if model == "lr" else None) or {}
             for m in ("hsr", "fpr", "missed_cost"):
-                cells[m]["paper"] = _f(ref.get(m))
+                cells[m]["paper"] = opt_float(ref.get(m))
             if model == "lr" and w == STD:
-                cells["auroc"]["paper"] = _f(paper.TABLE1[("lr", "std")]["auroc"])
+                cells["auroc"]["paper"] = opt_float(paper.TABLE1[("lr", "std")]["auroc"])
             if model == tree:
-                cells["auroc"]["paper"] = _f((paper.TABLE1.get((tree, "std")) or {})
+                cells["auroc"]["paper"] = opt_float((paper.TABLE1.get((tree, "std")) or {})
                                              .get("auroc"))
             rows.append(row({"simulator": vname, "layout_seeds": len(by_seed), "model": model,
                              "weighting": w}, {m: cells[m] for m in mets}))
@@ -818,7 +740,7 @@ ANALYSES: dict[str, Callable[[Context], dict[str, Any]]] = {
     "ablation": ablation, "matched_fpr": matched_fpr, "paired": paired,
     "robustness": robustness, "strata": strata, "collision": collision,
     "importance": importance, "figures": figures, "closed_loop": closed_loop,
-    "scenarios": scenarios, "unseen_maps": unseen_maps,
+    "scenarios": scenarios, "unseen_maps": unseen_maps, "guarantees": guarantees,
 }
 
 

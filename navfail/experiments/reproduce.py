@@ -105,10 +105,40 @@ def check_config(c: dict[str, Any]) -> None:
     nb = a["paired"]["n_boot"]
     if isinstance(nb, bool) or not isinstance(nb, int) or nb < 1:
         raise ValueError(f"analyses.paired.n_boot: must be an integer >= 1, got {nb!r}")
+    _check_guarantees(a["guarantees"], models)
     try:
         check_closed_loop(closed_loop_config(c))
     except ValueError as e:
         raise ValueError(f"analyses.closed_loop.{e}") from None
+
+
+def _check_guarantees(g: dict[str, Any], models: list[str]) -> None:
+    from navfail.calibration import CRC_LOSSES
+    from navfail.weighting import DEFAULTS
+
+    runs = g.get("runs")
+    if not isinstance(runs, list) or not runs or not all(
+            isinstance(r, dict) and set(r) == {"model", "weightings"} for r in runs):
+        raise ValueError("analyses.guarantees.runs: must be a list of {model: <name>, "
+                         "weightings: [<scheme>, ...]}")
+    for r in runs:
+        m, ws = r["model"], r["weightings"]
+        if m not in models:
+            raise ValueError(f"analyses.guarantees.runs: unknown model {m!r}; allowed: "
+                             f"{', '.join(models)}")
+        for w in ws if isinstance(ws, list) else [ws]:
+            if w not in DEFAULTS:
+                raise ValueError(f"analyses.guarantees.runs.{m}: unknown weighting {w!r}; "
+                                 f"allowed: {', '.join(DEFAULTS)}")
+    _numbers("analyses.guarantees.alphas", g["alphas"], 1e-9, 1.0 - 1e-9)
+    _numbers("analyses.guarantees.cal_share", g["cal_share"], 0.01, 0.99)
+    for loss in g["losses"]:
+        if loss not in CRC_LOSSES:
+            raise ValueError(f"analyses.guarantees.losses: unknown {loss!r}; allowed: "
+                             f"{', '.join(CRC_LOSSES)}")
+    n = g["n_splits"]
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"analyses.guarantees.n_splits: must be an integer >= 1, got {n!r}")
 
 
 def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:

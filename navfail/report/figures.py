@@ -137,3 +137,27 @@ def lambda_curve(points: list[tuple[float, dict]], ref: dict[float, dict], path:
     ax.legend(fontsize=7)
     ax.set_title("Lambda as a safety dial (LR)", fontsize=10)
     return _save(fig, path)
+
+
+def fpr_against_alpha(records: list[dict[str, Any]], path: Path) -> str:
+    """The price of a guarantee: mean test FPR against alpha under conformal risk
+    control, one line per weighting, one panel per model (infeasible alphas left out)."""
+    models = list(dict.fromkeys(r["model"] for r in records))
+    fig, axes = plt.subplots(1, len(models), figsize=(3.4 * len(models), 3.3), dpi=110,
+                             sharey=True, squeeze=False)
+    for ax, m in zip(axes[0], models, strict=True):
+        for w in dict.fromkeys(r["weighting"] for r in records if r["model"] == m):
+            pts = [(r["alpha"], r["fpr_mean"]) for r in records
+                   if r["model"] == m and r["weighting"] == w and r["fpr_mean"] is not None]
+            if pts:
+                ax.plot(*zip(*pts, strict=True), marker="o", label=w)
+        ax.set_xscale("log")
+        alphas = sorted({r["alpha"] for r in records})
+        ax.set_xticks(alphas, [f"{a:g}" for a in alphas])
+        ax.minorticks_off()
+        ax.set_title(m)
+        ax.set_xlabel("guaranteed missed-cost risk alpha")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("false-positive rate (test half)")
+    axes[0][-1].legend(fontsize=7)
+    return _save(fig, path)

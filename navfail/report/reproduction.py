@@ -31,11 +31,14 @@ SECTIONS = (
     ("closed_loop", "13. Closed-loop frontier: monitors, rules and an oracle (beyond the paper)"),
     ("scenarios", "14. How the conclusions depend on the simulator (beyond the paper)"),
     ("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)"),
+    ("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
+                   "(beyond the paper)"),
 )
 
 COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
           "near_miss_steps", "rank", "folds_same_sign_as_paper", "normal", "path_deviation",
-          "near_miss", "collision", "episodes_in_contact", "contacts_ci_lo", "contacts_ci_hi")
+          "near_miss", "collision", "episodes_in_contact", "contacts_ci_lo", "contacts_ci_hi",
+          "n_calibration_episodes")
 
 
 def fmt(metric: str, x: float | None) -> str:
@@ -104,6 +107,12 @@ def write_tables(results: dict[str, dict], out_dir: Path) -> list[Path]:
             write_csv(base.with_suffix(".csv"), recs, ["analysis", "table", "row", "metric",
                                                        "ours", "std", "paper", "diff"])
             paths += [base.with_suffix(".csv"), write_json(base.with_suffix(".json"), recs)]
+        # an analysis's own wide tables (one record per condition, named columns)
+        for name, tidy in res.get("tidy", {}).items():
+            base = out_dir / "tables" / f"{analysis}__{name}"
+            write_csv(base.with_suffix(".csv"), tidy["records"], tidy["columns"])
+            paths += [base.with_suffix(".csv"),
+                      write_json(base.with_suffix(".json"), tidy["records"])]
     return paths
 
 
@@ -454,10 +463,44 @@ def _claim_closed_loop(R: dict) -> dict | None:
               v["text"])
 
 
+def _claim_guarantee(R: dict) -> dict | None:
+    f = _g(R, "guarantees")
+    if f is None:
+        return None
+    g = f["guarantee"]
+    if not g["cells"]:
+        return _v("not tested", "(Beyond the paper) Conformal risk control keeps the mean "
+                  "realised missed-cost risk at or below alpha.",
+                  f"every alpha is below the floor of n = {g['n_calibration_episodes']} "
+                  "calibration episodes")
+    w = g["worst"]
+    ev = (f"Rule: mean realised risk over the splits <= alpha + {f['tolerance']} in every "
+          f"cell. {g['cells']} cells (model x weighting x alpha x loss), n = "
+          f"{g['n_calibration_episodes']} calibration episodes per split"
+          + (f", {g['infeasible']} cells below the floor 1/(n+1) left out" if g["infeasible"]
+             else "")
+          + f"; largest realised risk - alpha: {g['worst_excess']:+.4f} ({w['model']} "
+          f"{w['weighting']}, alpha {w['alpha']:g}, {w['loss']}).")
+    parts = []
+    for model, by_alpha in f["winners"].items():
+        wins = [f"alpha {a}: {v['winner']} (FPR {v['fpr'][v['winner']]:.3f}, lowest on "
+                f"{v['share']:.0%} of splits{'' if v['clear'] else ', not clear'})"
+                for a, v in by_alpha.items()]
+        if wins:
+            parts.append(f"{model}: " + "; ".join(wins))
+    if parts:
+        ev += (" Fewest false alarms at equal guaranteed risk (loss missed_cost; a winner is "
+               "clear if its FPR is below every other weighting's of that model on >= 95 % "
+               "of the shared splits): " + " | ".join(parts) + ".")
+    return _v("holds" if g["holds"] else "does not hold", "(Beyond the paper) Conformal risk "
+              "control keeps the mean realised missed-cost risk at or below alpha, for every "
+              "model and weighting.", ev)
+
+
 CLAIMS: tuple[Callable[[dict], dict | None], ...] = (
     _claim_fixed, _claim_adaptive, _claim_matched, _claim_folds, _claim_coef, _claim_collision,
     _claim_lambda, _claim_ratio, _claim_uci, _claim_architecture, _claim_strata,
-    _claim_importance, _claim_floors, _claim_closed_loop)
+    _claim_importance, _claim_floors, _claim_closed_loop, _claim_guarantee)
 
 
 def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:

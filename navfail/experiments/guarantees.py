@@ -1,0 +1,137 @@
+"""Beyond the paper: conformal risk control of the missed consequence cost, checked.
+
+For each model and weighting, the cross-validated test predictions (every
+episode scored by a model that never saw it) are split at random, by episode,
+into a calibration half and a test half, ``n_splits`` times. On each split the
+threshold of :func:`navfail.calibration.crc_threshold` is set on the calibration
+half for each ``alpha`` and measured on the test half: the realised risk (mean
+test-episode loss), the false-positive rate and the high-severity recall. The
+splits are the same for every model and weighting (same episodes, same seed), so
+their false alarms at equal guaranteed risk compare pairwise.
+
+What this checks: a random split of a fixed set of scored episodes makes the
+calibration and test episodes exchangeable by construction, so the mean realised
+risk over splits must stay at or below ``alpha`` (up to Monte-Carlo error). The
+episodes of one pool are scored by the fold models of the cross-validation; a
+deployed monitor calibrates its own model on its own calibration episodes
+(``scripts/train.py calibration=crc``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from navfail.calibration import crc_split_check
+from navfail.experiments.results import Context, cell, row, table
+
+#: Columns of ``tables/guarantees__crc.csv``.
+TIDY_COLUMNS = ["model", "weighting", "alpha", "realized_risk_mean", "realized_risk_p90",
+                "fpr_mean", "threshold_mean", "n_calibration_episodes", "loss", "hsr_mean",
+                "risk_no_alert", "splits"]
+#: Monte-Carlo tolerance of the empirical check (issue #15).
+TOLERANCE = 0.002
+#: A weighting pays fewer false alarms at an alpha if its FPR is lower than every other
+#: weighting's of the same model on at least this share of the shared splits.
+WIN_SHARE = 0.95
+METRICS = ["realized_risk_mean", "realized_risk_p90", "fpr_mean", "hsr_mean",
+           "threshold_mean", "risk_no_alert", "n_calibration_episodes"]
+
+
+def guarantees(ctx: Context) -> dict[str, Any]:
+    """Realised risk, false alarms and thresholds of CRC over random episode splits."""
+    cfg = ctx.analysis["guarantees"]
+    t = ctx.table("sim")
+    alphas = [float(a) for a in cfg["alphas"]]
+    records, fpr_splits, facts = [], {}, {"alphas": alphas, "tolerance": TOLERANCE}
+    for entry in cfg["runs"]:
+        model = entry["model"]
+        for w in entry["weightings"]:
+            p, idx = ctx.run("sim", model, w).pooled()
+            for loss in cfg["losses"]:
+                r = crc_split_check(p, t.cost[idx], t.target[idx], t.group[idx], alphas,
+                                    n_splits=int(cfg["n_splits"]),
+                                    cal_share=float(cfg["cal_share"]), seed=ctx.seed,
+                                    loss=loss)
+                fpr_splits[(model, w, loss)] = r["fpr"]
+                for j, a in enumerate(alphas):
+                    ok = not np.isnan(r["threshold"][0, j])
+                    risk = r["realized_risk"][:, j]
+                    records.append({
+                        "model": model, "weighting": w, "alpha": a, "loss": loss,
+                        "realized_risk_mean": float(risk.mean()) if ok else None,
+                        "realized_risk_p90": float(np.percentile(risk, 90)) if ok else None,
+                        "fpr_mean": float(r["fpr"][:, j].mean()) if ok else None,
+                        "hsr_mean": float(r["hsr"][:, j].mean()) if ok else None,
+                        "threshold_mean": float(r["threshold"][:, j].mean()) if ok else None,
+                        "n_calibration_episodes": int(r["n_calibration_episodes"]),
+                        "risk_no_alert": r["risk_no_alert"], "splits": int(cfg["n_splits"])})
+    feasible = [r for r in records if r["realized_risk_mean"] is not None]
+    excess = [r["realized_risk_mean"] - r["alpha"] for r in feasible]
+    facts["guarantee"] = {
+        "cells": len(feasible), "infeasible": len(records) - len(feasible),
+        "holds": bool(feasible) and max(excess) <= TOLERANCE,
+        "worst_excess": float(max(excess)) if feasible else None,
+        "worst": max(feasible, key=lambda r: r["realized_risk_mean"] - r["alpha"])
+        if feasible else None,
+        "n_calibration_episodes": records[0]["n_calibration_episodes"] if records else 0}
+    facts["winners"] = _winners(cfg, alphas, fpr_splits)
+    tables = {}
+    for loss in cfg["losses"]:
+        rows = [row({"model": r["model"], "weighting": r["weighting"], "alpha": f"{r['alpha']:g}"},
+                    {m: cell(r[m]) for m in METRICS})
+                for r in records if r["loss"] == loss]
+        tables[f"crc_{loss}"] = table(
+            f"Conformal risk control, loss {loss}: realised risk, false alarms and "
+            f"thresholds over {cfg['n_splits']} random calibration/test splits of the "
+            "test episodes", ["model", "weighting", "alpha"], METRICS, rows,
+            _note(loss, records), data=t)
+    figures = []
+    if ctx.fig_dir is not None:
+        from navfail.report.figures import fpr_against_alpha
+
+        ctx.fig_dir.mkdir(parents=True, exist_ok=True)
+        figures.append(fpr_against_alpha([r for r in records if r["loss"] == "missed_cost"],
+                                         ctx.fig_dir / "guarantees.png"))
+    return {"tables": tables, "figures": figures, "facts": facts,
+            "tidy": {"crc": {"columns": TIDY_COLUMNS, "records": records}}}
+
+
+def _note(loss: str, records: list[dict]) -> str:
+    n = records[0]["n_calibration_episodes"] if records else 0
+    what = ("missed cost of every failure window" if loss == "missed_cost"
+            else "missed cost of near-miss and collision windows only")
+    return (f"Loss of an episode: the {what}, averaged over the episode's windows and "
+            "divided by the largest cost (25), so in [0, 1]. Threshold: the largest with "
+            "(n/(n+1)) R_n + 1/(n+1) <= alpha on the n = "
+            f"{n} calibration episodes of a split; realised risk: the mean loss of the "
+            "other half's episodes at that threshold (mean and 90th percentile over "
+            "splits); fpr and hsr on the test half's windows; risk_no_alert: the risk of a "
+            "monitor that never alerts (an alpha at or above it is met by silence, threshold "
+            "1). Cells without values: alpha "
+            f"below the floor 1/(n+1) = {1 / (n + 1):.4f} of this calibration size. The "
+            f"guarantee is checked as mean realised risk <= alpha + {TOLERANCE}.")
+
+
+def _winners(cfg: dict, alphas: list[float], fpr: dict) -> dict[str, Any]:
+    """Per model and alpha (loss missed_cost): the weighting with the lowest mean FPR, and
+    the share of splits on which it beats every other weighting of that model."""
+    out: dict[str, Any] = {}
+    for entry in cfg["runs"]:
+        model, weightings = entry["model"], list(entry["weightings"])
+        if len(weightings) < 2 or "missed_cost" not in cfg["losses"]:
+            continue
+        out[model] = {}
+        for j, a in enumerate(alphas):
+            f = np.stack([fpr[(model, w, "missed_cost")][:, j] for w in weightings])
+            if np.isnan(f).all():
+                continue
+            best = int(np.argmin(f.mean(axis=1)))
+            others = np.delete(f, best, axis=0)
+            share = float((f[best][None, :] < others).all(axis=0).mean())
+            out[model][f"{a:g}"] = {"winner": weightings[best], "share": share,
+                                    "clear": share >= WIN_SHARE,
+                                    "fpr": {w: float(f[i].mean())
+                                            for i, w in enumerate(weightings)}}
+    return out
