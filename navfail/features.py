@@ -141,10 +141,14 @@ class FeatureExtractor(nn.Module):
         ev, eom = self._channel(3, w, c), self._channel(4, w, c)
         efront = self._channel(5 + self.front_sensor, w, c)
         sdev = (self.dx * ey - self.dy * ex) * self.inv_length
+        # goal progress d0 - d1 without float32 cancellation (two distances of ~15 m):
+        # (d0^2 - d1^2) / (d0 + d1), with d0^2 - d1^2 = (x1 - x0)(2 gx - x0 - x1) + (y ...),
+        # the displacement taken straight from the window (exact for nearby positions)
         a1 = torch.cat([ev @ cen, eom @ cen, ev @ acc_c, sdev, eom, ev @ mean, ev @ last,
                         ev @ acc.mean(dim=1, keepdim=True), ev @ acc[:, -1:],
                         -ex @ first, -ey @ first, -ex @ last, -ey @ last, eth @ last,
-                        efront @ last], dim=1)
+                        efront @ last, ex @ (last - first), ey @ (last - first),
+                        -ex @ (first + last), -ey @ (first + last)], dim=1)
         k1 = a1.shape[1]
         b1 = torch.zeros(k1, dtype=f64)
         b1[3 * w - 1:4 * w - 1] = (self.dy * self.sx - self.dx * self.sy) * self.inv_length
@@ -153,6 +157,8 @@ class FeatureExtractor(nn.Module):
         b1[s1 + 5] = self.gy
         b1[s1 + 6] = self.gx
         b1[s1 + 7] = self.gy
+        b1[s1 + 12] = 2.0 * self.gx
+        b1[s1 + 13] = 2.0 * self.gy
         z = torch.zeros(w, w, dtype=f64)
         zc = torch.zeros(w, 1, dtype=f64)
         minr_rows = torch.cat([cen, z, mean, trend, last, zc, zc, zc, zc], dim=1)
@@ -168,15 +174,14 @@ class FeatureExtractor(nn.Module):
         m2[0:w, 3] = 1.0 / w  # min range
         m2[w:2 * w, 4] = 1.0 / w  # deviation
         # pieces: stage 1 (k1) | stage 2 (k2) | 5 std | |omega| max | min range min |
-        # range variance | heading error | distance first, last | noise
+        # range variance | heading error | distance first, last | noise | goal progress
         s2, sd = k1 + 2 * w, k1 + k2
         src = [s1, sd, s1 + 1, s1 + 2, sd + 2, s1 + 3, s2 + 6, sd + 1, sd + 5,
                s2, sd + 6, s2 + 2, s2 + 1, sd + 7, s1 + 9, s2 + 5, s2 + 4, sd + 8,
-               sd + 10, sd + 9, sd + 11]
-        p = torch.zeros(k1 + k2 + 12, len(src), dtype=f64)
+               sd + 10, sd + 12, sd + 11]
+        p = torch.zeros(k1 + k2 + 13, len(src), dtype=f64)
         for j in range(len(src)):
             p[src[j], j] = 1.0
-        p[sd + 10, 19] = -1.0  # goal progress = distance first - distance last
         p[sd + 11, 20] = self.mad_to_sigma
         f32 = torch.float32
         return [a1.to(f32), b1.to(f32), a2.to(f32), m1.to(f32), m2.to(f32), p.to(f32)]
@@ -210,6 +215,8 @@ class FeatureExtractor(nn.Module):
             - lin1[:, s1 + 8:s1 + 9]
         heading_err = torch.atan2(torch.sin(bearing), torch.cos(bearing)).abs()
         dist = torch.linalg.vector_norm(lin1[:, s1 + 4:s1 + 8].reshape(b, 2, 2), dim=2)
+        progress = (lin1[:, s1 + 10:s1 + 12] * lin1[:, s1 + 12:s1 + 14]).sum(
+            dim=1, keepdim=True) / dist.sum(dim=1, keepdim=True).clamp_min(1e-12)
         # robust sensor-noise estimate from second differences over time; readings at
         # the maximum range become NaN, so every triple touching one drops out
         rn = r.masked_fill(r >= self.max_range - 1e-4, float("nan"))
@@ -231,7 +238,7 @@ class FeatureExtractor(nn.Module):
         pieces = torch.cat([lin1, lin2, std, om_abs.amax(dim=1, keepdim=True),
                             minr.amin(dim=1, keepdim=True),
                             (rc * rc).mean(dim=2).mean(dim=1, keepdim=True),
-                            heading_err, dist, noise], dim=1)
+                            heading_err, dist, noise, progress], dim=1)
         return torch.mm(pieces, p)
 
 
