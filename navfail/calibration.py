@@ -19,15 +19,16 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from navfail import metrics as M
+from navfail.checks import ConfigError
 
 
 def _check(proba: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     y = np.asarray(target).astype(np.int64).reshape(-1)
     if p.shape != y.shape:
-        raise ValueError(f"target: shape {y.shape} differs from proba {p.shape}")
+        raise ConfigError(f"target: shape {y.shape} differs from proba {p.shape}")
     if len(p) == 0:
-        raise ValueError("proba: no calibration samples")
+        raise ConfigError("proba: no calibration samples")
     return p, y
 
 
@@ -38,11 +39,11 @@ def threshold_for_fpr(proba: np.ndarray, target: np.ndarray, target_fpr: float) 
     it never exceeds it.
     """
     if not 0.0 <= float(target_fpr) <= 1.0:
-        raise ValueError(f"target_fpr: must be in [0, 1], got {target_fpr!r}")
+        raise ConfigError(f"target_fpr: must be in [0, 1], got {target_fpr!r}")
     p, y = _check(proba, target)
     neg = np.sort(p[y == 0])[::-1]
     if len(neg) == 0:
-        raise ValueError("target: calibration samples hold no negative, FPR undefined")
+        raise ConfigError("target: calibration samples hold no negative, FPR undefined")
     k = int(np.floor(target_fpr * len(neg) + 1e-9))  # negatives allowed above threshold
     if k >= len(neg):
         return float(min(neg[-1], p.min()))
@@ -90,14 +91,14 @@ def episode_losses(cost: np.ndarray, episode: np.ndarray, loss: str = "missed_co
     of cost >= 5 count), so it lies in [0, 1] and never falls as ``t`` rises.
     """
     if loss not in CRC_LOSSES:
-        raise ValueError(f"calibration.loss: unknown {loss!r}; allowed: {', '.join(CRC_LOSSES)}")
+        raise ConfigError(f"calibration.loss: unknown {loss!r}; allowed: {', '.join(CRC_LOSSES)}")
     c = np.asarray(cost, dtype=np.float64).reshape(-1)
     _, inv, counts = np.unique(np.asarray(episode).reshape(-1), return_inverse=True,
                                return_counts=True)
     if len(c) != len(inv):
-        raise ValueError(f"episode: {len(inv)} ids for {len(c)} windows")
+        raise ConfigError(f"episode: {len(inv)} ids for {len(c)} windows")
     if not (np.isfinite(c).all() and (c >= 0).all() and (c <= max_cost).all()):
-        raise ValueError(f"cost: must lie in [0, {max_cost:g}] (max_cost)")
+        raise ConfigError(f"cost: must lie in [0, {max_cost:g}] (max_cost)")
     if loss == "missed_high_severity":
         c = np.where(c >= HIGH_SEVERITY, c, 0.0)
     return c / (max_cost * counts[inv]), inv
@@ -131,17 +132,17 @@ def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     """
     a = float(alpha)
     if not 0.0 < a < 1.0:
-        raise ValueError(f"calibration.alpha: must be in (0, 1), got {alpha!r}")
+        raise ConfigError(f"calibration.alpha: must be in (0, 1), got {alpha!r}")
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     share, inv = episode_losses(cost, episode, loss, max_cost)
     if len(p) != len(share) or len(p) == 0:
-        raise ValueError(f"proba: {len(p)} values for {len(share)} calibration windows")
+        raise ConfigError(f"proba: {len(p)} values for {len(share)} calibration windows")
     if not np.isfinite(p).all():
-        raise ValueError("proba: calibration probabilities must be finite")
+        raise ConfigError("proba: calibration probabilities must be finite")
     n = int(inv.max()) + 1
     if 1.0 / (n + 1) > a:
         need = int(np.ceil(1.0 / a - 1.0 - 1e-9))
-        raise ValueError(f"calibration.alpha: {a:g} is below the attainable floor "
+        raise ConfigError(f"calibration.alpha: {a:g} is below the attainable floor "
                          f"1/(n+1) = {1.0 / (n + 1):.4g} of n = {n} calibration episodes; "
                          f"it needs at least {need} calibration episodes")
     thr, risk = _crc_sorted(*_sort(p, share), n, [a])
@@ -182,16 +183,17 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     :func:`crc_threshold`'s rule and measure on the other.
 
     Returns arrays ``(n_splits, len(alphas))``: ``threshold``, ``realized_risk`` (mean
-    test-episode loss), ``fpr`` and ``hsr`` (test windows), NaN where ``alpha`` is below the floor
-    ``1 / (n + 1)``; ``n_calibration_episodes``; and ``risk_no_alert``, the mean episode
-    loss of a monitor that never alerts (an alpha above it is met by silence). A random split of a fixed set of
-    episodes makes calibration and test exchangeable by construction, so the mean
-    realised risk over splits should not exceed ``alpha`` beyond Monte-Carlo error.
+    test-episode loss), ``fpr`` and ``hsr`` (test windows), NaN where ``alpha`` is below
+    the floor ``1 / (n + 1)``; ``n_calibration_episodes``; and ``risk_no_alert``, the mean
+    episode loss of a monitor that never alerts (an alpha above it is met by silence).
+    A random split of a fixed set of episodes makes calibration and test exchangeable by
+    construction, so the mean realised risk over splits should not exceed ``alpha``
+    beyond Monte-Carlo error.
     """
     if not 0.0 < cal_share < 1.0:
-        raise ValueError(f"cal_share: must be in (0, 1), got {cal_share!r}")
+        raise ConfigError(f"cal_share: must be in (0, 1), got {cal_share!r}")
     if isinstance(n_splits, bool) or not isinstance(n_splits, int) or n_splits < 1:
-        raise ValueError(f"n_splits: must be an integer >= 1, got {n_splits!r}")
+        raise ConfigError(f"n_splits: must be an integer >= 1, got {n_splits!r}")
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     share, inv = episode_losses(cost, episode, loss, max_cost)
     neg = np.asarray(target).reshape(-1) == 0
@@ -201,7 +203,7 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     n_ep = int(inv.max()) + 1
     n_cal = round(cal_share * n_ep)
     if not 1 <= n_cal < n_ep:
-        raise ValueError(f"cal_share: {cal_share} of {n_ep} episodes leaves no calibration "
+        raise ConfigError(f"cal_share: {cal_share} of {n_ep} episodes leaves no calibration "
                          "or no test episode")
     al = np.asarray(alphas, dtype=np.float64)
     feasible = 1.0 / (n_cal + 1) <= al
@@ -243,22 +245,22 @@ def check_calibration(cfg: dict | None) -> dict:
     c = dict(cfg or {"method": "none"})
     method = c.pop("method", "none")
     if method not in METHODS:
-        raise ValueError(f"calibration.method: unknown {method!r}; allowed: "
+        raise ConfigError(f"calibration.method: unknown {method!r}; allowed: "
                          f"{', '.join(METHODS)}")
     unknown = sorted(set(c) - set(METHODS[method]))
     if unknown:
-        raise ValueError(f"calibration: unknown setting(s) {unknown} for method {method!r}; "
+        raise ConfigError(f"calibration: unknown setting(s) {unknown} for method {method!r}; "
                          f"allowed: {sorted(METHODS[method]) or 'none'}")
     out = {"method": method, **METHODS[method], **c}
     for key, lo, hi in (("alpha", 0.0, 1.0), ("fraction", 0.0, 1.0), ("target_fpr", 0.0, 1.0)):
         if key in out:
             v = out[key]
             if isinstance(v, bool) or not isinstance(v, int | float) or not lo < v < hi:
-                raise ValueError(f"calibration.{key}: must be a number in ({lo:g}, {hi:g}), "
+                raise ConfigError(f"calibration.{key}: must be a number in ({lo:g}, {hi:g}), "
                                  f"got {v!r}")
             out[key] = float(v)
     if "loss" in out and out["loss"] not in CRC_LOSSES:
-        raise ValueError(f"calibration.loss: unknown {out['loss']!r}; allowed: "
+        raise ConfigError(f"calibration.loss: unknown {out['loss']!r}; allowed: "
                          f"{', '.join(CRC_LOSSES)}")
     return out
 
@@ -273,4 +275,4 @@ def calibrate(cfg: dict, proba: np.ndarray, target: np.ndarray, cost: np.ndarray
         return {"method": "target_fpr", "target_fpr": cfg["target_fpr"],
                 "threshold": threshold_for_fpr(proba, target, cfg["target_fpr"]),
                 "n_calibration_episodes": len(np.unique(episode))}
-    raise ValueError(f"calibration.method: {cfg['method']!r} chooses no threshold")
+    raise ConfigError(f"calibration.method: {cfg['method']!r} chooses no threshold")

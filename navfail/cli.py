@@ -13,6 +13,12 @@ from typing import Any
 
 import numpy as np
 
+from navfail.checks import ConfigError, Interrupted
+from navfail.files import atomic_write
+
+__all__ = ["atomic_write", "copy_file", "run_validated", "set_project_root", "write_csv",
+           "write_json", "write_text"]
+
 
 def set_project_root(script: str) -> Path:
     """Point ``NAVFAIL_ROOT`` (used by ``configs/paths``) at the repository root."""
@@ -22,15 +28,21 @@ def set_project_root(script: str) -> Path:
 
 
 def run_validated(fn: Callable[[], Any]) -> Any:
-    """Run ``fn``; a ``ValueError`` from config validation exits 2 with its message."""
+    """Run ``fn``; a :class:`~navfail.checks.ConfigError` (a setting, file or argument
+    navfail refused, naming it) or a refused overwrite exits 2 with its one-line message;
+    an :class:`~navfail.checks.Interrupted` run exits 143 saying how to resume. Anything
+    else is a bug and keeps its traceback."""
     try:
         return fn()
-    except ValueError as e:
+    except (ConfigError, FileExistsError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
+    except Interrupted as e:
+        print(f"interrupted: {e}", file=sys.stderr)
+        sys.exit(e.exit_code)
 
 
-def _jsonable(o: Any) -> Any:
+def jsonable(o: Any) -> Any:
     if isinstance(o, np.integer):
         return int(o)
     if isinstance(o, np.floating):
@@ -38,21 +50,6 @@ def _jsonable(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it over
-    ``path``: a crash never leaves a half-written file under the real name."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_text(path: str | Path, text: str) -> Path:
@@ -79,4 +76,4 @@ def write_csv(path: str | Path, rows: list[dict], fieldnames: list[str] | tuple[
 
 def write_json(path: str | Path, obj: Any) -> Path:
     """Write ``obj`` as indented JSON atomically (temporary file, then rename)."""
-    return write_text(path, json.dumps(obj, indent=2, default=_jsonable) + "\n")
+    return write_text(path, json.dumps(obj, indent=2, default=jsonable) + "\n")

@@ -29,6 +29,8 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from navfail.checks import ConfigError
+
 FEATURE_NAMES = (
     # motion (9)
     "speed_mean", "speed_std", "speed_current",
@@ -72,9 +74,9 @@ class FeatureExtractor(nn.Module):
         self.dx, self.dy = self.gx - self.sx, self.gy - self.sy
         length = math.hypot(self.dx, self.dy)
         if length == 0:
-            raise ValueError("goal: must differ from start")
+            raise ConfigError("goal: must differ from start")
         if int(window) < 3:
-            raise ValueError(f"window: must be >= 3 steps, got {window}")
+            raise ConfigError(f"window: must be >= 3 steps, got {window}")
         self.inv_length = 1.0 / length
         self.dt = float(dt)
         self.max_range = float(max_range)
@@ -248,7 +250,7 @@ def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,
     fx = extractor or FeatureExtractor()
     raw = np.asarray(raw, dtype=np.float32)
     if raw.ndim != 3 or raw.shape[2] < fx.n_channels or raw.shape[1] < 3:
-        raise ValueError(f"raw: need windows (N, w >= 3, C >= {fx.n_channels}), "
+        raise ConfigError(f"raw: need windows (N, w >= 3, C >= {fx.n_channels}), "
                          f"got shape {raw.shape}")
     out = np.empty((raw.shape[0], N_FEATURES), dtype=np.float32)
     with torch.inference_mode():
@@ -263,7 +265,7 @@ def add_range_feature_noise(features: np.ndarray, sigma: float, seed: int) -> np
     Applied when building an offline dataset only, never inside a monitor.
     """
     if not (sigma >= 0 and math.isfinite(sigma)):
-        raise ValueError(f"feature_noise_sigma: must be a finite number >= 0, got {sigma}")
+        raise ConfigError(f"feature_noise_sigma: must be a finite number >= 0, got {sigma}")
     out = np.array(features, dtype=np.float32, copy=True)
     if sigma == 0:
         return out

@@ -17,6 +17,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from navfail.checks import ConfigError
+
 NORMAL, PATH_DEVIATION, NEAR_MISS, COLLISION = 0, 1, 2, 3
 SEVERITY_NAMES = ("normal", "path_deviation", "near_miss", "collision")
 
@@ -36,7 +38,7 @@ def severity(min_distance: np.ndarray, path_deviation: np.ndarray, *,
     dev = np.asarray(path_deviation)
     near = d if near_miss_distance is None else np.asarray(near_miss_distance)
     if d.shape != dev.shape or near.shape != d.shape:
-        raise ValueError(f"path_deviation / near_miss_distance: shapes {dev.shape} / "
+        raise ConfigError(f"path_deviation / near_miss_distance: shapes {dev.shape} / "
                          f"{near.shape} differ from min_distance {d.shape}")
     out = np.zeros(d.shape, dtype=np.int8)
     out[dev > path_deviation_m] = PATH_DEVIATION
@@ -64,7 +66,7 @@ def severity_for(cfg, min_distance: np.ndarray, path_deviation: np.ndarray,
 def cost_of(levels: np.ndarray, cost_ratio: Sequence[float] = (1.0, 5.0, 25.0)) -> np.ndarray:
     """Consequence cost of each severity level (0 for normal)."""
     if len(cost_ratio) != 3:
-        raise ValueError(f"cost_ratio: needs three costs, got {list(cost_ratio)}")
+        raise ConfigError(f"cost_ratio: needs three costs, got {list(cost_ratio)}")
     table = np.array([0.0, *cost_ratio], dtype=np.float32)
     return table[np.asarray(levels, dtype=np.int64)]
 

@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from navfail.checks import ConfigError
+
 SCHEMES = ("none", "class_balanced", "fixed", "dynamic", "adaptive")
 
 DEFAULTS: dict[str, dict[str, float]] = {
@@ -47,10 +49,10 @@ DEFAULTS: dict[str, dict[str, float]] = {
 
 def _check_param(name: str, v: Any) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-        raise ValueError(f"{name}: must be a number >= 0, got {v!r}")
+        raise ConfigError(f"{name}: must be a number >= 0, got {v!r}")
     f = float(v)
     if not math.isfinite(f) or f < 0:
-        raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
+        raise ConfigError(f"{name}: must be a finite number >= 0, got {v!r}")
     return f
 
 
@@ -62,31 +64,31 @@ def sample_weights(scheme: str, cost: np.ndarray, context: np.ndarray | None = N
     ``cost > 0`` (every positive carries a cost).
     """
     if scheme not in SCHEMES:
-        raise ValueError(f"scheme: unknown {scheme!r}; allowed: {', '.join(SCHEMES)}")
+        raise ConfigError(f"scheme: unknown {scheme!r}; allowed: {', '.join(SCHEMES)}")
     unknown = sorted(set(params) - set(DEFAULTS[scheme]))
     if unknown:
         allowed = ", ".join(DEFAULTS[scheme]) or "none"
-        raise ValueError(f"{unknown[0]}: not a parameter of scheme {scheme!r}; "
+        raise ConfigError(f"{unknown[0]}: not a parameter of scheme {scheme!r}; "
                          f"allowed: {allowed}")
     p = {k: _check_param(k, params.get(k, v)) for k, v in DEFAULTS[scheme].items()}
     c = np.asarray(cost, dtype=np.float64)
     if c.ndim != 1:
-        raise ValueError(f"cost: must be one-dimensional, got shape {c.shape}")
+        raise ConfigError(f"cost: must be one-dimensional, got shape {c.shape}")
     if c.size == 0:
-        raise ValueError("cost: empty, no samples to weight")
+        raise ConfigError("cost: empty, no samples to weight")
     if not np.all(np.isfinite(c)) or np.any(c < 0):
-        raise ValueError("cost: must be finite and >= 0")
+        raise ConfigError("cost: must be finite and >= 0")
     if scheme == "none":
         w = np.ones_like(c)
     elif scheme == "class_balanced":
         y = (c > 0) if target is None else np.asarray(target)
         if y.shape != c.shape:
-            raise ValueError(f"target: shape {y.shape} differs from cost {c.shape}")
+            raise ConfigError(f"target: shape {y.shape} differs from cost {c.shape}")
         y = y.astype(bool)
         n_pos = int(y.sum())
         n_neg = len(y) - n_pos
         if n_pos == 0 or n_neg == 0:
-            raise ValueError("target: class_balanced needs both classes in the training set")
+            raise ConfigError("target: class_balanced needs both classes in the training set")
         w = np.where(y, len(y) / (2.0 * n_pos), len(y) / (2.0 * n_neg))
     elif scheme == "fixed":
         w = 1.0 + p["lam"] * c
@@ -104,15 +106,15 @@ def sample_weights(scheme: str, cost: np.ndarray, context: np.ndarray | None = N
 
 def _context(context: np.ndarray | None, n: int) -> tuple[np.ndarray, ...]:
     if context is None:
-        raise ValueError("context: the dynamic and adaptive schemes need (N, 3) context [V, U, P]")
+        raise ConfigError("context: the dynamic and adaptive schemes need (N, 3) context [V, U, P]")
     ctx = np.asarray(context, dtype=np.float64)
     if ctx.shape != (n, 3):
-        raise ValueError(f"context: must have shape ({n}, 3) for columns V, U, P, "
+        raise ConfigError(f"context: must have shape ({n}, 3) for columns V, U, P, "
                          f"got {ctx.shape}")
     if not np.all(np.isfinite(ctx)):
-        raise ValueError("context: contains NaN or infinite values")
+        raise ConfigError("context: contains NaN or infinite values")
     if np.any(ctx < 0) or np.any(ctx > 1):
-        raise ValueError("context: V, U and P must lie in [0, 1]")
+        raise ConfigError("context: V, U and P must lie in [0, 1]")
     return ctx[:, 0], ctx[:, 1], ctx[:, 2]
 
 
@@ -126,7 +128,7 @@ def weight_fn_from_config(cfg: dict[str, Any]) -> Any:
     cfg = dict(cfg)
     unknown = sorted(set(cfg) - {"scheme", "params"})
     if unknown:
-        raise ValueError(f"weighting.{unknown[0]}: unknown field; allowed: scheme, params")
+        raise ConfigError(f"weighting.{unknown[0]}: unknown field; allowed: scheme, params")
     scheme = cfg.get("scheme")
     params = dict(cfg.get("params") or {})
     sample_weights(scheme, np.array([0.0, 1.0]), np.zeros((2, 3)),

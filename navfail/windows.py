@@ -18,6 +18,7 @@ import numba as nb
 import numpy as np
 
 from navfail import labels as lab
+from navfail.checks import ConfigError
 
 
 def channel_names(n_sensors: int = 5, clearance: bool = False) -> tuple[str, ...]:
@@ -53,25 +54,25 @@ class WindowConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         for k in d:
             if k not in names:
-                raise ValueError(f"{prefix}.{k}: unknown field; allowed: "
+                raise ConfigError(f"{prefix}.{k}: unknown field; allowed: "
                                  f"{', '.join(sorted(names))}")
         cfg = cls(**d)
         for k in ("window", "stride"):
             v = getattr(cfg, k)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{prefix}.{k}: must be an integer >= 1, got {v!r}")
+                raise ConfigError(f"{prefix}.{k}: must be an integer >= 1, got {v!r}")
         if isinstance(cfg.horizon, bool) or not isinstance(cfg.horizon, int) or cfg.horizon < 0:
-            raise ValueError(f"{prefix}.horizon: must be an integer >= 0, got {cfg.horizon!r}")
+            raise ConfigError(f"{prefix}.horizon: must be an integer >= 0, got {cfg.horizon!r}")
         if cfg.window < 3:
-            raise ValueError(f"{prefix}.window: the features need at least 3 steps, "
+            raise ConfigError(f"{prefix}.window: the features need at least 3 steps, "
                              f"got {cfg.window}")
         n = cfg.n_normal
         if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
-            raise ValueError(f"{prefix}.n_normal: must be an integer >= 0 or null (keep all), "
+            raise ConfigError(f"{prefix}.n_normal: must be an integer >= 0 or null (keep all), "
                              f"got {n!r}")
         s = cfg.feature_noise_sigma
         if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
-            raise ValueError(f"{prefix}.feature_noise_sigma: must be a number >= 0, got {s!r}")
+            raise ConfigError(f"{prefix}.feature_noise_sigma: must be a number >= 0, got {s!r}")
         return cfg
 
 
@@ -149,12 +150,12 @@ def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int 
     """
     for name, v in (("window", window), ("stride", stride)):
         if not isinstance(v, int | np.integer) or v < 1:
-            raise ValueError(f"{name}: must be an integer >= 1, got {v!r}")
+            raise ConfigError(f"{name}: must be an integer >= 1, got {v!r}")
     if not isinstance(horizon, int | np.integer) or horizon < 0:
-        raise ValueError(f"horizon: must be an integer >= 0, got {horizon!r}")
+        raise ConfigError(f"horizon: must be an integer >= 0, got {horizon!r}")
     levels = np.asarray(levels, dtype=np.int8)
     if levels.shape != (episodes.n_steps,):
-        raise ValueError(f"levels: need one level per timestep ({episodes.n_steps}), "
+        raise ConfigError(f"levels: need one level per timestep ({episodes.n_steps}), "
                          f"got shape {levels.shape}")
     ends = window_ends(episodes.offsets, window, stride)
     ahead = _forward_max(levels, episodes.offsets.astype(np.int64), int(horizon))[ends]
@@ -200,7 +201,7 @@ def fit_uncertainty_range(u_raw: np.ndarray) -> tuple[float, float]:
     """Training-fold ``(min, max)`` of the raw uncertainty, for :func:`scale_uncertainty`."""
     u = np.asarray(u_raw, dtype=np.float64)
     if u.size == 0:
-        raise ValueError("u_raw: empty training fold, cannot fit the uncertainty scale")
+        raise ConfigError("u_raw: empty training fold, cannot fit the uncertainty scale")
     return float(u.min()), float(u.max())
 
 
@@ -216,7 +217,7 @@ def subsample_normals(ws: WindowSet, n_normal: int | None, seed: int) -> np.ndar
     if n_normal is None or n_normal >= len(normal):
         return idx
     if n_normal < 0:
-        raise ValueError(f"n_normal: must be >= 0 or null, got {n_normal}")
+        raise ConfigError(f"n_normal: must be >= 0 or null, got {n_normal}")
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 2)))
     eps, inv, counts = np.unique(ws.episode[normal], return_inverse=True, return_counts=True)
     raw = counts * (n_normal / len(normal))

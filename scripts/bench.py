@@ -444,20 +444,31 @@ BENCHES = {"sim": bench_sim, "features": bench_features, "train": bench_train,
            "monitor": bench_monitor, "closed_loop": bench_closed_loop}
 
 
+def _positive(text: str) -> int:
+    """An argparse type: an integer >= 1 (argparse names the option in its error)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {v}")
+    return v
+
+
 def main(argv: list[str] | None = None) -> int:
     from navfail.cli import write_json
 
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("which", nargs="?", default="all", choices=[*BENCHES, "all"])
-    p.add_argument("--episodes", type=int, default=2000)
-    p.add_argument("--reference-episodes", type=int, default=40)
-    p.add_argument("--baseline-windows", type=int, default=3000)
-    p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--mlp-epochs", type=int, default=20)
-    p.add_argument("--latency-calls", type=int, default=3000)
-    p.add_argument("--closed-loop-episodes", type=int, default=300)
-    p.add_argument("--reference-closed-loop-episodes", type=int, default=20)
+    p.add_argument("--episodes", type=_positive, default=2000)
+    p.add_argument("--reference-episodes", type=_positive, default=40)
+    p.add_argument("--baseline-windows", type=_positive, default=3000)
+    p.add_argument("--repeats", type=_positive, default=3)
+    p.add_argument("--mlp-epochs", type=_positive, default=20)
+    p.add_argument("--latency-calls", type=_positive, default=3000)
+    p.add_argument("--closed-loop-episodes", type=_positive, default=300)
+    p.add_argument("--reference-closed-loop-episodes", type=_positive, default=20)
     p.add_argument("--full-mlp", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--out-dir", type=Path, default=ROOT / "logs" / "bench")
     args = p.parse_args(argv)

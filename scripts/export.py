@@ -4,6 +4,7 @@
     python scripts/export.py ckpt=... threshold=0.3 out=monitor.pt
     python scripts/export.py ckpt=... format=onnx      # -> <ckpt>.monitor.onnx
     python scripts/export.py ckpt=... format=export    # -> <ckpt>.monitor.pt2
+    python scripts/export.py ckpt=... out=monitor.pt overwrite=true   # replace a file
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
+from navfail.checks import ConfigError
 from navfail.cli import set_project_root
 
 set_project_root(__file__)
@@ -25,17 +27,18 @@ def main(cfg: DictConfig) -> str:
 
     def go() -> str:
         if not cfg.ckpt:
-            raise ValueError("ckpt: give the checkpoint to export, e.g. "
+            raise ConfigError("ckpt: give the checkpoint to export, e.g. "
                              "ckpt=checkpoints/train/<run>/fold_0/best.ckpt")
         if cfg.threshold is not None and not 0.0 <= float(cfg.threshold) <= 1.0:
-            raise ValueError(f"threshold: must be in [0, 1], got {cfg.threshold}")
+            raise ConfigError(f"threshold: must be in [0, 1], got {cfg.threshold}")
         if cfg.format not in SUFFIX:
-            raise ValueError(f"format: unknown {cfg.format!r}; allowed: {', '.join(SUFFIX)}")
+            raise ConfigError(f"format: unknown {cfg.format!r}; allowed: {', '.join(SUFFIX)}")
         out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(SUFFIX[cfg.format])
         want = SUFFIX[cfg.format].rsplit(".", 1)[-1]
         if out.suffix != f".{want}":
-            raise ValueError(f"out: a {cfg.format} monitor file ends in .{want}, got {out}")
-        path = export_monitor(cfg.ckpt, out, cfg.threshold, cfg.format)
+            raise ConfigError(f"out: a {cfg.format} monitor file ends in .{want}, got {out}")
+        path = export_monitor(cfg.ckpt, out, cfg.threshold, cfg.format,
+                              overwrite=bool(cfg.overwrite))
         write_json(Path(cfg.paths.output_dir) / "export.json",
                    {"ckpt": str(cfg.ckpt), "monitor": str(path), "format": cfg.format})
         print(f"monitor written to {path}")

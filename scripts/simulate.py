@@ -12,6 +12,7 @@ import time
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from navfail.checks import ConfigError
 from navfail.cli import run_validated, set_project_root, write_json
 
 set_project_root(__file__)
@@ -49,13 +50,13 @@ def main(cfg: DictConfig) -> dict:
 
 
 def _not_simulated(kind: object) -> None:
-    raise ValueError(f"data.kind: {kind!r} is recorded data, not simulated; choose "
+    raise ConfigError(f"data.kind: {kind!r} is recorded data, not simulated; choose "
                      "data=sim or data=sim_collision")
 
 
 def _seed(v: object) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-        raise ValueError(f"seed: must be an integer >= 0, got {v!r}")
+        raise ConfigError(f"seed: must be an integer >= 0, got {v!r}")
     return v
 
 

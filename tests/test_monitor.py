@@ -378,3 +378,31 @@ def test_streaming_push_refuses_bad_steps_and_keeps_its_buffer(trained):
     assert sm.steps_needed() == 6  # no bad step entered the buffer
     dropped = [*good[:5], float("inf"), float("nan"), *good[7:]]
     assert sm.push(dropped).steps_needed == 5  # no echo: kept, as the maximum range
+
+
+def test_export_never_destroys_a_file(trained, tmp_path):
+    import hashlib
+
+    from navfail.checks import ConfigError
+    from navfail.monitor.export import export_monitor
+
+    ckpt = trained["ckpt"]
+    before = hashlib.sha256(open(ckpt, "rb").read()).hexdigest()
+    with pytest.raises(ConfigError, match="is the checkpoint being exported"):
+        export_monitor(ckpt, ckpt)
+    out = tmp_path / "m.pt"
+    export_monitor(ckpt, out)
+    first = out.read_bytes()
+    with pytest.raises(ConfigError, match="exists; pass overwrite=true to replace it"):
+        export_monitor(ckpt, out, threshold=0.3)
+    assert out.read_bytes() == first
+    export_monitor(ckpt, out, threshold=0.3, overwrite=True)
+    assert json.loads(load_script(out).metadata)["threshold"] == 0.3
+    assert hashlib.sha256(open(ckpt, "rb").read()).hexdigest() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["m.pt"]  # no temporary left
+
+
+def test_empty_batch_is_a_clear_error(trained):
+    m = load_script(trained["monitor"])
+    with pytest.raises(Exception, match=r"raw: empty batch \(0 windows\)"):
+        m(torch.zeros(0, 10, 11))

@@ -111,16 +111,27 @@ def test_quick_profile_end_to_end_and_resume(tmp_path, script_env, python):
         "Verdicts on the paper's claims", SECTIONS[6][1], "Run time and memory"]
 
 
-def test_corrupt_stored_result_is_recomputed(tmp_path, script_env, python):
+def test_corrupt_or_edited_stored_result_is_recomputed(tmp_path, script_env, python):
     r = reproduce(["analysis=robustness"], tmp_path / "a", script_env, python)
     assert r.returncode == 0, r.stderr[-3000:]
     stored = list((tmp_path / "cache" / "reproduce" / "analyses").glob("robustness-*.json"))
     assert len(stored) == 1
-    stored[0].write_text("{ truncated")
+    good = json.loads(stored[0].read_text())
+    # a hand-edited number: the content hash catches it, the number is never published
+    edited = json.loads(stored[0].read_text())
+    edited["result"]["tables"]["table7"]["rows"][0]["cells"]["hsr"]["ours"] = 0.999999
+    stored[0].write_text(json.dumps(edited))
     r = reproduce(["analysis=robustness"], tmp_path / "b", script_env, python)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "discarding unreadable stored result" in r.stderr + r.stdout
-    assert json.loads(stored[0].read_text())["tables"]["table7"]["rows"]
+    assert "content differs from its sha256" in r.stdout
+    assert "0.999999" not in (tmp_path / "b" / "results.json").read_text()
+    again = json.loads(stored[0].read_text())["result"]
+    assert again["tables"] == good["result"]["tables"]  # recomputed: the same numbers
+    stored[0].write_text("{ truncated")
+    r = reproduce(["analysis=robustness"], tmp_path / "c", script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "discarding stored result" in r.stdout
+    assert json.loads(stored[0].read_text())["result"]["tables"]["table7"]["rows"]
 
 
 @pytest.mark.parametrize("arg,message", [
@@ -137,11 +148,29 @@ def test_corrupt_stored_result_is_recomputed(tmp_path, script_env, python):
     ("+analyses.closed_loop.weighting_params.fixd.lam=1",
      "analyses.closed_loop.weighting_params.fixd: not among the weightings"),
 ])
-def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path, script_env,
-                                                       python):
-    r = reproduce([arg], tmp_path / "a", script_env, python)
+def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path):
+    """In-process: the checks ``scripts/reproduce.py`` runs before any work (its exit code
+    and one-line message: ``test_script_refuses_bad_settings``)."""
+    import os
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from navfail.experiments.reproduce import check_config
+
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose("reproduce", overrides=["profile=quick", arg, f"paths.output_dir={tmp_path}"])
+    c = OmegaConf.to_container(cfg, resolve=True)
+    with pytest.raises(ValueError, match=re.escape(message)):
+        select(c["analysis"])
+        check_config(c)
+
+
+def test_script_refuses_bad_settings(tmp_path, script_env, python):
+    r = reproduce(["analysis=tabel4"], tmp_path / "a", script_env, python)
     assert r.returncode == 2, r.stderr[-2000:]
-    assert message in r.stderr
+    assert "error: analysis: unknown 'tabel4'" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "cache").exists()  # failed before simulating anything
 
 

@@ -77,27 +77,94 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
                    python, "wrong")
     assert r3.returncode == 2 and "holds a 'mlp' model" in r3.stderr
     assert not (tmp_path / "wrong" / "metrics.json").exists()
+    # a resume under other settings is refused, naming them, and the run's files survive
+    before = last.read_bytes()
+    r4 = run_train(["model=mlp", "weighting=fixed", "fold=0", "seed=1", f"ckpt_path={last}"],
+                   tmp_path, script_env, python, "other")
+    assert r4.returncode == 2, r4.stderr[-2000:]
+    assert "was trained with other settings (weighting: checkpoint {'scheme': 'adaptive'" \
+        in r4.stderr
+    assert "seed: checkpoint 0, now 1" in r4.stderr
+    assert last.read_bytes() == before
+
+
+def test_resuming_a_checkpoint_of_other_data_is_refused(tmp_path, script_env, python):
+    cmd = [python, str(ROOT / "scripts" / "train.py"), "data=uci", "model=lr",
+           "weighting=fixed", "fold=0", "model.max_epochs=3", "logger=none",
+           f"hydra.run.dir={tmp_path}/uci", f"paths.checkpoint_dir={tmp_path}/ckpt"]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=script_env, cwd=ROOT,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    ckpt = json.loads((tmp_path / "uci" / "metrics.json").read_text())["folds"][0]["checkpoint"]
+    r2 = run_train(["model=lr", "fold=0", f"ckpt_path={ckpt}"], tmp_path, script_env, python,
+                   "sim")
+    assert r2.returncode == 2
+    assert "holds a model of 20 input features, but this data has 21" in r2.stderr
+
+
+def test_sigterm_exits_non_zero_and_says_how_to_resume(tmp_path, script_env, python):
+    import signal
+    import time
+
+    cmd = [python, str(ROOT / "scripts" / "train.py"), *TINY, "model=mlp", "fold=0",
+           "model.max_epochs=100000", "model.patience=0", "logger=none",
+           f"hydra.run.dir={tmp_path}/run", f"paths.checkpoint_dir={tmp_path}/ckpt"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=script_env, cwd=ROOT)
+    deadline = time.time() + 300
+    while not list(tmp_path.glob("ckpt/**/last.ckpt")) and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(0.5)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 143, err[-3000:]
+    assert "interrupted: fold 0: SIGTERM during epoch" in err
+    assert "Resume with: python scripts/train.py" in err and "fold=0 ckpt_path=" in err
+    saved = err.split("ckpt_path=")[-1].split()[0]
+    assert Path(saved).exists() and saved.endswith("interrupted.ckpt")
+    assert not (tmp_path / "run" / "metrics.json").exists()
 
 
 @pytest.mark.parametrize(
-    ("args", "code", "message"),
+    ("args", "message"),
     [
-        (["model=transformer"], 1, "Available options in 'model'"),
-        (["weighting=heavy"], 1, "Available options in 'weighting'"),
-        (["fold=7"], 2, "fold: must be null (all folds) or an integer in [0, 5)"),
-        (["weighting.params.lam=-2", "weighting=fixed"], 2, "lam: must be a finite number"),
-        (["ckpt_path=/no/such.ckpt", "fold=0"], 2, "ckpt_path: no such file"),
-        (["calibration=crc", "+calibration.beta=1"], 2,
+        (["fold=7"], "fold: must be null (all folds) or an integer in [0, 5)"),
+        (["weighting.params.lam=-2", "weighting=fixed"], "lam: must be a finite number"),
+        (["ckpt_path=/no/such.ckpt", "fold=0"], "ckpt_path: no such file"),
+        (["calibration=crc", "+calibration.beta=1"],
          "calibration: unknown setting(s) ['beta'] for method 'crc'"),
-        (["calibration=crc", "calibration.alpha=2"], 2,
+        (["calibration=crc", "calibration.alpha=2"],
          "calibration.alpha: must be a number in (0, 1), got 2"),
-        (["calibration=crc", "calibration.loss=worst"], 2, "calibration.loss: unknown 'worst'"),
+        (["calibration=crc", "calibration.loss=worst"], "calibration.loss: unknown 'worst'"),
     ],
 )
-def test_bad_input_fails_before_training(args, code, message, tmp_path, script_env, python):
+def test_bad_input_fails_before_training(args, message, tmp_path):
+    """In-process (the script's exit code and one-line message: the test below)."""
+    import os
+    import re
+
+    from hydra import compose, initialize_config_dir
+
+    from navfail.checks import ConfigError
+    from navfail.experiments.train import train
+
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose("train", overrides=[*TINY, *args, f"paths.cache_dir={tmp_path}/cache"])
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        train(cfg)
+    assert not (tmp_path / "cache").exists()
+
+
+@pytest.mark.parametrize(("args", "code", "message"), [
+    (["model=transformer"], 1, "Available options in 'model'"),
+    (["fold=7"], 2, "error: fold: must be null (all folds) or an integer in [0, 5)"),
+])
+def test_script_exit_codes_and_one_line_errors(args, code, message, tmp_path, script_env,
+                                               python):
     r = run_train(args, tmp_path, script_env, python)
     assert r.returncode == code, r.stderr[-2000:]
-    assert message in r.stderr
+    assert message in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "cache").exists()
 
 

@@ -13,14 +13,15 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
-import tempfile
+import warnings
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from navfail.files import atomic_write
 
 log = logging.getLogger(__name__)
 
@@ -42,22 +43,14 @@ def _digest(a: np.ndarray) -> str:
 def save(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Path:
     """Write ``arrays`` and ``meta`` to ``path`` atomically."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     manifest = {"meta": meta, "sha256": {k: _digest(v) for k, v in arrays.items()}}
     blob = np.frombuffer(json.dumps(manifest, sort_keys=True).encode(), dtype=np.uint8)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:
             np.savez(f, **arrays, **{_MANIFEST: blob})
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a cache is shared like any file
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    atomic_write(path, write)
     return path
 
 
@@ -101,7 +94,10 @@ def load_or_build(path: str | Path, build: Callable[[], tuple[dict[str, np.ndarr
     """Load ``path`` if it is a valid cache, else build, save and return it.
 
     Returns ``(arrays, meta, from_cache)``. A corrupt file is reported with a
-    warning, removed and rebuilt; it is never used.
+    warning, removed and rebuilt; it is never used. A cache that cannot be written
+    (a read-only or full disk, a file where the folder should be) is reported with a
+    warning and the built data is returned anyway: caching is an optimisation, never
+    a reason to lose the work.
     """
     path = Path(path)
     if path.exists():
@@ -110,7 +106,16 @@ def load_or_build(path: str | Path, build: Callable[[], tuple[dict[str, np.ndarr
             return arrays, meta, True
         except CacheError as e:
             log.warning("discarding corrupt cache, rebuilding: %s", e)
-            path.unlink(missing_ok=True)
+            try:
+                path.unlink(missing_ok=True)
+            except OSError as err:
+                log.warning("cannot remove the corrupt cache %s (%s); it stays unused", path,
+                            err)
     arrays, meta = build()
-    save(path, arrays, meta)
+    try:
+        save(path, arrays, meta)
+    except OSError as e:
+        log.warning("cannot write the cache %s (%s); continuing without caching", path, e)
+        warnings.warn(f"cache not written: {path} ({e}); continuing without caching",
+                      RuntimeWarning, stacklevel=2)
     return arrays, meta, False

@@ -18,6 +18,7 @@ import lightning as L
 import numpy as np
 import torch
 
+from navfail.checks import ConfigError
 from navfail.data import splits
 from navfail.data.datasets import WindowDataset, batch_loader
 from navfail.data.table import FeatureTable
@@ -66,16 +67,16 @@ def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
     """
     protocol = protocol or table.info.get("protocol", "group_kfold")
     if protocol not in PROTOCOLS:
-        raise ValueError(f"protocol: unknown {protocol!r}; allowed: {', '.join(PROTOCOLS)}")
+        raise ConfigError(f"protocol: unknown {protocol!r}; allowed: {', '.join(PROTOCOLS)}")
     continuous = bool(table.info.get("continuous", False))
     if protocol in ("group_kfold", "layout_kfold") and continuous:
-        raise ValueError(f"protocol: {protocol} needs episodes, but this table is one "
+        raise ConfigError(f"protocol: {protocol} needs episodes, but this table is one "
                          "continuous recording; use stratified (the paper's) or blocked")
     if protocol == "layout_kfold" and table.layout is None:
-        raise ValueError("protocol: layout_kfold needs layout ids, which this table lacks")
+        raise ConfigError("protocol: layout_kfold needs layout ids, which this table lacks")
     if isinstance(fold, bool) or not isinstance(fold, int | np.integer) or not (
             0 <= fold < n_folds):
-        raise ValueError(f"fold: must be an integer in [0, {n_folds}), got {fold!r}")
+        raise ConfigError(f"fold: must be an integer in [0, {n_folds}), got {fold!r}")
     if protocol == "group_kfold":
         folds = splits.group_kfold(table.group, n_folds)
     elif protocol == "layout_kfold":
@@ -88,7 +89,7 @@ def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
                  splits.blocked_kfold(len(table), n_folds, gap)]
     train, test = folds[fold]
     if len(test) == 0 or len(train) == 0:
-        raise ValueError(f"fold: fold {fold} has an empty training or test set")
+        raise ConfigError(f"fold: fold {fold} has an empty training or test set")
     empty = np.zeros(0, dtype=np.int64)
     cal = val = empty
     fit = train
@@ -110,7 +111,7 @@ def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
         else:
             val = held
     if table.target[fit].sum() == 0:
-        raise ValueError(f"fold: fold {fold}'s training set has no positive sample")
+        raise ConfigError(f"fold: fold {fold}'s training set has no positive sample")
     return FoldIndices(np.sort(fit), np.sort(val), np.sort(cal), np.sort(test))
 
 
@@ -118,7 +119,7 @@ def _carve_block(idx: np.ndarray, order: np.ndarray, fraction: float, gap: int,
                  name: str) -> tuple[np.ndarray, np.ndarray]:
     """Hold out the last ``fraction`` of ``idx`` in time, dropping ``gap`` samples before it."""
     if not 0.0 < fraction < 1.0:
-        raise ValueError(f"{name}: must be in (0, 1), got {fraction}")
+        raise ConfigError(f"{name}: must be in (0, 1), got {fraction}")
     idx = idx[np.argsort(order[idx], kind="stable")]
     n_held = max(1, round(fraction * len(idx)))
     held = idx[-n_held:]
@@ -126,7 +127,7 @@ def _carve_block(idx: np.ndarray, order: np.ndarray, fraction: float, gap: int,
     keep = idx[:-n_held]
     keep = keep[order[keep] < start - gap]
     if len(keep) == 0:
-        raise ValueError(f"{name}: nothing left to fit after holding out {fraction} with "
+        raise ConfigError(f"{name}: nothing left to fit after holding out {fraction} with "
                          f"gap {gap}")
     return keep, held
 
@@ -137,7 +138,7 @@ def _carve_random(idx: np.ndarray, target: np.ndarray, fraction: float, seed: in
     from sklearn.model_selection import train_test_split
 
     if not 0.0 < fraction < 1.0:
-        raise ValueError(f"{name}: must be in (0, 1), got {fraction}")
+        raise ConfigError(f"{name}: must be in (0, 1), got {fraction}")
     fit, held = train_test_split(idx, test_size=fraction, random_state=seed,
                                  stratify=target[idx])
     return np.asarray(fit), np.asarray(held)
@@ -211,7 +212,7 @@ class NavDataModule(L.LightningDataModule):
         """The dataset of partition ``name``: fit, val, calibration or test."""
         self.setup()
         if name not in self._datasets:
-            raise ValueError(f"name: unknown partition {name!r}; allowed: "
+            raise ConfigError(f"name: unknown partition {name!r}; allowed: "
                              f"{', '.join(self._datasets)}")
         return self._datasets[name]
 

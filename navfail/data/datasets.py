@@ -19,16 +19,18 @@ import torch
 from torch import Tensor
 from torch.utils.data import DataLoader, Dataset, Sampler
 
+from navfail.checks import ConfigError
+
 
 class WindowDataset(Dataset):
     """Named tensors of equal length: ``features``, ``raw``, ``target``, ``cost``, ..."""
 
     def __init__(self, **tensors: Tensor) -> None:
         if not tensors:
-            raise ValueError("tensors: need at least one named tensor")
+            raise ConfigError("tensors: need at least one named tensor")
         n = {k: len(v) for k, v in tensors.items()}
         if len(set(n.values())) != 1:
-            raise ValueError(f"tensors: lengths differ {n}")
+            raise ConfigError(f"tensors: lengths differ {n}")
         self.tensors = {k: torch.as_tensor(v) for k, v in tensors.items()}
         self._n = next(iter(n.values()))
 
@@ -63,7 +65,7 @@ def batch_loader(ds: WindowDataset, batch_size: int, shuffle: bool = False,
                  seed: int = 0, num_workers: int = 0) -> DataLoader:
     """A ``DataLoader`` that yields slices of ``ds`` (``shuffle`` uses a seeded generator)."""
     if batch_size < 1:
-        raise ValueError(f"batch_size: must be >= 1, got {batch_size}")
+        raise ConfigError(f"batch_size: must be >= 1, got {batch_size}")
     return DataLoader(ds, batch_size=None,
                       sampler=TensorBatchSampler(len(ds), batch_size, shuffle, seed),
                       num_workers=num_workers)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from navfail.checks import ConfigError
 from navfail.data.simulated import load_episodes
 from navfail.data.table import FeatureTable, build_sim_table
 from navfail.data.uci import build_uci_table
@@ -21,7 +22,19 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
     if kind == "sim":
         cfg = SimConfig.from_dict(data)
         wcfg = WindowConfig.from_dict(data.get("windows"))
+        span = wcfg.window + wcfg.horizon
+        if span > cfg.world.max_steps:  # no episode can be that long: refuse before work
+            raise ConfigError(
+                f"data.windows: window + horizon = {wcfg.window} + {wcfg.horizon} = {span} "
+                f"steps exceeds data.world.max_steps = {cfg.world.max_steps}, the longest "
+                "an episode can be; no window would see its whole horizon")
         ep, _ = load_episodes(cfg, seed, cache_dir if data.get("cache", True) else None)
+        longest = int(ep.lengths.max()) if ep.n_episodes else 0
+        if span > longest:
+            raise ConfigError(
+                f"data.windows: window + horizon = {span} steps exceeds the longest "
+                f"simulated episode ({longest} steps of {ep.n_episodes}); no window would see "
+                "its whole horizon. Lower data.windows.window or data.windows.horizon")
         return build_sim_table(ep, cfg, window=wcfg.window, stride=wcfg.stride,
                                horizon=wcfg.horizon, n_normal=wcfg.n_normal,
                                feature_noise_sigma=wcfg.feature_noise_sigma, seed=seed,
@@ -30,16 +43,16 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
         allowed = {"kind", "name", "path", "verify", "window", "horizon", "protocol", "gap"}
         unknown = sorted(set(data) - allowed)
         if unknown:
-            raise ValueError(f"data.{unknown[0]}: unknown field for kind uci; allowed: "
+            raise ConfigError(f"data.{unknown[0]}: unknown field for kind uci; allowed: "
                              f"{', '.join(sorted(allowed))}")
         window, horizon = data.get("window", 10), data.get("horizon", 5)
         for name, v, low in (("window", window, 2), ("horizon", horizon, 1)):
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise ValueError(f"data.{name}: must be an integer >= {low}, got {v!r}")
+                raise ConfigError(f"data.{name}: must be an integer >= {low}, got {v!r}")
         verify = data.get("verify", True)
         if not isinstance(verify, bool):
-            raise ValueError(f"data.verify: must be true or false, got {verify!r}")
+            raise ConfigError(f"data.verify: must be true or false, got {verify!r}")
         return build_uci_table(data.get("path"), window=window, horizon=horizon,
                                verify=verify, protocol=str(data.get("protocol", "stratified")))
-    raise ValueError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")
+    raise ConfigError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")
 

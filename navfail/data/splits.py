@@ -24,14 +24,16 @@ import itertools
 import numpy as np
 from sklearn.model_selection import GroupKFold, StratifiedKFold
 
+from navfail.checks import ConfigError
+
 Split = tuple[np.ndarray, np.ndarray]
 
 
 def _check_splits(n_splits: int, n_units: int, unit: str) -> None:
     if isinstance(n_splits, bool) or not isinstance(n_splits, int | np.integer) or n_splits < 2:
-        raise ValueError(f"n_folds: must be an integer >= 2, got {n_splits!r}")
+        raise ConfigError(f"n_folds: must be an integer >= 2, got {n_splits!r}")
     if n_units < n_splits:
-        raise ValueError(f"n_folds: {n_splits} folds need at least {n_splits} {unit}, "
+        raise ConfigError(f"n_folds: {n_splits} folds need at least {n_splits} {unit}, "
                          f"got {n_units}")
 
 
@@ -49,12 +51,12 @@ def split_by_group(idx: np.ndarray, groups: np.ndarray, fraction: float, seed: i
                    name: str = "cal_fraction") -> Split:
     """Split samples ``idx`` by their group into (1 - fraction, fraction) of the groups."""
     if not 0.0 < fraction < 1.0:
-        raise ValueError(f"{name}: must be in (0, 1), got {fraction}")
+        raise ConfigError(f"{name}: must be in (0, 1), got {fraction}")
     idx = np.asarray(idx)
     g = np.asarray(groups)[idx]
     uniq = np.unique(g)
     if len(uniq) < 2:
-        raise ValueError(f"{name}: need at least two episodes to split, got {len(uniq)}")
+        raise ConfigError(f"{name}: need at least two episodes to split, got {len(uniq)}")
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 4)))
     n_held = min(max(1, round(fraction * len(uniq))), len(uniq) - 1)
     held = rng.permutation(uniq)[:n_held]
@@ -81,7 +83,7 @@ def blocked_kfold(n: int, n_splits: int = 5, gap: int = 15) -> list[Split]:
     """
     _check_splits(n_splits, n, "samples")
     if gap < 0:
-        raise ValueError(f"gap: must be >= 0, got {gap}")
+        raise ConfigError(f"gap: must be >= 0, got {gap}")
     bounds = np.linspace(0, n, n_splits + 1).round().astype(np.int64)
     pos = np.arange(n)
     out = []
@@ -96,6 +98,6 @@ def check_disjoint(train: np.ndarray, test: np.ndarray, groups: np.ndarray | Non
                    ) -> None:
     """Raise if a sample (or, with ``groups``, a group) is on both sides of a split."""
     if np.intersect1d(train, test).size:
-        raise ValueError("split: a sample is in both the training and the test set")
+        raise ConfigError("split: a sample is in both the training and the test set")
     if groups is not None and np.intersect1d(groups[train], groups[test]).size:
-        raise ValueError("split: an episode is in both the training and the test set")
+        raise ConfigError("split: an episode is in both the training and the test set")

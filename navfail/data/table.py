@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from navfail.checks import ConfigError
 from navfail.data.simulated import sim_windows
 from navfail.features import (
     FEATURE_NAMES,
@@ -76,7 +77,7 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
     """Windows -> subsample -> features -> (optional) range-feature noise."""
     ws = sim_windows(episodes, cfg, window, stride, horizon)
     if len(ws) == 0:
-        raise ValueError(f"data.windows.window: no episode has {window} steps (longest "
+        raise ConfigError(f"data.windows.window: no episode has {window} steps (longest "
                          f"{int(episodes.lengths.max()) if episodes.n_episodes else 0}); "
                          "lower the window or raise world.max_steps")
     counts_all = window_counts(ws)

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from navfail.checks import ConfigError
 from navfail.data.table import FeatureTable
 from navfail.labels import cost_of
 
@@ -64,7 +65,7 @@ SECTORS = {
 }
 
 
-class UCIDataError(ValueError):
+class UCIDataError(ConfigError):
     """The UCI file is missing, differs from the published one, or is malformed."""
 
 
@@ -135,9 +136,13 @@ def build_uci_table(path: str | Path | None = None, *, window: int = 10, horizon
                     verify: bool = True, protocol: str = "stratified") -> FeatureTable:
     """Windows (stride 1) of the recording with their worst severity ``horizon`` steps ahead."""
     if window < 2 or horizon < 1:
-        raise ValueError(f"window/horizon: need window >= 2 and horizon >= 1, got "
+        raise ConfigError(f"window/horizon: need window >= 2 and horizon >= 1, got "
                          f"{window}, {horizon}")
     r, names = load_readings(path, verify)
+    if len(r) < window + horizon:
+        raise UCIDataError(f"{path or DEFAULT_PATH}: {len(r)} data rows; windows of {window} "
+                           f"steps with a {horizon}-step horizon need at least "
+                           f"{window + horizon} (data.window, data.horizon)")
     cost_t = np.array([LABEL_COST[n] for n in names], dtype=np.float32)
     level_t = np.select([cost_t >= 5, cost_t >= 1], [2, 1], 0).astype(np.int8)
     ends = np.arange(window - 1, len(r) - horizon)

@@ -21,6 +21,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
+from navfail.checks import ConfigError
 from navfail.cli import atomic_write, write_csv, write_json, write_text
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
@@ -52,7 +53,7 @@ def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
     """A scripted monitor trained on fold 0 (calibration episodes held out); returns it,
     its test metrics and the calibration probabilities and targets."""
     if not is_lightning(model_cfg):
-        raise ValueError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
+        raise ConfigError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
     factory, vf = estimator_factory(model_cfg, seed, threshold)
     res = run_fold(table, 0, factory, scheme, params, val_fraction=vf, threshold=threshold,
                    seed=seed, cal_fraction=cal_fraction)
@@ -69,48 +70,48 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     sim_cfg = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
     for mode in cfg.policies:
         if mode not in POLICIES:
-            raise ValueError(f"policies: unknown {mode!r}; allowed: {', '.join(POLICIES)}")
+            raise ConfigError(f"policies: unknown {mode!r}; allowed: {', '.join(POLICIES)}")
     if not 0.0 <= cfg.speed_scale <= 1.0:
-        raise ValueError(f"speed_scale: must be in [0, 1], got {cfg.speed_scale}")
+        raise ConfigError(f"speed_scale: must be in [0, 1], got {cfg.speed_scale}")
     for pair in cfg.debounce:
         if (isinstance(pair, str | int | float) or len(pair) != 2
                 or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in pair)):
-            raise ValueError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
+            raise ConfigError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
                              f">= 1, got {pair!r}")
     for level in cfg.oracle_levels:
         if isinstance(level, bool) or level not in (1, 2, 3) or not isinstance(level, int):
-            raise ValueError(f"oracle_levels: each must be 1 (any failure), 2 (near-miss or "
+            raise ConfigError(f"oracle_levels: each must be 1 (any failure), 2 (near-miss or "
                              f"worse) or 3 (collision), got {level!r}")
     for name in ("threshold", "goal_tolerance"):
         v = cfg[name]
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:
-            raise ValueError(f"{name}: must be a number in [0, 1], got {v!r}")
+            raise ConfigError(f"{name}: must be a number in [0, 1], got {v!r}")
     for name in ("seed", "eval_seed", "n_episodes"):
         v = cfg[name]
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise ValueError(f"{name}: must be an integer >= 0, got {v!r}")
+            raise ConfigError(f"{name}: must be an integer >= 0, got {v!r}")
     for name in ("target_fprs", "thresholds"):
         for v in cfg[name]:
             if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:
-                raise ValueError(f"{name}: every value must be a number in [0, 1], got {v!r}")
+                raise ConfigError(f"{name}: every value must be a number in [0, 1], got {v!r}")
     for d in cfg.rule_distances:
         if isinstance(d, bool) or not isinstance(d, int | float) or not d > 0:
-            raise ValueError(f"rule_distances: every value must be a number > 0, got {d!r}")
+            raise ConfigError(f"rule_distances: every value must be a number > 0, got {d!r}")
     weightings = list(cfg.weightings)
     for w in weightings:
         if w not in SCHEMES:
-            raise ValueError(f"weightings: unknown {w!r}; allowed: {', '.join(SCHEMES)}")
+            raise ConfigError(f"weightings: unknown {w!r}; allowed: {', '.join(SCHEMES)}")
     if cfg.n_episodes < 1 or cfg.n_episodes > sim_cfg.n_episodes:
-        raise ValueError(f"n_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
+        raise ConfigError(f"n_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
                          f"got {cfg.n_episodes}")
     if cfg.eval_seed == cfg.seed:
-        raise ValueError("eval_seed: must differ from seed, so monitors drive unseen episodes")
+        raise ConfigError("eval_seed: must differ from seed, so monitors drive unseen episodes")
     if not is_lightning(OmegaConf.to_container(cfg.model, resolve=True)):
-        raise ValueError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
+        raise ConfigError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
     given = OmegaConf.to_container(cfg.weighting_params, resolve=True) or {}
     unknown = sorted(set(given) - set(weightings))
     if unknown:
-        raise ValueError(f"weighting_params.{unknown[0]}: not among the weightings; allowed: "
+        raise ConfigError(f"weighting_params.{unknown[0]}: not among the weightings; allowed: "
                          f"{', '.join(weightings)}")
     params = {w: dict(given.get(w) or {}) for w in weightings}
     for w, p in params.items():

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from navfail import labels
+from navfail.checks import ConfigError
 from navfail.sim.scenarios import SimConfig
 from navfail.sim.vector_env import VectorNavigation
 
@@ -42,14 +43,14 @@ class Policy:
 
     def __post_init__(self) -> None:
         if self.mode not in POLICIES:
-            raise ValueError(f"policy.mode: unknown {self.mode!r}; allowed: "
+            raise ConfigError(f"policy.mode: unknown {self.mode!r}; allowed: "
                              f"{', '.join(POLICIES)}")
         if not 0.0 <= self.speed_scale <= 1.0:
-            raise ValueError(f"policy.speed_scale: must be in [0, 1], got {self.speed_scale}")
+            raise ConfigError(f"policy.speed_scale: must be in [0, 1], got {self.speed_scale}")
         for name in ("on_ticks", "off_ticks"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"policy.{name}: must be an integer >= 1, got {v!r}")
+                raise ConfigError(f"policy.{name}: must be an integer >= 1, got {v!r}")
 
     @property
     def label(self) -> str:
@@ -82,7 +83,7 @@ class RuleMonitor(AlertSource):
 
     def __init__(self, distance: float) -> None:
         if not distance > 0:
-            raise ValueError(f"rule distance: must be > 0, got {distance}")
+            raise ConfigError(f"rule distance: must be > 0, got {distance}")
         self.distance = float(distance)
         self.name = f"rule d={self.distance:g}"
 
@@ -100,7 +101,7 @@ class OracleMonitor(AlertSource):
 
     def __init__(self, horizon: int = 50, min_level: int = 1) -> None:
         if min_level not in (1, 2, 3):
-            raise ValueError(f"oracle level: must be 1, 2 or 3, got {min_level!r}")
+            raise ConfigError(f"oracle level: must be 1, 2 or 3, got {min_level!r}")
         self.horizon = int(horizon)
         self.min_level = int(min_level)
         what = {1: "any failure", 2: "near-miss or worse", 3: "collision"}[self.min_level]
@@ -119,7 +120,7 @@ class LearnedMonitor(AlertSource):
     def __init__(self, monitor: torch.nn.Module, threshold: float, name: str,
                  window: int = 10) -> None:
         if not 0.0 <= threshold <= 1.0:
-            raise ValueError(f"threshold: must be in [0, 1], got {threshold}")
+            raise ConfigError(f"threshold: must be in [0, 1], got {threshold}")
         self.monitor = monitor
         self.threshold = float(threshold)
         self.window = int(window)
@@ -162,7 +163,7 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
                  policy: Policy) -> Outcome:
     """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` together."""
     if policy.mode == "graded" and not isinstance(source, LearnedMonitor):
-        raise ValueError("policy.mode: graded needs a learned monitor's probability")
+        raise ConfigError("policy.mode: graded needs a learned monitor's probability")
     venv = VectorNavigation(cfg, seed, np.arange(n_episodes))
     rows, cmd = venv.reset()
     source.reset(venv)

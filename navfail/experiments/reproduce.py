@@ -25,14 +25,15 @@ from typing import Any
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.cli import copy_file, write_json, write_text
+from navfail.checks import ConfigError
+from navfail.cli import copy_file, jsonable, write_json, write_text
 from navfail.experiments.analyses import ANALYSES, Context, run_analysis
 from navfail.report.reproduction import SECTIONS, render, write_tables
 
 log = logging.getLogger(__name__)
 
 #: bump when an analysis's output changes meaning, so stored results are recomputed
-RESULTS_VERSION = 1
+RESULTS_VERSION = 2  # 2: results stored with their content hash
 ORDER = [name for name, _ in SECTIONS]
 
 
@@ -43,7 +44,7 @@ def select(analysis: Any) -> tuple[list[str], bool]:
     names = [analysis] if isinstance(analysis, str) else list(analysis)
     bad = [n for n in names if n not in ANALYSES]
     if bad or not names:
-        raise ValueError(f"analysis: unknown {bad[0] if bad else names!r}; allowed: all, "
+        raise ConfigError(f"analysis: unknown {bad[0] if bad else names!r}; allowed: all, "
                          f"report, {', '.join(ORDER)} (or a list of them)")
     return [n for n in ORDER if n in names], True
 
@@ -68,7 +69,7 @@ def _numbers(name: str, values: Any, low: float, high: float = math.inf) -> None
     vals = values if isinstance(values, list | tuple) else [values]
     for v in vals:
         if isinstance(v, bool) or not isinstance(v, int | float) or not low <= v <= high:
-            raise ValueError(f"{name}: every value must be a number in [{low:g}, {high:g}], "
+            raise ConfigError(f"{name}: every value must be a number in [{low:g}, {high:g}], "
                              f"got {v!r}")
 
 
@@ -79,7 +80,7 @@ def check_config(c: dict[str, Any]) -> None:
 
     n = c["n_folds"]
     if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-        raise ValueError(f"n_folds: must be an integer >= 2, got {n!r}")
+        raise ConfigError(f"n_folds: must be an integer >= 2, got {n!r}")
     a = c["analyses"]
     models = list(c["models"])
     uses = {"analyses.models.models": a["models"]["models"],
@@ -91,7 +92,7 @@ def check_config(c: dict[str, Any]) -> None:
     for field, names in uses.items():
         for m in names:
             if m not in models:
-                raise ValueError(f"{field}: unknown model {m!r}; allowed: {', '.join(models)}")
+                raise ConfigError(f"{field}: unknown model {m!r}; allowed: {', '.join(models)}")
     _numbers("analyses.cal_fraction", a["cal_fraction"], 0.01, 0.99)
     _numbers("analyses.matched_fpr.fprs", a["matched_fpr"]["fprs"], 0.0, 1.0)
     _numbers("analyses.frontier.fprs", a["frontier"]["fprs"], 0.0, 1.0)
@@ -99,17 +100,17 @@ def check_config(c: dict[str, Any]) -> None:
     _numbers("analyses.robustness.scales", a["robustness"]["scales"], 0.0)
     for r in a["sensitivity"]["cost_ratios"]:
         if not isinstance(r, list | tuple) or len(r) != 3:
-            raise ValueError(f"analyses.sensitivity.cost_ratios: each ratio needs three costs "
+            raise ConfigError(f"analyses.sensitivity.cost_ratios: each ratio needs three costs "
                              f"(path deviation, near-miss, collision), got {r!r}")
         _numbers("analyses.sensitivity.cost_ratios", r, 0.0)
     nb = a["paired"]["n_boot"]
     if isinstance(nb, bool) or not isinstance(nb, int) or nb < 1:
-        raise ValueError(f"analyses.paired.n_boot: must be an integer >= 1, got {nb!r}")
+        raise ConfigError(f"analyses.paired.n_boot: must be an integer >= 1, got {nb!r}")
     _check_guarantees(a["guarantees"], models)
     try:
         check_closed_loop(closed_loop_config(c))
     except ValueError as e:
-        raise ValueError(f"analyses.closed_loop.{e}") from None
+        raise ConfigError(f"analyses.closed_loop.{e}") from None
 
 
 def _check_guarantees(g: dict[str, Any], models: list[str]) -> None:
@@ -119,26 +120,26 @@ def _check_guarantees(g: dict[str, Any], models: list[str]) -> None:
     runs = g.get("runs")
     if not isinstance(runs, list) or not runs or not all(
             isinstance(r, dict) and set(r) == {"model", "weightings"} for r in runs):
-        raise ValueError("analyses.guarantees.runs: must be a list of {model: <name>, "
+        raise ConfigError("analyses.guarantees.runs: must be a list of {model: <name>, "
                          "weightings: [<scheme>, ...]}")
     for r in runs:
         m, ws = r["model"], r["weightings"]
         if m not in models:
-            raise ValueError(f"analyses.guarantees.runs: unknown model {m!r}; allowed: "
+            raise ConfigError(f"analyses.guarantees.runs: unknown model {m!r}; allowed: "
                              f"{', '.join(models)}")
         for w in ws if isinstance(ws, list) else [ws]:
             if w not in DEFAULTS:
-                raise ValueError(f"analyses.guarantees.runs.{m}: unknown weighting {w!r}; "
+                raise ConfigError(f"analyses.guarantees.runs.{m}: unknown weighting {w!r}; "
                                  f"allowed: {', '.join(DEFAULTS)}")
     _numbers("analyses.guarantees.alphas", g["alphas"], 1e-9, 1.0 - 1e-9)
     _numbers("analyses.guarantees.cal_share", g["cal_share"], 0.01, 0.99)
     for loss in g["losses"]:
         if loss not in CRC_LOSSES:
-            raise ValueError(f"analyses.guarantees.losses: unknown {loss!r}; allowed: "
+            raise ConfigError(f"analyses.guarantees.losses: unknown {loss!r}; allowed: "
                              f"{', '.join(CRC_LOSSES)}")
     n = g["n_splits"]
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"analyses.guarantees.n_splits: must be an integer >= 1, got {n!r}")
+        raise ConfigError(f"analyses.guarantees.n_splits: must be an integer >= 1, got {n!r}")
 
 
 def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:
@@ -153,16 +154,38 @@ def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:
                           ).hexdigest()[:16]
 
 
+def _canonical(res: dict[str, Any]) -> str:
+    """Key-sorted JSON of ``res`` as it reads back from the store (a JSON round trip first:
+    tuples become lists, numeric keys strings), so stored and recomputed forms agree."""
+    return json.dumps(json.loads(json.dumps(res, default=jsonable)), sort_keys=True)
+
+
+def store_result(path: Path, res: dict[str, Any]) -> Path:
+    """Write an analysis result with the SHA-256 of its canonical JSON."""
+    # the hash reads the key-sorted form; the stored result keeps its order (the report's)
+    digest = hashlib.sha256(_canonical(res).encode()).hexdigest()
+    return write_json(path, {"sha256": digest, "result": res})
+
+
 def _load_result(path: Path) -> dict[str, Any] | None:
+    """A stored result, or None (reported) if it is missing, unreadable, of the wrong
+    shape, or fails its content hash (edited by hand or corrupt): then it is recomputed,
+    never published."""
     if not path.exists():
         return None
     try:
-        res = json.loads(path.read_text())
-        if not isinstance(res, dict) or "tables" not in res:
+        blob = json.loads(path.read_text())
+        if not isinstance(blob, dict) or set(blob) != {"sha256", "result"}:
+            raise ValueError("not a navfail result (no content hash)")
+        res = blob["result"]
+        if hashlib.sha256(_canonical(res).encode()).hexdigest() != blob["sha256"]:
+            raise ValueError("content differs from its sha256: edited or corrupt")
+        if not isinstance(res, dict) or not isinstance(res.get("tables"), dict):
             raise ValueError("no tables")
         return res
     except (ValueError, OSError) as e:
-        log.warning("discarding unreadable stored result %s (%s); recomputing", path, e)
+        log.warning("discarding stored result %s (%s); recomputing", path, e)
+        print(f"[reproduce] discarding stored result {path.name}: {e}", flush=True)
         path.unlink(missing_ok=True)
         return None
 
@@ -187,7 +210,10 @@ def reproduce(cfg: DictConfig) -> Path:
         elif compute:
             print(f"[reproduce] {name} ...", flush=True)
             res = run_analysis(name, Context(c, store, fig_dir))
-            write_json(path, res)
+            try:
+                store_result(path, res)
+            except OSError as e:  # a full disk or read-only store: keep the result
+                log.warning("could not store %s (%s); the report still uses it", path, e)
             print(f"[reproduce] {name} done in {res['seconds']:.1f} s", flush=True)
             res["reused"] = False
         else:

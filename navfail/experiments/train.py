@@ -8,7 +8,6 @@ keeps the best checkpoint, and finally prints mean +/- std over folds and writes
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -19,11 +18,13 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import calibrate, check_calibration
+from navfail.checks import ConfigError, Interrupted, check_int, check_number
 from navfail.cli import write_json
 from navfail.data.datamodules import fold_indices
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
 from navfail.experiments.evaluation import aggregate, evaluate
+from navfail.files import atomic_write
 from navfail.models.factory import estimator_factory, is_lightning
 from navfail.models.lightning import read_checkpoint
 from navfail.report.tensorboard import write_fold_summary
@@ -33,11 +34,11 @@ from navfail.weighting import weight_fn_from_config
 
 def _check_fold(fold: Any, n_folds: int) -> list[int]:
     if isinstance(n_folds, bool) or not isinstance(n_folds, int) or n_folds < 2:
-        raise ValueError(f"n_folds: must be an integer >= 2, got {n_folds!r}")
+        raise ConfigError(f"n_folds: must be an integer >= 2, got {n_folds!r}")
     if fold is None:
         return list(range(n_folds))
     if isinstance(fold, bool) or not isinstance(fold, int) or not 0 <= fold < n_folds:
-        raise ValueError(f"fold: must be null (all folds) or an integer in [0, {n_folds}), "
+        raise ConfigError(f"fold: must be null (all folds) or an integer in [0, {n_folds}), "
                          f"got {fold!r}")
     return [fold]
 
@@ -46,14 +47,34 @@ def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> N
     if path is None:
         return
     if len(folds) != 1:
-        raise ValueError("ckpt_path: resuming needs one fold, e.g. fold=2 ckpt_path=...")
+        raise ConfigError("ckpt_path: resuming needs one fold, e.g. fold=2 ckpt_path=...")
     if arch is None:
-        raise ValueError("ckpt_path: only Lightning models (lr, mlp, conv1d) resume from a "
+        raise ConfigError("ckpt_path: only Lightning models (lr, mlp, conv1d) resume from a "
                          "checkpoint")
     ck = read_checkpoint(path, "ckpt_path")
     got = (ck.get("hyper_parameters") or {}).get("arch")
     if got != arch:
-        raise ValueError(f"ckpt_path: {path} holds a {got!r} model, but model.arch is {arch!r}")
+        raise ConfigError(f"ckpt_path: {path} holds a {got!r} model, but model.arch is {arch!r}")
+
+
+def _check_resume(path: str | None, now: dict[str, Any], n_inputs: int) -> None:
+    """Refuse to resume a checkpoint trained under other settings (it would continue, and
+    overwrite, that run's checkpoints with a different experiment), naming each field."""
+    if path is None:
+        return
+    ck = read_checkpoint(path, "ckpt_path")
+    hp, meta = ck.get("hyper_parameters") or {}, ck.get("navfail") or {}
+    key = "n_channels" if hp.get("arch") == "conv1d" else "n_features"
+    if hp.get(key) is not None and int(hp[key]) != n_inputs:
+        raise ConfigError(f"ckpt_path: {path} holds a model of {hp[key]} input "
+                          f"{key[2:]}, but this data has {n_inputs} (a UCI checkpoint has 20 "
+                          "features, a simulated one 21)")
+    diff = [f"{k}: checkpoint {meta[k]!r}, now {v!r}" for k, v in now.items()
+            if k in meta and meta[k] != v]
+    if diff:
+        raise ConfigError(f"ckpt_path: {path} was trained with other settings ("
+                          + "; ".join(diff) + "); refusing to resume into that run. Resume "
+                          "with its settings, or start a new run without ckpt_path")
 
 
 def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float],
@@ -68,9 +89,7 @@ def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float],
     if calibration is not None:
         meta["threshold"] = float(calibration["threshold"])
         meta["calibration"] = calibration
-    tmp = f"{path}.tmp"
-    torch.save(ck, tmp)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: torch.save(ck, tmp))
 
 
 def _describe(record: dict) -> str:
@@ -85,6 +104,8 @@ def train(cfg: DictConfig) -> dict:
     """Run the configured cross-validation; returns what ``metrics.json`` holds."""
     weighting = OmegaConf.to_container(cfg.weighting, resolve=True)
     weight_fn_from_config(weighting)  # validate before any work
+    check_int("seed", cfg.seed, low=0)
+    check_number("threshold", cfg.threshold, 0.0, 1.0)
     cal = check_calibration(OmegaConf.to_container(cfg.calibration, resolve=True)
                             if "calibration" in cfg else None)
     folds = _check_fold(cfg.fold, cfg.n_folds)
@@ -92,11 +113,20 @@ def train(cfg: DictConfig) -> dict:
     lightning = is_lightning(model_cfg)
     arch = model_cfg.get("arch") if lightning else None
     _check_checkpoint(cfg.ckpt_path, arch, folds)
+    make_estimator, val_fraction = estimator_factory(
+        model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
     protocol = cfg.protocol or table.info.get("protocol", "group_kfold")
-    make_estimator, val_fraction = estimator_factory(
-        model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
+    model_name = HydraConfig.get().runtime.choices.get("model", arch or "model")
+    if cfg.ckpt_path:
+        key = "n_channels" if arch == "conv1d" else "n_features"
+        n_inputs = (table.raw.shape[2] if key == "n_channels" else table.features.shape[1])
+        _check_resume(cfg.ckpt_path, {"weighting": weighting, "data": data.get("name"),
+                                      "data_fingerprint": table.info.get("data_fingerprint"),
+                                      "fold": folds[0], "seed": cfg.seed,
+                                      "model": model_name, "n_folds": cfg.n_folds,
+                                      "protocol": protocol}, n_inputs)
     if cal["method"] == "crc":  # an alpha the calibration size cannot certify: before work
         for k in folds:
             idx = fold_indices(table, k, n_folds=cfg.n_folds, protocol=protocol,
@@ -104,7 +134,7 @@ def train(cfg: DictConfig) -> dict:
                                cal_fraction=cal["fraction"], seed=cfg.seed)
             n = len(np.unique(table.group[idx.calibration]))
             if 1.0 / (n + 1) > cal["alpha"]:
-                raise ValueError(
+                raise ConfigError(
                     f"calibration.alpha: {cal['alpha']:g} is below the attainable floor "
                     f"1/(n+1) = {1.0 / (n + 1):.4g} of the n = {n} calibration episodes of "
                     f"fold {k}; it needs at least {int(np.ceil(1.0 / cal['alpha'] - 1 - 1e-9))}"
@@ -114,7 +144,6 @@ def train(cfg: DictConfig) -> dict:
     run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \
         else out_dir.name
     ckpt_root = Path(cfg.paths.checkpoint_dir) / cfg.task_name / run_name
-    model_name = HydraConfig.get().runtime.choices.get("model", arch or "model")
     hparams = {"model": model_name, "weighting": weighting["scheme"],
                "data": data.get("name", "?"), "seed": cfg.seed, "threshold": cfg.threshold,
                **{f"w_{k}": v for k, v in (weighting.get("params") or {}).items()}}
@@ -133,6 +162,8 @@ def train(cfg: DictConfig) -> dict:
                                         default_hp_metric=False)
                       if cfg.logger.enabled else False)
             meta = fold_meta(dm) | {"weighting": weighting, "data": data.get("name"),
+                                    "seed": cfg.seed, "n_folds": cfg.n_folds,
+                                    "protocol": protocol,
                                     "model": model_name, "threshold": cfg.threshold}
             # resuming writes on in the checkpoint's own folder, so the best score and
             # files recorded before the interruption carry over
@@ -141,11 +172,21 @@ def train(cfg: DictConfig) -> dict:
             return {"logger": logger, "navfail_meta": meta, "ckpt_path": cfg.ckpt_path,
                     "checkpoint_dir": ckpt_dir if cfg.callbacks.model_checkpoint else None}
 
-        res = run_fold(table, k, make_estimator, weighting["scheme"],
-                       dict(weighting.get("params") or {}), n_folds=cfg.n_folds,
-                       protocol=protocol, gap=int(data.get("gap", 15)),
-                       val_fraction=val_fraction, threshold=cfg.threshold, seed=cfg.seed,
-                       cal_fraction=cal.get("fraction", 0.0), fit_kwargs=fit_kwargs)
+        try:
+            res = run_fold(table, k, make_estimator, weighting["scheme"],
+                           dict(weighting.get("params") or {}), n_folds=cfg.n_folds,
+                           protocol=protocol, gap=int(data.get("gap", 15)),
+                           val_fraction=val_fraction, threshold=cfg.threshold, seed=cfg.seed,
+                           cal_fraction=cal.get("fraction", 0.0), fit_kwargs=fit_kwargs)
+        except Interrupted as e:
+            done = ", ".join(str(r["fold"]) for r in results) or "none"
+            overrides = [o for o in HydraConfig.get().overrides.task
+                         if not o.startswith(("fold=", "ckpt_path="))]
+            how = (f"Resume with: python scripts/train.py {' '.join(overrides)} fold={k} "
+                   f"ckpt_path={e.checkpoint}" if e.checkpoint else
+                   "No checkpoint to resume from: run the fold again")
+            raise Interrupted(f"fold {k}: {e}. Folds finished: {done}; metrics.json not "
+                              f"written. {how}", e.exit_code, e.checkpoint) from None
         threshold, record = float(cfg.threshold), None
         if cal["method"] != "none":
             ci = res.extra["cal_idx"]

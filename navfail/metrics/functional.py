@@ -36,6 +36,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from navfail.checks import ConfigError
+
 ArrayLike = Tensor | np.ndarray
 
 HIGH_SEVERITY_COST = 5.0
@@ -48,17 +50,17 @@ def _as_tensor(x: Any, name: str) -> Tensor:
     if isinstance(x, np.ndarray | list | tuple) or np.isscalar(x):
         a = np.asarray(x)
         if a.dtype.kind not in "biuf":
-            raise ValueError(f"{name}: must be numeric (bool, int or float), got dtype {a.dtype}")
+            raise ConfigError(f"{name}: must be numeric (bool, int or float), got dtype {a.dtype}")
         return torch.from_numpy(np.ascontiguousarray(a))
-    raise ValueError(f"{name}: expected a torch tensor or NumPy array, got {type(x).__name__}")
+    raise ConfigError(f"{name}: expected a torch tensor or NumPy array, got {type(x).__name__}")
 
 
 def check_threshold(threshold: float) -> float:
     """Validate a decision threshold in [0, 1]."""
     if isinstance(threshold, bool) or not isinstance(threshold, int | float):
-        raise ValueError(f"threshold: must be a number in [0, 1], got {threshold!r}")
+        raise ConfigError(f"threshold: must be a number in [0, 1], got {threshold!r}")
     if not (0.0 <= float(threshold) <= 1.0):
-        raise ValueError(f"threshold: must be in [0, 1], got {threshold}")
+        raise ConfigError(f"threshold: must be in [0, 1], got {threshold}")
     return float(threshold)
 
 
@@ -66,7 +68,7 @@ def check_min_cost(min_cost: float, name: str = "min_cost") -> float:
     if isinstance(min_cost, bool) or not isinstance(min_cost, int | float) or not (
         math.isfinite(min_cost) and min_cost > 0
     ):
-        raise ValueError(f"{name}: must be a finite number > 0, got {min_cost!r}")
+        raise ConfigError(f"{name}: must be a finite number > 0, got {min_cost!r}")
     return float(min_cost)
 
 
@@ -79,34 +81,34 @@ def _inputs(preds: ArrayLike, target: ArrayLike, cost: ArrayLike,
     c = _as_tensor(cost, "cost").reshape(-1).to(torch.float64)
     y = y.to(c.device) if y.device != c.device else y
     if not (p.shape == y.shape == c.shape):
-        raise ValueError(f"preds, target, cost: shapes differ ({tuple(p.shape)}, "
+        raise ConfigError(f"preds, target, cost: shapes differ ({tuple(p.shape)}, "
                          f"{tuple(y.shape)}, {tuple(c.shape)})")
     if p.is_floating_point():
         if torch.isnan(p).any():
-            raise ValueError("preds: contains NaN")
+            raise ConfigError("preds: contains NaN")
         if p.numel() and (p.min() < 0 or p.max() > 1):
-            raise ValueError("preds: probabilities must lie in [0, 1] (or pass 0/1 labels)")
+            raise ConfigError("preds: probabilities must lie in [0, 1] (or pass 0/1 labels)")
         hard = p >= threshold
     else:
         if p.numel() and not torch.isin(p.to(torch.int64),
                                         torch.tensor([0, 1], device=p.device)).all():
-            raise ValueError("preds: integer predictions must be 0 or 1")
+            raise ConfigError("preds: integer predictions must be 0 or 1")
         hard = p.to(torch.bool)
     if y.is_floating_point() and y.numel() and not torch.isin(y, torch.tensor(
             [0.0, 1.0], dtype=y.dtype, device=y.device)).all():
-        raise ValueError("target: must be 0 or 1")
+        raise ConfigError("target: must be 0 or 1")
     if not y.is_floating_point() and y.numel() and not torch.isin(
             y.to(torch.int64), torch.tensor([0, 1], device=y.device)).all():
-        raise ValueError("target: must be 0 or 1")
+        raise ConfigError("target: must be 0 or 1")
     y = y.to(torch.bool)
     if not torch.isfinite(c).all():
-        raise ValueError("cost: contains NaN or infinite values")
+        raise ConfigError("cost: contains NaN or infinite values")
     if (c < 0).any():
-        raise ValueError("cost: must be >= 0")
+        raise ConfigError("cost: must be >= 0")
     if (y & (c <= 0)).any():
-        raise ValueError("cost: every positive (target 1) needs a cost > 0")
+        raise ConfigError("cost: every positive (target 1) needs a cost > 0")
     if (~y & (c != 0)).any():
-        raise ValueError("cost: negatives (target 0) must have cost 0")
+        raise ConfigError("cost: negatives (target 0) must have cost 0")
     return hard.to(p.device), y, c
 
 

@@ -5,11 +5,38 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 
+from navfail.checks import ConfigError
 from navfail.models.base import Estimator
 
 LIGHTNING_TARGET = "navfail.models.LightningEstimator"
+
+#: The only callables a config may name in ``_target_``: a config is code, and Hydra's
+#: ``instantiate`` would call anything importable (``torch.load``, ``os.system``).
+ALLOWED_TARGETS = (
+    LIGHTNING_TARGET, "navfail.models.RandomForestEstimator",
+    "navfail.models.XGBoostEstimator",
+    *(f"torch.optim.{o}" for o in ("Adam", "AdamW", "SGD", "LBFGS", "RMSprop", "Adagrad",
+                                   "NAdam", "RAdam")),
+    *(f"torch.optim.lr_scheduler.{s}" for s in ("StepLR", "CosineAnnealingLR",
+                                                "ReduceLROnPlateau", "ExponentialLR")),
+)
+
+
+def check_targets(cfg: Any, where: str = "model") -> None:
+    """Refuse any ``_target_`` in ``cfg`` (nested) that is not in :data:`ALLOWED_TARGETS`."""
+    if isinstance(cfg, dict):
+        t = cfg.get("_target_")
+        if t is not None and t not in ALLOWED_TARGETS:
+            raise ConfigError(f"{where}._target_: {t!r} is not allowed (configs are code; "
+                              f"navfail instantiates only {', '.join(ALLOWED_TARGETS)})")
+        for k, v in cfg.items():
+            check_targets(v, f"{where}.{k}")
+    elif isinstance(cfg, list | tuple):
+        for i, v in enumerate(cfg):
+            check_targets(v, f"{where}[{i}]")
 
 
 def is_lightning(model_cfg: dict[str, Any]) -> bool:
@@ -27,6 +54,7 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
     out here; ``trainer`` adds Lightning ``Trainer`` arguments (progress bar off by
     default).
     """
+    check_targets(model_cfg)
     cfg = dict(model_cfg)
     val_fraction = float(cfg.pop("val_fraction", 0.0))
     extra: dict[str, Any] = {"seed": seed}
@@ -35,6 +63,12 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
                   "trainer": {"enable_progress_bar": False, **(trainer or {})}}
 
     def factory() -> Estimator:
-        return instantiate(cfg, _convert_="all", **extra)
+        try:
+            return instantiate(cfg, _convert_="all", **extra)
+        except InstantiationException as e:  # Hydra wraps our own setting errors
+            if isinstance(e.__cause__, ConfigError):
+                raise e.__cause__ from None
+            raise
 
+    factory()  # every setting checked now, before any data is built
     return factory, val_fraction

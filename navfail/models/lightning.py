@@ -32,11 +32,13 @@ import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
-from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint, OnExceptionCheckpoint
+from lightning.pytorch.utilities.exceptions import SIGTERMException
 from scipy.special import expit
 from torch import Tensor
 from torchmetrics.classification import BinaryAUROC
 
+from navfail.checks import ConfigError, Interrupted, check_choice, check_int, check_number
 from navfail.data.datasets import WindowDataset, batch_loader
 from navfail.metrics import (
     CostDetectionRate,
@@ -58,7 +60,7 @@ class LitClassifier(L.LightningModule):
                  l2: float = 0.0, threshold: float = 0.5, navfail: dict | None = None) -> None:
         super().__init__()
         if arch not in ARCHS:
-            raise ValueError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")
+            raise ConfigError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")
         self.save_hyperparameters(ignore=["optimizer"])
         self.net = build_net(arch, n_features=n_features, n_channels=n_channels, **(net or {}))
         self.input_key = "raw" if arch == "conv1d" else "features"
@@ -161,8 +163,15 @@ class LightningEstimator:
                  max_epochs: int = 200, batch_size: int | None = 1024, patience: int = 15,
                  seed: int = 0, threshold: float = 0.5, val_fraction: float = 0.15,
                  C: float | None = None, trainer: dict[str, Any] | None = None) -> None:
-        if arch not in ARCHS:
-            raise ValueError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")
+        check_choice("model.arch", arch, ARCHS)
+        max_epochs = check_int("model.max_epochs", max_epochs, low=1)
+        if batch_size is not None:
+            batch_size = check_int("model.batch_size", batch_size, low=1)
+        patience = check_int("model.patience", patience, low=0)
+        l2 = check_number("model.l2", l2, 0.0)
+        if C is not None:
+            C = check_number("model.C", C, 0.0, open_low=True)
+        check_number("model.val_fraction", val_fraction, 0.0, 1.0, open_high=True)
         self.arch = arch
         self.net = dict(net or {})
         self.optimizer = optimizer
@@ -230,6 +239,8 @@ class LightningEstimator:
                                       monitor="val/loss" if has_val else None, mode="min",
                                       save_last=True, enable_version_counter=False)
             cbs.append(ckpt_cb)
+            # a SIGTERM (a scheduler's pre-emption) saves the state reached, to resume from
+            cbs.append(OnExceptionCheckpoint(dirpath=checkpoint_dir, filename="interrupted"))
         kw = dict(max_epochs=self.max_epochs, logger=logger, callbacks=cbs,
                   enable_checkpointing=ckpt_cb is not None, enable_model_summary=False,
                   num_sanity_val_steps=0, deterministic=True, accelerator="cpu",
@@ -241,7 +252,15 @@ class LightningEstimator:
             warnings.filterwarnings("ignore", message=".*LeafSpec.*")
             warnings.filterwarnings("ignore", message=".*does not have many workers.*")
             trainer = L.Trainer(**kw)
-            trainer.fit(module, ckpt_path=ckpt_path, **loaders)
+            try:
+                trainer.fit(module, ckpt_path=ckpt_path, **loaders)
+            except SIGTERMException:  # Lightning's is a SystemExit with status 0
+                saved = Path(checkpoint_dir or ".") / "interrupted.ckpt"
+                ok = bool(checkpoint_dir) and saved.exists()
+                raise Interrupted(f"SIGTERM during epoch {trainer.current_epoch}; "
+                                  + (f"state saved to {saved}" if ok
+                                     else "no checkpoint was written"),
+                                  checkpoint=str(saved) if ok else None) from None
         if keeper is not None and keeper.state is not None:
             module.load_state_dict(keeper.state)
         if ckpt_cb is not None and ckpt_cb.best_model_path:
@@ -269,11 +288,11 @@ def read_checkpoint(path: str | Path, field: str = "ckpt") -> dict[str, Any]:
     """Load a checkpoint with ``weights_only=True``; errors name ``field`` and the file."""
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"{field}: no such file {path}")
+        raise ConfigError(f"{field}: no such file {path}")
     try:
         return torch.load(p, map_location="cpu", weights_only=True)
     except Exception as e:
-        raise ValueError(f"{field}: {path} is not a readable checkpoint ({e})") from e
+        raise ConfigError(f"{field}: {path} is not a readable checkpoint ({e})") from e
 
 
 def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:
@@ -283,6 +302,6 @@ def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:
     gives ``mean_i w_i loss_i + ||w||^2 / (2 C N)``.
     """
     if n_train <= 0 or not (C > 0 and math.isfinite(C)):
-        raise ValueError(f"C: must be > 0 with a non-empty training set, got C={C}, "
+        raise ConfigError(f"C: must be > 0 with a non-empty training set, got C={C}, "
                          f"n={n_train}")
     return 1.0 / (2.0 * C * n_train)

@@ -7,6 +7,8 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
+from navfail.checks import ConfigError
+
 ARCHS = ("lr", "mlp", "conv1d")
 
 
@@ -72,4 +74,4 @@ def build_net(arch: str, *, n_features: int, n_channels: int, hidden: Sequence[i
         return MLPNet(n_features, hidden, dropout)
     if arch == "conv1d":
         return Conv1DNet(n_channels, width, kernel_size)
-    raise ValueError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")
+    raise ConfigError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")

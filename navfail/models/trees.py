@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from sklearn.ensemble import RandomForestClassifier
 
+from navfail.checks import check_int, check_number
 from navfail.models.base import two_columns
 
 
@@ -17,6 +18,9 @@ class RandomForestEstimator:
 
     def __init__(self, n_estimators: int = 300, max_depth: int | None = 12, n_jobs: int = -1,
                  seed: int = 0, **kwargs: Any) -> None:
+        n_estimators = check_int("model.n_estimators", n_estimators, low=1)
+        if max_depth is not None:
+            max_depth = check_int("model.max_depth", max_depth, low=1)
         self.model = RandomForestClassifier(n_estimators=n_estimators, max_depth=max_depth,
                                             n_jobs=n_jobs, random_state=seed, **kwargs)
 
@@ -41,6 +45,9 @@ class XGBoostEstimator:
 
     def __init__(self, n_estimators: int = 300, max_depth: int = 6, learning_rate: float = 0.1,
                  n_jobs: int = -1, seed: int = 0, **kwargs: Any) -> None:
+        n_estimators = check_int("model.n_estimators", n_estimators, low=1)
+        max_depth = check_int("model.max_depth", max_depth, low=1)
+        learning_rate = check_number("model.learning_rate", learning_rate, 0.0, open_low=True)
         self.params = dict(n_estimators=n_estimators, max_depth=max_depth,
                            learning_rate=learning_rate, n_jobs=n_jobs, random_state=seed,
                            tree_method="hist", eval_metric="logloss", **kwargs)

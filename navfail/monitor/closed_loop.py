@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from navfail import labels
+from navfail.checks import ConfigError
 from navfail.sim.env import NavigationEnv
 from navfail.sim.scenarios import SimConfig
 
@@ -67,9 +68,9 @@ def run_condition(cfg: SimConfig, seed: int, n_episodes: int,
                   speed_scale: float = 0.3) -> dict[str, float]:
     """Summary over episodes ``0 .. n_episodes-1`` of dataset (cfg, seed)."""
     if mode not in MODES:
-        raise ValueError(f"mode: unknown {mode!r}; allowed: {', '.join(MODES)}")
+        raise ConfigError(f"mode: unknown {mode!r}; allowed: {', '.join(MODES)}")
     if not 0.0 <= speed_scale <= 1.0:
-        raise ValueError(f"speed_scale: must be in [0, 1], got {speed_scale}")
+        raise ConfigError(f"speed_scale: must be in [0, 1], got {speed_scale}")
     confs = cfg.assign_configurations(seed)
     names = cfg.configuration_names
     env = NavigationEnv(cfg, configuration=names[0], seed=seed)

@@ -14,15 +14,15 @@ refuses them. Use their scikit-learn / XGBoost objects directly, or train the
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from navfail.checks import ConfigError
 from navfail.features import FeatureExtractor
+from navfail.files import atomic_write
 from navfail.models.lightning import read_checkpoint
 from navfail.models.networks import ARCHS, build_net
 from navfail.monitor.module import Monitor, save_script, script
@@ -41,12 +41,12 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     ck = read_checkpoint(p, "ckpt")
     hp = ck.get("hyper_parameters") or {}
     if hp.get("arch") not in ARCHS:
-        raise ValueError(f"ckpt: {p} is not a navfail Lightning model (arch "
+        raise ConfigError(f"ckpt: {p} is not a navfail Lightning model (arch "
                          f"{hp.get('arch')!r}); exportable: {', '.join(ARCHS)}; tree models "
                          "(rf, xgb) cannot be exported as TorchScript")
     meta = ck.get("navfail") or {}
     if "feature_config" not in meta:
-        raise ValueError(f"ckpt: {p} has no feature configuration (trained on UCI or with "
+        raise ConfigError(f"ckpt: {p} has no feature configuration (trained on UCI or with "
                          "an older navfail); only simulated-data models can be exported")
     return ck
 
@@ -101,26 +101,27 @@ SUFFIX = {"torchscript": ".monitor.pt", "onnx": ".monitor.onnx", "export": ".mon
 
 
 def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = None,
-                   fmt: str = "torchscript") -> Path:
+                   fmt: str = "torchscript", overwrite: bool = False) -> Path:
     """Save the checkpoint's monitor atomically to ``out`` as TorchScript (``.pt``), ONNX
-    (``.onnx``) or a ``torch.export`` program (``.pt2``); see :mod:`navfail.monitor.formats`."""
+    (``.onnx``) or a ``torch.export`` program (``.pt2``); see :mod:`navfail.monitor.formats`.
+
+    ``out`` may not be the checkpoint itself, and an existing ``out`` is replaced only
+    with ``overwrite=True`` (then atomically)."""
     if fmt not in SUFFIX:
-        raise ValueError(f"format: unknown {fmt!r}; allowed: {', '.join(SUFFIX)}")
+        raise ConfigError(f"format: unknown {fmt!r}; allowed: {', '.join(SUFFIX)}")
+    out = Path(out)
+    if out.resolve() == Path(ckpt).resolve():
+        raise ConfigError(f"out: {out} is the checkpoint being exported (ckpt); choose "
+                          "another file")
+    if out.exists() and not overwrite:
+        raise ConfigError(f"out: {out} exists; pass overwrite=true to replace it")
     monitor = build_monitor(load_checkpoint(ckpt), threshold)
     if fmt != "torchscript":
         from navfail.monitor import formats
 
         save = formats.export_onnx if fmt == "onnx" else formats.export_program
-        return save(monitor, out)
+        return save(monitor, out, overwrite=overwrite)
     scripted = script(monitor)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        save_script(scripted, tmp, {"navfail.json": monitor.metadata})
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out
+    return atomic_write(out, lambda tmp: save_script(scripted, tmp,
+                                                     {"navfail.json": monitor.metadata}),
+                        overwrite=overwrite)

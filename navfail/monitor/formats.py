@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
-import tempfile
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -30,6 +28,8 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
+from navfail.checks import ConfigError
+from navfail.files import atomic_write
 from navfail.monitor.module import MOTION_LIMIT, Monitor
 
 FORMATS = ("torchscript", "onnx", "export")
@@ -67,32 +67,22 @@ class PortableMonitor(nn.Module):
         return p, p >= self.threshold
 
 
-def _atomic(out: Path, write: Callable[[str], None]) -> Path:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out
-
-
 def _example(monitor: Monitor) -> Tensor:
     return torch.full((2, monitor.window, monitor.n_channels), 1.0)
 
 
-def export_program(monitor: Monitor, out: str | Path) -> Path:
+def export_program(monitor: Monitor, out: str | Path, overwrite: bool = True) -> Path:
     """Save the monitor as a ``torch.export`` program (``.pt2``), batch size dynamic."""
     portable = PortableMonitor(monitor).eval()
     batch = torch.export.Dim("batch", min=1, max=1_000_000)
     with torch.no_grad():
         ep = torch.export.export(portable, (_example(monitor),),
                                  dynamic_shapes={"raw": {0: batch}})
-    return _atomic(Path(out), lambda tmp: torch.export.save(
-        ep, tmp, extra_files={"navfail.json": monitor.metadata}))
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:  # a file object: the archive name need not end in .pt2
+            torch.export.save(ep, f, extra_files={"navfail.json": monitor.metadata})
+
+    return atomic_write(Path(out), write, overwrite=overwrite)
 
 
 def load_program(path: str | Path) -> tuple[Callable, dict]:
@@ -102,13 +92,13 @@ def load_program(path: str | Path) -> tuple[Callable, dict]:
     return ep.module(), json.loads(extra["navfail.json"])
 
 
-def export_onnx(monitor: Monitor, out: str | Path) -> Path:
+def export_onnx(monitor: Monitor, out: str | Path, overwrite: bool = True) -> Path:
     """Save the monitor as an ONNX model (opset 18), batch size dynamic."""
     try:
         import onnx
         import onnxscript  # noqa: F401  (torch's ONNX exporter needs it)
     except ImportError as e:
-        raise ValueError(f"format: onnx needs the onnx extra ({e.name} is missing): "
+        raise ConfigError(f"format: onnx needs the onnx extra ({e.name} is missing): "
                          "pip install 'navfail[onnx]'") from None
 
     portable = PortableMonitor(monitor).eval()
@@ -123,7 +113,7 @@ def export_onnx(monitor: Monitor, out: str | Path) -> Path:
     model = prog.model_proto
     entry = model.metadata_props.add()
     entry.key, entry.value = "navfail.json", monitor.metadata
-    return _atomic(Path(out), lambda tmp: onnx.save(model, tmp))
+    return atomic_write(Path(out), lambda tmp: onnx.save(model, str(tmp)), overwrite=overwrite)
 
 
 def onnx_session(path: str | Path):

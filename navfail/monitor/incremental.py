@@ -38,6 +38,7 @@ from functools import partial
 import numpy as np
 from torch import Tensor, nn
 
+from navfail.checks import ConfigError
 from navfail.features import _MAD_TO_SIGMA
 
 #: Ticks between exact re-summations of the running sums.
@@ -52,7 +53,7 @@ class WindowStatistics:
                  max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
                  window: int = 10, clearance: bool = False) -> None:
         if int(window) < 3:
-            raise ValueError(f"window: must be >= 3 steps, got {window}")
+            raise ConfigError(f"window: must be >= 3 steps, got {window}")
         self.w = int(window)
         self.dt = float(dt)
         self.sx, self.sy = float(start[0]), float(start[1])
@@ -60,7 +61,7 @@ class WindowStatistics:
         dx, dy = self.gx - self.sx, self.gy - self.sy
         length = math.hypot(dx, dy)
         if length == 0:
-            raise ValueError("goal: must differ from start")
+            raise ConfigError("goal: must differ from start")
         self.dev_a, self.dev_b = -dy / length, dx / length  # dev = a (x - sx) + b (y - sy)
         self.front = 5 + int(front_sensor)
         self.n_sensors = int(n_sensors)

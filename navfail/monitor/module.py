@@ -33,6 +33,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
+from navfail.checks import ConfigError
 from navfail.features import FeatureExtractor
 
 #: Largest magnitude accepted for pose (m, rad) and velocity (m/s, rad/s) readings.
@@ -80,6 +81,8 @@ class Monitor(nn.Module):
         if raw.dim() != 3:
             raise ValueError("raw: expected a batch of windows (B, w, C), got "
                              + str(raw.dim()) + " dimensions")
+        if raw.shape[0] == 0:
+            raise ValueError("raw: empty batch (0 windows); pass at least one window")
         if raw.shape[1] != self.window:
             raise ValueError("raw: expected windows of " + str(self.window) + " steps, got "
                              + str(raw.shape[1]))
@@ -178,10 +181,25 @@ def save_script(module: torch.jit.ScriptModule, path: str | Path, extra: dict) -
         torch.jit.save(module, str(path), _extra_files=extra)
 
 
-def load_script(path: str | Path) -> torch.jit.ScriptModule:
-    """``torch.jit.load`` without its deprecation warning. The file is code: load only
-    monitors from a trusted source."""
+def load_script(path: str | Path, field: str = "monitor") -> torch.jit.ScriptModule:
+    """A navfail TorchScript monitor from ``path`` (``torch.jit.load`` without its
+    deprecation warning). Anything else, a checkpoint, a pickle or a TorchScript file
+    that is not a navfail monitor, is a clear error naming the file. The file is code:
+    load only monitors from a trusted source."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{field}: no such file {p}")
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
-        return torch.jit.load(str(path))
+        try:
+            m = torch.jit.load(str(p))
+        except (RuntimeError, ValueError, OSError) as e:
+            first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            raise ConfigError(f"{field}: {p} is not a TorchScript file ({first[:120]}); a "
+                              "training checkpoint (.ckpt) becomes a monitor with "
+                              "scripts/export.py") from None
+    if not (hasattr(m, "metadata") and hasattr(m, "push") and hasattr(m, "reset")):
+        raise ConfigError(f"{field}: {p} is TorchScript but not a navfail monitor (no "
+                          "metadata, push or reset); export one with scripts/export.py")
+    return m
 

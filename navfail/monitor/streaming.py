@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from navfail.checks import ConfigError
 from navfail.monitor.incremental import WindowStatistics, numpy_network
 from navfail.monitor.module import MOTION_CHANNELS, MOTION_LIMIT, load_script
 
@@ -109,25 +110,25 @@ class StreamingMonitor:
         if isinstance(step, Mapping):
             missing = [c for c in self.channels if c not in step]
             if missing:
-                raise ValueError(f"step: missing channels {missing}; expected {self.channels}")
+                raise ConfigError(f"step: missing channels {missing}; expected {self.channels}")
             step = [step[c] for c in self.channels]
         try:
             row = np.asarray(step, dtype=np.float32).reshape(-1).tolist()
         except (TypeError, ValueError) as e:
-            raise ValueError(f"step: expected {self.n_channels} numbers ({self.channels}), "
+            raise ConfigError(f"step: expected {self.n_channels} numbers ({self.channels}), "
                              f"got {step!r:.80}") from e
         if len(row) != self.n_channels:
-            raise ValueError(f"step: expected {self.n_channels} values ({self.channels}), "
+            raise ConfigError(f"step: expected {self.n_channels} values ({self.channels}), "
                              f"got {len(row)}")
         for k in range(5):
             if not abs(row[k]) <= MOTION_LIMIT:
-                raise ValueError(f"step: pose or velocity channel {MOTION_CHANNELS[k]!r} is "
+                raise ConfigError(f"step: pose or velocity channel {MOTION_CHANNELS[k]!r} is "
                                  f"{row[k]}; must be finite and within +-{MOTION_LIMIT:g}")
         mr = self.max_range
         for k in range(5, self.n_channels):
             r = row[k]
             if r < 0:
-                raise ValueError(f"step: range reading {self.channels[k]!r} is {r}; must be "
+                raise ConfigError(f"step: range reading {self.channels[k]!r} is {r}; must be "
                                  ">= 0 (NaN or +inf mean no echo)")
             if not r <= mr:  # no echo (NaN, +inf) or beyond the maximum range
                 row[k] = mr

@@ -468,33 +468,55 @@ def _claim_guarantee(R: dict) -> dict | None:
     if f is None:
         return None
     g = f["guarantee"]
+    claim = ("(Beyond the paper) Conformal risk control keeps the mean realised missed-cost "
+             "risk at or below alpha, for every model and weighting; and at equal "
+             "guaranteed risk, cost-sensitive training pays fewer false alarms than "
+             "class-balanced training.")
     if not g["cells"]:
-        return _v("not tested", "(Beyond the paper) Conformal risk control keeps the mean "
-                  "realised missed-cost risk at or below alpha.",
-                  f"every alpha is below the floor of n = {g['n_calibration_episodes']} "
-                  "calibration episodes")
+        return _v("not tested", claim, f"every alpha is below the floor of n = "
+                  f"{g['n_calibration_episodes']} calibration episodes")
     w = g["worst"]
-    ev = (f"Rule: mean realised risk over the splits <= alpha + {f['tolerance']} in every "
-          f"cell. {g['cells']} cells (model x weighting x alpha x loss), n = "
+    silent = {}
+    for r in R["guarantees"].get("tidy", {}).get("crc", {}).get("records", []):
+        if r["loss"] == "missed_cost":  # the loss the comparison below reads
+            silent[r["model"]] = r["risk_no_alert"]
+    ev = (f"Guarantee rule: mean realised risk over the splits <= alpha + {f['tolerance']} "
+          f"in every cell. {g['cells']} cells (model x weighting x alpha x loss), n = "
           f"{g['n_calibration_episodes']} calibration episodes per split"
           + (f", {g['infeasible']} cells below the floor 1/(n+1) left out" if g["infeasible"]
              else "")
-          + f"; largest realised risk - alpha: {g['worst_excess']:+.4f} ({w['model']} "
-          f"{w['weighting']}, alpha {w['alpha']:g}, {w['loss']}).")
-    parts = []
+          + f": largest realised risk - alpha {g['worst_excess']:+.4f} ({w['model']} "
+          f"{w['weighting']}, alpha {w['alpha']:g}, {w['loss']}) -> "
+          + ("met." if g["holds"] else "NOT met."))
+    parts, cs_wins, cb_wins, unclear = [], 0, 0, 0
     for model, by_alpha in f["winners"].items():
-        wins = [f"alpha {a}: {v['winner']} (FPR {v['fpr'][v['winner']]:.3f}, lowest on "
-                f"{v['share']:.0%} of splits{'' if v['clear'] else ', not clear'})"
-                for a, v in by_alpha.items()]
-        if wins:
-            parts.append(f"{model}: " + "; ".join(wins))
-    if parts:
-        ev += (" Fewest false alarms at equal guaranteed risk (loss missed_cost; a winner is "
-               "clear if its FPR is below every other weighting's of that model on >= 95 % "
-               "of the shared splits): " + " | ".join(parts) + ".")
-    return _v("holds" if g["holds"] else "does not hold", "(Beyond the paper) Conformal risk "
-              "control keeps the mean realised missed-cost risk at or below alpha, for every "
-              "model and weighting.", ev)
+        cells = []
+        for a, v in by_alpha.items():
+            if float(a) >= silent.get(model, float("inf")):
+                cells.append(f"alpha {a}: met by never alerting (risk "
+                             f"{silent[model]:.3f})")
+                continue
+            best = v["winner"]
+            cells.append(f"alpha {a}: {best} (FPR {v['fpr'][best]:.3f}, lowest on "
+                         f"{v['share']:.0%} of splits{'' if v['clear'] else ', not clear'})")
+            if not v["clear"]:
+                unclear += 1
+            elif best == "class_balanced":
+                cb_wins += 1
+            else:
+                cs_wins += 1
+        parts.append(f"{model}: " + "; ".join(cells))
+    ev += (" False alarms at equal guaranteed risk (loss missed_cost; a weighting wins an "
+           "alpha clearly if its FPR is below every other weighting's of that model on >= 95 "
+           "% of the shared splits; alphas at or above the risk of never alerting are met by "
+           f"silence and not compared): cost-sensitive training wins {cs_wins} (model, "
+           f"alpha) cells clearly, class-balanced training {cb_wins}, {unclear} have no clear "
+           "winner. " + " | ".join(parts) + ". Verdict rule: holds if the guarantee is met "
+           "and only cost-sensitive weightings win clearly; holds partly if it is met and "
+           "the false-alarm comparison is mixed or favours class-balanced training.")
+    status = ("does not hold" if not g["holds"] else
+              "holds" if cs_wins > 0 and cb_wins == 0 else "holds partly")
+    return _v(status, claim, ev)
 
 
 CLAIMS: tuple[Callable[[dict], dict | None], ...] = (

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
+from navfail.checks import ConfigError, check_int, reject_unknown
 from navfail.sim import kernels
 from navfail.sim import layout as L
 from navfail.sim.rng import episode_keys, layout_keys
@@ -53,8 +54,9 @@ class NavigationEnv(_Base):
         self._set_configuration(configuration or self.cfg.configuration_names[0])
         self._g = self.cfg.global_vector()
         self._angles = self.cfg.sensor_angles()
-        self._seed = int(seed)
+        self._seed = check_int("seed", seed, low=0)
         self._episode = -1
+        self._key = None  # set by reset
         n = len(self._angles)
         rmax = self.cfg.sensors.max_range
         if _spaces is not None:
@@ -70,7 +72,7 @@ class NavigationEnv(_Base):
 
     def _set_configuration(self, name: str) -> None:
         if name not in self.cfg.scenarios:
-            raise ValueError(f"configuration: unknown {name!r}; allowed: "
+            raise ConfigError(f"configuration: unknown {name!r}; allowed: "
                              f"{', '.join(sorted(self.cfg.scenarios))}")
         self.configuration = name
         self._p = self.cfg.scenario_vector(name)
@@ -83,12 +85,16 @@ class NavigationEnv(_Base):
         (its obstacles and random stream) and the operating configuration.
         """
         if seed is not None:
-            self._seed = int(seed)
+            self._seed = check_int("seed", seed, low=0)
             self._episode = -1
+        if options is not None and not isinstance(options, dict):
+            raise ConfigError(f"options: must be a dict, got {type(options).__name__}")
         options = dict(options or {})
+        reject_unknown("options", options, ("episode", "configuration"))
         if "configuration" in options:
             self._set_configuration(options["configuration"])
-        self._episode = int(options["episode"]) if "episode" in options else self._episode + 1
+        self._episode = (check_int("options.episode", options["episode"], low=0)
+                         if "episode" in options else self._episode + 1)
         self._key = episode_keys(self._seed, np.array([self._episode]))[0]  # np.uint64
         self.layout = self._layout_of(self._episode)
         lkey = (self._key if self.cfg.layouts == "per_episode"
@@ -171,12 +177,14 @@ class NavigationEnv(_Base):
 
     def step(self, action: np.ndarray | None) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Apply commanded (v, omega) (or the built-in controller's), advance one dt."""
+        if self._key is None:
+            raise ConfigError("step: call reset() first to start an episode")
         if action is None:
             v_cmd, w_cmd = self.controller_command()
         else:
             a = np.asarray(action, dtype=np.float64).reshape(-1)
             if a.shape != (2,) or not np.all(np.isfinite(a)):
-                raise ValueError(f"action: must be two finite numbers (v, omega), got {action!r}")
+                raise ConfigError(f"action: must be two finite numbers (v, omega), got {action!r}")
             v_cmd, w_cmd = float(a[0]), float(a[1])
         d_before, _ = self._goal()
         self._bias = kernels.drift_step(self._key, self.t, self._bias, self._rate, self._g)

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from navfail.checks import ConfigError, check_int
 from navfail.sim import kernels
 from navfail.sim import layout as L
 from navfail.sim.rng import episode_keys, layout_keys
@@ -80,9 +82,12 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     >>> ep.n_episodes, ep.readings.shape[1]
     (3, 5)
     """
+    check_int("seed", seed, low=0)
     ids = np.arange(cfg.n_episodes) if episode_ids is None else np.asarray(episode_ids)
+    if ids.size and not np.issubdtype(ids.dtype, np.integer):
+        raise ConfigError(f"episode_ids: must be integers, got dtype {ids.dtype}")
     if ids.size and (ids.min() < 0 or ids.max() >= cfg.n_episodes):
-        raise ValueError(f"episode_ids: must lie in [0, {cfg.n_episodes}), "
+        raise ConfigError(f"episode_ids: must lie in [0, {cfg.n_episodes}), "
                          f"got {ids.min()}..{ids.max()}")
     names = cfg.configuration_names
     conf = cfg.assign_configurations(seed)[ids]
@@ -92,6 +97,7 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     angles = cfg.sensor_angles()
     n = len(ids)
     t_max = cfg.world.max_steps
+    _check_memory(n, t_max, L.R_SIZE + len(angles))
     max_obs = int(max(1, params[:, L.P_N_OBSTACLES].max())) if n else 1
     keys = episode_keys(seed, ids)
     layout = cfg.assign_layouts(seed)[ids]
@@ -105,11 +111,31 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     short = np.nonzero(n_obs < params[:, L.P_N_OBSTACLES].astype(np.int64))[0]
     if len(short):
         e = int(short[0])
-        raise ValueError(f"data.world.n_obstacles: only {int(n_obs[e])} of "
+        raise ConfigError(f"data.world.n_obstacles: only {int(n_obs[e])} of "
                          f"{int(params[e, L.P_N_OBSTACLES])} obstacles fit clear of start and goal "
                          f"(episode {int(ids[e])}); lower n_obstacles, keepout or radius_max")
     return _compact(rec, readings, lengths, n_obs, obstacles, conf, params, names, dtype,
                     layout)
+
+
+def machine_memory_bytes() -> int | None:
+    """Physical memory of this machine, or None where the OS does not say."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _check_memory(n: int, t_max: int, columns: int) -> None:
+    """Refuse a simulation whose buffers (float64, every step of every episode) would not
+    fit in this machine's memory, before allocating them."""
+    need, have = 8 * n * t_max * columns, machine_memory_bytes()
+    if have is not None and need > have:
+        raise ConfigError(
+            f"data.world.max_steps: {n:,} episodes x {t_max:,} steps need about "
+            f"{need / 2 ** 30:,.1f} GiB of simulation buffers, more than this machine's "
+            f"{have / 2 ** 30:,.1f} GiB of memory; lower data.world.max_steps or "
+            "data.n_episodes")
 
 
 def _compact(rec: np.ndarray, readings: np.ndarray, lengths: np.ndarray, n_obs: np.ndarray,
@@ -140,7 +166,7 @@ def _compact(rec: np.ndarray, readings: np.ndarray, lengths: np.ndarray, n_obs: 
 def concatenate(parts: list[Episodes]) -> Episodes:
     """Join episode chunks (in order) into one record, renumbering episodes."""
     if not parts:
-        raise ValueError("parts: need at least one Episodes chunk")
+        raise ConfigError("parts: need at least one Episodes chunk")
     names = parts[0].configuration_names
     max_obs = max(p.obstacles.shape[1] for p in parts)
     base = np.cumsum([0] + [p.n_episodes for p in parts])

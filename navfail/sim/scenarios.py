@@ -3,7 +3,7 @@
 Every constant of the paper's section 3.5 (and 5.11 for the collision-inclusive
 variant) is a field here, with the paper's value as the default where the paper
 gives one. :meth:`SimConfig.from_dict` validates a plain mapping (for example a
-resolved Hydra ``data`` node) and raises ``ValueError`` naming the offending
+resolved Hydra ``data`` node) and raises ``ConfigError`` (a ``ValueError``) naming the offending
 field and its allowed values.
 
 >>> cfg = SimConfig.from_dict({"n_episodes": 10})
@@ -12,11 +12,12 @@ field and its allowed values.
 >>> SimConfig.from_dict({"n_episodes": -1})
 Traceback (most recent call last):
 ...
-ValueError: data.n_episodes: must be a positive integer, got -1
+navfail.checks.ConfigError: data.n_episodes: must be a positive integer, got -1
 """
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import hashlib
 import json
@@ -27,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from navfail.checks import ConfigError
 from navfail.sim import layout as L
 
 
@@ -126,6 +128,9 @@ def _default_mix() -> dict[str, float]:
 LAYOUT_MODES = ("per_episode", "shared", "fixed")
 #: What the proximity features and the near-miss label see (docs/simulator.md).
 SENSING_MODES = ("paper", "sensed")
+#: The field prefix validation errors use ("data" from a config, "SimConfig" in code).
+_PREFIX: contextvars.ContextVar[str] = contextvars.ContextVar("prefix", default="SimConfig")
+
 #: Fold protocols for simulated episodes: by episode (the paper's) or by map.
 SIM_PROTOCOLS = ("group_kfold", "layout_kfold")
 
@@ -149,9 +154,14 @@ class SimConfig:
     labels: Labels = field(default_factory=Labels)
     terminate_on_contact: bool = False
 
+    def __post_init__(self) -> None:
+        # built directly (SimConfig(n_episodes=-1)) or by from_dict: checked either way,
+        # with from_dict's field prefix when it builds the config
+        self.validate(_PREFIX.get())
+
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], prefix: str = "data") -> SimConfig:
-        """Build and validate from a mapping; unknown keys and bad values raise ValueError."""
+        """Build and validate from a mapping; unknown keys and bad values raise ConfigError."""
         d = dict(d)
         allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind", "windows",
                                                                "protocol"}
@@ -168,64 +178,66 @@ class SimConfig:
         if "scenarios" in d and d["scenarios"] is not None:
             scen = d["scenarios"]
             if not isinstance(scen, Mapping):
-                raise ValueError(f"{prefix}.scenarios: must be a mapping of name -> parameters")
+                raise ConfigError(f"{prefix}.scenarios: must be a mapping of name -> parameters")
             kw["scenarios"] = {str(k): _build(Scenario, v or {}, f"{prefix}.scenarios.{k}")
                                for k, v in scen.items()}
         if "mix" in d and d["mix"] is not None:
             mix = d["mix"]
             if not isinstance(mix, Mapping):
-                raise ValueError(f"{prefix}.mix: must be a mapping of configuration -> share")
+                raise ConfigError(f"{prefix}.mix: must be a mapping of configuration -> share")
             kw["mix"] = {str(k): _as_float(v, f"{prefix}.mix.{k}") for k, v in mix.items()}
         if d.get("protocol", "group_kfold") not in SIM_PROTOCOLS:
-            raise ValueError(f"{prefix}.protocol: unknown {d['protocol']!r} for simulated data; "
+            raise ConfigError(f"{prefix}.protocol: unknown {d['protocol']!r} for simulated data; "
                              f"allowed: {', '.join(SIM_PROTOCOLS)}")
-        cfg = cls(**kw)
-        cfg.validate(prefix)
-        return cfg
+        token = _PREFIX.set(prefix)
+        try:
+            return cls(**kw)
+        finally:
+            _PREFIX.reset(token)
 
     def validate(self, prefix: str = "data") -> None:
-        """Check every field; raise ValueError naming the field and what is allowed."""
+        """Check every field; raise ConfigError naming the field and what is allowed."""
         n = self.n_episodes
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n <= 0:
-            raise ValueError(f"{prefix}.n_episodes: must be a positive integer, got {n!r}")
+            raise ConfigError(f"{prefix}.n_episodes: must be a positive integer, got {n!r}")
         if self.layouts not in LAYOUT_MODES:
-            raise ValueError(f"{prefix}.layouts: unknown {self.layouts!r}; allowed: "
+            raise ConfigError(f"{prefix}.layouts: unknown {self.layouts!r}; allowed: "
                              f"{', '.join(LAYOUT_MODES)}")
         if self.sensing not in SENSING_MODES:
-            raise ValueError(f"{prefix}.sensing: unknown {self.sensing!r}; allowed: "
+            raise ConfigError(f"{prefix}.sensing: unknown {self.sensing!r}; allowed: "
                              f"{', '.join(SENSING_MODES)}")
         k = self.n_layouts
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
-            raise ValueError(f"{prefix}.n_layouts: must be a positive integer, got {k!r}")
+            raise ConfigError(f"{prefix}.n_layouts: must be a positive integer, got {k!r}")
         ls = self.layout_seed
         if isinstance(ls, bool) or not isinstance(ls, int | np.integer) or ls < 0:
-            raise ValueError(f"{prefix}.layout_seed: must be an integer >= 0, got {ls!r}")
+            raise ConfigError(f"{prefix}.layout_seed: must be an integer >= 0, got {ls!r}")
         w = self.world
         _positive(w.arena_size, f"{prefix}.world.arena_size")
         _positive(w.dt, f"{prefix}.world.dt")
         _positive(w.goal_tolerance, f"{prefix}.world.goal_tolerance")
         _nonneg(w.keepout, f"{prefix}.world.keepout")
         if not isinstance(w.max_steps, int) or w.max_steps <= 0:
-            raise ValueError(f"{prefix}.world.max_steps: must be a positive integer, "
+            raise ConfigError(f"{prefix}.world.max_steps: must be a positive integer, "
                              f"got {w.max_steps!r}")
         if not isinstance(w.n_obstacles, int) or w.n_obstacles < 0:
-            raise ValueError(f"{prefix}.world.n_obstacles: must be an integer >= 0, "
+            raise ConfigError(f"{prefix}.world.n_obstacles: must be an integer >= 0, "
                              f"got {w.n_obstacles!r}")
         if not 0 < w.radius_min <= w.radius_max:
-            raise ValueError(f"{prefix}.world.radius_min/radius_max: need 0 < radius_min <= "
+            raise ConfigError(f"{prefix}.world.radius_min/radius_max: need 0 < radius_min <= "
                              f"radius_max, got {w.radius_min}, {w.radius_max}")
         for nm, pt in (("start", w.start), ("goal", w.goal)):
             if len(pt) != 2 or not all(0 <= c <= w.arena_size for c in pt):
-                raise ValueError(f"{prefix}.world.{nm}: must be [x, y] inside the arena "
+                raise ConfigError(f"{prefix}.world.{nm}: must be [x, y] inside the arena "
                                  f"[0, {w.arena_size}], got {list(pt)}")
         if math.dist(w.start, w.goal) <= w.goal_tolerance:
-            raise ValueError(f"{prefix}.world.goal: must be more than goal_tolerance "
+            raise ConfigError(f"{prefix}.world.goal: must be more than goal_tolerance "
                              f"({w.goal_tolerance}) from the start {list(w.start)}, "
                              f"got {list(w.goal)}")
         for f in dataclasses.fields(Robot):
             _positive(getattr(self.robot, f.name), f"{prefix}.robot.{f.name}")
         if len(self.sensors.angles_deg) < 1:
-            raise ValueError(f"{prefix}.sensors.angles_deg: needs at least one bearing")
+            raise ConfigError(f"{prefix}.sensors.angles_deg: needs at least one bearing")
         _positive(self.sensors.max_range, f"{prefix}.sensors.max_range")
         _nonneg(self.sensors.clearance_sigma, f"{prefix}.sensors.clearance_sigma")
         c = self.controller
@@ -234,40 +246,40 @@ class SimConfig:
         for nm in ("k_rep", "k_tangential", "stop_dist", "drift_noise", "front_half_angle_deg"):
             _nonneg(getattr(c, nm), f"{prefix}.controller.{nm}")
         if c.stop_dist >= c.slow_dist:
-            raise ValueError(f"{prefix}.controller.stop_dist: must be below slow_dist "
+            raise ConfigError(f"{prefix}.controller.stop_dist: must be below slow_dist "
                              f"({c.slow_dist}), got {c.stop_dist}")
         for name, s in self.scenarios.items():
             p = f"{prefix}.scenarios.{name}"
             _nonneg(s.sigma, f"{p}.sigma")
             if not 0.0 <= s.dropout <= 1.0:
-                raise ValueError(f"{p}.dropout: must be a probability in [0, 1], got {s.dropout}")
+                raise ConfigError(f"{p}.dropout: must be a probability in [0, 1], got {s.dropout}")
             _nonneg(s.drift_rate, f"{p}.drift_rate")
             _nonneg(s.repulsion_scale, f"{p}.repulsion_scale")
             _positive(s.speed_scale, f"{p}.speed_scale")
             if not isinstance(s.extra_obstacles, int) or w.n_obstacles + s.extra_obstacles < 0:
-                raise ValueError(f"{p}.extra_obstacles: must be an integer with "
+                raise ConfigError(f"{p}.extra_obstacles: must be an integer with "
                                  f"n_obstacles + extra_obstacles >= 0, got {s.extra_obstacles!r}")
         names = sorted(self.scenarios)
         for k, share in self.mix.items():
             if k not in self.scenarios:
-                raise ValueError(f"{prefix}.mix.{k}: unknown configuration {k!r}; "
+                raise ConfigError(f"{prefix}.mix.{k}: unknown configuration {k!r}; "
                                  f"allowed: {', '.join(names)}")
             if not math.isfinite(share) or share < 0:
-                raise ValueError(f"{prefix}.mix.{k}: share must be a finite number >= 0, "
+                raise ConfigError(f"{prefix}.mix.{k}: share must be a finite number >= 0, "
                                  f"got {share}")
         total = sum(self.mix.values())
         if not math.isclose(total, 1.0, abs_tol=1e-6):
-            raise ValueError(f"{prefix}.mix: shares must sum to 1, got {total:.6g} "
+            raise ConfigError(f"{prefix}.mix: shares must sum to 1, got {total:.6g} "
                              f"({', '.join(f'{k}={v}' for k, v in self.mix.items())})")
         lb = self.labels
         if not 0 < lb.collision_m < lb.near_miss_m:
-            raise ValueError(f"{prefix}.labels: need 0 < collision_m < near_miss_m, got "
+            raise ConfigError(f"{prefix}.labels: need 0 < collision_m < near_miss_m, got "
                              f"{lb.collision_m}, {lb.near_miss_m}")
         _positive(lb.path_deviation_m, f"{prefix}.labels.path_deviation_m")
         if len(lb.cost_ratio) != 3 or not all(
             math.isfinite(v) and v > 0 for v in lb.cost_ratio
         ) or list(lb.cost_ratio) != sorted(lb.cost_ratio):
-            raise ValueError(f"{prefix}.labels.cost_ratio: must be three positive, "
+            raise ConfigError(f"{prefix}.labels.cost_ratio: must be three positive, "
                              f"non-decreasing costs [deviation, near_miss, collision], "
                              f"got {list(lb.cost_ratio)}")
 
@@ -378,13 +390,13 @@ class SimConfig:
 def _reject_unknown(d: Mapping[str, Any], allowed: set[str], prefix: str) -> None:
     unknown = sorted(set(d) - allowed)
     if unknown:
-        raise ValueError(f"{prefix}.{unknown[0]}: unknown field; allowed: "
+        raise ConfigError(f"{prefix}.{unknown[0]}: unknown field; allowed: "
                          f"{', '.join(sorted(allowed))}")
 
 
 def _build(typ: type, d: Any, prefix: str) -> Any:
     if not isinstance(d, Mapping):
-        raise ValueError(f"{prefix}: must be a mapping, got {d!r}")
+        raise ConfigError(f"{prefix}: must be a mapping, got {d!r}")
     fields = {f.name: f for f in dataclasses.fields(typ)}
     _reject_unknown(d, set(fields), prefix)
     defaults = typ()
@@ -398,35 +410,35 @@ def _build(typ: type, d: Any, prefix: str) -> Any:
 def _coerce(v: Any, ref: Any, name: str) -> Any:
     if isinstance(ref, bool):
         if not isinstance(v, bool):
-            raise ValueError(f"{name}: must be true or false, got {v!r}")
+            raise ConfigError(f"{name}: must be true or false, got {v!r}")
         return v
     if isinstance(ref, int):
         if isinstance(v, bool) or not isinstance(v, int | np.integer):
-            raise ValueError(f"{name}: must be an integer, got {v!r}")
+            raise ConfigError(f"{name}: must be an integer, got {v!r}")
         return int(v)
     if isinstance(ref, float):
         return _as_float(v, name)
     if isinstance(ref, tuple):
         if isinstance(v, str) or not hasattr(v, "__iter__"):
-            raise ValueError(f"{name}: must be a list of numbers, got {v!r}")
+            raise ConfigError(f"{name}: must be a list of numbers, got {v!r}")
         return tuple(_as_float(x, name) for x in v)
     return v
 
 
 def _as_float(v: Any, name: str) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-        raise ValueError(f"{name}: must be a number, got {v!r}")
+        raise ConfigError(f"{name}: must be a number, got {v!r}")
     f = float(v)
     if not math.isfinite(f):
-        raise ValueError(f"{name}: must be finite, got {v!r}")
+        raise ConfigError(f"{name}: must be finite, got {v!r}")
     return f
 
 
 def _positive(v: float, name: str) -> None:
     if not v > 0:
-        raise ValueError(f"{name}: must be > 0, got {v}")
+        raise ConfigError(f"{name}: must be > 0, got {v}")
 
 
 def _nonneg(v: float, name: str) -> None:
     if not v >= 0:
-        raise ValueError(f"{name}: must be >= 0, got {v}")
+        raise ConfigError(f"{name}: must be >= 0, got {v}")

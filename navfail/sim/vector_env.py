@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from navfail import labels
+from navfail.checks import ConfigError
 from navfail.sim import kernels
 from navfail.sim import layout as L
 from navfail.sim.rng import episode_keys, layout_keys
@@ -39,12 +40,12 @@ class VectorNavigation:
     def __init__(self, cfg: SimConfig, seed: int, episodes: np.ndarray | None = None,
                  configurations: list[str] | None = None) -> None:
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-            raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
+            raise ConfigError(f"seed: must be an integer >= 0, got {seed!r}")
         self.cfg = cfg
         self.seed = int(seed)
         ids = np.arange(cfg.n_episodes) if episodes is None else np.asarray(episodes)
         if ids.ndim != 1 or ids.size == 0 or ids.min() < 0 or ids.max() >= cfg.n_episodes:
-            raise ValueError(f"episodes: need indices in [0, {cfg.n_episodes}), got {ids!r}")
+            raise ConfigError(f"episodes: need indices in [0, {cfg.n_episodes}), got {ids!r}")
         self.episodes = ids.astype(np.int64)
         names = cfg.configuration_names
         if configurations is None:
@@ -53,7 +54,7 @@ class VectorNavigation:
             conf = list(configurations)
             bad = [c for c in conf if c not in cfg.scenarios]
             if len(conf) != len(ids) or bad:
-                raise ValueError(f"configurations: need one known name per episode; allowed: "
+                raise ConfigError(f"configurations: need one known name per episode; allowed: "
                                  f"{', '.join(sorted(cfg.scenarios))}")
         self.configurations = conf
         self.params = np.stack([cfg.scenario_vector(c) for c in conf])
@@ -135,7 +136,7 @@ class VectorNavigation:
         v = np.ascontiguousarray(v_cmd, dtype=np.float64).reshape(self.n)
         w = np.ascontiguousarray(w_cmd, dtype=np.float64).reshape(self.n)
         if not (np.isfinite(v[self.active]).all() and np.isfinite(w[self.active]).all()):
-            raise ValueError("v_cmd / w_cmd: commands of running episodes must be finite")
+            raise ConfigError("v_cmd / w_cmd: commands of running episodes must be finite")
         was = self.active.copy()
         kernels.advance_batch(self.keys, self.t, self.state, self.bias, self.rate, self.g, v, w,
                               was)

@@ -1,0 +1,82 @@
+"""The one atomic file writer every navfail output goes through.
+
+:func:`atomic_write` writes to a uniquely named temporary file beside the target
+(so concurrent writers never share one), flushes it to disk, gives it the
+permissions a plain ``open`` would, and renames it over the target with
+``os.replace`` (atomic on POSIX and Windows): a crash or a kill leaves either
+the old file or the new one under the real name, never half of one. A killed
+writer can leave its temporary file behind; writers of the same target remove
+such leftovers once they are :data:`STALE_AFTER_S` old (a live writer's file is
+younger). With ``overwrite=False`` an existing target is refused.
+
+>>> import tempfile, pathlib
+>>> d = pathlib.Path(tempfile.mkdtemp())
+>>> _ = atomic_write(d / "a.txt", lambda tmp: tmp.write_text("hello"))
+>>> (d / "a.txt").read_text()
+'hello'
+>>> atomic_write(d / "a.txt", lambda tmp: tmp.write_text("again"), overwrite=False)
+Traceback (most recent call last):
+...
+FileExistsError: a.txt: exists; refusing to overwrite it (pass overwrite=true to replace it)
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+#: Age (s) after which a writer's leftover temporary file counts as orphaned.
+STALE_AFTER_S = 3600.0
+
+
+def remove_stale_temps(path: str | Path, older_than_s: float = STALE_AFTER_S) -> int:
+    """Delete ``<name>.*.tmp`` leftovers of killed writers of ``path``; returns how many."""
+    path = Path(path)
+    n, now = 0, time.time()
+    if not path.parent.is_dir():
+        return 0
+    for f in path.parent.glob(f"{path.name}.*.tmp"):
+        try:
+            if now - f.stat().st_mtime > older_than_s:
+                f.unlink()
+                n += 1
+        except OSError:  # another writer finished or removed it first
+            continue
+    return n
+
+
+def atomic_write(path: str | Path, write: Callable[[Path], Any], *,
+                 overwrite: bool = True) -> Path:
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it over
+    ``path``. Errors name the path (a folder that is a file, a read-only folder, a
+    full disk); nothing is left under the real name unless the write finished."""
+    path = Path(path)
+    if not overwrite and path.exists():
+        raise FileExistsError(f"{path.name}: exists; refusing to overwrite it (pass "
+                              "overwrite=true to replace it)")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as e:
+        raise OSError(f"{path.parent}: cannot create the folder for {path.name} (a file "
+                      f"is in the way: {e})") from e
+    remove_stale_temps(path)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs are shared files
+        if not overwrite and path.exists():  # appeared while writing
+            raise FileExistsError(f"{path.name}: exists; refusing to overwrite it")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
