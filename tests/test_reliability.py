@@ -238,3 +238,13 @@ def test_files_that_are_not_monitors_are_named(tmp_path):
             load_script(path)
         with pytest.raises(ConfigError, match=msg):
             StreamingMonitor(path)
+
+
+def test_uci_gap_must_cover_window_and_horizon():
+    from navfail.data.load import load_table
+
+    with pytest.raises(ConfigError, match=r"data.gap: must be an integer >= window \+ horizon "
+                                          r"= 10 \+ 5 = 15, got 3"):
+        load_table({"kind": "uci", "gap": 3}, 0, None)
+    t = load_table({"kind": "uci", "gap": 15}, 0, None)
+    assert len(t) > 5000

@@ -71,10 +71,31 @@ def assert_report(md: str, expect: list[str]) -> None:
     assert "Run time and memory" in got
 
 
-def test_quick_profile_end_to_end_and_resume(tmp_path, script_env, python):
-    r = reproduce([], tmp_path / "a", script_env, python)
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    """The quick-profile reproduction, computed once for the tests of this file: its run
+    folder, its store (``cache``) and the environment that points there."""
+    import os
+    import sys
+
+    tmp = tmp_path_factory.mktemp("quick")
+    env = dict(os.environ, NAVFAIL_CACHE_DIR=str(tmp / "cache"), NAVFAIL_ROOT=str(ROOT))
+    r = reproduce([], tmp / "a", env, sys.executable)
     assert r.returncode == 0, r.stderr[-3000:]
-    out = tmp_path / "a"
+    return {"out": tmp / "a", "cache": tmp / "cache", "stdout": r.stdout}
+
+
+def _store_copy(quick, tmp_path, script_env):
+    """A private copy of the quick store (tests that edit it leave the shared one alone)."""
+    import shutil
+
+    shutil.copytree(quick["cache"], tmp_path / "cache")
+    return script_env  # its NAVFAIL_CACHE_DIR is tmp_path / "cache"
+
+
+def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, python):
+    script_env = dict(script_env, NAVFAIL_CACHE_DIR=str(quick["cache"]))
+    out = quick["out"]
     md = (out / "REPRODUCTION.md").read_text()
     assert_report(md, [t for _, t in SECTIONS])
     for fig in ("figure1", "figure2", "frontier", "lambda", "closed_loop", "guarantees"):
@@ -111,9 +132,8 @@ def test_quick_profile_end_to_end_and_resume(tmp_path, script_env, python):
         "Verdicts on the paper's claims", SECTIONS[6][1], "Run time and memory"]
 
 
-def test_corrupt_or_edited_stored_result_is_recomputed(tmp_path, script_env, python):
-    r = reproduce(["analysis=robustness"], tmp_path / "a", script_env, python)
-    assert r.returncode == 0, r.stderr[-3000:]
+def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_env, python):
+    script_env = _store_copy(quick, tmp_path, script_env)
     stored = list((tmp_path / "cache" / "reproduce" / "analyses").glob("robustness-*.json"))
     assert len(stored) == 1
     good = json.loads(stored[0].read_text())
@@ -301,7 +321,11 @@ def test_verdicts_follow_the_numbers():
     assert got["The adaptive extensi"]["status"] == "does not hold"  # CI includes zero
 
 
-def test_parallel_analyses_then_report(tmp_path, script_env, python):
+def test_parallel_analyses_then_report(quick, tmp_path, script_env, python):
+    script_env = _store_copy(quick, tmp_path, script_env)
+    for f in (tmp_path / "cache" / "reproduce" / "analyses").glob("*"):
+        if f.name.startswith(("robustness-", "paired-")):
+            f.unlink()  # these two analyses are computed again, in parallel
     cmd = [python, str(ROOT / "scripts" / "reproduce.py"), "-m", "profile=quick",
            "analysis=robustness,paired", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
            f"hydra.sweep.dir={tmp_path}/sweep"]
@@ -314,18 +338,17 @@ def test_parallel_analyses_then_report(tmp_path, script_env, python):
     assert r.returncode == 0, r.stderr[-3000:]
     assert " ...\n" not in r.stdout  # nothing computed, only assembled
     got = list(sections((tmp_path / "report" / "REPRODUCTION.md").read_text()))
-    assert got == ["Verdicts on the paper's claims", SECTIONS[6][1], SECTIONS[7][1],
+    # the two parallel results, assembled with everything else the store holds
+    assert got == ["Verdicts on the paper's claims", *[t for _, t in SECTIONS],
                    "Run time and memory"]
 
 
-def test_same_seed_same_tables_in_a_fresh_store(tmp_path, script_env, python):
-    outs = []
-    for name in ("a", "b"):
-        env = dict(script_env, NAVFAIL_CACHE_DIR=str(tmp_path / f"cache_{name}"))
-        r = reproduce(["analysis=[ablation,strata]"], tmp_path / name, env, python)
-        assert r.returncode == 0, r.stderr[-3000:]
-        outs.append({p.name: p.read_bytes() for p in (tmp_path / name / "tables").glob("*.csv")})
-    assert outs[0] == outs[1] and len(outs[0]) == 2
+def test_same_seed_same_tables_in_a_fresh_store(quick, tmp_path, script_env, python):
+    r = reproduce(["analysis=[ablation,strata]"], tmp_path / "b", script_env, python)
+    assert r.returncode == 0, r.stderr[-3000:]
+    fresh = {p.name: p.read_bytes() for p in (tmp_path / "b" / "tables").glob("*.csv")}
+    assert len(fresh) == 2
+    assert fresh == {n: (quick["out"] / "tables" / n).read_bytes() for n in fresh}
 
 
 def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):

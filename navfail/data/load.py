@@ -49,6 +49,12 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
         for name, v, low in (("window", window, 2), ("horizon", horizon, 1)):
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ConfigError(f"data.{name}: must be an integer >= {low}, got {v!r}")
+        gap = data.get("gap", window + horizon)
+        if isinstance(gap, bool) or not isinstance(gap, int) or gap < window + horizon:
+            # a training window closer than w + h steps to the test block shares readings or
+            # label steps with a test window (navfail.data.splits.blocked_kfold)
+            raise ConfigError(f"data.gap: must be an integer >= window + horizon = "
+                              f"{window} + {horizon} = {window + horizon}, got {gap!r}")
         verify = data.get("verify", True)
         if not isinstance(verify, bool):
             raise ConfigError(f"data.verify: must be true or false, got {verify!r}")
