@@ -21,3 +21,25 @@ def script_env(tmp_path: Path) -> dict[str, str]:
 @pytest.fixture
 def python() -> str:
     return sys.executable
+
+
+def train_in_process(overrides: list[str], out: Path) -> dict:
+    """``scripts/train.py <overrides>`` in this process (Hydra compose, the run folder set by
+    hand), for tests that check what training produces rather than the script around it."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import open_dict
+
+    from navfail.experiments.train import train
+
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose("train", overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.runtime.output_dir = str(out)
+    out.mkdir(parents=True, exist_ok=True)
+    HydraConfig.instance().set_config(cfg)
+    try:
+        return train(cfg)
+    finally:
+        HydraConfig.instance().cfg = None

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, train_in_process
 
 TINY = ["data.n_episodes=40", "data.windows.n_normal=800", "trainer.enable_progress_bar=false"]
 FAST = {"lr": ["model.max_epochs=3"], "mlp": ["model.max_epochs=3"],
@@ -23,12 +23,14 @@ def run_train(args, tmp_path, env, python, name="run"):
 
 
 @pytest.mark.parametrize("model", list(FAST))
-def test_every_model_trains_and_reports(model, tmp_path, script_env, python):
+def test_every_model_trains_and_reports(model, tmp_path, capsys):
     # on unseen maps: 8 shared maps, folds grouped by map (episode folds: the tests below)
-    r = run_train([f"model={model}", "weighting=fixed", "fold=1", "data.n_layouts=8",
-                   "data.protocol=layout_kfold", *FAST[model]], tmp_path, script_env, python)
-    assert r.returncode == 0, r.stderr[-3000:]
+    got = train_in_process([*TINY, f"model={model}", "weighting=fixed", "fold=1",
+                            "data.n_layouts=8", "data.protocol=layout_kfold", *FAST[model],
+                            f"paths.cache_dir={tmp_path}/cache",
+                            f"paths.checkpoint_dir={tmp_path}/ckpt"], tmp_path / "run")
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["aggregate"]["hsr"]["mean"] == got["aggregate"]["hsr"]["mean"]
     assert [f["fold"] for f in m["folds"]] == [1]
     assert m["protocol"] == "layout_kfold"
     assert m["table_info"]["layouts"] == {"mode": "shared", "distinct": 8, "layout_seed": 0}
@@ -36,8 +38,8 @@ def test_every_model_trains_and_reports(model, tmp_path, script_env, python):
               "missed_cost"):
         assert k in m["aggregate"], k
     assert 0.0 <= m["aggregate"]["hsr"]["mean"] <= 1.0
-    assert (tmp_path / "run" / ".hydra" / "config.yaml").exists()
-    assert "hsr" in r.stdout and "fold 2/5" in r.stdout
+    out = capsys.readouterr().out
+    assert "hsr" in out and "fold 2/5" in out
 
 
 def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
@@ -46,6 +48,7 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
     r = run_train(["model=mlp", "weighting=adaptive", "fold=0", "model.max_epochs=3",
                    "model.patience=0"], tmp_path, script_env, python)
     assert r.returncode == 0, r.stderr[-3000:]
+    assert (tmp_path / "run" / ".hydra" / "config.yaml").exists()
     tb = tmp_path / "run" / "tensorboard" / "fold_0"
     ea = EventAccumulator(str(tb), size_guidance={"tensors": 0, "images": 0})
     ea.Reload()

@@ -32,7 +32,7 @@ import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
-from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint, OnExceptionCheckpoint
+from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 from scipy.special import expit
 from torch import Tensor
@@ -40,6 +40,7 @@ from torchmetrics.classification import BinaryAUROC
 
 from navfail.checks import ConfigError, Interrupted, check_choice, check_int, check_number
 from navfail.data.datasets import WindowDataset, batch_loader
+from navfail.files import atomic_write
 from navfail.metrics import (
     CostDetectionRate,
     CostWeightedF1,
@@ -155,6 +156,22 @@ class BestStateKeeper(L.Callback):
             self.state = {k: t.detach().clone() for k, t in pl_module.state_dict().items()}
 
 
+class SaveOnSigterm(Callback):
+    """Save the training state (atomically) when Lightning stops the fit on SIGTERM.
+
+    Not Lightning's ``OnExceptionCheckpoint``: with that callback present, ``fit`` reads
+    ``ckpt_path=None`` as "last" and would resume a fresh run from an old interrupted
+    checkpoint left in the same folder."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+
+    def on_exception(self, trainer: L.Trainer, pl_module: L.LightningModule,
+                     exception: BaseException) -> None:
+        if isinstance(exception, SIGTERMException):
+            atomic_write(self.path, lambda tmp: trainer.save_checkpoint(str(tmp)))
+
+
 class LightningEstimator:
     """:class:`LitClassifier` behind ``fit`` / ``predict_proba``."""
 
@@ -240,7 +257,7 @@ class LightningEstimator:
                                       save_last=True, enable_version_counter=False)
             cbs.append(ckpt_cb)
             # a SIGTERM (a scheduler's pre-emption) saves the state reached, to resume from
-            cbs.append(OnExceptionCheckpoint(dirpath=checkpoint_dir, filename="interrupted"))
+            cbs.append(SaveOnSigterm(Path(checkpoint_dir) / "interrupted.ckpt"))
         kw = dict(max_epochs=self.max_epochs, logger=logger, callbacks=cbs,
                   enable_checkpointing=ckpt_cb is not None, enable_model_summary=False,
                   num_sanity_val_steps=0, deterministic=True, accelerator="cpu",
