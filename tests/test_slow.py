@@ -31,5 +31,8 @@ def test_lr_weighting_direction_on_the_primary_dataset(tmp_path, script_env, pyt
 def test_collision_variant_reports_collision_metrics(tmp_path, script_env, python):
     agg = _train(["data=sim_collision", "model=lr", "weighting=fixed"], tmp_path, script_env,
                  python, "coll")
-    assert 0.0 <= agg["collision_recall"]["mean"] <= 1.0
+    # every fold holds collisions, and a cost-weighted LR catches almost all of them
+    # (Table 9 of the reproduction: 0.997 on the full data)
+    assert agg["collision_recall"]["folds_defined"] == 5
+    assert agg["collision_recall"]["mean"] > 0.9
     assert agg["missed_collision_cost"]["mean"] >= 0.0

@@ -57,7 +57,7 @@ def trivial_rows(t: FeatureTable, folds: list[np.ndarray], metrics: list[str],
     return out
 
 
-def test_folds(run: CVRun) -> list[np.ndarray]:
+def fold_test_indices(run: CVRun) -> list[np.ndarray]:
     return [f["test_idx"] for f in run.folds]
 
 
@@ -86,7 +86,7 @@ def models(ctx: Context) -> dict[str, Any]:
             rows2.append(row({"model": m, "approach": a},
                              summary_cells(s, cs_m, paper.TABLE2.get((m, a)))))
             facts[f"{m}/{a}"] = {k: s[k]["mean"] for k in s}
-    folds = test_folds(run)
+    folds = fold_test_indices(run)
     rows1 += trivial_rows(t, folds, std_m, lambda n: {"model": CONDITION_NAMES[n],
                                                        "approach": "-"})
     rows2 += trivial_rows(t, folds, cs_m, lambda n: {"model": CONDITION_NAMES[n],
@@ -151,7 +151,7 @@ def sensitivity(ctx: Context) -> dict[str, Any]:
     ratio_rows.append(row({"costs": "class-balanced (baseline)"},
                           summary_cells(base, shown, paper.TABLE2[("lr", "std")])))
     for key, rows_ in (("lambda", lam_rows), ("costs", ratio_rows)):
-        rows_ += trivial_rows(t, test_folds(base_run), shown,
+        rows_ += trivial_rows(t, fold_test_indices(base_run), shown,
                               lambda n, key=key: {key: CONDITION_NAMES[n]})
     return {"tables": {
         "lambda": table("Section 5.5: lambda sweep (LR, fixed w = 1 + lambda c)", ["lambda"],
@@ -182,7 +182,7 @@ def uci(ctx: Context) -> dict[str, Any]:
                                 summary_cells(s, mets, ref)))
                 facts[f"{m}/{a}/{proto}"] = {k: s[k]["mean"] for k in s}
     for proto in ("stratified", "blocked"):
-        folds = test_folds(ctx.run("uci", "lr", STD, protocol=proto))
+        folds = fold_test_indices(ctx.run("uci", "lr", STD, protocol=proto))
         triv = trivial_rows(t, folds, mets, lambda n, p=proto: {
             "model": CONDITION_NAMES[n], "approach": "-", "folds": p})
         rows += triv
@@ -226,7 +226,7 @@ def ablation(ctx: Context) -> dict[str, Any]:
         rows.append(row({"condition": CONDITION_NAMES[c]},
                         summary_cells(s, mets, paper.TABLE4[c])))
         facts[c] = {k: s[k]["mean"] for k in s}
-    rows += trivial_rows(t, test_folds(ctx.run("sim", "lr", "fixed")), mets,
+    rows += trivial_rows(t, fold_test_indices(ctx.run("sim", "lr", "fixed")), mets,
                          lambda n: {"condition": CONDITION_NAMES[n]})
     return {"tables": {"table4": table(
         "Table 4: ablation (LR, episode-level GroupKFold, threshold 0.5)", ["condition"], mets,
@@ -405,7 +405,7 @@ def robustness(ctx: Context) -> dict[str, Any]:
         rows.append(row({"scale": f"{float(sc):g}x"},
                         summary_cells(s, mets, paper.TABLE7.get(float(sc)))))
         facts.append({"scale": float(sc), **{k: s[k]["mean"] for k in mets if k != LIFT}})
-    rows += trivial_rows(t, test_folds(run), mets, lambda n: {"scale": CONDITION_NAMES[n]})
+    rows += trivial_rows(t, fold_test_indices(run), mets, lambda n: {"scale": CONDITION_NAMES[n]})
     return {"tables": {"table7": table("Table 7: coefficient robustness (adaptive LR)",
                                        ["scale"], mets, rows,
                                        "The paper omits 0.75x and 1.25x. " + lift_note(),
@@ -482,7 +482,7 @@ def collision(ctx: Context) -> dict[str, Any]:
                         summary_cells(s, mets, paper.TABLE9[c])))
         facts[c] = {k: s[k]["mean"] for k in s}
         facts.setdefault("collision_recall_std", {})[c] = s["collision_recall"]["std"]
-    rows += trivial_rows(t, test_folds(run), mets, lambda n: {"method": CONDITION_NAMES[n]})
+    rows += trivial_rows(t, fold_test_indices(run), mets, lambda n: {"method": CONDITION_NAMES[n]})
     n25 = int((t.cost >= 25).sum())
     facts["n_collision_windows"] = n25
     return {"tables": {"table9": table(

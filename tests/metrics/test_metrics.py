@@ -119,15 +119,16 @@ def test_class_accumulation_equals_one_call(name):
 
 
 def test_class_attributes():
-    for _, cls in FUNCS.values():
+    # a rate of detections is better high; a cost or a false-alarm rate is better low
+    better_high = {"hsr": True, "collision": True, "cdr": True, "missed": False,
+                   "cwf1": True, "fpr": False}
+    assert set(better_high) == set(FUNCS)
+    for name, (_, cls) in FUNCS.items():
         m = cls()
         assert m.full_state_update is False
-        assert isinstance(m.higher_is_better, bool)
+        assert m.higher_is_better is better_high[name], name
         for s in m._defaults:
             assert m._reductions[s] is not None
-    assert M.MissedCost.higher_is_better is False
-    assert M.FalsePositiveRate.higher_is_better is False
-    assert M.HighSeverityRecall.higher_is_better is True
 
 
 def test_empty_subsets_are_nan_not_zero():
