@@ -10,7 +10,7 @@ import torch
 
 from tests.conftest import ROOT, train_in_process
 
-TINY = ["data.n_episodes=40", "data.windows.n_normal=800", "trainer.enable_progress_bar=false"]
+TINY = ["data.n_episodes=40", "data.windows.n_normal=800"]
 FAST = {"lr": ["model.max_epochs=3"], "mlp": ["model.max_epochs=3"],
         "conv1d": ["model.max_epochs=2"], "rf": ["model.n_estimators=10"],
         "xgb": ["model.n_estimators=10"]}
@@ -49,6 +49,7 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
                    "model.patience=0"], tmp_path, script_env, python)
     assert r.returncode == 0, r.stderr[-3000:]
     assert (tmp_path / "run" / ".hydra" / "config.yaml").exists()
+    assert "\r" not in r.stdout + r.stderr  # no progress bar when the output is a log
     tb = tmp_path / "run" / "tensorboard" / "fold_0"
     ea = EventAccumulator(str(tb), size_guidance={"tensors": 0, "images": 0})
     ea.Reload()

@@ -2,4 +2,4 @@
 accelerator: cpu
 devices: 1
 deterministic: true
-enable_progress_bar: true
+enable_progress_bar: null   # null: the bar on a terminal, none in a log (one line per fold)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -59,8 +60,10 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
     val_fraction = float(cfg.pop("val_fraction", 0.0))
     extra: dict[str, Any] = {"seed": seed}
     if is_lightning(cfg):
-        extra |= {"threshold": threshold,
-                  "trainer": {"enable_progress_bar": False, **(trainer or {})}}
+        tr = {"enable_progress_bar": False, **(trainer or {})}
+        if tr["enable_progress_bar"] is None:  # a bar on a terminal; in a log, \r floods it
+            tr["enable_progress_bar"] = sys.stdout.isatty()
+        extra |= {"threshold": threshold, "trainer": tr}
 
     def factory() -> Estimator:
         try:

@@ -87,6 +87,8 @@ class NavigationEnv(_Base):
         if seed is not None:
             self._seed = check_int("seed", seed, low=0)
             self._episode = -1
+        if _gym is not None:  # seeds Gymnasium's np_random (navfail's own streams are keyed)
+            super().reset(seed=seed)
         if options is not None and not isinstance(options, dict):
             raise ConfigError(f"options: must be a dict, got {type(options).__name__}")
         options = dict(options or {})
@@ -198,3 +200,10 @@ class NavigationEnv(_Base):
             self.cfg.terminate_on_contact and info["severity"] == labels.COLLISION)
         truncated = not terminated and self.t >= int(self._g[L.G_MAX_STEPS]) - 1
         return self._obs(), d_before - d_after, bool(terminated), bool(truncated), info
+
+
+#: Gymnasium id: ``gymnasium.make("navfail/Navigation-v0", seed=0)`` after importing this
+#: module (keyword arguments go to :class:`NavigationEnv`).
+ENV_ID = "navfail/Navigation-v0"
+if _gym is not None and ENV_ID not in _gym.registry:
+    _gym.register(id=ENV_ID, entry_point="navfail.sim.env:NavigationEnv")

@@ -46,3 +46,25 @@ def test_user_actions_drive_the_robot_and_are_validated():
         env.step(np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match="configuration"):
         NavigationEnv(configuration="warp")
+
+
+def test_gymnasium_checker_and_registration():
+    import warnings
+
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    from navfail.sim.env import ENV_ID, NavigationEnv
+
+    with warnings.catch_warnings():
+        # the checker's advice (normalised action box, a finite distance bound) is not a
+        # failure: the action is a physical (v, omega) command, the distance unbounded
+        warnings.filterwarnings("ignore", message=".*(symmetric and normalized|infinity|"
+                                                  "render modes).*")
+        check_env(NavigationEnv(seed=0))
+    env = gym.make(ENV_ID, seed=3)
+    obs, _ = env.reset(seed=5)
+    ref, _ = NavigationEnv(seed=3).reset(seed=5)
+    np.testing.assert_array_equal(obs, ref)
+    obs2, *_ = env.step(None)
+    assert obs2.shape == ref.shape
