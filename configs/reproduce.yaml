@@ -12,6 +12,11 @@ defaults:
   - model@models.conv1d: conv1d
   - model@models.rf: rf
   - model@models.xgb: xgb
+  - weighting@weightings.none: none            # weighting defaults: the same files as train
+  - weighting@weightings.class_balanced: class_balanced
+  - weighting@weightings.fixed: fixed
+  - weighting@weightings.dynamic: dynamic
+  - weighting@weightings.adaptive: adaptive
   - paths: default
   - hydra: default
   - _self_

@@ -82,3 +82,19 @@ def test_weighting_config_rejects_unknown_fields():
 
     with pytest.raises(ValueError, match=r"weighting\.param: unknown field; allowed: scheme"):
         weight_fn_from_config({"scheme": "fixed", "param": {"lam": 9.0}})
+
+
+def test_code_defaults_equal_the_weighting_configs():
+    """train.py and reproduce.py read configs/weighting/*.yaml; the Python API's defaults
+    (navfail.weighting.DEFAULTS) are pinned to the same values."""
+    from omegaconf import OmegaConf
+
+    from navfail.weighting import DEFAULTS
+    from tests.conftest import ROOT
+
+    files = sorted((ROOT / "configs" / "weighting").glob("*.yaml"))
+    assert {f.stem for f in files} == set(DEFAULTS)
+    for f in files:
+        cfg = OmegaConf.to_container(OmegaConf.load(f))
+        assert cfg["scheme"] == f.stem
+        assert (cfg.get("params") or {}) == DEFAULTS[f.stem], f.stem

@@ -49,7 +49,11 @@ class Context:
 
     def run(self, data: str, model: str, scheme: str, params: dict | None = None,
             **kw: Any) -> CVRun:
-        p = dict(DEFAULTS[scheme]) | dict(params or {})
+        # defaults from configs/weighting/<scheme>.yaml, as scripts/train.py reads them
+        weightings = self.cfg.get("weightings") or {}
+        base = (weightings[scheme].get("params") or {}) if scheme in weightings \
+            else DEFAULTS[scheme]
+        p = dict(base) | dict(params or {})
         spec = CVSpec.of(data, model, scheme, p, **kw)
         run = cv_predictions(spec, self.table(data), self.cfg["models"][model],
                              seed=self.seed, n_folds=self.n_folds, store=self.store / "runs")
