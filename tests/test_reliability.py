@@ -248,3 +248,27 @@ def test_uci_gap_must_cover_window_and_horizon():
         load_table({"kind": "uci", "gap": 3}, 0, None)
     t = load_table({"kind": "uci", "gap": 15}, 0, None)
     assert len(t) > 5000
+
+
+def test_corrupt_cache_in_a_read_only_folder_is_left_unused(tmp_path, monkeypatch):
+    """Read-only cache folder with a corrupt cache: warned, rebuilt in memory, not used."""
+    import pathlib
+
+    from navfail.data import cache
+    from navfail.data.simulated import cache_path, load_episodes
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 2})
+    path = cache_path(cfg, 0, tmp_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(b"PK\x03\x04 truncated")
+
+    def denied(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(pathlib.Path, "unlink", denied)
+    monkeypatch.setattr(cache, "save", denied)
+    with pytest.warns(RuntimeWarning, match="Permission denied"):
+        ep, hit = load_episodes(cfg, 0, tmp_path)
+    assert not hit and np.array_equal(ep.x, simulate(cfg, 0).x)
+    assert path.read_bytes() == b"PK\x03\x04 truncated"
