@@ -92,18 +92,17 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
     assert last.read_bytes() == before
 
 
-def test_resuming_a_checkpoint_of_other_data_is_refused(tmp_path, script_env, python):
-    cmd = [python, str(ROOT / "scripts" / "train.py"), "data=uci", "model=lr",
-           "weighting=fixed", "fold=0", "model.max_epochs=3", "logger=none",
-           f"hydra.run.dir={tmp_path}/uci", f"paths.checkpoint_dir={tmp_path}/ckpt"]
-    r = subprocess.run(cmd, capture_output=True, text=True, env=script_env, cwd=ROOT,
-                       timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    ckpt = json.loads((tmp_path / "uci" / "metrics.json").read_text())["folds"][0]["checkpoint"]
-    r2 = run_train(["model=lr", "fold=0", f"ckpt_path={ckpt}"], tmp_path, script_env, python,
-                   "sim")
-    assert r2.returncode == 2
-    assert "holds a model of 20 input features, but this data has 21" in r2.stderr
+def test_resuming_a_checkpoint_of_other_data_is_refused(tmp_path):
+    from navfail.checks import ConfigError
+
+    common = ["model=lr", "fold=0", "logger=none", f"paths.cache_dir={tmp_path}/cache",
+              f"paths.checkpoint_dir={tmp_path}/ckpt"]
+    m = train_in_process(["data=uci", "weighting=fixed", "model.max_epochs=3", *common],
+                         tmp_path / "uci")
+    ckpt = m["folds"][0]["checkpoint"]
+    with pytest.raises(ConfigError, match="holds a model of 20 input features, but this data "
+                                          "has 21"):
+        train_in_process([*TINY, *common, f"ckpt_path={ckpt}"], tmp_path / "sim")
 
 
 def test_sigterm_exits_non_zero_and_says_how_to_resume(tmp_path, script_env, python):
@@ -239,36 +238,32 @@ def test_summary_counts_every_episode_with_contact():
     assert s["collision_timesteps"] >= s["episodes_in_contact"]
 
 
-def test_conformal_calibration_sets_exports_and_refuses(tmp_path, script_env, python):
+def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
     """calibration=crc: each fold's threshold comes from its calibration episodes, is
     recorded in metrics.json and the checkpoint, and travels into the exported monitor;
-    an alpha the calibration size cannot certify fails before training."""
+    an alpha the calibration size cannot certify fails before training (in-process; the
+    scripts around it are tested above)."""
+    from navfail.checks import ConfigError
+    from navfail.monitor.export import export_monitor
     from navfail.monitor.module import load_script
 
-    args = ["model=lr", "weighting=fixed", "fold=0", "model.max_epochs=3",
-            "calibration=crc", "calibration.fraction=0.5"]
-    r = run_train([*args, "calibration.alpha=0.1"], tmp_path, script_env, python)
-    assert r.returncode == 0, r.stderr[-3000:]
+    args = [*TINY, "model=lr", "weighting=fixed", "fold=0", "model.max_epochs=3",
+            "calibration=crc", "calibration.fraction=0.5", "logger=none",
+            f"paths.cache_dir={tmp_path}/cache", f"paths.checkpoint_dir={tmp_path}/ckpt"]
+    train_in_process([*args, "calibration.alpha=0.1"], tmp_path / "run")
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     fold = m["folds"][0]
     rec = fold["calibration"]
     assert rec["method"] == "crc" and rec["alpha"] == 0.1 and rec["loss"] == "missed_cost"
     assert rec["n_calibration_episodes"] == 16  # half of the 32 training episodes
     assert rec["bound"] <= 0.1 and fold["threshold"] == rec["threshold"]
-    assert "CRC alpha 0.1" in r.stdout
-    out = tmp_path / "m.pt"
-    e = subprocess.run([python, str(ROOT / "scripts" / "export.py"),
-                        f"ckpt={fold['checkpoint']}", f"out={out}",
-                        f"hydra.run.dir={tmp_path}/export"], capture_output=True, text=True,
-                       env=script_env, cwd=ROOT, timeout=300)
-    assert e.returncode == 0, e.stderr[-2000:]
-    mon = load_script(out)
+    assert "CRC alpha 0.1" in capsys.readouterr().out
+    mon = load_script(export_monitor(fold["checkpoint"], tmp_path / "m.pt"))
     meta = json.loads(mon.metadata)
     assert mon.threshold == meta["threshold"] == fold["threshold"]
     assert meta["calibration"]["alpha"] == 0.1
     assert meta["calibration"]["n_calibration_episodes"] == 16
-    bad = run_train([*args, "calibration.alpha=0.01"], tmp_path, script_env, python, "bad")
-    assert bad.returncode == 2
-    assert "below the attainable floor 1/(n+1) = 0.05882" in bad.stderr
-    assert "needs at least 99" in bad.stderr
-    assert "Epoch" not in bad.stderr  # refused before any fit
+    with pytest.raises(ConfigError, match=r"below the attainable floor 1/\(n\+1\) = 0\.05882 "
+                                          r".* needs at least 99"):
+        train_in_process([*args, "calibration.alpha=0.01"], tmp_path / "bad")
+    assert not (tmp_path / "ckpt" / "train" / "bad").exists()  # refused before any fit
