@@ -92,8 +92,7 @@ def bench_sim(args: argparse.Namespace) -> dict:
 def bench_features(args: argparse.Namespace) -> dict:
     import torch
 
-    from navfail.data.simulated import sim_windows
-    from navfail.data.table import feature_extractor_for
+    from navfail.data.simulated import feature_extractor_for, sim_windows
     from navfail.features import extract_features, features_one_window
     from navfail.sim import SimConfig, simulate
 
@@ -143,8 +142,7 @@ def bench_train(args: argparse.Namespace) -> dict:
     from sklearn.neural_network import MLPClassifier
 
     from navfail.data.datamodules import NavDataModule
-    from navfail.data.simulated import load_episodes
-    from navfail.data.table import build_sim_table
+    from navfail.data.simulated import build_sim_table, load_episodes
     from navfail.experiments.crossval import run_fold
     from navfail.sim import SimConfig
     from navfail.weighting import sample_weights
@@ -209,8 +207,7 @@ def bench_train(args: argparse.Namespace) -> dict:
 def bench_monitor(args: argparse.Namespace) -> dict:
     import torch
 
-    from navfail.data.simulated import load_episodes
-    from navfail.data.table import build_sim_table
+    from navfail.data.simulated import build_sim_table, load_episodes
     from navfail.experiments.crossval import fold_meta, run_fold
     from navfail.monitor.export import make_monitor
     from navfail.monitor.module import script

@@ -65,7 +65,7 @@ def test_guarantee_holds_on_synthetic_scores():
 def test_guarantee_holds_on_a_small_simulated_dataset():
     from sklearn.linear_model import LogisticRegression
 
-    from navfail.data.table import build_sim_table
+    from navfail.data.simulated import build_sim_table
     from navfail.sim import SimConfig, simulate
 
     cfg = SimConfig.from_dict({"n_episodes": 200})

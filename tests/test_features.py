@@ -79,7 +79,7 @@ def test_bad_raw_shape():
 
 
 def test_sensor_layout_follows_the_config():
-    from navfail.data.table import build_sim_table
+    from navfail.data.simulated import build_sim_table
 
     cfg = SimConfig.from_dict({"n_episodes": 6, "sensing": "sensed", "sensors": {
         "angles_deg": [-90, -60, -30, 0, 30, 60, 90]}})

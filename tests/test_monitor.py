@@ -40,7 +40,7 @@ def trained(tmp_path_factory):
 @pytest.fixture(scope="module")
 def test_fold():
     from navfail.data.datamodules import NavDataModule
-    from navfail.data.table import build_sim_table
+    from navfail.data.simulated import build_sim_table
     from navfail.sim import SimConfig, simulate
 
     cfg = SimConfig.from_dict({"n_episodes": 40})

@@ -192,7 +192,7 @@ def test_lightning_lr_matches_sklearn(tmp_path):
     from sklearn.metrics import roc_auc_score
 
     from navfail.data.datamodules import NavDataModule
-    from navfail.data.table import build_sim_table
+    from navfail.data.simulated import build_sim_table
     from navfail.models import LightningEstimator
     from navfail.sim import SimConfig, simulate
     from navfail.weighting import sample_weights

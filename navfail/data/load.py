@@ -6,8 +6,8 @@ from pathlib import Path
 from typing import Any
 
 from navfail.checks import ConfigError
-from navfail.data.simulated import load_episodes
-from navfail.data.table import FeatureTable, build_sim_table
+from navfail.data.simulated import build_sim_table, load_episodes
+from navfail.data.table import FeatureTable
 from navfail.data.uci import build_uci_table
 from navfail.sim import SimConfig
 from navfail.windows import WindowConfig

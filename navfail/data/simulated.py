@@ -7,11 +7,16 @@ from pathlib import Path
 import numpy as np
 
 from navfail import labels
+from navfail.checks import ConfigError
 from navfail.data import cache
+from navfail.data.table import FeatureTable
+from navfail.features import FeatureExtractor, add_range_feature_noise, extract_features
 from navfail.sim import Episodes, SimConfig, simulate
 from navfail.windows import (
     WindowConfig,
     WindowSet,
+    channel_names,
+    channel_units,
     make_windows,
     subsample_normals,
     window_counts,
@@ -136,3 +141,45 @@ def in_event_share(ws: WindowSet, levels: np.ndarray) -> float:
     if not nm.any():
         return float("nan")
     return float((levels[ws.end_row[nm]] >= labels.NEAR_MISS).mean())
+
+
+def feature_extractor_for(cfg: SimConfig, window: int = 10) -> FeatureExtractor:
+    """The feature extractor matching a simulator config (mission, dt, sensors) and
+    window length."""
+    angles = np.asarray(cfg.sensors.angles_deg, dtype=np.float64)
+    return FeatureExtractor(start=cfg.world.start, goal=cfg.world.goal, dt=cfg.world.dt,
+                            max_range=cfg.sensors.max_range, n_sensors=len(angles),
+                            front_sensor=int(np.argmin(np.abs(angles))), window=window,
+                            clearance=cfg.sensing == "paper")
+
+
+def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
+                    stride: int = 3, horizon: int = 50, n_normal: int | None = 30_000,
+                    feature_noise_sigma: float = 0.0, seed: int = 0,
+                    protocol: str = "group_kfold") -> FeatureTable:
+    """Windows -> subsample -> features -> (optional) range-feature noise."""
+    ws = sim_windows(episodes, cfg, window, stride, horizon)
+    if len(ws) == 0:
+        raise ConfigError(f"data.windows.window: no episode has {window} steps (longest "
+                         f"{int(episodes.lengths.max()) if episodes.n_episodes else 0}); "
+                         "lower the window or raise world.max_steps")
+    counts_all = window_counts(ws)
+    ws = ws.subset(subsample_normals(ws, n_normal, seed))
+    fx = feature_extractor_for(cfg, window)
+    feats = extract_features(ws.raw, fx)
+    feats = add_range_feature_noise(feats, feature_noise_sigma, seed)
+    return FeatureTable(
+        features=feats, raw=ws.raw, target=ws.target, cost=ws.cost, severity=ws.severity,
+        V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode, order=ws.end_row,
+        layout=ws.layout,
+        info={"protocol": protocol, "sensing": cfg.sensing,
+              "layouts": {"mode": cfg.layouts,
+                          "distinct": len(np.unique(episodes.layout)),
+                          "layout_seed": cfg.layout_seed},
+              "candidate_windows": counts_all, "windows": window_counts(ws),
+              "window": window, "stride": stride, "horizon": horizon,
+              "feature_noise_sigma": feature_noise_sigma, "n_normal": n_normal,
+              "feature_config": fx.config(), "data_fingerprint": cfg.fingerprint(seed),
+              "channels": list(channel_names(fx.n_sensors, fx.clearance)),
+              "channel_units": list(channel_units(fx.n_sensors, fx.clearance))},
+    )

@@ -24,7 +24,6 @@ from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.cli import copy_file
 from navfail.data.datamodules import fold_indices
 from navfail.data.table import FeatureTable
-from navfail.experiments.evaluation import aggregate, evaluate
 from navfail.experiments.guarantees import guarantees
 from navfail.experiments.results import (
     LIFT,
@@ -37,6 +36,7 @@ from navfail.experiments.results import (
     table,
 )
 from navfail.experiments.runs import CVRun
+from navfail.metrics.evaluation import aggregate, evaluate
 
 STD, CS = "class_balanced", "fixed"
 APPROACH = {"std": STD, "cs": CS}

@@ -11,7 +11,7 @@ import numpy as np
 
 from navfail.data.datamodules import NavDataModule
 from navfail.data.table import FeatureTable
-from navfail.experiments.evaluation import evaluate
+from navfail.metrics.evaluation import evaluate
 from navfail.models.base import Estimator
 from navfail.weighting import sample_weights
 

@@ -25,7 +25,7 @@ import numpy as np
 from navfail.data import cache
 from navfail.data.table import FeatureTable
 from navfail.experiments.crossval import run_fold
-from navfail.experiments.evaluation import aggregate, evaluate
+from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.factory import estimator_factory
 
 log = logging.getLogger(__name__)

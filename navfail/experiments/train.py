@@ -23,8 +23,8 @@ from navfail.cli import write_json
 from navfail.data.datamodules import fold_indices
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
-from navfail.experiments.evaluation import aggregate, evaluate
 from navfail.files import atomic_write
+from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.factory import estimator_factory, is_lightning
 from navfail.models.lightning import read_checkpoint
 from navfail.report.tensorboard import write_fold_summary

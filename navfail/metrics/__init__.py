@@ -5,7 +5,9 @@ Importable on its own (it needs only torch, torchmetrics and NumPy)::
     from navfail.metrics import high_severity_recall, HighSeverityRecall
 
 Functional forms live in :mod:`navfail.metrics.functional`, ``torchmetrics``
-classes in :mod:`navfail.metrics.classes`.
+classes in :mod:`navfail.metrics.classes`, and the flat metrics dict of one set of
+predictions with its fold aggregate in :mod:`navfail.metrics.evaluation` (imported
+on its own: it also needs scikit-learn).
 """
 
 from navfail.metrics.classes import (

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from navfail.experiments.evaluation import COLLISION, SAFETY, STANDARD
+from navfail.metrics.evaluation import COLLISION, SAFETY, STANDARD
 from navfail.paper import dataset_reference, window_reference
 
 

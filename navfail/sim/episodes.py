@@ -14,9 +14,6 @@ from navfail.sim import layout as L
 from navfail.sim.rng import episode_keys, layout_keys
 from navfail.sim.scenarios import SimConfig
 
-#: Bump when a change to the kernels changes the simulated bytes (invalidates caches).
-SIMULATOR_VERSION = 2
-
 
 @dataclass
 class Episodes:

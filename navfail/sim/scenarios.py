@@ -131,6 +131,10 @@ SENSING_MODES = ("paper", "sensed")
 #: The field prefix validation errors use ("data" from a config, "SimConfig" in code).
 _PREFIX: contextvars.ContextVar[str] = contextvars.ContextVar("prefix", default="SimConfig")
 
+#: Bump when a change to the kernels changes the simulated bytes: part of every dataset
+#: fingerprint, so caches are rebuilt.
+SIMULATOR_VERSION = 2
+
 #: Fold protocols for simulated episodes: by episode (the paper's) or by map.
 SIM_PROTOCOLS = ("group_kfold", "layout_kfold")
 
@@ -312,8 +316,6 @@ class SimConfig:
 
     def fingerprint(self, seed: int) -> str:
         """Hash of everything that determines the simulated bytes (for the cache key)."""
-        from navfail.sim.episodes import SIMULATOR_VERSION
-
         payload = json.dumps({"cfg": self.to_dict(), "seed": int(seed),
                               "version": SIMULATOR_VERSION}, sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]

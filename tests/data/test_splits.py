@@ -3,7 +3,7 @@ import pytest
 
 from navfail.data import splits
 from navfail.data.datamodules import NavDataModule, fold_indices
-from navfail.data.table import build_sim_table
+from navfail.data.simulated import build_sim_table
 from navfail.sim import SimConfig, simulate
 from navfail.weighting import sample_weights
 

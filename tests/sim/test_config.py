@@ -122,7 +122,7 @@ def test_obstacles_that_cannot_be_placed_are_an_error():
 
 
 def test_window_longer_than_every_episode_is_an_error():
-    from navfail.data.table import build_sim_table
+    from navfail.data.simulated import build_sim_table
     from navfail.sim import simulate
 
     cfg = SimConfig.from_dict({"n_episodes": 2, "world": {"max_steps": 5}})

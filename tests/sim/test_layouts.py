@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from navfail.data.datamodules import fold_indices
-from navfail.data.simulated import event_lengths, label_episodes, summarize
-from navfail.data.table import build_sim_table
+from navfail.data.simulated import build_sim_table, event_lengths, label_episodes, summarize
 from navfail.sim import SimConfig, simulate
 from navfail.sim.env import NavigationEnv
 
@@ -153,7 +152,7 @@ def test_event_statistics_in_the_summary():
 def test_both_sensing_modes_run_through_the_scripted_monitor(sensing):
     import torch
 
-    from navfail.data.table import feature_extractor_for
+    from navfail.data.simulated import feature_extractor_for
     from navfail.features import extract_features
     from navfail.monitor.module import Monitor, script
 
