@@ -22,12 +22,17 @@ FileExistsError: a.txt: exists; refusing to overwrite it (pass overwrite=true to
 
 from __future__ import annotations
 
+import csv
+import json
 import os
+import shutil
 import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 #: Age (s) after which a writer's leftover temporary file counts as orphaned.
 STALE_AFTER_S = 3600.0
@@ -80,3 +85,40 @@ def atomic_write(path: str | Path, write: Callable[[Path], Any], *,
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def jsonable(o: Any) -> Any:
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` atomically."""
+    return atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def copy_file(src: str | Path, dst: str | Path) -> Path:
+    """Copy ``src`` to ``dst`` atomically."""
+    return atomic_write(dst, lambda tmp: shutil.copyfile(src, tmp))
+
+
+def write_csv(path: str | Path, rows: list[dict], fieldnames: list[str] | tuple[str, ...]
+              ) -> Path:
+    """Write ``rows`` as CSV with a header atomically (fields not named are left out)."""
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(fieldnames), extrasaction="ignore")
+            w.writeheader()
+            w.writerows(rows)
+
+    return atomic_write(path, write)
+
+
+def write_json(path: str | Path, obj: Any) -> Path:
+    """Write ``obj`` as indented JSON atomically (temporary file, then rename)."""
+    return write_text(path, json.dumps(obj, indent=2, default=jsonable) + "\n")

@@ -22,7 +22,8 @@ set_project_root(__file__)
 def main(cfg: DictConfig) -> str:
     from pathlib import Path
 
-    from navfail.cli import run_validated, write_json
+    from navfail.cli import run_validated
+    from navfail.files import write_json
     from navfail.monitor.export import SUFFIX, export_monitor
 
     def go() -> str:

@@ -13,7 +13,8 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.checks import ConfigError
-from navfail.cli import run_validated, set_project_root, write_json
+from navfail.cli import run_validated, set_project_root
+from navfail.files import write_json
 
 set_project_root(__file__)
 

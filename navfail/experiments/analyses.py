@@ -21,7 +21,6 @@ from scipy import stats
 
 from navfail import paper
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
-from navfail.cli import copy_file
 from navfail.data.datamodules import fold_indices
 from navfail.data.table import FeatureTable
 from navfail.experiments.guarantees import guarantees
@@ -36,6 +35,7 @@ from navfail.experiments.results import (
     table,
 )
 from navfail.experiments.runs import CVRun
+from navfail.files import copy_file
 from navfail.metrics.evaluation import aggregate, evaluate
 
 STD, CS = "class_balanced", "fixed"

@@ -22,7 +22,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
 from navfail.checks import ConfigError
-from navfail.cli import atomic_write, write_csv, write_json, write_text
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
 from navfail.experiments.lockstep import (
@@ -36,6 +35,7 @@ from navfail.experiments.lockstep import (
     run_lockstep,
     summarize,
 )
+from navfail.files import atomic_write, write_csv, write_json, write_text
 from navfail.models.factory import estimator_factory, is_lightning
 from navfail.monitor.export import make_monitor
 from navfail.monitor.module import script

@@ -26,8 +26,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.checks import ConfigError
-from navfail.cli import copy_file, jsonable, write_json, write_text
 from navfail.experiments.analyses import ANALYSES, Context, run_analysis
+from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.report.reproduction import SECTIONS, render, write_tables
 
 log = logging.getLogger(__name__)

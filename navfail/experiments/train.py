@@ -19,11 +19,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import calibrate, check_calibration
 from navfail.checks import ConfigError, Interrupted, check_int, check_number
-from navfail.cli import write_json
 from navfail.data.datamodules import fold_indices
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta, run_fold
-from navfail.files import atomic_write
+from navfail.files import atomic_write, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.factory import estimator_factory, is_lightning
 from navfail.models.lightning import read_checkpoint

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from navfail.cli import atomic_write
+from navfail.files import atomic_write
 from navfail.report.tensorboard import threshold_sweep
 
 OURS, PAPER = "#4c72b0", "#c44e52"

@@ -13,7 +13,7 @@ from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
-from navfail.cli import write_csv, write_json
+from navfail.files import write_csv, write_json
 
 SECTIONS = (
     ("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, sections 5.1-5.2)"),
