@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from navfail import metrics as M
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int
 
 
 def _check(proba: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -104,6 +104,17 @@ def episode_losses(cost: np.ndarray, episode: np.ndarray, loss: str = "missed_co
     return c / (max_cost * counts[inv]), inv
 
 
+def check_crc_floor(alpha: float, n: int, where: str = "", hint: str = "") -> None:
+    """Refuse an ``alpha`` below ``1 / (n + 1)``, the least risk ``n`` calibration episodes
+    can certify, naming the calibration size it would need."""
+    if 1.0 / (n + 1) > alpha:
+        need = int(np.ceil(1.0 / alpha - 1.0 - 1e-9))
+        raise ConfigError(f"calibration.alpha: {alpha:g} is below the attainable floor "
+                          f"1/(n+1) = {1.0 / (n + 1):.4g} of n = {n} calibration "
+                          f"episodes{where}; it needs at least {need} calibration "
+                          f"episodes{hint}")
+
+
 def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alpha: float,
                   loss: str = "missed_cost", max_cost: float = 25.0) -> CRCThreshold:
     """Conformal risk control (Angelopoulos et al., 2022) of the missed consequence cost.
@@ -140,11 +151,7 @@ def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     if not np.isfinite(p).all():
         raise ConfigError("proba: calibration probabilities must be finite")
     n = int(inv.max()) + 1
-    if 1.0 / (n + 1) > a:
-        need = int(np.ceil(1.0 / a - 1.0 - 1e-9))
-        raise ConfigError(f"calibration.alpha: {a:g} is below the attainable floor "
-                         f"1/(n+1) = {1.0 / (n + 1):.4g} of n = {n} calibration episodes; "
-                         f"it needs at least {need} calibration episodes")
+    check_crc_floor(a, n)
     thr, risk = _crc_sorted(*_sort(p, share), n, [a])
     return CRCThreshold(float(thr[0]), a, loss, n, float(risk[0]),
                         float(n / (n + 1) * risk[0] + 1.0 / (n + 1)))
@@ -192,8 +199,7 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     """
     if not 0.0 < cal_share < 1.0:
         raise ConfigError(f"cal_share: must be in (0, 1), got {cal_share!r}")
-    if isinstance(n_splits, bool) or not isinstance(n_splits, int) or n_splits < 1:
-        raise ConfigError(f"n_splits: must be an integer >= 1, got {n_splits!r}")
+    check_int("n_splits", n_splits, low=1)
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     share, inv = episode_losses(cost, episode, loss, max_cost)
     neg = np.asarray(target).reshape(-1) == 0
@@ -210,12 +216,10 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 11)))
     out = {k: np.full((n_splits, len(al)), np.nan) for k in ("threshold", "realized_risk",
                                                               "fpr", "hsr")}
-    for s in range(n_splits):
+    for s in range(n_splits if feasible.any() else 0):
         cal_ep = np.zeros(n_ep, dtype=bool)
         cal_ep[rng.permutation(n_ep)[:n_cal]] = True
         cal = cal_ep[inv]
-        if not feasible.any():
-            break
         thr, _ = _crc_sorted(p[cal], share[cal], n_cal, list(al[feasible]))
         pt, st, nt, ht = p[~cal], share[~cal], neg[~cal], high[~cal]
         k = np.searchsorted(pt, thr, side="left")  # test windows with p < thr: missed

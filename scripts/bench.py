@@ -307,14 +307,7 @@ def _latency(m, raw, args, threads: int) -> dict:
     import torch
 
     torch.set_num_threads(1)
-    lat = []
-    with torch.inference_mode():
-        for i in range(args.latency_calls + 100):
-            x = raw[i % len(raw)].unsqueeze(0)
-            t = time.perf_counter()
-            m(x)
-            lat.append(time.perf_counter() - t)
-    lat = np.array(lat[100:]) * 1e6
+    lat = _call_latency_us(m, raw.unsqueeze(1), args.latency_calls)
     torch.set_num_threads(threads)
     big = raw[:4096]
     with torch.inference_mode():
@@ -352,6 +345,21 @@ def _portable(eager) -> list[tuple[str, object]]:
     return _PORTABLE[id(eager)]
 
 
+def _call_latency_us(fn, inputs, calls: int, warmup: int = 100) -> np.ndarray:
+    """Microseconds of ``calls`` single calls of ``fn``, cycling through ``inputs``, after
+    ``warmup`` untimed-in-the-result calls."""
+    import torch
+
+    lat = []
+    with torch.inference_mode():
+        for i in range(calls + warmup):
+            x = inputs[i % len(inputs)]
+            t = time.perf_counter()
+            fn(x)
+            lat.append(time.perf_counter() - t)
+    return np.array(lat[warmup:]) * 1e6
+
+
 def _bench_push(monitors: dict, table, calls: int) -> dict:
     """Streaming latency at batch 1 on one thread: ``StreamingMonitor.push`` (incremental
     window statistics) against the scripted module's ``push`` (the whole window again),
@@ -378,14 +386,7 @@ def _bench_push(monitors: dict, table, calls: int) -> dict:
                          ("full_window", lambda s, m=scripted: m.push(torch.from_numpy(s)))):
             sm.reset()
             scripted.reset()
-            lat = []
-            with torch.inference_mode():
-                for i in range(calls + 100):
-                    st = steps[i % len(steps)]
-                    t = time.perf_counter()
-                    fn(st)
-                    lat.append(time.perf_counter() - t)
-            lat_us = np.array(lat[100:]) * 1e6
+            lat_us = _call_latency_us(fn, steps, calls)
             row[kind] = {"p50_us": float(np.percentile(lat_us, 50)),
                          "p99_us": float(np.percentile(lat_us, 99))}
         out[name] = row
@@ -410,21 +411,14 @@ def _bench_extractor(raw, calls: int, feature_config: dict) -> dict:
     ops = sum(1 for n in fx.graph.nodes() if n.kind().startswith("aten::"))
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
-    lat: dict[str, list[float]] = {}
+    lat: dict[str, np.ndarray] = {}
     # one loop per side: interleaving them would run each with the other's caches
     for kind, fn in (("scripted", fx), ("numpy", lambda x: features_one_window(x[0].numpy(),
                                                                    clearance=clearance))):
-        times = []
-        with torch.inference_mode():
-            for i in range(calls + 100):
-                x = raw[i % len(raw)].unsqueeze(0)
-                t = time.perf_counter()
-                fn(x)
-                times.append(time.perf_counter() - t)
-        lat[kind] = times[100:]
+        lat[kind] = _call_latency_us(fn, raw.unsqueeze(1), calls)
     torch.set_num_threads(threads)
     return {"aten_ops": ops,
-            **{f"{k}_p50_us": float(np.percentile(np.array(v) * 1e6, 50))
+            **{f"{k}_p50_us": float(np.percentile(v, 50))
                for k, v in lat.items()}}
 
 

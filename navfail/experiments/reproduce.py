@@ -25,7 +25,7 @@ from typing import Any
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int
 from navfail.experiments.analyses import ANALYSES, Context, run_analysis
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.report.reproduction import SECTIONS, render, write_tables
@@ -137,9 +137,7 @@ def _check_guarantees(g: dict[str, Any], models: list[str]) -> None:
         if loss not in CRC_LOSSES:
             raise ConfigError(f"analyses.guarantees.losses: unknown {loss!r}; allowed: "
                              f"{', '.join(CRC_LOSSES)}")
-    n = g["n_splits"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError(f"analyses.guarantees.n_splits: must be an integer >= 1, got {n!r}")
+    check_int("analyses.guarantees.n_splits", g["n_splits"], low=1)
 
 
 def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:

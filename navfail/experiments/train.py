@@ -17,7 +17,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.calibration import calibrate, check_calibration
+from navfail.calibration import calibrate, check_calibration, check_crc_floor
 from navfail.checks import ConfigError, Interrupted, check_int, check_number
 from navfail.data.datamodules import fold_indices
 from navfail.data.load import load_table
@@ -42,9 +42,10 @@ def _check_fold(fold: Any, n_folds: int) -> list[int]:
     return [fold]
 
 
-def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> None:
+def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> dict | None:
+    """The checkpoint to resume (read once), after the checks that need no data."""
     if path is None:
-        return
+        return None
     if len(folds) != 1:
         raise ConfigError("ckpt_path: resuming needs one fold, e.g. fold=2 ckpt_path=...")
     if arch is None:
@@ -54,14 +55,12 @@ def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> N
     got = (ck.get("hyper_parameters") or {}).get("arch")
     if got != arch:
         raise ConfigError(f"ckpt_path: {path} holds a {got!r} model, but model.arch is {arch!r}")
+    return ck
 
 
-def _check_resume(path: str | None, now: dict[str, Any], n_inputs: int) -> None:
+def _check_resume(path: str, ck: dict, now: dict[str, Any], n_inputs: int) -> None:
     """Refuse to resume a checkpoint trained under other settings (it would continue, and
     overwrite, that run's checkpoints with a different experiment), naming each field."""
-    if path is None:
-        return
-    ck = read_checkpoint(path, "ckpt_path")
     hp, meta = ck.get("hyper_parameters") or {}, ck.get("navfail") or {}
     key = "n_channels" if hp.get("arch") == "conv1d" else "n_features"
     if hp.get(key) is not None and int(hp[key]) != n_inputs:
@@ -111,17 +110,16 @@ def train(cfg: DictConfig) -> dict:
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     lightning = is_lightning(model_cfg)
     arch = model_cfg.get("arch") if lightning else None
-    _check_checkpoint(cfg.ckpt_path, arch, folds)
+    resume = _check_checkpoint(cfg.ckpt_path, arch, folds)
     make_estimator, val_fraction = estimator_factory(
         model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
     protocol = cfg.protocol or table.info.get("protocol", "group_kfold")
     model_name = HydraConfig.get().runtime.choices.get("model", arch or "model")
-    if cfg.ckpt_path:
-        key = "n_channels" if arch == "conv1d" else "n_features"
-        n_inputs = (table.raw.shape[2] if key == "n_channels" else table.features.shape[1])
-        _check_resume(cfg.ckpt_path, {"weighting": weighting, "data": data.get("name"),
+    if resume is not None:
+        n_inputs = table.raw.shape[2] if arch == "conv1d" else table.features.shape[1]
+        _check_resume(cfg.ckpt_path, resume, {"weighting": weighting, "data": data.get("name"),
                                       "data_fingerprint": table.info.get("data_fingerprint"),
                                       "fold": folds[0], "seed": cfg.seed,
                                       "model": model_name, "n_folds": cfg.n_folds,
@@ -131,13 +129,9 @@ def train(cfg: DictConfig) -> dict:
             idx = fold_indices(table, k, n_folds=cfg.n_folds, protocol=protocol,
                                gap=int(data.get("gap", 15)), val_fraction=val_fraction,
                                cal_fraction=cal["fraction"], seed=cfg.seed)
-            n = len(np.unique(table.group[idx.calibration]))
-            if 1.0 / (n + 1) > cal["alpha"]:
-                raise ConfigError(
-                    f"calibration.alpha: {cal['alpha']:g} is below the attainable floor "
-                    f"1/(n+1) = {1.0 / (n + 1):.4g} of the n = {n} calibration episodes of "
-                    f"fold {k}; it needs at least {int(np.ceil(1.0 / cal['alpha'] - 1 - 1e-9))}"
-                    " (raise calibration.fraction or the number of episodes)")
+            check_crc_floor(cal["alpha"], len(np.unique(table.group[idx.calibration])),
+                            f" (fold {k})", "; raise calibration.fraction or the number of "
+                            "episodes")
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     # a multirun job folder is <sweep time>/<job number>: keep both in the name
     run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \

@@ -29,7 +29,6 @@ True
 from __future__ import annotations
 
 import math
-import struct
 from bisect import bisect_left, insort
 from collections import deque
 from collections.abc import Callable
@@ -67,7 +66,7 @@ class WindowStatistics:
         self.n_sensors = int(n_sensors)
         self.clearance = bool(clearance)
         # the extractor masks readings at the maximum range by a float32 comparison
-        self.noise_cut = float(_float32(float(max_range) - 1e-4))
+        self.noise_cut = float(np.float32(float(max_range) - 1e-4))
         c = 0.5 * (self.w - 1)
         self.trend_c = c
         self.trend_den = self.dt * sum((j - c) ** 2 for j in range(self.w))
@@ -203,10 +202,6 @@ class WindowStatistics:
 
 def _std(mean_square: float, mean: float) -> float:
     return math.sqrt(max(mean_square - mean * mean, 0.0))
-
-
-def _float32(x: float) -> float:
-    return struct.unpack("f", struct.pack("f", x))[0]
 
 
 Layer = tuple[np.ndarray, np.ndarray] | None
