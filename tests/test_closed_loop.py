@@ -43,6 +43,30 @@ def setup(tmp_path_factory):
     return cfg, monitor
 
 
+class _BatchedCall(LearnedMonitor):
+    """The raw-window path (one batched TorchScript call a tick) for a feature monitor."""
+
+    def reset(self, venv):
+        super().reset(venv)
+        self.stats = None
+
+
+def test_incremental_and_batched_scoring_drive_the_same_episodes(setup):
+    cfg, monitor = setup
+    a = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.99, "lr"), Policy("scale", 0.3))
+    b = run_lockstep(cfg, 1, N, _BatchedCall(monitor, 0.99, "lr"), Policy("scale", 0.3))
+    for field in ("steps", "collided", "reached", "near_miss_steps", "slowed"):
+        assert getattr(a, field).tolist() == getattr(b, field).tolist()
+    assert 0 < a.slowed.sum() < (a.steps - 1).sum()
+    # graded: the speed follows the probability, so its float32 rounding feeds back into
+    # the trajectory; the episodes agree to that rounding, not to the bit
+    a = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.9, "lr"), Policy("graded", 0.3))
+    b = run_lockstep(cfg, 1, N, _BatchedCall(monitor, 0.9, "lr"), Policy("graded", 0.3))
+    assert a.steps.tolist() == b.steps.tolist()
+    assert np.allclose(a.slowed, b.slowed, rtol=1e-4, atol=0)
+    assert 0 < a.slowed.sum()
+
+
 def _reference(cfg, monitor, mode="scale", speed=0.3, threshold=0.5):
     names, confs = cfg.configuration_names, cfg.assign_configurations(1)
     env = NavigationEnv(cfg, configuration=names[0], seed=1)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from navfail.checks import ConfigError
 from navfail.monitor.module import load_script
 from tests.conftest import ROOT
 
@@ -330,6 +331,49 @@ def test_incremental_statistics_equal_the_full_recomputation():
         WindowStatistics().features()
 
 
+@pytest.mark.parametrize("clearance", [True, False])
+def test_batched_statistics_equal_the_full_recomputation(clearance):
+    """Four streams advanced together (the lockstep loop's path), with dropouts, readings
+    at and beyond the maximum range and standstills, give the scripted extractor's
+    features on every window of every stream; bad rows are refused as the monitor does."""
+    from navfail.features import FeatureExtractor
+    from navfail.monitor.incremental import BatchWindowStatistics
+    from navfail.monitor.module import Monitor
+
+    steps = _edge_stream(n_episodes=4)
+    if not clearance:
+        steps = steps[:, :10]
+    c = steps.shape[1]
+    t = len(steps) // 4
+    streams = steps[:4 * t].reshape(4, t, c)  # (stream, tick, channel)
+    fx = FeatureExtractor(clearance=clearance)
+    m = Monitor(fx, torch.nn.Identity(), False, torch.zeros(21), torch.ones(21),
+                torch.zeros(c), torch.ones(c), 0.5, 10)
+    bs = BatchWindowStatistics(4, clearance=clearance)
+    got = []
+    for k in range(t):
+        if bs.push(bs.clean(streams[:, k])):
+            got.append(bs.features())
+    got = np.stack(got, axis=1)  # (stream, window, feature)
+    for e in range(4):
+        clean = m._clean(torch.from_numpy(streams[e]), "raw").numpy()
+        full = fx(torch.from_numpy(_windows(clean).copy())).numpy()
+        assert got[e].shape == full.shape
+        err = np.abs(got[e] - full) / np.maximum(np.abs(full), 1.0)
+        assert err.max() <= 1e-5  # float32 rounding of the scripted extractor
+    bad = streams[:, 0].copy()
+    bad[2, 1] = np.nan
+    with pytest.raises(ConfigError, match="channel 'y'"):
+        bs.clean(bad)
+    bad = streams[:, 0].copy()
+    bad[0, 6] = -1.0
+    with pytest.raises(ConfigError, match="must be >= 0"):
+        bs.clean(bad)
+    bs.reset()
+    with pytest.raises(RuntimeError, match="10 more steps needed"):
+        bs.features()
+
+
 @pytest.mark.parametrize("arch", ["lr", "mlp", "conv1d"])
 def test_streaming_push_equals_the_batch_monitor(arch):
     """``StreamingMonitor.push`` (incremental statistics, NumPy network for lr/mlp) gives
@@ -383,7 +427,6 @@ def test_streaming_push_refuses_bad_steps_and_keeps_its_buffer(trained):
 def test_export_never_destroys_a_file(trained, tmp_path):
     import hashlib
 
-    from navfail.checks import ConfigError
     from navfail.monitor.export import export_monitor
 
     ckpt = trained["ckpt"]

@@ -6,7 +6,9 @@ at a frozen threshold, or the privileged oracle) plus a response
 :class:`~navfail.sim.vector_env.VectorNavigation` together and scores all of
 them with one batched monitor call per tick; for the same seeds it reproduces
 the step-by-step loop of :func:`navfail.monitor.closed_loop.run_episode`
-(tested), about two orders of magnitude faster (``scripts/bench.py closed_loop``).
+(tested), about 60x faster (``scripts/bench.py closed_loop``). A feature monitor is
+scored from :class:`~navfail.monitor.incremental.BatchWindowStatistics` and its own
+network; a raw-window monitor with one batched TorchScript call per tick.
 """
 
 from __future__ import annotations
@@ -18,6 +20,10 @@ import torch
 
 from navfail import labels
 from navfail.checks import ConfigError
+from navfail.monitor.incremental import (
+    BatchWindowStatistics,
+    extractor_settings,
+)
 from navfail.sim.scenarios import SimConfig
 from navfail.sim.vector_env import VectorNavigation
 
@@ -128,17 +134,40 @@ class LearnedMonitor(AlertSource):
 
     def reset(self, venv):
         super().reset(venv)
+        m = self.monitor
+        # a feature monitor: its window features are updated per tick for all episodes
+        # at once (BatchWindowStatistics, as the streaming monitor does for one) and its
+        # own network scores them; a raw-window monitor (1D-conv): one batched call a tick
+        self.stats = None
+        if not m.use_raw:
+            if int(m.window) != self.window:
+                raise ConfigError(f"window: the monitor reads {int(m.window)} steps, "
+                                  f"not {self.window}")
+            self.stats = BatchWindowStatistics(venv.n, **extractor_settings(m))
         self.ring = np.zeros((venv.n, self.window, venv.n_channels), dtype=np.float32)
-        self.count = np.zeros(venv.n, dtype=np.int64)
+        self.count = 0
 
     def observe(self, venv, rows, active):
-        # every ring moves (one contiguous copy, cheaper than a masked one): an episode
-        # that has ended is never scored again, so its ring may hold anything
+        # every buffer moves (one contiguous copy, cheaper than a masked one): an episode
+        # that has ended is never scored again, so its buffer may hold anything. All
+        # episodes start together, so the first full window comes at the same tick.
+        prob = np.zeros(self.n)
+        if self.stats is not None:
+            full = self.stats.push(self.stats.clean(rows))
+            ready = active & full
+            if full:
+                m = self.monitor
+                x = torch.from_numpy(self.stats.features().astype(np.float32))
+                with torch.no_grad():
+                    p = torch.sigmoid(m.net(torch.addcmul(m.feature_shift, x,
+                                                          m.feature_scale)))
+                # fail safe, as the monitor itself: a NaN probability alerts
+                prob[ready] = np.nan_to_num(p.numpy().astype(np.float64), nan=1.0)[ready]
+            return ready & (prob >= self.threshold), prob, ready
         self.ring[:, :-1] = self.ring[:, 1:]
         self.ring[:, -1] = rows
-        self.count[active] += 1
+        self.count += 1
         ready = active & (self.count >= self.window)
-        prob = np.zeros(self.n)
         idx = np.flatnonzero(ready)
         if len(idx):
             batch = self.ring if len(idx) == self.n else self.ring[idx]  # no copy if all

@@ -39,6 +39,7 @@ from torch import Tensor, nn
 
 from navfail.checks import ConfigError
 from navfail.features import _MAD_TO_SIGMA
+from navfail.monitor.module import MOTION_CHANNELS, MOTION_LIMIT
 
 #: Ticks between exact re-summations of the running sums.
 RESYNC = 1024
@@ -198,6 +199,137 @@ class WindowStatistics:
             self.dist[-1], self.dist[0] - self.dist[-1],
             noise,
         ]
+
+
+def extractor_settings(monitor: nn.Module) -> dict:
+    """The feature settings of a (scripted) monitor's extractor, as keyword arguments of
+    :class:`WindowStatistics` and :class:`BatchWindowStatistics`."""
+    fx = monitor.extractor
+    return {"start": (float(fx.sx), float(fx.sy)), "goal": (float(fx.gx), float(fx.gy)),
+            "dt": float(fx.dt), "max_range": float(fx.max_range),
+            "front_sensor": int(fx.front_sensor), "n_sensors": int(fx.n_sensors),
+            "window": int(monitor.window), "clearance": bool(fx.clearance)}
+
+
+class BatchWindowStatistics:
+    """The 21 features of many streams that advance together (one row each per tick),
+    vectorised over the streams: the batched counterpart of :class:`WindowStatistics`
+    for the lockstep closed loop.
+
+    Each tick derives the new step's series values (minimum range, path deviation,
+    range spread, goal distance, acceleration, second differences of each sensor)
+    once and shifts them into ``(n, w)`` buffers; the features are a few reductions
+    over those buffers, so a tick costs about 40 NumPy calls on ``(n,)``-sized arrays
+    whatever the window, instead of the full window's recomputation. Rows must be
+    clean (:meth:`clean` applies the monitor's rules). Float64 from the float32 rows;
+    equal to :class:`~navfail.features.FeatureExtractor` up to float32 rounding
+    (``tests/test_monitor.py``).
+
+    >>> bs = BatchWindowStatistics(n=2, window=3)
+    >>> row = np.array([[1.0, 1.0, 0.0, 0.5, 0.0, 5.0, 5.0, 2.0, 5.0, 5.0]] * 2)
+    >>> [bs.push(row) for _ in range(3)][-1]
+    True
+    >>> bs.features()[:, 9].round(6).tolist()  # min_range_mean
+    [2.0, 2.0]
+    """
+
+    def __init__(self, n: int, start: tuple[float, float] = (1.0, 1.0),
+                 goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
+                 max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
+                 window: int = 10, clearance: bool = False) -> None:
+        one = WindowStatistics(start, goal, dt, max_range, front_sensor, n_sensors, window,
+                               clearance)  # the same checks and constants
+        self.n, self.w, self.dt = int(n), one.w, one.dt
+        self.sx, self.sy, self.gx, self.gy = one.sx, one.sy, one.gx, one.gy
+        self.dev_a, self.dev_b = one.dev_a, one.dev_b
+        self.front, self.n_sensors, self.clearance = one.front, one.n_sensors, one.clearance
+        self.max_range, self.noise_cut = float(max_range), one.noise_cut
+        # slope of a series z over the window: z @ trend (least squares against j * dt)
+        self.trend = (np.arange(self.w) - one.trend_c) / one.trend_den
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every buffered step (all streams start a new episode)."""
+        n, w, s = self.n, self.w, self.n_sensors
+        self.series = np.zeros((6, n, w))  # v, omega, min range, deviation, spread, dist
+        self.acc = np.zeros((n, w - 1))
+        self.d2 = np.full((n, w - 2, s), np.nan)  # |second differences|, NaN where masked
+        self.last = np.zeros((3, n, s + 5 + int(self.clearance)))  # the newest three rows
+        self.count = 0
+
+    def clean(self, rows: np.ndarray) -> np.ndarray:
+        """The monitor's input rules on ``(n, C)`` rows: an error for a NaN, infinite or
+        out-of-range pose or velocity or a negative range; no echo (NaN, +inf) and
+        readings beyond the maximum range become the maximum range."""
+        rows = np.asarray(rows, dtype=np.float32)
+        motion = np.abs(rows[:, :5])
+        if not motion.max(initial=0.0) <= MOTION_LIMIT:  # NaN fails too
+            bad = ~(motion <= MOTION_LIMIT).all(axis=0)
+            name = MOTION_CHANNELS[int(bad.argmax())]
+            raise ConfigError(f"rows: pose or velocity channel {name!r} is NaN, infinite "
+                              f"or beyond +-{MOTION_LIMIT:g}")
+        ranges = rows[:, 5:]
+        if (ranges < 0).any():
+            raise ConfigError("rows: range readings must be >= 0 (NaN or +inf mean no echo)")
+        out = rows.copy()
+        out[:, 5:] = np.minimum(np.nan_to_num(ranges, nan=self.max_range,
+                                              posinf=self.max_range), self.max_range)
+        return out
+
+    @property
+    def ready(self) -> bool:
+        return self.count >= self.w
+
+    def push(self, rows: np.ndarray) -> bool:
+        """Add one clean step of every stream, ``(n, C)``; returns whether a whole window
+        is buffered."""
+        r64 = rows.astype(np.float64)
+        ranges = r64[:, 5:5 + self.n_sensors]
+        x, y, v = r64[:, 0], r64[:, 1], r64[:, 3]
+        minr = r64[:, 5 + self.n_sensors] if self.clearance else ranges.min(axis=1)
+        dev = np.abs(self.dev_a * (x - self.sx) + self.dev_b * (y - self.sy))
+        dist = np.hypot(self.gx - x, self.gy - y)
+        ser = self.series
+        ser[:, :, :-1] = ser[:, :, 1:]
+        new = ser[:, :, -1]
+        new[0], new[1], new[2], new[3], new[5] = v, r64[:, 4], minr, dev, dist
+        new[4] = ranges.var(axis=1)
+        self.acc[:, :-1] = self.acc[:, 1:]
+        self.acc[:, -1] = (v - ser[0, :, -2]) / self.dt
+        self.last[:-1] = self.last[1:]
+        self.last[-1] = r64
+        self.d2[:, :-1] = self.d2[:, 1:]
+        a, b, c = (self.last[k][:, 5:5 + self.n_sensors] for k in range(3))
+        d = np.abs(c - 2.0 * b + a)
+        cut = self.noise_cut
+        d[(a >= cut) | (b >= cut) | (c >= cut)] = np.nan
+        self.d2[:, -1] = d
+        self.count += 1
+        return self.ready
+
+    def features(self) -> np.ndarray:
+        """The 21 features of every stream's buffered window, ``(n, 21)`` float64."""
+        if not self.ready:
+            raise RuntimeError(f"features: {self.w - self.count} more steps needed")
+        v, om, minr, dev, spread, dist = self.series
+        acc, last = self.acc, self.last[-1]
+        bearing = np.arctan2(self.gy - last[:, 1], self.gx - last[:, 0]) - last[:, 2]
+        flat = np.sort(self.d2.reshape(self.n, -1), axis=1)  # NaN sorts last
+        k = flat.shape[1] - np.isnan(flat).sum(axis=1)
+        med = np.take_along_axis(flat, np.maximum((k - 1) // 2, 0)[:, None], axis=1)[:, 0]
+        noise = np.where(k > 0, med, 0.0) * _MAD_TO_SIGMA
+        aom = np.abs(om)
+        return np.stack([
+            v.mean(axis=1), v.std(axis=1), v[:, -1],
+            acc.mean(axis=1), acc.std(axis=1), acc[:, -1],
+            aom.mean(axis=1), om.std(axis=1), aom.max(axis=1),
+            minr.mean(axis=1), minr.min(axis=1), minr[:, -1], minr @ self.trend,
+            spread.mean(axis=1), last[:, self.front],
+            dev[:, -1], dev @ self.trend,
+            np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))),
+            dist[:, -1], dist[:, 0] - dist[:, -1],
+            noise,
+        ], axis=1)
 
 
 def _std(mean_square: float, mean: float) -> float:

@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 from navfail.checks import ConfigError
-from navfail.monitor.incremental import WindowStatistics, numpy_network
+from navfail.monitor.incremental import WindowStatistics, extractor_settings, numpy_network
 from navfail.monitor.module import MOTION_CHANNELS, MOTION_LIMIT, load_script
 
 
@@ -60,7 +60,6 @@ class StreamingMonitor:
         m = self.module
         self.metadata = json.loads(m.metadata)
         self.channels: list[str] = list(self.metadata["channels"])
-        fx = m.extractor
         self.window = int(m.window)
         self.n_channels = int(m.n_channels)
         self.max_range = float(m.max_range)
@@ -73,10 +72,7 @@ class StreamingMonitor:
         # the project's networks run as NumPy products of their weights, scaler folded in
         self.fast = numpy_network(self.net, self.scale, self.shift,
                                   self.window)
-        self.stats = WindowStatistics(
-            start=(float(fx.sx), float(fx.sy)), goal=(float(fx.gx), float(fx.gy)),
-            dt=float(fx.dt), max_range=float(fx.max_range), front_sensor=int(fx.front_sensor),
-            n_sensors=int(fx.n_sensors), window=self.window, clearance=bool(fx.clearance))
+        self.stats = WindowStatistics(**extractor_settings(m))
         self.rows: deque[list[float]] = deque(maxlen=self.window)
 
     def push(self, step: Sequence[float] | Mapping[str, float] | torch.Tensor) -> Prediction:
