@@ -3,6 +3,7 @@
     python scripts/simulate.py data=sim
     python scripts/simulate.py data=sim_collision
     python scripts/simulate.py data.n_episodes=200 seed=3
+    python scripts/simulate.py export=sim.parquet   # also as an episode log (docs/logs.md)
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ def main(cfg: DictConfig) -> dict:
     sim_cfg = run_validated(lambda: SimConfig.from_dict(data))
     win_cfg = run_validated(lambda: WindowConfig.from_dict(data.get("windows")))
     seed = run_validated(lambda: _seed(cfg.seed))
+    if cfg.export:  # refuse a bad export target before simulating
+        run_validated(lambda: _check_export(cfg.export, bool(cfg.overwrite)))
     t0 = time.perf_counter()
     cache_dir = cfg.paths.cache_dir if cfg.data.get("cache", True) else None
     if cfg.force and cache_dir is not None:
@@ -47,12 +50,29 @@ def main(cfg: DictConfig) -> dict:
     print(format_dataset_summary(summary))
     print(format_window_summary(summary["windows"], sim_cfg.name, summary["episodes"]))
     write_json(f"{cfg.paths.output_dir}/summary.json", summary)
+    if cfg.export:
+        from navfail.data.logs import log_from_episodes, write_log
+
+        out = run_validated(lambda: write_log(cfg.export, log_from_episodes(episodes, sim_cfg),
+                                              overwrite=bool(cfg.overwrite)))
+        print(f"episode log written to {out} ({episodes.n_episodes} episodes, "
+              f"{episodes.n_steps} ticks)")
     return summary
 
 
 def _not_simulated(kind: object) -> None:
     raise ConfigError(f"data.kind: {kind!r} is recorded data, not simulated; choose "
                      "data=sim or data=sim_collision")
+
+
+def _check_export(path: str, overwrite: bool) -> None:
+    from pathlib import Path
+
+    p = Path(path)
+    if p.suffix != ".parquet":
+        raise ConfigError(f"export: {p} must end in .parquet (an episode log, docs/logs.md)")
+    if p.exists() and not overwrite:
+        raise ConfigError(f"export: {p} exists; pass overwrite=true to replace it")
 
 
 def _seed(v: object) -> int:

@@ -5,19 +5,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_choice, check_number, reject_unknown
 from navfail.data.simulated import build_sim_table, load_episodes
 from navfail.data.table import FeatureTable
 from navfail.data.uci import build_uci_table
 from navfail.sim import SimConfig
 from navfail.windows import WindowConfig
 
-KINDS = ("sim", "uci")
+KINDS = ("sim", "uci", "logs")
 
 
 def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
                ) -> FeatureTable:
-    """Simulated (cached) or UCI feature table for a resolved ``data`` config mapping."""
+    """Simulated (cached), UCI or episode-log feature table for a resolved ``data``
+    config mapping."""
     kind = data.get("kind", "sim")
     if kind == "sim":
         cfg = SimConfig.from_dict(data)
@@ -60,5 +61,35 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
             raise ConfigError(f"data.verify: must be true or false, got {verify!r}")
         return build_uci_table(data.get("path"), window=window, horizon=horizon,
                                verify=verify, protocol=str(data.get("protocol", "stratified")))
+    if kind == "logs":
+        return _log_table(data, seed)
     raise ConfigError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")
+
+
+def _log_table(data: dict[str, Any], seed: int) -> FeatureTable:
+    from navfail.data import logs
+
+    reject_unknown("data", data, ("kind", "name", "path", "clearance_channel", "v_max",
+                                  "protocol", "labels", "windows", "cache"))
+    if not data.get("path"):
+        raise ConfigError("data.path: required for data=logs (a .parquet episode log or a "
+                          "folder of them; docs/logs.md)")
+    wcfg = WindowConfig.from_dict(data.get("windows"))
+    if wcfg.feature_noise_sigma:
+        raise ConfigError("data.windows.feature_noise_sigma: the paper's offline feature "
+                          "noise is for simulated data; must be 0 for logs")
+    protocol = check_choice("data.protocol", data.get("protocol", "group_kfold"),
+                            ("group_kfold",))
+    cc = data.get("clearance_channel")
+    if cc is not None and not isinstance(cc, bool):
+        raise ConfigError(f"data.clearance_channel: must be true, false or null, got {cc!r}")
+    v_max = data.get("v_max")
+    if v_max is not None:
+        check_number("data.v_max", v_max, 0.0, open_low=True)
+    log = logs.read_log(data["path"])
+    return logs.build_log_table(
+        log, window=wcfg.window, stride=wcfg.stride, horizon=wcfg.horizon,
+        n_normal=wcfg.n_normal, seed=seed,
+        thresholds=logs.LabelThresholds.from_dict(data.get("labels")),
+        clearance_channel=cc, v_max=v_max, protocol=protocol)
 

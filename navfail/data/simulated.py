@@ -180,6 +180,7 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
               "window": window, "stride": stride, "horizon": horizon,
               "feature_noise_sigma": feature_noise_sigma, "n_normal": n_normal,
               "feature_config": fx.config(), "data_fingerprint": cfg.fingerprint(seed),
+              "beam_angles_deg": [float(a) for a in cfg.sensors.angles_deg],
               "channels": list(channel_names(fx.n_sensors, fx.clearance)),
               "channel_units": list(channel_units(fx.n_sensors, fx.clearance))},
     )

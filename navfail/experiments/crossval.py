@@ -41,7 +41,7 @@ def fold_meta(dm: NavDataModule) -> dict[str, Any]:
         "fold": dm.fold,
         **{k: dm.table.info[k] for k in ("feature_config", "data_fingerprint", "channels",
                                          "channel_units", "window", "horizon", "sensing",
-                                         "layouts")
+                                         "layouts", "beam_angles_deg")
            if k in dm.table.info},
     }
 

@@ -47,7 +47,8 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     meta = ck.get("navfail") or {}
     if "feature_config" not in meta:
         raise ConfigError(f"ckpt: {p} has no feature configuration (trained on UCI or with "
-                         "an older navfail); only simulated-data models can be exported")
+                         "an older navfail); only models of simulated data or episode logs "
+                         "can be exported")
     return ck
 
 
@@ -81,6 +82,7 @@ def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
         "calibration": (meta.get("calibration") if threshold is None
                         else {"method": "set at export", "threshold": thr}),
         "sensing": meta.get("sensing", "sensed"), "layouts": meta.get("layouts"),
+        "beam_angles_deg": meta.get("beam_angles_deg"),
         "navfail_version": navfail_version(),
         "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "
                    "push(step (C,)) -> (probability, alert, ready)",

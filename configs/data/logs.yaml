@@ -1,0 +1,22 @@
+# Your own robot's episode logs (Parquet, schema in docs/logs.md):
+#   python scripts/train.py data=logs data.path=my_runs.parquet
+#   python scripts/train.py data=logs data.path=logs_folder/   (every *.parquet in it)
+# Write one with scripts/import_bag.py (ROS 1 / ROS 2 bags) or
+# scripts/simulate.py export=sim.parquet (the simulator as a producer).
+kind: logs
+name: logs
+path: null                 # required: a .parquet file or a folder of them
+clearance_channel: null    # null: the monitor reads clearance_reading when the log has it
+v_max: null                # speed context scale (m/s); null: the log's metadata, else its top speed
+protocol: group_kfold      # episode-level GroupKFold, as for simulated data
+labels:                    # the paper's label rule on the log's channels
+  path_deviation_m: 3.0
+  near_miss_m: 0.8
+  collision_m: 0.2
+  cost_ratio: [1.0, 5.0, 25.0]
+windows:
+  window: 10
+  stride: 3
+  horizon: 50
+  n_normal: 30000          # normal windows kept after subsampling (null: keep all)
+  feature_noise_sigma: 0.0 # must stay 0 for logs
