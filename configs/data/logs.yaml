@@ -3,17 +3,16 @@
 #   python scripts/train.py data=logs data.path=logs_folder/   (every *.parquet in it)
 # Write one with scripts/import_bag.py (ROS 1 / ROS 2 bags) or
 # scripts/simulate.py export=sim.parquet (the simulator as a producer).
+defaults:
+  - /labels@labels: default   # the paper's label rule (configs/labels/default.yaml)
+  - _self_
+
 kind: logs
 name: logs
 path: null                 # required: a .parquet file or a folder of them
 clearance_channel: null    # null: the monitor reads clearance_reading when the log has it
 v_max: null                # speed context scale (m/s); null: the log's metadata, else its top speed
 protocol: group_kfold      # episode-level GroupKFold, as for simulated data
-labels:                    # the paper's label rule on the log's channels
-  path_deviation_m: 3.0
-  near_miss_m: 0.8
-  collision_m: 0.2
-  cost_ratio: [1.0, 5.0, 25.0]
 windows:
   window: 10
   stride: 3

@@ -1,0 +1,15 @@
+# python scripts/import_bag.py bags=<bag, or a folder of bags> out=<file.parquet>
+# A bag: a rosbag2 folder (sqlite3 or MCAP, with metadata.yaml), a .db3 / .mcap file,
+# or a ROS 1 .bag. The rules (alignment, sectors, episodes) are in docs/logs.md.
+defaults:
+  - bag: default       # topics, tick, beams: configs/bag/default.yaml
+  - labels: default
+  - paths: default
+  - hydra: default
+  - _self_
+
+task_name: import_bag
+bags: null
+out: null
+overwrite: false    # replace an existing `out` (atomically)
+# labels written to the `severity` column: configs/labels/default.yaml

@@ -1,0 +1,466 @@
+"""ROS bags (ROS 2 sqlite3 / MCAP, ROS 1) into episode logs, with no ROS installation.
+
+Reading is the ``rosbags`` library's (pure Python). :func:`import_bags` aligns the
+configured topics to the control tick and returns an
+:class:`~navfail.data.logs.EpisodeLog` (``docs/logs.md``, "ROS bags", is the full
+rule set):
+
+- time is each message's header stamp (the bag's receive time where a message has
+  no header or a zero stamp);
+- ticks run every ``dt`` from the first moment both odometry and a scan exist to
+  the last (the last tick may lie up to ``dt / 2`` past the last message of either,
+  its values held); an odometry or scan gap longer than ``split_gap_s``, or a new value on
+  the optional episode topic, ends the episode (each bag is at least one episode);
+- ``nav_msgs/msg/Odometry``: pose x, y, yaw and twist v (linear x), omega
+  (angular z), linearly interpolated at the tick (yaw unwrapped first);
+- ``sensor_msgs/msg/LaserScan``: the scan nearest in time; each configured beam
+  angle reads the minimum over its sector ``angle +- beam_half_width_deg`` of the
+  valid returns (finite, within ``[range_min, range_max]``); a sector without a
+  valid return is no echo (+inf, read as the maximum range);
+- optional ``geometry_msgs/msg/Twist`` commands (held from the latest message, 0
+  before the first), ``std_msgs/msg/Bool`` contact (held, false before the first),
+  a clearance topic (``std_msgs/msg/Float32`` / ``Float64`` or
+  ``sensor_msgs/msg/Range``, the nearest in time), ``nav_msgs/msg/Path`` as the
+  reference path and ``geometry_msgs/msg/PoseStamped`` as the goal (the latest one
+  at the episode's start, else the first during it);
+- poses are taken in the odometry frame as they come (no TF lookup); the path and
+  goal must be in that frame.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navfail import labels
+from navfail.checks import ConfigError, check_number, reject_unknown
+from navfail.data.logs import EpisodeLog, LabelThresholds, LogError, Mission, label_log, validate
+
+TOPICS = ("odom", "scan", "cmd", "path", "goal", "contact", "clearance", "episode")
+REQUIRED_TOPICS = ("odom", "scan")
+CLEARANCE_TYPES = ("std_msgs/msg/Float32", "std_msgs/msg/Float64", "sensor_msgs/msg/Range")
+EXPECTED = {"odom": ("nav_msgs/msg/Odometry",), "scan": ("sensor_msgs/msg/LaserScan",),
+            "cmd": ("geometry_msgs/msg/Twist", "geometry_msgs/msg/TwistStamped"),
+            "path": ("nav_msgs/msg/Path",), "goal": ("geometry_msgs/msg/PoseStamped",),
+            "contact": ("std_msgs/msg/Bool",), "clearance": CLEARANCE_TYPES,
+            "episode": None}  # any message with a `data` field
+
+
+@dataclass(frozen=True)
+class BagImport:
+    """How topics become ticks (``configs/import_bag.yaml`` documents each field)."""
+
+    topics: dict[str, str | None] = field(default_factory=lambda: {
+        "odom": "/odom", "scan": "/scan"})
+    dt: float = 0.1
+    max_range: float = 5.0
+    beam_angles_deg: tuple[float, ...] = (-90.0, -45.0, 0.0, 45.0, 90.0)
+    beam_half_width_deg: float = 22.5
+    split_gap_s: float = 1.0
+    min_ticks: int = 2
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> BagImport:
+        reject_unknown("", d, ("topics", "dt", "max_range", "beam_angles_deg",
+                               "beam_half_width_deg", "split_gap_s", "min_ticks"))
+        topics = dict(d.get("topics") or {})
+        reject_unknown("topics", topics, TOPICS)
+        for t in REQUIRED_TOPICS:
+            if not topics.get(t):
+                raise ConfigError(f"topics.{t}: required (the {EXPECTED[t][0]} topic)")
+        out = cls(topics={k: v for k, v in topics.items() if v},
+                  dt=check_number("dt", d.get("dt", 0.1), 0.0, open_low=True),
+                  max_range=check_number("max_range", d.get("max_range", 5.0), 0.0,
+                                         open_low=True),
+                  beam_angles_deg=tuple(float(a) for a in d.get(
+                      "beam_angles_deg", cls.beam_angles_deg)),
+                  beam_half_width_deg=check_number("beam_half_width_deg",
+                                                   d.get("beam_half_width_deg", 22.5), 0.0,
+                                                   180.0, open_low=True),
+                  split_gap_s=check_number("split_gap_s", d.get("split_gap_s", 1.0), 0.0,
+                                           open_low=True),
+                  min_ticks=int(d.get("min_ticks", 2)))
+        if not out.beam_angles_deg:
+            raise ConfigError("beam_angles_deg: needs at least one beam angle")
+        if out.split_gap_s <= out.dt:
+            raise ConfigError(f"split_gap_s: must exceed dt ({out.dt}), got {out.split_gap_s}")
+        return out
+
+
+def bag_paths(path: str | Path) -> list[Path]:
+    """The bags under ``path``: itself if it is a bag (a rosbag2 folder with
+    ``metadata.yaml``, a ``.db3`` / ``.mcap`` file or a ROS 1 ``.bag``), else every bag
+    directly inside it, sorted by name."""
+    p = Path(path)
+    if _is_bag(p):
+        return [p]
+    if p.is_dir():
+        found = sorted(c for c in p.iterdir() if _is_bag(c))
+        if found:
+            return found
+        raise ConfigError(f"bags: {p} is neither a bag nor a folder of bags (a rosbag2 "
+                          "folder with metadata.yaml, a .db3 / .mcap file or a ROS 1 .bag)")
+    raise ConfigError(f"bags: no such file or folder {p}")
+
+
+def _is_bag(p: Path) -> bool:
+    if p.is_dir():
+        return (p / "metadata.yaml").is_file()
+    return p.is_file() and p.suffix in (".bag", ".db3", ".mcap")
+
+
+def import_bags(path: str | Path, settings: BagImport,
+                thresholds: LabelThresholds | None = None) -> EpisodeLog:
+    """Every bag under ``path`` as one episode log; episode ids are ``<bag name>`` or
+    ``<bag name>/<k>`` where a bag splits into several. The per-tick ``severity``
+    column is the project's label of each tick (:func:`navfail.data.logs.label_log`)."""
+    parts = []
+    for bag in bag_paths(path):
+        parts.extend(_import_one(bag, settings))
+    if not parts:
+        raise ConfigError(f"bags: no episode of at least {settings.min_ticks} ticks with "
+                          f"both {settings.topics['odom']} and {settings.topics['scan']} in "
+                          f"{path}")
+    ids = [p["id"] for p in parts]
+    lengths = np.array([len(p["t"]) for p in parts])
+    names = [c for c in parts[0] if c not in ("id", "readings", "mission", "file")]
+    log = EpisodeLog(
+        ids=ids, offsets=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+        columns={c: np.concatenate([p[c] for p in parts]) for c in names},
+        readings=np.concatenate([p["readings"] for p in parts]), dt=settings.dt,
+        beam_angles_deg=settings.beam_angles_deg, max_range=settings.max_range,
+        missions=[p["mission"] for p in parts], source="rosbag import",
+        files=[p["file"] for p in parts])
+    validate(log)
+    log.columns["severity"] = label_log(log, thresholds or LabelThresholds()).astype(np.int8)
+    return log
+
+
+def _import_one(bag: Path, s: BagImport) -> list[dict[str, Any]]:
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.typesys import Stores, get_typestore
+
+    streams: dict[str, list] = {k: [] for k in s.topics}
+    try:
+        with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as r:
+            by_topic = {c.topic: c for c in r.connections}
+            for key in REQUIRED_TOPICS:
+                if s.topics[key] not in by_topic:
+                    raise LogError(f"{bag}: no topic {s.topics[key]!r} (topics.{key}); the "
+                                   f"bag has {sorted(by_topic)}")
+            conns = []
+            for key, topic in s.topics.items():
+                c = by_topic.get(topic)
+                if c is None:
+                    continue  # an optional topic this bag does not carry
+                allowed = EXPECTED[key]
+                if allowed is not None and c.msgtype not in allowed:
+                    raise LogError(f"{bag}: topic {topic!r} (topics.{key}) is {c.msgtype}; "
+                                   f"expected {' or '.join(allowed)}")
+                conns.append(c)
+            key_of = {v: k for k, v in s.topics.items()}
+            for conn, t_bag, raw in r.messages(connections=conns):
+                msg = r.deserialize(raw, conn.msgtype)
+                streams[key_of[conn.topic]].append((_stamp(msg, t_bag), msg))
+    except (AnyReaderError, FileNotFoundError) as e:
+        raise LogError(f"{bag}: cannot read the bag ({str(e).splitlines()[0][:160]})") from None
+    for key in streams:
+        streams[key].sort(key=lambda m: m[0])
+    return _episodes(bag, streams, s)
+
+
+def _stamp(msg: Any, t_bag: int) -> float:
+    h = getattr(msg, "header", None)
+    if h is not None and (h.stamp.sec or h.stamp.nanosec):
+        return h.stamp.sec + h.stamp.nanosec * 1e-9
+    return t_bag * 1e-9
+
+
+def _yaw(q: Any) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _dedup(t: np.ndarray) -> np.ndarray:
+    """Indices keeping the first message of each distinct stamp (time order)."""
+    return np.flatnonzero(np.concatenate([[True], np.diff(t) > 0])) if len(t) else \
+        np.zeros(0, dtype=np.int64)
+
+
+class _Sectors:
+    """Per scan geometry, which rays feed each configured beam."""
+
+    def __init__(self, s: BagImport) -> None:
+        self.s = s
+        self.cache: dict[tuple, np.ndarray] = {}
+
+    def reduce(self, scan: Any) -> np.ndarray:
+        r = np.asarray(scan.ranges, dtype=np.float64)
+        key = (len(r), float(scan.angle_min), float(scan.angle_increment))
+        mask = self.cache.get(key)
+        if mask is None:
+            ang = scan.angle_min + scan.angle_increment * np.arange(len(r))
+            half = math.radians(self.s.beam_half_width_deg)
+            d = [np.abs(np.angle(np.exp(1j * (ang - math.radians(a)))))
+                 for a in self.s.beam_angles_deg]
+            mask = np.stack([x <= half + 1e-9 for x in d])  # (beams, rays)
+            self.cache[key] = mask
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(r) & (r >= scan.range_min) & (r <= scan.range_max)
+        vals = np.where(mask & ok[None], r[None], np.inf)
+        return vals.min(axis=1) if vals.shape[1] else np.full(len(mask), np.inf)
+
+
+def _episodes(bag: Path, st: dict[str, list], s: BagImport) -> list[dict[str, Any]]:
+    odom, scans = st["odom"], st["scan"]
+    if not odom or not scans:
+        return []
+    to = np.array([m[0] for m in odom])
+    keep = _dedup(to)
+    to = to[keep]
+    om = [odom[i][1] for i in keep]
+    ox = np.array([m.pose.pose.position.x for m in om])
+    oy = np.array([m.pose.pose.position.y for m in om])
+    oyaw = np.unwrap(np.array([_yaw(m.pose.pose.orientation) for m in om]))
+    ov = np.array([m.twist.twist.linear.x for m in om])
+    ow = np.array([m.twist.twist.angular.z for m in om])
+    ts = np.array([m[0] for m in scans])
+    keep = _dedup(ts)
+    ts = ts[keep]
+    sectors = _Sectors(s)
+    sr = np.stack([sectors.reduce(scans[i][1]) for i in keep])
+    # episode boundaries: gaps in either stream, or a new value on the episode topic
+    cuts = [(a[i] + a[i + 1]) / 2 for a in (to, ts)  # the middle of each long gap
+            for i in np.flatnonzero(np.diff(a) > s.split_gap_s)]
+    ep_msgs = st.get("episode", [])
+    last = None
+    for t, m in ep_msgs:
+        v = getattr(m, "data", None)
+        if last is not None and v != last:
+            cuts.append(t)
+        last = v
+    cuts = sorted(cuts)
+    bounds = [-math.inf, *cuts, math.inf]
+    out = []
+    for a, b in itertools.pairwise(bounds):
+        io = (to >= a) & (to < b)
+        is_ = (ts >= a) & (ts < b)
+        if io.sum() < 2 or not is_.any():
+            continue
+        # from the first moment both streams exist; the last tick may lie up to dt / 2
+        # past the last message of either (its values held)
+        t0 = max(to[io][0], ts[is_][0])
+        t1 = min(to[io][-1], ts[is_][-1]) + s.dt / 2
+        n = math.floor((t1 - t0) / s.dt + 1e-9) + 1
+        if n < s.min_ticks:
+            continue
+        tick = t0 + s.dt * np.arange(n)
+        # scans: the nearest in time within this episode
+        sti = np.flatnonzero(is_)
+        pos = np.clip(np.searchsorted(ts[sti], tick), 1, len(sti) - 1) if len(sti) > 1 else \
+            np.zeros(n, dtype=np.int64)
+        if len(sti) > 1:
+            left = ts[sti][pos - 1]
+            right = ts[sti][pos]
+            pos = np.where(np.abs(tick - left) <= np.abs(right - tick), pos - 1, pos)
+        rec: dict[str, Any] = {"t": tick, "file": str(bag)}
+        oi = np.flatnonzero(io)
+        for name, arr in (("x", ox), ("y", oy), ("v", ov), ("omega", ow)):
+            rec[name] = np.interp(tick, to[oi], arr[oi])
+        yaw = np.interp(tick, to[oi], oyaw[oi])
+        rec["theta"] = np.arctan2(np.sin(yaw), np.cos(yaw))
+        rec["readings"] = sr[sti][pos]
+        if "clearance" in s.topics and st["clearance"]:
+            tc = np.array([m[0] for m in st["clearance"]])
+            vc = np.array([float(getattr(m[1], "range", getattr(m[1], "data", np.nan)))
+                           for m in st["clearance"]])
+            rec["clearance"] = vc[_nearest(tc, tick)]
+        if "cmd" in s.topics and st["cmd"]:
+            tcmd = np.array([m[0] for m in st["cmd"]])
+            tw = [getattr(m[1], "twist", m[1]) for m in st["cmd"]]
+            j = np.searchsorted(tcmd, tick, side="right") - 1
+            vc = np.array([w.linear.x for w in tw])
+            wc = np.array([w.angular.z for w in tw])
+            rec["v_cmd"] = np.where(j >= 0, vc[np.maximum(j, 0)], 0.0)
+            rec["omega_cmd"] = np.where(j >= 0, wc[np.maximum(j, 0)], 0.0)
+        if "contact" in s.topics and st["contact"]:
+            tb = np.array([m[0] for m in st["contact"]])
+            vb = np.array([bool(m[1].data) for m in st["contact"]])
+            j = np.searchsorted(tb, tick, side="right") - 1
+            rec["contact"] = np.where(j >= 0, vb[np.maximum(j, 0)], False)
+        path = _at_start(st.get("path", []), tick[0], tick[-1])
+        goal = _at_start(st.get("goal", []), tick[0], tick[-1])
+        poly = None
+        if path is not None and len(path.poses) >= 2:
+            poly = np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses])
+        if goal is not None:
+            g = (float(goal.pose.position.x), float(goal.pose.position.y))
+        elif poly is not None:
+            g = (float(poly[-1, 0]), float(poly[-1, 1]))
+        else:
+            g = (float(rec["x"][-1]), float(rec["y"][-1]))
+        start = (float(poly[0, 0]), float(poly[0, 1])) if poly is not None else \
+            (float(rec["x"][0]), float(rec["y"][0]))
+        if start == g:
+            continue  # a robot that never moved and has no goal: nothing to learn
+        rec["mission"] = Mission(start, g, poly)
+        out.append(rec)
+    for k, rec in enumerate(out):
+        rec["id"] = bag.stem if len(out) == 1 else f"{bag.stem}/{k}"
+    return out
+
+
+def _nearest(t: np.ndarray, tick: np.ndarray) -> np.ndarray:
+    if len(t) == 1:
+        return np.zeros(len(tick), dtype=np.int64)
+    pos = np.clip(np.searchsorted(t, tick), 1, len(t) - 1)
+    return np.where(np.abs(tick - t[pos - 1]) <= np.abs(t[pos] - tick), pos - 1, pos)
+
+
+def _at_start(msgs: list, t0: float, t1: float) -> Any:
+    """The latest message at or before ``t0``, else the first before ``t1``."""
+    before = [m for t, m in msgs if t <= t0]
+    if before:
+        return before[-1]
+    during = [m for t, m in msgs if t <= t1]
+    return during[0] if during else None
+
+
+def severity_counts(log: EpisodeLog) -> dict[str, int]:
+    """Ticks per severity level of an imported log."""
+    levels = log.columns["severity"]
+    return {name: int((levels == k).sum()) for k, name in enumerate(labels.SEVERITY_NAMES)}
+
+
+# ---------------------------------------------------------------------------- writing
+
+
+def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: float = 20.0,
+              jitter_s: float = 0.002, rays: int = 72, gap_s: float = 5.0, seed: int = 0,
+              t0_s: float = 1.7e9) -> Path:
+    """Simulated episodes as one ROS 2 bag (``storage`` ``sqlite3`` or ``mcap``), episodes
+    ``gap_s`` apart, written with ``rosbags``' own writer: a bag to try the import on
+    without a robot, and the tests' fixture.
+
+    Topics: ``/odom`` (Odometry at ``odom_hz``: the pose and twist linearly
+    interpolated between simulator ticks, unwrapped yaw), ``/scan`` (LaserScan at the
+    tick rate, ``rays`` rays over 360 degrees: each simulated beam on the ray at its
+    angle, the other rays of its sector longer, out of range, NaN or +inf; a
+    simulated reading at the maximum range is no echo, +inf), ``/cmd_vel``
+    (Twist), ``/clearance`` (Float32, the true clearance), ``/bumper`` (Bool, in
+    contact) and ``/plan`` (Path, start to goal). Header stamps carry a uniform jitter
+    of +-``jitter_s``.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    plugins = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}
+    if storage not in plugins:
+        raise ConfigError(f"storage: unknown {storage!r}; allowed: {', '.join(plugins)}")
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    T = ts.types
+    rng = np.random.default_rng(seed)
+    dt = float(cfg.world.dt)
+    max_range = float(cfg.sensors.max_range)
+    beams = np.radians(np.asarray(cfg.sensors.angles_deg, dtype=np.float64))
+    inc = 2.0 * math.pi / rays
+    ray_angle = -math.pi + inc * np.arange(rays)
+    beam_ray = [int(np.argmin(np.abs(np.angle(np.exp(1j * (ray_angle - b)))))) for b in beams]
+    if len(set(beam_ray)) != len(beam_ray) or \
+            np.abs(ray_angle[beam_ray] - beams).max() > 1e-9:
+        raise ConfigError(f"rays: {rays} rays over 360 degrees do not hit every beam angle "
+                          f"{list(cfg.sensors.angles_deg)} exactly")
+
+    def stamp(t: float):
+        ns = round(t * 1e9)
+        return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+
+    def header(t: float, frame: str):
+        return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id=frame)
+
+    def point(x: float, y: float):
+        return T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0)
+
+    def quat(yaw: float):
+        return T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2),
+                                                 w=math.cos(yaw / 2))
+
+    def vec(x: float, z: float = 0.0):
+        return T["geometry_msgs/msg/Vector3"](x=float(x), y=0.0, z=float(z))
+
+    out = Path(path)
+    cov = np.zeros(36, dtype=np.float64)
+    with Writer(out, version=9, storage_plugin=plugins[storage]) as w:
+        con = {name: w.add_connection(topic, typ, typestore=ts) for name, topic, typ in (
+            ("odom", "/odom", "nav_msgs/msg/Odometry"),
+            ("scan", "/scan", "sensor_msgs/msg/LaserScan"),
+            ("cmd", "/cmd_vel", "geometry_msgs/msg/Twist"),
+            ("clearance", "/clearance", "std_msgs/msg/Float32"),
+            ("contact", "/bumper", "std_msgs/msg/Bool"),
+            ("path", "/plan", "nav_msgs/msg/Path"))}
+
+        def put(name: str, t_stamp: float, msg) -> None:
+            typ = con[name].msgtype
+            w.write(con[name], round((t_stamp + 0.001) * 1e9), ts.serialize_cdr(msg, typ))
+
+        base = t0_s
+        for k in range(ep.n_episodes):
+            rows = ep.episode_slice(k)
+            n = rows.stop - rows.start
+            tt = base + dt * np.arange(n)
+            x, y = ep.x[rows].astype(np.float64), ep.y[rows].astype(np.float64)
+            yaw = np.unwrap(ep.theta[rows].astype(np.float64))
+            v, om = ep.v[rows].astype(np.float64), ep.omega[rows].astype(np.float64)
+            sx, sy = cfg.world.start
+            gx, gy = cfg.world.goal
+            poses = [T["geometry_msgs/msg/PoseStamped"](
+                header=header(tt[0], "odom"), pose=T["geometry_msgs/msg/Pose"](
+                    position=point(px, py), orientation=quat(0.0)))
+                for px, py in ((sx, sy), (gx, gy))]
+            put("path", tt[0] - dt, T["nav_msgs/msg/Path"](header=header(tt[0] - dt, "odom"),
+                                                           poses=poses))
+            to = tt[0] + np.arange(round((n - 1) * dt * odom_hz) + 1) / odom_hz
+            for t in to:
+                ts_j = t + rng.uniform(-jitter_s, jitter_s)
+                q = np.interp(t, tt, yaw)
+                put("odom", ts_j, T["nav_msgs/msg/Odometry"](
+                    header=header(ts_j, "odom"), child_frame_id="base_link",
+                    pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                        pose=T["geometry_msgs/msg/Pose"](
+                            position=point(np.interp(t, tt, x), np.interp(t, tt, y)),
+                            orientation=quat(q)), covariance=cov),
+                    twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                        twist=T["geometry_msgs/msg/Twist"](
+                            linear=vec(np.interp(t, tt, v)),
+                            angular=vec(0.0, np.interp(t, tt, om))), covariance=cov)))
+            r_sim = ep.readings[rows].astype(np.float64)
+            for i in range(n):
+                ts_j = tt[i] + rng.uniform(-jitter_s, jitter_s)
+                ranges = np.full(rays, np.inf, dtype=np.float32)
+                for b, j in enumerate(beam_ray):
+                    val = r_sim[i, b]
+                    # the sector's other rays: longer returns, dropouts and junk
+                    for d in (-2, -1, 1, 2):
+                        kind = rng.integers(4)
+                        ranges[(j + d) % rays] = (
+                            val + 0.3 + rng.random() if kind == 0 else
+                            np.nan if kind == 1 else 0.01 if kind == 2 else max_range + 3.0)
+                    ranges[j] = np.inf if val >= max_range - 1e-6 else val
+                put("scan", ts_j, T["sensor_msgs/msg/LaserScan"](
+                    header=header(ts_j, "laser"), angle_min=-math.pi,
+                    angle_max=-math.pi + inc * (rays - 1), angle_increment=inc,
+                    time_increment=0.0, scan_time=dt, range_min=0.05, range_max=max_range,
+                    ranges=ranges, intensities=np.zeros(0, dtype=np.float32)))
+                put("clearance", ts_j, T["std_msgs/msg/Float32"](
+                    data=float(ep.min_distance[rows.start + i])))
+                put("contact", ts_j, T["std_msgs/msg/Bool"](
+                    data=bool(ep.min_distance[rows.start + i] < cfg.labels.collision_m)))
+                put("cmd", ts_j, T["geometry_msgs/msg/Twist"](
+                    linear=vec(ep.v_cmd[rows.start + i]),
+                    angular=vec(0.0, ep.omega_cmd[rows.start + i])))
+            base = tt[-1] + gap_s
+    return out
