@@ -33,6 +33,9 @@ def train_in_process(overrides: list[str], out: Path) -> dict:
     from navfail.experiments.train import train
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    if not any(o.startswith("paths.checkpoint_dir=") for o in overrides):
+        # checkpoints beside the run, not in the repository's checkpoints/
+        overrides = [*overrides, f"paths.checkpoint_dir={out / 'checkpoints'}"]
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
         cfg = compose("train", overrides=overrides, return_hydra_config=True)
     with open_dict(cfg):

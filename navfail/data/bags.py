@@ -342,7 +342,8 @@ def severity_counts(log: EpisodeLog) -> dict[str, int]:
 def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: float = 20.0,
               jitter_s: float = 0.002, rays: int = 72, gap_s: float = 5.0, seed: int = 0,
               t0_s: float = 1.7e9) -> Path:
-    """Simulated episodes as one ROS 2 bag (``storage`` ``sqlite3`` or ``mcap``), episodes
+    """Simulated episodes as one bag (``storage``: ROS 2 ``sqlite3`` or ``mcap``, or a ROS 1
+    ``ros1`` file ending in ``.bag``), episodes
     ``gap_s`` apart, written with ``rosbags``' own writer: a bag to try the import on
     without a robot, and the tests' fixture.
 
@@ -355,13 +356,18 @@ def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: f
     contact) and ``/plan`` (Path, start to goal). Header stamps carry a uniform jitter
     of +-``jitter_s``.
     """
+    from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    plugins = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}
+    plugins = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP, "ros1": None}
     if storage not in plugins:
         raise ConfigError(f"storage: unknown {storage!r}; allowed: {', '.join(plugins)}")
-    ts = get_typestore(Stores.ROS2_HUMBLE)
+    ros1 = storage == "ros1"
+    if ros1 and Path(path).suffix != ".bag":
+        raise ConfigError(f"path: a ROS 1 bag is a file ending in .bag, got {path}")
+    ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    serialize = ts.serialize_ros1 if ros1 else ts.serialize_cdr
     T = ts.types
     rng = np.random.default_rng(seed)
     dt = float(cfg.world.dt)
@@ -380,7 +386,8 @@ def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: f
         return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
 
     def header(t: float, frame: str):
-        return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id=frame)
+        extra = {"seq": 0} if ros1 else {}
+        return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id=frame, **extra)
 
     def point(x: float, y: float):
         return T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0)
@@ -394,7 +401,8 @@ def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: f
 
     out = Path(path)
     cov = np.zeros(36, dtype=np.float64)
-    with Writer(out, version=9, storage_plugin=plugins[storage]) as w:
+    with (Writer1(out) if ros1 else Writer(out, version=9,
+                                          storage_plugin=plugins[storage])) as w:
         con = {name: w.add_connection(topic, typ, typestore=ts) for name, topic, typ in (
             ("odom", "/odom", "nav_msgs/msg/Odometry"),
             ("scan", "/scan", "sensor_msgs/msg/LaserScan"),
@@ -405,7 +413,7 @@ def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: f
 
         def put(name: str, t_stamp: float, msg) -> None:
             typ = con[name].msgtype
-            w.write(con[name], round((t_stamp + 0.001) * 1e9), ts.serialize_cdr(msg, typ))
+            w.write(con[name], round((t_stamp + 0.001) * 1e9), serialize(msg, typ))
 
         base = t0_s
         for k in range(ep.n_episodes):
