@@ -4,6 +4,7 @@
     python scripts/simulate.py data=sim_collision
     python scripts/simulate.py data.n_episodes=200 seed=3
     python scripts/simulate.py export=sim.parquet   # also as an episode log (docs/logs.md)
+    python scripts/simulate.py export_bag=demo_bag  # also as a ROS 2 bag (MCAP)
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ def main(cfg: DictConfig) -> dict:
     seed = run_validated(lambda: _seed(cfg.seed))
     if cfg.export:  # refuse a bad export target before simulating
         run_validated(lambda: _check_export(cfg.export, bool(cfg.overwrite)))
+    if cfg.export_bag:
+        run_validated(lambda: _check_bag(cfg.export_bag, cfg.export_bag_storage))
     t0 = time.perf_counter()
     cache_dir = cfg.paths.cache_dir if cfg.data.get("cache", True) else None
     if cfg.force and cache_dir is not None:
@@ -57,7 +60,27 @@ def main(cfg: DictConfig) -> dict:
                                               overwrite=bool(cfg.overwrite)))
         print(f"episode log written to {out} ({episodes.n_episodes} episodes, "
               f"{episodes.n_steps} ticks)")
+    if cfg.export_bag:
+        from navfail.data.bags import write_bag
+
+        out = run_validated(lambda: write_bag(episodes, sim_cfg, cfg.export_bag,
+                                              cfg.export_bag_storage, seed=seed))
+        print(f"bag written to {out} ({cfg.export_bag_storage}, {episodes.n_episodes} "
+              "episodes)")
     return summary
+
+
+def _check_bag(path: str, storage: str) -> None:
+    from pathlib import Path
+
+    from navfail.checks import check_choice
+
+    check_choice("export_bag_storage", storage, ("mcap", "sqlite3", "ros1"))
+    if Path(path).exists():
+        raise ConfigError(f"export_bag: {path} exists; a bag is never overwritten, choose "
+                          "a new name")
+    if storage == "ros1" and Path(path).suffix != ".bag":
+        raise ConfigError(f"export_bag: a ROS 1 bag is a file ending in .bag, got {path}")
 
 
 def _not_simulated(kind: object) -> None:

@@ -126,6 +126,14 @@ def import_bags(path: str | Path, settings: BagImport,
         raise ConfigError(f"bags: no episode of at least {settings.min_ticks} ticks with "
                           f"both {settings.topics['odom']} and {settings.topics['scan']} in "
                           f"{path}")
+    keys = [set(p) for p in parts]
+    for p, k in zip(parts, keys, strict=True):
+        if k != keys[0]:
+            other = parts[keys.index(keys[0])]["file"]
+            raise LogError(f"{p['file']}: carries {sorted(k - keys[0]) or 'no'} extra and lacks "
+                           f"{sorted(keys[0] - k) or 'no'} columns compared with {other} "
+                           "(an optional topic in some bags only); import them separately "
+                           "or leave the topic out")
     ids = [p["id"] for p in parts]
     lengths = np.array([len(p["t"]) for p in parts])
     names = [c for c in parts[0] if c not in ("id", "readings", "mission", "file")]
@@ -234,6 +242,7 @@ def _episodes(bag: Path, st: dict[str, list], s: BagImport) -> list[dict[str, An
     sectors = _Sectors(s)
     sr = np.stack([sectors.reduce(scans[i][1]) for i in keep])
     # episode boundaries: gaps in either stream, or a new value on the episode topic
+    held = _optional_streams(st)
     cuts = [(a[i] + a[i + 1]) / 2 for a in (to, ts)  # the middle of each long gap
             for i in np.flatnonzero(np.diff(a) > s.split_gap_s)]
     ep_msgs = st.get("episode", [])
@@ -274,24 +283,14 @@ def _episodes(bag: Path, st: dict[str, list], s: BagImport) -> list[dict[str, An
         yaw = np.interp(tick, to[oi], oyaw[oi])
         rec["theta"] = np.arctan2(np.sin(yaw), np.cos(yaw))
         rec["readings"] = sr[sti][pos]
-        if "clearance" in s.topics and st["clearance"]:
-            tc = np.array([m[0] for m in st["clearance"]])
-            vc = np.array([float(getattr(m[1], "range", getattr(m[1], "data", np.nan)))
-                           for m in st["clearance"]])
-            rec["clearance"] = vc[_nearest(tc, tick)]
-        if "cmd" in s.topics and st["cmd"]:
-            tcmd = np.array([m[0] for m in st["cmd"]])
-            tw = [getattr(m[1], "twist", m[1]) for m in st["cmd"]]
-            j = np.searchsorted(tcmd, tick, side="right") - 1
-            vc = np.array([w.linear.x for w in tw])
-            wc = np.array([w.angular.z for w in tw])
-            rec["v_cmd"] = np.where(j >= 0, vc[np.maximum(j, 0)], 0.0)
-            rec["omega_cmd"] = np.where(j >= 0, wc[np.maximum(j, 0)], 0.0)
-        if "contact" in s.topics and st["contact"]:
-            tb = np.array([m[0] for m in st["contact"]])
-            vb = np.array([bool(m[1].data) for m in st["contact"]])
-            j = np.searchsorted(tb, tick, side="right") - 1
-            rec["contact"] = np.where(j >= 0, vb[np.maximum(j, 0)], False)
+        if held is not None:
+            tc, vc = held["clearance"]
+            if len(tc):
+                rec["clearance"] = vc[_nearest(tc, tick)]
+            for name, (tt, vals, before) in held["latest"].items():
+                if len(tt):
+                    j = np.searchsorted(tt, tick, side="right") - 1
+                    rec[name] = np.where(j >= 0, vals[np.maximum(j, 0)], before)
         path = _at_start(st.get("path", []), tick[0], tick[-1])
         goal = _at_start(st.get("goal", []), tick[0], tick[-1])
         poly = None
@@ -312,6 +311,22 @@ def _episodes(bag: Path, st: dict[str, list], s: BagImport) -> list[dict[str, An
     for k, rec in enumerate(out):
         rec["id"] = bag.stem if len(out) == 1 else f"{bag.stem}/{k}"
     return out
+
+
+def _optional_streams(st: dict[str, list]) -> dict[str, Any]:
+    """The optional topics as arrays, once per bag: clearance (nearest in time), and the
+    held ones (latest at or before the tick; the value before the first message)."""
+    def arr(key: str, fn) -> tuple[np.ndarray, np.ndarray]:
+        msgs = st.get(key, [])
+        return (np.array([m[0] for m in msgs]), np.array([fn(m[1]) for m in msgs]))
+
+    tw = [(t, getattr(m, "twist", m)) for t, m in st.get("cmd", [])]
+    t_cmd = np.array([t for t, _ in tw])
+    latest = {"v_cmd": (t_cmd, np.array([w.linear.x for _, w in tw]), 0.0),
+              "omega_cmd": (t_cmd, np.array([w.angular.z for _, w in tw]), 0.0),
+              "contact": (*arr("contact", lambda m: bool(m.data)), False)}
+    return {"clearance": arr("clearance", lambda m: float(getattr(m, "range", getattr(
+        m, "data", np.nan)))), "latest": latest}
 
 
 def _nearest(t: np.ndarray, tick: np.ndarray) -> np.ndarray:
