@@ -1,12 +1,14 @@
 # python scripts/reproduce.py                      the whole paper (default profile)
 # python scripts/reproduce.py analysis=ablation    one analysis
 # python scripts/reproduce.py profile=quick        every analysis on a small dataset
+# python scripts/reproduce.py analysis=logs data.logs.path=robot.parquet   your own logs
 # python scripts/reproduce.py -m analysis=models,uci,ablation hydra/launcher=joblib
 #   (parallel; then `python scripts/reproduce.py analysis=report` assembles)
 defaults:
   - data@data.sim: sim
   - data@data.sim_collision: sim_collision
   - data@data.uci: uci
+  - data@data.logs: logs    # your episode logs: analysis=logs data.logs.path=<file>
   - model@models.lr: lr
   - model@models.mlp: mlp
   - model@models.conv1d: conv1d
@@ -69,6 +71,14 @@ analyses:
   unseen_maps:
     models: [lr, xgb]
     weightings: [class_balanced, fixed, adaptive]
+  logs:                       # only with data.logs.path (`all` skips it without one)
+    models: [lr, xgb, mlp]
+    weightings: [class_balanced, fixed, dynamic, adaptive]
+    guarantees:               # conformal risk control on the log's episodes
+      alphas: [0.005, 0.01, 0.02, 0.05]
+      losses: [missed_cost, missed_high_severity]
+      n_splits: 200
+      cal_share: 0.5
   guarantees:                 # conformal risk control over random episode splits
     runs:                     # cross-validations shared with the other analyses
       - {model: lr, weightings: [class_balanced, fixed, dynamic, adaptive]}

@@ -345,3 +345,32 @@ def test_submitit_local_sweep(exported, tmp_path, script_env, python):
     res = [json.loads((sweep / str(k) / "metrics.json").read_text()) for k in (0, 1)]
     assert [x["weighting"]["scheme"] for x in res] == ["class_balanced", "fixed"]
     assert all(0.0 <= x["folds"][0]["hsr"] <= 1.0 for x in res)
+
+
+def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python):
+    """``analysis=logs``: the models x weightings table with the trivial rows and the
+    guarantee check on the log's episodes; without a path it is refused by name (and
+    ``all`` skips it); a rewritten file under the same path gets a new store key."""
+    from navfail.experiments.reproduce import analysis_key
+
+    base = [python, str(ROOT / "scripts/reproduce.py"), "profile=quick", "analysis=logs",
+            "analyses.logs.models=[lr]", "analyses.logs.guarantees.n_splits=20",
+            f"hydra.run.dir={tmp_path / 'rep'}"]
+    r = subprocess.run([*base, f"data.logs.path={exported}"], env=script_env,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    report = (tmp_path / "rep" / "REPRODUCTION.md").read_text()
+    assert "## 17. Your own episode logs" in report and "trivial: all positive" in report
+    with open(tmp_path / "rep" / "tables" / "logs__models.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert {r["row"] for r in rows} >= {f"model=lr; weighting={w}" for w in (
+        "class_balanced", "fixed", "dynamic", "adaptive")}
+    r = subprocess.run(base, env=script_env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "data.logs.path: analysis logs reads your" in r.stderr
+    cfg = {"data": {"sim": {}, "logs": {"path": str(tmp_path / "a.parquet")}},
+           "models": {}, "seed": 0, "n_folds": 5, "analyses": {"logs": {}}}
+    (tmp_path / "a.parquet").write_bytes(exported.read_bytes())
+    k1, other1 = analysis_key(cfg, "logs"), analysis_key(cfg, "models")
+    (tmp_path / "a.parquet").write_bytes(exported.read_bytes() + b"\0")
+    assert analysis_key(cfg, "logs") != k1
+    assert analysis_key(cfg, "models") == other1  # the logs never enter other analyses

@@ -23,7 +23,7 @@ from navfail import paper
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.data.datamodules import fold_indices
 from navfail.data.table import FeatureTable
-from navfail.experiments.guarantees import guarantees
+from navfail.experiments.guarantees import guarantee_result, guarantees
 from navfail.experiments.results import (
     LIFT,
     Context,
@@ -735,12 +735,41 @@ def unseen_maps(ctx: Context) -> dict[str, Any]:
         "facts": facts}
 
 
+def logs(ctx: Context) -> dict[str, Any]:
+    """Beyond the paper, on your own episode logs (``data.logs.path``): every configured
+    model under every weighting with the trivial rows, and conformal risk control
+    checked on the log's episodes, as the simulator's Tables 1-2 and section 16."""
+    cfg = ctx.analysis["logs"]
+    t = ctx.table("logs")
+    metrics = ["hsr", "cdr", "cw_f1", "fpr", "missed_cost", "auroc", "hsr_lift"]
+    rows, facts, run = [], {}, None
+    for m in cfg["models"]:
+        for w in cfg["weightings"]:
+            run = ctx.run("logs", m, w)
+            s = run.summary(t)
+            rows.append(row({"model": m, "weighting": w}, summary_cells(s, metrics)))
+            facts[f"{m}/{w}"] = {k: s[k]["mean"] for k in s}
+    rows += trivial_rows(t, fold_test_indices(run), metrics,
+                         lambda n: {"model": CONDITION_NAMES[n], "weighting": "-"})
+    files = ", ".join(Path(f).name for f in t.info.get("files", []))
+    res = guarantee_result(ctx, "logs", [{"model": m, "weightings": list(cfg["weightings"])}
+                                         for m in cfg["models"]], cfg["guarantees"],
+                           title="Your logs: ")
+    res["tables"] = {"models": table(
+        f"Your logs ({files}; {t.info.get('episodes', '?')} episodes): every model and "
+        "weighting (episode-level GroupKFold)", ["model", "weighting"], metrics, rows,
+        "Missed cost is per test fold. " + lift_note(), data=t), **res["tables"]}
+    res["facts"] = {"runs": facts, **res["facts"]}
+    return res
+
+
 ANALYSES: dict[str, Callable[[Context], dict[str, Any]]] = {
     "models": models, "latency": latency, "sensitivity": sensitivity, "uci": uci,
     "ablation": ablation, "matched_fpr": matched_fpr, "paired": paired,
     "robustness": robustness, "strata": strata, "collision": collision,
     "importance": importance, "figures": figures, "closed_loop": closed_loop,
     "scenarios": scenarios, "unseen_maps": unseen_maps, "guarantees": guarantees,
+    "logs": logs,
 }
 
 

@@ -42,13 +42,20 @@ METRICS = ["realized_risk_mean", "realized_risk_p90", "fpr_mean", "hsr_mean",
 def guarantees(ctx: Context) -> dict[str, Any]:
     """Realised risk, false alarms and thresholds of CRC over random episode splits."""
     cfg = ctx.analysis["guarantees"]
-    t = ctx.table("sim")
+    return guarantee_result(ctx, "sim", cfg["runs"], cfg, figure="guarantees.png")
+
+
+def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]
+                ) -> tuple[list[dict], dict]:
+    """One record per (model, weighting, loss, alpha) on data ``data``, and each cell's
+    per-split FPRs."""
+    t = ctx.table(data)
     alphas = [float(a) for a in cfg["alphas"]]
-    records, fpr_splits, facts = [], {}, {"alphas": alphas, "tolerance": TOLERANCE}
-    for entry in cfg["runs"]:
+    records, fpr_splits = [], {}
+    for entry in runs:
         model = entry["model"]
         for w in entry["weightings"]:
-            p, idx = ctx.run("sim", model, w).pooled()
+            p, idx = ctx.run(data, model, w).pooled()
             for loss in cfg["losses"]:
                 r = crc_split_check(p, t.cost[idx], t.target[idx], t.group[idx], alphas,
                                     n_splits=int(cfg["n_splits"]),
@@ -67,6 +74,17 @@ def guarantees(ctx: Context) -> dict[str, Any]:
                         "threshold_mean": float(r["threshold"][:, j].mean()) if ok else None,
                         "n_calibration_episodes": int(r["n_calibration_episodes"]),
                         "risk_no_alert": r["risk_no_alert"], "splits": int(cfg["n_splits"])})
+    return records, fpr_splits
+
+
+def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any],
+                     figure: str | None = None, title: str = "") -> dict[str, Any]:
+    """Tables, facts (does the guarantee hold; which weighting pays fewest false alarms)
+    and, optionally, the FPR-against-alpha figure for ``runs`` on data ``data``."""
+    t = ctx.table(data)
+    alphas = [float(a) for a in cfg["alphas"]]
+    records, fpr_splits = crc_records(ctx, data, runs, cfg)
+    facts = {"alphas": alphas, "tolerance": TOLERANCE}
     feasible = [r for r in records if r["realized_risk_mean"] is not None]
     excess = [r["realized_risk_mean"] - r["alpha"] for r in feasible]
     facts["guarantee"] = {
@@ -76,24 +94,24 @@ def guarantees(ctx: Context) -> dict[str, Any]:
         "worst": max(feasible, key=lambda r: r["realized_risk_mean"] - r["alpha"])
         if feasible else None,
         "n_calibration_episodes": records[0]["n_calibration_episodes"] if records else 0}
-    facts["winners"] = _winners(cfg, alphas, fpr_splits)
+    facts["winners"] = _winners(runs, cfg["losses"], alphas, fpr_splits)
     tables = {}
     for loss in cfg["losses"]:
         rows = [row({"model": r["model"], "weighting": r["weighting"], "alpha": f"{r['alpha']:g}"},
                     {m: cell(r[m]) for m in METRICS})
                 for r in records if r["loss"] == loss]
         tables[f"crc_{loss}"] = table(
-            f"Conformal risk control, loss {loss}: realised risk, false alarms and "
+            f"{title}Conformal risk control, loss {loss}: realised risk, false alarms and "
             f"thresholds over {cfg['n_splits']} random calibration/test splits of the "
             "test episodes", ["model", "weighting", "alpha"], METRICS, rows,
             _note(loss, records), data=t)
     figures = []
-    if ctx.fig_dir is not None:
+    if ctx.fig_dir is not None and figure:
         from navfail.report.figures import fpr_against_alpha
 
         ctx.fig_dir.mkdir(parents=True, exist_ok=True)
         figures.append(fpr_against_alpha([r for r in records if r["loss"] == "missed_cost"],
-                                         ctx.fig_dir / "guarantees.png"))
+                                         ctx.fig_dir / figure))
     return {"tables": tables, "figures": figures, "facts": facts,
             "tidy": {"crc": {"columns": TIDY_COLUMNS, "records": records}}}
 
@@ -114,13 +132,14 @@ def _note(loss: str, records: list[dict]) -> str:
             f"guarantee is checked as mean realised risk <= alpha + {TOLERANCE}.")
 
 
-def _winners(cfg: dict, alphas: list[float], fpr: dict) -> dict[str, Any]:
+def _winners(runs: list[dict], losses: list[str], alphas: list[float], fpr: dict
+             ) -> dict[str, Any]:
     """Per model and alpha (loss missed_cost): the weighting with the lowest mean FPR, and
     the share of splits on which it beats every other weighting of that model."""
     out: dict[str, Any] = {}
-    for entry in cfg["runs"]:
+    for entry in runs:
         model, weightings = entry["model"], list(entry["weightings"])
-        if len(weightings) < 2 or "missed_cost" not in cfg["losses"]:
+        if len(weightings) < 2 or "missed_cost" not in losses:
             continue
         out[model] = {}
         for j, a in enumerate(alphas):

@@ -107,49 +107,79 @@ def check_config(c: dict[str, Any]) -> None:
     if isinstance(nb, bool) or not isinstance(nb, int) or nb < 1:
         raise ConfigError(f"analyses.paired.n_boot: must be an integer >= 1, got {nb!r}")
     _check_guarantees(a["guarantees"], models)
+    lg = a["logs"]
+    _check_guarantees({**lg["guarantees"], "runs": [{"model": m, "weightings": lg["weightings"]}
+                                                    for m in lg["models"]] or None}, models,
+                      "analyses.logs")
     try:
         check_closed_loop(closed_loop_config(c))
     except ValueError as e:
         raise ConfigError(f"analyses.closed_loop.{e}") from None
 
 
-def _check_guarantees(g: dict[str, Any], models: list[str]) -> None:
+def _check_guarantees(g: dict[str, Any], models: list[str],
+                      where: str = "analyses.guarantees") -> None:
     from navfail.calibration import CRC_LOSSES
     from navfail.weighting import DEFAULTS
 
     runs = g.get("runs")
     if not isinstance(runs, list) or not runs or not all(
             isinstance(r, dict) and set(r) == {"model", "weightings"} for r in runs):
-        raise ConfigError("analyses.guarantees.runs: must be a list of {model: <name>, "
-                         "weightings: [<scheme>, ...]}")
+        raise ConfigError(f"{where}.runs: must be a list of {{model: <name>, "
+                          "weightings: [<scheme>, ...]}")
     for r in runs:
         m, ws = r["model"], r["weightings"]
         if m not in models:
-            raise ConfigError(f"analyses.guarantees.runs: unknown model {m!r}; allowed: "
+            raise ConfigError(f"{where}.runs: unknown model {m!r}; allowed: "
                              f"{', '.join(models)}")
         for w in ws if isinstance(ws, list) else [ws]:
             if w not in DEFAULTS:
-                raise ConfigError(f"analyses.guarantees.runs.{m}: unknown weighting {w!r}; "
+                raise ConfigError(f"{where}.runs.{m}: unknown weighting {w!r}; "
                                  f"allowed: {', '.join(DEFAULTS)}")
-    _numbers("analyses.guarantees.alphas", g["alphas"], 1e-9, 1.0 - 1e-9)
-    _numbers("analyses.guarantees.cal_share", g["cal_share"], 0.01, 0.99)
+    _numbers(f"{where}.alphas", g["alphas"], 1e-9, 1.0 - 1e-9)
+    _numbers(f"{where}.cal_share", g["cal_share"], 0.01, 0.99)
     for loss in g["losses"]:
         if loss not in CRC_LOSSES:
-            raise ConfigError(f"analyses.guarantees.losses: unknown {loss!r}; allowed: "
+            raise ConfigError(f"{where}.losses: unknown {loss!r}; allowed: "
                              f"{', '.join(CRC_LOSSES)}")
-    check_int("analyses.guarantees.n_splits", g["n_splits"], low=1)
+    check_int(f"{where}.n_splits", g["n_splits"], low=1)
+
+
+#: Settings and data that only their own analysis reads (kept out of the others' keys).
+OWN = {"closed_loop": ("closed_loop", None), "logs": ("logs", "logs")}
 
 
 def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:
     """Hash of what analysis ``name`` depends on (the closed loop's settings only matter
-    to the closed loop)."""
+    to the closed loop; the episode logs and their settings only to ``logs``, which also
+    hashes the log files' bytes, so a rewritten file under the same path recomputes)."""
     analyses = {k: v for k, v in cfg["analyses"].items()
-                if k != "closed_loop" or name == "closed_loop"}
-    blob = {"name": name, "data": cfg["data"], "models": cfg["models"], "seed": cfg["seed"],
+                if k not in OWN or name == k}
+    data = {k: v for k, v in cfg["data"].items()
+            if k not in {d for a, (_, d) in OWN.items() if d and a != name}}
+    blob = {"name": name, "data": data, "models": cfg["models"], "seed": cfg["seed"],
             "n_folds": cfg["n_folds"], "analyses": analyses, "v": RESULTS_VERSION,
             "code": code}
+    if name == "logs":
+        blob["log_files"] = log_digest(cfg["data"]["logs"].get("path"))
     return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()
                           ).hexdigest()[:16]
+
+
+def log_digest(path: str | None) -> list[list[str]]:
+    """``[name, SHA-256]`` of each episode-log file under ``path``."""
+    if not path:
+        return []
+    from navfail.data.logs import log_files
+
+    out = []
+    for f in log_files(path):
+        h = hashlib.sha256()
+        with open(f, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        out.append([f.name, h.hexdigest()])
+    return out
 
 
 def _canonical(res: dict[str, Any]) -> str:
@@ -193,6 +223,11 @@ def reproduce(cfg: DictConfig) -> Path:
     t0 = time.perf_counter()
     c = OmegaConf.to_container(cfg, resolve=True)
     names, compute = select(c["analysis"])
+    if "logs" in names and not c["data"]["logs"].get("path"):
+        if c["analysis"] not in ("all", "report"):
+            raise ConfigError("data.logs.path: analysis logs reads your episode logs; give "
+                              "data.logs.path=<file.parquet or folder> (docs/logs.md)")
+        names.remove("logs")  # `all`: every analysis that applies
     check_config(c)
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     store = Path(c["paths"]["cache_dir"]) / "reproduce"

@@ -33,6 +33,8 @@ SECTIONS = (
     ("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)"),
     ("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
                    "(beyond the paper)"),
+    ("logs", "17. Your own episode logs: models, weightings and the guarantee "
+             "(data.logs.path; beyond the paper)"),
 )
 
 COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
