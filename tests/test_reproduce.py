@@ -17,7 +17,9 @@ from navfail.report.reproduction import SECTIONS, fmt_cell, verdicts
 from tests.conftest import ROOT
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
-PAPER_SECTIONS = [title for name, title in SECTIONS if name != "closed_loop"]
+PAPER_SECTIONS = [title for name, title in SECTIONS if name not in ("closed_loop", "logs")]
+#: Every section a run without episode logs writes (``logs`` needs data.logs.path).
+RUN_SECTIONS = [title for name, title in SECTIONS if name != "logs"]
 
 
 def reproduce(args, run_dir, env, python):
@@ -97,7 +99,7 @@ def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, python
     script_env = dict(script_env, NAVFAIL_CACHE_DIR=str(quick["cache"]))
     out = quick["out"]
     md = (out / "REPRODUCTION.md").read_text()
-    assert_report(md, [t for _, t in SECTIONS])
+    assert_report(md, RUN_SECTIONS)
     for fig in ("figure1", "figure2", "frontier", "lambda", "closed_loop", "guarantees"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
     # conformal risk control: the tidy table, and the guarantee on the quick data
@@ -339,8 +341,7 @@ def test_parallel_analyses_then_report(quick, tmp_path, script_env, python):
     assert " ...\n" not in r.stdout  # nothing computed, only assembled
     got = list(sections((tmp_path / "report" / "REPRODUCTION.md").read_text()))
     # the two parallel results, assembled with everything else the store holds
-    assert got == ["Verdicts on the paper's claims", *[t for _, t in SECTIONS],
-                   "Run time and memory"]
+    assert got == ["Verdicts on the paper's claims", *RUN_SECTIONS, "Run time and memory"]
 
 
 def test_same_seed_same_tables_in_a_fresh_store(quick, tmp_path, script_env, python):
