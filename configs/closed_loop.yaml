@@ -18,8 +18,10 @@ weighting_params: {}  # per scheme overrides, e.g. {fixed: {lam: 1.0}}
 target_fprs: [0.02, 0.05, 0.1, 0.2]   # false-alarm budgets on the calibration episodes
 thresholds: [0.5]                      # fixed thresholds (the paper's 0.5)
 # responses: scale (speed x speed_scale while alerting), stop_rotate, graded (speed falls
-# smoothly with the probability); debounce: [on after k ticks above, off after m below]
-policies: [scale, stop_rotate, graded]
+# smoothly with the probability), fallback (the primary study's controller drives while
+# alerting: a change of path, not of speed); debounce: [on after k ticks above, off
+# after m below]
+policies: [scale, stop_rotate, graded, fallback]
 speed_scale: 0.3
 debounce: [[1, 1], [3, 5]]
 rule_distances: [0.5, 0.8, 1.0, 1.5]   # rule monitor: slow while the clearance < d (m)

@@ -149,3 +149,29 @@ def test_summary_pareto_and_verdict():
     assert v["goal_floors"][1:] == [0.6, 0.5, 0.4, 0.3, 0.2]
     assert v["best"][4]["cost-sensitive monitor"]["name"] == "fx2"  # 5 contacts at >= 0.3
     assert v["cost_sensitive_better_floors"] == 6 and v["learned_beats_rule_floors"] == 6
+
+
+def test_fallback_always_on_is_the_primary_controller(setup):
+    """An alert that never goes off hands every tick to the fallback controller: the
+    episodes are then exactly those of the same scenario simulated with the primary
+    study's controller; an alert that never comes on changes nothing."""
+    from dataclasses import replace
+
+    from navfail.sim import layout as L
+    from navfail.sim.vector_env import VectorNavigation
+
+    cfg, _ = setup
+    fb = run_lockstep(cfg, 1, N, RuleMonitor(100.0), Policy("fallback"))
+    primary = replace(cfg, controller=SimConfig().controller)
+    ref = run_lockstep(primary, 1, N, AlertSource(), Policy())
+    # the fallback runs at nominal gains: compare the episodes whose scenario has them
+    p = VectorNavigation(cfg, 1, np.arange(N)).params
+    nominal = (p[:, L.P_REP_SCALE] == 1.0) & (p[:, L.P_SPEED_SCALE] == 1.0)
+    assert 0 < nominal.sum() < N
+    for field in ("steps", "collided", "near_miss_steps"):
+        assert getattr(fb, field)[nominal].tolist() == getattr(ref, field)[nominal].tolist()
+    assert (fb.slowed == fb.steps - 1).all()
+    never = run_lockstep(cfg, 1, N, RuleMonitor(1e-9), Policy("fallback"))
+    base = run_lockstep(cfg, 1, N, AlertSource(), Policy())
+    assert never.steps.tolist() == base.steps.tolist() and never.slowed.sum() == 0
+    assert fb.steps.tolist() != base.steps.tolist()  # the fallback does change the path

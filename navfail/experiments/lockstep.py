@@ -13,7 +13,7 @@ network; a raw-window monitor with one batched TorchScript call per tick.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -27,7 +27,7 @@ from navfail.monitor.incremental import (
 from navfail.sim.scenarios import SimConfig
 from navfail.sim.vector_env import VectorNavigation
 
-POLICIES = ("scale", "stop_rotate", "graded")
+POLICIES = ("scale", "stop_rotate", "graded", "fallback")
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,11 @@ class Policy:
     ``scale``: commanded speed times ``speed_scale`` while the alert is on;
     ``stop_rotate``: speed 0 (turning as commanded) while it is on; ``graded``:
     speed times ``1 - (1 - speed_scale) * min(p / threshold, 1)`` for the predicted
-    probability ``p`` (smooth, no alert state; learned monitors only). The alert
+    probability ``p`` (smooth, no alert state; learned monitors only); ``fallback``:
+    while it is on, the commands of the primary study's controller (unbounded
+    repulsion, full vortex, braking from 2.25 m to a stop at 0.3 m: ``SimConfig()``'s
+    controller, nominal gains) replace the robot's own, a change of path rather than
+    of speed (``speed_scale`` unused). The alert
     comes on after ``on_ticks`` consecutive ticks above the threshold and goes
     off after ``off_ticks`` consecutive ticks below it (debounce; 1 and 1: none).
     """
@@ -62,7 +66,7 @@ class Policy:
     def label(self) -> str:
         deb = "" if (self.on_ticks, self.off_ticks) == (1, 1) else \
             f", debounce {self.on_ticks}/{self.off_ticks}"
-        speed = "" if self.mode == "stop_rotate" else f" x{self.speed_scale:g}"
+        speed = "" if self.mode in ("stop_rotate", "fallback") else f" x{self.speed_scale:g}"
         return f"{self.mode}{speed}{deb}"
 
 
@@ -185,7 +189,8 @@ class Outcome:
     collided: np.ndarray
     reached: np.ndarray
     near_miss_steps: np.ndarray
-    slowed: np.ndarray  # ticks slowed (graded: summed share of the full slow-down)
+    slowed: np.ndarray  # ticks responding (slowed, stopped or on the fallback controller;
+    # graded: the summed share of the full slow-down)
 
 
 def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
@@ -194,6 +199,8 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
     if policy.mode == "graded" and not isinstance(source, LearnedMonitor):
         raise ConfigError("policy.mode: graded needs a learned monitor's probability")
     venv = VectorNavigation(cfg, seed, np.arange(n_episodes))
+    g_fallback = (replace(cfg, controller=SimConfig().controller).global_vector()
+                  if policy.mode == "fallback" else None)
     rows, cmd = venv.reset()
     source.reset(venv)
     n = venv.n
@@ -220,7 +227,10 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
             alert = np.where(up >= policy.on_ticks, True,
                              np.where(down >= policy.off_ticks, False, alert)) & ready
             on = alert & act
-            factor[on] = s if policy.mode == "scale" else 0.0
+            if g_fallback is not None:
+                cmd = np.where(on[:, None], venv.commands_of(g_fallback, on), cmd)
+            else:
+                factor[on] = s if policy.mode == "scale" else 0.0
             slowed[on] += 1
         sev, _ = venv.step(cmd[:, 0] * factor, cmd[:, 1])
         steps[act] += 1

@@ -330,6 +330,20 @@ def sense_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, obstacles: n
 
 
 @nb.njit(cache=True, parallel=True)
+def command_batch(state: np.ndarray, readings: np.ndarray, g: np.ndarray, angles: np.ndarray,
+                  mask: np.ndarray, cmd: np.ndarray) -> None:
+    """The potential-field controller of global vector ``g`` (nominal gains) on the
+    current readings of every episode in ``mask``: a fallback controller's commands."""
+    for e in nb.prange(state.shape[0]):
+        if not mask[e]:
+            continue
+        v_cmd, w_cmd = controller(readings[e], state[e, 0], state[e, 1], state[e, 2], g,
+                                  angles, 1.0, 1.0)
+        cmd[e, 0] = v_cmd
+        cmd[e, 1] = w_cmd
+
+
+@nb.njit(cache=True, parallel=True)
 def advance_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.ndarray,
                   rate: np.ndarray, g: np.ndarray, v_cmd: np.ndarray, w_cmd: np.ndarray,
                   active: np.ndarray) -> None:

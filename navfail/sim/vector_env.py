@@ -126,6 +126,15 @@ class VectorNavigation:
         """What the built-in controller commands now, ``(n, 2)`` (v, omega)."""
         return self.cmd.copy()
 
+    def commands_of(self, g: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """What another controller (global vector ``g``, e.g. the primary study's
+        controller, nominal gains) commands now for the episodes in ``mask``; the rows of
+        the others are zero."""
+        out = np.zeros((self.n, 2))
+        kernels.command_batch(self.state, self.readings, g, self.angles,
+                              np.asarray(mask, dtype=np.bool_), out)
+        return out
+
     def step(self, v_cmd: np.ndarray, w_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance the running episodes by one tick with commands ``(v, omega)``.
 
