@@ -142,7 +142,7 @@ class FalsePositiveRate(_SafetyMetric):
     higher_is_better = False
     _states = ("fp", "negatives")
 
-    def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
+    def update(self, preds: Tensor, target: Tensor, cost: Tensor | None = None) -> None:
         self._add(*F.fpr_update(preds, target, cost, threshold=self.threshold))
 
     def compute(self) -> Tensor:

@@ -159,9 +159,11 @@ def cw_f1_compute(tp: Tensor, fp: Tensor, fn: Tensor) -> Tensor:
     return _div(2.0 * tp, 2.0 * tp + fp + fn)
 
 
-def fpr_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
+def fpr_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike | None = None, *,
                threshold: float = 0.5) -> tuple[Tensor, Tensor]:
-    """(false positives, negatives)."""
+    """(false positives, negatives); the rate reads no cost (``cost`` may be omitted)."""
+    if cost is None:  # a placeholder the input checks accept: 1 for each positive
+        cost = _as_tensor(target, "target").reshape(-1).to(torch.float64)
     p, y, _ = _inputs(preds, target, cost, threshold)
     return (p & ~y).sum().to(torch.float64), (~y).sum().to(torch.float64)
 
@@ -227,11 +229,14 @@ def cost_weighted_f1(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
     return cw_f1_compute(*cw_f1_update(preds, target, cost, threshold=threshold))
 
 
-def false_positive_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                        threshold: float = 0.5) -> Tensor:
-    """False positives / negatives; NaN if there are no negatives.
+def false_positive_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike | None = None,
+                        *, threshold: float = 0.5) -> Tensor:
+    """False positives / negatives; NaN if there are no negatives. ``cost`` is accepted
+    for the uniform ``(preds, target, cost)`` signature and not read.
 
     >>> float(false_positive_rate([1, 0, 0, 1], [0, 0, 0, 1], [0, 0, 0, 5.0]))
+    0.3333333333333333
+    >>> float(false_positive_rate([1, 0, 0, 1], [0, 0, 0, 1]))
     0.3333333333333333
     """
     return fpr_compute(*fpr_update(preds, target, cost, threshold=threshold))
