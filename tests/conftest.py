@@ -46,3 +46,28 @@ def train_in_process(overrides: list[str], out: Path) -> dict:
         return train(cfg)
     finally:
         HydraConfig.instance().cfg = None
+
+
+def script_in_process(name: str, args: list[str], capsys, monkeypatch,
+                      env: dict[str, str] | None = None) -> tuple[int, str, str]:
+    """``python scripts/<name>.py <args>`` in this process: ``(exit code, stdout,
+    stderr)``. For tests of a script's argument handling and exit codes, without a
+    second interpreter start (a few seconds of imports each); Hydra's global state is
+    cleared afterwards."""
+    import runpy
+
+    from hydra.core.global_hydra import GlobalHydra
+
+    for k, v in (env or {}).items():
+        monkeypatch.setenv(k, v)
+    script = str(ROOT / "scripts" / f"{name}.py")
+    monkeypatch.setattr(sys, "argv", [script, *args])
+    code = 0
+    try:
+        runpy.run_path(script, run_name="__main__")
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    finally:
+        GlobalHydra.instance().clear()
+    out = capsys.readouterr()
+    return code, out.out, out.err

@@ -16,7 +16,7 @@ import torch
 from navfail.data import bags, logs
 from navfail.data.simulated import build_sim_table
 from navfail.sim import SimConfig, simulate
-from tests.conftest import ROOT, train_in_process
+from tests.conftest import ROOT, script_in_process, train_in_process
 
 TOPICS = {"odom": "/odom", "scan": "/scan", "cmd": "/cmd_vel", "clearance": "/clearance",
           "contact": "/bumper", "path": "/plan"}
@@ -296,7 +296,8 @@ def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
         replay_log(monitor, other)
 
 
-def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_env, python):
+def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_env, python,
+                                   capsys, monkeypatch):
     cfg, _ = sim
     bag = tmp_path / "one"
     bags.write_bag(simulate(cfg, 3, np.arange(2)), cfg, bag, "sqlite3")
@@ -318,18 +319,20 @@ def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_
     assert {"episode", "t", "probability", "alert", "severity", "target"} <= set(rows[0])
     assert sorted(p.name for p in (tmp_path / "replay" / "figures").iterdir()) == \
         ["one_0.png", "one_1.png"]
-    # straight from the bag, and with a beam layout the monitor does not read
-    r = subprocess.run([python, str(ROOT / "scripts/replay.py"), f"monitor={log_monitor}",
-                        f"log={bag}", *topics, f"hydra.run.dir={tmp_path / 'r2'}"],
-                       env=script_env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    # straight from the bag (in this process), and with a beam layout the monitor does
+    # not read
+    code, _, err = script_in_process("replay", [f"monitor={log_monitor}", f"log={bag}",
+                                                "bag=simulated",
+                                                f"hydra.run.dir={tmp_path / 'r2'}"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 0, err
     assert (tmp_path / "r2" / "alerts.csv").read_text() == \
         (tmp_path / "replay" / "alerts.csv").read_text()
-    r = subprocess.run([python, str(ROOT / "scripts/replay.py"), f"monitor={log_monitor}",
-                        f"log={bag}", *topics, "bag.beam_angles_deg=[-90,0,90]",
-                        f"hydra.run.dir={tmp_path / 'r3'}"],
-                       env=script_env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 2 and "3 range readings per tick, the monitor reads 5" in r.stderr
+    code, _, err = script_in_process("replay", [f"monitor={log_monitor}", f"log={bag}",
+                                                *topics, "bag.beam_angles_deg=[-90,0,90]",
+                                                f"hydra.run.dir={tmp_path / 'r3'}"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 2 and "3 range readings per tick, the monitor reads 5" in err
 
 
 def test_submitit_local_sweep(exported, tmp_path, script_env, python):
@@ -347,7 +350,8 @@ def test_submitit_local_sweep(exported, tmp_path, script_env, python):
     assert all(0.0 <= x["folds"][0]["hsr"] <= 1.0 for x in res)
 
 
-def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python):
+def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, capsys,
+                                    monkeypatch):
     """``analysis=logs``: the models x weightings table with the trivial rows and the
     guarantee check on the log's episodes; without a path it is refused by name (and
     ``all`` skips it); a rewritten file under the same path gets a new store key."""
@@ -365,8 +369,8 @@ def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python):
         rows = list(csv.DictReader(f))
     assert {r["row"] for r in rows} >= {f"model=lr; weighting={w}" for w in (
         "class_balanced", "fixed", "dynamic", "adaptive")}
-    r = subprocess.run(base, env=script_env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 2 and "data.logs.path: analysis logs reads your" in r.stderr
+    code, _, err = script_in_process("reproduce", base[2:], capsys, monkeypatch, script_env)
+    assert code == 2 and "data.logs.path: analysis logs reads your" in err
     cfg = {"data": {"sim": {}, "logs": {"path": str(tmp_path / "a.parquet")}},
            "models": {}, "seed": 0, "n_folds": 5, "analyses": {"logs": {}}}
     (tmp_path / "a.parquet").write_bytes(exported.read_bytes())

@@ -11,7 +11,7 @@ import torch
 
 from navfail.checks import ConfigError
 from navfail.monitor.module import load_script
-from tests.conftest import ROOT
+from tests.conftest import ROOT, script_in_process
 
 DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
 
@@ -174,7 +174,7 @@ def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(train
     assert none["slowed_fraction"] == 0.0
 
 
-def test_closed_loop_script(tmp_path, script_env, python):
+def test_closed_loop_script(tmp_path, script_env, python, capsys, monkeypatch):
     r = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "model=lr",
                         "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=3",
                         "weightings=[fixed]", "policies=[scale]", "debounce=[[1,1]]",
@@ -191,10 +191,10 @@ def test_closed_loop_script(tmp_path, script_env, python):
     assert [r["kind"] for r in out["records"]] == ["none", "rule", "oracle", "learned",
                                                    "learned"]
     assert "Floor of the issue" in out["verdict"]["text"]
-    bad = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "policies=[hover]",
-                          f"hydra.run.dir={tmp_path}/bad"], capture_output=True, text=True,
-                         env=script_env, cwd=ROOT, timeout=300)
-    assert bad.returncode == 2 and "policies: unknown 'hover'" in bad.stderr
+    code, _, err = script_in_process("closed_loop", ["policies=[hover]",
+                                                     f"hydra.run.dir={tmp_path}/bad"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 2 and "policies: unknown 'hover'" in err
 
 
 def test_push_checks_each_step_as_it_arrives(trained, test_fold):

@@ -14,7 +14,7 @@ from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.experiments import runs
 from navfail.experiments.reproduce import analysis_key, select
 from navfail.report.reproduction import SECTIONS, fmt_cell, verdicts
-from tests.conftest import ROOT
+from tests.conftest import ROOT, script_in_process
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
 PAPER_SECTIONS = [title for name, title in SECTIONS if name not in ("closed_loop", "logs")]
@@ -26,6 +26,14 @@ def reproduce(args, run_dir, env, python):
     cmd = [python, str(ROOT / "scripts" / "reproduce.py"), "profile=quick", *args,
            f"hydra.run.dir={run_dir}"]
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT, timeout=900)
+
+
+def reproduce_here(args, run_dir, env, capsys, monkeypatch):
+    """``reproduce`` in this process (no second interpreter start)."""
+    code, out, err = script_in_process(
+        "reproduce", ["profile=quick", *args, f"hydra.run.dir={run_dir}"], capsys,
+        monkeypatch, env)
+    return subprocess.CompletedProcess([], code, out, err)
 
 
 def sections(md: str) -> dict[str, str]:
@@ -95,7 +103,8 @@ def _store_copy(quick, tmp_path, script_env):
     return script_env  # its NAVFAIL_CACHE_DIR is tmp_path / "cache"
 
 
-def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, python):
+def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, capsys,
+                                             monkeypatch):
     script_env = dict(script_env, NAVFAIL_CACHE_DIR=str(quick["cache"]))
     out = quick["out"]
     md = (out / "REPRODUCTION.md").read_text()
@@ -119,22 +128,23 @@ def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, python
     assert rows[("condition=trivial: all positive", "fpr")]["ours"] == 1.0
     assert "holds" in sections(md)["Verdicts on the paper's claims"]
     # a second run reuses every stored analysis and cross-validation
-    r2 = reproduce([], tmp_path / "b", script_env, python)
+    r2 = reproduce_here([], tmp_path / "b", script_env, capsys, monkeypatch)
     assert r2.returncode == 0, r2.stderr[-3000:]
     assert "[reproduce] models ..." not in r2.stdout
     md2 = (tmp_path / "b" / "REPRODUCTION.md").read_text()
     assert md2.split("## Run time")[0].split("\n", 3)[3] == md.split("## Run time")[0].split(
         "\n", 3)[3]
     # one analysis with a changed setting is recomputed from the cached runs
-    r3 = reproduce(["analysis=paired", "analyses.paired.n_boot=50"], tmp_path / "c",
-                   script_env, python)
+    r3 = reproduce_here(["analysis=paired", "analyses.paired.n_boot=50"], tmp_path / "c",
+                        script_env, capsys, monkeypatch)
     assert r3.returncode == 0, r3.stderr[-3000:]
     assert "[reproduce] paired ..." in r3.stdout and "fold 0:" not in r3.stdout + r3.stderr
     assert list(sections((tmp_path / "c" / "REPRODUCTION.md").read_text())) == [
         "Verdicts on the paper's claims", SECTIONS[6][1], "Run time and memory"]
 
 
-def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_env, python):
+def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_env, capsys,
+                                                       monkeypatch):
     script_env = _store_copy(quick, tmp_path, script_env)
     stored = list((tmp_path / "cache" / "reproduce" / "analyses").glob("robustness-*.json"))
     assert len(stored) == 1
@@ -143,14 +153,16 @@ def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_e
     edited = json.loads(stored[0].read_text())
     edited["result"]["tables"]["table7"]["rows"][0]["cells"]["hsr"]["ours"] = 0.999999
     stored[0].write_text(json.dumps(edited))
-    r = reproduce(["analysis=robustness"], tmp_path / "b", script_env, python)
+    r = reproduce_here(["analysis=robustness"], tmp_path / "b", script_env, capsys,
+                       monkeypatch)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "content differs from its sha256" in r.stdout
     assert "0.999999" not in (tmp_path / "b" / "results.json").read_text()
     again = json.loads(stored[0].read_text())["result"]
     assert again["tables"] == good["result"]["tables"]  # recomputed: the same numbers
     stored[0].write_text("{ truncated")
-    r = reproduce(["analysis=robustness"], tmp_path / "c", script_env, python)
+    r = reproduce_here(["analysis=robustness"], tmp_path / "c", script_env, capsys,
+                       monkeypatch)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "discarding stored result" in r.stdout
     assert json.loads(stored[0].read_text())["result"]["tables"]["table7"]["rows"]
@@ -189,10 +201,12 @@ def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path):
         check_config(c)
 
 
-def test_script_refuses_bad_settings(tmp_path, script_env, python):
-    r = reproduce(["analysis=tabel4"], tmp_path / "a", script_env, python)
-    assert r.returncode == 2, r.stderr[-2000:]
-    assert "error: analysis: unknown 'tabel4'" in r.stderr and "Traceback" not in r.stderr
+def test_script_refuses_bad_settings(tmp_path, script_env, capsys, monkeypatch):
+    code, _, err = script_in_process("reproduce", ["profile=quick", "analysis=tabel4",
+                                                   f"hydra.run.dir={tmp_path / 'a'}"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 2, err[-2000:]
+    assert "error: analysis: unknown 'tabel4'" in err and "Traceback" not in err
     assert not (tmp_path / "cache").exists()  # failed before simulating anything
 
 
@@ -323,7 +337,8 @@ def test_verdicts_follow_the_numbers():
     assert got["The adaptive extensi"]["status"] == "does not hold"  # CI includes zero
 
 
-def test_parallel_analyses_then_report(quick, tmp_path, script_env, python):
+def test_parallel_analyses_then_report(quick, tmp_path, script_env, python, capsys,
+                                       monkeypatch):
     script_env = _store_copy(quick, tmp_path, script_env)
     for f in (tmp_path / "cache" / "reproduce" / "analyses").glob("*"):
         if f.name.startswith(("robustness-", "paired-")):
@@ -336,7 +351,8 @@ def test_parallel_analyses_then_report(quick, tmp_path, script_env, python):
     assert r.returncode == 0, r.stderr[-3000:]
     assert (tmp_path / "sweep" / "0" / "REPRODUCTION.md").exists()
     assert (tmp_path / "sweep" / "1" / "REPRODUCTION.md").exists()
-    r = reproduce(["analysis=report"], tmp_path / "report", script_env, python)
+    r = reproduce_here(["analysis=report"], tmp_path / "report", script_env, capsys,
+                       monkeypatch)
     assert r.returncode == 0, r.stderr[-3000:]
     assert " ...\n" not in r.stdout  # nothing computed, only assembled
     got = list(sections((tmp_path / "report" / "REPRODUCTION.md").read_text()))
@@ -344,8 +360,10 @@ def test_parallel_analyses_then_report(quick, tmp_path, script_env, python):
     assert got == ["Verdicts on the paper's claims", *RUN_SECTIONS, "Run time and memory"]
 
 
-def test_same_seed_same_tables_in_a_fresh_store(quick, tmp_path, script_env, python):
-    r = reproduce(["analysis=[ablation,strata]"], tmp_path / "b", script_env, python)
+def test_same_seed_same_tables_in_a_fresh_store(quick, tmp_path, script_env, capsys,
+                                                monkeypatch):
+    r = reproduce_here(["analysis=[ablation,strata]"], tmp_path / "b", script_env, capsys,
+                       monkeypatch)
     assert r.returncode == 0, r.stderr[-3000:]
     fresh = {p.name: p.read_bytes() for p in (tmp_path / "b" / "tables").glob("*.csv")}
     assert len(fresh) == 2

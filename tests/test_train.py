@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.conftest import ROOT, train_in_process
+from tests.conftest import ROOT, script_in_process, train_in_process
 
 TINY = ["data.n_episodes=40", "data.windows.n_normal=800"]
 FAST = {"lr": ["model.max_epochs=3"], "mlp": ["model.max_epochs=3"],
@@ -42,7 +42,15 @@ def test_every_model_trains_and_reports(model, tmp_path, capsys):
     assert "hsr" in out and "fold 2/5" in out
 
 
-def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
+def _train_here(args, tmp_path, env, capsys, monkeypatch, name):
+    """``run_train`` in this process."""
+    code, out, err = script_in_process(
+        "train", [*TINY, *args, f"hydra.run.dir={tmp_path}/{name}",
+                  f"paths.checkpoint_dir={tmp_path}/ckpt"], capsys, monkeypatch, env)
+    return subprocess.CompletedProcess([], code, out, err)
+
+
+def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python, capsys, monkeypatch):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     r = run_train(["model=mlp", "weighting=adaptive", "fold=0", "model.max_epochs=3",
@@ -67,9 +75,9 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
     assert ck["hyper_parameters"]["arch"] == "mlp"
     # resume the interrupted fit from the last checkpoint
     last = ckpt.parent / "last.ckpt"
-    r2 = run_train(["model=mlp", "weighting=adaptive", "fold=0", "model.max_epochs=5",
-                    "model.patience=0", f"ckpt_path={last}"], tmp_path, script_env, python,
-                   "resume")
+    r2 = _train_here(["model=mlp", "weighting=adaptive", "fold=0", "model.max_epochs=5",
+                      "model.patience=0", f"ckpt_path={last}"], tmp_path, script_env, capsys,
+                     monkeypatch, "resume")
     assert r2.returncode == 0, r2.stderr[-3000:]
     # the resumed fit carries on in the same folder, from epoch 3 to 5
     resumed = torch.load(last, map_location="cpu", weights_only=True)
@@ -77,14 +85,14 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python):
     m2 = json.loads((tmp_path / "resume" / "metrics.json").read_text())
     assert Path(m2["folds"][0]["checkpoint"]).parent == ckpt.parent
     # a checkpoint of another model type is refused before training
-    r3 = run_train(["model=conv1d", "fold=0", f"ckpt_path={last}"], tmp_path, script_env,
-                   python, "wrong")
+    r3 = _train_here(["model=conv1d", "fold=0", f"ckpt_path={last}"], tmp_path, script_env,
+                     capsys, monkeypatch, "wrong")
     assert r3.returncode == 2 and "holds a 'mlp' model" in r3.stderr
     assert not (tmp_path / "wrong" / "metrics.json").exists()
     # a resume under other settings is refused, naming them, and the run's files survive
     before = last.read_bytes()
-    r4 = run_train(["model=mlp", "weighting=fixed", "fold=0", "seed=1", f"ckpt_path={last}"],
-                   tmp_path, script_env, python, "other")
+    r4 = _train_here(["model=mlp", "weighting=fixed", "fold=0", "seed=1",
+                      f"ckpt_path={last}"], tmp_path, script_env, capsys, monkeypatch, "other")
     assert r4.returncode == 2, r4.stderr[-2000:]
     assert "was trained with other settings (weighting: checkpoint {'scheme': 'adaptive'" \
         in r4.stderr
@@ -164,10 +172,12 @@ def test_bad_input_fails_before_training(args, message, tmp_path):
     (["fold=7"], 2, "error: fold: must be null (all folds) or an integer in [0, 5)"),
 ])
 def test_script_exit_codes_and_one_line_errors(args, code, message, tmp_path, script_env,
-                                               python):
-    r = run_train(args, tmp_path, script_env, python)
-    assert r.returncode == code, r.stderr[-2000:]
-    assert message in r.stderr and "Traceback" not in r.stderr
+                                               capsys, monkeypatch):
+    got, _, err = script_in_process(
+        "train", [*TINY, *args, f"hydra.run.dir={tmp_path}/run",
+                  f"paths.checkpoint_dir={tmp_path}/ckpt"], capsys, monkeypatch, script_env)
+    assert got == code, err[-2000:]
+    assert message in err and "Traceback" not in err
     assert not (tmp_path / "cache").exists()
 
 

@@ -1,12 +1,10 @@
 import json
 import subprocess
-from pathlib import Path
 
 import pytest
 
 from navfail.sim import SimConfig
-
-ROOT = Path(__file__).resolve().parents[2]
+from tests.conftest import ROOT, script_in_process
 
 
 @pytest.mark.parametrize(
@@ -64,10 +62,13 @@ def _run(args, env, python):
         ("seed=-1", "seed"),
     ],
 )
-def test_script_rejects_bad_override_before_work(override, field, tmp_path, script_env, python):
-    r = _run([override, f"hydra.run.dir={tmp_path}/run"], script_env, python)
-    assert r.returncode == 2, r.stderr
-    assert field in r.stderr
+def test_script_rejects_bad_override_before_work(override, field, tmp_path, capsys,
+                                                 monkeypatch):
+    code, _, err = script_in_process(
+        "simulate", [override, f"hydra.run.dir={tmp_path}/run"], capsys, monkeypatch,
+        {"NAVFAIL_CACHE_DIR": str(tmp_path / "cache"), "NAVFAIL_ROOT": str(ROOT)})
+    assert code == 2, err
+    assert field in err and "Traceback" not in err
     assert not (tmp_path / "cache").exists()  # nothing simulated
     assert not (tmp_path / "run" / "summary.json").exists()
 
@@ -90,10 +91,12 @@ def test_script_writes_summary(tmp_path, script_env, python):
     assert json.loads((tmp_path / "run2" / "summary.json").read_text())["from_cache"] is True
 
 
-def test_script_collision_variant(tmp_path, script_env, python):
-    r = _run(["data=sim_collision", "data.n_episodes=40", f"hydra.run.dir={tmp_path}/run"],
-             script_env, python)
-    assert r.returncode == 0, r.stderr
+def test_script_collision_variant(tmp_path, capsys, monkeypatch):
+    code, _, err = script_in_process(
+        "simulate", ["data=sim_collision", "data.n_episodes=40",
+                     f"hydra.run.dir={tmp_path}/run"], capsys, monkeypatch,
+        {"NAVFAIL_CACHE_DIR": str(tmp_path / "cache"), "NAVFAIL_ROOT": str(ROOT)})
+    assert code == 0, err
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["name"] == "sim_collision" and s["episodes"] == 40
 
