@@ -55,7 +55,7 @@ def main(cfg: DictConfig) -> dict:
                            rep.probability[rows], rep.alert[rows], rep.severity[rows],
                            f"{log.ids[k]} ({Path(cfg.monitor).name})",
                            out / "figures" / f"{name}.png", start=m.start, goal=m.goal,
-                           reference=m.path)
+                           reference=m.path, threshold=float(monitor.threshold))
         o = result["overall"]
         print(f"{log.n_episodes} episode(s), {o['ticks']} ticks, {o['scored']} scored; alert "
               f"on {_pct(o['alert_share'])} of scored ticks, on {_pct(o['caught_share'])} of "

@@ -138,6 +138,13 @@ def _set(t, name, fn):
     (lambda t: _set(t, "x", lambda a: a.__setitem__(7, np.nan)), r"column 'x': nan at tick 7"),
     (lambda t: _set(t, "r2", lambda a: a.__setitem__(3, -0.5)),
      r"column 'r2': -0\.5 at tick 3.*must be >= 0"),
+    (lambda t: t.set_column(t.column_names.index("v"), "v",
+                            pa.array([str(x) for x in t.column("v").to_pylist()])),
+     r"column 'v' must be numeric, got string"),
+    (lambda t: t.set_column(t.column_names.index("y"), "y",
+                            pa.array([None if i == 600 else x for i, x in
+                                      enumerate(t.column("y").to_pylist())])),
+     r"episode 1, column 'y': empty \(null\) value in file row 600"),
 ])
 def test_bad_logs_are_refused_naming_file_episode_and_column(exported, tmp_path, edit,
                                                              message):
@@ -230,6 +237,8 @@ def test_a_folder_of_bags_and_bad_bags(sim, tmp_path):
                        r"sensor_msgs/msg/LaserScan; expected geometry_msgs/msg/Twist"):
         bags.import_bags(tmp_path / "bags" / "b0",
                          bags.BagImport.from_dict({"topics": {**TOPICS, "cmd": "/scan"}}))
+    with pytest.raises(bags.ConfigError, match="is not a bag"):
+        bags.import_bags(ROOT / "README.md", settings)
     (tmp_path / "empty").mkdir()
     with pytest.raises(bags.ConfigError, match="neither a bag nor a folder of bags"):
         bags.import_bags(tmp_path / "empty", settings)
@@ -288,6 +297,13 @@ def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
         assert np.isnan(got[:9]).all() and rep.ready[rows][9:].all()
         assert np.abs(got[9:] - p.numpy()).max() <= 1e-5
     assert rep.target.any() and rep.alert.any()
+    # the labels follow the given rule, not a stored severity column
+    log.columns["severity"][:] = 0
+    again = replay_log(monitor, log)
+    assert np.array_equal(again.severity, logs.label_log(log, logs.LabelThresholds()))
+    assert again.severity.any()
+    wide = replay_log(monitor, log, logs.LabelThresholds(near_miss_m=1.5))
+    assert (wide.severity >= 2).sum() > (again.severity >= 2).sum()
     other = logs.read_log(exported).subset([0])
     other.readings = other.readings[:, :4]
     other.beam_angles_deg = other.beam_angles_deg[:4]

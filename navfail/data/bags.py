@@ -105,6 +105,9 @@ def bag_paths(path: str | Path) -> list[Path]:
             return found
         raise ConfigError(f"bags: {p} is neither a bag nor a folder of bags (a rosbag2 "
                           "folder with metadata.yaml, a .db3 / .mcap file or a ROS 1 .bag)")
+    if p.exists():
+        raise ConfigError(f"bags: {p} is not a bag (a rosbag2 folder with metadata.yaml, a "
+                          ".db3 / .mcap file or a ROS 1 .bag)")
     raise ConfigError(f"bags: no such file or folder {p}")
 
 

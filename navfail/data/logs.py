@@ -349,11 +349,14 @@ def _read_one(path: Path) -> EpisodeLog:
     def col(c: str, dtype=np.float64) -> np.ndarray:
         a = table.column(c)
         if a.null_count:
-            raise LogError(f"{name}: column {c!r} has {a.null_count} empty (null) values")
-        try:
-            return np.asarray(a.to_numpy(), dtype=dtype)[rows]
-        except (TypeError, ValueError):
-            raise LogError(f"{name}: column {c!r} must be numeric, got {a.type}") from None
+            i = int(np.flatnonzero(np.asarray(a.is_null().to_numpy(zero_copy_only=False)))[0])
+            raise LogError(f"{name}: episode {_plain(ep_values[i])!r}, column {c!r}: empty "
+                           f"(null) value in file row {i} ({a.null_count} in all)")
+        numeric = pa.types.is_integer(a.type) or pa.types.is_floating(a.type) or (
+            dtype is not np.float64 and pa.types.is_boolean(a.type))
+        if not numeric:
+            raise LogError(f"{name}: column {c!r} must be numeric, got {a.type}")
+        return np.asarray(a.to_numpy(), dtype=dtype)[rows]
 
     columns = {c: col(c) for c in ("t", *POSE)}
     for c in OPTIONAL_FLOAT:

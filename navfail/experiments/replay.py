@@ -92,8 +92,9 @@ def replay_log(monitor: torch.jit.ScriptModule | torch.nn.Module, log: EpisodeLo
     meta = stream.metadata
     check_compatible(meta, log)
     horizon = int(meta.get("horizon") or 0)
-    sev = (log.columns["severity"].astype(np.int8) if "severity" in log.columns
-           else label_log(log, thresholds or LabelThresholds()))
+    # the labels are always derived again under the given rule (a stored `severity` column
+    # is the producer's, for inspection), as training does
+    sev = label_log(log, thresholds or LabelThresholds())
     n = log.n_ticks
     prob = np.full(n, np.nan)
     alert = np.zeros(n, dtype=bool)

@@ -442,8 +442,8 @@ class _ConvRunner:
         w0[:c] /= window
         self.head = [(w0, b0), *head[1:]]
 
-    def __call__(self, rows: list) -> float:
-        np.multiply(np.asarray(rows, dtype=np.float64), self.scale, out=self.x)
+    def __call__(self, rows: np.ndarray | list) -> float:
+        np.multiply(rows, self.scale, out=self.x)
         self.x += self.shift
         for cols, weight, bias, out in self.layers:
             np.matmul(cols.reshape(self.w, -1), weight, out=out)

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,20 +72,24 @@ class StreamingMonitor:
         self.fast = numpy_network(self.net, self.scale, self.shift,
                                   self.window)
         self.stats = WindowStatistics(**extractor_settings(m))
-        self.rows: deque[list[float]] = deque(maxlen=self.window)
+        # a raw-window network reads the last w clean steps: a ring, oldest first
+        self.ring = np.zeros((self.window, self.n_channels))
+        self.filled = 0
 
     def push(self, step: Sequence[float] | Mapping[str, float] | torch.Tensor) -> Prediction:
         """Feed one timestep; a bad step raises and leaves the buffer unchanged."""
         row = self._clean(step)
         if self.use_raw:  # the network reads the raw window: no statistics to keep
-            self.rows.append(row)
-            ready = len(self.rows) == self.window
+            self.ring[:-1] = self.ring[1:]
+            self.ring[-1] = row
+            self.filled = min(self.filled + 1, self.window)
+            ready = self.filled == self.window
         else:
             ready = self.stats.push(row)
         if not ready:
             return Prediction(math.nan, False, False, self.steps_needed())
         if self.fast is not None:
-            z = self.fast(list(self.rows) if self.use_raw else self.stats.features())
+            z = self.fast(self.ring if self.use_raw else self.stats.features())
         else:
             z = self._net_logit()
         p = _sigmoid(z)
@@ -97,7 +100,7 @@ class StreamingMonitor:
     def _net_logit(self) -> float:
         with torch.no_grad():
             if self.use_raw:
-                x = torch.tensor(list(self.rows), dtype=torch.float32)
+                x = torch.from_numpy(self.ring.astype(np.float32))
             else:
                 x = torch.tensor(self.stats.features(), dtype=torch.float32)
             return float(self.net(torch.addcmul(self.shift, x, self.scale).unsqueeze(0)))
@@ -132,11 +135,12 @@ class StreamingMonitor:
 
     def steps_needed(self) -> int:
         """How many more ``push`` calls before the first prediction."""
-        return self.window - len(self.rows if self.use_raw else self.stats.rows)
+        return self.window - (self.filled if self.use_raw else len(self.stats.rows))
 
     def reset(self) -> None:
         """Forget the buffered steps (start of a new episode)."""
-        self.rows.clear()
+        self.ring[:] = 0.0
+        self.filled = 0
         self.stats.reset()
 
 

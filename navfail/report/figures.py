@@ -167,7 +167,8 @@ def replay_episode(x: np.ndarray, y: np.ndarray, probability: np.ndarray, alert:
                    severity: np.ndarray, title: str, path: Path,
                    start: tuple[float, float] | None = None,
                    goal: tuple[float, float] | None = None,
-                   reference: np.ndarray | None = None) -> str:
+                   reference: np.ndarray | None = None,
+                   threshold: float | None = None) -> str:
     """One replayed episode: the trajectory coloured by predicted risk, alerts outlined,
     near-misses and collisions marked; beside it probability and events over time."""
     fig, (ax, at) = plt.subplots(1, 2, figsize=(9.0, 3.6),
@@ -201,10 +202,13 @@ def replay_episode(x: np.ndarray, y: np.ndarray, probability: np.ndarray, alert:
                                 (3, "#c44e52", "collision")):
         m = severity == level
         if m.any():
-            at.plot(k[m], np.full(m.sum(), 1.03), "|", color=colour, ms=6, label=name)
-    at.set_ylim(0, 1.08)
+            at.plot(k[m], np.full(m.sum(), 1.04), "|", color=colour, ms=6, label=name)
+    if threshold is not None:
+        at.axhline(threshold, color="0.4", lw=0.8, ls="--", label="threshold")
+    at.set_ylim(0, 1.4)
+    at.set_yticks([0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
     at.set_xlabel("tick")
     at.set_ylabel("probability")
-    at.legend(fontsize=6, loc="upper left", ncol=2)
+    at.legend(fontsize=6, loc="upper right", ncol=3, framealpha=0.9)
     fig.suptitle(title, fontsize=9)
     return _save(fig, path)
