@@ -267,7 +267,7 @@ def bench_closed_loop(args: argparse.Namespace) -> dict:
     from navfail.data.load import load_table
     from navfail.experiments.closed_loop import train_monitor
     from navfail.experiments.lockstep import LearnedMonitor, Policy, run_lockstep
-    from navfail.monitor.closed_loop import run_condition
+    from navfail.experiments.step_loop import run_condition
     from navfail.sim import SimConfig
 
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):

@@ -17,7 +17,7 @@ from navfail.experiments.lockstep import (
     run_lockstep,
     summarize,
 )
-from navfail.monitor.closed_loop import run_episode
+from navfail.experiments.step_loop import run_episode
 from navfail.sim import SimConfig
 from navfail.sim.env import NavigationEnv
 from tests.conftest import ROOT

@@ -18,6 +18,9 @@ FORBIDDEN = {
     "navfail.checks": ("navfail.",),
     "navfail.files": ("navfail.",),
     "navfail.monitor.module": ("navfail.experiments", "navfail.report", "navfail.data"),
+    # the monitor runtime is deployable alone: it drives no simulator and runs no experiment
+    "navfail.monitor": ("navfail.sim", "navfail.experiments", "navfail.report",
+                        "navfail.data", "navfail.cli"),
 }
 
 

@@ -157,7 +157,7 @@ def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
 def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(trained):
     from omegaconf import OmegaConf
 
-    from navfail.monitor.closed_loop import run_condition
+    from navfail.experiments.step_loop import run_condition
     from navfail.sim import SimConfig, simulate
 
     with open(ROOT / "configs" / "data" / "sim_collision.yaml") as f:
