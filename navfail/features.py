@@ -101,6 +101,17 @@ class FeatureExtractor(nn.Module):
         self.register_buffer("second_diff", torch.tensor([1.0, -2.0, 1.0]), persistent=False)
 
     @torch.jit.unused
+    @classmethod
+    def for_beams(cls, start: tuple[float, float], goal: tuple[float, float], dt: float,
+                  max_range: float, angles_deg, window: int = 10,
+                  clearance: bool = False) -> FeatureExtractor:
+        """The extractor of a sensor layout: one range channel per beam angle (degrees,
+        0 ahead), the front reading the beam closest to straight ahead."""
+        angles = np.asarray(angles_deg, dtype=np.float64)
+        return cls(start=start, goal=goal, dt=dt, max_range=max_range, n_sensors=len(angles),
+                   front_sensor=int(np.argmin(np.abs(angles))), window=window,
+                   clearance=clearance)
+
     def config(self) -> dict:
         """Constructor arguments (plain types), to rebuild the extractor elsewhere."""
         return {"start": [self.sx, self.sy], "goal": [self.gx, self.gy], "dt": self.dt,

@@ -109,7 +109,7 @@ class WindowSet:
 
 
 @nb.njit(cache=True)
-def _forward_max(levels: np.ndarray, offsets: np.ndarray, horizon: int) -> np.ndarray:
+def worst_level_ahead(levels: np.ndarray, offsets: np.ndarray, horizon: int) -> np.ndarray:
     """``out[i]`` = max level in rows ``i .. min(i + horizon, episode end)``."""
     out = np.empty_like(levels)
     for e in range(len(offsets) - 1):
@@ -158,7 +158,7 @@ def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int 
         raise ConfigError(f"levels: need one level per timestep ({episodes.n_steps}), "
                          f"got shape {levels.shape}")
     ends = window_ends(episodes.offsets, window, stride)
-    ahead = _forward_max(levels, episodes.offsets.astype(np.int64), int(horizon))[ends]
+    ahead = worst_level_ahead(levels, episodes.offsets.astype(np.int64), int(horizon))[ends]
     rows = ends[:, None] - (window - 1) + np.arange(window)[None, :]
     extra = [episodes.clearance[:, None]] if clearance else []
     per_step = np.concatenate(

@@ -26,18 +26,14 @@ def main(cfg: DictConfig) -> str:
 
     from navfail.cli import run_validated
     from navfail.data.bags import BagImport, import_bags, severity_counts
-    from navfail.data.logs import LabelThresholds, write_log
+    from navfail.data.logs import LabelThresholds, check_log_target, write_log
     from navfail.files import write_json
 
     def go() -> str:
         if not cfg.bags or not cfg.out:
             raise ConfigError("bags, out: give the bag(s) and the log to write, e.g. "
                               "bags=my_bag/ out=runs.parquet")
-        out = Path(cfg.out)
-        if out.suffix != ".parquet":
-            raise ConfigError(f"out: {out} must end in .parquet (an episode log)")
-        if out.exists() and not cfg.overwrite:
-            raise ConfigError(f"out: {out} exists; pass overwrite=true to replace it")
+        out = check_log_target(cfg.out, bool(cfg.overwrite))
         settings = BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
         th = LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels, resolve=True),
                                        "labels")

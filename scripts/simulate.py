@@ -35,9 +35,14 @@ def main(cfg: DictConfig) -> dict:
     win_cfg = run_validated(lambda: WindowConfig.from_dict(data.get("windows")))
     seed = run_validated(lambda: _seed(cfg.seed))
     if cfg.export:  # refuse a bad export target before simulating
-        run_validated(lambda: _check_export(cfg.export, bool(cfg.overwrite)))
+        from navfail.data.logs import check_log_target
+
+        run_validated(lambda: check_log_target(cfg.export, bool(cfg.overwrite), "export"))
     if cfg.export_bag:
-        run_validated(lambda: _check_bag(cfg.export_bag, cfg.export_bag_storage))
+        from navfail.data.bags import check_bag_target
+
+        run_validated(lambda: check_bag_target(cfg.export_bag, cfg.export_bag_storage,
+                                               "export_bag"))
     t0 = time.perf_counter()
     cache_dir = cfg.paths.cache_dir if cfg.data.get("cache", True) else None
     if cfg.force and cache_dir is not None:
@@ -70,32 +75,9 @@ def main(cfg: DictConfig) -> dict:
     return summary
 
 
-def _check_bag(path: str, storage: str) -> None:
-    from pathlib import Path
-
-    from navfail.checks import check_choice
-
-    check_choice("export_bag_storage", storage, ("mcap", "sqlite3", "ros1"))
-    if Path(path).exists():
-        raise ConfigError(f"export_bag: {path} exists; a bag is never overwritten, choose "
-                          "a new name")
-    if storage == "ros1" and Path(path).suffix != ".bag":
-        raise ConfigError(f"export_bag: a ROS 1 bag is a file ending in .bag, got {path}")
-
-
 def _not_simulated(kind: object) -> None:
     raise ConfigError(f"data.kind: {kind!r} is recorded data, not simulated; choose "
                      "data=sim or data=sim_collision")
-
-
-def _check_export(path: str, overwrite: bool) -> None:
-    from pathlib import Path
-
-    p = Path(path)
-    if p.suffix != ".parquet":
-        raise ConfigError(f"export: {p} must end in .parquet (an episode log, docs/logs.md)")
-    if p.exists() and not overwrite:
-        raise ConfigError(f"export: {p} exists; pass overwrite=true to replace it")
 
 
 def _seed(v: object) -> int:

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError, check_number, reject_unknown
+from navfail.checks import ConfigError, check_choice, check_number, reject_unknown
 from navfail.data.logs import EpisodeLog, LabelThresholds, LogError, Mission, label_log, validate
 
 TOPICS = ("odom", "scan", "cmd", "path", "goal", "contact", "clearance", "episode")
@@ -273,12 +273,7 @@ def _episodes(bag: Path, st: dict[str, list], s: BagImport) -> list[dict[str, An
         tick = t0 + s.dt * np.arange(n)
         # scans: the nearest in time within this episode
         sti = np.flatnonzero(is_)
-        pos = np.clip(np.searchsorted(ts[sti], tick), 1, len(sti) - 1) if len(sti) > 1 else \
-            np.zeros(n, dtype=np.int64)
-        if len(sti) > 1:
-            left = ts[sti][pos - 1]
-            right = ts[sti][pos]
-            pos = np.where(np.abs(tick - left) <= np.abs(right - tick), pos - 1, pos)
+        pos = _nearest(ts[sti], tick)
         rec: dict[str, Any] = {"t": tick, "file": str(bag)}
         oi = np.flatnonzero(io)
         for name, arr in (("x", ox), ("y", oy), ("v", ov), ("omega", ow)):
@@ -357,6 +352,22 @@ def severity_counts(log: EpisodeLog) -> dict[str, int]:
 # ---------------------------------------------------------------------------- writing
 
 
+STORAGES = ("mcap", "sqlite3", "ros1")
+
+
+def check_bag_target(path: str | Path, storage: str, field: str = "path") -> Path:
+    """Where :func:`write_bag` may write: a known storage, a name that does not exist
+    (a bag is never overwritten) and, for ROS 1, a ``.bag`` file name."""
+    p = Path(path)
+    check_choice(f"{field}_storage" if field != "path" else "storage", storage, STORAGES)
+    if p.exists():
+        raise ConfigError(f"{field}: {p} exists; a bag is never overwritten, choose a new "
+                          "name")
+    if storage == "ros1" and p.suffix != ".bag":
+        raise ConfigError(f"{field}: a ROS 1 bag is a file ending in .bag, got {p}")
+    return p
+
+
 def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: float = 20.0,
               jitter_s: float = 0.002, rays: int = 72, gap_s: float = 5.0, seed: int = 0,
               t0_s: float = 1.7e9) -> Path:
@@ -378,12 +389,9 @@ def write_bag(ep, cfg, path: str | Path, storage: str = "sqlite3", *, odom_hz: f
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    plugins = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP, "ros1": None}
-    if storage not in plugins:
-        raise ConfigError(f"storage: unknown {storage!r}; allowed: {', '.join(plugins)}")
+    check_bag_target(path, storage)
+    plugins = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}
     ros1 = storage == "ros1"
-    if ros1 and Path(path).suffix != ".bag":
-        raise ConfigError(f"path: a ROS 1 bag is a file ending in .bag, got {path}")
     ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     serialize = ts.serialize_ros1 if ros1 else ts.serialize_cdr
     T = ts.types

@@ -47,8 +47,9 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError, check_number
+from navfail.checks import ConfigError
 from navfail.files import atomic_write
+from navfail.sim.scenarios import Labels
 
 #: The file-metadata key and the schema this module reads and writes.
 META_KEY = b"navfail"
@@ -76,34 +77,10 @@ class Mission:
     path: np.ndarray | None = None  # (k, 2) polyline, metres
 
 
-@dataclass(frozen=True)
-class LabelThresholds:
-    """The label rule's distances (m) and costs (the paper's by default)."""
-
-    path_deviation_m: float = 3.0
-    near_miss_m: float = 0.8
-    collision_m: float = 0.2
-    cost_ratio: tuple[float, float, float] = (1.0, 5.0, 25.0)
-
-    @classmethod
-    def from_dict(cls, d: dict | None, prefix: str = "data.labels") -> LabelThresholds:
-        d = dict(d or {})
-        allowed = {"path_deviation_m", "near_miss_m", "collision_m", "cost_ratio"}
-        unknown = sorted(set(d) - allowed)
-        if unknown:
-            raise ConfigError(f"{prefix}.{unknown[0]}: unknown field; allowed: "
-                              f"{', '.join(sorted(allowed))}")
-        out = cls(**{k: (tuple(float(c) for c in v) if k == "cost_ratio" else v)
-                     for k, v in d.items()})
-        for name in ("path_deviation_m", "near_miss_m", "collision_m"):
-            check_number(f"{prefix}.{name}", getattr(out, name), 0.0, open_low=True)
-        if not out.collision_m < out.near_miss_m:
-            raise ConfigError(f"{prefix}: collision_m ({out.collision_m}) must be below "
-                              f"near_miss_m ({out.near_miss_m})")
-        if len(out.cost_ratio) != 3:
-            raise ConfigError(f"{prefix}.cost_ratio: needs three costs, got "
-                              f"{list(out.cost_ratio)}")
-        return out
+#: The label rule's distances (m) and costs: the simulator's own
+#: :class:`navfail.sim.scenarios.Labels` (``LabelThresholds.from_dict`` validates a
+#: ``labels`` config block the same way).
+LabelThresholds = Labels
 
 
 @dataclass
@@ -169,14 +146,23 @@ class EpisodeLog:
 # ---------------------------------------------------------------------------- writing
 
 
+def check_log_target(path: str | Path, overwrite: bool = True, field: str = "out") -> Path:
+    """Where a log may be written: a ``.parquet`` name, not an existing file unless
+    ``overwrite`` (the scripts check this before any work)."""
+    p = Path(path)
+    if p.suffix != ".parquet":
+        raise ConfigError(f"{field}: {p} must end in .parquet (an episode log, docs/logs.md)")
+    if p.exists() and not overwrite:
+        raise ConfigError(f"{field}: {p} exists; pass overwrite=true to replace it")
+    return p
+
+
 def write_log(path: str | Path, log: EpisodeLog, overwrite: bool = False) -> Path:
     """Write ``log`` to one Parquet file atomically (a reader never sees half a file)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    path = Path(path)
-    if path.suffix != ".parquet":
-        raise ConfigError(f"export: {path} must end in .parquet")
+    path = check_log_target(path, field="export")  # an existing file: atomic_write's call
     validate(log, str(path))
     n = log.lengths
     ids = log.ids
@@ -229,9 +215,7 @@ def log_from_episodes(ep, cfg, source: str = "navfail simulator") -> EpisodeLog:
         missions=[Mission(tuple(cfg.world.start), tuple(cfg.world.goal))] * ep.n_episodes,
         v_max=float(cfg.robot.v_max), source=source)
     log.columns["severity"] = (label_episodes(ep, cfg) if cfg.sensing == "paper"
-                               else label_log(log, LabelThresholds(
-                                   cfg.labels.path_deviation_m, cfg.labels.near_miss_m,
-                                   cfg.labels.collision_m))).astype(np.int8)
+                               else label_log(log, cfg.labels)).astype(np.int8)
     return log
 
 
@@ -613,11 +597,9 @@ def extractor_for(log: EpisodeLog, window: int, clearance_channel: bool):
     and range."""
     from navfail.features import FeatureExtractor
 
-    angles = np.asarray(log.beam_angles_deg)
     m = log.missions[0]
-    return FeatureExtractor(start=m.start, goal=m.goal, dt=log.dt, max_range=log.max_range,
-                            n_sensors=len(angles), front_sensor=int(np.argmin(np.abs(angles))),
-                            window=window, clearance=clearance_channel)
+    return FeatureExtractor.for_beams(m.start, m.goal, log.dt, log.max_range,
+                                      log.beam_angles_deg, window, clearance_channel)
 
 
 def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horizon: int = 50,

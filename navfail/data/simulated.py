@@ -146,11 +146,9 @@ def in_event_share(ws: WindowSet, levels: np.ndarray) -> float:
 def feature_extractor_for(cfg: SimConfig, window: int = 10) -> FeatureExtractor:
     """The feature extractor matching a simulator config (mission, dt, sensors) and
     window length."""
-    angles = np.asarray(cfg.sensors.angles_deg, dtype=np.float64)
-    return FeatureExtractor(start=cfg.world.start, goal=cfg.world.goal, dt=cfg.world.dt,
-                            max_range=cfg.sensors.max_range, n_sensors=len(angles),
-                            front_sensor=int(np.argmin(np.abs(angles))), window=window,
-                            clearance=cfg.sensing == "paper")
+    return FeatureExtractor.for_beams(cfg.world.start, cfg.world.goal, cfg.world.dt,
+                                      cfg.sensors.max_range, cfg.sensors.angles_deg, window,
+                                      cfg.sensing == "paper")
 
 
 def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,

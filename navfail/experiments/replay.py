@@ -6,7 +6,7 @@ time (the monitor's own input rules apply: a NaN pose is an error, a dropped ran
 is no echo), after moving each episode into the monitor's mission frame
 (:func:`navfail.data.logs.in_frame`). The result has one row per tick: the
 probability, the alert, whether a whole window had been seen, the tick's label and
-the monitor's target (a failure within its horizon ahead).
+the monitor's training target (a failure at the tick or within its horizon ahead).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from navfail import labels
 from navfail.checks import ConfigError
 from navfail.data.logs import EpisodeLog, LabelThresholds, Mission, in_frame, label_log
 from navfail.monitor.streaming import StreamingMonitor
+from navfail.windows import worst_level_ahead
 
 #: The columns of ``alerts.csv``.
 ALERT_FIELDS = ("episode", "t", "probability", "alert", "ready", "severity", "label", "target")
@@ -35,7 +36,7 @@ class Replay:
     alert: np.ndarray
     ready: np.ndarray
     severity: np.ndarray  # the tick's own label (0 normal .. 3 collision)
-    target: np.ndarray  # a failure within the monitor's horizon ahead (what it predicts)
+    target: np.ndarray  # a failure at the tick or within the horizon (the training target)
 
     def rows(self) -> list[dict]:
         """``alerts.csv`` rows."""
@@ -99,7 +100,6 @@ def replay_log(monitor: torch.jit.ScriptModule | torch.nn.Module, log: EpisodeLo
     prob = np.full(n, np.nan)
     alert = np.zeros(n, dtype=bool)
     ready = np.zeros(n, dtype=bool)
-    target = np.zeros(n, dtype=bool)
     for k in range(log.n_episodes):
         rows = log.episode_rows(k)
         stream.reset()
@@ -107,12 +107,9 @@ def replay_log(monitor: torch.jit.ScriptModule | torch.nn.Module, log: EpisodeLo
             out = stream.push(row)
             j = rows.start + i
             prob[j], alert[j], ready[j] = out.probability, out.alert, out.ready
-        s = sev[rows]
-        # the target of tick i: any failure among ticks i + 1 .. i + horizon
-        ahead = np.zeros(len(s), dtype=bool)
-        for h in range(1, horizon + 1):
-            ahead[:-h] |= s[h:] > 0
-        target[rows] = ahead
+    # the training target of a window ending at tick i: the worst level at ticks
+    # i .. i + horizon of its episode (navfail.windows, the same function)
+    target = worst_level_ahead(sev, log.offsets, horizon) > 0
     ids = [e for e, m in zip(log.ids, log.lengths, strict=True) for _ in range(int(m))]
     return Replay(ids, log.columns["t"].copy(), prob, alert, ready, sev, target)
 

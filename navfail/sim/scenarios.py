@@ -107,6 +107,28 @@ class Labels:
     collision_m: float = 0.2
     cost_ratio: tuple[float, float, float] = (1.0, 5.0, 25.0)
 
+    @classmethod
+    def from_dict(cls, d: Mapping | None, prefix: str = "data.labels") -> Labels:
+        """Validated thresholds from a config mapping (a ``labels`` block), the errors
+        naming ``prefix``; recorded logs use the same rule (:mod:`navfail.data.logs`)."""
+        out = _build(cls, d or {}, prefix)
+        out.check(prefix)
+        return out
+
+    def check(self, prefix: str) -> None:
+        """0 < collision < near-miss distances, a positive deviation distance and three
+        positive, non-decreasing costs."""
+        if not 0 < self.collision_m < self.near_miss_m:
+            raise ConfigError(f"{prefix}: need 0 < collision_m < near_miss_m, got "
+                              f"{self.collision_m}, {self.near_miss_m}")
+        _positive(self.path_deviation_m, f"{prefix}.path_deviation_m")
+        if len(self.cost_ratio) != 3 or not all(
+            math.isfinite(v) and v > 0 for v in self.cost_ratio
+        ) or list(self.cost_ratio) != sorted(self.cost_ratio):
+            raise ConfigError(f"{prefix}.cost_ratio: must be three positive, "
+                              f"non-decreasing costs [deviation, near_miss, collision], "
+                              f"got {list(self.cost_ratio)}")
+
 
 def _default_scenarios() -> dict[str, Scenario]:
     return {
@@ -275,17 +297,7 @@ class SimConfig:
         if not math.isclose(total, 1.0, abs_tol=1e-6):
             raise ConfigError(f"{prefix}.mix: shares must sum to 1, got {total:.6g} "
                              f"({', '.join(f'{k}={v}' for k, v in self.mix.items())})")
-        lb = self.labels
-        if not 0 < lb.collision_m < lb.near_miss_m:
-            raise ConfigError(f"{prefix}.labels: need 0 < collision_m < near_miss_m, got "
-                             f"{lb.collision_m}, {lb.near_miss_m}")
-        _positive(lb.path_deviation_m, f"{prefix}.labels.path_deviation_m")
-        if len(lb.cost_ratio) != 3 or not all(
-            math.isfinite(v) and v > 0 for v in lb.cost_ratio
-        ) or list(lb.cost_ratio) != sorted(lb.cost_ratio):
-            raise ConfigError(f"{prefix}.labels.cost_ratio: must be three positive, "
-                             f"non-decreasing costs [deviation, near_miss, collision], "
-                             f"got {list(lb.cost_ratio)}")
+        self.labels.check(f"{prefix}.labels")
 
     # ----------------------------------------------------------------- derived
     def assign_layouts(self, seed: int) -> np.ndarray:
