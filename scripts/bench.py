@@ -43,6 +43,19 @@ def _estimator(name: str, **over):
         return estimator_factory({**dict(compose(name)), **over})
 
 
+def _spec(name: str, table, scheme: str, **over):
+    """The :class:`~navfail.experiments.spec.RunSpec` of ``configs/model/<name>.yaml``
+    (with overrides) under ``scheme`` on ``table``."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from navfail.experiments.spec import RunSpec
+
+    with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+        cfg = {**OmegaConf.to_container(compose(name), resolve=True), **over}
+    return RunSpec.build(data="sim", table=table, model=name, model_cfg=cfg, scheme=scheme)
+
+
 def bench_sim(args: argparse.Namespace) -> dict:
     import numba
 
@@ -143,7 +156,6 @@ def bench_train(args: argparse.Namespace) -> dict:
 
     from navfail.data.datamodules import NavDataModule
     from navfail.data.simulated import build_sim_table, load_episodes
-    from navfail.experiments.crossval import run_fold
     from navfail.sim import SimConfig
     from navfail.weighting import sample_weights
 
@@ -194,10 +206,10 @@ def bench_train(args: argparse.Namespace) -> dict:
           f"{t_sk_mlp:.2f} s -> {out['mlp_ratio']:.2f}x the time (goal < 1x); AUROC "
           f"{out['mlp_auroc'][0]:.4f} vs {out['mlp_auroc'][1]:.4f}")
     if args.full_mlp:
-        factory, vf = _estimator("mlp")
+        spec = _spec("mlp", table, "adaptive")
         t0 = time.perf_counter()
         for k in range(5):
-            run_fold(table, k, factory, "adaptive", {}, val_fraction=vf)
+            spec.run_fold(table, k)
         out["mlp_5fold_s"] = time.perf_counter() - t0
         print(f"  whole 5-fold MLP x adaptive run (early stopping): {out['mlp_5fold_s']:.1f} s "
               f"(goal < 120 s)")
@@ -208,7 +220,7 @@ def bench_monitor(args: argparse.Namespace) -> dict:
     import torch
 
     from navfail.data.simulated import build_sim_table, load_episodes
-    from navfail.experiments.crossval import fold_meta, run_fold
+    from navfail.experiments.crossval import fold_meta
     from navfail.monitor.export import make_monitor
     from navfail.monitor.module import script
     from navfail.sim import SimConfig
@@ -223,7 +235,7 @@ def bench_monitor(args: argparse.Namespace) -> dict:
           f"at batch 4,096 on {threads} threads)")
     monitors = {}
     for name in ("lr", "mlp", "conv1d"):
-        res = run_fold(table, 0, _estimator(name, max_epochs=2)[0], "fixed", {})
+        res = _spec(name, table, "fixed", max_epochs=2).run_fold(table, 0)
         est, dm = res.extra["estimator"], res.extra["datamodule"]
         eager = make_monitor(est.module_.net, name, fold_meta(dm) | {"threshold": 0.5})
         scripted = script(eager)

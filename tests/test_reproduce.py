@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
-from navfail.experiments import runs
+from navfail.experiments import runs, spec
 from navfail.experiments.reproduce import analysis_key, select
 from navfail.report.reproduction import SECTIONS, fmt_cell, verdicts
 from tests.conftest import ROOT, script_in_process
@@ -264,34 +264,73 @@ def test_threshold_helpers_reject_bad_input():
 
 
 def test_cost_remap_maps_levels():
-    f = runs.cost_remap((1, 2, 5))
+    f = spec.cost_remap((1, 2, 5))
     np.testing.assert_array_equal(f(np.array([0, 1, 5, 25], dtype=np.float32)), [0, 1, 2, 5])
-    assert runs.cost_remap((1, 5, 25)) is None and runs.cost_remap(None) is None
+    assert spec.cost_remap((1, 5, 25)) is None and spec.cost_remap(None) is None
 
 
 def test_cv_predictions_are_cached(tmp_path, monkeypatch):
     from navfail.data.load import load_table
+    from navfail.experiments import crossval
+    from navfail.experiments.spec import RunSpec
 
     table = load_table({"kind": "uci"}, 0, None)
     cfg = {"_target_": "navfail.models.LightningEstimator", "arch": "lr", "C": 1.0,
            "max_epochs": 3, "batch_size": None, "patience": 0, "val_fraction": 0.0}
-    spec = runs.CVSpec.of("uci", "lr", "fixed", {"lam": 2.0}, cal_fraction=0.2,
-                          protocol="blocked")
-    a = runs.cv_predictions(spec, table, cfg, n_folds=3, store=tmp_path)
+    spec = RunSpec.build(data="uci", table=table, model="lr", model_cfg=cfg, scheme="fixed",
+                         params={"lam": 2.0}, cal_fraction=0.2, protocol="blocked",
+                         n_folds=3)
+    a = runs.cv_predictions(spec, table, store=tmp_path)
     assert all(len(f["cal_idx"]) and len(f["cal_proba"]) == len(f["cal_idx"]) for f in a.folds)
     assert all(not set(f["cal_idx"]) & set(f["test_idx"]) for f in a.folds)
 
     def boom(*_, **__):
         raise AssertionError("retrained although cached")
 
-    monkeypatch.setattr(runs, "run_fold", boom)
-    b = runs.cv_predictions(spec, table, cfg, n_folds=3, store=tmp_path)
+    monkeypatch.setattr(crossval, "run_fold", boom)
+    b = runs.cv_predictions(spec, table, store=tmp_path)
     for fa, fb in zip(a.folds, b.folds, strict=True):
         np.testing.assert_array_equal(fa["proba"], fb["proba"])
     with pytest.raises(AssertionError, match="retrained"):  # another spec is not a hit
-        runs.cv_predictions(runs.CVSpec.of("uci", "lr", "fixed", {"lam": 1.0},
-                                           protocol="blocked"), table, cfg, n_folds=3,
-                            store=tmp_path)
+        runs.cv_predictions(spec.replace(params=(("lam", 1.0),)), table, store=tmp_path)
+    with pytest.raises(AssertionError, match="retrained"):  # nor another gap (issue #12)
+        runs.cv_predictions(spec.replace(gap=spec.gap + 1), table, store=tmp_path)
+
+
+def test_every_field_of_the_run_spec_changes_its_key():
+    import dataclasses
+
+    from navfail.experiments.spec import RunSpec
+
+    base = RunSpec(data="sim", model="lr", model_cfg='{"arch": "lr"}', scheme="fixed",
+                   params=(("lam", 2.0),), cost_ratio=None)
+    other = {"data": "uci", "model": "mlp", "model_cfg": '{"arch": "mlp"}',
+             "scheme": "adaptive", "params": (("lam", 3.0),), "protocol": "blocked",
+             "gap": 16, "n_folds": 3, "val_fraction": 0.15, "cal_fraction": 0.2,
+             "cost_ratio": (1.0, 2.0, 5.0), "threshold": 0.4, "seed": 1}
+    fields = [f.name for f in dataclasses.fields(RunSpec)]
+    assert sorted(other) == sorted(fields), "a new RunSpec field needs a value here"
+    keys = {base.key("d")} | {base.replace(**{k: v}).key("d") for k, v in other.items()}
+    assert len(keys) == len(fields) + 1
+    assert base.key("d") != base.key("e")  # the data's content
+    assert base.key("d") == RunSpec(**dataclasses.asdict(base)).key("d")
+
+
+def test_run_spec_resolves_protocol_and_gap_once():
+    from navfail.data.load import load_table
+    from navfail.experiments.spec import RunSpec
+
+    cfg = {"_target_": "navfail.models.LightningEstimator", "arch": "lr",
+           "val_fraction": 0.0}
+    t = load_table({"kind": "uci", "gap": 20}, 0, None)
+    s = RunSpec.build(data="uci", table=t, model="lr", model_cfg=cfg, scheme="fixed")
+    assert (s.protocol, s.gap, s.val_fraction) == ("stratified", 20, 0.0)
+    assert "val_fraction" not in s.model_config
+    with pytest.raises(ValueError, match=r"gap: must be an integer >= 15"):
+        RunSpec.build(data="uci", table=t, model="lr", model_cfg=cfg, scheme="fixed", gap=14)
+    with pytest.raises(ValueError, match="protocol: unknown 'random'"):
+        RunSpec.build(data="uci", table=t, model="lr", model_cfg=cfg, scheme="fixed",
+                      protocol="random")
 
 
 def test_fmt_cell_prints_ours_paper_and_difference():

@@ -19,14 +19,13 @@ import numpy as np
 import torch
 
 from navfail.checks import ConfigError
-from navfail.data import splits
 from navfail.data.datasets import WindowDataset, batch_loader
+from navfail.data.splits import fold_indices
 from navfail.data.table import FeatureTable
 from navfail.windows import context_matrix, fit_uncertainty_range
 
 log = logging.getLogger(__name__)
 
-PROTOCOLS = ("group_kfold", "layout_kfold", "stratified", "blocked")
 WeightFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -45,103 +44,6 @@ class Standardizer:
 
     def transform(self, x: np.ndarray) -> np.ndarray:
         return ((np.asarray(x, dtype=np.float32) - self.mean) / self.std).astype(np.float32)
-
-
-@dataclass
-class FoldIndices:
-    fit: np.ndarray
-    val: np.ndarray
-    calibration: np.ndarray
-    test: np.ndarray
-
-
-def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
-                 protocol: str | None = None, gap: int = 15, val_fraction: float = 0.0,
-                 cal_fraction: float = 0.0, seed: int = 0) -> FoldIndices:
-    """Indices of one fold: fit / validation / calibration (inside training) and test.
-
-    ``protocol=None`` takes the table's own (``table.info["protocol"]``; episode-level
-    ``group_kfold`` for simulated data). On one continuous recording (UCI) the
-    ``blocked`` protocol also carves validation and calibration as contiguous
-    blocks of time, ``gap`` samples away from the fit partition.
-    """
-    protocol = protocol or table.info.get("protocol", "group_kfold")
-    if protocol not in PROTOCOLS:
-        raise ConfigError(f"protocol: unknown {protocol!r}; allowed: {', '.join(PROTOCOLS)}")
-    continuous = bool(table.info.get("continuous", False))
-    if protocol in ("group_kfold", "layout_kfold") and continuous:
-        raise ConfigError(f"protocol: {protocol} needs episodes, but this table is one "
-                         "continuous recording; use stratified (the paper's) or blocked")
-    if protocol == "layout_kfold" and table.layout is None:
-        raise ConfigError("protocol: layout_kfold needs layout ids, which this table lacks")
-    if isinstance(fold, bool) or not isinstance(fold, int | np.integer) or not (
-            0 <= fold < n_folds):
-        raise ConfigError(f"fold: must be an integer in [0, {n_folds}), got {fold!r}")
-    if protocol == "group_kfold":
-        folds = splits.group_kfold(table.group, n_folds)
-    elif protocol == "layout_kfold":
-        folds = splits.group_kfold(table.layout, n_folds, unit="layouts")
-    elif protocol == "stratified":
-        folds = splits.stratified_kfold(table.target, n_folds, seed)
-    else:
-        order = np.argsort(table.order, kind="stable")
-        folds = [(order[tr], order[te]) for tr, te in
-                 splits.blocked_kfold(len(table), n_folds, gap)]
-    train, test = folds[fold]
-    if len(test) == 0 or len(train) == 0:
-        raise ConfigError(f"fold: fold {fold} has an empty training or test set")
-    empty = np.zeros(0, dtype=np.int64)
-    cal = val = empty
-    fit = train
-    for name, frac, s in (("cal_fraction", cal_fraction, seed),
-                          ("val_fraction", val_fraction, seed + 1)):
-        if frac <= 0:
-            continue
-        if protocol == "blocked":
-            fit, held = _carve_block(fit, table.order, frac, gap, name)
-        elif protocol == "stratified":
-            fit, held = _carve_random(fit, table.target, frac, s, name)
-        elif protocol == "layout_kfold" and len(np.unique(table.layout[fit])) >= 2:
-            # held-out maps for validation and calibration too, when there are enough
-            fit, held = splits.split_by_group(fit, table.layout, frac, s, name)
-        else:
-            fit, held = splits.split_by_group(fit, table.group, frac, s, name)
-        if name == "cal_fraction":
-            cal = held
-        else:
-            val = held
-    if table.target[fit].sum() == 0:
-        raise ConfigError(f"fold: fold {fold}'s training set has no positive sample")
-    return FoldIndices(np.sort(fit), np.sort(val), np.sort(cal), np.sort(test))
-
-
-def _carve_block(idx: np.ndarray, order: np.ndarray, fraction: float, gap: int,
-                 name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Hold out the last ``fraction`` of ``idx`` in time, dropping ``gap`` samples before it."""
-    if not 0.0 < fraction < 1.0:
-        raise ConfigError(f"{name}: must be in (0, 1), got {fraction}")
-    idx = idx[np.argsort(order[idx], kind="stable")]
-    n_held = max(1, round(fraction * len(idx)))
-    held = idx[-n_held:]
-    start = order[held].min()
-    keep = idx[:-n_held]
-    keep = keep[order[keep] < start - gap]
-    if len(keep) == 0:
-        raise ConfigError(f"{name}: nothing left to fit after holding out {fraction} with "
-                         f"gap {gap}")
-    return keep, held
-
-
-def _carve_random(idx: np.ndarray, target: np.ndarray, fraction: float, seed: int,
-                  name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Stratified random hold-out (the paper's UCI convention: samples, not episodes)."""
-    from sklearn.model_selection import train_test_split
-
-    if not 0.0 < fraction < 1.0:
-        raise ConfigError(f"{name}: must be in (0, 1), got {fraction}")
-    fit, held = train_test_split(idx, test_size=fraction, random_state=seed,
-                                 stratify=target[idx])
-    return np.asarray(fit), np.asarray(held)
 
 
 class NavDataModule(L.LightningDataModule):

@@ -59,8 +59,10 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
         verify = data.get("verify", True)
         if not isinstance(verify, bool):
             raise ConfigError(f"data.verify: must be true or false, got {verify!r}")
-        return build_uci_table(data.get("path"), window=window, horizon=horizon,
-                               verify=verify, protocol=str(data.get("protocol", "stratified")))
+        table = build_uci_table(data.get("path"), window=window, horizon=horizon,
+                                verify=verify, protocol=str(data.get("protocol", "stratified")))
+        table.info["gap"] = gap  # the blocked folds' (navfail.experiments.spec.RunSpec)
+        return table
     if kind == "logs":
         return _log_table(data, seed)
     raise ConfigError(f"data.kind: unknown {kind!r}; allowed: {', '.join(KINDS)}")

@@ -21,7 +21,7 @@ from scipy import stats
 
 from navfail import paper
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
-from navfail.data.datamodules import fold_indices
+from navfail.data.splits import fold_indices
 from navfail.data.table import FeatureTable
 from navfail.experiments.guarantees import guarantee_result, guarantees
 from navfail.experiments.results import (

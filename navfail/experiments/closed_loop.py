@@ -23,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from navfail.calibration import threshold_for_fpr
 from navfail.checks import ConfigError
 from navfail.data.load import load_table
-from navfail.experiments.crossval import fold_meta, run_fold
+from navfail.experiments.crossval import fold_meta
 from navfail.experiments.lockstep import (
     POLICIES,
     AlertSource,
@@ -35,8 +35,9 @@ from navfail.experiments.lockstep import (
     run_lockstep,
     summarize,
 )
+from navfail.experiments.spec import RunSpec
 from navfail.files import atomic_write, write_csv, write_json, write_text
-from navfail.models.factory import estimator_factory, is_lightning
+from navfail.models.factory import is_lightning
 from navfail.monitor.export import make_monitor
 from navfail.monitor.module import script
 from navfail.sim import SimConfig
@@ -54,9 +55,10 @@ def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
     its test metrics and the calibration probabilities and targets."""
     if not is_lightning(model_cfg):
         raise ConfigError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
-    factory, vf = estimator_factory(model_cfg, seed, threshold)
-    res = run_fold(table, 0, factory, scheme, params, val_fraction=vf, threshold=threshold,
-                   seed=seed, cal_fraction=cal_fraction)
+    spec = RunSpec.build(data="sim", table=table, model=model_cfg["arch"],
+                         model_cfg=model_cfg, scheme=scheme, params=params,
+                         cal_fraction=cal_fraction, threshold=threshold, seed=seed)
+    res = spec.run_fold(table, 0)
     est, dm = res.extra["estimator"], res.extra["datamodule"]
     meta = fold_meta(dm) | {"threshold": threshold, "weighting": {"scheme": scheme}}
     monitor = make_monitor(est.module_.net, model_cfg["arch"], meta, threshold)

@@ -15,8 +15,8 @@ import numpy as np
 
 from navfail.data.load import load_table
 from navfail.data.table import FeatureTable
-from navfail.experiments.runs import CVRun, CVSpec, cv_predictions
-from navfail.weighting import DEFAULTS
+from navfail.experiments.runs import CVRun, cv_predictions
+from navfail.experiments.spec import RunSpec
 
 LIFT = "hsr_lift"
 
@@ -38,25 +38,28 @@ class Context:
         #: they never enter another analysis's store key
         self.derived_data: dict[str, dict[str, Any]] = {}
         #: fit + predict seconds of every cross-validation used, as first computed
-        self.cv_seconds: dict[CVSpec, float] = {}
+        self.cv_seconds: dict[RunSpec, float] = {}
 
     def table(self, data: str) -> FeatureTable:
         if data not in self._tables:
             spec = self.derived_data.get(data) or self.cfg["data"][data]
             self._tables[data] = load_table(spec, self.seed, self.cfg["paths"]["cache_dir"])
-            self._tables[data].info.setdefault("gap", int(spec.get("gap", 15)))
         return self._tables[data]
+
+    def spec(self, data: str, model: str, scheme: str, params: dict | None = None,
+             **kw: Any) -> RunSpec:
+        """The run of ``model`` under ``scheme`` on ``data``; weighting defaults from
+        ``configs/weighting/<scheme>.yaml``, as ``scripts/train.py`` reads them."""
+        base = self.cfg["weightings"][scheme].get("params") or {}
+        return RunSpec.build(data=data, table=self.table(data), model=model,
+                             model_cfg=self.cfg["models"][model], scheme=scheme,
+                             params=dict(base) | dict(params or {}), n_folds=self.n_folds,
+                             seed=self.seed, **kw)
 
     def run(self, data: str, model: str, scheme: str, params: dict | None = None,
             **kw: Any) -> CVRun:
-        # defaults from configs/weighting/<scheme>.yaml, as scripts/train.py reads them
-        weightings = self.cfg.get("weightings") or {}
-        base = (weightings[scheme].get("params") or {}) if scheme in weightings \
-            else DEFAULTS[scheme]
-        p = dict(base) | dict(params or {})
-        spec = CVSpec.of(data, model, scheme, p, **kw)
-        run = cv_predictions(spec, self.table(data), self.cfg["models"][model],
-                             seed=self.seed, n_folds=self.n_folds, store=self.store / "runs")
+        spec = self.spec(data, model, scheme, params, **kw)
+        run = cv_predictions(spec, self.table(data), store=self.store / "runs")
         self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
         return run
 

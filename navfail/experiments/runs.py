@@ -1,21 +1,18 @@
 """Cross-validated predictions, cached on disk by what produced them.
 
-A :class:`CVSpec` names one cross-validation (data, model, weighting, cost
-ratio for the weights, calibration share, protocol). :func:`cv_predictions`
-runs it fold by fold and keeps, per fold, the test and calibration indices and
-probabilities, the timings and (for tree models) the feature importances, in a
-verified atomic cache (:mod:`navfail.data.cache`) keyed by a hash of the spec,
-the resolved model config, the data fingerprint and the seed. Analyses that
-share a run (the fixed-weight LR appears in six of them) compute it once, and
-an interrupted reproduction resumes from the finished runs.
+A :class:`~navfail.experiments.spec.RunSpec` names one cross-validation.
+:func:`cv_predictions` runs it fold by fold and keeps, per fold, the test and
+calibration indices and probabilities, the timings and (for tree models) the
+feature importances, in a verified atomic cache (:mod:`navfail.data.cache`) keyed
+by the hash of the whole spec and the table's content. Analyses that share a run
+(the fixed-weight LR appears in six of them) compute it once, and an interrupted
+reproduction resumes from the finished runs.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,38 +21,16 @@ import numpy as np
 
 from navfail.data import cache
 from navfail.data.table import FeatureTable
-from navfail.experiments.crossval import run_fold
+from navfail.experiments.spec import RunSpec
 from navfail.metrics.evaluation import aggregate, evaluate
-from navfail.models.factory import estimator_factory
 
 log = logging.getLogger(__name__)
 
-STANDARD_COSTS = (1.0, 5.0, 25.0)
-
-
-@dataclass(frozen=True)
-class CVSpec:
-    """One cross-validation: which data, model and weighting, and how it is split."""
-
-    data: str
-    model: str
-    scheme: str
-    params: tuple[tuple[str, float], ...] = ()
-    cost_ratio: tuple[float, float, float] | None = None  # costs the weights see
-    cal_fraction: float = 0.0
-    protocol: str | None = None
-
-    @staticmethod
-    def of(data: str, model: str, scheme: str, params: dict[str, float] | None = None,
-           **kw: Any) -> CVSpec:
-        return CVSpec(data, model, scheme, tuple(sorted((params or {}).items())), **kw)
-
-
 @dataclass
 class CVRun:
-    """Per-fold predictions of one :class:`CVSpec` on one table."""
+    """Per-fold predictions of one :class:`~navfail.experiments.spec.RunSpec` on one table."""
 
-    spec: CVSpec
+    spec: RunSpec
     folds: list[dict[str, np.ndarray]]
     seconds: list[dict[str, float]] = field(default_factory=list)
 
@@ -70,22 +45,6 @@ class CVRun:
         """All test predictions (every sample once) and their indices into the table."""
         idx = np.concatenate([f["test_idx"] for f in self.folds])
         return np.concatenate([f["proba"] for f in self.folds]), idx
-
-
-def cost_remap(ratio: tuple[float, float, float] | None
-               ) -> Callable[[np.ndarray], np.ndarray] | None:
-    """Map the label costs (1, 5, 25) to ``ratio``, for a cost-ratio sweep."""
-    if ratio is None or tuple(float(r) for r in ratio) == STANDARD_COSTS:
-        return None
-    lut = dict(zip(STANDARD_COSTS, (float(r) for r in ratio), strict=True))
-
-    def remap(c: np.ndarray) -> np.ndarray:
-        out = np.zeros_like(c, dtype=np.float64)
-        for src, dst in lut.items():
-            out[np.isclose(c, src)] = dst
-        return out
-
-    return remap
 
 
 def table_digest(table: FeatureTable) -> str:
@@ -103,33 +62,18 @@ def table_digest(table: FeatureTable) -> str:
     return table.info["content_sha256"]
 
 
-def run_key(spec: CVSpec, model_cfg: dict, table: FeatureTable, seed: int,
-            n_folds: int) -> str:
-    """Hash of everything a run's predictions depend on, the protocol as resolved (the
-    table's own when the spec leaves it open) and the blocked folds' gap included."""
-    blob = json.dumps({"spec": asdict(spec), "model": model_cfg, "seed": seed,
-                       "n_folds": n_folds, "data": table_digest(table), "v": 2,
-                       "protocol": spec.protocol or table.info.get("protocol", "group_kfold"),
-                       "gap": int(table.info.get("gap", 15))},
-                      sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:20]
-
-
-def cv_predictions(spec: CVSpec, table: FeatureTable, model_cfg: dict, *, seed: int = 0,
-                   n_folds: int = 5, store: str | Path | None = None) -> CVRun:
+def cv_predictions(spec: RunSpec, table: FeatureTable, *,
+                   store: str | Path | None = None) -> CVRun:
     """Run (or load) the cross-validation ``spec`` on ``table``."""
-    key = run_key(spec, model_cfg, table, seed, n_folds)
+    key = spec.key(table_digest(table))
     path = Path(store) / f"{spec.data}-{spec.model}-{spec.scheme}-{key}.npz" if store else None
 
     def build() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        factory, vf = estimator_factory(model_cfg, seed)
+        factory = spec.estimator_factory()
         arrays: dict[str, np.ndarray] = {}
         seconds = []
-        for k in range(n_folds):
-            res = run_fold(table, k, factory, spec.scheme, dict(spec.params), n_folds=n_folds,
-                           protocol=spec.protocol, gap=int(table.info.get("gap", 15)),
-                           val_fraction=vf, seed=seed, cal_fraction=spec.cal_fraction,
-                           cost_for_weights=cost_remap(spec.cost_ratio))
+        for k in range(spec.n_folds):
+            res = spec.run_fold(table, k, factory)
             arrays[f"test_idx_{k}"] = res.test_idx.astype(np.int64)
             arrays[f"proba_{k}"] = res.proba.astype(np.float64)
             arrays[f"cal_idx_{k}"] = np.asarray(res.extra.get("cal_idx", []), dtype=np.int64)
@@ -151,5 +95,5 @@ def cv_predictions(spec: CVSpec, table: FeatureTable, model_cfg: dict, *, seed: 
         arrays, meta, _ = cache.load_or_build(path, build, expect_meta={"key": key})
     folds = [{name: arrays[f"{name}_{k}"] for name in
               ("test_idx", "proba", "cal_idx", "cal_proba", "importance")}
-             for k in range(n_folds)]
+             for k in range(spec.n_folds)]
     return CVRun(spec, folds, meta["seconds"])

@@ -9,6 +9,7 @@ keeps the best checkpoint, and finally prints mean +/- std over folds and writes
 from __future__ import annotations
 
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +20,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import calibrate, check_calibration, check_crc_floor
 from navfail.checks import ConfigError, Interrupted, check_int, check_number
-from navfail.data.datamodules import fold_indices
 from navfail.data.load import load_table
-from navfail.experiments.crossval import fold_meta, run_fold
+from navfail.experiments.crossval import fold_meta
+from navfail.experiments.runs import table_digest
+from navfail.experiments.spec import RunSpec
 from navfail.files import atomic_write, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.factory import estimator_factory, is_lightning
@@ -111,12 +113,17 @@ def train(cfg: DictConfig) -> dict:
     lightning = is_lightning(model_cfg)
     arch = model_cfg.get("arch") if lightning else None
     resume = _check_checkpoint(cfg.ckpt_path, arch, folds)
-    make_estimator, val_fraction = estimator_factory(
+    make_estimator, _ = estimator_factory(
         model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
-    protocol = cfg.protocol or table.info.get("protocol", "group_kfold")
-    model_name = HydraConfig.get().runtime.choices.get("model", arch or "model")
+    spec = RunSpec.build(data=str(data.get("name", data.get("kind", "data"))), table=table,
+                         model=HydraConfig.get().runtime.choices.get("model", arch or "model"),
+                         model_cfg=model_cfg, scheme=weighting["scheme"],
+                         params=weighting.get("params"), protocol=cfg.protocol,
+                         n_folds=cfg.n_folds, cal_fraction=cal.get("fraction", 0.0),
+                         threshold=cfg.threshold, seed=cfg.seed)
+    protocol, model_name = spec.protocol, spec.model
     if resume is not None:
         n_inputs = table.raw.shape[2] if arch == "conv1d" else table.features.shape[1]
         _check_resume(cfg.ckpt_path, resume, {"weighting": weighting, "data": data.get("name"),
@@ -126,9 +133,7 @@ def train(cfg: DictConfig) -> dict:
                                       "protocol": protocol}, n_inputs)
     if cal["method"] == "crc":  # an alpha the calibration size cannot certify: before work
         for k in folds:
-            idx = fold_indices(table, k, n_folds=cfg.n_folds, protocol=protocol,
-                               gap=int(data.get("gap", 15)), val_fraction=val_fraction,
-                               cal_fraction=cal["fraction"], seed=cfg.seed)
+            idx = spec.fold_indices(table, k)
             check_crc_floor(cal["alpha"], len(np.unique(table.group[idx.calibration])),
                             f" (fold {k})", "; raise calibration.fraction or the number of "
                             "episodes")
@@ -166,11 +171,7 @@ def train(cfg: DictConfig) -> dict:
                     "checkpoint_dir": ckpt_dir if cfg.callbacks.model_checkpoint else None}
 
         try:
-            res = run_fold(table, k, make_estimator, weighting["scheme"],
-                           dict(weighting.get("params") or {}), n_folds=cfg.n_folds,
-                           protocol=protocol, gap=int(data.get("gap", 15)),
-                           val_fraction=val_fraction, threshold=cfg.threshold, seed=cfg.seed,
-                           cal_fraction=cal.get("fraction", 0.0), fit_kwargs=fit_kwargs)
+            res = spec.run_fold(table, k, make_estimator, fit_kwargs=fit_kwargs)
         except Interrupted as e:
             done = ", ".join(str(r["fold"]) for r in results) or "none"
             overrides = [o for o in HydraConfig.get().overrides.task
@@ -205,7 +206,9 @@ def train(cfg: DictConfig) -> dict:
     per_fold = [{k: v for k, v in r.items() if isinstance(v, float)} for r in results]
     summary = {"model": model_name, "weighting": weighting, "data": data.get("name"),
                "protocol": protocol, "seed": cfg.seed, "threshold": cfg.threshold,
-               "calibration": cal, "folds": results, "aggregate": aggregate(per_fold),
+               "calibration": cal, "spec": asdict(spec),
+               "run_key": spec.key(table_digest(table)), "folds": results,
+               "aggregate": aggregate(per_fold),
                "wall_time_s": time.perf_counter() - t_start,
                "n_samples": len(table), "table_info": table.info}
     print(format_cv_table(summary))

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from navfail.data import splits
-from navfail.data.datamodules import NavDataModule, fold_indices
+from navfail.data.datamodules import NavDataModule
 from navfail.data.simulated import build_sim_table
+from navfail.data.splits import fold_indices
 from navfail.sim import SimConfig, simulate
 from navfail.weighting import sample_weights
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from navfail.data import uci
-from navfail.data.datamodules import fold_indices
+from navfail.data.splits import fold_indices
 
 
 def test_shipped_file_loads_and_verifies():

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from navfail.data.datamodules import fold_indices
 from navfail.data.simulated import build_sim_table, event_lengths, label_episodes, summarize
+from navfail.data.splits import fold_indices
 from navfail.sim import SimConfig, simulate
 from navfail.sim.env import NavigationEnv
 

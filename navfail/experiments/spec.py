@@ -1,0 +1,148 @@
+"""One cross-validation run, specified once: :class:`RunSpec`.
+
+A run is fixed by its data (the table's content), model and resolved model config,
+weighting and its parameters, the fold protocol and its gap, the number of folds,
+the validation and calibration shares, the costs the weights see, the decision
+threshold and the seed. :meth:`RunSpec.build` resolves every default in one place
+(the protocol from the table, the gap from window + horizon, the validation share
+from the model config); ``scripts/train.py``, the reproduction, the closed loop and
+the benchmarks all build one, and the run store hashes it whole
+(:meth:`RunSpec.key`), so no field can change a result without changing its key.
+
+>>> s = RunSpec(data="uci", model="lr", model_cfg='{"arch": "lr"}', scheme="fixed",
+...             params=(("lam", 2.0),), protocol="blocked", gap=15)
+>>> s.key("digest") == s.replace(gap=16).key("digest")
+False
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from navfail.checks import check_choice, check_int, check_number
+from navfail.data.splits import PROTOCOLS
+from navfail.data.table import FeatureTable
+
+#: The label costs of path deviation, near-miss and collision (a cost-ratio sweep maps them).
+STANDARD_COSTS = (1.0, 5.0, 25.0)
+#: Bumped when what a key covers changes meaning (3: the whole spec, threshold included).
+KEY_VERSION = 3
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one cross-validation's predictions depend on, except the data's bytes
+    (given to :meth:`key` as the table's digest)."""
+
+    data: str
+    model: str
+    model_cfg: str  # the resolved model config as canonical JSON (hashable, immutable)
+    scheme: str
+    params: tuple[tuple[str, float], ...] = ()
+    protocol: str = "group_kfold"
+    gap: int = 15
+    n_folds: int = 5
+    val_fraction: float = 0.0
+    cal_fraction: float = 0.0
+    cost_ratio: tuple[float, float, float] | None = None  # costs the weights see
+    threshold: float = 0.5
+    seed: int = 0
+
+    @classmethod
+    def build(cls, *, data: str, table: FeatureTable, model: str,
+              model_cfg: Mapping[str, Any], scheme: str,
+              params: Mapping[str, float] | None = None, protocol: str | None = None,
+              gap: int | None = None, n_folds: int = 5, cal_fraction: float = 0.0,
+              cost_ratio: tuple[float, float, float] | None = None,
+              threshold: float = 0.5, seed: int = 0) -> RunSpec:
+        """A spec with every default resolved and checked: ``protocol`` from the table's
+        own, ``gap`` from ``table.info["gap"]`` (window + horizon by default, never
+        less), the validation share from ``model_cfg["val_fraction"]``."""
+        protocol = check_choice("protocol", protocol or table.info.get("protocol",
+                                                                       "group_kfold"),
+                                PROTOCOLS)
+        span = int(table.info.get("window", 0)) + int(table.info.get("horizon", 0))
+        gap = table.info.get("gap", span) if gap is None else gap
+        check_int("gap", gap, low=span)
+        cfg = dict(model_cfg)
+        val = check_number("model.val_fraction", cfg.pop("val_fraction", 0.0), 0.0, 1.0,
+                           open_high=True)
+        ratio = None if cost_ratio is None else tuple(float(r) for r in cost_ratio)
+        return cls(data=data, model=model, model_cfg=json.dumps(cfg, sort_keys=True,
+                                                                default=str),
+                   scheme=scheme, params=tuple(sorted((params or {}).items())),
+                   protocol=protocol, gap=int(gap),
+                   n_folds=check_int("n_folds", n_folds, low=2),
+                   val_fraction=val,
+                   cal_fraction=check_number("cal_fraction", cal_fraction, 0.0, 1.0,
+                                             open_high=True),
+                   cost_ratio=ratio,  # type: ignore[arg-type]
+                   threshold=check_number("threshold", threshold, 0.0, 1.0),
+                   seed=check_int("seed", seed, low=0))
+
+    def replace(self, **changes: Any) -> RunSpec:
+        """A copy with ``changes`` (a spec is immutable)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def model_config(self) -> dict[str, Any]:
+        """The resolved model config (without ``val_fraction``, a field of its own)."""
+        return json.loads(self.model_cfg)
+
+    def key(self, data_digest: str) -> str:
+        """Hash of the whole spec and the data's content."""
+        blob = json.dumps({"spec": asdict(self), "data_sha256": data_digest,
+                           "v": KEY_VERSION}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+    def estimator_factory(self, trainer: dict[str, Any] | None = None
+                          ) -> Callable[[], Any]:
+        """A factory of fresh estimators for this spec's model (settings checked now)."""
+        from navfail.models.factory import estimator_factory
+
+        factory, _ = estimator_factory(self.model_config, self.seed, self.threshold, trainer)
+        return factory
+
+    def fold_indices(self, table: FeatureTable, fold: int) -> Any:
+        """Fit / validation / calibration / test indices of ``fold``."""
+        from navfail.data.splits import fold_indices
+
+        return fold_indices(table, fold, n_folds=self.n_folds, protocol=self.protocol,
+                            gap=self.gap, val_fraction=self.val_fraction,
+                            cal_fraction=self.cal_fraction, seed=self.seed)
+
+    def run_fold(self, table: FeatureTable, fold: int,
+                 make_estimator: Callable[[], Any] | None = None,
+                 fit_kwargs: Callable[[Any], dict] | None = None) -> Any:
+        """Train on ``fold``'s fit partition and predict its test (and calibration) set."""
+        from navfail.experiments.crossval import run_fold
+
+        return run_fold(table, fold, make_estimator or self.estimator_factory(),
+                        self.scheme, dict(self.params), n_folds=self.n_folds,
+                        protocol=self.protocol, gap=self.gap,
+                        val_fraction=self.val_fraction, threshold=self.threshold,
+                        seed=self.seed, cal_fraction=self.cal_fraction,
+                        cost_for_weights=cost_remap(self.cost_ratio), fit_kwargs=fit_kwargs)
+
+
+def cost_remap(ratio: tuple[float, float, float] | None
+               ) -> Callable[[np.ndarray], np.ndarray] | None:
+    """Map the label costs (1, 5, 25) to ``ratio``, for a cost-ratio sweep."""
+    if ratio is None or tuple(float(r) for r in ratio) == STANDARD_COSTS:
+        return None
+    lut = dict(zip(STANDARD_COSTS, (float(r) for r in ratio), strict=True))
+
+    def remap(c: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(c, dtype=np.float64)
+        for src, dst in lut.items():
+            out[np.isclose(c, src)] = dst
+        return out
+
+    return remap
