@@ -126,14 +126,22 @@ TABLE7 = {
     1.5: {"hsr": 0.999, "cdr": 0.995, "missed_cost": 67, "fpr": 0.548, "f1": 0.732},
 }
 
-#: Table 8 (terciles; variable, band) -> fixed HSR, adaptive HSR, delta missed cost.
+#: Table 8 (terciles; variable, band) -> fixed HSR, adaptive HSR, their difference as the
+#: paper prints it (from unrounded values: sensing/low is +0.122, not 0.984 - 0.861),
+#: delta missed cost.
 TABLE8 = {
-    ("proximity", "low"): {"hsr_fixed": 0.768, "hsr_adaptive": 0.973, "d_missed": -152},
-    ("proximity", "high"): {"hsr_fixed": 0.998, "hsr_adaptive": 1.000, "d_missed": -36},
-    ("velocity", "low"): {"hsr_fixed": 0.993, "hsr_adaptive": 0.996, "d_missed": -57},
-    ("velocity", "high"): {"hsr_fixed": 0.933, "hsr_adaptive": 0.998, "d_missed": -111},
-    ("sensing", "low"): {"hsr_fixed": 0.861, "hsr_adaptive": 0.984, "d_missed": -158},
-    ("sensing", "high"): {"hsr_fixed": 0.999, "hsr_adaptive": 1.000, "d_missed": -19},
+    ("proximity", "low"): {"hsr_fixed": 0.768, "hsr_adaptive": 0.973, "d_hsr": 0.205,
+                           "d_missed": -152},
+    ("proximity", "high"): {"hsr_fixed": 0.998, "hsr_adaptive": 1.000, "d_hsr": 0.002,
+                           "d_missed": -36},
+    ("velocity", "low"): {"hsr_fixed": 0.993, "hsr_adaptive": 0.996, "d_hsr": 0.003,
+                           "d_missed": -57},
+    ("velocity", "high"): {"hsr_fixed": 0.933, "hsr_adaptive": 0.998, "d_hsr": 0.065,
+                           "d_missed": -111},
+    ("sensing", "low"): {"hsr_fixed": 0.861, "hsr_adaptive": 0.984, "d_hsr": 0.122,
+                           "d_missed": -158},
+    ("sensing", "high"): {"hsr_fixed": 0.999, "hsr_adaptive": 1.000, "d_hsr": 0.001,
+                           "d_missed": -19},
 }
 
 #: Table 9 (collision-inclusive dataset).

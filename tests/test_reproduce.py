@@ -13,7 +13,8 @@ import pytest
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.experiments import runs, spec
 from navfail.experiments.reproduce import analysis_key, select
-from navfail.report.reproduction import SECTIONS, fmt_cell, verdicts
+from navfail.report.reproduction import SECTIONS, fmt_cell
+from navfail.report.verdicts import verdicts
 from tests.conftest import ROOT, script_in_process
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
@@ -420,3 +421,10 @@ def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
     assert set(cfg["data"]) == {"sim"}
     assert ctx.derived_data[key] == {"n_episodes": 10, "layouts": "shared", "sensing": "sensed"}
     assert ctx.table(key).info["sensing"] == "sensed"
+
+
+def test_verdicts_read_the_papers_numbers_from_paper_py():
+    """No paper value is typed into a verdict: each comes from navfail.paper (issue #12)."""
+    src = (ROOT / "navfail" / "report" / "verdicts.py").read_text()
+    typed = re.findall(r"paper[:'s]* [-+]?\d[\d,.]*|\(\d\.\d{3}\)", src)
+    assert not typed, typed

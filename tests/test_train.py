@@ -277,3 +277,49 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
                                           r".* needs at least 99"):
         train_in_process([*args, "calibration.alpha=0.01"], tmp_path / "bad")
     assert not (tmp_path / "ckpt" / "train" / "bad").exists()  # refused before any fit
+
+
+@pytest.mark.filterwarnings("ignore:.*LeafSpec.*:DeprecationWarning")  # Lightning vs torch 2.13
+def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
+    """A user's own ``Trainer`` on ``NavDataModule`` + ``LitClassifier`` trains, validates,
+    tests and predicts, and with the same seed gives the predictions of the estimator
+    ``scripts/train.py`` uses (same batches, scaling and weights; issue #12)."""
+    import lightning as L
+
+    from navfail.data.datamodules import NavDataModule
+    from navfail.data.simulated import build_sim_table
+    from navfail.models import LightningEstimator
+    from navfail.models.lightning import LitClassifier
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 60})
+    table = build_sim_table(simulate(cfg, 0), cfg, n_normal=3000)
+    quiet = {"enable_progress_bar": False, "enable_model_summary": False, "logger": False,
+             "enable_checkpointing": False}
+    dm = NavDataModule(table, 0, val_fraction=0.15)
+    assert dm.batch_size == 1024  # the models' (configs/model/mlp.yaml), not one huge batch
+    L.seed_everything(0, verbose=False)
+    model = LitClassifier.for_data(dm, "mlp")
+    trainer = L.Trainer(max_epochs=3, deterministic=True, **quiet)
+    trainer.fit(model, datamodule=dm)
+    (tested,) = trainer.test(model, datamodule=dm, verbose=False)
+    assert {"test/loss", "test/hsr", "test/cdr", "test/cw_f1", "test/fpr",
+            "test/auroc"} <= set(tested)
+    assert tested["test/auroc"] > 0.6, tested  # it learned (a chance ranking is 0.5)
+    (val,) = trainer.validate(model, datamodule=dm, verbose=False)
+    assert np.isfinite(val["val/loss"])
+    p = torch.cat(trainer.predict(model, datamodule=dm)).numpy()
+    assert p.shape == (len(dm.idx.test),) and ((p >= 0) & (p <= 1)).all()
+
+    # without validation episodes the estimator keeps the last epoch, as a plain Trainer
+    # does (with them it restores the epoch of lowest validation loss)
+    dm = NavDataModule(table, 0, val_fraction=0.0)
+    L.seed_everything(0, verbose=False)
+    model = LitClassifier.for_data(dm, "mlp")
+    L.Trainer(max_epochs=3, deterministic=True, **quiet).fit(model, datamodule=dm)
+    x = dm.dataset("test").tensors["features"]
+    with torch.inference_mode():
+        mine = torch.sigmoid(model.eval()(x)).numpy()
+    est = LightningEstimator("mlp", max_epochs=3, patience=0, seed=0, trainer=quiet)
+    est.fit_datamodule(NavDataModule(table, 0, val_fraction=0.0))
+    np.testing.assert_allclose(est.predict_proba(x)[:, 1], mine, rtol=0, atol=1e-6)

@@ -11,22 +11,33 @@ fitted on the fit partition only; the test fold is never seen by them.
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import lightning as L
 import numpy as np
 import torch
+from torch.utils.data import DataLoader
 
-from navfail.checks import ConfigError
-from navfail.data.datasets import WindowDataset, batch_loader
+from navfail.checks import ConfigError, check_int
+from navfail.data.datasets import (
+    DEFAULT_BATCH_SIZE,
+    WindowDataset,
+    eval_loader,
+    train_loader,
+)
 from navfail.data.splits import fold_indices
 from navfail.data.table import FeatureTable
+from navfail.weighting import weight_fn_from_config
 from navfail.windows import context_matrix, fit_uncertainty_range
 
 log = logging.getLogger(__name__)
 
 WeightFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: The weighting of ``scripts/train.py``'s default (``configs/train.yaml``), with the
+#: parameters of ``configs/weighting/adaptive.yaml``.
+DEFAULT_WEIGHTING = "adaptive"
 
 
 @dataclass
@@ -51,7 +62,8 @@ class NavDataModule(L.LightningDataModule):
 
     def __init__(self, table: FeatureTable, fold: int = 0, *, n_folds: int = 5,
                  protocol: str | None = None, gap: int = 15, val_fraction: float = 0.15,
-                 cal_fraction: float = 0.0, batch_size: int = 4096,
+                 cal_fraction: float = 0.0, batch_size: int | None = DEFAULT_BATCH_SIZE,
+                 weighting: str | Mapping[str, Any] | None = DEFAULT_WEIGHTING,
                  weight_fn: WeightFn | None = None, seed: int = 0) -> None:
         super().__init__()
         self.table = table
@@ -61,7 +73,11 @@ class NavDataModule(L.LightningDataModule):
         self.gap = gap
         self.val_fraction = val_fraction
         self.cal_fraction = cal_fraction
-        self.batch_size = batch_size
+        self.batch_size = None if batch_size is None else check_int("batch_size", batch_size,
+                                                                     low=1)
+        if weight_fn is None and weighting is not None:
+            weight_fn = weight_fn_from_config({"scheme": weighting}
+                                              if isinstance(weighting, str) else weighting)
         self.weight_fn = weight_fn
         self.seed = seed
         self.idx = fold_indices(table, fold, n_folds=n_folds, protocol=protocol, gap=gap,
@@ -118,14 +134,20 @@ class NavDataModule(L.LightningDataModule):
                              f"{', '.join(self._datasets)}")
         return self._datasets[name]
 
-    def train_dataloader(self):
-        return batch_loader(self.dataset("fit"), self.batch_size, shuffle=True, seed=self.seed)
+    def train_dataloader(self) -> DataLoader:
+        """Fit batches of ``batch_size``, shuffled by a seeded generator (one full batch,
+        in order, when ``batch_size`` is None)."""
+        return train_loader(self.dataset("fit"), self.batch_size, self.seed)
 
-    def val_dataloader(self):
-        return batch_loader(self.dataset("val"), self.batch_size)
+    def val_dataloader(self) -> DataLoader:
+        return eval_loader(self.dataset("val"), self.batch_size, len(self.idx.fit))
 
-    def test_dataloader(self):
-        return batch_loader(self.dataset("test"), self.batch_size)
+    def test_dataloader(self) -> DataLoader:
+        return eval_loader(self.dataset("test"), self.batch_size, len(self.idx.fit))
 
-    def calibration_dataloader(self):
-        return batch_loader(self.dataset("calibration"), self.batch_size)
+    def predict_dataloader(self) -> DataLoader:
+        """The test fold, for ``trainer.predict``."""
+        return self.test_dataloader()
+
+    def calibration_dataloader(self) -> DataLoader:
+        return eval_loader(self.dataset("calibration"), self.batch_size, len(self.idx.fit))

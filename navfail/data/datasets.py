@@ -69,3 +69,21 @@ def batch_loader(ds: WindowDataset, batch_size: int, shuffle: bool = False,
     return DataLoader(ds, batch_size=None,
                       sampler=TensorBatchSampler(len(ds), batch_size, shuffle, seed),
                       num_workers=num_workers)
+
+
+#: Batch size of the Lightning models' training loaders unless a config sets one
+#: (``configs/model/mlp.yaml``); ``None`` is one full batch (``configs/model/lr.yaml``).
+DEFAULT_BATCH_SIZE = 1024
+
+
+def train_loader(ds: WindowDataset, batch_size: int | None, seed: int = 0) -> DataLoader:
+    """Training batches: ``batch_size`` (``None``: all of ``ds``), shuffled by a seeded
+    generator unless one batch holds everything."""
+    bs = max(len(ds), 1) if batch_size is None else int(batch_size)
+    return batch_loader(ds, bs, shuffle=bs < len(ds), seed=seed)
+
+
+def eval_loader(ds: WindowDataset, batch_size: int | None, n_fit: int) -> DataLoader:
+    """Validation, test or prediction batches: large (at least 8,192), in order."""
+    bs = max(n_fit, 1) if batch_size is None else int(batch_size)
+    return batch_loader(ds, max(bs, 8192))

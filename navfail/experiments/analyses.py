@@ -448,7 +448,7 @@ def strata(ctx: Context) -> dict[str, Any]:
                 "hsr_fixed": cell(met["fixed"]["hsr"], ref["hsr_fixed"]),
                 "hsr_adaptive": cell(met["adaptive"]["hsr"], ref["hsr_adaptive"]),
                 "d_hsr": cell(met["adaptive"]["hsr"] - met["fixed"]["hsr"],
-                              ref["hsr_adaptive"] - ref["hsr_fixed"]),
+                              ref["d_hsr"]),
                 "d_missed": cell(met["adaptive"]["missed_cost"] - met["fixed"]["missed_cost"],
                                  ref["d_missed"]),
                 "fpr_fixed": cell(met["fixed"]["fpr"]),

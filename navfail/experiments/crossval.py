@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from navfail.data.datamodules import NavDataModule
+from navfail.data.datasets import DEFAULT_BATCH_SIZE
 from navfail.data.table import FeatureTable
 from navfail.metrics.evaluation import evaluate
 from navfail.models.base import Estimator
@@ -60,26 +61,27 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
     scheme sees (a cost-ratio sweep), while metrics keep the label costs.
     """
     remap = cost_for_weights or (lambda c: c)
+    est = make_estimator()
     dm = NavDataModule(table, fold, n_folds=n_folds, protocol=protocol, gap=gap,
                        val_fraction=val_fraction, cal_fraction=cal_fraction, seed=seed,
+                       batch_size=getattr(est, "batch_size", DEFAULT_BATCH_SIZE),
                        weight_fn=lambda c, ctx, y: sample_weights(scheme, remap(c), ctx, y,
                                                                   **params))
     dm.setup()
-    est = make_estimator()
     key = est.input_kind
     fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors
-    kwargs: dict[str, Any] = {"cost": fit["cost"].numpy(), "scheme": scheme}
-    if len(dm.idx.val):
-        val = dm.dataset("val").tensors
-        kwargs["eval_set"] = (val[key].numpy(), val["target"].numpy(), val["weight"].numpy(),
-                              val["cost"].numpy())
-    if fit_kwargs is not None:
-        kwargs.update(fit_kwargs(dm))
+    kwargs: dict[str, Any] = dict(fit_kwargs(dm)) if fit_kwargs is not None else {}
     t0 = time.perf_counter()
-    est.fit(fit[key].numpy(), fit["target"].numpy().astype(np.int64),
-            sample_weight=fit["weight"].numpy(), **kwargs)
-    t1 = time.perf_counter()
-    proba = est.predict_proba(test[key].numpy())[:, 1]
+    if hasattr(est, "fit_datamodule"):  # Lightning: trainer.fit(module, datamodule=dm)
+        est.fit_datamodule(dm, **kwargs)
+        t1 = time.perf_counter()
+        proba = est.predict_proba(test[key])[:, 1]
+    else:  # scikit-learn / XGBoost read arrays
+        est.fit(fit[key].numpy(), fit["target"].numpy().astype(np.int64),
+                sample_weight=fit["weight"].numpy(), cost=fit["cost"].numpy(), scheme=scheme,
+                **kwargs)
+        t1 = time.perf_counter()
+        proba = est.predict_proba(test[key].numpy())[:, 1]
     t2 = time.perf_counter()
     y = test["target"].numpy().astype(np.int64)
     c = test["cost"].numpy().astype(np.float64)
@@ -87,7 +89,8 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
                      t1 - t0, t2 - t1, {"estimator": est, "datamodule": dm})
     res.metrics["latency_ms_per_sample"] = 1000.0 * (t2 - t1) / max(len(y), 1)
     if len(dm.idx.calibration):
+        cal = dm.dataset("calibration").tensors[key]
         res.extra["cal_proba"] = est.predict_proba(
-            dm.dataset("calibration").tensors[key].numpy())[:, 1]
+            cal if hasattr(est, "fit_datamodule") else cal.numpy())[:, 1]
         res.extra["cal_idx"] = dm.idx.calibration
     return res

@@ -29,6 +29,7 @@ from navfail.checks import ConfigError, check_int
 from navfail.experiments.analyses import ANALYSES, Context, run_analysis
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.report.reproduction import SECTIONS, render, write_tables
+from navfail.report.verdicts import verdicts
 
 log = logging.getLogger(__name__)
 
@@ -52,8 +53,8 @@ def select(analysis: Any) -> tuple[list[str], bool]:
 def code_digest() -> str:
     """SHA-256 of the navfail source that computes results: a change there recomputes the
     analyses (their cross-validations are still reused when the data did not change).
-    Rendering (``navfail.report``) and this orchestration are left out: the report is
-    re-rendered on every invocation."""
+    Rendering, the verdicts (``navfail.report``) and this orchestration are left out: the
+    report and its verdicts are recomputed on every invocation."""
     h = hashlib.sha256()
     root = Path(__file__).resolve().parents[1]
     skip = {Path(__file__).resolve()}
@@ -266,13 +267,15 @@ def reproduce(cfg: DictConfig) -> Path:
                                (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
             / (1024 ** 2 if sys.platform == "darwin" else 1024),
             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
-    write_text(out_dir / "REPRODUCTION.md", render(results, meta, "figures"))
+    judged = verdicts(results)
+    write_text(out_dir / "REPRODUCTION.md", render(results, judged, meta, "figures"))
     if c["publish"]:
         docs = Path(c["paths"]["root_dir"]) / "docs"
         figs = docs / "figures" / "reproduction"
         for f in (out_dir / "figures").glob("*.png"):
             copy_file(f, figs / f.name)
-        write_text(docs / "REPRODUCTION.md", render(results, meta, "figures/reproduction"))
+        write_text(docs / "REPRODUCTION.md", render(results, judged, meta,
+                                                          "figures/reproduction"))
     print(f"report: {out_dir / 'REPRODUCTION.md'}")
     return out_dir
 

@@ -26,7 +26,7 @@ import math
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import lightning as L
 import numpy as np
@@ -39,7 +39,7 @@ from torch import Tensor
 from torchmetrics.classification import BinaryAUROC
 
 from navfail.checks import ConfigError, Interrupted, check_choice, check_int, check_number
-from navfail.data.datasets import WindowDataset, batch_loader
+from navfail.data.datasets import WindowDataset, eval_loader, train_loader
 from navfail.files import atomic_write
 from navfail.metrics import (
     CostDetectionRate,
@@ -49,6 +49,9 @@ from navfail.metrics import (
 )
 from navfail.models.base import two_columns
 from navfail.models.networks import ARCHS, build_net
+
+if TYPE_CHECKING:
+    from navfail.data.datamodules import NavDataModule
 
 OptimizerFactory = Callable[..., torch.optim.Optimizer]
 
@@ -67,11 +70,12 @@ class LitClassifier(L.LightningModule):
         self.input_key = "raw" if arch == "conv1d" else "features"
         self.optimizer_factory = optimizer or functools.partial(torch.optim.Adam, lr=1e-3)
         self.l2 = float(l2)
-        self.val_hsr = HighSeverityRecall(threshold=threshold)
-        self.val_cdr = CostDetectionRate(threshold=threshold)
-        self.val_cw_f1 = CostWeightedF1(threshold=threshold)
-        self.val_fpr = FalsePositiveRate(threshold=threshold)
-        self.val_auroc = BinaryAUROC()
+        self.stage_metrics = torch.nn.ModuleDict({stage: torch.nn.ModuleDict({
+            "hsr": HighSeverityRecall(threshold=threshold),
+            "cdr": CostDetectionRate(threshold=threshold),
+            "cw_f1": CostWeightedF1(threshold=threshold),
+            "fpr": FalsePositiveRate(threshold=threshold),
+            "auroc": BinaryAUROC()}) for stage in ("val", "test")})
         self._lbfgs_iters = 0
 
     def forward(self, x: Tensor) -> Tensor:
@@ -100,19 +104,36 @@ class LitClassifier(L.LightningModule):
         self._epoch_n += n
         return loss
 
-    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+    @classmethod
+    def for_data(cls, dm: NavDataModule, arch: str = "mlp", **kwargs: Any) -> LitClassifier:
+        """A classifier sized for ``dm``'s table (its feature count and raw channels)."""
+        t = dm.table
+        return cls(arch, n_features=t.features.shape[1], n_channels=t.raw.shape[2], **kwargs)
+
+    def _evaluate(self, batch: dict[str, Tensor], stage: str) -> None:
         loss, logits = self._loss(batch)
         p = torch.sigmoid(logits)
         y = batch["target"].to(torch.int64)
         c = batch["cost"]
         n = len(y)
-        self.log("val/loss", loss, on_epoch=True, prog_bar=True, batch_size=n)
-        for name, m in (("hsr", self.val_hsr), ("cdr", self.val_cdr),
-                        ("cw_f1", self.val_cw_f1), ("fpr", self.val_fpr)):
-            m.update(p, y, c)
-            self.log(f"val/{name}", m, on_epoch=True, batch_size=n)
-        self.val_auroc.update(p, y)
-        self.log("val/auroc", self.val_auroc, on_epoch=True, batch_size=n)
+        self.log(f"{stage}/loss", loss, on_epoch=True, prog_bar=stage == "val", batch_size=n)
+        for name, m in self.stage_metrics[stage].items():
+            if name == "auroc":
+                m.update(p, y)
+            else:
+                m.update(p, y, c)
+            self.log(f"{stage}/{name}", m, on_epoch=True, batch_size=n)
+
+    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        self._evaluate(batch, "val")
+
+    def test_step(self, batch: dict[str, Tensor], batch_idx: int) -> None:
+        """``trainer.test(model, datamodule=dm)``: the same metrics on the test fold."""
+        self._evaluate(batch, "test")
+
+    def predict_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        """``trainer.predict(model, datamodule=dm)``: failure probabilities."""
+        return torch.sigmoid(self(batch[self.input_key]))
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return self.optimizer_factory(self.parameters())
@@ -172,6 +193,28 @@ class SaveOnSigterm(Callback):
             atomic_write(self.path, lambda tmp: trainer.save_checkpoint(str(tmp)))
 
 
+class ArrayDataModule(L.LightningDataModule):
+    """Fit and validation datasets of arrays, served as a
+    :class:`~navfail.data.datamodules.NavDataModule` serves its partitions."""
+
+    def __init__(self, fit: WindowDataset, val: WindowDataset | None,
+                 batch_size: int | None, seed: int = 0) -> None:
+        super().__init__()
+        self._datasets = {"fit": fit, "val": val if val is not None else WindowDataset(
+            target=torch.zeros(0))}
+        self.batch_size = batch_size
+        self.seed = seed
+
+    def dataset(self, name: str) -> WindowDataset:
+        return self._datasets[name]
+
+    def train_dataloader(self) -> Any:
+        return train_loader(self._datasets["fit"], self.batch_size, self.seed)
+
+    def val_dataloader(self) -> Any:
+        return eval_loader(self._datasets["val"], self.batch_size, len(self._datasets["fit"]))
+
+
 class LightningEstimator:
     """:class:`LitClassifier` behind ``fit`` / ``predict_proba``."""
 
@@ -221,30 +264,42 @@ class LightningEstimator:
 
     def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None, *,
             cost: np.ndarray | None = None,
-            eval_set: Sequence[np.ndarray | None] | None = None, logger: Any = False,
-            callbacks: list | None = None, checkpoint_dir: str | None = None,
-            ckpt_path: str | None = None, navfail_meta: dict | None = None,
-            **_: Any) -> LightningEstimator:
-        """Train; ``eval_set = (X_val, y_val, w_val, cost_val)`` enables early stopping."""
-        L.seed_everything(self.seed, workers=True, verbose=False)
+            eval_set: Sequence[np.ndarray | None] | None = None, **kwargs: Any
+            ) -> LightningEstimator:
+        """Train on arrays; ``eval_set = (X_val, y_val, w_val, cost_val)`` enables early
+        stopping. The arrays are served as :meth:`fit_datamodule` serves a data module's
+        partitions (same batch size, shuffling and validation batches)."""
         X = np.asarray(X, dtype=np.float32)
+        val = self._dataset(*eval_set) if eval_set is not None and len(eval_set[0]) else None
+        dm = ArrayDataModule(self._dataset(X, y, sample_weight, cost), val,
+                             self.batch_size, self.seed)
         n_features = X.shape[-1] if self.input_kind == "features" else 21
         n_channels = X.shape[-1] if self.input_kind == "raw" else 10
-        l2 = self.l2 if self.C is None else sklearn_equivalent_l2(len(X), self.C)
+        return self._fit(dm, n_features, n_channels, **kwargs)
+
+    def fit_datamodule(self, dm: L.LightningDataModule, **kwargs: Any) -> LightningEstimator:
+        """Train with ``trainer.fit(module, datamodule=dm)`` on a
+        :class:`~navfail.data.datamodules.NavDataModule` (its loaders as they are; early
+        stopping when it holds validation episodes out)."""
+        dm.setup("fit")
+        t = dm.table
+        return self._fit(dm, t.features.shape[1], t.raw.shape[2], **kwargs)
+
+    def _fit(self, dm: L.LightningDataModule, n_features: int, n_channels: int, *,
+             logger: Any = False, callbacks: list | None = None,
+             checkpoint_dir: str | None = None, ckpt_path: str | None = None,
+             navfail_meta: dict | None = None, **_: Any) -> LightningEstimator:
+        L.seed_everything(self.seed, workers=True, verbose=False)
+        n_fit = len(dm.dataset("fit"))
+        l2 = self.l2 if self.C is None else sklearn_equivalent_l2(n_fit, self.C)
         module = LitClassifier(self.arch, n_features=n_features, n_channels=n_channels,
                                net=self.net, optimizer=self.optimizer, l2=l2,
                                threshold=self.threshold, navfail=navfail_meta)
-        train = self._dataset(X, y, sample_weight, cost)
-        bs = len(train) if self.batch_size is None else int(self.batch_size)
-        loaders = {"train_dataloaders": batch_loader(train, bs, shuffle=bs < len(train),
-                                                     seed=self.seed)}
         cbs = list(callbacks or [])
         ckpt_cb = None
         keeper = None
-        has_val = eval_set is not None and len(eval_set[0]) > 0
+        has_val = len(dm.dataset("val")) > 0
         if has_val:
-            val = self._dataset(*eval_set)
-            loaders["val_dataloaders"] = batch_loader(val, max(bs, 8192))
             if self.patience:
                 cbs.append(EarlyStopping(monitor="val/loss", patience=self.patience,
                                          mode="min"))
@@ -261,16 +316,15 @@ class LightningEstimator:
         kw = dict(max_epochs=self.max_epochs, logger=logger, callbacks=cbs,
                   enable_checkpointing=ckpt_cb is not None, enable_model_summary=False,
                   num_sanity_val_steps=0, deterministic=True, accelerator="cpu",
-                  devices=1, log_every_n_steps=1)
+                  devices=1, log_every_n_steps=1, limit_val_batches=1.0 if has_val else 0)
         kw.update(self.trainer_kwargs)
         logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
         with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message=".*validation_step.*val_dataloader")
             warnings.filterwarnings("ignore", message=".*LeafSpec.*")
             warnings.filterwarnings("ignore", message=".*does not have many workers.*")
             trainer = L.Trainer(**kw)
             try:
-                trainer.fit(module, ckpt_path=ckpt_path, **loaders)
+                trainer.fit(module, datamodule=dm, ckpt_path=ckpt_path)
             except SIGTERMException:  # Lightning's is a SystemExit with status 0
                 saved = Path(checkpoint_dir or ".") / "interrupted.ckpt"
                 ok = bool(checkpoint_dir) and saved.exists()
@@ -286,18 +340,19 @@ class LightningEstimator:
         self.trainer_ = trainer
         return self
 
-    def decision_function(self, X: np.ndarray, chunk: int = 65_536) -> np.ndarray:
-        """Logits of ``X`` (chunked, no gradients)."""
+    def decision_function(self, X: np.ndarray | Tensor, chunk: int = 65_536) -> np.ndarray:
+        """Logits of ``X`` (an array or a float32 tensor; chunked, no gradients)."""
         if self.module_ is None:
             raise RuntimeError("LightningEstimator: call fit before predicting")
-        X = np.asarray(X, dtype=np.float32)
+        if not isinstance(X, Tensor):
+            X = torch.from_numpy(np.asarray(X, dtype=np.float32))
         out = []
         with torch.inference_mode():
             for a in range(0, len(X), chunk):
-                out.append(self.module_(torch.from_numpy(X[a:a + chunk])).double().numpy())
+                out.append(self.module_(X[a:a + chunk]).double().numpy())
         return np.concatenate(out) if out else np.zeros(0)
 
-    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+    def predict_proba(self, X: np.ndarray | Tensor) -> np.ndarray:
         return two_columns(expit(self.decision_function(X)))
 
 

@@ -1,0 +1,470 @@
+"""The verdicts on the paper's claims: scientific judgments, each with its rule.
+
+Every claim reads our figures from the analyses' results and the paper's from
+:mod:`navfail.paper` (no paper value is typed here), and says whether it *holds*,
+*holds partly*, *does not hold*, is an *operating-point effect* or was *not
+tested*, with the evidence. :data:`GAIN_RULE` is how a recall gain is judged;
+each claim's own rule is in its code and, where it is not obvious, in its
+evidence text. Verdicts are recomputed from the stored results on every
+report, so changing a rule never recomputes an analysis.
+
+>>> verdicts({})
+[]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from itertools import pairwise
+
+from navfail import paper
+
+
+def _g(results: dict, analysis: str) -> dict | None:
+    r = results.get(analysis)
+    return None if r is None else r.get("facts")
+
+
+def _v(status: str, claim: str, evidence: str) -> dict[str, str]:
+    return {"status": status, "claim": claim, "evidence": evidence}
+
+
+#: How a claimed gain is judged, printed above the verdicts.
+GAIN_RULE = ("A claimed recall gain *holds* only if its paired 95 % interval (bootstrap over "
+             "test episodes, section 7) excludes zero, where the report has one, and it "
+             "beats the class-balanced LR's "
+             "safety frontier (its HSR with a threshold chosen on calibration episodes for the "
+             "same or a higher FPR, section 6); a gain the class-balanced model reaches by "
+             "moving its threshold is called an *operating-point effect*. A step between two "
+             "methods smaller than their spread over folds is *inside fold noise*.")
+
+
+def _frontier(R: dict, hsr: float, fpr: float) -> tuple[bool | None, str]:
+    """Does (hsr, fpr) beat the class-balanced LR's frontier at the same or a higher FPR?"""
+    fr = (_g(R, "matched_fpr") or {}).get("frontier", {})
+    pts = sorted((v["fpr"], v["hsr"]) for k, v in fr.items()
+                 if k.startswith("lr/class_balanced/"))
+    if not pts:
+        return None, ""  # no frontier in these results: the rule cannot be applied
+    at = [(f, h) for f, h in pts if f >= fpr - 0.01]
+    if not at:
+        top = max((f for f, _ in pts), default=float("nan"))
+        return None, (f"its FPR {fpr:.3f} lies beyond the measured class-balanced frontier "
+                      f"(FPR <= {top:.3f})")
+    f, h = at[0]
+    return hsr > h, f"class-balanced frontier at FPR {f:.3f}: HSR {h:.3f}"
+
+
+def _apply_rule(status: str, ev: str, R: dict, hsr: float, fpr: float) -> tuple[str, str]:
+    if status == "does not hold":
+        return status, ev
+    beats, note = _frontier(R, hsr, fpr)
+    if not note:
+        return status, ev
+    if beats is False:
+        return "operating-point effect", f"{ev}; {note}"
+    if beats is None:
+        return ("holds partly" if status == "holds" else status), f"{ev}; {note}"
+    return status, f"{ev}; {note}"
+
+
+def _claim_fixed(R: dict) -> dict | None:
+    f = _g(R, "ablation")
+    if f is None:
+        return None
+    cb, fx = f["class_balanced"], f["fixed"]
+    up = fx["hsr"] > cb["hsr"] and fx["missed_cost"] < cb["missed_cost"]
+    pcb, pfx = paper.TABLE4["class_balanced"], paper.TABLE4["fixed"]
+    close = abs(fx["fpr"] - pfx["fpr"]) <= 0.1
+    ev = (f"LR HSR {cb['hsr']:.3f} -> {fx['hsr']:.3f} (paper {pcb['hsr']:.3f} -> "
+          f"{pfx['hsr']:.3f}), missed cost {cb['missed_cost']:,.0f} -> "
+          f"{fx['missed_cost']:,.0f} (paper {pcb['missed_cost']:,.0f} -> "
+          f"{pfx['missed_cost']:,.0f}), at FPR {cb['fpr']:.3f} -> {fx['fpr']:.3f} (paper "
+          f"{pcb['fpr']:.3f} -> {pfx['fpr']:.3f}); HSR - FPR "
+          f"{cb['hsr'] - cb['fpr']:+.3f} -> {fx['hsr'] - fx['fpr']:+.3f}")
+    status = "holds" if up and close else "holds partly" if up else "does not hold"
+    if up and not close:
+        ev += "; the direction holds but the gain is bought at a far higher false-alarm rate"
+    status, ev = _apply_rule(status, ev, R, fx["hsr"], fx["fpr"])
+    return _v(status, f"Fixed weighting raises LR high-severity recall from {pcb['hsr']:.3f} "
+              f"to {pfx['hsr']:.3f} and cuts missed consequence cost from "
+              f"{pcb['missed_cost']:,.0f} to {pfx['missed_cost']:,.0f}.", ev)
+
+
+def _claim_adaptive(R: dict) -> dict | None:
+    f = _g(R, "ablation")
+    if f is None:
+        return None
+    fx, ad = f["fixed"], f["adaptive"]
+    pad = paper.TABLE4["adaptive"]
+    up = ad["hsr"] > fx["hsr"] and ad["missed_cost"] < fx["missed_cost"]
+    ev = (f"adaptive HSR {ad['hsr']:.3f} (paper {pad['hsr']:.3f}), missed cost "
+          f"{ad['missed_cost']:,.0f} (paper {pad['missed_cost']:,.0f}), FPR {ad['fpr']:.3f} "
+          f"(paper {pad['fpr']:.3f}); fixed HSR {fx['hsr']:.3f}, missed "
+          f"{fx['missed_cost']:,.0f}; adaptive HSR - FPR {ad['hsr'] - ad['fpr']:+.3f}")
+    near_trivial = ad["hsr"] - ad["fpr"] < 0.05
+    if near_trivial:
+        ev += " (close to the trivial rule that alerts on the same share at random)"
+    status = ("does not hold" if not up else "holds partly" if near_trivial or
+              abs(ad["hsr"] - pad["hsr"]) > 0.02 else "holds")
+    dyn = f.get("dynamic")
+    if dyn is not None and up and dyn["hsr"] >= ad["hsr"] and dyn["fpr"] <= ad["fpr"]:
+        status = "holds partly"
+        ev += (f"; dynamic-only weighting already reaches HSR {dyn['hsr']:.3f} at FPR "
+               f"{dyn['fpr']:.3f}, so the adaptive term adds nothing")
+    pb = (_g(R, "paired") or {}).get("bootstrap", {}).get("hsr")
+    if pb is not None and up:
+        ev += f"; paired ΔHSR vs fixed 95 % CI {pb['lo']:+.3f} to {pb['hi']:+.3f}"
+        if pb["lo"] <= 0 <= pb["hi"]:
+            status = "does not hold"
+            ev += " (includes zero)"
+    status, ev = _apply_rule(status, ev, R, ad["hsr"], ad["fpr"])
+    return _v(status, f"The adaptive extension reaches HSR {pad['hsr']:.3f} and missed cost "
+              f"{pad['missed_cost']:,.0f}.", ev)
+
+
+def _claim_matched(R: dict) -> dict | None:
+    f = _g(R, "matched_fpr")
+    if f is None:
+        return None
+    ds, parts = [], []
+    for key, fact in f.items():
+        if not isinstance(fact, dict) or "d_hsr" not in fact:
+            continue
+        ds.append(fact["d_hsr"])
+        own = " (the fixed LR's own, calibrated)" if key == "own" else ""
+        parts.append(f"at target FPR {fact['target_fpr']:.3f}{own}: adaptive "
+                     f"HSR {fact['adaptive']['hsr']:.3f} vs fixed {fact['fixed']['hsr']:.3f}, "
+                     f"test FPR {fact['adaptive']['fpr']:.3f} vs {fact['fixed']['fpr']:.3f}")
+    if not ds:
+        return None
+    p5 = paper.TABLE5
+    ev = "; ".join(parts) + (f" (paper {p5['adaptive']['hsr']:.3f} vs {p5['fixed']['hsr']:.3f} "
+                             f"at {p5['fixed']['fpr']:.3f})")
+    if all(0 <= d <= 0.01 for d in ds):
+        status = "holds"
+    elif all(-0.01 <= d <= 0.01 for d in ds):
+        status = "holds partly"
+        ev += "; the gain is a conservative operating point, but at matched FPR adaptive is "
+        ev += "no better (or slightly worse)"
+    elif all(d < 0 for d in ds):
+        status = "holds partly"
+        ev += ("; the gain is all operating point: at matched FPR adaptive ranks worse than "
+               "fixed")
+    else:
+        status = "does not hold"
+    return _v(status, "Under matched false-positive rates the discriminative advantage of "
+              f"adaptive weighting is modest ({p5['adaptive']['hsr']:.3f} vs "
+              f"{p5['fixed']['hsr']:.3f}): most of the gain is a more conservative operating "
+              "point.", ev)
+
+
+def _claim_folds(R: dict) -> dict | None:
+    f = _g(R, "paired")
+    if f is None:
+        return None
+    n = len(f["deltas"]["hsr"])
+    both = sum(h > 0 and m < 0 for h, m in zip(f["deltas"]["hsr"], f["deltas"]["missed_cost"],
+                                               strict=True))
+    b = f["bootstrap"]
+
+    def span(metric: str) -> list[float]:  # the paper's per-fold range (Table 6)
+        return sorted(row[metric] for row in paper.TABLE6.values())
+
+    (h0, *_, h1), (m0, *_, m1), (f0, *_, f1) = span("hsr"), span("missed_cost"), span("fpr")
+    ev = (f"adaptive beats fixed on HSR and missed cost in {both}/{n} folds; mean ΔHSR "
+          f"{f['hsr']['mean']:+.3f} (95 % CI {b['hsr']['lo']:+.3f} to {b['hsr']['hi']:+.3f}; "
+          f"paper {h0:+.3f} to {h1:+.3f}), Δmissed {f['missed_cost']['mean']:+,.0f} per fold "
+          f"(CI {b['missed_cost']['lo']:+,.0f} to {b['missed_cost']['hi']:+,.0f}; paper "
+          f"{m1:+,.0f} to {m0:+,.0f}), ΔFPR {f['fpr']['mean']:+.3f} (CI {b['fpr']['lo']:+.3f} "
+          f"to {b['fpr']['hi']:+.3f}; paper {f0:+.3f} to {f1:+.3f}); paired t p = "
+          f"{f['hsr']['t_p']:.2g} for HSR")
+    status = "holds" if both == n else "holds partly" if both >= n / 2 else "does not hold"
+    return _v(status, "The effect is consistent across all five folds.", ev)
+
+
+def _claim_coef(R: dict) -> dict | None:
+    f = _g(R, "robustness")
+    if f is None:
+        return None
+    s = f["scales"]
+    hs = [x["hsr"] for x in s]
+    fp = [x["fpr"] for x in s]
+    mono = all(b >= a - 1e-3 for a, b in pairwise(fp))
+    span = max(hs) - min(hs)
+    p7 = [paper.TABLE7[k] for k in sorted(paper.TABLE7)]
+    ev = (f"HSR {min(hs):.3f}-{max(hs):.3f} over scales {s[0]['scale']:g}x-{s[-1]['scale']:g}x "
+          f"(paper {min(r['hsr'] for r in p7):.3f}-{max(r['hsr'] for r in p7):.3f}); FPR "
+          f"{fp[0]:.3f} -> {fp[-1]:.3f} ({'monotone' if mono else 'not monotone'}; paper "
+          f"{p7[0]['fpr']:.3f} -> {p7[-1]['fpr']:.3f})")
+    status = ("holds" if span <= 0.01 and mono else "holds partly" if span <= 0.03
+              else "does not hold")
+    return _v(status, "Results are stable across a threefold span of context coefficients.", ev)
+
+
+def _claim_collision(R: dict) -> dict | None:
+    f = _g(R, "collision")
+    if f is None:
+        return None
+    cb, fx, ad = f["class_balanced"], f["fixed"], f["adaptive"]
+    rec = [cb["collision_recall"], fx["collision_recall"], ad["collision_recall"]]
+    mis = [cb["missed_collision_cost"], fx["missed_collision_cost"],
+           ad["missed_collision_cost"]]
+    mono = rec[0] <= rec[1] <= rec[2] and mis[0] >= mis[1] >= mis[2]
+    p9 = [paper.TABLE9[k] for k in ("class_balanced", "fixed", "adaptive")]
+
+    def seq(metric: str, spec: str, sep: str = " -> ") -> str:
+        return sep.join(format(r[metric], spec) for r in p9)
+
+    ev = (f"collision recall {rec[0]:.3f} -> {rec[1]:.3f} -> {rec[2]:.3f} (paper "
+          f"{seq('collision_recall', '.3f')}), missed collision cost {mis[0]:,.0f} -> "
+          f"{mis[1]:,.0f} -> {mis[2]:,.0f} per fold (paper "
+          f"{seq('missed_collision_cost', ',.0f')}), FPR {cb['fpr']:.3f} / {fx['fpr']:.3f} / "
+          f"{ad['fpr']:.3f} (paper {seq('fpr', '.3f', ' / ')}); "
+          f"{f['n_collision_windows']:,} cost-25 windows (paper "
+          f"{paper.COLLISION_WINDOWS['collision_windows']:,})")
+    up = rec[2] > rec[0] and mis[2] < mis[0]
+    status = "holds" if mono else "holds partly" if up else "does not hold"
+    spread = f.get("collision_recall_std") or {}
+    noise = max(spread.get("fixed") or 0.0, spread.get("adaptive") or 0.0)
+    if status == "holds" and rec[2] - rec[1] < noise:
+        status = "holds partly"
+        ev += (f"; fixed -> adaptive ({rec[2] - rec[1]:+.3f}) is inside fold noise "
+               f"(std over folds up to {noise:.3f})")
+
+    return _v(status, "On the collision-inclusive data collision recall rises "
+              f"{p9[0]['collision_recall']:.3f} -> {p9[1]['collision_recall']:.3f} (fixed) -> "
+              f"{p9[2]['collision_recall']:.3f} (adaptive) and missed collision cost falls "
+              f"{p9[0]['missed_collision_cost']:,.0f} -> {p9[2]['missed_collision_cost']:,.0f}, "
+              f"at FPR {p9[1]['fpr']:.3f} and {p9[2]['fpr']:.3f}.", ev)
+
+
+def _claim_lambda(R: dict) -> dict | None:
+    f = _g(R, "sensitivity")
+    if f is None:
+        return None
+    lam = f["lambda"]
+    hs, f1 = [x["hsr"] for x in lam], [x["f1"] for x in lam]
+    up = all(b >= a - 2e-3 for a, b in pairwise(hs))
+    down = all(b <= a + 2e-3 for a, b in pairwise(f1))
+    (l0, a), (l1, z) = min(paper.LAMBDA_SWEEP.items()), max(paper.LAMBDA_SWEEP.items())
+    ev = (f"lambda {lam[0]['lambda']:g} -> {lam[-1]['lambda']:g}: HSR {hs[0]:.3f} -> "
+          f"{hs[-1]:.3f} (paper {a['hsr']:.3f} -> {z['hsr']:.3f}), F1 {f1[0]:.3f} -> "
+          f"{f1[-1]:.3f} (paper {a['f1']:.3f} -> {z['f1']:.3f}), FPR {lam[0]['fpr']:.3f} -> "
+          f"{lam[-1]['fpr']:.3f}")
+    status = "holds" if up and down else "holds partly" if hs[-1] > hs[0] else "does not hold"
+    return _v(status, f"As lambda rises from {l0:g} to {l1:g}, HSR rises monotonically while "
+              "F1 falls: lambda is a safety dial.", ev)
+
+
+def _claim_ratio(R: dict) -> dict | None:
+    f = _g(R, "sensitivity")
+    if f is None:
+        return None
+    mild = next((x for x in f["cost_ratio"] if x["ratio"] == "1:2:5"), None)
+    if mild is None:
+        return None
+    ev = (f"1:2:5 reaches HSR {mild['hsr']:.3f} (paper {paper.COST_RATIO[(1, 2, 5)]['hsr']:.3f})"
+          f" at FPR {mild['fpr']:.3f}, against class-balanced {f['baseline_hsr']:.3f} (paper "
+          f"{paper.TABLE2[('lr', 'std')]['hsr']:.3f})")
+    gain = mild["hsr"] - f["baseline_hsr"]
+    status = "holds" if gain >= 0.05 else "holds partly" if gain > 0 else "does not hold"
+    status, ev = _apply_rule(status, ev, R, mild["hsr"], mild["fpr"])
+    return _v(status, "Even the mildest cost ratio (1:2:5) lifts HSR well above the "
+              "standard baseline.", ev)
+
+
+def _claim_uci(R: dict) -> dict | None:
+    f = _g(R, "uci")
+    if f is None or "lr/cs/stratified" not in f:
+        return None
+    s, c = f["lr/std/stratified"], f["lr/cs/stratified"]
+    b = f["lr/cs/blocked"]
+    ps, pc = paper.TABLE3[("lr", "std")], paper.TABLE3[("lr", "cs")]
+    ev = (f"stratified folds: LR HSR {s['hsr']:.3f} -> {c['hsr']:.3f} (paper {ps['hsr']:.3f} "
+          f"-> {pc['hsr']:.3f}), F1 {s['f1']:.3f} -> {c['f1']:.3f} (paper {ps['f1']:.3f} -> "
+          f"{pc['f1']:.3f}), FPR {s['fpr']:.3f} -> "
+          f"{c['fpr']:.3f}; blocked folds: HSR {f['lr/std/blocked']['hsr']:.3f} -> "
+          f"{b['hsr']:.3f}, F1 {f['lr/std/blocked']['f1']:.3f} -> {b['f1']:.3f}")
+    perfect, better = c["hsr"] >= 0.99, c["f1"] > s["f1"]
+    near_trivial = c["hsr"] - c["fpr"] < 0.05
+    status = ("holds" if perfect and better and not near_trivial
+              else "holds partly" if c["hsr"] > s["hsr"] else "does not hold")
+    if near_trivial:
+        ev += (f"; but at FPR {c['fpr']:.3f} cost-sensitive LR alerts on almost every window: "
+               f"HSR - FPR {c['hsr'] - c['fpr']:+.3f}, close to the predict-all-positive rule")
+    triv = f.get("all_positive/stratified")
+    if triv is not None:
+        ev += (f"; that trivial rule itself scores F1 {triv['f1']:.3f}, HSR {triv['hsr']:.3f}, "
+               f"CW-F1 {triv['cw_f1']:.3f} on the stratified folds (paper's cost-sensitive LR: "
+               f"{pc['f1']:.3f}, {pc['hsr']:.3f}, {pc['cw_f1']:.3f})")
+    return _v(status, "On the real SCITOS G5 data cost-sensitive LR reaches perfect HSR while "
+              "improving F1.", ev)
+
+
+def _claim_importance(R: dict) -> dict | None:
+    f = _g(R, "importance")
+    if not f:
+        return None
+    key = "rf/std" if "rf/std" in f else next(iter(f))
+    r = f[key]["rank"]
+    imp = f[key]["importance"]
+    pi = paper.FEATURE_IMPORTANCE
+    ev = (f"{key}: min_range_current rank {r['min_range_current']} "
+          f"({imp['min_range_current']:.3f}; paper {pi['min_range_current']:.3f}), sensor_noise "
+          f"rank {r['sensor_noise']} ({imp['sensor_noise']:.3f}; paper "
+          f"{pi['sensor_noise']:.3f}); our top three: "
+          f"{', '.join(f[key]['top'][:3])}")
+    top2 = {r["min_range_current"], r["sensor_noise"]} == {1, 2}
+    one = min(r["min_range_current"], r["sensor_noise"]) <= 3
+    status = "holds" if top2 else "holds partly" if one else "does not hold"
+    return _v(status, "The dominant features are current minimum range "
+              f"({pi['min_range_current']:.3f}) and sensor noise level "
+              f"({pi['sensor_noise']:.3f}).", ev)
+
+
+def _claim_architecture(R: dict) -> dict | None:
+    f = _g(R, "models")
+    if f is None:
+        return None
+    gains = {m.split("/")[0]: f[f"{m.split('/')[0]}/cs"]["hsr"] - f[f"{m.split('/')[0]}/std"]["hsr"]
+             for m in f}
+    if not {"lr", "xgb"} <= set(gains):
+        return None
+    order = sorted(gains, key=gains.get, reverse=True)
+    t2 = paper.TABLE2
+    pg = {m: t2[(m, "cs")]["hsr"] - t2[(m, "std")]["hsr"] for m in ("lr", "xgb")}
+    ev = "HSR gain of cost-sensitive training: " + ", ".join(
+        f"{m} {gains[m]:+.3f}" for m in order) + (f" (paper: lr {pg['lr']:+.3f} ... xgb "
+                                                  f"{pg['xgb']:+.3f})")
+    status = ("holds" if order[0] == "lr" and order[-1] == "xgb" else "holds partly"
+              if order[0] == "lr" or order[-1] == "xgb" else "does not hold")
+    return _v(status, "Cost-sensitive training helps LR most and XGBoost least.", ev)
+
+
+def _claim_strata(R: dict) -> dict | None:
+    f = _g(R, "strata")
+    if f is None:
+        return None
+    d = {k: v["d_hsr"] for k, v in f.items()}
+    checks = [d["proximity/low"] > d["proximity/high"], d["sensing/low"] > d["sensing/high"],
+              d["velocity/high"] > d["velocity/low"]]
+    pd = {k: v["d_hsr"] for k, v in paper.TABLE8.items()}
+    ev = ", ".join(f"{k} ΔHSR {v:+.3f}" for k, v in d.items()) + " (paper " + ", ".join(
+        f"{var} {pd[(var, 'low')]:+.3f} / {pd[(var, 'high')]:+.3f}"
+        for var in ("proximity", "velocity", "sensing")) + ")"
+    # the paper's gains in the bands it highlights: proximity low, sensing low, velocity high
+    big = (d["proximity/low"] >= 0.1 and d["sensing/low"] >= 0.06
+           and d["velocity/high"] >= 0.03)
+    status = ("holds" if all(checks) and big else "holds partly" if any(checks)
+              else "does not hold")
+    if all(checks) and not big:
+        ev += "; the pattern holds, but the gains are several times smaller than the paper's"
+    return _v(status, "Adaptive gains are largest in the low-risk proximity and sensing bands "
+              "and in the high-velocity band.", ev)
+
+
+def _claim_floors(R: dict) -> dict | None:
+    """Issue #10's floors on the default scenario (means over layout seeds)."""
+    f = (_g(R, "scenarios") or {}).get("default")
+    if not f or "lr/class_balanced" not in f:
+        return None
+    cb, fx = f["lr/class_balanced"], f.get("lr/fixed")
+    tree = next((v for k, v in f.items() if k.endswith("/class_balanced")
+                 and not k.startswith("lr/")), None)
+    checks = [("LR class-balanced AUROC >= 0.92", cb["auroc"] >= 0.92, f"{cb['auroc']:.3f}"),
+              ("LR class-balanced HSR >= 0.80 at FPR <= 0.18",
+               cb["hsr"] >= 0.80 and cb["fpr"] <= 0.18,
+               f"HSR {cb['hsr']:.3f} at FPR {cb['fpr']:.3f}")]
+    if fx is not None:
+        checks.append(("LR fixed HSR >= 0.97 at FPR <= 0.45",
+                       fx["hsr"] >= 0.97 and fx["fpr"] <= 0.45,
+                       f"HSR {fx['hsr']:.3f} at FPR {fx['fpr']:.3f}"))
+    if tree is not None:
+        checks.append(("tree model (class-balanced) AUROC >= 0.98", tree["auroc"] >= 0.98,
+                       f"{tree['auroc']:.3f}"))
+    met = sum(ok for _, ok, _ in checks)
+    ev = "; ".join(f"{name}: {val} ({'met' if ok else 'not met'})" for name, ok, val in checks)
+    ev += (". The maps and the controller were set by rules on label statistics only "
+           "(docs/simulator.md); section 14 shows what each simulator setting changes.")
+    status = ("holds" if met == len(checks) else "holds partly" if met else "does not hold")
+    return _v(status, "(Beyond the paper) The default scenario reaches the simulator floors "
+              "of issue #10 (means over layout seeds).", ev)
+
+
+def _claim_closed_loop(R: dict) -> dict | None:
+    f = _g(R, "closed_loop")
+    if f is None or "verdict" not in f:
+        return None
+    v = f["verdict"]
+    status = "holds" if v["floor_met"] else "does not hold"
+    return _v(status, "(Beyond the paper) A learned monitor keeps the goal rate within 0.05 of "
+              "no monitor while at least halving the episodes that end in contact.",
+              v["text"])
+
+
+def _claim_guarantee(R: dict) -> dict | None:
+    f = _g(R, "guarantees")
+    if f is None:
+        return None
+    g = f["guarantee"]
+    claim = ("(Beyond the paper) Conformal risk control keeps the mean realised missed-cost "
+             "risk at or below alpha, for every model and weighting; and at equal "
+             "guaranteed risk, cost-sensitive training pays fewer false alarms than "
+             "class-balanced training.")
+    if not g["cells"]:
+        return _v("not tested", claim, f"every alpha is below the floor of n = "
+                  f"{g['n_calibration_episodes']} calibration episodes")
+    w = g["worst"]
+    silent = {}
+    for r in R["guarantees"].get("tidy", {}).get("crc", {}).get("records", []):
+        if r["loss"] == "missed_cost":  # the loss the comparison below reads
+            silent[r["model"]] = r["risk_no_alert"]
+    ev = (f"Guarantee rule: mean realised risk over the splits <= alpha + {f['tolerance']} "
+          f"in every cell. {g['cells']} cells (model x weighting x alpha x loss), n = "
+          f"{g['n_calibration_episodes']} calibration episodes per split"
+          + (f", {g['infeasible']} cells below the floor 1/(n+1) left out" if g["infeasible"]
+             else "")
+          + f": largest realised risk - alpha {g['worst_excess']:+.4f} ({w['model']} "
+          f"{w['weighting']}, alpha {w['alpha']:g}, {w['loss']}) -> "
+          + ("met." if g["holds"] else "NOT met."))
+    parts, cs_wins, cb_wins, unclear = [], 0, 0, 0
+    for model, by_alpha in f["winners"].items():
+        cells = []
+        for a, v in by_alpha.items():
+            if float(a) >= silent.get(model, float("inf")):
+                cells.append(f"alpha {a}: met by never alerting (risk "
+                             f"{silent[model]:.3f})")
+                continue
+            best = v["winner"]
+            cells.append(f"alpha {a}: {best} (FPR {v['fpr'][best]:.3f}, lowest on "
+                         f"{v['share']:.0%} of splits{'' if v['clear'] else ', not clear'})")
+            if not v["clear"]:
+                unclear += 1
+            elif best == "class_balanced":
+                cb_wins += 1
+            else:
+                cs_wins += 1
+        parts.append(f"{model}: " + "; ".join(cells))
+    ev += (" False alarms at equal guaranteed risk (loss missed_cost; a weighting wins an "
+           "alpha clearly if its FPR is below every other weighting's of that model on >= 95 "
+           "% of the shared splits; alphas at or above the risk of never alerting are met by "
+           f"silence and not compared): cost-sensitive training wins {cs_wins} (model, "
+           f"alpha) cells clearly, class-balanced training {cb_wins}, {unclear} have no clear "
+           "winner. " + " | ".join(parts) + ". Verdict rule: holds if the guarantee is met "
+           "and only cost-sensitive weightings win clearly; holds partly if it is met and "
+           "the false-alarm comparison is mixed or favours class-balanced training.")
+    status = ("does not hold" if not g["holds"] else
+              "holds" if cs_wins > 0 and cb_wins == 0 else "holds partly")
+    return _v(status, claim, ev)
+
+
+CLAIMS: tuple[Callable[[dict], dict | None], ...] = (
+    _claim_fixed, _claim_adaptive, _claim_matched, _claim_folds, _claim_coef, _claim_collision,
+    _claim_lambda, _claim_ratio, _claim_uci, _claim_architecture, _claim_strata,
+    _claim_importance, _claim_floors, _claim_closed_loop, _claim_guarantee)
+
+
+def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
+    """One verdict per claim whose analyses are in ``results``."""
+    return [v for c in CLAIMS if (v := c(results)) is not None]
