@@ -47,28 +47,29 @@ def dataset_reference(name: str) -> dict | None:
     return {"sim": PRIMARY_DATASET, "sim_collision": COLLISION_DATASET}.get(name)
 
 
-# --- results tables (sections 5.1-5.11, 6.4); "std" is class-balanced, "cs" fixed ---
+# --- results tables (sections 5.1-5.11, 6.4); "standard" is class-balanced training,
+# "cost_sensitive" the fixed consequence weighting ---
 
 #: Table 1 (means; the paper's std column is omitted) and Table 2.
 TABLE1 = {
-    ("lr", "std"): {"f1": 0.853, "auroc": 0.943, "recall": 0.881, "precision": 0.827},
-    ("lr", "cs"): {"f1": 0.804, "auroc": 0.934, "recall": 0.971, "precision": 0.690},
-    ("rf", "std"): {"f1": 0.984, "auroc": 0.999, "recall": 0.995, "precision": 0.973},
-    ("rf", "cs"): {"f1": 0.974, "auroc": 0.997, "recall": 0.985, "precision": 0.964},
-    ("xgb", "std"): {"f1": 0.991, "auroc": 0.999, "recall": 0.999, "precision": 0.982},
-    ("xgb", "cs"): {"f1": 0.987, "auroc": 0.999, "recall": 0.999, "precision": 0.974},
-    ("mlp", "std"): {"f1": 0.982, "auroc": 0.998, "recall": 0.992, "precision": 0.971},
-    ("mlp", "cs"): {"f1": 0.984, "auroc": 0.998, "recall": 0.998, "precision": 0.973},
+    ("lr", "standard"): {"f1": 0.853, "auroc": 0.943, "recall": 0.881, "precision": 0.827},
+    ("lr", "cost_sensitive"): {"f1": 0.804, "auroc": 0.934, "recall": 0.971, "precision": 0.690},
+    ("rf", "standard"): {"f1": 0.984, "auroc": 0.999, "recall": 0.995, "precision": 0.973},
+    ("rf", "cost_sensitive"): {"f1": 0.974, "auroc": 0.997, "recall": 0.985, "precision": 0.964},
+    ("xgb", "standard"): {"f1": 0.991, "auroc": 0.999, "recall": 0.999, "precision": 0.982},
+    ("xgb", "cost_sensitive"): {"f1": 0.987, "auroc": 0.999, "recall": 0.999, "precision": 0.974},
+    ("mlp", "standard"): {"f1": 0.982, "auroc": 0.998, "recall": 0.992, "precision": 0.971},
+    ("mlp", "cost_sensitive"): {"f1": 0.984, "auroc": 0.998, "recall": 0.998, "precision": 0.973},
 }
 TABLE2 = {
-    ("lr", "std"): {"hsr": 0.851, "cdr": 0.860, "cw_f1": 0.905, "missed_cost": 1940},
-    ("lr", "cs"): {"hsr": 0.985, "cdr": 0.977, "cw_f1": 0.935, "missed_cost": 313},
-    ("rf", "std"): {"hsr": 0.994, "cdr": 0.995, "cw_f1": 0.994, "missed_cost": 72},
-    ("rf", "cs"): {"hsr": 0.999, "cdr": 0.999, "cw_f1": 0.993, "missed_cost": 10},
-    ("xgb", "std"): {"hsr": 0.998, "cdr": 0.998, "cw_f1": 0.996, "missed_cost": 24},
-    ("xgb", "cs"): {"hsr": 1.000, "cdr": 1.000, "cw_f1": 0.996, "missed_cost": 7},
-    ("mlp", "std"): {"hsr": 0.991, "cdr": 0.991, "cw_f1": 0.992, "missed_cost": 124},
-    ("mlp", "cs"): {"hsr": 0.997, "cdr": 0.996, "cw_f1": 0.994, "missed_cost": 56},
+    ("lr", "standard"): {"hsr": 0.851, "cdr": 0.860, "cw_f1": 0.905, "missed_cost": 1940},
+    ("lr", "cost_sensitive"): {"hsr": 0.985, "cdr": 0.977, "cw_f1": 0.935, "missed_cost": 313},
+    ("rf", "standard"): {"hsr": 0.994, "cdr": 0.995, "cw_f1": 0.994, "missed_cost": 72},
+    ("rf", "cost_sensitive"): {"hsr": 0.999, "cdr": 0.999, "cw_f1": 0.993, "missed_cost": 10},
+    ("xgb", "standard"): {"hsr": 0.998, "cdr": 0.998, "cw_f1": 0.996, "missed_cost": 24},
+    ("xgb", "cost_sensitive"): {"hsr": 1.000, "cdr": 1.000, "cw_f1": 0.996, "missed_cost": 7},
+    ("mlp", "standard"): {"hsr": 0.991, "cdr": 0.991, "cw_f1": 0.992, "missed_cost": 124},
+    ("mlp", "cost_sensitive"): {"hsr": 0.997, "cdr": 0.996, "cw_f1": 0.994, "missed_cost": 56},
 }
 
 #: Section 5.4: mean inference time per sample (ms), "below" these values.
@@ -80,14 +81,14 @@ COST_RATIO = {(1, 2, 5): {"hsr": 0.960}}
 
 #: Table 3 (UCI, stratified five-fold CV).
 TABLE3 = {
-    ("lr", "std"): {"f1": 0.787, "hsr": 0.679, "cdr": 0.686, "cw_f1": 0.808},
-    ("lr", "cs"): {"f1": 0.815, "hsr": 1.000, "cdr": 1.000, "cw_f1": 0.954},
-    ("rf", "std"): {"f1": 0.927, "hsr": 0.852, "cdr": 0.861, "cw_f1": 0.926},
-    ("rf", "cs"): {"f1": 0.918, "hsr": 0.990, "cdr": 0.991, "cw_f1": 0.978},
-    ("xgb", "std"): {"f1": 0.955, "hsr": 0.929, "cdr": 0.932, "cw_f1": 0.963},
-    ("xgb", "cs"): {"f1": 0.949, "hsr": 0.989, "cdr": 0.989, "cw_f1": 0.984},
-    ("mlp", "std"): {"f1": 0.917, "hsr": 0.885, "cdr": 0.891, "cw_f1": 0.937},
-    ("mlp", "cs"): {"f1": 0.917, "hsr": 0.885, "cdr": 0.891, "cw_f1": 0.937},
+    ("lr", "standard"): {"f1": 0.787, "hsr": 0.679, "cdr": 0.686, "cw_f1": 0.808},
+    ("lr", "cost_sensitive"): {"f1": 0.815, "hsr": 1.000, "cdr": 1.000, "cw_f1": 0.954},
+    ("rf", "standard"): {"f1": 0.927, "hsr": 0.852, "cdr": 0.861, "cw_f1": 0.926},
+    ("rf", "cost_sensitive"): {"f1": 0.918, "hsr": 0.990, "cdr": 0.991, "cw_f1": 0.978},
+    ("xgb", "standard"): {"f1": 0.955, "hsr": 0.929, "cdr": 0.932, "cw_f1": 0.963},
+    ("xgb", "cost_sensitive"): {"f1": 0.949, "hsr": 0.989, "cdr": 0.989, "cw_f1": 0.984},
+    ("mlp", "standard"): {"f1": 0.917, "hsr": 0.885, "cdr": 0.891, "cw_f1": 0.937},
+    ("mlp", "cost_sensitive"): {"f1": 0.917, "hsr": 0.885, "cdr": 0.891, "cw_f1": 0.937},
 }
 
 #: Table 4 (logistic regression ablation).

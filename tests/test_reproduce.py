@@ -12,12 +12,14 @@ import pytest
 
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.experiments import runs, spec
+from navfail.experiments.analyses import sections
 from navfail.experiments.reproduce import analysis_key, select
-from navfail.report.reproduction import SECTIONS, fmt_cell
+from navfail.report.reproduction import fmt_cell
 from navfail.report.verdicts import verdicts
 from tests.conftest import ROOT, script_in_process
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
+SECTIONS = sections()
 PAPER_SECTIONS = [title for name, title in SECTIONS if name not in ("closed_loop", "logs")]
 #: Every section a run without episode logs writes (``logs`` needs data.logs.path).
 RUN_SECTIONS = [title for name, title in SECTIONS if name != "logs"]
@@ -412,7 +414,8 @@ def test_same_seed_same_tables_in_a_fresh_store(quick, tmp_path, script_env, cap
 
 def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
     """A derived data config must not leak into the config other analyses are keyed by."""
-    from navfail.experiments.analyses import Context, _variant
+    from navfail.experiments.analyses.context import Context
+    from navfail.experiments.analyses.simulator import _variant
 
     cfg = {"seed": 0, "n_folds": 3, "data": {"sim": {"n_episodes": 10, "layouts": "shared"}},
            "paths": {"cache_dir": str(tmp_path)}, "analyses": {}}

@@ -26,28 +26,28 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.checks import ConfigError, check_int
-from navfail.experiments.analyses import ANALYSES, Context, run_analysis
+from navfail.experiments.analyses import NAMES, run_analysis, sections
+from navfail.experiments.analyses.context import Context
 from navfail.files import copy_file, jsonable, write_json, write_text
-from navfail.report.reproduction import SECTIONS, render, write_tables
+from navfail.report.reproduction import render, write_tables
 from navfail.report.verdicts import verdicts
 
 log = logging.getLogger(__name__)
 
 #: bump when an analysis's output changes meaning, so stored results are recomputed
 RESULTS_VERSION = 2  # 2: results stored with their content hash
-ORDER = [name for name, _ in SECTIONS]
 
 
 def select(analysis: Any) -> tuple[list[str], bool]:
     """``(names, compute)`` for the ``analysis`` setting; ``report`` computes nothing."""
     if analysis in ("all", "report"):
-        return list(ORDER), analysis == "all"
+        return list(NAMES), analysis == "all"
     names = [analysis] if isinstance(analysis, str) else list(analysis)
-    bad = [n for n in names if n not in ANALYSES]
+    bad = [n for n in names if n not in NAMES]
     if bad or not names:
         raise ConfigError(f"analysis: unknown {bad[0] if bad else names!r}; allowed: all, "
-                         f"report, {', '.join(ORDER)} (or a list of them)")
-    return [n for n in ORDER if n in names], True
+                         f"report, {', '.join(NAMES)} (or a list of them)")
+    return [n for n in NAMES if n in names], True
 
 
 def code_digest() -> str:
@@ -76,7 +76,7 @@ def _numbers(name: str, values: Any, low: float, high: float = math.inf) -> None
 
 def check_config(c: dict[str, Any]) -> None:
     """Validate the reproduction settings before any work, naming the field."""
-    from navfail.experiments.analyses import closed_loop_config
+    from navfail.experiments.analyses.simulator import closed_loop_config
     from navfail.experiments.closed_loop import check_config as check_closed_loop
 
     n = c["n_folds"]
@@ -268,13 +268,13 @@ def reproduce(cfg: DictConfig) -> Path:
             / (1024 ** 2 if sys.platform == "darwin" else 1024),
             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
     judged = verdicts(results)
-    write_text(out_dir / "REPRODUCTION.md", render(results, judged, meta, "figures"))
+    write_text(out_dir / "REPRODUCTION.md", render(results, judged, sections(), meta, "figures"))
     if c["publish"]:
         docs = Path(c["paths"]["root_dir"]) / "docs"
         figs = docs / "figures" / "reproduction"
         for f in (out_dir / "figures").glob("*.png"):
             copy_file(f, figs / f.name)
-        write_text(docs / "REPRODUCTION.md", render(results, judged, meta,
+        write_text(docs / "REPRODUCTION.md", render(results, judged, sections(), meta,
                                                           "figures/reproduction"))
     print(f"report: {out_dir / 'REPRODUCTION.md'}")
     return out_dir

@@ -33,7 +33,7 @@ def figure1(results: dict[str, dict[str, dict]], t1: dict, t2: dict, path: Path)
     x = np.arange(len(models))
     for ax, (metric, title) in zip(axes, (("f1", "F1"), ("hsr", "high-severity recall"),
                                           ("cw_f1", "cost-weighted F1")), strict=True):
-        for j, (a, shade) in enumerate((("std", 0.45), ("cs", 1.0))):
+        for j, (a, shade) in enumerate((("standard", 0.45), ("cost_sensitive", 1.0))):
             ours = [results[m][a][metric]["mean"] for m in models]
             err = [results[m][a][metric]["std"] for m in models]
             ax.bar(x + (j - 0.5) * 0.38, ours, 0.38, yerr=err, color=OURS, alpha=shade,

@@ -266,7 +266,7 @@ def _claim_ratio(R: dict) -> dict | None:
         return None
     ev = (f"1:2:5 reaches HSR {mild['hsr']:.3f} (paper {paper.COST_RATIO[(1, 2, 5)]['hsr']:.3f})"
           f" at FPR {mild['fpr']:.3f}, against class-balanced {f['baseline_hsr']:.3f} (paper "
-          f"{paper.TABLE2[('lr', 'std')]['hsr']:.3f})")
+          f"{paper.TABLE2[('lr', 'standard')]['hsr']:.3f})")
     gain = mild["hsr"] - f["baseline_hsr"]
     status = "holds" if gain >= 0.05 else "holds partly" if gain > 0 else "does not hold"
     status, ev = _apply_rule(status, ev, R, mild["hsr"], mild["fpr"])
@@ -276,16 +276,16 @@ def _claim_ratio(R: dict) -> dict | None:
 
 def _claim_uci(R: dict) -> dict | None:
     f = _g(R, "uci")
-    if f is None or "lr/cs/stratified" not in f:
+    if f is None or "lr/cost_sensitive/stratified" not in f:
         return None
-    s, c = f["lr/std/stratified"], f["lr/cs/stratified"]
-    b = f["lr/cs/blocked"]
-    ps, pc = paper.TABLE3[("lr", "std")], paper.TABLE3[("lr", "cs")]
+    s, c = f["lr/standard/stratified"], f["lr/cost_sensitive/stratified"]
+    b = f["lr/cost_sensitive/blocked"]
+    ps, pc = paper.TABLE3[("lr", "standard")], paper.TABLE3[("lr", "cost_sensitive")]
     ev = (f"stratified folds: LR HSR {s['hsr']:.3f} -> {c['hsr']:.3f} (paper {ps['hsr']:.3f} "
           f"-> {pc['hsr']:.3f}), F1 {s['f1']:.3f} -> {c['f1']:.3f} (paper {ps['f1']:.3f} -> "
           f"{pc['f1']:.3f}), FPR {s['fpr']:.3f} -> "
-          f"{c['fpr']:.3f}; blocked folds: HSR {f['lr/std/blocked']['hsr']:.3f} -> "
-          f"{b['hsr']:.3f}, F1 {f['lr/std/blocked']['f1']:.3f} -> {b['f1']:.3f}")
+          f"{c['fpr']:.3f}; blocked folds: HSR {f['lr/standard/blocked']['hsr']:.3f} -> "
+          f"{b['hsr']:.3f}, F1 {f['lr/standard/blocked']['f1']:.3f} -> {b['f1']:.3f}")
     perfect, better = c["hsr"] >= 0.99, c["f1"] > s["f1"]
     near_trivial = c["hsr"] - c["fpr"] < 0.05
     status = ("holds" if perfect and better and not near_trivial
@@ -306,7 +306,7 @@ def _claim_importance(R: dict) -> dict | None:
     f = _g(R, "importance")
     if not f:
         return None
-    key = "rf/std" if "rf/std" in f else next(iter(f))
+    key = "rf/standard" if "rf/standard" in f else next(iter(f))
     r = f[key]["rank"]
     imp = f[key]["importance"]
     pi = paper.FEATURE_IMPORTANCE
@@ -327,13 +327,13 @@ def _claim_architecture(R: dict) -> dict | None:
     f = _g(R, "models")
     if f is None:
         return None
-    gains = {m.split("/")[0]: f[f"{m.split('/')[0]}/cs"]["hsr"] - f[f"{m.split('/')[0]}/std"]["hsr"]
-             for m in f}
+    names = dict.fromkeys(m.split("/")[0] for m in f)  # in table order
+    gains = {m: f[f"{m}/cost_sensitive"]["hsr"] - f[f"{m}/standard"]["hsr"] for m in names}
     if not {"lr", "xgb"} <= set(gains):
         return None
     order = sorted(gains, key=gains.get, reverse=True)
     t2 = paper.TABLE2
-    pg = {m: t2[(m, "cs")]["hsr"] - t2[(m, "std")]["hsr"] for m in ("lr", "xgb")}
+    pg = {m: t2[(m, "cost_sensitive")]["hsr"] - t2[(m, "standard")]["hsr"] for m in ("lr", "xgb")}
     ev = "HSR gain of cost-sensitive training: " + ", ".join(
         f"{m} {gains[m]:+.3f}" for m in order) + (f" (paper: lr {pg['lr']:+.3f} ... xgb "
                                                   f"{pg['xgb']:+.3f})")

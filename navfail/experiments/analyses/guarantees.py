@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from navfail.calibration import crc_split_check
-from navfail.experiments.results import Context, cell, row, table
+from navfail.experiments.analyses.context import Context
+from navfail.experiments.analyses.tables import cell, row, table
 
 #: Columns of ``tables/guarantees__crc.csv``.
 TIDY_COLUMNS = ["model", "weighting", "alpha", "realized_risk_mean", "realized_risk_p90",

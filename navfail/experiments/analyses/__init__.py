@@ -1,0 +1,89 @@
+"""The paper's analyses (sections 5.1-5.11, 6.4) and ours beyond it: one registry.
+
+Each analysis is a function of a :class:`~navfail.experiments.analyses.context.Context`
+returning a result dict: ``tables`` (name -> table, see
+:mod:`navfail.experiments.analyses.tables`), optional ``figures`` (file names written into
+``ctx.fig_dir``) and ``facts`` (plain numbers the verdicts read). Cross-validations go
+through :func:`navfail.experiments.runs.cv_predictions` and are shared between analyses
+through its store. :data:`REGISTRY` lists every analysis in report order with its title;
+the runner (:mod:`navfail.experiments.reproduce`) and the report read it.
+
+>>> [a.name for a in REGISTRY][:3]
+['models', 'latency', 'sensitivity']
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+from navfail.experiments.analyses import (
+    ablation,
+    figures,
+    guarantees,
+    logs,
+    paired,
+    performance,
+    simulator,
+    strata,
+    uci,
+)
+from navfail.experiments.analyses.context import Context
+
+
+class Analysis(NamedTuple):
+    """One analysis: its name (``analysis=<name>``), report title and function."""
+
+    name: str
+    title: str
+    run: Callable[[Context], dict[str, Any]]
+
+
+REGISTRY: tuple[Analysis, ...] = (
+    Analysis("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, "
+             "sections 5.1-5.2)", performance.models),
+    Analysis("latency", "2. Inference latency (section 5.4)", performance.latency),
+    Analysis("sensitivity", "3. Sensitivity to lambda and to the cost ratio (section 5.5)",
+             performance.sensitivity),
+    Analysis("uci", "4. UCI SCITOS G5 wall-following robot (Table 3, section 5.6)", uci.uci),
+    Analysis("ablation", "5. Five-condition ablation (Table 4, section 5.7)",
+             ablation.ablation),
+    Analysis("matched_fpr", "6. Matched-FPR comparison and the frontier (Table 5, sections "
+             "4.4, 5.7)", ablation.matched_fpr),
+    Analysis("paired", "7. Paired fold-level differences and their uncertainty (Table 6, "
+             "section 5.8)", paired.paired),
+    Analysis("robustness", "8. Coefficient robustness (Table 7, section 5.9)",
+             paired.robustness),
+    Analysis("strata", "9. Risk-stratified terciles (Table 8, section 5.10)", strata.strata),
+    Analysis("collision", "10. Collision-inclusive evaluation (Table 9, section 5.11)",
+             strata.collision),
+    Analysis("importance", "11. Feature importance (section 6.4)", strata.importance),
+    Analysis("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda "
+             "curve)", figures.figures),
+    Analysis("closed_loop", "13. Closed-loop frontier: monitors, rules and an oracle "
+             "(beyond the paper)", simulator.closed_loop),
+    Analysis("scenarios", "14. How the conclusions depend on the simulator (beyond the "
+             "paper)", simulator.scenarios),
+    Analysis("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)",
+             simulator.unseen_maps),
+    Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
+             "(beyond the paper)", guarantees.guarantees),
+    Analysis("logs", "17. Your own episode logs: models, weightings and the guarantee "
+             "(data.logs.path; beyond the paper)", logs.logs),
+)
+NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)
+
+
+def sections() -> list[tuple[str, str]]:
+    """``(name, title)`` of every analysis in report order, for the renderer."""
+    return [(a.name, a.title) for a in REGISTRY]
+
+
+def run_analysis(name: str, ctx: Context) -> dict[str, Any]:
+    """Run one analysis, timing it."""
+    t0 = time.perf_counter()
+    out = {a.name: a for a in REGISTRY}[name].run(ctx)
+    out["seconds"] = time.perf_counter() - t0
+    out["cv_seconds"] = sum(ctx.cv_seconds.values())
+    return out

@@ -1,0 +1,57 @@
+"""The analysis context: the resolved reproduction config, the loaded tables and the
+shared cross-validation store (every run a :class:`~navfail.experiments.spec.RunSpec`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from navfail.data.load import load_table
+from navfail.data.table import FeatureTable
+from navfail.experiments.runs import CVRun, cv_predictions
+from navfail.experiments.spec import RunSpec
+
+
+class Context:
+    """Resolved reproduction config, loaded tables and the run cache."""
+
+    def __init__(self, cfg: dict[str, Any], store: Path, fig_dir: Path) -> None:
+        self.cfg = cfg
+        self.seed = int(cfg["seed"])
+        self.n_folds = int(cfg["n_folds"])
+        self.store = Path(store)
+        self.fig_dir = Path(fig_dir)
+        self._tables: dict[str, FeatureTable] = {}
+        #: data configs an analysis derives (simulator variants), kept out of ``cfg`` so
+        #: they never enter another analysis's store key
+        self.derived_data: dict[str, dict[str, Any]] = {}
+        #: fit + predict seconds of every cross-validation used, as first computed
+        self.cv_seconds: dict[RunSpec, float] = {}
+
+    def table(self, data: str) -> FeatureTable:
+        if data not in self._tables:
+            spec = self.derived_data.get(data) or self.cfg["data"][data]
+            self._tables[data] = load_table(spec, self.seed, self.cfg["paths"]["cache_dir"])
+        return self._tables[data]
+
+    def spec(self, data: str, model: str, scheme: str, params: dict | None = None,
+             **kw: Any) -> RunSpec:
+        """The run of ``model`` under ``scheme`` on ``data``; weighting defaults from
+        ``configs/weighting/<scheme>.yaml``, as ``scripts/train.py`` reads them."""
+        base = self.cfg["weightings"][scheme].get("params") or {}
+        return RunSpec.build(data=data, table=self.table(data), model=model,
+                             model_cfg=self.cfg["models"][model], scheme=scheme,
+                             params=dict(base) | dict(params or {}), n_folds=self.n_folds,
+                             seed=self.seed, **kw)
+
+    def run(self, data: str, model: str, scheme: str, params: dict | None = None,
+            **kw: Any) -> CVRun:
+        spec = self.spec(data, model, scheme, params, **kw)
+        run = cv_predictions(spec, self.table(data), store=self.store / "runs")
+        self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
+        return run
+
+    @property
+    def analysis(self) -> dict[str, Any]:
+        return self.cfg["analyses"]

@@ -1,0 +1,115 @@
+"""Sections 5.1-5.5: standard and cost-sensitive performance (Tables 1, 2), latency, and
+the sensitivity to lambda and to the cost ratio.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from navfail import paper
+from navfail.experiments.analyses.common import (
+    APPROACH,
+    CONDITION_NAMES,
+    STANDARD,
+    fold_test_indices,
+    lift_note,
+    trivial_rows,
+)
+from navfail.experiments.analyses.context import Context
+from navfail.experiments.analyses.tables import (
+    cell,
+    row,
+    summary_cells,
+    table,
+)
+
+
+def models(ctx: Context) -> dict[str, Any]:
+    """Tables 1 and 2: every model, standard (class-balanced) vs cost-sensitive (fixed)."""
+    t = ctx.table("sim")
+    std_m = ["f1", "auroc", "recall", "precision", "fpr"]
+    cs_m = ["hsr", "cdr", "cw_f1", "missed_cost", "fpr", "hsr_lift"]
+    rows1, rows2, facts = [], [], {}
+    run = None
+    for m in ctx.analysis["models"]["models"]:
+        for a, scheme in APPROACH.items():
+            run = ctx.run("sim", m, scheme)
+            s = run.summary(t)
+            rows1.append(row({"model": m, "approach": a},
+                             summary_cells(s, std_m, paper.TABLE1.get((m, a)))))
+            rows2.append(row({"model": m, "approach": a},
+                             summary_cells(s, cs_m, paper.TABLE2.get((m, a)))))
+            facts[f"{m}/{a}"] = {k: s[k]["mean"] for k in s}
+    folds = fold_test_indices(run)
+    rows1 += trivial_rows(t, folds, std_m, lambda n: {"model": CONDITION_NAMES[n],
+                                                       "approach": "-"})
+    rows2 += trivial_rows(t, folds, cs_m, lambda n: {"model": CONDITION_NAMES[n],
+                                                      "approach": "-"})
+    return {"tables": {
+        "table1": table("Table 1: standard metrics (episode-level GroupKFold)",
+                        ["model", "approach"], std_m, rows1,
+                        "std = class-balanced, cs = fixed w = 1 + 2c. The paper's Table 1 has "
+                        "no FPR column (its Table 4 gives the LR's: 0.143 and 0.333).",
+                        data=t),
+        "table2": table("Table 2: cost-sensitive metrics", ["model", "approach"], cs_m, rows2,
+                        "Missed cost is per test fold. " + lift_note(), data=t)},
+        "facts": facts}
+
+def latency(ctx: Context) -> dict[str, Any]:
+    """Section 5.4: batch inference time per sample, measured while scoring each test fold."""
+    rows, facts = [], {}
+    for m in ctx.analysis["models"]["models"]:
+        for a, scheme in APPROACH.items():
+            run = ctx.run("sim", m, scheme)
+            per = [1000.0 * s["predict"] / max(s["n_test"], 1) for s in run.seconds]
+            fit = [s["fit"] for s in run.seconds]
+            rows.append(row({"model": m, "approach": a}, {
+                "ms_per_sample": cell(np.mean(per), paper.LATENCY_MS.get(m), np.std(per)),
+                "fit_s_per_fold": cell(np.mean(fit), None, np.std(fit))}))
+            facts[f"{m}/{a}"] = float(np.mean(per))
+    return {"tables": {"latency": table(
+        "Section 5.4: inference time per sample (ms, whole test fold in one batch)",
+        ["model", "approach"], ["ms_per_sample", "fit_s_per_fold"], rows,
+        "The paper gives upper bounds ('below'). Timed on the machine that ran the "
+        "reproduction, feature extraction excluded as in the paper; the exported monitor's "
+        "batch-1 latency with features is `python scripts/bench.py monitor`.")},
+        "facts": facts}
+
+def sensitivity(ctx: Context) -> dict[str, Any]:
+    """Section 5.5: lambda 0..4 (fixed weighting, LR) and the cost ratio."""
+    t = ctx.table("sim")
+    cfg = ctx.analysis["sensitivity"]
+    mets = ["hsr", "f1", "fpr", "cdr", "missed_cost"]
+    shown = [*mets, "hsr_lift"]
+    lam_rows, lam_facts = [], []
+    for lam in cfg["lambdas"]:
+        s = ctx.run("sim", cfg["model"], "fixed", {"lam": float(lam)}).summary(t)
+        lam_rows.append(row({"lambda": f"{float(lam):g}"},
+                            summary_cells(s, shown, paper.LAMBDA_SWEEP.get(float(lam)))))
+        lam_facts.append({"lambda": float(lam), **{k: s[k]["mean"] for k in mets}})
+    ratio_rows, ratio_facts = [], []
+    for r in cfg["cost_ratios"]:
+        r = tuple(float(x) for x in r)
+        s = ctx.run("sim", cfg["model"], "fixed", cost_ratio=r).summary(t)
+        name = ":".join(f"{x:g}" for x in (1.0, *r[1:])) if r[0] == 1 else str(r)
+        ratio_rows.append(row({"costs": name}, summary_cells(
+            s, shown, paper.COST_RATIO.get(tuple(int(x) for x in r)))))
+        ratio_facts.append({"ratio": name, **{k: s[k]["mean"] for k in mets}})
+    base_run = ctx.run("sim", cfg["model"], STANDARD)
+    base = base_run.summary(t)
+    ratio_rows.append(row({"costs": "class-balanced (baseline)"},
+                          summary_cells(base, shown, paper.TABLE2[("lr", "standard")])))
+    for key, rows_ in (("lambda", lam_rows), ("costs", ratio_rows)):
+        rows_ += trivial_rows(t, fold_test_indices(base_run), shown,
+                              lambda n, key=key: {key: CONDITION_NAMES[n]})
+    return {"tables": {
+        "lambda": table("Section 5.5: lambda sweep (LR, fixed w = 1 + lambda c)", ["lambda"],
+                        shown, lam_rows, "The paper gives the end points only. " + lift_note(),
+                        data=t),
+        "cost_ratio": table("Section 5.5: cost ratio of the weights (LR, lambda 2); metrics "
+                            "always use the label costs 1:5:25", ["costs"], shown, ratio_rows,
+                            lift_note(), data=t)},
+        "facts": {"lambda": lam_facts, "cost_ratio": ratio_facts,
+                  "baseline_hsr": base["hsr"]["mean"]}}
