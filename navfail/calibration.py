@@ -18,8 +18,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from navfail import metrics as M
 from navfail.checks import ConfigError, check_int
+from navfail.metrics.sweeps import threshold_sweep
 
 
 def _check(proba: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -56,7 +56,7 @@ def threshold_max_cw_f1(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
     """Threshold moving: the threshold in (0, 1) that maximises cost-weighted F1 here."""
     p, y = _check(proba, target)
     grid = np.linspace(0.005, 0.995, n_grid)
-    scores = [float(M.cost_weighted_f1(p, y, cost, threshold=float(t))) for t in grid]
+    scores = threshold_sweep(p, y, cost, thresholds=grid)["cw_f1"]
     return float(grid[int(np.nanargmax(scores))])
 
 

@@ -29,9 +29,11 @@ class _SafetyMetric(Metric):
     higher_is_better: bool | None = True
     _states: tuple[str, ...] = ()
 
-    def __init__(self, threshold: float = 0.5, **kwargs: Any) -> None:
+    def __init__(self, threshold: float = 0.5, validate_args: bool = True,
+                 **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.threshold = F.check_threshold(threshold)
+        self.validate_args = bool(validate_args)
         for s in self._states:
             self.add_state(s, default=torch.tensor(0.0, dtype=torch.float64),
                            dist_reduce_fx="sum")
@@ -53,13 +55,14 @@ class HighSeverityRecall(_SafetyMetric):
     _states = ("detected", "total")
 
     def __init__(self, threshold: float = 0.5, min_cost: float = F.HIGH_SEVERITY_COST,
-                 **kwargs: Any) -> None:
-        super().__init__(threshold, **kwargs)
+                 validate_args: bool = True, **kwargs: Any) -> None:
+        super().__init__(threshold, validate_args, **kwargs)
         self.min_cost = F.check_min_cost(min_cost)
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
         self._add(*F.recall_at_cost_update(preds, target, cost, threshold=self.threshold,
-                                           min_cost=self.min_cost))
+                                           min_cost=self.min_cost,
+                                           validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
         return F.recall_compute(self.detected, self.total)
@@ -75,8 +78,8 @@ class CollisionRecall(HighSeverityRecall):
     """
 
     def __init__(self, threshold: float = 0.5, min_cost: float = F.COLLISION_COST,
-                 **kwargs: Any) -> None:
-        super().__init__(threshold, min_cost, **kwargs)
+                 validate_args: bool = True, **kwargs: Any) -> None:
+        super().__init__(threshold, min_cost, validate_args, **kwargs)
 
 
 class CostDetectionRate(_SafetyMetric):
@@ -91,7 +94,8 @@ class CostDetectionRate(_SafetyMetric):
     _states = ("missed", "total")
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
-        self._add(*F.cost_update(preds, target, cost, threshold=self.threshold))
+        self._add(*F.cost_update(preds, target, cost, threshold=self.threshold,
+                             validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
         return F.cdr_compute(self.missed, self.total)
@@ -124,7 +128,8 @@ class CostWeightedF1(_SafetyMetric):
     _states = ("tp", "fp", "fn")
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
-        self._add(*F.cw_f1_update(preds, target, cost, threshold=self.threshold))
+        self._add(*F.cw_f1_update(preds, target, cost, threshold=self.threshold,
+                              validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
         return F.cw_f1_compute(self.tp, self.fp, self.fn)
@@ -143,7 +148,8 @@ class FalsePositiveRate(_SafetyMetric):
     _states = ("fp", "negatives")
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor | None = None) -> None:
-        self._add(*F.fpr_update(preds, target, cost, threshold=self.threshold))
+        self._add(*F.fpr_update(preds, target, cost, threshold=self.threshold,
+                            validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
         return F.fpr_compute(self.fp, self.negatives)

@@ -6,6 +6,7 @@ import numpy as np
 from sklearn.metrics import accuracy_score, f1_score, precision_score, recall_score, roc_auc_score
 
 from navfail import metrics as M
+from navfail.metrics.functional import COLLISION_COST
 
 STANDARD = ("accuracy", "precision", "recall", "f1", "auroc")
 SAFETY = ("hsr", "cdr", "cw_f1", "fpr", "missed_cost")
@@ -15,7 +16,8 @@ COLLISION = ("collision_recall", "missed_collision_cost")
 def evaluate(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
              threshold: float = 0.5) -> dict[str, float]:
     """Accuracy, precision, recall, F1, AUROC, HSR, CDR, CW-F1, FPR, missed cost,
-    collision recall (NaN without collisions, cost >= 25) and missed collision cost.
+    collision recall (NaN without collisions, cost >= ``COLLISION_COST``) and missed
+    collision cost.
 
     >>> r = evaluate(np.array([0.9, 0.2, 0.7, 0.1]), np.array([1, 1, 1, 0]),
     ...              np.array([25.0, 5.0, 1.0, 0.0]))
@@ -40,9 +42,9 @@ def evaluate(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
         "missed_cost": float(M.missed_cost(p, y, c, threshold=threshold)),
     }
     # always present, so folds aggregate alike: NaN recall where a fold has no collision
-    coll = c >= 25
     out["collision_recall"] = float(M.collision_recall(p, y, c, threshold=threshold))
-    out["missed_collision_cost"] = float(c[coll & (hard == 0)].sum())
+    out["missed_collision_cost"] = float(M.missed_cost(p, y, c, threshold=threshold,
+                                                       min_cost=COLLISION_COST))
     return out
 
 

@@ -6,6 +6,11 @@ or hard 0/1 predictions (integer or bool); ``target`` is 0/1; ``cost`` is the
 consequence cost of each sample (0 for negatives, > 0 for positives). Torch
 tensors and NumPy arrays are both accepted; results are 0-d float64 tensors.
 
+Inputs are checked (shapes, probabilities in [0, 1], 0/1 targets, costs >= 0 and > 0
+exactly on positives) unless ``validate_args=False``, as in torchmetrics: a sweep
+checks its inputs once (:mod:`navfail.metrics.sweeps`) and then skips the checks at
+every threshold.
+
 An empty subset gives NaN, never 0: high-severity recall with no sample of cost
 >= 5, collision recall with no collision, CDR with no positive cost, FPR with no
 negative, CW-F1 with nothing to score. NaN means "undefined on this data";
@@ -72,9 +77,16 @@ def check_min_cost(min_cost: float, name: str = "min_cost") -> float:
     return float(min_cost)
 
 
-def _inputs(preds: ArrayLike, target: ArrayLike, cost: ArrayLike,
-            threshold: float) -> tuple[Tensor, Tensor, Tensor]:
-    """Validate and return (hard predictions, target, cost) as bool, bool, float64."""
+def _inputs(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, threshold: float,
+            validate_args: bool = True) -> tuple[Tensor, Tensor, Tensor]:
+    """(hard predictions, target, cost) as bool, bool, float64; checked unless
+    ``validate_args`` is False (then the inputs must already be valid)."""
+    if not validate_args:
+        p = torch.as_tensor(preds).reshape(-1)
+        c = torch.as_tensor(cost).reshape(-1).to(torch.float64)
+        y = torch.as_tensor(target).reshape(-1).to(device=c.device, dtype=torch.bool)
+        hard = p >= threshold if p.is_floating_point() else p.to(torch.bool)
+        return hard.to(c.device), y, c
     threshold = check_threshold(threshold)
     p = _as_tensor(preds, "preds").reshape(-1)
     y = _as_tensor(target, "target").reshape(-1)
@@ -124,10 +136,12 @@ def _div(num: Tensor, den: Tensor) -> Tensor:
 
 
 def recall_at_cost_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                          threshold: float = 0.5, min_cost: float) -> tuple[Tensor, Tensor]:
+                          threshold: float = 0.5, min_cost: float,
+                          validate_args: bool = True) -> tuple[Tensor, Tensor]:
     """(detected, total) over positives with cost >= ``min_cost``."""
-    min_cost = check_min_cost(min_cost)
-    p, y, c = _inputs(preds, target, cost, threshold)
+    if validate_args:
+        min_cost = check_min_cost(min_cost)
+    p, y, c = _inputs(preds, target, cost, threshold, validate_args)
     sel = y & (c >= min_cost)
     return (p & sel).sum().to(torch.float64), sel.sum().to(torch.float64)
 
@@ -137,9 +151,12 @@ def recall_compute(detected: Tensor, total: Tensor) -> Tensor:
 
 
 def cost_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                threshold: float = 0.5) -> tuple[Tensor, Tensor]:
-    """(missed cost, total positive cost)."""
-    p, y, c = _inputs(preds, target, cost, threshold)
+                threshold: float = 0.5, min_cost: float = 0.0,
+                validate_args: bool = True) -> tuple[Tensor, Tensor]:
+    """(missed cost, total positive cost), over positives with cost >= ``min_cost``."""
+    p, y, c = _inputs(preds, target, cost, threshold, validate_args)
+    if min_cost > 0:
+        y = y & (c >= min_cost)
     return (c * (y & ~p)).sum(), (c * y).sum()
 
 
@@ -148,9 +165,10 @@ def cdr_compute(missed: Tensor, total: Tensor) -> Tensor:
 
 
 def cw_f1_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                 threshold: float = 0.5) -> tuple[Tensor, Tensor, Tensor]:
+                 threshold: float = 0.5,
+                 validate_args: bool = True) -> tuple[Tensor, Tensor, Tensor]:
     """Weighted (tp, fp, fn): tp and fn weighted by 1 + c, fp by 1."""
-    p, y, c = _inputs(preds, target, cost, threshold)
+    p, y, c = _inputs(preds, target, cost, threshold, validate_args)
     w = 1.0 + c
     return (w * (p & y)).sum(), (p & ~y).sum().to(torch.float64), (w * (~p & y)).sum()
 
@@ -160,11 +178,11 @@ def cw_f1_compute(tp: Tensor, fp: Tensor, fn: Tensor) -> Tensor:
 
 
 def fpr_update(preds: ArrayLike, target: ArrayLike, cost: ArrayLike | None = None, *,
-               threshold: float = 0.5) -> tuple[Tensor, Tensor]:
+               threshold: float = 0.5, validate_args: bool = True) -> tuple[Tensor, Tensor]:
     """(false positives, negatives); the rate reads no cost (``cost`` may be omitted)."""
     if cost is None:  # a placeholder the input checks accept: 1 for each positive
         cost = _as_tensor(target, "target").reshape(-1).to(torch.float64)
-    p, y, _ = _inputs(preds, target, cost, threshold)
+    p, y, _ = _inputs(preds, target, cost, threshold, validate_args)
     return (p & ~y).sum().to(torch.float64), (~y).sum().to(torch.float64)
 
 
@@ -175,19 +193,21 @@ def fpr_compute(fp: Tensor, negatives: Tensor) -> Tensor:
 
 
 def high_severity_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                         threshold: float = 0.5,
-                         min_cost: float = HIGH_SEVERITY_COST) -> Tensor:
+                         threshold: float = 0.5, min_cost: float = HIGH_SEVERITY_COST,
+                         validate_args: bool = True) -> Tensor:
     """Recall over samples with cost >= ``min_cost`` (near-miss and collision by default).
 
     >>> float(high_severity_recall([1, 0, 1], [1, 1, 1], [5.0, 25.0, 1.0]))
     0.5
     """
     return recall_compute(*recall_at_cost_update(preds, target, cost, threshold=threshold,
-                                                 min_cost=min_cost))
+                                                 min_cost=min_cost,
+                                                 validate_args=validate_args))
 
 
 def collision_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                     threshold: float = 0.5, min_cost: float = COLLISION_COST) -> Tensor:
+                     threshold: float = 0.5, min_cost: float = COLLISION_COST,
+                     validate_args: bool = True) -> Tensor:
     """Recall over collision samples (cost >= 25 by default); NaN if there are none.
 
     >>> float(collision_recall([1, 0], [1, 1], [25.0, 5.0]))
@@ -195,42 +215,50 @@ def collision_recall(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
     >>> collision_recall([1, 0], [1, 1], [5.0, 5.0]).isnan().item()
     True
     """
-    return high_severity_recall(preds, target, cost, threshold=threshold, min_cost=min_cost)
+    return high_severity_recall(preds, target, cost, threshold=threshold, min_cost=min_cost,
+                                validate_args=validate_args)
 
 
 def missed_cost(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                threshold: float = 0.5) -> Tensor:
-    """Sum of the costs of the missed positives (false negatives).
+                threshold: float = 0.5, min_cost: float = 0.0,
+                validate_args: bool = True) -> Tensor:
+    """Sum of the costs of the missed positives (false negatives); with ``min_cost``, of
+    those with cost >= ``min_cost`` only (``COLLISION_COST``: the missed collision cost).
 
     >>> float(missed_cost([0.2, 0.8, 0.4], [1, 1, 0], [5.0, 1.0, 0.0]))
     5.0
+    >>> float(missed_cost([0.2, 0.1], [1, 1], [25.0, 5.0], min_cost=COLLISION_COST))
+    25.0
     """
-    return cost_update(preds, target, cost, threshold=threshold)[0]
+    return cost_update(preds, target, cost, threshold=threshold, min_cost=min_cost,
+                       validate_args=validate_args)[0]
 
 
 def cost_detection_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                        threshold: float = 0.5) -> Tensor:
+                        threshold: float = 0.5, validate_args: bool = True) -> Tensor:
     """1 - missed cost / total positive cost.
 
     >>> float(cost_detection_rate([0, 1], [1, 1], [1.0, 3.0]))
     0.75
     """
-    return cdr_compute(*cost_update(preds, target, cost, threshold=threshold))
+    return cdr_compute(*cost_update(preds, target, cost, threshold=threshold,
+                                    validate_args=validate_args))
 
 
 def cost_weighted_f1(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, *,
-                     threshold: float = 0.5) -> Tensor:
+                     threshold: float = 0.5, validate_args: bool = True) -> Tensor:
     """F1 with true positives and false negatives weighted by 1 + c, false positives by 1.
 
     >>> # tp weight 6, fn weight 2, fp 1: 12 / (12 + 1 + 2)
     >>> float(cost_weighted_f1([1, 0, 1], [1, 1, 0], [5.0, 1.0, 0.0]))
     0.8
     """
-    return cw_f1_compute(*cw_f1_update(preds, target, cost, threshold=threshold))
+    return cw_f1_compute(*cw_f1_update(preds, target, cost, threshold=threshold,
+                                       validate_args=validate_args))
 
 
 def false_positive_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike | None = None,
-                        *, threshold: float = 0.5) -> Tensor:
+                        *, threshold: float = 0.5, validate_args: bool = True) -> Tensor:
     """False positives / negatives; NaN if there are no negatives. ``cost`` is accepted
     for the uniform ``(preds, target, cost)`` signature and not read.
 
@@ -239,4 +267,35 @@ def false_positive_rate(preds: ArrayLike, target: ArrayLike, cost: ArrayLike | N
     >>> float(false_positive_rate([1, 0, 0, 1], [0, 0, 0, 1]))
     0.3333333333333333
     """
-    return fpr_compute(*fpr_update(preds, target, cost, threshold=threshold))
+    return fpr_compute(*fpr_update(preds, target, cost, threshold=threshold,
+                                   validate_args=validate_args))
+
+
+def episode_sums(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, episode: ArrayLike,
+                 *, threshold: float = 0.5, min_cost: float = HIGH_SEVERITY_COST,
+                 validate_args: bool = True) -> dict[str, np.ndarray]:
+    """The sums behind HSR, FPR and missed cost, per episode (``episode`` ids, in
+    ``np.unique`` order): ``detected`` / ``high`` (positives with cost >= ``min_cost``),
+    ``fp`` / ``negatives`` and ``missed_cost``. Summed over any multiset of episodes
+    they give that resample's metrics (an episode bootstrap).
+
+    >>> s = episode_sums([0.9, 0.1, 0.8, 0.2], [1, 1, 0, 0], [5.0, 25.0, 0, 0], [0, 0, 1, 1])
+    >>> s["detected"].tolist(), s["high"].tolist(), s["fp"].tolist(), s["missed_cost"].tolist()
+    ([1.0, 0.0], [2.0, 0.0], [0.0, 1.0], [25.0, 0.0])
+    """
+    p, y, c = _inputs(preds, target, cost, threshold, validate_args)
+    if validate_args:
+        min_cost = check_min_cost(min_cost)
+    _, inv = np.unique(np.asarray(episode).reshape(-1), return_inverse=True)
+    if len(inv) != len(y):
+        raise ConfigError(f"episode: length {len(inv)} differs from target {len(y)}")
+    n = int(inv.max()) + 1 if len(inv) else 0
+    hard, pos = p.cpu().numpy(), y.cpu().numpy()
+    cc = c.cpu().numpy()
+    high = pos & (cc >= min_cost)
+
+    def per(w: np.ndarray) -> np.ndarray:
+        return np.bincount(inv, weights=w.astype(np.float64), minlength=n)
+
+    return {"detected": per(high & hard), "high": per(high), "fp": per(~pos & hard),
+            "negatives": per(~pos), "missed_cost": per(cc * (pos & ~hard))}

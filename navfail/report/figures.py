@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from navfail.files import atomic_write
-from navfail.report.tensorboard import threshold_sweep
+from navfail.metrics.sweeps import threshold_sweep
 
 OURS, PAPER = "#4c72b0", "#c44e52"
 

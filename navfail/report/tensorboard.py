@@ -11,17 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from torch.utils.tensorboard import SummaryWriter
 
-from navfail import metrics as M
-
-
-def threshold_sweep(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
-                    n: int = 101) -> dict[str, np.ndarray]:
-    """HSR, FPR and missed cost as the decision threshold moves over [0, 1]."""
-    ts = np.linspace(0.0, 1.0, n)
-    hsr = np.array([float(M.high_severity_recall(proba, target, cost, threshold=t)) for t in ts])
-    fpr = np.array([float(M.false_positive_rate(proba, target, cost, threshold=t)) for t in ts])
-    missed = np.array([float(M.missed_cost(proba, target, cost, threshold=t)) for t in ts])
-    return {"threshold": ts, "hsr": hsr, "fpr": fpr, "missed_cost": missed}
+from navfail.metrics.sweeps import threshold_sweep
 
 
 def hsr_fpr_figure(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,

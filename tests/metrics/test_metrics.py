@@ -189,3 +189,45 @@ def test_metrics_import_without_the_simulator():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "5.0"
+
+
+def test_validate_args_off_gives_the_same_numbers_and_sweeps_check_once():
+    from navfail.metrics.sweeps import threshold_sweep
+
+    rng = np.random.default_rng(3)
+    y = (rng.random(500) < 0.4).astype(np.int64)
+    c = np.where(y == 1, rng.choice([1.0, 5.0, 25.0], 500), 0.0)
+    p = rng.random(500)
+    for fn in (F.high_severity_recall, F.collision_recall, F.missed_cost,
+               F.cost_detection_rate, F.cost_weighted_f1, F.false_positive_rate):
+        for t in (0.0, 0.3, 0.5, 1.0):
+            assert float(fn(p, y, c, threshold=t)) == float(
+                fn(p, y, c, threshold=t, validate_args=False)), fn.__name__
+    s = threshold_sweep(p, y, c, thresholds=[0.2, 0.5])
+    assert s["cw_f1"][1] == float(F.cost_weighted_f1(p, y, c))
+    with pytest.raises(ValueError, match="preds: probabilities must lie in"):
+        threshold_sweep(p * 2, y, c)
+    with pytest.raises(ValueError, match="threshold: must be in"):
+        threshold_sweep(p, y, c, thresholds=[0.5, 1.5])
+    m = M.HighSeverityRecall(validate_args=False)
+    m.update(torch.from_numpy(p), torch.from_numpy(y), torch.from_numpy(c))
+    assert float(m.compute()) == float(F.high_severity_recall(p, y, c))
+
+
+def test_episode_sums_add_up_to_the_metrics():
+    rng = np.random.default_rng(4)
+    y = (rng.random(800) < 0.4).astype(np.int64)
+    c = np.where(y == 1, rng.choice([1.0, 5.0, 25.0], 800), 0.0)
+    p, g = rng.random(800), rng.integers(0, 40, 800)
+    s = F.episode_sums(p, y, c, g, threshold=0.4)
+    assert len(s["high"]) == len(np.unique(g))
+    assert s["detected"].sum() / s["high"].sum() == pytest.approx(
+        float(F.high_severity_recall(p, y, c, threshold=0.4)), abs=1e-15)
+    assert s["fp"].sum() / s["negatives"].sum() == pytest.approx(
+        float(F.false_positive_rate(p, y, c, threshold=0.4)), abs=1e-15)
+    assert s["missed_cost"].sum() == float(F.missed_cost(p, y, c, threshold=0.4))
+    one = g == g[0]
+    assert s["missed_cost"][np.searchsorted(np.unique(g), g[0])] == float(
+        F.missed_cost(p[one], y[one], c[one], threshold=0.4))
+    with pytest.raises(ValueError, match="episode: length"):
+        F.episode_sums(p, y, c, g[:-1])

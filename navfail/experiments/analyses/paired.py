@@ -26,40 +26,36 @@ from navfail.experiments.analyses.tables import (
     table,
 )
 from navfail.experiments.runs import CVRun
+from navfail.metrics.functional import episode_sums
 
 
 def _pooled_episode_bootstrap(t: FeatureTable, a: CVRun, b: CVRun, n_boot: int, seed: int,
-                              n_folds: int) -> dict[str, dict[str, float]]:
+                              n_folds: int, threshold: float = 0.5
+                              ) -> dict[str, dict[str, float]]:
     """95 % interval of (b - a) for HSR, FPR and missed cost per fold, resampling test
-    episodes with replacement (each episode's windows move together)."""
+    episodes with replacement (each episode's windows move together; the per-episode
+    sums are :func:`navfail.metrics.functional.episode_sums`)."""
     pa, idx = a.pooled()
     pb, idx_b = b.pooled()
     order_a, order_b = np.argsort(idx), np.argsort(idx_b)
     pa, pb, idx = pa[order_a], pb[order_b], idx[order_a]
     y, c, g = t.target[idx].astype(np.int64), t.cost[idx].astype(np.float64), t.group[idx]
-    groups, inv = np.unique(g, return_inverse=True)
-    hard_a, hard_b = pa >= 0.5, pb >= 0.5
-    high, neg = c >= 5, y == 0
-
-    def per_group(w: np.ndarray) -> np.ndarray:  # sum of w over each test episode
-        return np.bincount(inv, weights=w.astype(np.float64), minlength=len(groups))
-
-    n_high, n_neg = per_group(high), per_group(neg)
-    det = {k: per_group(high & h) for k, h in (("a", hard_a), ("b", hard_b))}
-    fp = {k: per_group(neg & h) for k, h in (("a", hard_a), ("b", hard_b))}
-    miss = {k: per_group(c * ((y == 1) & ~h)) for k, h in (("a", hard_a), ("b", hard_b))}
+    sa, sb = (episode_sums(p, y, c, g, threshold=threshold) for p in (pa, pb))
+    n_groups = len(sa["high"])
     rng = np.random.default_rng(seed)
-    counts = rng.multinomial(len(groups), np.full(len(groups), 1 / len(groups)), size=n_boot)
+    counts = rng.multinomial(n_groups, np.full(n_groups, 1 / n_groups), size=n_boot)
     out = {}
-    for name, num, den in (("hsr", det, n_high), ("fpr", fp, n_neg)):
-        d = counts @ num["b"] / (counts @ den) - counts @ num["a"] / (counts @ den)
-        point = num["b"].sum() / den.sum() - num["a"].sum() / den.sum()
+    for name, num, den in (("hsr", "detected", "high"), ("fpr", "fp", "negatives")):
+        d = counts @ sb[num] / (counts @ sb[den]) - counts @ sa[num] / (counts @ sa[den])
+        point = sb[num].sum() / sb[den].sum() - sa[num].sum() / sa[den].sum()
         out[name] = {"diff": float(point), "lo": float(np.percentile(d, 2.5)),
                      "hi": float(np.percentile(d, 97.5))}
-    d = (counts @ miss["b"] - counts @ miss["a"]) / n_folds
-    out["missed_cost"] = {"diff": float((miss["b"].sum() - miss["a"].sum()) / n_folds),
+    miss_a, miss_b = sa["missed_cost"], sb["missed_cost"]
+    d = (counts @ miss_b - counts @ miss_a) / n_folds
+    out["missed_cost"] = {"diff": float((miss_b.sum() - miss_a.sum()) / n_folds),
                           "lo": float(np.percentile(d, 2.5)), "hi": float(np.percentile(d, 97.5))}
     return out
+
 
 def paired(ctx: Context) -> dict[str, Any]:
     """Table 6: adaptive - fixed per fold, with a bootstrap interval and paired tests."""
