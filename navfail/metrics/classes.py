@@ -20,7 +20,7 @@ import torch
 from torch import Tensor
 from torchmetrics import Metric
 
-from navfail.metrics import functional as F
+from navfail.metrics import functional
 
 
 class _SafetyMetric(Metric):
@@ -32,7 +32,7 @@ class _SafetyMetric(Metric):
     def __init__(self, threshold: float = 0.5, validate_args: bool = True,
                  **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.threshold = F.check_threshold(threshold)
+        self.threshold = functional.check_threshold(threshold)
         self.validate_args = bool(validate_args)
         for s in self._states:
             self.add_state(s, default=torch.tensor(0.0, dtype=torch.float64),
@@ -54,18 +54,18 @@ class HighSeverityRecall(_SafetyMetric):
 
     _states = ("detected", "total")
 
-    def __init__(self, threshold: float = 0.5, min_cost: float = F.HIGH_SEVERITY_COST,
+    def __init__(self, threshold: float = 0.5, min_cost: float = functional.HIGH_SEVERITY_COST,
                  validate_args: bool = True, **kwargs: Any) -> None:
         super().__init__(threshold, validate_args, **kwargs)
-        self.min_cost = F.check_min_cost(min_cost)
+        self.min_cost = functional.check_min_cost(min_cost)
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
-        self._add(*F.recall_at_cost_update(preds, target, cost, threshold=self.threshold,
+        self._add(*functional.recall_at_cost_update(preds, target, cost, threshold=self.threshold,
                                            min_cost=self.min_cost,
                                            validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
-        return F.recall_compute(self.detected, self.total)
+        return functional.recall_compute(self.detected, self.total)
 
 
 class CollisionRecall(HighSeverityRecall):
@@ -77,7 +77,7 @@ class CollisionRecall(HighSeverityRecall):
     0.5
     """
 
-    def __init__(self, threshold: float = 0.5, min_cost: float = F.COLLISION_COST,
+    def __init__(self, threshold: float = 0.5, min_cost: float = functional.COLLISION_COST,
                  validate_args: bool = True, **kwargs: Any) -> None:
         super().__init__(threshold, min_cost, validate_args, **kwargs)
 
@@ -94,11 +94,11 @@ class CostDetectionRate(_SafetyMetric):
     _states = ("missed", "total")
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
-        self._add(*F.cost_update(preds, target, cost, threshold=self.threshold,
+        self._add(*functional.cost_update(preds, target, cost, threshold=self.threshold,
                              validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
-        return F.cdr_compute(self.missed, self.total)
+        return functional.cdr_compute(self.missed, self.total)
 
 
 class MissedCost(CostDetectionRate):
@@ -128,11 +128,11 @@ class CostWeightedF1(_SafetyMetric):
     _states = ("tp", "fp", "fn")
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor) -> None:
-        self._add(*F.cw_f1_update(preds, target, cost, threshold=self.threshold,
+        self._add(*functional.cw_f1_update(preds, target, cost, threshold=self.threshold,
                               validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
-        return F.cw_f1_compute(self.tp, self.fp, self.fn)
+        return functional.cw_f1_compute(self.tp, self.fp, self.fn)
 
 
 class FalsePositiveRate(_SafetyMetric):
@@ -148,8 +148,8 @@ class FalsePositiveRate(_SafetyMetric):
     _states = ("fp", "negatives")
 
     def update(self, preds: Tensor, target: Tensor, cost: Tensor | None = None) -> None:
-        self._add(*F.fpr_update(preds, target, cost, threshold=self.threshold,
+        self._add(*functional.fpr_update(preds, target, cost, threshold=self.threshold,
                             validate_args=self.validate_args))
 
     def compute(self) -> Tensor:
-        return F.fpr_compute(self.fp, self.negatives)
+        return functional.fpr_compute(self.fp, self.negatives)

@@ -19,24 +19,25 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from navfail.metrics import functional as F
+from navfail.metrics import functional
+from navfail.metrics.functional import ArrayLike
 
 #: What :func:`threshold_sweep` returns beside the thresholds, each an array over them.
 SWEPT = ("hsr", "cdr", "cw_f1", "fpr", "missed_cost")
 
 
-def threshold_sweep(proba: F.ArrayLike, target: F.ArrayLike, cost: F.ArrayLike,
+def threshold_sweep(proba: ArrayLike, target: ArrayLike, cost: ArrayLike,
                     n: int = 101, thresholds: Sequence[float] | np.ndarray | None = None
                     ) -> dict[str, np.ndarray]:
     """:data:`SWEPT` at ``thresholds`` (default ``n`` evenly spaced over [0, 1])."""
     ts = np.linspace(0.0, 1.0, n) if thresholds is None else np.asarray(thresholds, float)
     for t in ts:
-        F.check_threshold(float(t))
-    F._inputs(proba, target, cost, float(ts[0]) if len(ts) else 0.5)  # checked once
+        functional.check_threshold(float(t))
+    functional._inputs(proba, target, cost, float(ts[0]) if len(ts) else 0.5)  # checked once
     kw = {"validate_args": False}
-    fns = {"hsr": F.high_severity_recall, "cdr": F.cost_detection_rate,
-           "cw_f1": F.cost_weighted_f1, "fpr": F.false_positive_rate,
-           "missed_cost": F.missed_cost}
+    fns = {"hsr": functional.high_severity_recall, "cdr": functional.cost_detection_rate,
+           "cw_f1": functional.cost_weighted_f1, "fpr": functional.false_positive_rate,
+           "missed_cost": functional.missed_cost}
     out = {name: np.array([float(fn(proba, target, cost, threshold=float(t), **kw))
                            for t in ts]) for name, fn in fns.items()}
     return {"threshold": ts, **out}

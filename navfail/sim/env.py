@@ -28,7 +28,7 @@ import numpy as np
 from navfail import labels
 from navfail.checks import ConfigError, check_int, reject_unknown
 from navfail.sim import kernels
-from navfail.sim import layout as L
+from navfail.sim import layout as slots
 from navfail.sim.rng import episode_keys, layout_keys
 from navfail.sim.scenarios import SimConfig
 
@@ -101,12 +101,12 @@ class NavigationEnv(_Base):
         self.layout = self._layout_of(self._episode)
         lkey = (self._key if self.cfg.layouts == "per_episode"
                 else layout_keys(self.cfg.layout_seed, np.array([self.layout]))[0])
-        n_max = int(self._p[L.P_N_OBSTACLES])
+        n_max = int(self._p[slots.P_N_OBSTACLES])
         self.obstacles = np.zeros((max(n_max, 1), 3))
         self._n_obs = kernels.place_obstacles(lkey, self._g, n_max, self.obstacles)
         g = self._g
-        self.x, self.y = g[L.G_START_X], g[L.G_START_Y]
-        self.theta = float(np.arctan2(g[L.G_GOAL_Y] - self.y, g[L.G_GOAL_X] - self.x))
+        self.x, self.y = g[slots.G_START_X], g[slots.G_START_Y]
+        self.theta = float(np.arctan2(g[slots.G_GOAL_Y] - self.y, g[slots.G_GOAL_X] - self.x))
         self.v = self.omega = self._bias = 0.0
         self._rate = kernels.drift_rate(self._key, g, self._p)
         self.t = 0
@@ -128,11 +128,12 @@ class NavigationEnv(_Base):
     def _sense(self) -> None:
         self._visible = kernels.sense(self._key, self.t, self.x, self.y, self.theta,
                                       self.obstacles, self._n_obs, self._g, self._angles,
-                                      self._p[L.P_SIGMA], self._p[L.P_DROPOUT], self._readings)
+                                      self._p[slots.P_SIGMA], self._p[slots.P_DROPOUT],
+                                      self._readings)
         self._d_obs = kernels.min_surface_distance(self.x, self.y, self.obstacles, self._n_obs,
                                                    self._g)
         self._clearance = kernels.noisy_clearance(self._key, self.t, self._d_obs, self._g,
-                                                  self._p[L.P_SIGMA])
+                                                  self._p[slots.P_SIGMA])
 
     @property
     def readings(self) -> np.ndarray:
@@ -154,10 +155,11 @@ class NavigationEnv(_Base):
     def controller_command(self) -> tuple[float, float]:
         """What the built-in potential-field controller would command now."""
         return kernels.controller(self._readings, self.x, self.y, self.theta, self._g,
-                                  self._angles, self._p[L.P_REP_SCALE], self._p[L.P_SPEED_SCALE])
+                                  self._angles, self._p[slots.P_REP_SCALE],
+                                  self._p[slots.P_SPEED_SCALE])
 
     def _goal(self) -> tuple[float, float]:
-        dx, dy = self._g[L.G_GOAL_X] - self.x, self._g[L.G_GOAL_Y] - self.y
+        dx, dy = self._g[slots.G_GOAL_X] - self.x, self._g[slots.G_GOAL_Y] - self.y
         return float(np.hypot(dx, dy)), float(kernels.wrap_angle(np.arctan2(dy, dx) - self.theta))
 
     def _obs(self) -> np.ndarray:
@@ -196,9 +198,9 @@ class NavigationEnv(_Base):
         self._sense()
         d_after, _ = self._goal()
         info = self._info()
-        terminated = d_after < self._g[L.G_GOAL_TOL] or (
+        terminated = d_after < self._g[slots.G_GOAL_TOL] or (
             self.cfg.terminate_on_contact and info["severity"] == labels.COLLISION)
-        truncated = not terminated and self.t >= int(self._g[L.G_MAX_STEPS]) - 1
+        truncated = not terminated and self.t >= int(self._g[slots.G_MAX_STEPS]) - 1
         return self._obs(), d_before - d_after, bool(terminated), bool(truncated), info
 
 

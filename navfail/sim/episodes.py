@@ -10,7 +10,7 @@ import numpy as np
 
 from navfail.checks import ConfigError, check_int
 from navfail.sim import kernels
-from navfail.sim import layout as L
+from navfail.sim import layout as slots
 from navfail.sim.rng import episode_keys, layout_keys
 from navfail.sim.scenarios import SimConfig
 
@@ -89,27 +89,28 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     names = cfg.configuration_names
     conf = cfg.assign_configurations(seed)[ids]
     scen = np.stack([cfg.scenario_vector(n) for n in names])
-    params = np.ascontiguousarray(scen[conf]) if len(ids) else np.zeros((0, L.P_SIZE))
+    params = np.ascontiguousarray(scen[conf]) if len(ids) else np.zeros((0, slots.P_SIZE))
     g = cfg.global_vector()
     angles = cfg.sensor_angles()
     n = len(ids)
     t_max = cfg.world.max_steps
-    _check_memory(n, t_max, L.R_SIZE + len(angles))
-    max_obs = int(max(1, params[:, L.P_N_OBSTACLES].max())) if n else 1
+    _check_memory(n, t_max, slots.R_SIZE + len(angles))
+    max_obs = int(max(1, params[:, slots.P_N_OBSTACLES].max())) if n else 1
     keys = episode_keys(seed, ids)
     layout = cfg.assign_layouts(seed)[ids]
     lkeys = keys if cfg.layouts == "per_episode" else layout_keys(cfg.layout_seed, layout)
-    rec = np.zeros((n, t_max, L.R_SIZE))
+    rec = np.zeros((n, t_max, slots.R_SIZE))
     readings = np.zeros((n, t_max, len(angles)))
     obstacles = np.zeros((n, max_obs, 3))
     lengths = np.zeros(n, dtype=np.int64)
     n_obs = np.zeros(n, dtype=np.int64)
     kernels.run_batch(keys, lkeys, g, angles, params, obstacles, rec, readings, lengths, n_obs)
-    short = np.nonzero(n_obs < params[:, L.P_N_OBSTACLES].astype(np.int64))[0]
+    short = np.nonzero(n_obs < params[:, slots.P_N_OBSTACLES].astype(np.int64))[0]
     if len(short):
         e = int(short[0])
         raise ConfigError(f"data.world.n_obstacles: only {int(n_obs[e])} of "
-                         f"{int(params[e, L.P_N_OBSTACLES])} obstacles fit clear of start and goal "
+                         f"{int(params[e, slots.P_N_OBSTACLES])} obstacles fit clear of start "
+                         "and goal "
                          f"(episode {int(ids[e])}); lower n_obstacles, keepout or radius_max")
     return _compact(rec, readings, lengths, n_obs, obstacles, conf, params, names, dtype,
                     layout)
@@ -144,13 +145,13 @@ def _compact(rec: np.ndarray, readings: np.ndarray, lengths: np.ndarray, n_obs: 
     ep = np.repeat(np.arange(n, dtype=np.int32), lengths)
     offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
     step = (np.arange(len(ep)) - offsets[ep]).astype(np.int16)
-    cols = {name: np.ascontiguousarray(flat[:, i]) for i, name in enumerate(L.RECORD_NAMES)}
+    cols = {name: np.ascontiguousarray(flat[:, i]) for i, name in enumerate(slots.RECORD_NAMES)}
     return Episodes(
         episode=ep,
         step=step,
         readings=readings[mask].astype(dtype),
         configuration=conf.astype(np.int8)[ep],
-        sigma=params[:, L.P_SIGMA].astype(np.float32)[ep],
+        sigma=params[:, slots.P_SIGMA].astype(np.float32)[ep],
         offsets=offsets,
         obstacles=obstacles.astype(np.float32),
         n_obstacles=n_obs.astype(np.int16),

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from navfail.sim import layout as L
+from navfail.sim import layout as slots
 from navfail.sim.rng import (
     STREAM_CLEARANCE,
     STREAM_DRIFT,
@@ -73,15 +73,15 @@ def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: 
     Walls stop a ray only when the world has walls (``G_WALLS``); otherwise the
     arena's edge bounds the pose but is not an obstacle, for rays and labels alike.
     """
-    walls = g[L.G_WALLS] > 0.0
+    walls = g[slots.G_WALLS] > 0.0
     for i in range(angles.shape[0]):
         a = theta + angles[i]
         ux = np.cos(a)
         uy = np.sin(a)
-        d = ray_walls(x, y, ux, uy, g[L.G_ARENA]) if walls else np.inf
+        d = ray_walls(x, y, ux, uy, g[slots.G_ARENA]) if walls else np.inf
         for j in range(n_obs):
             d = min(d, ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1], obstacles[j, 2]))
-        out[i] = min(d, g[L.G_MAX_RANGE])
+        out[i] = min(d, g[slots.G_MAX_RANGE])
 
 
 @nb.njit(cache=True)
@@ -94,7 +94,7 @@ def sense(key: int, t: int, x: float, y: float, theta: float, obstacles: np.ndar
     """
     true_ranges(x, y, theta, obstacles, n_obs, g, angles, out)
     n = angles.shape[0]
-    rmax = g[L.G_MAX_RANGE]
+    rmax = g[slots.G_MAX_RANGE]
     visible = rmax
     for i in range(n):
         visible = min(visible, out[i])
@@ -112,8 +112,8 @@ def min_surface_distance(x: float, y: float, obstacles: np.ndarray, n_obs: int,
     """True distance from the robot centre to the nearest obstacle surface (or wall,
     when the world has walls)."""
     d = np.inf
-    if g[L.G_WALLS] > 0.0:
-        size = g[L.G_ARENA]
+    if g[slots.G_WALLS] > 0.0:
+        size = g[slots.G_ARENA]
         d = min(min(x, size - x), min(y, size - y))
     for j in range(n_obs):
         d = min(d, np.hypot(x - obstacles[j, 0], y - obstacles[j, 1]) - obstacles[j, 2])
@@ -124,28 +124,28 @@ def min_surface_distance(x: float, y: float, obstacles: np.ndarray, n_obs: int,
 def noisy_clearance(key: int, t: int, d: float, g: np.ndarray, sigma: float) -> float:
     """The clearance channel: true clearance + N(0, max(clearance_sigma, sigma)^2),
     clipped to [0, max range] (what a 360-degree scan or a costmap reports)."""
-    s = max(g[L.G_CLEARANCE_SIGMA], sigma)
+    s = max(g[slots.G_CLEARANCE_SIGMA], sigma)
     c = d + s * normal(key, STREAM_CLEARANCE, t)
-    return min(max(c, 0.0), g[L.G_MAX_RANGE])
+    return min(max(c, 0.0), g[slots.G_MAX_RANGE])
 
 
 @nb.njit(cache=True)
 def path_deviation(x: float, y: float, g: np.ndarray) -> float:
     """Perpendicular distance from (x, y) to the start-goal line."""
-    sx = g[L.G_START_X]
-    sy = g[L.G_START_Y]
-    dx = g[L.G_GOAL_X] - sx
-    dy = g[L.G_GOAL_Y] - sy
+    sx = g[slots.G_START_X]
+    sy = g[slots.G_START_Y]
+    dx = g[slots.G_GOAL_X] - sx
+    dy = g[slots.G_GOAL_Y] - sy
     return abs(dx * (y - sy) - dy * (x - sx)) / np.hypot(dx, dy)
 
 
 @nb.njit(cache=True)
 def place_obstacles(key: int, g: np.ndarray, n_obs: int, out: np.ndarray) -> int:
     """Rejection-sample ``n_obs`` circles clear of the start and goal regions."""
-    size = g[L.G_ARENA]
-    rmin = g[L.G_RADIUS_MIN]
-    rmax = g[L.G_RADIUS_MAX]
-    keep = g[L.G_KEEPOUT]
+    size = g[slots.G_ARENA]
+    rmin = g[slots.G_RADIUS_MIN]
+    rmax = g[slots.G_RADIUS_MAX]
+    keep = g[slots.G_KEEPOUT]
     placed = 0
     for c in range(_MAX_CANDIDATES):
         if placed == n_obs:
@@ -153,8 +153,8 @@ def place_obstacles(key: int, g: np.ndarray, n_obs: int, out: np.ndarray) -> int
         cx = uniform(key, STREAM_OBSTACLES, 3 * c) * size
         cy = uniform(key, STREAM_OBSTACLES, 3 * c + 1) * size
         r = rmin + uniform(key, STREAM_OBSTACLES, 3 * c + 2) * (rmax - rmin)
-        ds = np.hypot(cx - g[L.G_START_X], cy - g[L.G_START_Y])
-        dg = np.hypot(cx - g[L.G_GOAL_X], cy - g[L.G_GOAL_Y])
+        ds = np.hypot(cx - g[slots.G_START_X], cy - g[slots.G_START_Y])
+        dg = np.hypot(cx - g[slots.G_GOAL_X], cy - g[slots.G_GOAL_Y])
         if ds - r > keep and dg - r > keep:
             out[placed, 0] = cx
             out[placed, 1] = cy
@@ -167,15 +167,15 @@ def place_obstacles(key: int, g: np.ndarray, n_obs: int, out: np.ndarray) -> int
 def controller(readings: np.ndarray, x: float, y: float, theta: float, g: np.ndarray,
                angles: np.ndarray, rep_scale: float, speed_scale: float) -> tuple:
     """Potential field on the sensed ranges -> commanded (v, omega)."""
-    gx = g[L.G_GOAL_X] - x
-    gy = g[L.G_GOAL_Y] - y
+    gx = g[slots.G_GOAL_X] - x
+    gy = g[slots.G_GOAL_Y] - y
     dg = max(np.hypot(gx, gy), 1e-9)
-    fx = g[L.G_K_ATT] * gx / dg
-    fy = g[L.G_K_ATT] * gy / dg
-    d0 = g[L.G_INFLUENCE]
-    k_rep = g[L.G_K_REP] * rep_scale
-    k_tan = g[L.G_K_TAN]
-    front = g[L.G_MAX_RANGE]
+    fx = g[slots.G_K_ATT] * gx / dg
+    fy = g[slots.G_K_ATT] * gy / dg
+    d0 = g[slots.G_INFLUENCE]
+    k_rep = g[slots.G_K_REP] * rep_scale
+    k_tan = g[slots.G_K_TAN]
+    front = g[slots.G_MAX_RANGE]
     left = 0.0
     right = 0.0
     for i in range(angles.shape[0]):
@@ -185,12 +185,12 @@ def controller(readings: np.ndarray, x: float, y: float, theta: float, g: np.nda
             right += readings[i]
     for i in range(angles.shape[0]):
         r = max(readings[i], 0.05)
-        if abs(angles[i]) <= g[L.G_FRONT_HALF_ANGLE]:
+        if abs(angles[i]) <= g[slots.G_FRONT_HALF_ANGLE]:
             front = min(front, readings[i])
         if r < d0:
             mag = k_rep * (1.0 / r - 1.0 / d0) / (r * r)
-            if g[L.G_BOUNDED] > 0.0:
-                mag = min(mag, g[L.G_REP_CAP])
+            if g[slots.G_BOUNDED] > 0.0:
+                mag = min(mag, g[slots.G_REP_CAP])
             a = theta + angles[i]
             # Tangential (vortex) part: pass an obstacle on the side it was seen,
             # a head-on one towards the freer side; this escapes local minima.
@@ -198,12 +198,12 @@ def controller(readings: np.ndarray, x: float, y: float, theta: float, g: np.nda
             fx -= mag * (np.cos(a) + side * k_tan * np.sin(a))
             fy -= mag * (np.sin(a) - side * k_tan * np.cos(a))
     err = wrap_angle(np.arctan2(fy, fx) - theta)
-    w_max = g[L.G_OMEGA_MAX]
-    w_cmd = min(max(g[L.G_K_HEADING] * err, -w_max), w_max)
-    span = max(g[L.G_SLOW_DIST] - g[L.G_STOP_DIST], 1e-9)
-    slow = min(max((front - g[L.G_STOP_DIST]) / span, 0.0), 1.0)
-    v_cmd = g[L.G_V_MAX] * g[L.G_CRUISE] * speed_scale * max(np.cos(err), 0.0) * slow
-    v_cmd = min(v_cmd, g[L.G_V_MAX])
+    w_max = g[slots.G_OMEGA_MAX]
+    w_cmd = min(max(g[slots.G_K_HEADING] * err, -w_max), w_max)
+    span = max(g[slots.G_SLOW_DIST] - g[slots.G_STOP_DIST], 1e-9)
+    slow = min(max((front - g[slots.G_STOP_DIST]) / span, 0.0), 1.0)
+    v_cmd = g[slots.G_V_MAX] * g[slots.G_CRUISE] * speed_scale * max(np.cos(err), 0.0) * slow
+    v_cmd = min(v_cmd, g[slots.G_V_MAX])
     return v_cmd, w_cmd
 
 
@@ -211,14 +211,14 @@ def controller(readings: np.ndarray, x: float, y: float, theta: float, g: np.nda
 def integrate(x: float, y: float, theta: float, v: float, w: float, v_target: float,
               w_target: float, g: np.ndarray) -> tuple:
     """Acceleration-limited unicycle step; returns the new (x, y, theta, v, omega)."""
-    dt = g[L.G_DT]
-    dv = g[L.G_A_MAX] * dt
-    dw = g[L.G_ALPHA_MAX] * dt
-    v_target = min(max(v_target, 0.0), g[L.G_V_MAX])
-    w_target = min(max(w_target, -g[L.G_OMEGA_MAX]), g[L.G_OMEGA_MAX])
+    dt = g[slots.G_DT]
+    dv = g[slots.G_A_MAX] * dt
+    dw = g[slots.G_ALPHA_MAX] * dt
+    v_target = min(max(v_target, 0.0), g[slots.G_V_MAX])
+    w_target = min(max(w_target, -g[slots.G_OMEGA_MAX]), g[slots.G_OMEGA_MAX])
     v = v + min(max(v_target - v, -dv), dv)
     w = w + min(max(w_target - w, -dw), dw)
-    size = g[L.G_ARENA]
+    size = g[slots.G_ARENA]
     x = min(max(x + v * np.cos(theta) * dt, 0.0), size)
     y = min(max(y + v * np.sin(theta) * dt, 0.0), size)
     theta = wrap_angle(theta + w * dt)
@@ -228,7 +228,7 @@ def integrate(x: float, y: float, theta: float, v: float, w: float, v_target: fl
 @nb.njit(cache=True)
 def drift_rate(key: int, g: np.ndarray, p: np.ndarray) -> float:
     """Signed per-episode drift rate (rad/s^2): magnitude in [0.5, 1.5] x nominal."""
-    rate = p[L.P_DRIFT_RATE] * (0.5 + uniform(key, STREAM_EPISODE, 0))
+    rate = p[slots.P_DRIFT_RATE] * (0.5 + uniform(key, STREAM_EPISODE, 0))
     if uniform(key, STREAM_EPISODE, 1) < 0.5:
         rate = -rate
     return rate
@@ -239,8 +239,8 @@ def drift_step(key: int, t: int, bias: float, rate: float, g: np.ndarray) -> flo
     """Gradual command perturbation: a ramp plus a random walk on the omega command."""
     if rate == 0.0:
         return bias
-    dt = g[L.G_DT]
-    return bias + rate * dt + g[L.G_DRIFT_NOISE] * np.sqrt(dt) * normal(key, STREAM_DRIFT, t)
+    dt = g[slots.G_DT]
+    return bias + rate * dt + g[slots.G_DRIFT_NOISE] * np.sqrt(dt) * normal(key, STREAM_DRIFT, t)
 
 
 @nb.njit(cache=True)
@@ -251,38 +251,38 @@ def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p:
     The obstacles come from ``layout_key`` (the episode's own key for a new map
     every episode, a shared layout's key otherwise); everything else from ``key``.
     """
-    n_obs = place_obstacles(layout_key, g, int(p[L.P_N_OBSTACLES]), obstacles)
-    x = g[L.G_START_X]
-    y = g[L.G_START_Y]
-    theta = np.arctan2(g[L.G_GOAL_Y] - y, g[L.G_GOAL_X] - x)
+    n_obs = place_obstacles(layout_key, g, int(p[slots.P_N_OBSTACLES]), obstacles)
+    x = g[slots.G_START_X]
+    y = g[slots.G_START_Y]
+    theta = np.arctan2(g[slots.G_GOAL_Y] - y, g[slots.G_GOAL_X] - x)
     v = 0.0
     w = 0.0
     bias = 0.0
     rate = drift_rate(key, g, p)
-    max_steps = int(g[L.G_MAX_STEPS])
+    max_steps = int(g[slots.G_MAX_STEPS])
     length = max_steps
     for t in range(max_steps):
-        visible = sense(key, t, x, y, theta, obstacles, n_obs, g, angles, p[L.P_SIGMA],
-                        p[L.P_DROPOUT], readings[t])
+        visible = sense(key, t, x, y, theta, obstacles, n_obs, g, angles, p[slots.P_SIGMA],
+                        p[slots.P_DROPOUT], readings[t])
         d_obs = min_surface_distance(x, y, obstacles, n_obs, g)
-        d_goal = np.hypot(g[L.G_GOAL_X] - x, g[L.G_GOAL_Y] - y)
+        d_goal = np.hypot(g[slots.G_GOAL_X] - x, g[slots.G_GOAL_Y] - y)
         v_cmd, w_cmd = controller(readings[t], x, y, theta, g, angles,
-                                  p[L.P_REP_SCALE], p[L.P_SPEED_SCALE])
+                                  p[slots.P_REP_SCALE], p[slots.P_SPEED_SCALE])
         r = rec[t]
-        r[L.R_X] = x
-        r[L.R_Y] = y
-        r[L.R_THETA] = theta
-        r[L.R_V] = v
-        r[L.R_OMEGA] = w
-        r[L.R_V_CMD] = v_cmd
-        r[L.R_OMEGA_CMD] = w_cmd
-        r[L.R_MIN_DIST] = d_obs
-        r[L.R_PATH_DEV] = path_deviation(x, y, g)
-        r[L.R_DIST_GOAL] = d_goal
-        r[L.R_CLEARANCE] = noisy_clearance(key, t, d_obs, g, p[L.P_SIGMA])
-        r[L.R_VISIBLE] = visible
-        if d_goal < g[L.G_GOAL_TOL] or (
-            g[L.G_TERMINATE_ON_CONTACT] > 0.0 and d_obs < g[L.G_CONTACT_DIST]
+        r[slots.R_X] = x
+        r[slots.R_Y] = y
+        r[slots.R_THETA] = theta
+        r[slots.R_V] = v
+        r[slots.R_OMEGA] = w
+        r[slots.R_V_CMD] = v_cmd
+        r[slots.R_OMEGA_CMD] = w_cmd
+        r[slots.R_MIN_DIST] = d_obs
+        r[slots.R_PATH_DEV] = path_deviation(x, y, g)
+        r[slots.R_DIST_GOAL] = d_goal
+        r[slots.R_CLEARANCE] = noisy_clearance(key, t, d_obs, g, p[slots.P_SIGMA])
+        r[slots.R_VISIBLE] = visible
+        if d_goal < g[slots.G_GOAL_TOL] or (
+            g[slots.G_TERMINATE_ON_CONTACT] > 0.0 and d_obs < g[slots.G_CONTACT_DIST]
         ):
             length = t + 1
             break
@@ -320,11 +320,11 @@ def sense_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, obstacles: n
         x, y, th = state[e, 0], state[e, 1], state[e, 2]
         p = params[e]
         visible[e] = sense(keys[e], t[e], x, y, th, obstacles[e], n_obs[e], g, angles,
-                           p[L.P_SIGMA], p[L.P_DROPOUT], readings[e])
+                           p[slots.P_SIGMA], p[slots.P_DROPOUT], readings[e])
         d_obs[e] = min_surface_distance(x, y, obstacles[e], n_obs[e], g)
-        clearance[e] = noisy_clearance(keys[e], t[e], d_obs[e], g, p[L.P_SIGMA])
-        v_cmd, w_cmd = controller(readings[e], x, y, th, g, angles, p[L.P_REP_SCALE],
-                                  p[L.P_SPEED_SCALE])
+        clearance[e] = noisy_clearance(keys[e], t[e], d_obs[e], g, p[slots.P_SIGMA])
+        v_cmd, w_cmd = controller(readings[e], x, y, th, g, angles, p[slots.P_REP_SCALE],
+                                  p[slots.P_SPEED_SCALE])
         cmd[e, 0] = v_cmd
         cmd[e, 1] = w_cmd
 
@@ -383,13 +383,13 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
         b = bias[e]
         r = np.empty(n_s)
         worst = 0
-        max_t = int(g[L.G_MAX_STEPS])
+        max_t = int(g[slots.G_MAX_STEPS])
         for j in range(horizon + 1):
             tt = t[e] + j
             if tt >= max_t:
                 break
             vis = sense(keys[e], tt, x, y, th, obstacles[e], n_obs[e], g, angles,
-                        p[L.P_SIGMA], p[L.P_DROPOUT], r)
+                        p[slots.P_SIGMA], p[slots.P_DROPOUT], r)
             d = min_surface_distance(x, y, obstacles[e], n_obs[e], g)
             near = vis if sensed else d
             level = 0
@@ -400,10 +400,10 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
             if d < thresholds[2]:
                 level = 3
             worst = max(worst, level)
-            if np.hypot(g[L.G_GOAL_X] - x, g[L.G_GOAL_Y] - y) < g[L.G_GOAL_TOL]:
+            if np.hypot(g[slots.G_GOAL_X] - x, g[slots.G_GOAL_Y] - y) < g[slots.G_GOAL_TOL]:
                 break
-            v_cmd, w_cmd = controller(r, x, y, th, g, angles, p[L.P_REP_SCALE],
-                                      p[L.P_SPEED_SCALE])
+            v_cmd, w_cmd = controller(r, x, y, th, g, angles, p[slots.P_REP_SCALE],
+                                      p[slots.P_SPEED_SCALE])
             b = drift_step(keys[e], tt, b, rate[e], g)
             x, y, th, v, w = integrate(x, y, th, v, w, v_cmd, w_cmd + b, g)
         out[e] = worst

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from navfail.checks import ConfigError
-from navfail.sim import layout as L
+from navfail.sim import layout as slots
 
 
 @dataclass(frozen=True)
@@ -334,38 +334,38 @@ class SimConfig:
 
     def global_vector(self) -> np.ndarray:
         """Pack the dataset-wide parameters into the kernel's float64 vector."""
-        g = np.zeros(L.G_SIZE)
+        g = np.zeros(slots.G_SIZE)
         w, r, s, c = self.world, self.robot, self.sensors, self.controller
-        g[L.G_ARENA] = w.arena_size
-        g[L.G_START_X], g[L.G_START_Y] = w.start
-        g[L.G_GOAL_X], g[L.G_GOAL_Y] = w.goal
-        g[L.G_DT] = w.dt
-        g[L.G_MAX_STEPS] = w.max_steps
-        g[L.G_GOAL_TOL] = w.goal_tolerance
-        g[L.G_V_MAX] = r.v_max
-        g[L.G_A_MAX] = r.a_max
-        g[L.G_OMEGA_MAX] = r.omega_max
-        g[L.G_ALPHA_MAX] = r.alpha_max
-        g[L.G_MAX_RANGE] = s.max_range
-        g[L.G_K_ATT] = c.k_att
-        g[L.G_K_REP] = c.k_rep
-        g[L.G_INFLUENCE] = c.influence
-        g[L.G_K_HEADING] = c.k_heading
-        g[L.G_CRUISE] = c.cruise
-        g[L.G_SLOW_DIST] = c.slow_dist
-        g[L.G_STOP_DIST] = c.stop_dist
-        g[L.G_BOUNDED] = float(c.bounded)
-        g[L.G_REP_CAP] = c.repulsion_cap
-        g[L.G_CONTACT_DIST] = self.labels.collision_m
-        g[L.G_TERMINATE_ON_CONTACT] = float(self.terminate_on_contact)
-        g[L.G_DRIFT_NOISE] = c.drift_noise
-        g[L.G_RADIUS_MIN] = w.radius_min
-        g[L.G_RADIUS_MAX] = w.radius_max
-        g[L.G_KEEPOUT] = w.keepout
-        g[L.G_FRONT_HALF_ANGLE] = np.deg2rad(c.front_half_angle_deg)
-        g[L.G_K_TAN] = c.k_tangential
-        g[L.G_WALLS] = float(w.walls)
-        g[L.G_CLEARANCE_SIGMA] = s.clearance_sigma
+        g[slots.G_ARENA] = w.arena_size
+        g[slots.G_START_X], g[slots.G_START_Y] = w.start
+        g[slots.G_GOAL_X], g[slots.G_GOAL_Y] = w.goal
+        g[slots.G_DT] = w.dt
+        g[slots.G_MAX_STEPS] = w.max_steps
+        g[slots.G_GOAL_TOL] = w.goal_tolerance
+        g[slots.G_V_MAX] = r.v_max
+        g[slots.G_A_MAX] = r.a_max
+        g[slots.G_OMEGA_MAX] = r.omega_max
+        g[slots.G_ALPHA_MAX] = r.alpha_max
+        g[slots.G_MAX_RANGE] = s.max_range
+        g[slots.G_K_ATT] = c.k_att
+        g[slots.G_K_REP] = c.k_rep
+        g[slots.G_INFLUENCE] = c.influence
+        g[slots.G_K_HEADING] = c.k_heading
+        g[slots.G_CRUISE] = c.cruise
+        g[slots.G_SLOW_DIST] = c.slow_dist
+        g[slots.G_STOP_DIST] = c.stop_dist
+        g[slots.G_BOUNDED] = float(c.bounded)
+        g[slots.G_REP_CAP] = c.repulsion_cap
+        g[slots.G_CONTACT_DIST] = self.labels.collision_m
+        g[slots.G_TERMINATE_ON_CONTACT] = float(self.terminate_on_contact)
+        g[slots.G_DRIFT_NOISE] = c.drift_noise
+        g[slots.G_RADIUS_MIN] = w.radius_min
+        g[slots.G_RADIUS_MAX] = w.radius_max
+        g[slots.G_KEEPOUT] = w.keepout
+        g[slots.G_FRONT_HALF_ANGLE] = np.deg2rad(c.front_half_angle_deg)
+        g[slots.G_K_TAN] = c.k_tangential
+        g[slots.G_WALLS] = float(w.walls)
+        g[slots.G_CLEARANCE_SIGMA] = s.clearance_sigma
         return g
 
     def sensor_angles(self) -> np.ndarray:
@@ -375,13 +375,13 @@ class SimConfig:
     def scenario_vector(self, name: str) -> np.ndarray:
         """Pack one configuration's parameters into the kernel's per-episode row."""
         s = self.scenarios[name]
-        p = np.zeros(L.P_SIZE)
-        p[L.P_SIGMA] = s.sigma
-        p[L.P_DROPOUT] = s.dropout
-        p[L.P_DRIFT_RATE] = s.drift_rate
-        p[L.P_REP_SCALE] = s.repulsion_scale
-        p[L.P_SPEED_SCALE] = s.speed_scale
-        p[L.P_N_OBSTACLES] = self.world.n_obstacles + s.extra_obstacles
+        p = np.zeros(slots.P_SIZE)
+        p[slots.P_SIGMA] = s.sigma
+        p[slots.P_DROPOUT] = s.dropout
+        p[slots.P_DRIFT_RATE] = s.drift_rate
+        p[slots.P_REP_SCALE] = s.repulsion_scale
+        p[slots.P_SPEED_SCALE] = s.speed_scale
+        p[slots.P_N_OBSTACLES] = self.world.n_obstacles + s.extra_obstacles
         return p
 
     def assign_configurations(self, seed: int) -> np.ndarray:

@@ -25,7 +25,7 @@ import numpy as np
 from navfail import labels
 from navfail.checks import ConfigError
 from navfail.sim import kernels
-from navfail.sim import layout as L
+from navfail.sim import layout as slots
 from navfail.sim.rng import episode_keys, layout_keys
 from navfail.sim.scenarios import SimConfig
 
@@ -76,18 +76,18 @@ class VectorNavigation:
         """Start every episode; returns the monitor rows ``(n, C)`` and the controller's
         commands ``(n, 2)`` at step 0."""
         n, g = self.n, self.g
-        n_max = int(max(1, self.params[:, L.P_N_OBSTACLES].max()))
+        n_max = int(max(1, self.params[:, slots.P_N_OBSTACLES].max()))
         self.obstacles = np.zeros((n, n_max, 3))
         self.n_obs = np.zeros(n, dtype=np.int64)
         self.rate = np.zeros(n)
         for e in range(n):
             self.n_obs[e] = kernels.place_obstacles(
-                self._lkeys[e], g, int(self.params[e, L.P_N_OBSTACLES]), self.obstacles[e])
+                self._lkeys[e], g, int(self.params[e, slots.P_N_OBSTACLES]), self.obstacles[e])
             self.rate[e] = kernels.drift_rate(self.keys[e], g, self.params[e])
         self.state = np.zeros((n, 5))
-        self.state[:, 0], self.state[:, 1] = g[L.G_START_X], g[L.G_START_Y]
-        self.state[:, 2] = np.arctan2(g[L.G_GOAL_Y] - g[L.G_START_Y],
-                                      g[L.G_GOAL_X] - g[L.G_START_X])
+        self.state[:, 0], self.state[:, 1] = g[slots.G_START_X], g[slots.G_START_Y]
+        self.state[:, 2] = np.arctan2(g[slots.G_GOAL_Y] - g[slots.G_START_Y],
+                                      g[slots.G_GOAL_X] - g[slots.G_START_X])
         self.bias = np.zeros(n)
         self.t = np.zeros(n, dtype=np.int64)
         self.active = np.ones(n, dtype=np.bool_)
@@ -151,14 +151,14 @@ class VectorNavigation:
                               was)
         self._sense()
         x, y = self.state[:, 0], self.state[:, 1]
-        sx, sy, gx, gy = (self.g[i] for i in (L.G_START_X, L.G_START_Y, L.G_GOAL_X,
-                                              L.G_GOAL_Y))
+        sx, sy, gx, gy = (self.g[i] for i in (slots.G_START_X, slots.G_START_Y, slots.G_GOAL_X,
+                                              slots.G_GOAL_Y))
         dev = np.abs((gx - sx) * (y - sy) - (gy - sy) * (x - sx)) / np.hypot(gx - sx, gy - sy)
         sev = labels.severity_for(self.cfg, self.d_obs, dev, self.visible).astype(np.int64)
-        term = np.hypot(gx - x, gy - y) < self.g[L.G_GOAL_TOL]
+        term = np.hypot(gx - x, gy - y) < self.g[slots.G_GOAL_TOL]
         if self.cfg.terminate_on_contact:
             term |= sev == labels.COLLISION
-        trunc = self.t >= int(self.g[L.G_MAX_STEPS]) - 1
+        trunc = self.t >= int(self.g[slots.G_MAX_STEPS]) - 1
         done = was & (term | trunc)
         self.terminated[was] = term[was]
         self.active = was & ~done
