@@ -19,7 +19,8 @@ def main(cfg: DictConfig) -> list:
     from pathlib import Path
 
     from navfail.cli import run_validated
-    from navfail.experiments.closed_loop import closed_loop_experiment, markdown_table
+    from navfail.experiments.closed_loop import closed_loop_experiment
+    from navfail.report.closed_loop import markdown_table
 
     out = Path(cfg.paths.output_dir)
     rows = run_validated(lambda: closed_loop_experiment(cfg, out))
