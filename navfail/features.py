@@ -45,6 +45,42 @@ FEATURE_NAMES = (
     # environmental context (1)
     "sensor_noise",
 )
+#: The extractor's intermediate columns by name (``FeatureExtractor._matrices``):
+#: stage 1's scalars (after the ``5 w - 1`` series columns), stage 2's scalars (after
+#: its ``2 w`` centred series) and the tail of ``forward``'s ``pieces``.
+STAGE1 = ("v_mean", "v_last", "acc_mean", "acc_last", "goal_dx_first", "goal_dy_first",
+          "goal_dx_last", "goal_dy_last", "heading_last", "front_last", "disp_x", "disp_y",
+          "goal_sum_x", "goal_sum_y")
+STAGE2 = ("min_range_mean", "min_range_trend", "min_range_last", "deviation_mean",
+          "deviation_trend", "deviation_last", "omega_abs_mean")
+TAIL = ("v_std", "omega_std", "acc_std", "min_range_std", "deviation_std", "omega_abs_max",
+        "min_range_min", "range_variance", "heading_error", "distance_first",
+        "distance_last", "noise", "goal_progress")
+#: Which intermediate column each of the 21 features is.
+FEATURE_SOURCES = {
+    "speed_mean": "v_mean", "speed_std": "v_std", "speed_current": "v_last",
+    "accel_mean": "acc_mean", "accel_std": "acc_std", "accel_current": "acc_last",
+    "omega_abs_mean": "omega_abs_mean", "omega_std": "omega_std",
+    "omega_abs_max": "omega_abs_max", "min_range_mean": "min_range_mean",
+    "min_range_min": "min_range_min", "min_range_current": "min_range_last",
+    "min_range_trend": "min_range_trend", "range_variance_mean": "range_variance",
+    "front_range": "front_last", "path_deviation": "deviation_last",
+    "path_deviation_trend": "deviation_trend", "heading_error": "heading_error",
+    "distance_to_goal": "distance_last", "goal_progress": "goal_progress",
+    "sensor_noise": "noise",
+}
+
+
+def _placement() -> tuple[list[int], list[int]]:
+    """For each feature in :data:`FEATURE_NAMES` order: which part holds it (0 stage 1's
+    scalars, 1 stage 2's, 2 the tail) and its offset there."""
+    where = {**{n: (0, i) for i, n in enumerate(STAGE1)},
+             **{n: (1, i) for i, n in enumerate(STAGE2)},
+             **{n: (2, i) for i, n in enumerate(TAIL)}}
+    parts = [where[FEATURE_SOURCES[f]] for f in FEATURE_NAMES]
+    return [p for p, _ in parts], [o for _, o in parts]
+
+
 #: Proximity features, the "range-derived" ones the paper perturbs with noise.
 RANGE_FEATURES = tuple(range(9, 15))
 N_FEATURES = len(FEATURE_NAMES)
@@ -91,6 +127,10 @@ class FeatureExtractor(nn.Module):
         # default, the TorchScript graph keeps nanmedian and unfold
         self.sort_median = False
         self.mad_to_sigma = _MAD_TO_SIGMA
+        # where each feature comes from, by name (plain int lists: TorchScript reads them)
+        self.place_part, self.place_offset = _placement()
+        self.noise_feature = FEATURE_NAMES.index("sensor_noise")
+        self.n_tail = len(TAIL)
         a1, b1, a2, m1, m2, p = self._matrices(self.window, self.n_channels)
         self.register_buffer("a1", a1, persistent=False)
         self.register_buffer("b1", b1, persistent=False)
@@ -157,6 +197,8 @@ class FeatureExtractor(nn.Module):
         # goal progress d0 - d1 without float32 cancellation (two distances of ~15 m):
         # (d0^2 - d1^2) / (d0 + d1), with d0^2 - d1^2 = (x1 - x0)(2 gx - x0 - x1) + (y ...),
         # the displacement taken straight from the window (exact for nearby positions)
+        # the stage-1 scalars follow STAGE1's order (forward reads the goal offsets, heading,
+        # displacement and goal sums at those positions)
         a1 = torch.cat([ev @ cen, eom @ cen, ev @ acc_c, sdev, eom, ev @ mean, ev @ last,
                         ev @ acc.mean(dim=1, keepdim=True), ev @ acc[:, -1:],
                         -ex @ first, -ey @ first, -ex @ last, -ey @ last, eth @ last,
@@ -186,16 +228,15 @@ class FeatureExtractor(nn.Module):
         m2 = torch.zeros(k2, 5, dtype=f64)  # squared stage-2 columns
         m2[0:w, 3] = 1.0 / w  # min range
         m2[w:2 * w, 4] = 1.0 / w  # deviation
-        # pieces: stage 1 (k1) | stage 2 (k2) | 5 std | |omega| max | min range min |
-        # range variance | heading error | distance first, last | noise | goal progress
-        s2, sd = k1 + 2 * w, k1 + k2
-        src = [s1, sd, s1 + 1, s1 + 2, sd + 2, s1 + 3, s2 + 6, sd + 1, sd + 5,
-               s2, sd + 6, s2 + 2, s2 + 1, sd + 7, s1 + 9, s2 + 5, s2 + 4, sd + 8,
-               sd + 10, sd + 12, sd + 11]
-        p = torch.zeros(k1 + k2 + 13, len(src), dtype=f64)
-        for j in range(len(src)):
-            p[src[j], j] = 1.0
-        p[sd + 11, 20] = self.mad_to_sigma
+        # pieces: stage 1 (k1) | stage 2 (k2) | the tail (TAIL); each feature is placed
+        # by name (FEATURE_SOURCES, through place_part / place_offset)
+        base = [s1, k1 + 2 * w, k1 + k2]
+        n_out = len(self.place_part)
+        p = torch.zeros(k1 + k2 + self.n_tail, n_out, dtype=f64)
+        for j in range(n_out):
+            p[base[self.place_part[j]] + self.place_offset[j], j] = 1.0
+        j = self.noise_feature
+        p[base[self.place_part[j]] + self.place_offset[j], j] = self.mad_to_sigma
         f32 = torch.float32
         return [a1.to(f32), b1.to(f32), a2.to(f32), m1.to(f32), m2.to(f32), p.to(f32)]
 
@@ -224,6 +265,8 @@ class FeatureExtractor(nn.Module):
                         a2)
         # mean squares of the five centred series (m1 reads stage 1, m2 stage 2)
         std = torch.addmm(torch.mm(lin1 * lin1, m1), lin2 * lin2, m2).sqrt()
+        # STAGE1 offsets: 4-7 goal offsets (first x, y; last x, y), 8 heading, 10-11
+        # displacement, 12-13 goal sums
         bearing = torch.atan2(lin1[:, s1 + 7:s1 + 8], lin1[:, s1 + 6:s1 + 7]) \
             - lin1[:, s1 + 8:s1 + 9]
         heading_err = torch.atan2(torch.sin(bearing), torch.cos(bearing)).abs()

@@ -87,3 +87,26 @@ def test_sensor_layout_follows_the_config():
     assert t.raw.shape[2] == 5 + 7
     front = FEATURE_NAMES.index("front_range")
     np.testing.assert_allclose(t.features[:, front], t.raw[:, -1, 5 + 3], atol=0.5)
+
+
+def test_the_named_columns_match_what_forward_reads():
+    """``forward`` reads stage 1's goal offsets, heading, displacement and goal sums at
+    fixed offsets; they must be the positions of those names in STAGE1."""
+    from navfail.features import STAGE1, TAIL
+
+    assert STAGE1.index("goal_dx_first") == 4 and STAGE1.index("goal_dy_last") == 7
+    assert STAGE1.index("heading_last") == 8 and STAGE1.index("disp_x") == 10
+    assert STAGE1.index("goal_sum_x") == 12 and len(STAGE1) == 14
+    assert TAIL.index("noise") == 11 and TAIL[-1] == "goal_progress"
+
+
+def test_features_are_placed_by_name():
+    """Every feature names one intermediate column, and the offsets ``forward`` reads by
+    position are those names' positions in STAGE1 (issue #12)."""
+    from navfail.features import FEATURE_NAMES, FEATURE_SOURCES, STAGE1, STAGE2, TAIL
+
+    assert list(FEATURE_SOURCES) == list(FEATURE_NAMES)
+    assert set(FEATURE_SOURCES.values()) <= set(STAGE1) | set(STAGE2) | set(TAIL)
+    assert [STAGE1.index(n) for n in ("goal_dx_first", "goal_dy_first", "goal_dx_last",
+                                      "goal_dy_last", "heading_last", "disp_x",
+                                      "goal_sum_x")] == [4, 5, 6, 7, 8, 10, 12]
