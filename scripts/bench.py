@@ -34,7 +34,7 @@ def _best(fn, repeats: int) -> float:
 
 
 def _estimator(name: str, **over):
-    """``(factory, val_fraction)`` for ``configs/model/<name>.yaml`` with overrides."""
+    """The estimator factory of ``configs/model/<name>.yaml`` with overrides."""
     from hydra import compose, initialize_config_dir
 
     from navfail.models.factory import estimator_factory
@@ -170,7 +170,7 @@ def bench_train(args: argparse.Namespace) -> dict:
     Xt, yt = test["features"].numpy(), test["target"].numpy().astype(int)
 
     def model(name, **over):
-        return _estimator(name, **over)[0]()
+        return _estimator(name, **over)()
 
     def timed(fn):
         t = time.perf_counter()

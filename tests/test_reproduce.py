@@ -279,7 +279,7 @@ def test_cv_predictions_are_cached(tmp_path, monkeypatch):
 
     table = load_table({"kind": "uci"}, 0, None)
     cfg = {"_target_": "navfail.models.LightningEstimator", "arch": "lr", "C": 1.0,
-           "max_epochs": 3, "batch_size": None, "patience": 0, "val_fraction": 0.0}
+           "max_epochs": 3, "batch_size": None, "patience": 0}
     spec = RunSpec.build(data="uci", table=table, model="lr", model_cfg=cfg, scheme="fixed",
                          params={"lam": 2.0}, cal_fraction=0.2, protocol="blocked",
                          n_folds=3)
@@ -319,21 +319,29 @@ def test_every_field_of_the_run_spec_changes_its_key():
     assert base.key("d") == RunSpec(**dataclasses.asdict(base)).key("d")
 
 
-def test_run_spec_resolves_protocol_and_gap_once():
+def test_run_spec_resolves_protocol_gap_and_validation_once():
     from navfail.data.load import load_table
     from navfail.experiments.spec import RunSpec
 
-    cfg = {"_target_": "navfail.models.LightningEstimator", "arch": "lr",
-           "val_fraction": 0.0}
-    t = load_table({"kind": "uci", "gap": 20}, 0, None)
-    s = RunSpec.build(data="uci", table=t, model="lr", model_cfg=cfg, scheme="fixed")
-    assert (s.protocol, s.gap, s.val_fraction) == ("stratified", 20, 0.0)
-    assert "val_fraction" not in s.model_config
+    lr = {"_target_": "navfail.models.LightningEstimator", "arch": "lr", "patience": 0,
+          "use_validation": False}
+    mlp = {"_target_": "navfail.models.LightningEstimator", "arch": "mlp", "patience": 10}
+    t = load_table({"kind": "uci", "gap": 20, "val_fraction": 0.25}, 0, None)
+    s = RunSpec.build(data="uci", table=t, model="lr", model_cfg=lr, scheme="fixed")
+    assert (s.protocol, s.gap, s.val_fraction) == ("stratified", 20, 0.0)  # no early stop
+    s = RunSpec.build(data="uci", table=t, model="mlp", model_cfg=mlp, scheme="fixed")
+    assert s.val_fraction == 0.25  # the data's, for a model that stops early
     with pytest.raises(ValueError, match=r"gap: must be an integer >= 15"):
-        RunSpec.build(data="uci", table=t, model="lr", model_cfg=cfg, scheme="fixed", gap=14)
+        RunSpec.build(data="uci", table=t, model="lr", model_cfg=lr, scheme="fixed", gap=14)
     with pytest.raises(ValueError, match="protocol: unknown 'random'"):
-        RunSpec.build(data="uci", table=t, model="lr", model_cfg=cfg, scheme="fixed",
+        RunSpec.build(data="uci", table=t, model="lr", model_cfg=lr, scheme="fixed",
                       protocol="random")
+    with pytest.raises(ValueError, match=r"model\.val_fraction: the validation share is a "
+                                         "data setting"):
+        RunSpec.build(data="uci", table=t, model="mlp", model_cfg=mlp | {"val_fraction": 0.1},
+                      scheme="fixed")
+    with pytest.raises(ValueError, match=r"data.val_fraction: must be a finite number in"):
+        load_table({"kind": "uci", "val_fraction": 1.0}, 0, None)
 
 
 def test_fmt_cell_prints_ours_paper_and_difference():

@@ -13,6 +13,8 @@ path: null                 # required: a .parquet file or a folder of them
 clearance_channel: null    # null: the monitor reads clearance_reading when the log has it
 v_max: null                # speed context scale (m/s); null: the log's metadata, else its top speed
 protocol: group_kfold      # episode-level GroupKFold, as for simulated data
+val_fraction: 0.15    # training episodes held out for validation (best epoch, early stopping;
+                      # LR (use_validation: false) and the trees train on all, as the paper)
 windows:
   window: 10
   stride: 3

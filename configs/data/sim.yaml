@@ -15,6 +15,8 @@ layout_seed: 0
 # clearance (section 3.6); sensed: beams only, near-miss only where a beam sees it
 sensing: paper
 protocol: group_kfold   # group_kfold (by episode, the paper's) | layout_kfold (unseen maps)
+val_fraction: 0.15    # training episodes held out for validation (best epoch, early stopping;
+                      # LR (use_validation: false) and the trees train on all, as the paper)
 terminate_on_contact: false
 world:
   arena_size: 20.0

@@ -7,4 +7,6 @@ verify: true        # check the published sha256
 window: 10
 horizon: 5
 protocol: stratified  # the paper's; "blocked" is the leak-free alternative
+val_fraction: 0.15    # training episodes held out for validation (best epoch, early stopping;
+                      # LR (use_validation: false) and the trees train on all, as the paper)
 gap: 15               # blocked folds: drop training samples this close to the test block

@@ -12,4 +12,3 @@ optimizer:
 max_epochs: 60
 batch_size: 1024
 patience: 8
-val_fraction: 0.15

@@ -17,4 +17,4 @@ optimizer:
 max_epochs: 50
 batch_size: null     # full batch
 patience: 0          # no early stopping: trained to convergence
-val_fraction: 0.0    # trains on every training episode, as the paper
+use_validation: false  # trains on every training episode, as the paper

@@ -12,4 +12,3 @@ optimizer:
 max_epochs: 100
 batch_size: 1024
 patience: 10
-val_fraction: 0.15

@@ -13,12 +13,26 @@ from navfail.sim import SimConfig
 from navfail.windows import WindowConfig
 
 KINDS = ("sim", "uci", "logs")
+#: Share of the training episodes held out as validation episodes (for the models that
+#: use them: Lightning models unless ``use_validation: false``), unless
+#: ``data.val_fraction`` says.
+DEFAULT_VAL_FRACTION = 0.15
 
 
 def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
                ) -> FeatureTable:
     """Simulated (cached), UCI or episode-log feature table for a resolved ``data``
-    config mapping."""
+    config mapping; ``table.info`` carries the split settings (``val_fraction``, and
+    ``gap`` for UCI) that :class:`~navfail.experiments.spec.RunSpec` resolves."""
+    data = dict(data)
+    val = check_number("data.val_fraction", data.pop("val_fraction", DEFAULT_VAL_FRACTION),
+                       0.0, 1.0, open_high=True)
+    table = _load(data, seed, cache_dir)
+    table.info["val_fraction"] = val
+    return table
+
+
+def _load(data: dict[str, Any], seed: int, cache_dir: str | Path | None) -> FeatureTable:
     kind = data.get("kind", "sim")
     if kind == "sim":
         cfg = SimConfig.from_dict(data)

@@ -27,8 +27,10 @@ from typing import Any
 import numpy as np
 
 from navfail.checks import check_choice, check_int, check_number
+from navfail.data.load import DEFAULT_VAL_FRACTION
 from navfail.data.splits import PROTOCOLS
 from navfail.data.table import FeatureTable
+from navfail.models.factory import estimator_factory, is_lightning, reject_moved
 
 #: The label costs of path deviation, near-miss and collision (a cost-ratio sweep maps them).
 STANDARD_COSTS = (1.0, 5.0, 25.0)
@@ -64,7 +66,10 @@ class RunSpec:
               threshold: float = 0.5, seed: int = 0) -> RunSpec:
         """A spec with every default resolved and checked: ``protocol`` from the table's
         own, ``gap`` from ``table.info["gap"]`` (window + horizon by default, never
-        less), the validation share from ``model_cfg["val_fraction"]``."""
+        less), the validation share from the data's ``val_fraction`` for a model that
+        uses validation episodes (a Lightning model unless ``use_validation: false``) and
+        0 for the others (they train on every training episode, as the paper's LR and
+        trees)."""
         protocol = check_choice("protocol", protocol or table.info.get("protocol",
                                                                        "group_kfold"),
                                 PROTOCOLS)
@@ -72,8 +77,9 @@ class RunSpec:
         gap = table.info.get("gap", span) if gap is None else gap
         check_int("gap", gap, low=span)
         cfg = dict(model_cfg)
-        val = check_number("model.val_fraction", cfg.pop("val_fraction", 0.0), 0.0, 1.0,
-                           open_high=True)
+        reject_moved(cfg)
+        val = (float(table.info.get("val_fraction", DEFAULT_VAL_FRACTION))
+               if uses_validation(cfg) else 0.0)
         ratio = None if cost_ratio is None else tuple(float(r) for r in cost_ratio)
         return cls(data=data, model=model, model_cfg=json.dumps(cfg, sort_keys=True,
                                                                 default=str),
@@ -93,7 +99,7 @@ class RunSpec:
 
     @property
     def model_config(self) -> dict[str, Any]:
-        """The resolved model config (without ``val_fraction``, a field of its own)."""
+        """The resolved model config."""
         return json.loads(self.model_cfg)
 
     def key(self, data_digest: str) -> str:
@@ -105,10 +111,7 @@ class RunSpec:
     def estimator_factory(self, trainer: dict[str, Any] | None = None
                           ) -> Callable[[], Any]:
         """A factory of fresh estimators for this spec's model (settings checked now)."""
-        from navfail.models.factory import estimator_factory
-
-        factory, _ = estimator_factory(self.model_config, self.seed, self.threshold, trainer)
-        return factory
+        return estimator_factory(self.model_config, self.seed, self.threshold, trainer)
 
     def fold_indices(self, table: FeatureTable, fold: int) -> Any:
         """Fit / validation / calibration / test indices of ``fold``."""
@@ -130,6 +133,12 @@ class RunSpec:
                         val_fraction=self.val_fraction, threshold=self.threshold,
                         seed=self.seed, cal_fraction=self.cal_fraction,
                         cost_for_weights=cost_remap(self.cost_ratio), fit_kwargs=fit_kwargs)
+
+
+def uses_validation(model_cfg: Mapping[str, Any]) -> bool:
+    """Whether a model config holds validation episodes out (to keep its best epoch and
+    stop early): Lightning models unless ``use_validation`` is false."""
+    return is_lightning(dict(model_cfg)) and bool(model_cfg.get("use_validation", True))
 
 
 def cost_remap(ratio: tuple[float, float, float] | None

@@ -113,7 +113,7 @@ def train(cfg: DictConfig) -> dict:
     lightning = is_lightning(model_cfg)
     arch = model_cfg.get("arch") if lightning else None
     resume = _check_checkpoint(cfg.ckpt_path, arch, folds)
-    make_estimator, _ = estimator_factory(
+    make_estimator = estimator_factory(
         model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)

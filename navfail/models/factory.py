@@ -40,6 +40,13 @@ def check_targets(cfg: Any, where: str = "model") -> None:
             check_targets(v, f"{where}[{i}]")
 
 
+def reject_moved(model_cfg: dict[str, Any]) -> None:
+    """Refuse a model setting that moved elsewhere, saying where."""
+    if "val_fraction" in model_cfg:
+        raise ConfigError("model.val_fraction: the validation share is a data setting now; "
+                          "set data.val_fraction (configs/data/*.yaml) instead")
+
+
 def is_lightning(model_cfg: dict[str, Any]) -> bool:
     """Whether the config builds a Lightning model (lr, mlp, conv1d: exportable)."""
     return model_cfg.get("_target_") == LIGHTNING_TARGET
@@ -47,17 +54,12 @@ def is_lightning(model_cfg: dict[str, Any]) -> bool:
 
 def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float = 0.5,
                       trainer: dict[str, Any] | None = None
-                      ) -> tuple[Callable[[], Estimator], float]:
-    """``(factory, val_fraction)``.
-
-    ``val_fraction`` (the share of training episodes the data module holds out for
-    early stopping) is a data setting carried in the model config, so it is taken
-    out here; ``trainer`` adds Lightning ``Trainer`` arguments (progress bar off by
-    default).
-    """
+                      ) -> Callable[[], Estimator]:
+    """A factory of fresh estimators, every setting checked now; ``trainer`` adds
+    Lightning ``Trainer`` arguments (progress bar off by default)."""
     check_targets(model_cfg)
+    reject_moved(model_cfg)
     cfg = dict(model_cfg)
-    val_fraction = float(cfg.pop("val_fraction", 0.0))
     extra: dict[str, Any] = {"seed": seed}
     if is_lightning(cfg):
         tr = {"enable_progress_bar": False, **(trainer or {})}
@@ -74,4 +76,4 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
             raise
 
     factory()  # every setting checked now, before any data is built
-    return factory, val_fraction
+    return factory

@@ -221,8 +221,8 @@ class LightningEstimator:
     def __init__(self, arch: str = "mlp", net: dict[str, Any] | None = None,
                  optimizer: OptimizerFactory | None = None, l2: float = 0.0,
                  max_epochs: int = 200, batch_size: int | None = 1024, patience: int = 15,
-                 seed: int = 0, threshold: float = 0.5, val_fraction: float = 0.15,
-                 C: float | None = None, trainer: dict[str, Any] | None = None) -> None:
+                 seed: int = 0, threshold: float = 0.5, C: float | None = None,
+                 use_validation: bool = True, trainer: dict[str, Any] | None = None) -> None:
         check_choice("model.arch", arch, ARCHS)
         max_epochs = check_int("model.max_epochs", max_epochs, low=1)
         if batch_size is not None:
@@ -231,8 +231,13 @@ class LightningEstimator:
         l2 = check_number("model.l2", l2, 0.0)
         if C is not None:
             C = check_number("model.C", C, 0.0, open_low=True)
-        check_number("model.val_fraction", val_fraction, 0.0, 1.0, open_high=True)
+        if not isinstance(use_validation, bool):
+            raise ConfigError(f"model.use_validation: must be true or false, got "
+                              f"{use_validation!r}")
         self.arch = arch
+        # whether the run holds validation episodes out (data.val_fraction of the training
+        # episodes): the spec reads it; the estimator validates on what it is given
+        self.use_validation = use_validation
         self.net = dict(net or {})
         self.optimizer = optimizer
         self.l2 = l2
@@ -242,9 +247,6 @@ class LightningEstimator:
         self.seed = seed
         self.threshold = threshold
         self.C = C
-        # the data module holds the validation episodes out; kept so that a model config
-        # (which carries it) instantiates as it is
-        self.val_fraction = val_fraction
         self.trainer_kwargs = dict(trainer or {})
         self.input_kind = "raw" if arch == "conv1d" else "features"
         self.module_: LitClassifier | None = None

@@ -189,8 +189,9 @@ class SimConfig:
     def from_dict(cls, d: Mapping[str, Any], prefix: str = "data") -> SimConfig:
         """Build and validate from a mapping; unknown keys and bad values raise ConfigError."""
         d = dict(d)
+        # the data settings a split or a data module reads, beside the simulator's own
         allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind", "windows",
-                                                               "protocol"}
+                                                               "protocol", "val_fraction"}
         _reject_unknown(d, allowed, prefix)
         kw: dict[str, Any] = {}
         for name in ("name", "n_episodes", "terminate_on_contact", "layouts", "n_layouts",
