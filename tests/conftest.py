@@ -71,3 +71,43 @@ def script_in_process(name: str, args: list[str], capsys, monkeypatch,
         GlobalHydra.instance().clear()
     out = capsys.readouterr()
     return code, out.out, out.err
+
+
+def run_script(name: str, args: list[str], env: dict[str, str] | None = None
+               ) -> tuple[int, str, str]:
+    """:func:`script_in_process` without pytest's function fixtures (for fixtures of wider
+    scope): environment and ``sys.argv`` patched for the call, output captured."""
+    import contextlib
+    import io
+    import runpy
+
+    from hydra.core.global_hydra import GlobalHydra
+
+    script = str(ROOT / "scripts" / f"{name}.py")
+    out, err = io.StringIO(), io.StringIO()
+    code = 0
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(out), \
+            contextlib.redirect_stderr(err):
+        for k, v in (env or {}).items():
+            mp.setenv(k, v)
+        mp.setattr(sys, "argv", [script, *args])
+        try:
+            runpy.run_path(script, run_name="__main__")
+        except SystemExit as e:
+            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        finally:
+            GlobalHydra.instance().clear()
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="session")
+def quick(tmp_path_factory):
+    """The quick-profile reproduction, computed once per test run (in this process) and
+    shared by the tests that read it: its run folder, its store (``cache``) and its
+    standard output. Tests that change the store work on a copy."""
+    tmp = tmp_path_factory.mktemp("quick")
+    code, out, err = run_script("reproduce", ["profile=quick", f"hydra.run.dir={tmp / 'a'}"],
+                                {"NAVFAIL_CACHE_DIR": str(tmp / "cache"),
+                                 "NAVFAIL_ROOT": str(ROOT)})
+    assert code == 0, err[-3000:]
+    return {"out": tmp / "a", "cache": tmp / "cache", "stdout": out}

@@ -376,9 +376,9 @@ def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, caps
     base = [python, str(ROOT / "scripts/reproduce.py"), "profile=quick", "analysis=logs",
             "analyses.logs.models=[lr]", "analyses.logs.guarantees.n_splits=20",
             f"hydra.run.dir={tmp_path / 'rep'}"]
-    r = subprocess.run([*base, f"data.logs.path={exported}"], env=script_env,
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
+    code, _, err = script_in_process("reproduce", [*base[2:], f"data.logs.path={exported}"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 0, err[-2000:]
     report = (tmp_path / "rep" / "REPRODUCTION.md").read_text()
     assert "## 17. Your own episode logs" in report and "trivial: all positive" in report
     with open(tmp_path / "rep" / "tables" / "logs__models.csv") as f:

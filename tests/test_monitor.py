@@ -11,25 +11,24 @@ import torch
 
 from navfail.checks import ConfigError
 from navfail.monitor.module import load_script
-from tests.conftest import ROOT, script_in_process
+from tests.conftest import ROOT, script_in_process, train_in_process
 
 DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    """A small MLP trained by scripts/train.py and exported by scripts/export.py."""
+    """A small MLP trained as scripts/train.py trains it (in this process) and exported by
+    scripts/export.py (its smoke test: a second interpreter)."""
     import os
 
     tmp = tmp_path_factory.mktemp("monitor")
     env = dict(os.environ, NAVFAIL_CACHE_DIR=str(tmp / "cache"), NAVFAIL_ROOT=str(ROOT))
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "train.py"), *DATA,
-                        "model=mlp", "weighting=fixed", "fold=0", "model.max_epochs=3",
-                        "trainer.enable_progress_bar=false", "logger=none",
-                        f"hydra.run.dir={tmp}/run", f"paths.checkpoint_dir={tmp}/ckpt"],
-                       capture_output=True, text=True, env=env, cwd=ROOT, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    ckpt = json.loads((tmp / "run" / "metrics.json").read_text())["folds"][0]["checkpoint"]
+    got = train_in_process([*DATA, "model=mlp", "weighting=fixed", "fold=0",
+                            "model.max_epochs=3", "logger=none",
+                            f"paths.cache_dir={tmp / 'cache'}",
+                            f"paths.checkpoint_dir={tmp / 'ckpt'}"], tmp / "run")
+    ckpt = got["folds"][0]["checkpoint"]
     out = tmp / "monitor.pt"
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "export.py"), f"ckpt={ckpt}",
                         f"out={out}", f"hydra.run.dir={tmp}/export"], capture_output=True,

@@ -12,14 +12,14 @@ import pytest
 
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.experiments import runs, spec
-from navfail.experiments.analyses import sections
+from navfail.experiments.analyses import REGISTRY
 from navfail.experiments.reproduce import analysis_key, select
 from navfail.report.reproduction import fmt_cell
 from navfail.report.verdicts import verdicts
 from tests.conftest import ROOT, script_in_process
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
-SECTIONS = sections()
+SECTIONS = [(a.name, a.title) for a in REGISTRY]
 PAPER_SECTIONS = [title for name, title in SECTIONS if name not in ("closed_loop", "logs")]
 #: Every section a run without episode logs writes (``logs`` needs data.logs.path).
 RUN_SECTIONS = [title for name, title in SECTIONS if name != "logs"]
@@ -82,20 +82,6 @@ def assert_report(md: str, expect: list[str]) -> None:
             assert "(paper " in body, f"{title}: no paper value"
     assert "Verdicts on the paper's claims" in got
     assert "Run time and memory" in got
-
-
-@pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    """The quick-profile reproduction, computed once for the tests of this file: its run
-    folder, its store (``cache``) and the environment that points there."""
-    import os
-    import sys
-
-    tmp = tmp_path_factory.mktemp("quick")
-    env = dict(os.environ, NAVFAIL_CACHE_DIR=str(tmp / "cache"), NAVFAIL_ROOT=str(ROOT))
-    r = reproduce([], tmp / "a", env, sys.executable)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return {"out": tmp / "a", "cache": tmp / "cache", "stdout": r.stdout}
 
 
 def _store_copy(quick, tmp_path, script_env):

@@ -181,13 +181,13 @@ def test_script_exit_codes_and_one_line_errors(args, code, message, tmp_path, sc
     assert not (tmp_path / "cache").exists()
 
 
-def test_multirun_sweeps(tmp_path, script_env, python):
-    cmd = [python, str(ROOT / "scripts" / "train.py"), "-m", *TINY, "model=lr",
-           "weighting=class_balanced,fixed", "fold=0", "logger=none",
-           f"hydra.sweep.dir={tmp_path}/sweep", f"paths.checkpoint_dir={tmp_path}/ckpt"]
-    r = subprocess.run(cmd, capture_output=True, text=True, env=script_env, cwd=ROOT,
-                       timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
+def test_multirun_sweeps(tmp_path, script_env, capsys, monkeypatch):
+    # Hydra's basic launcher runs the jobs one after the other, here in this process
+    code, _, err = script_in_process(
+        "train", ["-m", *TINY, "model=lr", "weighting=class_balanced,fixed", "fold=0",
+                  "logger=none", f"hydra.sweep.dir={tmp_path}/sweep",
+                  f"paths.checkpoint_dir={tmp_path}/ckpt"], capsys, monkeypatch, script_env)
+    assert code == 0, err[-2000:]
     runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
     assert [json.loads(p.read_text())["weighting"]["scheme"] for p in runs] == [
         "class_balanced", "fixed"]

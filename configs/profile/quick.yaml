@@ -16,6 +16,8 @@ models:
   conv1d: {max_epochs: 2, patience: 1}
   lr: {max_epochs: 5}
 analyses:
+  uci:
+    models: [lr, xgb]   # the UCI verdict reads LR; XGBoost keeps a tree in the table
   sensitivity:
     lambdas: [0.0, 2.0, 4.0]
     cost_ratios: [[1, 2, 5], [1, 5, 25]]

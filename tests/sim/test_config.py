@@ -73,7 +73,7 @@ def test_script_rejects_bad_override_before_work(override, field, tmp_path, caps
     assert not (tmp_path / "run" / "summary.json").exists()
 
 
-def test_script_writes_summary(tmp_path, script_env, python):
+def test_script_writes_summary(tmp_path, script_env, python, capsys, monkeypatch):
     r = _run(["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run"],
              script_env, python)
     assert r.returncode == 0, r.stderr
@@ -86,8 +86,10 @@ def test_script_writes_summary(tmp_path, script_env, python):
     assert "timesteps" in r.stdout
     # the paper's figures are for 2,000 episodes, not 30: no paper column in the header
     assert "paper" not in r.stdout.splitlines()[1]
-    _run(["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run2"],
-              script_env, python)
+    code, _, err = script_in_process(  # the second run, in this process, reads the cache
+        "simulate", ["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run2"],
+        capsys, monkeypatch, script_env)
+    assert code == 0, err
     assert json.loads((tmp_path / "run2" / "summary.json").read_text())["from_cache"] is True
 
 
