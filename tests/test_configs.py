@@ -47,3 +47,40 @@ def test_sim_config_builds_the_table(tmp_path):
         load_table(bad, 0, tmp_path)
     with pytest.raises(ValueError, match=r"data\.kind: unknown 'lidar'"):
         load_table({"kind": "lidar"}, 0, None)
+
+
+@pytest.mark.parametrize("name", ["train", "reproduce", "closed_loop", "export", "simulate",
+                                  "replay", "import_bag"])
+def test_every_job_config_composes_and_builds_what_it_names(name):
+    """Each script's config composes with the Hydra compose API (no interpreter start);
+    every model and weighting it names instantiates, and its data configs validate."""
+    from navfail.models.factory import estimator_factory
+    from navfail.sim import SimConfig
+
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = OmegaConf.to_container(compose(name), resolve=False)
+    models = (cfg.get("models") or {}) | ({"model": cfg["model"]} if "model" in cfg else {})
+    named = cfg.get("weightings") or {}
+    if isinstance(named, list):  # the closed loop lists scheme names (their yaml defaults)
+        named = {w: {"scheme": w} for w in named}
+    weightings = named | ({"weighting": cfg["weighting"]} if "weighting" in cfg else {})
+    for m in models.values():
+        estimator_factory(m)()  # refuses an unknown setting or a target not allow-listed
+    for w in weightings.values():
+        weight_fn_from_config(w)
+    data = cfg.get("data") or {}
+    for d in ([data] if "kind" in data else list(data.values())):
+        if d.get("kind", "sim") == "sim":
+            SimConfig.from_dict(d)
+    if name in ("train", "reproduce"):
+        assert models and weightings
+
+
+def test_every_model_option_instantiates():
+    from navfail.models.factory import estimator_factory
+
+    for f in sorted((ROOT / "configs" / "model").glob("*.yaml")):
+        with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+            cfg = compose("train", overrides=[f"model={f.stem}"])
+        est = estimator_factory(OmegaConf.to_container(cfg.model, resolve=True))()
+        assert hasattr(est, "fit") and hasattr(est, "predict_proba"), f.stem
