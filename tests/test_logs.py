@@ -363,7 +363,12 @@ def test_submitit_local_sweep(exported, tmp_path, script_env, python):
     assert r.returncode == 0, r.stderr[-2000:]
     res = [json.loads((sweep / str(k) / "metrics.json").read_text()) for k in (0, 1)]
     assert [x["weighting"]["scheme"] for x in res] == ["class_balanced", "fixed"]
-    assert all(0.0 <= x["folds"][0]["hsr"] <= 1.0 for x in res)
+    # a job in its own process gives what the same run gives here (same seed, same bytes)
+    here = train_in_process(["data=logs", f"data.path={exported}", *SMALL, "fold=0",
+                             "weighting=fixed", "logger=none",
+                             f"paths.cache_dir={tmp_path / 'cache'}"], tmp_path / "here")
+    assert res[1]["folds"][0]["hsr"] == here["folds"][0]["hsr"]
+    assert res[1]["folds"][0]["fpr"] == here["folds"][0]["fpr"]
 
 
 def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, capsys,
