@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from navfail.checks import ConfigError, check_int
+from navfail.checks import ConfigError, check_int, check_number
 from navfail.metrics.sweeps import threshold_sweep
 
 
@@ -258,11 +258,8 @@ def check_calibration(cfg: dict | None) -> dict:
     out = {"method": method, **METHODS[method], **c}
     for key, lo, hi in (("alpha", 0.0, 1.0), ("fraction", 0.0, 1.0), ("target_fpr", 0.0, 1.0)):
         if key in out:
-            v = out[key]
-            if isinstance(v, bool) or not isinstance(v, int | float) or not lo < v < hi:
-                raise ConfigError(f"calibration.{key}: must be a number in ({lo:g}, {hi:g}), "
-                                 f"got {v!r}")
-            out[key] = float(v)
+            out[key] = check_number(f"calibration.{key}", out[key], lo, hi, open_low=True,
+                                    open_high=True)
     if "loss" in out and out["loss"] not in CRC_LOSSES:
         raise ConfigError(f"calibration.loss: unknown {out['loss']!r}; allowed: "
                          f"{', '.join(CRC_LOSSES)}")

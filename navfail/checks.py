@@ -65,10 +65,33 @@ def check_number(name: str, v: Any, low: float = -math.inf, high: float = math.i
         x = float(v)
         ok = (x > low if open_low else x >= low) and (x < high if open_high else x <= high)
     if not ok:
-        lo, hi = ("(" if open_low else "["), (")" if open_high else "]")
-        raise ConfigError(f"{name}: must be a finite number in {lo}{low:g}, {high:g}{hi}, "
-                          f"got {v!r}")
+        if math.isfinite(low) and math.isfinite(high):
+            lo, hi = ("(" if open_low else "["), (")" if open_high else "]")
+            rng = f" in {lo}{low:g}, {high:g}{hi}"
+        elif math.isfinite(low):
+            rng = f" {'>' if open_low else '>='} {low:g}"
+        elif math.isfinite(high):
+            rng = f" {'<' if open_high else '<='} {high:g}"
+        else:
+            rng = ""
+        raise ConfigError(f"{name}: must be a finite number{rng}, got {v!r}")
     return float(v)
+
+
+def check_bool(name: str, v: Any, *, allow_none: bool = False) -> bool | None:
+    """``v`` if it is true or false (or None, when ``allow_none``).
+
+    >>> check_bool("data.verify", "yes")
+    Traceback (most recent call last):
+    ...
+    navfail.checks.ConfigError: data.verify: must be true or false, got 'yes'
+    """
+    if v is None and allow_none:
+        return None
+    if not isinstance(v, bool | np.bool_):
+        raise ConfigError(f"{name}: must be true or false{', or null' if allow_none else ''}, "
+                          f"got {v!r}")
+    return bool(v)
 
 
 def check_choice(name: str, v: Any, allowed: Iterable[str]) -> str:

@@ -28,12 +28,11 @@ robustness sweep).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_number
 
 SCHEMES = ("none", "class_balanced", "fixed", "dynamic", "adaptive")
 
@@ -48,12 +47,7 @@ DEFAULTS: dict[str, dict[str, float]] = {
 
 
 def _check_param(name: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-        raise ConfigError(f"{name}: must be a number >= 0, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f) or f < 0:
-        raise ConfigError(f"{name}: must be a finite number >= 0, got {v!r}")
-    return f
+    return check_number(name, v, 0.0)
 
 
 def sample_weights(scheme: str, cost: np.ndarray, context: np.ndarray | None = None,

@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from navfail import labels as lab
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int, check_number
 
 
 def channel_names(n_sensors: int = 5, clearance: bool = False) -> tuple[str, ...]:
@@ -58,21 +58,14 @@ class WindowConfig:
                                  f"{', '.join(sorted(names))}")
         cfg = cls(**d)
         for k in ("window", "stride"):
-            v = getattr(cfg, k)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ConfigError(f"{prefix}.{k}: must be an integer >= 1, got {v!r}")
-        if isinstance(cfg.horizon, bool) or not isinstance(cfg.horizon, int) or cfg.horizon < 0:
-            raise ConfigError(f"{prefix}.horizon: must be an integer >= 0, got {cfg.horizon!r}")
+            check_int(f"{prefix}.{k}", getattr(cfg, k), low=1)
+        check_int(f"{prefix}.horizon", cfg.horizon, low=0)
         if cfg.window < 3:
             raise ConfigError(f"{prefix}.window: the features need at least 3 steps, "
                              f"got {cfg.window}")
-        n = cfg.n_normal
-        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
-            raise ConfigError(f"{prefix}.n_normal: must be an integer >= 0 or null (keep all), "
-                             f"got {n!r}")
-        s = cfg.feature_noise_sigma
-        if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
-            raise ConfigError(f"{prefix}.feature_noise_sigma: must be a number >= 0, got {s!r}")
+        if cfg.n_normal is not None:  # null keeps every normal window
+            check_int(f"{prefix}.n_normal", cfg.n_normal, low=0)
+        check_number(f"{prefix}.feature_noise_sigma", cfg.feature_noise_sigma, 0.0)
         return cfg
 
 

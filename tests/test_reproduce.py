@@ -161,7 +161,7 @@ def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_e
     ("analysis=tabel4", "analysis: unknown 'tabel4'; allowed: all, report, models"),
     ("analysis=[models,nope]", "analysis: unknown 'nope'"),
     ("analyses.models.models=[lr,svm]", "analyses.models.models: unknown model 'svm'; allowed:"),
-    ("analyses.frontier.fprs=[0.1,1.5]", "analyses.frontier.fprs: every value must be a number"),
+    ("analyses.frontier.fprs=[0.1,1.5]", "analyses.frontier.fprs: must be a finite number in"),
     ("analyses.sensitivity.cost_ratios=[[1,2]]", "analyses.sensitivity.cost_ratios: each ratio"),
     ("analyses.guarantees.losses=[worst]", "analyses.guarantees.losses: unknown 'worst'"),
     ("analyses.guarantees.runs=[{model: svm, weightings: [fixed]}]",

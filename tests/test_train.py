@@ -145,7 +145,7 @@ def test_sigterm_exits_non_zero_and_says_how_to_resume(tmp_path, script_env, pyt
         (["calibration=crc", "+calibration.beta=1"],
          "calibration: unknown setting(s) ['beta'] for method 'crc'"),
         (["calibration=crc", "calibration.alpha=2"],
-         "calibration.alpha: must be a number in (0, 1), got 2"),
+         "calibration.alpha: must be a finite number in (0, 1), got 2"),
         (["calibration=crc", "calibration.loss=worst"], "calibration.loss: unknown 'worst'"),
     ],
 )

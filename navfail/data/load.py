@@ -5,7 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from navfail.checks import ConfigError, check_choice, check_number, reject_unknown
+from navfail.checks import (
+    ConfigError,
+    check_bool,
+    check_choice,
+    check_int,
+    check_number,
+    reject_unknown,
+)
 from navfail.data.simulated import build_sim_table, load_episodes
 from navfail.data.table import FeatureTable
 from navfail.data.uci import build_uci_table
@@ -62,17 +69,14 @@ def _load(data: dict[str, Any], seed: int, cache_dir: str | Path | None) -> Feat
                              f"{', '.join(sorted(allowed))}")
         window, horizon = data.get("window", 10), data.get("horizon", 5)
         for name, v, low in (("window", window, 2), ("horizon", horizon, 1)):
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise ConfigError(f"data.{name}: must be an integer >= {low}, got {v!r}")
+            check_int(f"data.{name}", v, low=low)
         gap = data.get("gap", window + horizon)
         if isinstance(gap, bool) or not isinstance(gap, int) or gap < window + horizon:
             # a training window closer than w + h steps to the test block shares readings or
             # label steps with a test window (navfail.data.splits.blocked_kfold)
             raise ConfigError(f"data.gap: must be an integer >= window + horizon = "
                               f"{window} + {horizon} = {window + horizon}, got {gap!r}")
-        verify = data.get("verify", True)
-        if not isinstance(verify, bool):
-            raise ConfigError(f"data.verify: must be true or false, got {verify!r}")
+        verify = check_bool("data.verify", data.get("verify", True))
         table = build_uci_table(data.get("path"), window=window, horizon=horizon,
                                 verify=verify, protocol=str(data.get("protocol", "stratified")))
         table.info["gap"] = gap  # the blocked folds' (navfail.experiments.spec.RunSpec)
@@ -97,8 +101,7 @@ def _log_table(data: dict[str, Any], seed: int) -> FeatureTable:
     protocol = check_choice("data.protocol", data.get("protocol", "group_kfold"),
                             ("group_kfold",))
     cc = data.get("clearance_channel")
-    if cc is not None and not isinstance(cc, bool):
-        raise ConfigError(f"data.clearance_channel: must be true, false or null, got {cc!r}")
+    check_bool("data.clearance_channel", cc, allow_none=True)
     v_max = data.get("v_max")
     if v_max is not None:
         check_number("data.v_max", v_max, 0.0, open_low=True)

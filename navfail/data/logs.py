@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_number
 from navfail.files import atomic_write
 from navfail.sim.scenarios import Labels
 
@@ -307,9 +307,10 @@ def _read_one(path: Path) -> EpisodeLog:
     dt = meta.get("dt")
     max_range = meta.get("max_range")
     for key, v in (("dt", dt), ("max_range", max_range)):
-        if not isinstance(v, int | float) or isinstance(v, bool) or not (
-                math.isfinite(v) and v > 0):
-            raise LogError(f"{name}: metadata {key} must be a number > 0, got {v!r}")
+        try:
+            check_number(f"metadata {key}", v, 0.0, open_low=True)
+        except ConfigError as e:
+            raise LogError(f"{name}: {e}") from None
     ep_col = table.column("episode")
     if pa.types.is_integer(ep_col.type):
         ep_values = ep_col.to_numpy()

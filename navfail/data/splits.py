@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.model_selection import GroupKFold, StratifiedKFold
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int
 from navfail.data.table import FeatureTable
 
 Split = tuple[np.ndarray, np.ndarray]
@@ -34,8 +34,7 @@ PROTOCOLS = ("group_kfold", "layout_kfold", "stratified", "blocked")
 
 
 def _check_splits(n_splits: int, n_units: int, unit: str) -> None:
-    if isinstance(n_splits, bool) or not isinstance(n_splits, int | np.integer) or n_splits < 2:
-        raise ConfigError(f"n_folds: must be an integer >= 2, got {n_splits!r}")
+    check_int("n_folds", n_splits, low=2)
     if n_units < n_splits:
         raise ConfigError(f"n_folds: {n_splits} folds need at least {n_splits} {unit}, "
                          f"got {n_units}")
@@ -134,9 +133,7 @@ def fold_indices(table: FeatureTable, fold: int, *, n_folds: int = 5,
                          "continuous recording; use stratified (the paper's) or blocked")
     if protocol == "layout_kfold" and table.layout is None:
         raise ConfigError("protocol: layout_kfold needs layout ids, which this table lacks")
-    if isinstance(fold, bool) or not isinstance(fold, int | np.integer) or not (
-            0 <= fold < n_folds):
-        raise ConfigError(f"fold: must be an integer in [0, {n_folds}), got {fold!r}")
+    check_int("fold", fold, low=0, high=n_folds - 1)
     if protocol == "group_kfold":
         folds = group_kfold(table.group, n_folds)
     elif protocol == "layout_kfold":

@@ -21,7 +21,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int, check_number
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta
 from navfail.experiments.lockstep import (
@@ -77,29 +77,24 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     if not 0.0 <= cfg.speed_scale <= 1.0:
         raise ConfigError(f"speed_scale: must be in [0, 1], got {cfg.speed_scale}")
     for pair in cfg.debounce:
-        if (isinstance(pair, str | int | float) or len(pair) != 2
-                or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in pair)):
+        if isinstance(pair, str | int | float) or len(pair) != 2:
             raise ConfigError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
-                             f">= 1, got {pair!r}")
+                              f">= 1, got {pair!r}")
+        for v in pair:
+            check_int("debounce", v, low=1)
     for level in cfg.oracle_levels:
         if isinstance(level, bool) or level not in (1, 2, 3) or not isinstance(level, int):
             raise ConfigError(f"oracle_levels: each must be 1 (any failure), 2 (near-miss or "
                              f"worse) or 3 (collision), got {level!r}")
     for name in ("threshold", "goal_tolerance"):
-        v = cfg[name]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:
-            raise ConfigError(f"{name}: must be a number in [0, 1], got {v!r}")
+        check_number(name, cfg[name], 0.0, 1.0)
     for name in ("seed", "eval_seed", "n_episodes"):
-        v = cfg[name]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise ConfigError(f"{name}: must be an integer >= 0, got {v!r}")
+        check_int(name, cfg[name], low=0)
     for name in ("target_fprs", "thresholds"):
         for v in cfg[name]:
-            if isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 1:
-                raise ConfigError(f"{name}: every value must be a number in [0, 1], got {v!r}")
+            check_number(name, v, 0.0, 1.0)
     for d in cfg.rule_distances:
-        if isinstance(d, bool) or not isinstance(d, int | float) or not d > 0:
-            raise ConfigError(f"rule_distances: every value must be a number > 0, got {d!r}")
+        check_number("rule_distances", d, 0.0, open_low=True)
     weightings = list(cfg.weightings)
     for w in weightings:
         if w not in SCHEMES:

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from navfail import labels
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int
 from navfail.monitor.incremental import (
     BatchWindowStatistics,
     extractor_settings,
@@ -58,9 +58,7 @@ class Policy:
         if not 0.0 <= self.speed_scale <= 1.0:
             raise ConfigError(f"policy.speed_scale: must be in [0, 1], got {self.speed_scale}")
         for name in ("on_ticks", "off_ticks"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ConfigError(f"policy.{name}: must be an integer >= 1, got {v!r}")
+            check_int(f"policy.{name}", getattr(self, name), low=1)
 
     @property
     def label(self) -> str:

@@ -25,7 +25,7 @@ from typing import Any
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.checks import ConfigError, check_int
+from navfail.checks import ConfigError, check_int, check_number
 from navfail.experiments.analyses import NAMES, run_analysis, sections
 from navfail.experiments.analyses.context import Context
 from navfail.files import copy_file, jsonable, write_json, write_text
@@ -69,9 +69,7 @@ def code_digest() -> str:
 def _numbers(name: str, values: Any, low: float, high: float = math.inf) -> None:
     vals = values if isinstance(values, list | tuple) else [values]
     for v in vals:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not low <= v <= high:
-            raise ConfigError(f"{name}: every value must be a number in [{low:g}, {high:g}], "
-                             f"got {v!r}")
+        check_number(name, v, low, high)
 
 
 def check_config(c: dict[str, Any]) -> None:
@@ -79,9 +77,7 @@ def check_config(c: dict[str, Any]) -> None:
     from navfail.experiments.analyses.simulator import closed_loop_config
     from navfail.experiments.closed_loop import check_config as check_closed_loop
 
-    n = c["n_folds"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-        raise ConfigError(f"n_folds: must be an integer >= 2, got {n!r}")
+    check_int("n_folds", c["n_folds"], low=2)
     a = c["analyses"]
     models = list(c["models"])
     uses = {"analyses.models.models": a["models"]["models"],
@@ -104,9 +100,7 @@ def check_config(c: dict[str, Any]) -> None:
             raise ConfigError(f"analyses.sensitivity.cost_ratios: each ratio needs three costs "
                              f"(path deviation, near-miss, collision), got {r!r}")
         _numbers("analyses.sensitivity.cost_ratios", r, 0.0)
-    nb = a["paired"]["n_boot"]
-    if isinstance(nb, bool) or not isinstance(nb, int) or nb < 1:
-        raise ConfigError(f"analyses.paired.n_boot: must be an integer >= 1, got {nb!r}")
+    check_int("analyses.paired.n_boot", a["paired"]["n_boot"], low=1)
     _check_guarantees(a["guarantees"], models)
     lg = a["logs"]
     _check_guarantees({**lg["guarantees"], "runs": [{"model": m, "weightings": lg["weightings"]}

@@ -34,8 +34,7 @@ from navfail.weighting import weight_fn_from_config
 
 
 def _check_fold(fold: Any, n_folds: int) -> list[int]:
-    if isinstance(n_folds, bool) or not isinstance(n_folds, int) or n_folds < 2:
-        raise ConfigError(f"n_folds: must be an integer >= 2, got {n_folds!r}")
+    check_int("n_folds", n_folds, low=2)
     if fold is None:
         return list(range(n_folds))
     if isinstance(fold, bool) or not isinstance(fold, int) or not 0 <= fold < n_folds:

@@ -34,14 +34,13 @@ averaging over folds should skip it (``numpy.nanmean``) and say so.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_number
 
 ArrayLike = Tensor | np.ndarray
 
@@ -62,19 +61,11 @@ def _as_tensor(x: Any, name: str) -> Tensor:
 
 def check_threshold(threshold: float) -> float:
     """Validate a decision threshold in [0, 1]."""
-    if isinstance(threshold, bool) or not isinstance(threshold, int | float):
-        raise ConfigError(f"threshold: must be a number in [0, 1], got {threshold!r}")
-    if not (0.0 <= float(threshold) <= 1.0):
-        raise ConfigError(f"threshold: must be in [0, 1], got {threshold}")
-    return float(threshold)
+    return check_number("threshold", threshold, 0.0, 1.0)
 
 
 def check_min_cost(min_cost: float, name: str = "min_cost") -> float:
-    if isinstance(min_cost, bool) or not isinstance(min_cost, int | float) or not (
-        math.isfinite(min_cost) and min_cost > 0
-    ):
-        raise ConfigError(f"{name}: must be a finite number > 0, got {min_cost!r}")
-    return float(min_cost)
+    return check_number(name, min_cost, 0.0, open_low=True)
 
 
 def _inputs(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, threshold: float,

@@ -38,7 +38,14 @@ from scipy.special import expit
 from torch import Tensor
 from torchmetrics.classification import BinaryAUROC
 
-from navfail.checks import ConfigError, Interrupted, check_choice, check_int, check_number
+from navfail.checks import (
+    ConfigError,
+    Interrupted,
+    check_bool,
+    check_choice,
+    check_int,
+    check_number,
+)
 from navfail.data.datasets import WindowDataset, eval_loader, train_loader
 from navfail.files import atomic_write
 from navfail.metrics import (
@@ -231,13 +238,10 @@ class LightningEstimator:
         l2 = check_number("model.l2", l2, 0.0)
         if C is not None:
             C = check_number("model.C", C, 0.0, open_low=True)
-        if not isinstance(use_validation, bool):
-            raise ConfigError(f"model.use_validation: must be true or false, got "
-                              f"{use_validation!r}")
         self.arch = arch
         # whether the run holds validation episodes out (data.val_fraction of the training
         # episodes): the spec reads it; the estimator validates on what it is given
-        self.use_validation = use_validation
+        self.use_validation = check_bool("model.use_validation", use_validation)
         self.net = dict(net or {})
         self.optimizer = optimizer
         self.l2 = l2

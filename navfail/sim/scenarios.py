@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_bool, check_int, check_number
 from navfail.sim import layout as slots
 
 
@@ -224,21 +224,15 @@ class SimConfig:
 
     def validate(self, prefix: str = "data") -> None:
         """Check every field; raise ConfigError naming the field and what is allowed."""
-        n = self.n_episodes
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n <= 0:
-            raise ConfigError(f"{prefix}.n_episodes: must be a positive integer, got {n!r}")
+        check_int(f"{prefix}.n_episodes", self.n_episodes, low=1)
         if self.layouts not in LAYOUT_MODES:
             raise ConfigError(f"{prefix}.layouts: unknown {self.layouts!r}; allowed: "
                              f"{', '.join(LAYOUT_MODES)}")
         if self.sensing not in SENSING_MODES:
             raise ConfigError(f"{prefix}.sensing: unknown {self.sensing!r}; allowed: "
                              f"{', '.join(SENSING_MODES)}")
-        k = self.n_layouts
-        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
-            raise ConfigError(f"{prefix}.n_layouts: must be a positive integer, got {k!r}")
-        ls = self.layout_seed
-        if isinstance(ls, bool) or not isinstance(ls, int | np.integer) or ls < 0:
-            raise ConfigError(f"{prefix}.layout_seed: must be an integer >= 0, got {ls!r}")
+        check_int(f"{prefix}.n_layouts", self.n_layouts, low=1)
+        check_int(f"{prefix}.layout_seed", self.layout_seed, low=0)
         w = self.world
         _positive(w.arena_size, f"{prefix}.world.arena_size")
         _positive(w.dt, f"{prefix}.world.dt")
@@ -424,13 +418,9 @@ def _build(typ: type, d: Any, prefix: str) -> Any:
 
 def _coerce(v: Any, ref: Any, name: str) -> Any:
     if isinstance(ref, bool):
-        if not isinstance(v, bool):
-            raise ConfigError(f"{name}: must be true or false, got {v!r}")
-        return v
+        return check_bool(name, v)
     if isinstance(ref, int):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer):
-            raise ConfigError(f"{name}: must be an integer, got {v!r}")
-        return int(v)
+        return check_int(name, v)
     if isinstance(ref, float):
         return _as_float(v, name)
     if isinstance(ref, tuple):
@@ -441,12 +431,7 @@ def _coerce(v: Any, ref: Any, name: str) -> Any:
 
 
 def _as_float(v: Any, name: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-        raise ConfigError(f"{name}: must be a number, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise ConfigError(f"{name}: must be finite, got {v!r}")
-    return f
+    return check_number(name, v)
 
 
 def _positive(v: float, name: str) -> None:

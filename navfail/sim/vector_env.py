@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int
 from navfail.sim import kernels
 from navfail.sim import layout as slots
 from navfail.sim.rng import episode_keys, layout_keys
@@ -39,8 +39,7 @@ class VectorNavigation:
 
     def __init__(self, cfg: SimConfig, seed: int, episodes: np.ndarray | None = None,
                  configurations: list[str] | None = None) -> None:
-        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-            raise ConfigError(f"seed: must be an integer >= 0, got {seed!r}")
+        check_int("seed", seed, low=0)
         self.cfg = cfg
         self.seed = int(seed)
         ids = np.arange(cfg.n_episodes) if episodes is None else np.asarray(episodes)

@@ -50,7 +50,7 @@ def test_blocked_folds_leave_a_gap():
 
 
 def test_bad_fold_arguments(table):
-    with pytest.raises(ValueError, match=r"fold: must be an integer in \[0, 5\)"):
+    with pytest.raises(ValueError, match=r"fold: must be an integer in \[0, 4\]"):
         fold_indices(table, 5)
     with pytest.raises(ValueError, match="protocol: unknown 'random'; allowed"):
         fold_indices(table, 0, protocol="random")

@@ -207,7 +207,7 @@ def test_validate_args_off_gives_the_same_numbers_and_sweeps_check_once():
     assert s["cw_f1"][1] == float(F.cost_weighted_f1(p, y, c))
     with pytest.raises(ValueError, match="preds: probabilities must lie in"):
         threshold_sweep(p * 2, y, c)
-    with pytest.raises(ValueError, match="threshold: must be in"):
+    with pytest.raises(ValueError, match="threshold: must be a finite number in"):
         threshold_sweep(p, y, c, thresholds=[0.5, 1.5])
     m = M.HighSeverityRecall(validate_args=False)
     m.update(torch.from_numpy(p), torch.from_numpy(y), torch.from_numpy(c))

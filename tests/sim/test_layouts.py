@@ -60,7 +60,7 @@ def test_layout_bytes_are_deterministic_in_chunks():
 
 @pytest.mark.parametrize(("field", "value", "match"), [
     ("layouts", "many", "data.layouts: unknown 'many'; allowed: per_episode, shared, fixed"),
-    ("n_layouts", 0, "data.n_layouts: must be a positive integer"),
+    ("n_layouts", 0, "data.n_layouts: must be an integer >= 1"),
     ("layout_seed", -1, "data.layout_seed"),
     ("sensing", "lidar", "data.sensing: unknown 'lidar'; allowed: paper, sensed"),
     ("protocol", "bogus", "data.protocol: unknown 'bogus' for simulated data"),
