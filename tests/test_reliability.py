@@ -187,7 +187,8 @@ def test_uci_file_with_too_few_rows_is_refused(tmp_path):
     (lambda sim, cfg: sim.simulate(cfg, 1.5), "seed: must be an integer >= 0, got 1.5"),
     (lambda sim, cfg: sim.simulate(cfg, 0, np.array([0.5])), "episode_ids: must be integers"),
     (lambda sim, cfg: sim.simulate(cfg, 0, np.array([7])), r"episode_ids: must lie in \[0, 2\)"),
-    (lambda sim, cfg: sim.SimConfig(n_episodes=-1), "SimConfig.n_episodes: must be an integer >= 1"),
+    (lambda sim, cfg: sim.SimConfig(n_episodes=-1),
+     "SimConfig.n_episodes: must be an integer >= 1"),
 ])
 def test_simulator_api_refuses_bad_arguments(call, msg):
     from navfail import sim

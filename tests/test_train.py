@@ -310,6 +310,12 @@ def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     assert np.isfinite(val["val/loss"])
     p = torch.cat(trainer.predict(model, datamodule=dm)).numpy()
     assert p.shape == (len(dm.idx.test),) and ((p >= 0) & (p <= 1)).all()
+    from navfail.metrics.evaluation import evaluate
+
+    t = dm.dataset("test").tensors  # trainer.test's metrics are navfail.metrics' on the fold
+    ref = evaluate(p, t["target"].numpy(), t["cost"].numpy())
+    for name in ("hsr", "cdr", "cw_f1", "fpr"):
+        assert tested[f"test/{name}"] == pytest.approx(ref[name], abs=1e-6), name
 
     # without validation episodes the estimator keeps the last epoch, as a plain Trainer
     # does (with them it restores the epoch of lowest validation loss)
