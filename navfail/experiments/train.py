@@ -26,8 +26,8 @@ from navfail.experiments.runs import table_digest
 from navfail.experiments.spec import RunSpec
 from navfail.files import atomic_write, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
+from navfail.models.checkpoints import read_checkpoint
 from navfail.models.factory import estimator_factory, is_lightning
-from navfail.models.lightning import read_checkpoint
 from navfail.report.tensorboard import write_fold_summary
 from navfail.report.text import format_cv_table
 from navfail.weighting import weight_fn_from_config

@@ -362,17 +362,6 @@ class LightningEstimator:
         return two_columns(expit(self.decision_function(X)))
 
 
-def read_checkpoint(path: str | Path, field: str = "ckpt") -> dict[str, Any]:
-    """Load a checkpoint with ``weights_only=True``; errors name ``field`` and the file."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"{field}: no such file {path}")
-    try:
-        return torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as e:
-        raise ConfigError(f"{field}: {path} is not a readable checkpoint ({e})") from e
-
-
 def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:
     """The ``l2`` that makes the mean loss match scikit-learn's ``LogisticRegression(C)``.
 

@@ -23,7 +23,7 @@ import torch
 from navfail.checks import ConfigError
 from navfail.features import FeatureExtractor
 from navfail.files import atomic_write
-from navfail.models.lightning import read_checkpoint
+from navfail.models.checkpoints import read_checkpoint
 from navfail.models.networks import ARCHS, build_net
 from navfail.monitor.module import Monitor, save_script, script
 

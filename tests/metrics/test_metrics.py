@@ -179,12 +179,15 @@ def test_bad_arguments_raise():
         F.high_severity_recall([1], [1], [5.0], min_cost=float("nan"))
 
 
-def test_metrics_import_without_the_simulator():
+def test_metrics_and_monitor_import_without_the_simulator_or_lightning():
     import subprocess
     import sys
 
+    # and the monitor runtime (export, streaming) needs neither the simulator nor Lightning
     code = ("import sys, navfail.metrics as m; "
             "assert 'numba' not in sys.modules and 'navfail.sim' not in sys.modules; "
+            "import navfail.monitor.export, navfail.monitor.streaming; "
+            "assert 'lightning' not in sys.modules and 'navfail.sim' not in sys.modules; "
             "print(float(m.missed_cost([0], [1], [5.0])))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
