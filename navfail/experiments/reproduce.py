@@ -238,11 +238,13 @@ def reproduce(cfg: DictConfig) -> Path:
         elif compute:
             print(f"[reproduce] {name} ...", flush=True)
             res = run_analysis(name, Context(c, store, fig_dir))
+            res["peak_rss_mb"] = peak_rss_mb()  # of the process so far: which analysis peaks
             try:
                 store_result(path, res)
             except OSError as e:  # a full disk or read-only store: keep the result
                 log.warning("could not store %s (%s); the report still uses it", path, e)
-            print(f"[reproduce] {name} done in {res['seconds']:.1f} s", flush=True)
+            print(f"[reproduce] {name} done in {res['seconds']:.1f} s (peak memory so far "
+                  f"{res['peak_rss_mb']:,.0f} MB)", flush=True)
             res["reused"] = False
         else:
             print(f"[reproduce] {name}: nothing stored for this config, skipped", flush=True)
@@ -256,10 +258,7 @@ def reproduce(cfg: DictConfig) -> Path:
                 f" {a}" for a in sys.argv[1:] if not a.startswith("hydra.")),
             "profile": c.get("profile_name", "default"), "seed": c["seed"],
             "n_folds": c["n_folds"], "wall_s": time.perf_counter() - t0,
-            # ru_maxrss is KiB on Linux, bytes on macOS
-            "peak_rss_mb": max(resource.getrusage(who).ru_maxrss for who in
-                               (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
-            / (1024 ** 2 if sys.platform == "darwin" else 1024),
+            "peak_rss_mb": peak_rss_mb(),
             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
     judged = verdicts(results)
     write_text(out_dir / "REPRODUCTION.md", render(results, judged, sections(), meta, "figures"))
@@ -272,6 +271,14 @@ def reproduce(cfg: DictConfig) -> Path:
                                                           "figures/reproduction"))
     print(f"report: {out_dir / 'REPRODUCTION.md'}")
     return out_dir
+
+
+def peak_rss_mb() -> float:
+    """Peak resident memory of this process and its finished children, in MB."""
+    # ru_maxrss is KiB on Linux, bytes on macOS
+    return max(resource.getrusage(who).ru_maxrss for who in
+               (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / (
+        1024 ** 2 if sys.platform == "darwin" else 1024)
 
 
 def _cpus() -> int:

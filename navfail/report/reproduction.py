@@ -134,17 +134,21 @@ def render(results: dict[str, dict], verdicts: list[dict[str, str]],
             out += [f"![{fig}]({figure_dir}/{fig})", ""]
     out += ["## Run time and memory", "",
             "| analysis | wall s when computed | fit + predict s of the cross-validations it "
-            "uses | reused from the store |", "|---|---|---|---|"]
+            "uses | peak memory of the run so far when computed (MB) | reused from the store |",
+            "|---|---|---|---|---|"]
     for name, _ in sections:
         if name in results:
             r = results[name]
             out.append(f"| {name} | {r.get('seconds', float('nan')):.1f} | "
                        f"{r.get('cv_seconds', 0.0):.1f} | "
+                       f"{fmt('peak_rss_mb', r.get('peak_rss_mb'))} | "
                        f"{'yes' if r.get('reused') else 'no'} |")
     out += ["", "Cross-validations are shared through the store, so an analysis computed "
             "after another one found its runs ready: its wall time is then short, while the "
             "third column keeps what those runs cost when they were first trained "
-            "(shared runs count in every analysis that uses them).",
+            "(shared runs count in every analysis that uses them). The peak memory is the "
+            "resident peak of the invocation that computed the analysis, up to its end: the "
+            "first analysis at which it jumps is the one that needed the memory.",
             "", f"This invocation took {meta['wall_s']:.0f} s with a peak resident memory "
             f"of {meta['peak_rss_mb']:,.0f} MB on {meta['machine']}.", ""]
     return "\n".join(out)
