@@ -126,6 +126,15 @@ class NavDataModule(L.LightningDataModule):
             group=torch.from_numpy(t.group[idx].astype(np.int64)),
         )
 
+    def release(self) -> None:
+        """Free the partitions' tensors (a later :meth:`dataset` builds them again). The
+        fitted scalers stay. A Lightning trainer keeps its loaders, and so these
+        datasets, in reference cycles that only the cyclic collector frees; emptying them
+        here returns a finished fold's memory at once."""
+        for ds in self._datasets.values():
+            ds.tensors = {}
+        self._datasets = {}
+
     def dataset(self, name: str) -> WindowDataset:
         """The dataset of partition ``name``: fit, val, calibration or test."""
         self.setup()

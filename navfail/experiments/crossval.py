@@ -93,4 +93,5 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
         res.extra["cal_proba"] = est.predict_proba(
             cal if hasattr(est, "fit_datamodule") else cal.numpy())[:, 1]
         res.extra["cal_idx"] = dm.idx.calibration
+    dm.release()  # the fold's tensors: predicted, no longer needed (scalers are kept)
     return res

@@ -342,8 +342,11 @@ class LightningEstimator:
             module.load_state_dict(keeper.state)
         if ckpt_cb is not None and ckpt_cb.best_model_path:
             self.best_checkpoint_ = ckpt_cb.best_model_path
+        # the trainer refers to the module and the data module and they to it: keep neither
+        # link, so the trained module does not hold the trainer (and its data) alive
+        module.trainer = None
+        dm.trainer = None
         self.module_ = module.eval()
-        self.trainer_ = trainer
         return self
 
     def decision_function(self, X: np.ndarray | Tensor, chunk: int = 65_536) -> np.ndarray:

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import torch
 
 from navfail.data import splits
 from navfail.data.datamodules import NavDataModule
@@ -90,3 +91,12 @@ def test_batches_are_slices_with_weights(table):
     assert np.all(dm.dataset("test").tensors["weight"].numpy() == 1.0)
     n = sum(len(b["target"]) for b in dm.test_dataloader())
     assert n == len(dm.idx.test)
+
+
+def test_release_frees_the_tensors_and_a_later_call_rebuilds_them(table):
+    dm = NavDataModule(table, fold=0, val_fraction=0.15)
+    before = dm.dataset("test").tensors["features"].clone()
+    loader_ds = dm.train_dataloader().dataset
+    dm.release()
+    assert loader_ds.tensors == {}  # what a finished trainer's loader still refers to
+    assert torch.equal(dm.dataset("test").tensors["features"], before)
