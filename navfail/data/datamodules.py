@@ -64,7 +64,8 @@ class NavDataModule(L.LightningDataModule):
                  protocol: str | None = None, gap: int = 15, val_fraction: float = 0.15,
                  cal_fraction: float = 0.0, batch_size: int | None = DEFAULT_BATCH_SIZE,
                  weighting: str | Mapping[str, Any] | None = DEFAULT_WEIGHTING,
-                 weight_fn: WeightFn | None = None, seed: int = 0) -> None:
+                 weight_fn: WeightFn | None = None, seed: int = 0,
+                 keys: tuple[str, ...] | None = None) -> None:
         super().__init__()
         self.table = table
         self.fold = fold
@@ -79,11 +80,15 @@ class NavDataModule(L.LightningDataModule):
             weight_fn = weight_fn_from_config({"scheme": weighting}
                                               if isinstance(weighting, str) else weighting)
         self.weight_fn = weight_fn
+        #: the tensors the loaders serve (None: all; a model reads a few, e.g. features,
+        #: target, weight and cost, and slicing the others per batch costs time)
+        self.keys = None if keys is None else tuple(keys)
         self.seed = seed
         self.idx = fold_indices(table, fold, n_folds=n_folds, protocol=protocol, gap=gap,
                                 val_fraction=val_fraction, cal_fraction=cal_fraction,
                                 seed=seed)
         self._datasets: dict[str, WindowDataset] = {}
+        self._views: dict[str, WindowDataset] = {}
 
     def setup(self, stage: str | None = None) -> None:
         if self._datasets:
@@ -131,9 +136,9 @@ class NavDataModule(L.LightningDataModule):
         fitted scalers stay. A Lightning trainer keeps its loaders, and so these
         datasets, in reference cycles that only the cyclic collector frees; emptying them
         here returns a finished fold's memory at once."""
-        for ds in self._datasets.values():
+        for ds in [*self._datasets.values(), *self._views.values()]:
             ds.tensors = {}
-        self._datasets = {}
+        self._datasets, self._views = {}, {}
 
     def dataset(self, name: str) -> WindowDataset:
         """The dataset of partition ``name``: fit, val, calibration or test."""
@@ -143,20 +148,28 @@ class NavDataModule(L.LightningDataModule):
                              f"{', '.join(self._datasets)}")
         return self._datasets[name]
 
+    def _served(self, name: str) -> WindowDataset:
+        ds = self.dataset(name)
+        if self.keys is None:
+            return ds
+        if name not in self._views:  # the same tensors, fewer of them: no copy
+            self._views[name] = WindowDataset(**{k: ds.tensors[k] for k in self.keys})
+        return self._views[name]
+
     def train_dataloader(self) -> DataLoader:
         """Fit batches of ``batch_size``, shuffled by a seeded generator (one full batch,
         in order, when ``batch_size`` is None)."""
-        return train_loader(self.dataset("fit"), self.batch_size, self.seed)
+        return train_loader(self._served("fit"), self.batch_size, self.seed)
 
     def val_dataloader(self) -> DataLoader:
-        return eval_loader(self.dataset("val"), self.batch_size, len(self.idx.fit))
+        return eval_loader(self._served("val"), self.batch_size, len(self.idx.fit))
 
     def test_dataloader(self) -> DataLoader:
-        return eval_loader(self.dataset("test"), self.batch_size, len(self.idx.fit))
+        return eval_loader(self._served("test"), self.batch_size, len(self.idx.fit))
 
     def predict_dataloader(self) -> DataLoader:
         """The test fold, for ``trainer.predict``."""
         return self.test_dataloader()
 
     def calibration_dataloader(self) -> DataLoader:
-        return eval_loader(self.dataset("calibration"), self.batch_size, len(self.idx.fit))
+        return eval_loader(self._served("calibration"), self.batch_size, len(self.idx.fit))

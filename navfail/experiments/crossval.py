@@ -65,6 +65,7 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
     dm = NavDataModule(table, fold, n_folds=n_folds, protocol=protocol, gap=gap,
                        val_fraction=val_fraction, cal_fraction=cal_fraction, seed=seed,
                        batch_size=getattr(est, "batch_size", DEFAULT_BATCH_SIZE),
+                       keys=(est.input_kind, "target", "weight", "cost"),
                        weight_fn=lambda c, ctx, y: sample_weights(scheme, remap(c), ctx, y,
                                                                   **params))
     dm.setup()

@@ -93,10 +93,12 @@ def test_batches_are_slices_with_weights(table):
     assert n == len(dm.idx.test)
 
 
-def test_release_frees_the_tensors_and_a_later_call_rebuilds_them(table):
-    dm = NavDataModule(table, fold=0, val_fraction=0.15)
+@pytest.mark.parametrize("keys", [None, ("features", "target", "weight", "cost")])
+def test_release_frees_the_tensors_and_a_later_call_rebuilds_them(table, keys):
+    dm = NavDataModule(table, fold=0, val_fraction=0.15, keys=keys)
     before = dm.dataset("test").tensors["features"].clone()
     loader_ds = dm.train_dataloader().dataset
+    assert set(next(iter(dm.train_dataloader()))) == set(keys or dm.dataset("fit").tensors)
     dm.release()
     assert loader_ds.tensors == {}  # what a finished trainer's loader still refers to
     assert torch.equal(dm.dataset("test").tensors["features"], before)
