@@ -12,7 +12,7 @@ field and its allowed values.
 >>> SimConfig.from_dict({"n_episodes": -1})
 Traceback (most recent call last):
 ...
-navfail.checks.ConfigError: data.n_episodes: must be a positive integer, got -1
+navfail.checks.ConfigError: data.n_episodes: must be an integer >= 1, got -1
 """
 
 from __future__ import annotations
