@@ -279,7 +279,7 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
     assert not (tmp_path / "ckpt" / "train" / "bad").exists()  # refused before any fit
 
 
-@pytest.mark.filterwarnings("ignore:.*LeafSpec.*:DeprecationWarning")  # Lightning vs torch 2.13
+@pytest.mark.filterwarnings("ignore:.*LeafSpec")  # Lightning 2.x on torch 2.13, not ours
 def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     """A user's own ``Trainer`` on ``NavDataModule`` + ``LitClassifier`` trains, validates,
     tests and predicts, and with the same seed gives the predictions of the estimator
@@ -322,7 +322,8 @@ def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     dm = NavDataModule(table, 0, val_fraction=0.0)
     L.seed_everything(0, verbose=False)
     model = LitClassifier.for_data(dm, "mlp")
-    L.Trainer(max_epochs=3, deterministic=True, **quiet).fit(model, datamodule=dm)
+    L.Trainer(max_epochs=3, deterministic=True, limit_val_batches=0, **quiet).fit(
+        model, datamodule=dm)  # no validation episodes: no validation loop
     x = dm.dataset("test").tensors["features"]
     with torch.inference_mode():
         mine = torch.sigmoid(model.eval()(x)).numpy()
