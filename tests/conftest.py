@@ -54,21 +54,11 @@ def script_in_process(name: str, args: list[str], capsys, monkeypatch,
     stderr)``. For tests of a script's argument handling and exit codes, without a
     second interpreter start (a few seconds of imports each); Hydra's global state is
     cleared afterwards."""
-    import runpy
-
-    from hydra.core.global_hydra import GlobalHydra
-
     for k, v in (env or {}).items():
         monkeypatch.setenv(k, v)
     script = str(ROOT / "scripts" / f"{name}.py")
     monkeypatch.setattr(sys, "argv", [script, *args])
-    code = 0
-    try:
-        runpy.run_path(script, run_name="__main__")
-    except SystemExit as e:
-        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
-    finally:
-        GlobalHydra.instance().clear()
+    code = _run_main(script)
     out = capsys.readouterr()
     return code, out.out, out.err
 
@@ -79,25 +69,32 @@ def run_script(name: str, args: list[str], env: dict[str, str] | None = None
     scope): environment and ``sys.argv`` patched for the call, output captured."""
     import contextlib
     import io
-    import runpy
 
-    from hydra.core.global_hydra import GlobalHydra
 
     script = str(ROOT / "scripts" / f"{name}.py")
     out, err = io.StringIO(), io.StringIO()
-    code = 0
     with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(out), \
             contextlib.redirect_stderr(err):
         for k, v in (env or {}).items():
             mp.setenv(k, v)
         mp.setattr(sys, "argv", [script, *args])
-        try:
-            runpy.run_path(script, run_name="__main__")
-        except SystemExit as e:
-            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
-        finally:
-            GlobalHydra.instance().clear()
+        code = _run_main(script)
     return code, out.getvalue(), err.getvalue()
+
+
+def _run_main(script: str) -> int:
+    """Run ``script`` as ``__main__`` here; its exit code (Hydra's global state cleared)."""
+    import runpy
+
+    from hydra.core.global_hydra import GlobalHydra
+
+    try:
+        runpy.run_path(script, run_name="__main__")
+    except SystemExit as e:
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    finally:
+        GlobalHydra.instance().clear()
+    return 0
 
 
 @pytest.fixture(scope="session")

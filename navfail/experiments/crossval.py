@@ -72,8 +72,9 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
     key = est.input_kind
     fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors
     kwargs: dict[str, Any] = dict(fit_kwargs(dm)) if fit_kwargs is not None else {}
+    lightning = hasattr(est, "fit_datamodule")  # trainer.fit(module, datamodule=dm)
     t0 = time.perf_counter()
-    if hasattr(est, "fit_datamodule"):  # Lightning: trainer.fit(module, datamodule=dm)
+    if lightning:
         est.fit_datamodule(dm, **kwargs)
         t1 = time.perf_counter()
         proba = est.predict_proba(test[key])[:, 1]
@@ -92,7 +93,7 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
     if len(dm.idx.calibration):
         cal = dm.dataset("calibration").tensors[key]
         res.extra["cal_proba"] = est.predict_proba(
-            cal if hasattr(est, "fit_datamodule") else cal.numpy())[:, 1]
+            cal if lightning else cal.numpy())[:, 1]
         res.extra["cal_idx"] = dm.idx.calibration
     dm.release()  # the fold's tensors: predicted, no longer needed (scalers are kept)
     return res

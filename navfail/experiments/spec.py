@@ -5,8 +5,8 @@ weighting and its parameters, the fold protocol and its gap, the number of folds
 the validation and calibration shares, the costs the weights see, the decision
 threshold and the seed. :meth:`RunSpec.build` resolves every default in one place
 (the protocol from the table, the gap from window + horizon, the validation share
-from the model config); ``scripts/train.py``, the reproduction, the closed loop and
-the benchmarks all build one, and the run store hashes it whole
+from the data for a model that uses validation); ``scripts/train.py``, the
+reproduction, the closed loop and the benchmarks all build one, and the run store hashes it whole
 (:meth:`RunSpec.key`), so no field can change a result without changing its key.
 
 >>> s = RunSpec(data="uci", model="lr", model_cfg='{"arch": "lr"}', scheme="fixed",
@@ -28,8 +28,9 @@ import numpy as np
 
 from navfail.checks import check_choice, check_int, check_number
 from navfail.data.load import DEFAULT_VAL_FRACTION
-from navfail.data.splits import PROTOCOLS
+from navfail.data.splits import PROTOCOLS, FoldIndices, fold_indices
 from navfail.data.table import FeatureTable
+from navfail.experiments import crossval
 from navfail.models.factory import estimator_factory, is_lightning, reject_moved
 
 #: The label costs of path deviation, near-miss and collision (a cost-ratio sweep maps them).
@@ -113,21 +114,17 @@ class RunSpec:
         """A factory of fresh estimators for this spec's model (settings checked now)."""
         return estimator_factory(self.model_config, self.seed, self.threshold, trainer)
 
-    def fold_indices(self, table: FeatureTable, fold: int) -> Any:
+    def fold_indices(self, table: FeatureTable, fold: int) -> FoldIndices:
         """Fit / validation / calibration / test indices of ``fold``."""
-        from navfail.data.splits import fold_indices
-
         return fold_indices(table, fold, n_folds=self.n_folds, protocol=self.protocol,
                             gap=self.gap, val_fraction=self.val_fraction,
                             cal_fraction=self.cal_fraction, seed=self.seed)
 
     def run_fold(self, table: FeatureTable, fold: int,
                  make_estimator: Callable[[], Any] | None = None,
-                 fit_kwargs: Callable[[Any], dict] | None = None) -> Any:
+                 fit_kwargs: Callable[[Any], dict] | None = None) -> crossval.FoldResult:
         """Train on ``fold``'s fit partition and predict its test (and calibration) set."""
-        from navfail.experiments.crossval import run_fold
-
-        return run_fold(table, fold, make_estimator or self.estimator_factory(),
+        return crossval.run_fold(table, fold, make_estimator or self.estimator_factory(),
                         self.scheme, dict(self.params), n_folds=self.n_folds,
                         protocol=self.protocol, gap=self.gap,
                         val_fraction=self.val_fraction, threshold=self.threshold,

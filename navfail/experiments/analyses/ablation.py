@@ -33,6 +33,7 @@ from navfail.metrics.evaluation import aggregate, evaluate
 def _nested(ctx: Context, scheme: str, model: str = "lr") -> CVRun:
     return ctx.run("sim", model, scheme, cal_fraction=float(ctx.analysis["cal_fraction"]))
 
+
 def threshold_moving_metrics(ctx: Context, t: FeatureTable) -> list[dict[str, float]]:
     """Class-balanced LR trained on the fit partition; threshold maximising CW-F1 on the
     calibration episodes, frozen, then applied to the test fold."""
@@ -42,6 +43,7 @@ def threshold_moving_metrics(ctx: Context, t: FeatureTable) -> list[dict[str, fl
         thr = threshold_max_cw_f1(f["cal_proba"], t.target[ci], t.cost[ci])
         out.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr) | {"threshold": thr})
     return out
+
 
 def ablation(ctx: Context) -> dict[str, Any]:
     """Table 4: the five conditions (LR)."""
@@ -63,6 +65,7 @@ def ablation(ctx: Context) -> dict[str, Any]:
         "episodes, its threshold set to maximise CW-F1 on the other 20 % (calibration), "
         "frozen, then applied to the test fold. " + lift_note(), data=t)},
         "facts": facts}
+
 
 def matched_fpr(ctx: Context) -> dict[str, Any]:
     """Table 5 (nested calibration) and the frontier at fixed FPRs."""

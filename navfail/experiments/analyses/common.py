@@ -36,8 +36,10 @@ def trivial_rows(t: FeatureTable, folds: list[np.ndarray], metrics: list[str],
         out.append(row(labels(name), summary_cells(aggregate(per), metrics)))
     return out
 
+
 def fold_test_indices(run: CVRun) -> list[np.ndarray]:
     return [f["test_idx"] for f in run.folds]
+
 
 def lift_note() -> str:
     return ("`hsr_lift` = HSR - FPR: what a method detects beyond a rule that alerts at "

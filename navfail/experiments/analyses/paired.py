@@ -104,6 +104,7 @@ def paired(ctx: Context) -> dict[str, Any]:
             "of its Table 6.")},
         "facts": facts}
 
+
 def robustness(ctx: Context) -> dict[str, Any]:
     """Table 7: adaptive LR with every context coefficient scaled."""
     t = ctx.table("sim")

@@ -57,6 +57,7 @@ def models(ctx: Context) -> dict[str, Any]:
                         "Missed cost is per test fold. " + lift_note(), data=t)},
         "facts": facts}
 
+
 def latency(ctx: Context) -> dict[str, Any]:
     """Section 5.4: batch inference time per sample, measured while scoring each test fold."""
     rows, facts = [], {}
@@ -76,6 +77,7 @@ def latency(ctx: Context) -> dict[str, Any]:
         "reproduction, feature extraction excluded as in the paper; the exported monitor's "
         "batch-1 latency with features is `python scripts/bench.py monitor`.")},
         "facts": facts}
+
 
 def sensitivity(ctx: Context) -> dict[str, Any]:
     """Section 5.5: lambda 0..4 (fixed weighting, LR) and the cost ratio."""

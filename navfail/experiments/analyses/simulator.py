@@ -39,6 +39,7 @@ def closed_loop_config(cfg: dict[str, Any]) -> DictConfig:
                              "model": cfg["models"][cl.pop("model")],
                              "paths": cfg["paths"], "seed": cfg["seed"], **cl})
 
+
 def closed_loop(ctx: Context) -> dict[str, Any]:
     """Beyond the paper: the closed-loop frontier (monitors at frozen operating points,
     rules, the oracle, every policy); the report shows its Pareto set."""
@@ -83,17 +84,20 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
                   "baseline_contacts": records[0]["episodes_in_contact"],
                   "n_conditions": len(records)}}
 
+
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for k, v in over.items():
         out[k] = _merge(out.get(k) or {}, v) if isinstance(v, dict) else v
     return out
 
+
 def _variant(ctx: Context, name: str, over: dict[str, Any]) -> str:
     """Register the primary data config with ``over`` applied, as data key ``name``."""
     key = f"sim[{name}]"
     ctx.derived_data[key] = _merge(ctx.cfg["data"]["sim"], over)
     return key
+
 
 def _headline(ctx: Context, key: str, weightings: list[str], tree: str
               ) -> dict[str, dict[str, float]]:
@@ -106,6 +110,7 @@ def _headline(ctx: Context, key: str, weightings: list[str], tree: str
                                      ctx.run(key, tree, STANDARD).summary(t).items()}
     out["composition"] = composition(t)
     return out
+
 
 def scenarios(ctx: Context) -> dict[str, Any]:
     """How the headline results depend on the simulator: the default over several layout
@@ -164,6 +169,7 @@ def scenarios(ctx: Context) -> dict[str, Any]:
                              comp_rows, "The paper: 30,000 normal and 23,088 failure windows "
                              "(11,584 path deviation, 11,495 near-miss, section 4.1).")},
         "facts": facts}
+
 
 def unseen_maps(ctx: Context) -> dict[str, Any]:
     """Beyond the paper: folds grouped by map (``layout_kfold``), so no test map is seen in

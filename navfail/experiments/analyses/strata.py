@@ -28,6 +28,7 @@ from navfail.metrics.evaluation import evaluate
 
 STRATA = {"proximity": "P", "velocity": "V", "sensing": "U_raw"}
 
+
 def strata(ctx: Context) -> dict[str, Any]:
     """Table 8: terciles of P, V and U from each training fold; fixed vs adaptive."""
     t = ctx.table("sim")
@@ -73,6 +74,7 @@ def strata(ctx: Context) -> dict[str, Any]:
         "uncertainty U (terciles do not depend on its scaling).", data=t)},
         "facts": facts}
 
+
 def collision(ctx: Context) -> dict[str, Any]:
     """Table 9 on the collision-inclusive dataset."""
     t = ctx.table("sim_collision")
@@ -95,6 +97,7 @@ def collision(ctx: Context) -> dict[str, Any]:
         f"{n25:,} cost-25)", ["method"], mets, rows,
         "Collision recall is recall on cost-25 windows; missed costs are per test fold. "
         + lift_note(), data=t)}, "facts": facts}
+
 
 def importance(ctx: Context) -> dict[str, Any]:
     """Section 6.4: tree feature importances (mean over folds)."""
