@@ -22,9 +22,13 @@ run: $(VENV)/.installed
 simulate: $(VENV)/.installed
 	$(PY) scripts/simulate.py $(ARGS)
 
+# One test process per core (at most 4), a test file to a process so that the shared
+# session fixtures are built once; tests/conftest.py gives each process its share of
+# threads. ARGS="-n0" runs the suite in this one process.
+TEST_PROCS ?= auto
 test: $(VENV)/.installed
 	$(PY) -m ruff check .
-	$(PY) -m pytest $(ARGS)
+	$(PY) -m pytest -n $(TEST_PROCS) --maxprocesses 4 --dist loadfile $(ARGS)
 
 bench: $(VENV)/.installed
 	$(PY) scripts/bench.py $(or $(ARGS),all)

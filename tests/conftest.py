@@ -8,14 +8,48 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: Thread counts for the scripts the tests start in a second interpreter.
+CHILD_THREADS: dict[str, str] = {}
+
+
+def _share_the_cores() -> None:
+    """Under pytest-xdist (``make test``: one process per core), each test process and the
+    scripts it starts use their share of the cores. Without this every process runs one
+    torch and one numba thread per core, and on 2 cores the busy-waiting threads of two
+    processes cost more CPU time than the second process saves. A plain ``pytest`` run
+    keeps the libraries' defaults. Only the thread counts change: the simulator's output
+    does not depend on them (``tests/sim/test_determinism.py``, which still compares one
+    thread against ``numba.config.NUMBA_NUM_THREADS``)."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "0"))
+    if workers < 1:
+        return
+    import numba
+    import torch
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    n = max(1, (cores or 1) // workers)
+    torch.set_num_threads(n)
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    # numba re-reads NUMBA_NUM_THREADS from the environment when it compiles, and refuses a
+    # change once its threads run: that one goes to child processes only
+    CHILD_THREADS.update(OMP_NUM_THREADS=str(n), MKL_NUM_THREADS=str(n),
+                         NUMBA_NUM_THREADS=str(n))
+    os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = str(n)
+
+
+_share_the_cores()
+
+
+def child_env(**extra: str) -> dict[str, str]:
+    """The environment for a script started in a second interpreter: this one's, with the
+    thread share of :func:`_share_the_cores`, plus ``extra``."""
+    return {**os.environ, **CHILD_THREADS, **extra}
+
 
 @pytest.fixture
 def script_env(tmp_path: Path) -> dict[str, str]:
     """Environment for running a script in a subprocess with its own cache and log folders."""
-    env = dict(os.environ)
-    env["NAVFAIL_CACHE_DIR"] = str(tmp_path / "cache")
-    env["NAVFAIL_ROOT"] = str(ROOT)
-    return env
+    return child_env(NAVFAIL_CACHE_DIR=str(tmp_path / "cache"), NAVFAIL_ROOT=str(ROOT))
 
 
 @pytest.fixture

@@ -51,6 +51,27 @@ class _BatchedCall(LearnedMonitor):
         self.stats = None
 
 
+class _Shadow(LearnedMonitor):
+    """Drives the loop with ``lead`` and scores the same rows with ``other`` on the side:
+    ``gap`` is the largest difference of their probabilities on the windows both scored."""
+
+    def __init__(self, lead: LearnedMonitor, other: LearnedMonitor) -> None:
+        super().__init__(lead.monitor, lead.threshold, lead.name, lead.window)
+        self.lead, self.other, self.gap, self.scored = lead, other, 0.0, 0
+
+    def reset(self, venv):
+        self.lead.reset(venv)
+        self.other.reset(venv)
+
+    def observe(self, venv, rows, active):
+        above, p, ready = self.lead.observe(venv, rows, active)
+        _, q, ready_other = self.other.observe(venv, rows, active)
+        assert (ready == ready_other).all()
+        self.gap = max(self.gap, float(np.abs(p - q)[ready].max(initial=0.0)))
+        self.scored += int(ready.sum())
+        return above, p, ready
+
+
 def test_incremental_and_batched_scoring_drive_the_same_episodes(setup):
     cfg, monitor = setup
     a = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.99, "lr"), Policy("scale", 0.3))
@@ -58,12 +79,14 @@ def test_incremental_and_batched_scoring_drive_the_same_episodes(setup):
     for field in ("steps", "collided", "reached", "near_miss_steps", "slowed"):
         assert getattr(a, field).tolist() == getattr(b, field).tolist()
     assert 0 < a.slowed.sum() < (a.steps - 1).sum()
-    # graded: the speed follows the probability, so its float32 rounding feeds back into
-    # the trajectory; the episodes agree to that rounding, not to the bit
-    a = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.9, "lr"), Policy("graded", 0.3))
-    b = run_lockstep(cfg, 1, N, _BatchedCall(monitor, 0.9, "lr"), Policy("graded", 0.3))
-    assert a.steps.tolist() == b.steps.tolist()
-    assert np.allclose(a.slowed, b.slowed, rtol=1e-4, atol=0)
+    # graded: the speed follows the probability, so the two paths' float32 rounding feeds
+    # back into the trajectory, and over 500 ticks the loop amplifies it chaotically (the
+    # summed slow-down of two such runs differed by 6e-7 to 2e-2 relative over 10 seeds
+    # and two thread counts). What must hold is that both paths give the same probability
+    # on the same states: the batched path scores the incremental one's trajectory.
+    shadow = _Shadow(LearnedMonitor(monitor, 0.9, "lr"), _BatchedCall(monitor, 0.9, "lr"))
+    a = run_lockstep(cfg, 1, N, shadow, Policy("graded", 0.3))
+    assert shadow.scored > 1000 and shadow.gap < 1e-5
     assert 0 < a.slowed.sum()
 
 

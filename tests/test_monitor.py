@@ -11,7 +11,7 @@ import torch
 
 from navfail.checks import ConfigError
 from navfail.monitor.module import load_script
-from tests.conftest import ROOT, script_in_process, train_in_process
+from tests.conftest import ROOT, child_env, script_in_process, train_in_process
 
 DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
 
@@ -20,10 +20,9 @@ DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
 def trained(tmp_path_factory):
     """A small MLP trained as scripts/train.py trains it (in this process) and exported by
     scripts/export.py (its smoke test: a second interpreter)."""
-    import os
 
     tmp = tmp_path_factory.mktemp("monitor")
-    env = dict(os.environ, NAVFAIL_CACHE_DIR=str(tmp / "cache"), NAVFAIL_ROOT=str(ROOT))
+    env = child_env(NAVFAIL_CACHE_DIR=str(tmp / "cache"), NAVFAIL_ROOT=str(ROOT))
     got = train_in_process([*DATA, "model=mlp", "weighting=fixed", "fold=0",
                             "model.max_epochs=3", "logger=none",
                             f"paths.cache_dir={tmp / 'cache'}",
