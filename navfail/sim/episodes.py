@@ -104,7 +104,9 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     obstacles = np.zeros((n, max_obs, 3))
     lengths = np.zeros(n, dtype=np.int64)
     n_obs = np.zeros(n, dtype=np.int64)
-    kernels.run_batch(keys, lkeys, g, angles, params, obstacles, rec, readings, lengths, n_obs)
+    with kernels.torch_threads_kept():
+        kernels.run_batch(keys, lkeys, g, angles, params, obstacles, rec, readings, lengths,
+                          n_obs)
     short = np.nonzero(n_obs < params[:, slots.P_N_OBSTACLES].astype(np.int64))[0]
     if len(short):
         e = int(short[0])

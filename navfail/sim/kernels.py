@@ -7,6 +7,10 @@ keyed by the episode, so results do not depend on the thread count.
 
 from __future__ import annotations
 
+import contextlib
+import sys
+from collections.abc import Iterator
+
 import numba as nb
 import numpy as np
 
@@ -23,6 +27,34 @@ from navfail.sim.rng import (
 )
 
 _MAX_CANDIDATES = 10_000
+
+
+_torch_threads_kept = False
+
+
+@contextlib.contextmanager
+def torch_threads_kept() -> Iterator[None]:
+    """Wrap the parallel kernels' calls: torch's thread count is the same afterwards.
+
+    numba's OpenMP threading layer sets OpenMP's thread count to ``NUMBA_NUM_THREADS`` when
+    its threads start (at a process's first parallel kernel), and torch follows OpenMP's
+    count unless it has been told one. A process that simulated its data would then train
+    on numba's thread count and one that read the same data from the cache on torch's own,
+    with different results whenever the two differ (e.g. under ``NUMBA_NUM_THREADS=1``).
+    Once torch's count has been put back, later calls do nothing. A process that imports
+    torch only after simulating still gets numba's count.
+    """
+    global _torch_threads_kept
+    torch = sys.modules.get("torch")
+    if _torch_threads_kept or torch is None:
+        yield
+        return
+    n = torch.get_num_threads()
+    try:
+        yield
+    finally:
+        torch.set_num_threads(n)
+        _torch_threads_kept = True
 
 
 @nb.njit(cache=True)

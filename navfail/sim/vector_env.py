@@ -96,7 +96,8 @@ class VectorNavigation:
         self.d_obs = np.zeros(n)
         self.clearance = np.zeros(n)
         self.cmd = np.zeros((n, 2))
-        self._sense()
+        with kernels.torch_threads_kept():  # the first parallel kernel of a vector env
+            self._sense()
         return self.rows(), self.cmd.copy()
 
     def _sense(self) -> None:
