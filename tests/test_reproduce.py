@@ -330,6 +330,31 @@ def test_run_spec_resolves_protocol_gap_and_validation_once():
         load_table({"kind": "uci", "val_fraction": 1.0}, 0, None)
 
 
+
+def test_run_spec_holds_a_config_given_in_parts_and_refuses_what_json_cannot():
+    """A dict holding parts of a Hydra config (as ``{**dict(compose(...)), ...}`` gives)
+    is the same spec as the plain config; ``scripts/bench.py closed_loop`` built one and
+    trained on the string of its ``net`` section before the spec converted it."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from navfail.data.load import load_table
+    from navfail.experiments.spec import RunSpec
+
+    with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
+        composed = compose("mlp")
+    parts = {**dict(composed), "max_epochs": 2}
+    plain = {**OmegaConf.to_container(composed, resolve=True), "max_epochs": 2}
+    t = load_table({"kind": "uci"}, 0, None)
+    a = RunSpec.build(data="uci", table=t, model="mlp", model_cfg=parts, scheme="fixed")
+    b = RunSpec.build(data="uci", table=t, model="mlp", model_cfg=plain, scheme="fixed")
+    assert a == b and a.model_config["net"] == {"hidden": [128, 64, 32], "dropout": 0.0}
+    a.estimator_factory()()  # builds
+    with pytest.raises(ValueError, match=r"model: every setting must be a number"):
+        RunSpec.build(data="uci", table=t, model="mlp", model_cfg=plain | {"lr": object()},
+                      scheme="fixed")
+
+
 def test_fmt_cell_prints_ours_paper_and_difference():
     assert fmt_cell("hsr", {"ours": 0.9, "std": 0.01, "paper": 0.95}) == (
         "0.900 ± 0.010 (paper 0.950, Δ -0.050)")

@@ -25,8 +25,9 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from navfail.checks import check_choice, check_int, check_number
+from navfail.checks import ConfigError, check_choice, check_int, check_number
 from navfail.data.load import DEFAULT_VAL_FRACTION
 from navfail.data.splits import PROTOCOLS, FoldIndices, fold_indices
 from navfail.data.table import FeatureTable
@@ -77,13 +78,12 @@ class RunSpec:
         span = int(table.info.get("window", 0)) + int(table.info.get("horizon", 0))
         gap = table.info.get("gap", span) if gap is None else gap
         check_int("gap", gap, low=span)
-        cfg = dict(model_cfg)
+        cfg = _plain(model_cfg)
         reject_moved(cfg)
         val = (float(table.info.get("val_fraction", DEFAULT_VAL_FRACTION))
                if uses_validation(cfg) else 0.0)
         ratio = None if cost_ratio is None else tuple(float(r) for r in cost_ratio)
-        return cls(data=data, model=model, model_cfg=json.dumps(cfg, sort_keys=True,
-                                                                default=str),
+        return cls(data=data, model=model, model_cfg=_canonical(cfg),
                    scheme=scheme, params=tuple(sorted((params or {}).items())),
                    protocol=protocol, gap=int(gap),
                    n_folds=check_int("n_folds", n_folds, low=2),
@@ -152,3 +152,28 @@ def cost_remap(ratio: tuple[float, float, float] | None
         return out
 
     return remap
+
+
+def _plain(model_cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The model config as plain dicts and lists (a Hydra/OmegaConf config, or a dict
+    holding parts of one, resolved), so that the spec's JSON holds every setting."""
+    def plain(v: Any) -> Any:
+        if isinstance(v, (DictConfig, ListConfig)):
+            return OmegaConf.to_container(v, resolve=True)
+        if isinstance(v, Mapping):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        return v
+
+    return plain(model_cfg)
+
+
+def _canonical(cfg: dict[str, Any]) -> str:
+    """Canonical JSON of a model config; a value JSON cannot hold is refused by name
+    (written as its ``str`` it would train on a string and key the store by it)."""
+    try:
+        return json.dumps(cfg, sort_keys=True)
+    except TypeError as e:
+        raise ConfigError(f"model: every setting must be a number, string, boolean, null, "
+                          f"list or mapping ({e})") from None
