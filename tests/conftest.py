@@ -8,7 +8,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: Thread counts for the scripts the tests start in a second interpreter.
+#: numba's thread count for the scripts the tests start in a second interpreter.
 CHILD_THREADS: dict[str, str] = {}
 
 
@@ -30,11 +30,11 @@ def _share_the_cores() -> None:
     n = max(1, (cores or 1) // workers)
     torch.set_num_threads(n)
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-    # numba re-reads NUMBA_NUM_THREADS from the environment when it compiles, and refuses a
-    # change once its threads run: that one goes to child processes only
-    CHILD_THREADS.update(OMP_NUM_THREADS=str(n), MKL_NUM_THREADS=str(n),
-                         NUMBA_NUM_THREADS=str(n))
+    # every child inherits these; numba re-reads NUMBA_NUM_THREADS from the environment
+    # when it compiles and refuses a change once its threads run, so that one goes only to
+    # the children started with child_env
     os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = str(n)
+    CHILD_THREADS["NUMBA_NUM_THREADS"] = str(n)
 
 
 _share_the_cores()
