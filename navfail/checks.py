@@ -16,12 +16,18 @@ navfail.checks.ConfigError: n_episodes: must be an integer >= 1, got 'few'
 Traceback (most recent call last):
 ...
 navfail.checks.ConfigError: policy: unknown 'hover'; allowed: scale, stop_rotate
+>>> check_list("policies", "scale")
+Traceback (most recent call last):
+...
+navfail.checks.ConfigError: policies: must be a list, e.g. policies=[scale] or [a,b], got 'scale'
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -94,12 +100,99 @@ def check_bool(name: str, v: Any, *, allow_none: bool = False) -> bool | None:
     return bool(v)
 
 
+def check_list(name: str, v: Any, *, min_len: int = 0) -> list:
+    """``v`` as a list (a YAML / Hydra list, list or tuple), never a string read letter
+    by letter; at least ``min_len`` entries.
+
+    >>> check_list("debounce", [[1, 1]])
+    [[1, 1]]
+    >>> check_list("weightings", [], min_len=1)
+    Traceback (most recent call last):
+    ...
+    navfail.checks.ConfigError: weightings: must list at least 1 entry, got []
+    """
+    from collections.abc import Sequence
+
+    if isinstance(v, str | bytes | Mapping) or not isinstance(v, Sequence):
+        shown = str(v) if isinstance(v, str) else "a"
+        raise ConfigError(f"{name}: must be a list, e.g. {name.rsplit('.', 1)[-1]}=[{shown}] "
+                          f"or [a,b], got {brief(v)}")
+    out = list(v)
+    if len(out) < min_len:
+        raise ConfigError(f"{name}: must list at least {min_len} "
+                          f"entr{'y' if min_len == 1 else 'ies'}, got {out!r}")
+    return out
+
+
+#: Longest error message a person is shown (characters); longer ones are cut in the middle.
+MAX_MESSAGE = 1000
+
+
+def brief(v: Any, limit: int = 200) -> str:
+    """``repr(v)`` cut to about ``limit`` characters; a long list or tuple shows its first
+    and last items and how many lie between.
+
+    >>> brief([f"r{i}" for i in range(5, 100_000)])
+    "['r5', 'r6', 'r7', ... 99,989 more ..., 'r99997', 'r99998', 'r99999'] (99,995 items)"
+    >>> brief("x" * 500, limit=20)
+    "'xxxxxxxxx ... (502 characters)"
+    """
+    if isinstance(v, list | tuple) and len(v) > 6:
+        head = ", ".join(brief(x, limit // 7) for x in v[:3])
+        tail = ", ".join(brief(x, limit // 7) for x in v[-3:])
+        o, c = ("[", "]") if isinstance(v, list) else ("(", ")")
+        return f"{o}{head}, ... {len(v) - 6:,} more ..., {tail}{c} ({len(v):,} items)"
+    r = repr(v)
+    return r if len(r) <= limit else f"{r[:limit // 2]} ... ({len(r):,} characters)"
+
+
+def bounded(message: str, limit: int = MAX_MESSAGE) -> str:
+    """``message`` as one readable line: at most ``limit`` characters, the middle cut.
+
+    >>> bounded("a" * 100 + "z" * 100, limit=80)
+    'aaaaaaaaaaaaaaaaaaaaaaaaaa ... (160 characters cut) ... zzzzzzzzzzzzzz'
+    """
+    if len(message) <= limit:
+        return message
+    keep = max(limit - 40, 20)
+    head = keep * 2 // 3
+    tail = keep - head
+    cut = len(message) - head - tail
+    return f"{message[:head]} ... ({cut:,} characters cut) ... {message[-tail:]}"
+
+
 def check_choice(name: str, v: Any, allowed: Iterable[str]) -> str:
     """``v`` if it is one of ``allowed``."""
     allowed = list(allowed)
     if v not in allowed:
         raise ConfigError(f"{name}: unknown {v!r}; allowed: {', '.join(map(str, allowed))}")
     return v
+
+
+def check_output_path(name: str, path: Any) -> Path:
+    """``path`` as a place a file can be written, checked before any work: every folder
+    above it that exists is a folder (not a file in the way) and the nearest one is
+    writable (the missing ones are made when writing).
+
+    >>> import tempfile
+    >>> a_file = tempfile.NamedTemporaryFile()
+    >>> try:
+    ...     check_output_path("out", f"{a_file.name}/robot.parquet")
+    ... except ConfigError as e:
+    ...     print(str(e).replace(a_file.name, "<a file>"))
+    out: cannot write <a file>/robot.parquet: <a file> is a file, not a folder
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{name}: {p} is a folder; give a file name")
+    parent = p.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(f"{name}: cannot write {p}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"{name}: cannot write {p}: the folder {parent} is not writable")
+    return p
 
 
 def reject_unknown(name: str, given: Mapping[str, Any], allowed: Iterable[str]) -> None:

@@ -8,7 +8,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from navfail.checks import ConfigError, Interrupted
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+from navfail.checks import (
+    ConfigError,
+    Interrupted,
+    bounded,
+    check_choice,
+    check_int,
+    check_number,
+)
 
 
 def set_project_root(script: str) -> Path:
@@ -21,13 +31,104 @@ def set_project_root(script: str) -> Path:
 def run_validated(fn: Callable[[], Any]) -> Any:
     """Run ``fn``; a :class:`~navfail.checks.ConfigError` (a setting, file or argument
     navfail refused, naming it) or a refused overwrite exits 2 with its one-line message;
-    an :class:`~navfail.checks.Interrupted` run exits 143 saying how to resume. Anything
-    else is a bug and keeps its traceback."""
+    a file that cannot be read or written (a full disk, a read-only folder, a file in the
+    way) exits 1 with the operating system's reason and the path; an
+    :class:`~navfail.checks.Interrupted` run exits 143 saying how to resume. Every message
+    is bounded to :data:`navfail.checks.MAX_MESSAGE` characters. Anything else is a bug
+    and keeps its traceback."""
     try:
         return fn()
     except (ConfigError, FileExistsError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {bounded(str(e))}", file=sys.stderr)
         sys.exit(2)
+    except OSError as e:
+        print(f"error: {bounded(describe_os_error(e))}", file=sys.stderr)
+        sys.exit(1)
     except Interrupted as e:
-        print(f"interrupted: {e}", file=sys.stderr)
+        print(f"interrupted: {bounded(str(e))}", file=sys.stderr)
         sys.exit(e.exit_code)
+
+
+def describe_os_error(e: OSError) -> str:
+    """One line for a failed read or write: the path and the operating system's reason.
+
+    >>> describe_os_error(OSError(28, "No space left on device", "/mnt/x/alerts.csv"))
+    '/mnt/x/alerts.csv: No space left on device'
+    """
+    if e.filename is not None and e.strerror:
+        return f"{e.filename}: {e.strerror}"
+    return str(e) or type(e).__name__
+
+
+def _check_optional(name: str, v: Any, low: int) -> None:
+    if v is not None:
+        check_int(name, v, low=low)
+
+
+def check_launcher(launcher: Any) -> None:
+    """Refuse a setting of a launcher navfail documents (joblib, submitit local and
+    SLURM, Ray) that the plugin would only reject with a traceback mid-sweep, naming it.
+
+    >>> try:
+    ...     check_launcher({"_target_": "hydra_plugins.hydra_joblib_launcher."
+    ...                     "joblib_launcher.JoblibLauncher", "n_jobs": 0})
+    ... except ConfigError as e:
+    ...     print(e)
+    hydra.launcher.n_jobs: must be a non-zero integer (-1: every core, k > 0: k jobs), got 0
+    """
+    c = OmegaConf.to_container(launcher, resolve=True) if isinstance(launcher, DictConfig) \
+        else dict(launcher or {})
+    target = str(c.get("_target_", ""))
+    at = "hydra.launcher."
+    if target.endswith("JoblibLauncher"):
+        n = c.get("n_jobs", -1)
+        if isinstance(n, bool) or not isinstance(n, int) or n == 0:
+            raise ConfigError(f"{at}n_jobs: must be a non-zero integer (-1: every core, k > 0: "
+                              f"k jobs), got {n!r}")
+        if c.get("backend") is not None:
+            check_choice(f"{at}backend", c["backend"],
+                         ("loky", "threading", "multiprocessing", "sequential"))
+        if c.get("prefer") is not None:
+            check_choice(f"{at}prefer", c["prefer"], ("processes", "threads"))
+        if c.get("require") is not None:
+            check_choice(f"{at}require", c["require"], ("sharedmem",))
+        check_int(f"{at}verbose", c.get("verbose", 0), low=0)
+        if c.get("timeout") is not None:
+            check_number(f"{at}timeout", c["timeout"], 0.0, open_low=True)
+        b = c.get("batch_size", "auto")
+        if b != "auto" and not (str(b).isdigit() and int(b) >= 1):
+            raise ConfigError(f"{at}batch_size: must be 'auto' or an integer >= 1, got {b!r}")
+        if c.get("mmap_mode") is not None:
+            check_choice(f"{at}mmap_mode", c["mmap_mode"], ("r+", "r", "w+", "c"))
+    elif "submitit_launcher" in target:
+        check_int(f"{at}timeout_min", c.get("timeout_min", 60), low=1)
+        check_int(f"{at}tasks_per_node", c.get("tasks_per_node", 1), low=1)
+        check_int(f"{at}nodes", c.get("nodes", 1), low=1)
+        for name, low in (("cpus_per_task", 1), ("gpus_per_node", 0), ("mem_gb", 1),
+                          ("cpus_per_gpu", 1), ("gpus_per_task", 0)):
+            _check_optional(f"{at}{name}", c.get(name), low)
+        for name, low in (("array_parallelism", 1), ("max_num_timeout", 0),
+                          ("signal_delay_s", 0)):
+            if name in c:
+                check_int(f"{at}{name}", c[name], low=low)
+    elif "ray_launcher" in target:
+        ray = c.get("ray") or {}
+        init, remote = ray.get("init") or {}, ray.get("remote") or {}
+        _check_optional(f"{at}ray.init.num_cpus", init.get("num_cpus"), 1)
+        _check_optional(f"{at}ray.init.num_gpus", init.get("num_gpus"), 0)
+        if remote.get("num_cpus") is not None:
+            check_number(f"{at}ray.remote.num_cpus", remote["num_cpus"], 0.0, open_low=True)
+        if remote.get("num_gpus") is not None:
+            check_number(f"{at}ray.remote.num_gpus", remote["num_gpus"], 0.0)
+
+
+class LauncherSettings(Callback):
+    """Hydra callback (``configs/hydra/default.yaml``): checks the launcher's settings
+    with :func:`check_launcher` before the sweep starts, exiting 2 with one line."""
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        try:
+            check_launcher(config.hydra.launcher)
+        except ConfigError as e:
+            print(f"error: {bounded(str(e))}", file=sys.stderr)
+            sys.exit(2)

@@ -81,6 +81,14 @@ def atomic_write(path: str | Path, write: Callable[[Path], Any], *,
         if not overwrite and path.exists():  # appeared while writing
             raise FileExistsError(f"{path.name}: exists; refusing to overwrite it")
         os.replace(tmp, path)
+    except FileExistsError:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    except OSError as e:  # a full disk, a quota, a read-only mount: name the target
+        Path(tmp).unlink(missing_ok=True)
+        reason = e.strerror or str(e) or type(e).__name__
+        raise OSError(e.errno, f"cannot write it ({reason}); nothing was written under "
+                      "that name", str(path)) from e
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -23,43 +23,28 @@ set_project_root(__file__)
 def main(cfg: DictConfig) -> dict:
     from pathlib import Path
 
+    from navfail.checks import check_int
     from navfail.cli import run_validated
     from navfail.data import bags, logs
-    from navfail.experiments.replay import ALERT_FIELDS, replay_log, summary
-    from navfail.files import write_csv, write_json
-    from navfail.monitor.module import load_script
-    from navfail.report.figures import replay_episode
+    from navfail.experiments.replay import replay_to_folder
 
     def go() -> dict:
         if not cfg.monitor or not cfg.log:
             raise ConfigError("monitor, log: give the exported monitor and the log, e.g. "
                               "monitor=best.monitor.pt log=runs.parquet")
-        if isinstance(cfg.max_figures, bool) or not isinstance(cfg.max_figures, int) or \
-                cfg.max_figures < 0:
-            raise ConfigError(f"max_figures: must be an integer >= 0, got {cfg.max_figures!r}")
-        monitor = load_script(cfg.monitor)
+        check_int("max_figures", cfg.max_figures, low=0)
         th = logs.LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels), "labels")
-        path = Path(cfg.log)
-        is_log = path.suffix == ".parquet" or (path.is_dir() and any(path.glob("*.parquet")))
-        log = logs.read_log(path) if is_log else bags.import_bags(
-            path, bags.BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True)), th)
-        rep = replay_log(monitor, log, th)
+        settings = bags.BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
         out = Path(cfg.paths.output_dir)
-        write_csv(out / "alerts.csv", rep.rows(), ALERT_FIELDS)
-        result = {"monitor": str(cfg.monitor), "log": str(cfg.log), **summary(rep, log)}
-        write_json(out / "replay.json", result)
-        for k in range(min(log.n_episodes, cfg.max_figures)):
-            rows, m = log.episode_rows(k), log.missions[k]
-            name = str(log.ids[k]).replace("/", "_")
-            replay_episode(log.columns["x"][rows], log.columns["y"][rows],
-                           rep.probability[rows], rep.alert[rows], rep.severity[rows],
-                           f"{log.ids[k]} ({Path(cfg.monitor).name})",
-                           out / "figures" / f"{name}.png", start=m.start, goal=m.goal,
-                           reference=m.path, threshold=float(monitor.threshold))
+        result = replay_to_folder(cfg.monitor, cfg.log, settings, th, out, cfg.max_figures)
         o = result["overall"]
-        print(f"{log.n_episodes} episode(s), {o['ticks']} ticks, {o['scored']} scored; alert "
-              f"on {_pct(o['alert_share'])} of scored ticks, on {_pct(o['caught_share'])} of "
-              f"those with a failure ahead, {_pct(o['false_alarm_share'])} of the others")
+        print(f"{result['episodes']} episode(s), {o['ticks']} ticks, {o['scored']} scored; "
+              f"alert on {_pct(o['alert_share'])} of scored ticks, on "
+              f"{_pct(o['caught_share'])} of those with a failure ahead, "
+              f"{_pct(o['false_alarm_share'])} of the others")
+        if result["unscored_episodes"]:
+            print(f"  {result['unscored_episodes']} episode(s) shorter than the monitor's "
+                  f"window of {result['window']} ticks: none of their ticks was scored")
         print(f"alerts.csv and figures in {out}")
         return result
 

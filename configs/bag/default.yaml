@@ -14,3 +14,5 @@ beam_angles_deg: [-90.0, -45.0, 0.0, 45.0, 90.0]   # 0 = straight ahead, positiv
 beam_half_width_deg: 22.5   # each beam: the minimum over angle +- this of the scan
 split_gap_s: 1.0       # an odometry or scan gap longer than this ends the episode
 min_ticks: 2           # shorter pieces are dropped
+max_stamp_backstep_s: 0.1   # a topic's header stamps may fall back by this much (s) in
+                            # recording order (reordering, sorted); more is refused

@@ -5,3 +5,7 @@ sweep:
   subdir: ${hydra.job.num}
 job:
   chdir: false
+callbacks:
+  # a launcher setting the plugin would refuse mid-sweep is refused first, by name
+  launcher_settings:
+    _target_: navfail.cli.LauncherSettings

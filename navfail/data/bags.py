@@ -38,7 +38,15 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError, check_choice, check_number, reject_unknown
+from navfail.checks import (
+    ConfigError,
+    check_choice,
+    check_int,
+    check_list,
+    check_number,
+    check_output_path,
+    reject_unknown,
+)
 from navfail.data.logs import EpisodeLog, LabelThresholds, LogError, Mission, label_log, validate
 
 TOPICS = ("odom", "scan", "cmd", "path", "goal", "contact", "clearance", "episode")
@@ -63,11 +71,13 @@ class BagImport:
     beam_half_width_deg: float = 22.5
     split_gap_s: float = 1.0
     min_ticks: int = 2
+    max_stamp_backstep_s: float = 0.1
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> BagImport:
         reject_unknown("", d, ("topics", "dt", "max_range", "beam_angles_deg",
-                               "beam_half_width_deg", "split_gap_s", "min_ticks"))
+                               "beam_half_width_deg", "split_gap_s", "min_ticks",
+                               "max_stamp_backstep_s"))
         topics = dict(d.get("topics") or {})
         reject_unknown("topics", topics, TOPICS)
         for t in REQUIRED_TOPICS:
@@ -77,14 +87,17 @@ class BagImport:
                   dt=check_number("dt", d.get("dt", 0.1), 0.0, open_low=True),
                   max_range=check_number("max_range", d.get("max_range", 5.0), 0.0,
                                          open_low=True),
-                  beam_angles_deg=tuple(float(a) for a in d.get(
-                      "beam_angles_deg", cls.beam_angles_deg)),
+                  beam_angles_deg=tuple(check_number("beam_angles_deg", a, -360.0, 360.0)
+                                        for a in check_list("beam_angles_deg", d.get(
+                                            "beam_angles_deg", cls.beam_angles_deg))),
                   beam_half_width_deg=check_number("beam_half_width_deg",
                                                    d.get("beam_half_width_deg", 22.5), 0.0,
                                                    180.0, open_low=True),
                   split_gap_s=check_number("split_gap_s", d.get("split_gap_s", 1.0), 0.0,
                                            open_low=True),
-                  min_ticks=int(d.get("min_ticks", 2)))
+                  min_ticks=check_int("min_ticks", d.get("min_ticks", 2), low=2),
+                  max_stamp_backstep_s=check_number(
+                      "max_stamp_backstep_s", d.get("max_stamp_backstep_s", 0.1), 0.0))
         if not out.beam_angles_deg:
             raise ConfigError("beam_angles_deg: needs at least one beam angle")
         if out.split_gap_s <= out.dt:
@@ -125,10 +138,25 @@ def import_bags(path: str | Path, settings: BagImport,
     parts = []
     for bag in bag_paths(path):
         parts.extend(_import_one(bag, settings))
-    if not parts:
+    log = _log_of(parts, settings, thresholds)
+    if log is None:
         raise ConfigError(f"bags: no episode of at least {settings.min_ticks} ticks with "
                           f"both {settings.topics['odom']} and {settings.topics['scan']} in "
                           f"{path}")
+    return log
+
+
+def import_bag_log(bag: Path, settings: BagImport,
+                   thresholds: LabelThresholds | None = None) -> EpisodeLog | None:
+    """One bag as an episode log, or None if it holds no episode (one bag at a time: a
+    fleet's folder replays in the memory of one bag)."""
+    return _log_of(_import_one(bag, settings), settings, thresholds)
+
+
+def _log_of(parts: list[dict[str, Any]], settings: BagImport,
+            thresholds: LabelThresholds | None) -> EpisodeLog | None:
+    if not parts:
+        return None
     keys = [set(p) for p in parts]
     for p, k in zip(parts, keys, strict=True):
         if k != keys[0]:
@@ -181,8 +209,27 @@ def _import_one(bag: Path, s: BagImport) -> list[dict[str, Any]]:
     except (AnyReaderError, FileNotFoundError) as e:
         raise LogError(f"{bag}: cannot read the bag ({str(e).splitlines()[0][:160]})") from None
     for key in streams:
+        _check_time_order(bag, key, s.topics[key], streams[key], s.max_stamp_backstep_s)
         streams[key].sort(key=lambda m: m[0])
     return _episodes(bag, streams, s)
+
+
+def _check_time_order(bag: Path, key: str, topic: str, msgs: list, tolerance: float) -> None:
+    """Refuse a topic whose header stamps, in recording order, fall back by more than
+    ``tolerance``: a clock jump or a replayed stretch, which sorting by stamp would weave
+    into the earlier data (small falls are publishers' reordering, sorted)."""
+    if len(msgs) < 2:
+        return
+    t = np.array([m[0] for m in msgs])
+    d = np.diff(t)
+    i = int(np.argmin(d))
+    if d[i] < -tolerance:
+        raise LogError(f"{bag}: topic {topic!r} (topics.{key}): header stamps run backwards "
+                       f"by {-d[i]:.3f} s at message {i + 1} of {len(t)} (stamp "
+                       f"{t[i]:.3f} -> {t[i + 1]:.3f} s); a clock jump or a replayed stretch, "
+                       "which sorting by time would weave into the earlier data. Fix the "
+                       "stamps or split the bag there; max_stamp_backstep_s (now "
+                       f"{tolerance:g} s) is the reordering accepted")
 
 
 def _stamp(msg: Any, t_bag: int) -> float:
@@ -365,6 +412,7 @@ def check_bag_target(path: str | Path, storage: str, field: str = "path") -> Pat
                           "name")
     if storage == "ros1" and p.suffix != ".bag":
         raise ConfigError(f"{field}: a ROS 1 bag is a file ending in .bag, got {p}")
+    check_output_path(field, p if storage == "ros1" else p / "metadata.yaml")
     return p
 
 

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError, check_number
+from navfail.checks import ConfigError, check_number, check_output_path
 from navfail.files import atomic_write
 from navfail.sim.scenarios import Labels
 
@@ -154,7 +154,7 @@ def check_log_target(path: str | Path, overwrite: bool = True, field: str = "out
         raise ConfigError(f"{field}: {p} must end in .parquet (an episode log, docs/logs.md)")
     if p.exists() and not overwrite:
         raise ConfigError(f"{field}: {p} exists; pass overwrite=true to replace it")
-    return p
+    return check_output_path(field, p)
 
 
 def write_log(path: str | Path, log: EpisodeLog, overwrite: bool = False) -> Path:

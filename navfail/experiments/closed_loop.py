@@ -21,7 +21,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
-from navfail.checks import ConfigError, check_int, check_number
+from navfail.checks import ConfigError, check_choice, check_int, check_list, check_number
 from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta
 from navfail.experiments.lockstep import (
@@ -37,7 +37,7 @@ from navfail.experiments.lockstep import (
 )
 from navfail.experiments.spec import RunSpec
 from navfail.files import write_csv, write_json, write_text
-from navfail.models.factory import is_lightning
+from navfail.models.factory import estimator_factory, is_lightning
 from navfail.monitor.export import make_monitor
 from navfail.monitor.module import script
 from navfail.report.closed_loop import frontier_figure, markdown_table, row_text
@@ -71,41 +71,52 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     """Validate a closed-loop config before any work; returns the simulator config and
     the weighting parameters of each scheme."""
     sim_cfg = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
-    for mode in cfg.policies:
-        if mode not in POLICIES:
-            raise ConfigError(f"policies: unknown {mode!r}; allowed: {', '.join(POLICIES)}")
-    if not 0.0 <= cfg.speed_scale <= 1.0:
-        raise ConfigError(f"speed_scale: must be in [0, 1], got {cfg.speed_scale}")
-    for pair in cfg.debounce:
+    # a monitored condition needs a response, a debounce setting, a weighting and an
+    # operating point; the rule and oracle baselines are optional
+    lists = {name: check_list(name, cfg[name], min_len=need) for name, need in (
+        ("policies", 1), ("debounce", 1), ("weightings", 1), ("target_fprs", 0),
+        ("thresholds", 0), ("rule_distances", 0), ("oracle_levels", 0))}
+    if not lists["target_fprs"] and not lists["thresholds"]:
+        raise ConfigError("target_fprs, thresholds: both empty, so no monitor would be "
+                          "driven; give at least one false-alarm budget or threshold")
+    for mode in lists["policies"]:
+        check_choice("policies", mode, POLICIES)
+    check_number("speed_scale", cfg.speed_scale, 0.0, 1.0)
+    for pair in lists["debounce"]:
         if isinstance(pair, str | int | float) or len(pair) != 2:
             raise ConfigError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
                               f">= 1, got {pair!r}")
         for v in pair:
             check_int("debounce", v, low=1)
-    for level in cfg.oracle_levels:
+    if not policies_of(cfg):
+        raise ConfigError("debounce: the graded response runs only with [1, 1] (it has no "
+                          "alert state to debounce), so no policy is left; add [1, 1] or "
+                          "another response")
+    for level in lists["oracle_levels"]:
         if isinstance(level, bool) or level not in (1, 2, 3) or not isinstance(level, int):
             raise ConfigError(f"oracle_levels: each must be 1 (any failure), 2 (near-miss or "
-                             f"worse) or 3 (collision), got {level!r}")
+                              f"worse) or 3 (collision), got {level!r}")
     for name in ("threshold", "goal_tolerance"):
         check_number(name, cfg[name], 0.0, 1.0)
     for name in ("seed", "eval_seed", "n_episodes"):
         check_int(name, cfg[name], low=0)
     for name in ("target_fprs", "thresholds"):
-        for v in cfg[name]:
+        for v in lists[name]:
             check_number(name, v, 0.0, 1.0)
-    for d in cfg.rule_distances:
+    for d in lists["rule_distances"]:
         check_number("rule_distances", d, 0.0, open_low=True)
-    weightings = list(cfg.weightings)
+    weightings = lists["weightings"]
     for w in weightings:
-        if w not in SCHEMES:
-            raise ConfigError(f"weightings: unknown {w!r}; allowed: {', '.join(SCHEMES)}")
+        check_choice("weightings", w, SCHEMES)
     if cfg.n_episodes < 1 or cfg.n_episodes > sim_cfg.n_episodes:
         raise ConfigError(f"n_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
                          f"got {cfg.n_episodes}")
     if cfg.eval_seed == cfg.seed:
         raise ConfigError("eval_seed: must differ from seed, so monitors drive unseen episodes")
-    if not is_lightning(OmegaConf.to_container(cfg.model, resolve=True)):
+    model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
+    if not is_lightning(model_cfg):
         raise ConfigError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
+    estimator_factory(model_cfg)  # network, optimizer and trainer settings, before any work
     given = OmegaConf.to_container(cfg.weighting_params, resolve=True) or {}
     unknown = sorted(set(given) - set(weightings))
     if unknown:

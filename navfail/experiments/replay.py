@@ -11,14 +11,27 @@ the monitor's training target (a failure at the tick or within its horizon ahead
 
 from __future__ import annotations
 
+import csv
+from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from navfail import labels
 from navfail.checks import ConfigError
-from navfail.data.logs import EpisodeLog, LabelThresholds, Mission, in_frame, label_log
+from navfail.data.bags import BagImport, bag_paths, import_bag_log
+from navfail.data.logs import (
+    EpisodeLog,
+    LabelThresholds,
+    Mission,
+    in_frame,
+    label_log,
+    log_files,
+    read_log,
+)
+from navfail.files import atomic_write, write_json
 from navfail.monitor.streaming import StreamingMonitor
 from navfail.windows import worst_level_ahead
 
@@ -114,20 +127,154 @@ def replay_log(monitor: torch.jit.ScriptModule | torch.nn.Module, log: EpisodeLo
     return Replay(ids, log.columns["t"].copy(), prob, alert, ready, sev, target)
 
 
-def summary(rep: Replay, log: EpisodeLog) -> dict:
-    """Per episode and overall: ticks scored, alert share, failures ahead caught."""
-    def stats(sl: slice) -> dict:
-        r, a, g = rep.ready[sl], rep.alert[sl], rep.target[sl]
-        scored = int(r.sum())
-        return {"ticks": int(sl.stop - sl.start), "scored": scored,
-                "alert_share": float(a[r].mean()) if scored else None,
-                "failure_ahead_ticks": int((g & r).sum()),
-                "caught_share": float(a[g & r].mean()) if (g & r).any() else None,
-                "false_alarm_share": float(a[r & ~g].mean()) if (r & ~g).any() else None,
-                "collision_ticks": int((rep.severity[sl] == labels.COLLISION).sum()),
-                "near_miss_ticks": int((rep.severity[sl] == labels.NEAR_MISS).sum())}
+def _stats(rep: Replay, sl: slice) -> dict:
+    """Counts of one stretch of ticks (an episode): ticks scored, alerts, failures ahead
+    caught, false alarms, events."""
+    r, a, g = rep.ready[sl], rep.alert[sl], rep.target[sl]
+    return {"ticks": int(sl.stop - sl.start), "scored": int(r.sum()),
+            "alerts": int((a & r).sum()), "failure_ahead_ticks": int((g & r).sum()),
+            "caught": int((a & g & r).sum()), "other_ticks": int((r & ~g).sum()),
+            "false_alarms": int((a & r & ~g).sum()),
+            "collision_ticks": int((rep.severity[sl] == labels.COLLISION).sum()),
+            "near_miss_ticks": int((rep.severity[sl] == labels.NEAR_MISS).sum())}
 
-    per = {str(e): stats(log.episode_rows(k)) for k, e in enumerate(log.ids)}
-    return {"episodes": log.n_episodes, "overall": stats(slice(0, log.n_ticks)),
-            "per_episode": per}
 
+def _shares(c: dict) -> dict:
+    """The summary of counts :func:`_stats` returns (or their sum): shares of scored
+    ticks, None where there is nothing to share."""
+    def share(num: str, den: str) -> float | None:
+        return c[num] / c[den] if c[den] else None
+
+    return {"ticks": c["ticks"], "scored": c["scored"],
+            "alert_share": share("alerts", "scored"),
+            "failure_ahead_ticks": c["failure_ahead_ticks"],
+            "caught_share": share("caught", "failure_ahead_ticks"),
+            "false_alarm_share": share("false_alarms", "other_ticks"),
+            "collision_ticks": c["collision_ticks"], "near_miss_ticks": c["near_miss_ticks"]}
+
+
+class ReplaySummary:
+    """Per episode and overall figures of a replay fed one part (a bag, a log file) at a
+    time, so that a fleet's logs replay in bounded memory."""
+
+    def __init__(self, window: int) -> None:
+        self.window = window
+        self.per_episode: dict[str, dict] = {}
+        self.where: dict[str, str] = {}
+        self.totals: dict[str, int] = {}
+        self.longest = 0
+
+    def add(self, rep: Replay, log: EpisodeLog) -> None:
+        for k, e in enumerate(log.ids):
+            key = str(e)
+            where = log.files[k] if log.files else "the log"
+            if key in self.per_episode:
+                raise ConfigError(f"log: episode {e!r} of {where} also appears in "
+                                  f"{self.where[key]}; episode ids must be unique")
+            c = _stats(rep, log.episode_rows(k))
+            self.per_episode[key], self.where[key] = c, where
+            for name, v in c.items():
+                self.totals[name] = self.totals.get(name, 0) + v
+            self.longest = max(self.longest, c["ticks"])
+
+    @property
+    def unscored(self) -> int:
+        """Episodes shorter than the monitor's window: no tick of theirs was scored."""
+        return sum(c["scored"] == 0 for c in self.per_episode.values())
+
+    def check_scored(self) -> None:
+        """Refuse a replay that scored no tick: no episode fills the monitor's window."""
+        if not self.totals.get("scored"):
+            raise ConfigError(
+                f"log: no episode fills the monitor's window of {self.window} ticks (the "
+                f"longest of {len(self.per_episode)} has {self.longest}); nothing was scored. "
+                "Replay longer episodes, or a monitor trained with a shorter "
+                "data.windows.window")
+
+    def result(self) -> dict:
+        return {"episodes": len(self.per_episode), "unscored_episodes": self.unscored,
+                "window": self.window, "overall": _shares(self.totals),
+                "per_episode": {k: _shares(c) for k, c in self.per_episode.items()}}
+
+
+def log_parts(path: str | Path, bag_settings: BagImport,
+              thresholds: LabelThresholds) -> tuple[int, Iterator[EpisodeLog]]:
+    """``(number of parts, the parts)`` of what ``path`` names, read one at a time: each
+    Parquet file of a log (or a folder of them), or each bag of a bag (or a folder of
+    bags), so a replay holds one part in memory, never the fleet."""
+    p = Path(path)
+    if p.suffix == ".parquet" or (p.is_dir() and any(p.glob("*.parquet"))):
+        files = log_files(p)
+        first = read_log(files[0])  # fails fast on a bad first file
+
+        def parquet() -> Iterator[EpisodeLog]:
+            yield first
+            for f in files[1:]:
+                lg = read_log(f)
+                for name in ("dt", "beam_angles_deg", "max_range"):
+                    if getattr(lg, name) != getattr(first, name):
+                        raise ConfigError(f"log: {f}: {name} {getattr(lg, name)} differs "
+                                          f"from {files[0]}'s {getattr(first, name)}")
+                yield lg
+
+        return len(files), parquet()
+    found = bag_paths(p)
+
+    def each_bag() -> Iterator[EpisodeLog]:
+        empty = []
+        for bag in found:
+            lg = import_bag_log(bag, bag_settings, thresholds)
+            if lg is None:
+                empty.append(bag.name)
+                continue
+            yield lg
+        if len(empty) == len(found):
+            raise ConfigError(f"log: no episode of at least {bag_settings.min_ticks} ticks "
+                              f"with both {bag_settings.topics['odom']} and "
+                              f"{bag_settings.topics['scan']} in {path}")
+
+    return len(found), each_bag()
+
+
+def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_settings: BagImport,
+                     thresholds: LabelThresholds, out: Path, max_figures: int = 20) -> dict:
+    """Replay every episode under ``log_path`` through the monitor, one part (bag or log
+    file) at a time, writing ``alerts.csv`` (atomically, as it goes), ``replay.json`` and
+    a figure for each of the first ``max_figures`` episodes into ``out``; returns what
+    ``replay.json`` holds. A replay that scores no tick is refused and writes nothing."""
+    from navfail.monitor.module import load_script
+    from navfail.report.figures import replay_episode
+
+    monitor = load_script(monitor_path)
+    threshold = float(monitor.threshold)
+    n_parts, parts = log_parts(log_path, bag_settings, thresholds)
+    summ = ReplaySummary(int(monitor.window))
+    kept: list[tuple] = []  # the figures' data, drawn once the replay has succeeded
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(ALERT_FIELDS))
+            w.writeheader()
+            for log in parts:
+                rep = replay_log(monitor, log, thresholds)
+                summ.add(rep, log)
+                w.writerows(rep.rows())
+                for k in range(log.n_episodes):
+                    if len(kept) >= max_figures:
+                        break
+                    rows, m = log.episode_rows(k), log.missions[k]
+                    kept.append((log.ids[k], log.columns["x"][rows].copy(),
+                                 log.columns["y"][rows].copy(), rep.probability[rows].copy(),
+                                 rep.alert[rows].copy(), rep.severity[rows].copy(), m))
+        summ.check_scored()
+
+    atomic_write(out / "alerts.csv", write)
+    for eid, x, y, p, a, sev, m in kept:
+        name = str(eid).replace("/", "_")
+        replay_episode(x, y, p, a, sev, f"{eid} ({Path(monitor_path).name})",
+                       out / "figures" / f"{name}.png", start=m.start, goal=m.goal,
+                       reference=m.path, threshold=threshold)
+    result = {"monitor": str(monitor_path), "log": str(log_path), "parts": n_parts,
+              **summ.result()}
+    write_json(out / "replay.json", result)
+    return result

@@ -25,12 +25,15 @@ from typing import Any
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.checks import ConfigError, check_int, check_number
+from navfail.checks import ConfigError, check_int, check_list, check_number
+from navfail.data.logs import LabelThresholds
 from navfail.experiments.analyses import NAMES, run_analysis, sections
 from navfail.experiments.analyses.context import Context
 from navfail.files import copy_file, jsonable, write_json, write_text
+from navfail.models.factory import estimator_factory
 from navfail.report.reproduction import render, write_tables
 from navfail.report.verdicts import verdicts
+from navfail.sim import SimConfig
 
 log = logging.getLogger(__name__)
 
@@ -66,39 +69,63 @@ def code_digest() -> str:
     return h.hexdigest()
 
 
-def _numbers(name: str, values: Any, low: float, high: float = math.inf) -> None:
-    vals = values if isinstance(values, list | tuple) else [values]
-    for v in vals:
-        check_number(name, v, low, high)
+def _numbers(name: str, values: Any, low: float, high: float = math.inf) -> list[float]:
+    """Each entry of the list setting ``name`` within ``[low, high]``."""
+    return [check_number(name, v, low, high) for v in check_list(name, values)]
+
+
+def _names(name: str, values: Any, allowed: list[str], what: str = "model") -> None:
+    for m in check_list(name, values, min_len=1):
+        if m not in allowed:
+            raise ConfigError(f"{name}: unknown {what} {m!r}; allowed: {', '.join(allowed)}")
 
 
 def check_config(c: dict[str, Any]) -> None:
     """Validate the reproduction settings before any work, naming the field."""
     from navfail.experiments.analyses.simulator import closed_loop_config
     from navfail.experiments.closed_loop import check_config as check_closed_loop
+    from navfail.weighting import DEFAULTS
 
     check_int("n_folds", c["n_folds"], low=2)
+    for name, d in c["data"].items():
+        if isinstance(d, dict) and d.get("kind", "sim") == "sim" and name != "logs":
+            SimConfig.from_dict(d, prefix=f"data.{name}")
+    if c["data"].get("logs"):
+        LabelThresholds.from_dict(c["data"]["logs"].get("labels"), "data.logs.labels")
     a = c["analyses"]
     models = list(c["models"])
-    uses = {"analyses.models.models": a["models"]["models"],
-            "analyses.uci.models": a["uci"]["models"],
-            "analyses.frontier.models": a["frontier"]["models"],
-            "analyses.sensitivity.model": [a["sensitivity"]["model"]],
-            "analyses.collision.model": [a["collision"]["model"]],
-            "analyses.closed_loop.model": [a["closed_loop"]["model"]]}
-    for field, names in uses.items():
-        for m in names:
-            if m not in models:
-                raise ConfigError(f"{field}: unknown model {m!r}; allowed: {', '.join(models)}")
-    _numbers("analyses.cal_fraction", a["cal_fraction"], 0.01, 0.99)
+    for name, m in c["models"].items():
+        try:
+            estimator_factory(m)
+        except ConfigError as e:
+            msg = str(e)
+            raise ConfigError(f"models.{name}.{msg.removeprefix('model.')}"
+                              if msg.startswith("model.") else f"models.{name}: {msg}"
+                              ) from None
+    for field in ("models", "uci", "frontier", "unseen_maps", "logs"):
+        if "models" in a.get(field, {}):
+            _names(f"analyses.{field}.models", a[field]["models"], models)
+    for field in ("sensitivity", "collision", "closed_loop"):
+        m = a[field]["model"]
+        if m not in models:
+            raise ConfigError(f"analyses.{field}.model: unknown model {m!r}; allowed: "
+                              f"{', '.join(models)}")
+    for field in ("scenarios", "unseen_maps", "logs"):
+        if "weightings" in a.get(field, {}):
+            _names(f"analyses.{field}.weightings", a[field]["weightings"], list(DEFAULTS),
+                   "weighting")
+    check_number("analyses.cal_fraction", a["cal_fraction"], 0.01, 0.99)
     _numbers("analyses.matched_fpr.fprs", a["matched_fpr"]["fprs"], 0.0, 1.0)
     _numbers("analyses.frontier.fprs", a["frontier"]["fprs"], 0.0, 1.0)
     _numbers("analyses.sensitivity.lambdas", a["sensitivity"]["lambdas"], 0.0)
     _numbers("analyses.robustness.scales", a["robustness"]["scales"], 0.0)
-    for r in a["sensitivity"]["cost_ratios"]:
+    for seed in check_list("analyses.scenarios.layout_seeds", a["scenarios"]["layout_seeds"],
+                           min_len=1):
+        check_int("analyses.scenarios.layout_seeds", seed, low=0)
+    for r in check_list("analyses.sensitivity.cost_ratios", a["sensitivity"]["cost_ratios"]):
         if not isinstance(r, list | tuple) or len(r) != 3:
             raise ConfigError(f"analyses.sensitivity.cost_ratios: each ratio needs three costs "
-                             f"(path deviation, near-miss, collision), got {r!r}")
+                              f"(path deviation, near-miss, collision), got {r!r}")
         _numbers("analyses.sensitivity.cost_ratios", r, 0.0)
     check_int("analyses.paired.n_boot", a["paired"]["n_boot"], low=1)
     _check_guarantees(a["guarantees"], models)
@@ -117,8 +144,8 @@ def _check_guarantees(g: dict[str, Any], models: list[str],
     from navfail.calibration import CRC_LOSSES
     from navfail.weighting import DEFAULTS
 
-    runs = g.get("runs")
-    if not isinstance(runs, list) or not runs or not all(
+    runs = check_list(f"{where}.runs", g.get("runs"), min_len=1)
+    if not all(
             isinstance(r, dict) and set(r) == {"model", "weightings"} for r in runs):
         raise ConfigError(f"{where}.runs: must be a list of {{model: <name>, "
                           "weightings: [<scheme>, ...]}")
@@ -127,13 +154,13 @@ def _check_guarantees(g: dict[str, Any], models: list[str],
         if m not in models:
             raise ConfigError(f"{where}.runs: unknown model {m!r}; allowed: "
                              f"{', '.join(models)}")
-        for w in ws if isinstance(ws, list) else [ws]:
+        for w in check_list(f"{where}.runs.{m}.weightings", ws, min_len=1):
             if w not in DEFAULTS:
                 raise ConfigError(f"{where}.runs.{m}: unknown weighting {w!r}; "
                                  f"allowed: {', '.join(DEFAULTS)}")
     _numbers(f"{where}.alphas", g["alphas"], 1e-9, 1.0 - 1e-9)
-    _numbers(f"{where}.cal_share", g["cal_share"], 0.01, 0.99)
-    for loss in g["losses"]:
+    check_number(f"{where}.cal_share", g["cal_share"], 0.01, 0.99)
+    for loss in check_list(f"{where}.losses", g["losses"], min_len=1):
         if loss not in CRC_LOSSES:
             raise ConfigError(f"{where}.losses: unknown {loss!r}; allowed: "
                              f"{', '.join(CRC_LOSSES)}")

@@ -32,6 +32,7 @@ import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
+from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 from scipy.special import expit
@@ -222,6 +223,28 @@ class ArrayDataModule(L.LightningDataModule):
         return eval_loader(self._datasets["val"], self.batch_size, len(self._datasets["fit"]))
 
 
+def _try_named(name: str, settings: Any, build: Callable[[Any], Any]) -> None:
+    """``build(settings)``; a library's refusal becomes a :class:`ConfigError` naming the
+    setting at fault (found by trying each of ``settings``' keywords alone)."""
+    errors = (ValueError, TypeError, RuntimeError, MisconfigurationException)
+    try:
+        build(settings)
+        return
+    except errors as e:
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+    if isinstance(settings, functools.partial):
+        keywords, alone = settings.keywords, (
+            lambda k: functools.partial(settings.func, **{k: settings.keywords[k]}))
+    else:
+        keywords, alone = settings, (lambda k: {k: settings[k]})
+    for k in keywords:
+        try:
+            build(alone(k))
+        except errors:
+            raise ConfigError(f"{name}.{k}: {keywords[k]!r} refused: {first}") from None
+    raise ConfigError(f"{name}: refused: {first}")
+
+
 class LightningEstimator:
     """:class:`LitClassifier` behind ``fit`` / ``predict_proba``."""
 
@@ -254,7 +277,31 @@ class LightningEstimator:
         self.trainer_kwargs = dict(trainer or {})
         self.input_kind = "raw" if arch == "conv1d" else "features"
         self.module_: LitClassifier | None = None
+        self._check_library_settings()
         self.best_checkpoint_: str | None = None
+
+    def _check_library_settings(self) -> None:
+        """What this estimator hands to torch and Lightning (network, optimizer, Trainer
+        arguments), tried now on a stand-in, so that a bad value is refused before any data
+        is built, by the setting's name, not with the library's traceback mid-fit."""
+        try:
+            net = build_net(self.arch, n_features=21, n_channels=10, **self.net)
+        except TypeError as e:
+            raise ConfigError(f"model.net: {e} (allowed: hidden, dropout for mlp; width, "
+                              "kernel_size for conv1d)") from None
+        if self.optimizer is not None:
+            _try_named("model.optimizer", self.optimizer,
+                       lambda f: f(list(net.parameters())))
+        base = dict(max_epochs=1, logger=False, enable_checkpointing=False,
+                    enable_model_summary=False, enable_progress_bar=False,
+                    accelerator="cpu", devices=1)
+        level = logging.getLogger("lightning.pytorch").level
+        logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+        try:
+            _try_named("trainer", self.trainer_kwargs,
+                       lambda kw: L.Trainer(**(base | kw)))
+        finally:
+            logging.getLogger("lightning.pytorch").setLevel(level)
 
     def _dataset(self, X: np.ndarray, y: np.ndarray, w: np.ndarray | None,
                  cost: np.ndarray | None) -> WindowDataset:

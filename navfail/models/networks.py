@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_int, check_list, check_number
 
 ARCHS = ("lr", "mlp", "conv1d")
 
@@ -67,7 +67,13 @@ class Conv1DNet(nn.Module):
 
 def build_net(arch: str, *, n_features: int, n_channels: int, hidden: Sequence[int] = (128, 64, 32),
               dropout: float = 0.0, width: int = 32, kernel_size: int = 3) -> nn.Module:
-    """The network for ``arch`` (``lr``, ``mlp`` or ``conv1d``)."""
+    """The network for ``arch`` (``lr``, ``mlp`` or ``conv1d``); its settings are checked
+    (``model.net.*``)."""
+    hidden = [check_int("model.net.hidden", h, low=1)
+              for h in check_list("model.net.hidden", hidden)]
+    check_number("model.net.dropout", dropout, 0.0, 1.0, open_high=True)
+    check_int("model.net.width", width, low=1)
+    check_int("model.net.kernel_size", kernel_size, low=1)
     if arch == "lr":
         return LogisticNet(n_features)
     if arch == "mlp":
