@@ -12,7 +12,7 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_bool, check_choice, check_number
 from navfail.cli import set_project_root
 
 set_project_root(__file__)
@@ -30,10 +30,10 @@ def main(cfg: DictConfig) -> str:
         if not cfg.ckpt:
             raise ConfigError("ckpt: give the checkpoint to export, e.g. "
                              "ckpt=checkpoints/train/<run>/fold_0/best.ckpt")
-        if cfg.threshold is not None and not 0.0 <= float(cfg.threshold) <= 1.0:
-            raise ConfigError(f"threshold: must be in [0, 1], got {cfg.threshold}")
-        if cfg.format not in SUFFIX:
-            raise ConfigError(f"format: unknown {cfg.format!r}; allowed: {', '.join(SUFFIX)}")
+        if cfg.threshold is not None:
+            check_number("threshold", cfg.threshold, 0.0, 1.0)
+        check_choice("format", cfg.format, SUFFIX)
+        check_bool("overwrite", cfg.overwrite)
         out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(SUFFIX[cfg.format])
         want = SUFFIX[cfg.format].rsplit(".", 1)[-1]
         if out.suffix != f".{want}":

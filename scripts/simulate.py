@@ -23,7 +23,12 @@ set_project_root(__file__)
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="simulate")
 def main(cfg: DictConfig) -> dict:
-    from navfail.data.simulated import load_episodes, summarize, summarize_windows
+    from navfail.data.simulated import (
+        check_window_span,
+        load_episodes,
+        summarize,
+        summarize_windows,
+    )
     from navfail.report.text import format_dataset_summary, format_window_summary
     from navfail.sim import SimConfig
     from navfail.windows import WindowConfig
@@ -33,6 +38,7 @@ def main(cfg: DictConfig) -> dict:
         run_validated(lambda: _not_simulated(data.get("kind")))
     sim_cfg = run_validated(lambda: SimConfig.from_dict(data))
     win_cfg = run_validated(lambda: WindowConfig.from_dict(data.get("windows")))
+    run_validated(lambda: check_window_span(sim_cfg, win_cfg))
     seed = run_validated(lambda: _seed(cfg.seed))
     if cfg.export:  # refuse a bad export target before simulating
         from navfail.data.logs import check_log_target
@@ -50,6 +56,7 @@ def main(cfg: DictConfig) -> dict:
 
         cache_path(sim_cfg, seed, cache_dir).unlink(missing_ok=True)
     episodes, hit = run_validated(lambda: load_episodes(sim_cfg, seed, cache_dir))
+    run_validated(lambda: check_window_span(sim_cfg, win_cfg, episodes))
     summary = summarize(episodes, sim_cfg)
     summary.update(name=sim_cfg.name, seed=seed, from_cache=hit,
                    wall_time_s=time.perf_counter() - t0)

@@ -61,3 +61,320 @@ def test_a_string_where_a_list_belongs_is_refused_by_name(job, key, tmp_path, ca
     line = err.strip().splitlines()[-1]
     assert line.startswith("error: ") and "must be a list" in line, line
     assert key.rsplit(".", 1)[-1] in line, line
+
+
+# ------------------------------------------------------------------ shared small objects
+
+DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
+
+
+@pytest.fixture(scope="module")
+def sim():
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 6})
+    return cfg, simulate(cfg, 0)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A small LR monitor of the beams only (so it reads bags too), trained in this process
+    and exported: its checkpoint, its TorchScript file and the log it came from."""
+    from navfail.data import logs
+    from navfail.monitor.export import export_monitor
+    from navfail.sim import SimConfig, simulate
+    from tests.conftest import train_in_process
+
+    tmp = tmp_path_factory.mktemp("hostile")
+    cfg = SimConfig.from_dict({"n_episodes": 40})
+    log_path = logs.write_log(tmp / "sim.parquet",
+                              logs.log_from_episodes(simulate(cfg, 0), cfg))
+    got = train_in_process(["data=logs", f"data.path={log_path}",
+                            "data.clearance_channel=false", "data.windows.n_normal=1500",
+                            "model=lr", "model.max_epochs=3", "fold=0", "logger=none",
+                            f"paths.cache_dir={tmp / 'cache'}"], tmp / "run")
+    ckpt = got["folds"][0]["checkpoint"]
+    return {"ckpt": ckpt, "monitor": export_monitor(ckpt, tmp / "m.pt"), "log": log_path,
+            "tmp": tmp}
+
+
+def _bag(sim, path, storage="mcap"):
+    from navfail.data import bags
+
+    cfg, ep = sim
+    return bags.write_bag(ep, cfg, path, storage)
+
+
+# ------------------------------------------------------------------ the twelve cases
+
+
+def test_import_into_a_blocked_folder_is_refused_before_importing(sim, tmp_path, capsys,
+                                                                 monkeypatch):
+    """Was: the whole bag imported, then a raw ``OSError`` traceback."""
+    from navfail.data import bags
+
+    bag = _bag(sim, tmp_path / "bag")
+    (tmp_path / "a_file").write_text("in the way")
+
+    def imported(*a, **k):
+        raise AssertionError("the bag was imported before the target was checked")
+
+    monkeypatch.setattr(bags, "import_bags", imported)
+    code, _, err = script_in_process("import_bag", [f"bags={bag}",
+                                                    f"out={tmp_path / 'a_file' / 'r.parquet'}",
+                                                    f"hydra.run.dir={tmp_path / 'run'}"],
+                                     capsys, monkeypatch)
+    assert code == 2, err
+    assert err.strip().splitlines()[-1] == (
+        f"error: out: cannot write {tmp_path / 'a_file' / 'r.parquet'}: "
+        f"{tmp_path / 'a_file'} is a file, not a folder")
+
+
+def _rewrite_bag(src, dst, shift):
+    """``src`` copied to ``dst`` (MCAP) with each /odom header stamp moved by
+    ``shift(stamp) -> seconds`` (the recording order kept)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    with AnyReader([src], default_typestore=ts) as r, \
+            Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        out = {c.topic: w.add_connection(c.topic, c.msgtype, typestore=ts)
+               for c in r.connections}
+        for c, t, raw in r.messages():
+            if c.topic == "/odom":
+                msg = r.deserialize(raw, c.msgtype)
+                s = msg.header.stamp
+                ns = round((s.sec + s.nanosec * 1e-9 + shift(s.sec + s.nanosec * 1e-9))
+                           * 1e9)
+                s.sec, s.nanosec = ns // 10**9, ns % 10**9
+                raw = ts.serialize_cdr(msg, c.msgtype)
+            w.write(out[c.topic], t, raw)
+    return dst
+
+
+def test_odometry_stamps_that_run_backwards_are_refused(sim, tmp_path):
+    """Was: sorted by stamp, the reversed stretch woven back in, x 1.99 m off, exit 0."""
+    from navfail.data import bags, logs
+
+    bag = _bag(sim, tmp_path / "bag")
+    settings = bags.BagImport.from_dict({"topics": {"odom": "/odom", "scan": "/scan"}})
+    clean = bags.import_bags(bag, settings)
+    t0 = float(clean.columns["t"][0])
+    # 5 s of odometry stamped 5 s early, 20 s into the first episode
+    jumped = _rewrite_bag(bag, tmp_path / "jumped",
+                          lambda t: -5.0 if t0 + 20.0 <= t < t0 + 25.0 else 0.0)
+    with pytest.raises(logs.LogError, match=r"topic '/odom' \(topics.odom\): header stamps "
+                       r"run backwards by 4\.9\d\d s at message"):
+        bags.import_bags(jumped, settings)
+    # stamps reordered by less than the tolerance are publishers' jitter: sorted, kept
+    jitter = _rewrite_bag(bag, tmp_path / "jitter", lambda t: 0.03 * (round(t * 20) % 2))
+    assert bags.import_bags(jitter, settings).n_ticks == clean.n_ticks
+    with pytest.raises(logs.ConfigError, match="max_stamp_backstep_s: must be a finite number "
+                       ">= 0"):
+        bags.BagImport.from_dict({"topics": {"odom": "/odom", "scan": "/scan"},
+                                  "max_stamp_backstep_s": -1})
+
+
+def test_a_replay_that_scores_nothing_is_an_error(trained, tmp_path, capsys, monkeypatch):
+    """Was: ``240 ticks, 0 scored`` and exit 0, alerts.csv without one probability."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from navfail.data import logs
+
+    lg = logs.read_log(trained["log"]).subset(list(range(40)))
+    rows = np.concatenate([np.arange(lg.offsets[k], lg.offsets[k] + 6) for k in range(40)])
+    short = replace(lg, offsets=np.arange(0, 241, 6), readings=lg.readings[rows],
+                    columns={c: a[rows] for c, a in lg.columns.items()})
+    path = logs.write_log(tmp_path / "short.parquet", short)
+    run = tmp_path / "run"
+    code, out, err = script_in_process("replay", [f"monitor={trained['monitor']}",
+                                                  f"log={path}", f"hydra.run.dir={run}"],
+                                       capsys, monkeypatch)
+    assert code == 2, err
+    assert err.strip().splitlines()[-1] == (
+        "error: log: no episode fills the monitor's window of 10 ticks (the longest of 40 "
+        "has 6); nothing was scored. Replay longer episodes, or a monitor trained with a "
+        "shorter data.windows.window")
+    assert not (run / "alerts.csv").exists() and not (run / "replay.json").exists()
+    # a log where some episodes are too short says how many were not scored
+    mixed = logs.read_log(trained["log"]).subset([0, 1])
+    both = logs.write_log(tmp_path / "mixed" / "a.parquet", mixed)
+    logs.write_log(tmp_path / "mixed" / "b.parquet", replace(
+        short.subset([0]), ids=["short"]))
+    code, out, err = script_in_process("replay", [f"monitor={trained['monitor']}",
+                                                  f"log={both.parent}",
+                                                  f"hydra.run.dir={tmp_path / 'r2'}"],
+                                       capsys, monkeypatch)
+    assert code == 0, err
+    assert "1 episode(s) shorter than the monitor's window of 10 ticks" in out
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["policies=[]"], "policies: must list at least 1 entry, got []"),
+    (["weightings=[]"], "weightings: must list at least 1 entry, got []"),
+    (["debounce=[]"], "debounce: must list at least 1 entry, got []"),
+    (["target_fprs=[]", "thresholds=[]"], "target_fprs, thresholds: both empty"),
+    (["policies=[graded]", "debounce=[[3,5]]"], "debounce: the graded response runs only "
+     "with [1, 1]"),
+])
+def test_a_closed_loop_with_nothing_to_monitor_is_refused(args, message, tmp_path, capsys,
+                                                           monkeypatch):
+    """Was: ``policies=[]`` trained a monitor, drove none, and wrote a verdict, exit 0."""
+    code, _, err = script_in_process("closed_loop", [*args, f"hydra.run.dir={tmp_path}"],
+                                     capsys, monkeypatch,
+                                     {"NAVFAIL_CACHE_DIR": str(tmp_path / "cache")})
+    assert code == 2, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith(f"error: {message}")
+
+
+def test_a_log_with_100000_beam_angles_gets_a_short_message_naming_the_metadata(
+        trained, tmp_path, capsys, monkeypatch):
+    """Was: one line of 989,002 characters listing r5 ... r99999."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from navfail.data import logs
+
+    table = pq.read_table(trained["log"])
+    meta = json.loads(table.schema.metadata[logs.META_KEY])
+    meta["beam_angles_deg"] = [0.0] * 100_000
+    path = tmp_path / "wide.parquet"
+    pq.write_table(table.replace_schema_metadata({logs.META_KEY: json.dumps(meta)}), path)
+    with pytest.raises(logs.LogError) as e:
+        logs.read_log(path)
+    msg = str(e.value)
+    assert len(msg) < 600 and "metadata beam_angles_deg lists 100,000 beams" in msg
+    assert "99,995 of their range columns are missing" in msg and "r99999" in msg
+    code, _, err = script_in_process("train", ["data=logs", f"data.path={path}", "model=lr",
+                                               f"hydra.run.dir={tmp_path / 'run'}"],
+                                     capsys, monkeypatch)
+    line = err.strip().splitlines()[-1]
+    assert code == 2 and len(line) < 700 and "beam_angles_deg" in line
+
+
+def test_every_script_message_is_bounded(capsys):
+    from navfail.checks import MAX_MESSAGE, ConfigError
+    from navfail.cli import run_validated
+
+    def huge():
+        raise ConfigError("data.path: " + "x" * 1_000_000)
+
+    with pytest.raises(SystemExit) as e:
+        run_validated(huge)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and len(err.strip()) <= MAX_MESSAGE + len("error: ")
+    assert err.startswith("error: data.path: xxx") and "characters cut" in err
+
+
+@pytest.mark.parametrize("fmt", ["torchscript", "export"])
+def test_weights_that_do_not_fit_their_architecture_name_both(trained, tmp_path, fmt):
+    """Was: ``Unexpected key(s) in state_dict`` traceback, through both export paths."""
+    import torch
+
+    from navfail.checks import ConfigError
+    from navfail.monitor.export import export_monitor
+
+    ck = torch.load(trained["ckpt"], weights_only=True)
+    ck["hyper_parameters"]["arch"] = "mlp"  # an LR's weights, labelled as an MLP
+    bad = tmp_path / "bad.ckpt"
+    torch.save(ck, bad)
+    out = tmp_path / ("m.pt" if fmt == "torchscript" else "m.pt2")
+    with pytest.raises(ConfigError) as e:
+        export_monitor(bad, out, fmt=fmt)
+    msg = str(e.value)
+    assert msg.startswith(f"ckpt: {bad}: its weights do not fit the architecture it names "
+                          "(arch 'mlp'")
+    assert "'layers.0.weight': [128, 21]" in msg and "'linear.weight': [1, 21]" in msg
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["hydra/launcher=joblib", "hydra.launcher.n_jobs=0"],
+     "hydra.launcher.n_jobs: must be a non-zero integer"),
+    (["hydra/launcher=joblib", "hydra.launcher.backend=dask"],
+     "hydra.launcher.backend: unknown 'dask'"),
+    (["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=0"],
+     "hydra.launcher.timeout_min: must be an integer >= 1, got 0"),
+    (["hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=0"],
+     "hydra.launcher.cpus_per_task: must be an integer >= 1, got 0"),
+])
+def test_launcher_settings_are_checked_before_the_sweep(args, message, tmp_path, capsys,
+                                                        monkeypatch):
+    """Was: joblib's ``ValueError: n_jobs == 0 in Parallel has no meaning`` traceback."""
+    code, _, err = script_in_process("train", ["-m", *args, "model=lr",
+                                               f"hydra.sweep.dir={tmp_path}"], capsys,
+                                     monkeypatch)
+    assert code == 2, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith(f"error: {message}")
+    assert not list(tmp_path.glob("*/metrics.json"))
+
+
+def test_ray_launcher_settings_are_checked():
+    from navfail.checks import ConfigError
+    from navfail.cli import check_launcher
+
+    ray = "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"
+    with pytest.raises(ConfigError, match=r"hydra.launcher.ray.remote.num_cpus: must be a "
+                       r"finite number > 0, got 0"):
+        check_launcher({"_target_": ray, "ray": {"remote": {"num_cpus": 0}}})
+    check_launcher({"_target_": ray, "ray": {"init": {"num_cpus": 2},
+                                            "remote": {"num_cpus": 1}}})
+
+
+@pytest.mark.parametrize("args", [["data.windows.window=600"],
+                                  ["data.windows.horizon=100000"]])
+def test_simulate_refuses_windows_no_episode_can_fill(args, tmp_path, capsys, monkeypatch):
+    """Was: exit 0 and ``near-miss windows inside the event nan%``."""
+    code, out, err = script_in_process("simulate", [*args, f"hydra.run.dir={tmp_path}"],
+                                       capsys, monkeypatch,
+                                       {"NAVFAIL_CACHE_DIR": str(tmp_path / "cache")})
+    assert code == 2, out + err
+    assert err.strip().splitlines()[-1].startswith("error: data.windows: window + horizon")
+    assert "nan" not in out
+
+
+@pytest.mark.parametrize(("arg", "message"), [
+    ("model.optimizer.lr=-0.01", "model.optimizer.lr: -0.01 refused: Invalid learning rate"),
+    ("model.optimizer.weight_decay=-1", "model.optimizer.weight_decay: -1 refused"),
+    ("trainer.accelerator=quantum", "trainer.accelerator: 'quantum' refused: You selected an "
+     "invalid accelerator name"),
+    ("trainer.devices=0", "trainer.devices: 0 refused"),
+    ("+trainer.max_epoch=3", "trainer.max_epoch: 3 refused: Trainer.__init__() got an "
+     "unexpected keyword argument 'max_epoch'"),
+    ("model.net.hidden=[64,0]", "model.net.hidden: must be an integer >= 1, got 0"),
+    ("model.net.dropout=1.5", "model.net.dropout: must be a finite number in [0, 1)"),
+])
+def test_settings_handed_to_torch_and_lightning_are_named(arg, message, tmp_path, capsys,
+                                                         monkeypatch):
+    """Was: raw tracebacks from torch (``Invalid learning rate``) and Lightning, after the
+    data were built."""
+    from navfail.data import load
+
+    def built(*a, **k):
+        raise AssertionError("data built before the settings were checked")
+
+    monkeypatch.setattr(load, "load_table", built)
+    code, _, err = script_in_process("train", ["model=mlp", arg, f"hydra.run.dir={tmp_path}"],
+                                     capsys, monkeypatch)
+    assert code == 2, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith(f"error: {message}")
+
+
+@pytest.mark.parametrize(("arg", "message"), [
+    ("threshold=high", "threshold: must be a finite number in [0, 1], got 'high'"),
+    ("threshold=1.5", "threshold: must be a finite number in [0, 1], got 1.5"),
+    ("format=tflite", "format: unknown 'tflite'; allowed: torchscript, onnx, export"),
+])
+def test_export_settings(trained, arg, message, tmp_path, capsys, monkeypatch):
+    """Was: ``threshold=high`` ended in ``ValueError: could not convert string to float``."""
+    code, _, err = script_in_process("export", [f"ckpt={trained['ckpt']}", arg,
+                                                f"out={tmp_path / 'm.monitor.pt'}",
+                                                f"hydra.run.dir={tmp_path / 'run'}"],
+                                     capsys, monkeypatch)
+    assert code == 2, err[-2000:]
+    assert err.strip().splitlines()[-1] == f"error: {message}"

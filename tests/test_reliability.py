@@ -73,9 +73,10 @@ def test_stored_result_of_the_wrong_shape_is_discarded(tmp_path):
     bad = {"no": "tables"}
     path.write_text(json.dumps({"sha256": hashlib.sha256(R._canonical(bad).encode())
                                 .hexdigest(), "result": bad}))
-    assert R._load_result(path) is None and not path.exists()
+    res, why = R._load_result(path)
+    assert res is None and "no tables" in why and not path.exists()
     R.store_result(path, {"tables": {}, "facts": {"x": np.float64(0.5)}})
-    assert R._load_result(path) == {"tables": {}, "facts": {"x": 0.5}}
+    assert R._load_result(path) == ({"tables": {}, "facts": {"x": 0.5}}, None)
 
 
 # ---------------------------------------------------------------- configs are code

@@ -13,7 +13,7 @@ from navfail.checks import (
     check_number,
     reject_unknown,
 )
-from navfail.data.simulated import build_sim_table, load_episodes
+from navfail.data.simulated import build_sim_table, check_window_span, load_episodes
 from navfail.data.table import FeatureTable
 from navfail.data.uci import build_uci_table
 from navfail.sim import SimConfig
@@ -44,19 +44,9 @@ def _load(data: dict[str, Any], seed: int, cache_dir: str | Path | None) -> Feat
     if kind == "sim":
         cfg = SimConfig.from_dict(data)
         wcfg = WindowConfig.from_dict(data.get("windows"))
-        span = wcfg.window + wcfg.horizon
-        if span > cfg.world.max_steps:  # no episode can be that long: refuse before work
-            raise ConfigError(
-                f"data.windows: window + horizon = {wcfg.window} + {wcfg.horizon} = {span} "
-                f"steps exceeds data.world.max_steps = {cfg.world.max_steps}, the longest "
-                "an episode can be; no window would see its whole horizon")
+        check_window_span(cfg, wcfg)  # no episode can be that long: refuse before work
         ep, _ = load_episodes(cfg, seed, cache_dir if data.get("cache", True) else None)
-        longest = int(ep.lengths.max()) if ep.n_episodes else 0
-        if span > longest:
-            raise ConfigError(
-                f"data.windows: window + horizon = {span} steps exceeds the longest "
-                f"simulated episode ({longest} steps of {ep.n_episodes}); no window would see "
-                "its whole horizon. Lower data.windows.window or data.windows.horizon")
+        check_window_span(cfg, wcfg, ep)
         return build_sim_table(ep, cfg, window=wcfg.window, stride=wcfg.stride,
                                horizon=wcfg.horizon, n_normal=wcfg.n_normal,
                                feature_noise_sigma=wcfg.feature_noise_sigma, seed=seed,

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError, check_number, check_output_path
+from navfail.checks import ConfigError, brief, check_number, check_output_path
 from navfail.files import atomic_write
 from navfail.sim.scenarios import Labels
 
@@ -291,16 +291,27 @@ def _read_one(path: Path) -> EpisodeLog:
                        f"{SCHEMA_VERSION}")
     names = table.column_names
     missing = [c for c in REQUIRED if c not in names]
-    n_beams = len(meta.get("beam_angles_deg") or [])
-    missing += [f"r{i}" for i in range(n_beams) if f"r{i}" not in names]
     if missing:
-        raise LogError(f"{name}: missing required columns {missing} (required: "
-                       f"{', '.join(REQUIRED)}, r0..r{max(n_beams - 1, 0)})")
-    extra_beams = [c for c in names if c.startswith("r") and c[1:].isdigit()
-                   and int(c[1:]) >= n_beams]
+        raise LogError(f"{name}: missing required columns {brief(missing)} (required: "
+                       f"{', '.join(REQUIRED)}, and r0, r1, ... one per beam angle)")
+    angles = meta.get("beam_angles_deg")
+    if not isinstance(angles, list) or not all(
+            isinstance(a, int | float) and not isinstance(a, bool) for a in angles):
+        raise LogError(f"{name}: metadata beam_angles_deg must be a list of angles (degrees), "
+                       f"got {brief(angles)}")
+    n_beams = len(angles)
+    have = sorted(int(c[1:]) for c in names if c.startswith("r") and c[1:].isdigit())
+    absent = [f"r{i}" for i in range(n_beams) if f"r{i}" not in names]
+    if absent:
+        raise LogError(f"{name}: metadata beam_angles_deg lists {n_beams:,} beams, but "
+                       f"{len(absent):,} of their range columns are missing ({brief(absent)}); "
+                       f"the file has {len(have)} range column(s) "
+                       f"{brief([f'r{i}' for i in have])}. The metadata and the columns "
+                       "must agree: one r<i> column per beam angle")
+    extra_beams = [f"r{i}" for i in have if i >= n_beams]
     if extra_beams:
-        raise LogError(f"{name}: range columns {extra_beams} beyond the {n_beams} beam angles "
-                       "in the metadata (beam_angles_deg)")
+        raise LogError(f"{name}: range columns {brief(extra_beams)} beyond the {n_beams} beam "
+                       "angles in the metadata (beam_angles_deg)")
     if n_beams == 0:
         raise LogError(f"{name}: metadata beam_angles_deg is empty; a log needs at least one "
                        "range reading per tick")

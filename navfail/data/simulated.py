@@ -120,6 +120,26 @@ def summarize(ep: Episodes, cfg: SimConfig) -> dict:
     }
 
 
+def check_window_span(cfg: SimConfig, wcfg: WindowConfig, episodes: Episodes | None = None
+                      ) -> None:
+    """Refuse windows no episode can fill with their whole horizon: longer than an episode
+    can be (before simulating), or than the longest simulated one (given ``episodes``)."""
+    span = wcfg.window + wcfg.horizon
+    if span > cfg.world.max_steps:
+        raise ConfigError(
+            f"data.windows: window + horizon = {wcfg.window} + {wcfg.horizon} = {span} "
+            f"steps exceeds data.world.max_steps = {cfg.world.max_steps}, the longest "
+            "an episode can be; no window would see its whole horizon")
+    if episodes is not None:
+        longest = int(episodes.lengths.max()) if episodes.n_episodes else 0
+        if span > longest:
+            raise ConfigError(
+                f"data.windows: window + horizon = {span} steps exceeds the longest "
+                f"simulated episode ({longest} steps of {episodes.n_episodes}); no window "
+                "would see its whole horizon. Lower data.windows.window or "
+                "data.windows.horizon")
+
+
 def summarize_windows(ep: Episodes, cfg: SimConfig, wcfg: WindowConfig, seed: int) -> dict:
     """Window counts and shares before and after majority-class subsampling."""
     levels = label_episodes(ep, cfg)

@@ -217,12 +217,46 @@ def store_result(path: Path, res: dict[str, Any]) -> Path:
     return write_json(path, {"sha256": digest, "result": res})
 
 
-def _load_result(path: Path) -> dict[str, Any] | None:
-    """A stored result, or None (reported) if it is missing, unreadable, of the wrong
-    shape, or fails its content hash (edited by hand or corrupt): then it is recomputed,
-    never published."""
+def check_result_shape(res: Any, fig_dir: Path | None = None) -> None:
+    """Raise ``ValueError`` naming the first part of a stored result the report cannot
+    read: its tables (title, labels, metrics, rows of labels and cells with a value
+    each), facts, figures (present in ``fig_dir``) and run time."""
+    def need(ok: bool, what: str) -> None:
+        if not ok:
+            raise ValueError(what)
+
+    need(isinstance(res, dict), "the result is not a mapping")
+    need(isinstance(res.get("tables"), dict), "no tables")
+    for name, t in res["tables"].items():
+        at = f"table {name!r}"
+        need(isinstance(t, dict), f"{at} is not a mapping")
+        need(isinstance(t.get("title"), str), f"{at} has no title")
+        for key in ("labels", "metrics", "rows"):
+            need(isinstance(t.get(key), list), f"{at}: {key} is not a list")
+        for i, r in enumerate(t["rows"]):
+            need(isinstance(r, dict) and isinstance(r.get("labels"), dict)
+                 and isinstance(r.get("cells"), dict), f"{at}, row {i}: no labels and cells")
+            need(all(k in r["labels"] for k in t["labels"]), f"{at}, row {i}: a label missing")
+            for m, c in r["cells"].items():
+                need(isinstance(c, dict) and {"ours", "std", "paper"} <= set(c),
+                     f"{at}, row {i}, cell {m!r}: not ours/std/paper")
+    need(isinstance(res.get("facts", {}), dict), "facts are not a mapping")
+    figs = res.get("figures", [])
+    need(isinstance(figs, list) and all(isinstance(f, str) for f in figs),
+         "figures are not a list of names")
+    if fig_dir is not None:
+        for f in figs:
+            need((fig_dir / f).is_file(), f"its figure {f} is missing")
+    need(isinstance(res.get("seconds", 0.0), int | float), "seconds is not a number")
+
+
+def _load_result(path: Path, fig_dir: Path | None = None
+                 ) -> tuple[dict[str, Any] | None, str | None]:
+    """``(stored result, None)``, or ``(None, why not)`` if it is missing, unreadable, of
+    the wrong shape (:func:`check_result_shape`), or fails its content hash (edited by hand
+    or corrupt): then it is discarded and recomputed, never published."""
     if not path.exists():
-        return None
+        return None, None
     try:
         blob = json.loads(path.read_text())
         if not isinstance(blob, dict) or set(blob) != {"sha256", "result"}:
@@ -230,14 +264,13 @@ def _load_result(path: Path) -> dict[str, Any] | None:
         res = blob["result"]
         if hashlib.sha256(_canonical(res).encode()).hexdigest() != blob["sha256"]:
             raise ValueError("content differs from its sha256: edited or corrupt")
-        if not isinstance(res, dict) or not isinstance(res.get("tables"), dict):
-            raise ValueError("no tables")
-        return res
+        check_result_shape(res, fig_dir)
+        return res, None
     except (ValueError, OSError) as e:
         log.warning("discarding stored result %s (%s); recomputing", path, e)
         print(f"[reproduce] discarding stored result {path.name}: {e}", flush=True)
         path.unlink(missing_ok=True)
-        return None
+        return None, f"{path.name} was unusable: {e}"
 
 
 def reproduce(cfg: DictConfig) -> Path:
@@ -259,7 +292,7 @@ def reproduce(cfg: DictConfig) -> Path:
         key = analysis_key(c, name, code)
         path = store / "analyses" / f"{name}-{key}.json"
         fig_dir = store / "figures" / f"{name}-{key}"
-        res = None if c["force"] else _load_result(path)
+        res, why = (None, None) if c["force"] else _load_result(path, fig_dir)
         if res is not None:
             res["reused"] = True
         elif compute:
@@ -274,7 +307,8 @@ def reproduce(cfg: DictConfig) -> Path:
                   f"{res['peak_rss_mb']:,.0f} MB)", flush=True)
             res["reused"] = False
         else:
-            print(f"[reproduce] {name}: nothing stored for this config, skipped", flush=True)
+            print(f"[reproduce] {name}: nothing {'usable ' if why else ''}stored for this "
+                  f"config{f' ({why})' if why else ''}, skipped", flush=True)
             continue
         for fig in res.get("figures", []):
             copy_file(fig_dir / fig, out_dir / "figures" / fig)

@@ -20,7 +20,7 @@ from typing import Any
 
 import torch
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, brief
 from navfail.features import FeatureExtractor
 from navfail.files import atomic_write
 from navfail.models.checkpoints import read_checkpoint
@@ -52,13 +52,27 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     return ck
 
 
-def build_monitor(ck: dict[str, Any], threshold: float | None = None) -> Monitor:
-    """The (unscripted) monitor of a loaded checkpoint."""
+def build_monitor(ck: dict[str, Any], threshold: float | None = None,
+                  where: str = "the checkpoint") -> Monitor:
+    """The (unscripted) monitor of a loaded checkpoint (``where``: its file, for errors)."""
     hp, meta = ck["hyper_parameters"], ck["navfail"]
     net = build_net(hp["arch"], n_features=hp["n_features"], n_channels=hp["n_channels"],
                     **(hp.get("net") or {}))
-    state = {k[len("net."):]: v for k, v in ck["state_dict"].items() if k.startswith("net.")}
-    net.load_state_dict(state)
+    state = {k[len("net."):]: v for k, v in (ck.get("state_dict") or {}).items()
+             if k.startswith("net.")}
+    try:
+        net.load_state_dict(state)
+    except RuntimeError as e:
+        def shapes(d: dict) -> str:
+            return brief({k: list(v.shape) for k, v in d.items()}, 400)
+
+        lines = str(e).splitlines()
+        first = (lines[1] if len(lines) > 1 else lines[0]).strip().rstrip(".")
+        raise ConfigError(
+            f"ckpt: {where}: its weights do not fit the architecture it names (arch "
+            f"{hp['arch']!r}, net {hp.get('net') or {}}, {hp['n_features']} features, "
+            f"{hp['n_channels']} channels): {first}. The architecture expects "
+            f"{shapes(net.state_dict())}; the weights are {shapes(state)}") from None
     return make_monitor(net, hp["arch"], meta, threshold)
 
 
@@ -117,7 +131,7 @@ def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = 
                           "another file")
     if out.exists() and not overwrite:
         raise ConfigError(f"out: {out} exists; pass overwrite=true to replace it")
-    monitor = build_monitor(load_checkpoint(ckpt), threshold)
+    monitor = build_monitor(load_checkpoint(ckpt), threshold, str(ckpt))
     if fmt != "torchscript":
         from navfail.monitor import formats
 

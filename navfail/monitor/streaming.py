@@ -133,6 +133,31 @@ class StreamingMonitor:
                 row[k] = mr
         return row
 
+    def reload(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
+        """Swap in another monitor (a retrained one, say) without a gap in the alerts: the
+        new one is loaded and checked first (a navfail monitor reading the same channels
+        over the same window and range), the buffered steps are fed to it, and only then
+        does it replace this one. A file that fails any check raises
+        :class:`~navfail.checks.ConfigError` and this monitor runs on unchanged.
+
+        The monitor a ``StreamingMonitor`` runs is the one read when it was made or last
+        reloaded: replacing or deleting its file changes nothing until ``reload``."""
+        fresh = StreamingMonitor(monitor)
+        for name in ("channels", "window", "max_range"):
+            if getattr(fresh, name) != getattr(self, name):
+                raise ConfigError(f"reload: the new monitor's {name} {getattr(fresh, name)!r} "
+                                  f"differs from the running one's {getattr(self, name)!r}; "
+                                  "start a new StreamingMonitor for it")
+        buffered = (self.ring[self.window - self.filled:].tolist() if self.use_raw
+                    else [list(r) for r in self.stats.rows])
+        out = None
+        for row in buffered:
+            out = fresh.push(row)
+        if out is not None and out.ready and not 0.0 <= out.probability <= 1.0:
+            raise ConfigError(f"reload: the new monitor answers {out.probability} on the "
+                              "buffered window")
+        self.__dict__.update(fresh.__dict__)
+
     def steps_needed(self) -> int:
         """How many more ``push`` calls before the first prediction."""
         return self.window - (self.filled if self.use_raw else len(self.stats.rows))

@@ -88,8 +88,10 @@ def format_window_summary(w: dict, name: str, episodes: int | None = None) -> st
         lines.append(_row(f"    {k}", f"{round(s[k] * s['windows']):,}",
                          paper_n if ref else ""))
     if "near_miss_in_event_share" in w:
+        share = w["near_miss_in_event_share"]
         lines.append(_row("near-miss windows inside the event",
-                         f"{100 * w['near_miss_in_event_share']:.1f}%", "~50%" if ref else ""))
+                         "no near-miss window" if share != share else f"{100 * share:.1f}%",
+                         "~50%" if ref else ""))
     return "\n".join(lines)
 
 
