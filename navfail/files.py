@@ -23,6 +23,7 @@ FileExistsError: a.txt: exists; refusing to overwrite it (pass overwrite=true to
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import shutil
@@ -93,6 +94,26 @@ def atomic_write(path: str | Path, write: Callable[[Path], Any], *,
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def atomic_write_bytes(path: str | Path, produce: Callable[[io.BytesIO], Any], *,
+                       overwrite: bool = True) -> Path:
+    """Serialise into memory with ``produce(buffer)``, then write the bytes atomically.
+
+    For writers in C++ (``torch.save``, ``torch.jit.save``, ``torch.export.save``) that
+    abort the whole process when the disk fills under them: they never touch the file,
+    and a full disk is the ``OSError`` of :func:`atomic_write`.
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = atomic_write_bytes(d / "b.bin", lambda buf: buf.write(b"abc"))
+    >>> (d / "b.bin").read_bytes()
+    b'abc'
+    """
+    buf = io.BytesIO()
+    produce(buf)
+    data = buf.getvalue()
+    return atomic_write(path, lambda tmp: tmp.write_bytes(data), overwrite=overwrite)
 
 
 def jsonable(o: Any) -> Any:

@@ -378,3 +378,181 @@ def test_export_settings(trained, arg, message, tmp_path, capsys, monkeypatch):
                                      capsys, monkeypatch)
     assert code == 2, err[-2000:]
     assert err.strip().splitlines()[-1] == f"error: {message}"
+
+
+# ------------------------------------------------------------------ faults mid-work
+
+#: Runs a script with one library call replaced by a stand-in that signals (a marker file)
+#: and then waits to be killed: the moment a kill -9 lands is chosen, not guessed.
+_PAUSED = """
+import pathlib, runpy, sys, time
+marker, moment, script, *args = sys.argv[1:]
+
+def pause(*a, **k):
+    pathlib.Path(marker).write_text(moment)
+    time.sleep(600)
+
+if moment == "reading":
+    import navfail.data.bags as bags
+    real = bags._episodes
+    def reading(*a, **k):
+        pause()
+    bags._episodes = reading
+else:
+    import pyarrow.parquet as pq
+    real = pq.write_table
+    def writing(table, where, **k):
+        real(table, where, **k)  # the whole file under the temporary name, then half of it
+        data = pathlib.Path(where).read_bytes()
+        pathlib.Path(where).write_bytes(data[: len(data) // 2])
+        pause()
+    pq.write_table = writing
+sys.argv = [script, *args]
+runpy.run_path(script, run_name="__main__")
+"""
+
+
+@pytest.mark.parametrize("moment", ["reading", "writing"])
+def test_kill_9_during_an_import_leaves_nothing_under_the_target(sim, moment, tmp_path,
+                                                                 capsys, monkeypatch):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from navfail.data import logs
+    from tests.conftest import child_env
+
+    bag = _bag(sim, tmp_path / "bag")
+    out = tmp_path / "out" / "robot.parquet"
+    marker = tmp_path / "marker"
+    args = [f"bags={bag}", f"out={out}", f"hydra.run.dir={tmp_path / 'run'}"]
+    p = subprocess.Popen([sys.executable, "-c", _PAUSED, str(marker), moment,
+                          str(ROOT / "scripts" / "import_bag.py"), *args],
+                         env=child_env(NAVFAIL_ROOT=str(ROOT)), cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    while not marker.exists():
+        assert p.poll() is None, p.communicate()[1].decode()[-2000:]
+        assert time.monotonic() - t0 < 120
+        time.sleep(0.02)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=60)
+    assert p.returncode == -signal.SIGKILL
+    assert not out.exists()  # nothing, or a temporary file, never half a log
+    leftovers = [f.name for f in out.parent.glob("*")] if out.parent.exists() else []
+    assert all(f.startswith("robot.parquet.") and f.endswith(".tmp") for f in leftovers)
+    assert bool(leftovers) == (moment == "writing")
+    code, _, err = script_in_process("import_bag", args, capsys, monkeypatch)
+    assert code == 0, err[-2000:]
+    assert logs.read_log(out).n_episodes == sim[1].n_episodes
+
+
+def _tmpfs(path, kib: int):
+    """A ``kib``-KiB tmpfs at ``path`` (a full disk that is real), or a skip where this user
+    may not mount one (the suite runs as root in CI, where it always runs)."""
+    import subprocess
+
+    path.mkdir(parents=True, exist_ok=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={kib}k", "tmpfs", str(path)],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({r.stderr.strip()[:80]}); run as root")
+    return path
+
+
+def _umount(path):
+    import subprocess
+
+    subprocess.run(["umount", str(path)], check=True)
+
+
+def test_a_full_disk_during_replay_and_export_is_one_line_and_no_truncated_file(
+        trained, tmp_path, capsys, monkeypatch):
+    from navfail.data import logs
+
+    log = logs.write_log(tmp_path / "two.parquet",
+                         logs.read_log(trained["log"]).subset([0, 1]))
+    # the sizes on a roomy disk first
+    code, _, err = script_in_process("replay", [f"monitor={trained['monitor']}", f"log={log}",
+                                                f"hydra.run.dir={tmp_path / 'roomy'}"],
+                                     capsys, monkeypatch)
+    assert code == 0, err
+    csv_kib = (tmp_path / "roomy" / "alerts.csv").stat().st_size // 1024
+    fig_kib = max(f.stat().st_size for f in (tmp_path / "roomy" / "figures").iterdir()) // 1024
+    cases = {"alerts.csv": csv_kib // 2, "figures": csv_kib + 24 + fig_kib // 2}
+    for what, kib in cases.items():
+        disk = _tmpfs(tmp_path / f"disk_{what}", kib)
+        try:
+            code, _, err = script_in_process("replay", [
+                f"monitor={trained['monitor']}", f"log={log}", f"hydra.run.dir={disk}",
+                "hydra.job_logging.root.handlers=[console]"], capsys, monkeypatch)
+            line = err.strip().splitlines()[-1]
+            assert code == 1, err[-2000:]
+            assert line.startswith(f"error: {disk}/") and "No space left on device" in line
+            assert f"/{what}" in line, line
+            files = [p for p in disk.rglob("*") if p.is_file()]
+            assert not [p for p in files if p.suffix == ".tmp"]
+            if what == "alerts.csv":
+                assert not (disk / "alerts.csv").exists()
+            else:  # the table is whole; the figure that did not fit is absent, not cut
+                assert (disk / "alerts.csv").read_bytes() == \
+                    (tmp_path / "roomy" / "alerts.csv").read_bytes()
+                for png in (disk / "figures").glob("*.png"):
+                    assert png.read_bytes() == (tmp_path / "roomy" / "figures" /
+                                                png.name).read_bytes()
+        finally:
+            _umount(disk)
+    disk = _tmpfs(tmp_path / "disk_export", 64)
+    try:
+        code, _, err = script_in_process("export", [f"ckpt={trained['ckpt']}",
+                                                    f"out={disk / 'm.monitor.pt'}",
+                                                    f"hydra.run.dir={tmp_path / 'exp'}"],
+                                         capsys, monkeypatch)
+        assert code == 1, err[-2000:]
+        assert err.strip().splitlines()[-1].startswith(
+            f"error: {disk / 'm.monitor.pt'}: cannot write it (No space left on device); "
+            "nothing was written under that name")
+        assert list(disk.iterdir()) == []
+    finally:
+        _umount(disk)
+
+
+def test_a_monitor_file_replaced_under_a_running_monitor_changes_nothing_until_reload(
+        trained, tmp_path):
+    import shutil
+
+    import numpy as np
+
+    from navfail.checks import ConfigError
+    from navfail.data import logs
+    from navfail.experiments.replay import monitor_rows
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.streaming import StreamingMonitor
+
+    path = tmp_path / "live.pt"
+    shutil.copy(trained["monitor"], path)
+    running, reference = StreamingMonitor(path), StreamingMonitor(trained["monitor"])
+    log = logs.read_log(trained["log"])
+    rows = monitor_rows(running.metadata, log, 0)
+    other = export_monitor(trained["ckpt"], tmp_path / "other.pt", threshold=0.01)
+    for i, row in enumerate(rows[:200]):
+        if i == 50:
+            path.write_bytes(b"not a monitor")  # overwritten in place
+        if i == 100:
+            shutil.copy(other, path)  # replaced by another monitor
+        assert running.push(row) == reference.push(row)
+    # reload validates before it swaps: a bad file leaves the running monitor as it was
+    path.write_bytes(b"garbage")
+    with pytest.raises(ConfigError, match="is not a TorchScript file"):
+        running.reload(path)
+    assert running.push(rows[200]) == reference.push(rows[200])
+    # a good one takes over with the buffered window: no gap in the predictions
+    running.reload(other)
+    after = StreamingMonitor(other)
+    for row in rows[191:201]:
+        after.push(row)
+    for row in rows[201:260]:
+        a, b = running.push(row), after.push(row)
+        assert a.ready and a == b
+    assert running.threshold == 0.01 and np.isfinite(a.probability)

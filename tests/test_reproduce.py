@@ -450,3 +450,72 @@ def test_verdicts_read_the_papers_numbers_from_paper_py():
     src = (ROOT / "navfail" / "report" / "verdicts.py").read_text()
     typed = re.findall(r"paper[:'s]* [-+]?\d[\d,.]*|\(\d\.\d{3}\)", src)
     assert not typed, typed
+
+
+def _forge(path, res):
+    """Store ``res`` at ``path`` with a valid content hash (a hostile or buggy writer)."""
+    import hashlib
+
+    from navfail.experiments.reproduce import _canonical
+
+    path.write_text(json.dumps({"sha256": hashlib.sha256(_canonical(res).encode())
+                                .hexdigest(), "result": res}))
+
+
+@pytest.mark.parametrize(("res", "why"), [
+    ({"tables": {"table6": [1, 2]}}, "table 'table6' is not a mapping"),
+    ({"tables": {"table6": {"title": "t", "labels": ["fold"], "metrics": ["hsr"],
+                            "rows": [{"labels": {}, "cells": {}}]}}},
+     "table 'table6', row 0: a label missing"),
+    ({"tables": {}, "figures": ["gone.png"]}, "its figure gone.png is missing"),
+])
+def test_stored_result_of_the_wrong_shape_is_named_when_report_skips_it(
+        quick, tmp_path, script_env, capsys, monkeypatch, res, why):
+    """Was: a stored result with a valid hash but the wrong shape ended in a traceback
+    (or was dropped with only ``nothing stored for this config, skipped``)."""
+    script_env = _store_copy(quick, tmp_path, script_env)
+    stored = list((tmp_path / "cache" / "reproduce" / "analyses").glob("paired-*.json"))
+    assert len(stored) == 1
+    _forge(stored[0], res)
+    r = reproduce_here(["analysis=report"], tmp_path / "b", script_env, capsys, monkeypatch)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert f"[reproduce] paired: nothing usable stored for this config ({stored[0].name} " \
+        f"was unusable: {why}), skipped" in r.stdout
+    assert not stored[0].exists()
+
+
+def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_the_rest(
+        quick, tmp_path, script_env, python, capsys, monkeypatch):
+    """SIGTERM while an analysis computes: a non-zero exit, only complete results in the
+    store, and a re-run that computes just the analyses still missing (counted)."""
+    import signal
+
+    script_env = _store_copy(quick, tmp_path, script_env)
+    store = tmp_path / "cache" / "reproduce" / "analyses"
+    missing = ("paired", "robustness", "collision")
+    for name in missing:
+        for f in store.glob(f"{name}-*.json"):
+            f.unlink()
+    before = {f.name for f in store.glob("*.json")}
+    p = subprocess.Popen([python, str(ROOT / "scripts" / "reproduce.py"), "profile=quick",
+                          f"hydra.run.dir={tmp_path / 'a'}"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=script_env, cwd=ROOT)
+    seen = []
+    for line in p.stdout:
+        seen.append(line)
+        if line.startswith("[reproduce] robustness ..."):  # paired is done, robustness runs
+            p.send_signal(signal.SIGTERM)
+            break
+    rest, _ = p.communicate(timeout=300)
+    assert p.returncode != 0, "".join(seen) + rest
+    assert "report:" not in rest
+    done = {f.name for f in store.glob("*.json")} - before
+    assert [n.split("-")[0] for n in done] == ["paired"]
+    from navfail.experiments.reproduce import _load_result
+
+    for f in store.glob("*.json"):
+        assert _load_result(f)[0] is not None, f  # every stored result is whole
+    r = reproduce_here([], tmp_path / "b", script_env, capsys, monkeypatch)
+    assert r.returncode == 0, r.stderr[-3000:]
+    computed = re.findall(r"^\[reproduce\] (\w+) \.\.\.$", r.stdout, flags=re.M)
+    assert computed == ["robustness", "collision"]

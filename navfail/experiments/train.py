@@ -24,7 +24,7 @@ from navfail.data.load import load_table
 from navfail.experiments.crossval import fold_meta
 from navfail.experiments.runs import table_digest
 from navfail.experiments.spec import RunSpec
-from navfail.files import atomic_write, write_json
+from navfail.files import atomic_write_bytes, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.checkpoints import read_checkpoint
 from navfail.models.factory import estimator_factory, is_lightning
@@ -88,7 +88,7 @@ def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float],
     if calibration is not None:
         meta["threshold"] = float(calibration["threshold"])
         meta["calibration"] = calibration
-    atomic_write(path, lambda tmp: torch.save(ck, tmp))
+    atomic_write_bytes(path, lambda buf: torch.save(ck, buf))
 
 
 def _describe(record: dict) -> str:

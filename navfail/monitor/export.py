@@ -22,7 +22,7 @@ import torch
 
 from navfail.checks import ConfigError, brief
 from navfail.features import FeatureExtractor
-from navfail.files import atomic_write
+from navfail.files import atomic_write_bytes
 from navfail.models.checkpoints import read_checkpoint
 from navfail.models.networks import ARCHS, build_net
 from navfail.monitor.module import Monitor, save_script, script
@@ -138,6 +138,6 @@ def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = 
         save = formats.export_onnx if fmt == "onnx" else formats.export_program
         return save(monitor, out, overwrite=overwrite)
     scripted = script(monitor)
-    return atomic_write(out, lambda tmp: save_script(scripted, tmp,
-                                                     {"navfail.json": monitor.metadata}),
-                        overwrite=overwrite)
+    return atomic_write_bytes(out, lambda buf: save_script(scripted, buf,
+                                                           {"navfail.json": monitor.metadata}),
+                              overwrite=overwrite)

@@ -29,7 +29,7 @@ import torch
 from torch import Tensor, nn
 
 from navfail.checks import ConfigError
-from navfail.files import atomic_write
+from navfail.files import atomic_write_bytes
 from navfail.monitor.module import MOTION_LIMIT, Monitor
 
 FORMATS = ("torchscript", "onnx", "export")
@@ -78,11 +78,9 @@ def export_program(monitor: Monitor, out: str | Path, overwrite: bool = True) ->
     with torch.no_grad():
         ep = torch.export.export(portable, (_example(monitor),),
                                  dynamic_shapes={"raw": {0: batch}})
-    def write(tmp: Path) -> None:
-        with open(tmp, "wb") as f:  # a file object: the archive name need not end in .pt2
-            torch.export.save(ep, f, extra_files={"navfail.json": monitor.metadata})
-
-    return atomic_write(Path(out), write, overwrite=overwrite)
+    # into memory first: torch.export.save aborts the process on a full disk
+    return atomic_write_bytes(Path(out), lambda buf: torch.export.save(
+        ep, buf, extra_files={"navfail.json": monitor.metadata}), overwrite=overwrite)
 
 
 def load_program(path: str | Path) -> tuple[Callable, dict]:
@@ -113,7 +111,7 @@ def export_onnx(monitor: Monitor, out: str | Path, overwrite: bool = True) -> Pa
     model = prog.model_proto
     entry = model.metadata_props.add()
     entry.key, entry.value = "navfail.json", monitor.metadata
-    return atomic_write(Path(out), lambda tmp: onnx.save(model, str(tmp)), overwrite=overwrite)
+    return atomic_write_bytes(Path(out), lambda buf: onnx.save(model, buf), overwrite=overwrite)
 
 
 def onnx_session(path: str | Path):

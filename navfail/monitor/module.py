@@ -26,6 +26,7 @@ returns ``ready = False`` and a NaN probability.
 
 from __future__ import annotations
 
+import io
 import math
 import warnings
 from pathlib import Path
@@ -174,11 +175,15 @@ def script(module: torch.nn.Module) -> torch.jit.ScriptModule:
         return torch.jit.script(module)
 
 
-def save_script(module: torch.jit.ScriptModule, path: str | Path, extra: dict) -> None:
-    """``torch.jit.save`` with extra files, without its deprecation warning."""
+def save_script(module: torch.jit.ScriptModule, f: str | Path | io.BytesIO, extra: dict
+                ) -> None:
+    """``torch.jit.save`` with extra files, to a file or a buffer, without its deprecation
+    warning. Files are better written through a buffer
+    (:func:`navfail.files.atomic_write_bytes`): on a full disk ``torch.jit.save`` to a path
+    aborts the process."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=_JIT_DEPRECATED, category=DeprecationWarning)
-        torch.jit.save(module, str(path), _extra_files=extra)
+        torch.jit.save(module, f if isinstance(f, io.BytesIO) else str(f), _extra_files=extra)
 
 
 def load_script(path: str | Path, field: str = "monitor") -> torch.jit.ScriptModule:
