@@ -45,22 +45,62 @@ def test_every_job_has_list_settings_to_check():
     assert jobs == set(JOBS) and len(LIST_SETTINGS) >= 40
 
 
-@pytest.mark.parametrize(("job", "key"), LIST_SETTINGS, ids=[f"{j}:{k}" for j, k in
-                                                             LIST_SETTINGS])
-def test_a_string_where_a_list_belongs_is_refused_by_name(job, key, tmp_path, capsys,
-                                                           monkeypatch):
+def _job_main(job: str):
+    """``scripts/<job>.py``'s ``main``: called with a config, Hydra runs it as is."""
+    import runpy
+
+    return runpy.run_path(str(ROOT / "scripts" / f"{job}.py"), run_name="navfail_test")["main"]
+
+
+@pytest.mark.parametrize("job", JOBS)
+def test_a_string_where_a_list_belongs_is_refused_by_name(job, tmp_path, capsys):
     """``policies=scale`` was read letter by letter (``unknown 's'``); every list setting
-    of every job now refuses a string before any work, naming the setting."""
-    args = [f"{key}=scale", f"hydra.run.dir={tmp_path}"]
-    if job in ("import_bag", "replay"):  # the settings are read after these are given
-        args += ["bags=x" if job == "import_bag" else "monitor=x", "out=x.parquet"
-                 if job == "import_bag" else "log=x"]
-    code, _, err = script_in_process(job, args, capsys, monkeypatch,
+    of every job now refuses a string before any work, naming the setting. The job's own
+    ``main`` runs on its composed config with one setting replaced (what the command line
+    gives it; ``test_a_list_setting_on_the_command_line`` runs the script itself)."""
+    import copy
+
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import open_dict
+
+    required = {"import_bag": ["bags=x", "out=x.parquet"], "replay": ["monitor=x", "log=x"]}
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        base = compose(job, overrides=[f"paths.cache_dir={tmp_path / 'cache'}",
+                                       *required.get(job, [])], return_hydra_config=True)
+    with open_dict(base):
+        base.hydra.runtime.output_dir = str(tmp_path)
+    main = _job_main(job)
+    keys = [k for j, k in LIST_SETTINGS if j == job]
+    wrong = []
+    HydraConfig.instance().set_config(base)
+    try:
+        for key in keys:
+            cfg = copy.deepcopy(base)
+            with open_dict(cfg):
+                del cfg["hydra"]  # as Hydra hands a job its config
+            OmegaConf.update(cfg, key, "scale", merge=False)
+            with pytest.raises(SystemExit) as e:
+                main(cfg)
+            err = capsys.readouterr().err
+            line = err.strip().splitlines()[-1] if err.strip() else ""
+            if e.value.code != 2 or "must be a list" not in line or \
+                    key.rsplit(".", 1)[-1] not in line:
+                wrong.append(f"{key}: exit {e.value.code}, {line or err[-300:]}")
+    finally:
+        HydraConfig.instance().cfg = None
+    assert not wrong, "\n".join(wrong)
+
+
+def test_a_list_setting_on_the_command_line(tmp_path, capsys, monkeypatch):
+    """The issue's own case, through the script: ``policies=scale``."""
+    code, _, err = script_in_process("closed_loop", ["policies=scale",
+                                                     f"hydra.run.dir={tmp_path}"],
+                                     capsys, monkeypatch,
                                      {"NAVFAIL_CACHE_DIR": str(tmp_path / "cache")})
-    assert code == 2, err[-2000:]
-    line = err.strip().splitlines()[-1]
-    assert line.startswith("error: ") and "must be a list" in line, line
-    assert key.rsplit(".", 1)[-1] in line, line
+    assert code == 2
+    assert err.strip().splitlines()[-1] == (
+        "error: policies: must be a list, e.g. policies=[scale] or [a,b], got 'scale'")
 
 
 # ------------------------------------------------------------------ shared small objects
@@ -556,3 +596,124 @@ def test_a_monitor_file_replaced_under_a_running_monitor_changes_nothing_until_r
         a, b = running.push(row), after.push(row)
         assert a.ready and a == b
     assert running.threshold == 0.01 and np.isfinite(a.probability)
+
+
+# ------------------------------------------------------------------ load held (slow)
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    raise AssertionError("no VmRSS")
+
+
+@pytest.mark.slow
+def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
+    """A simulated one-hour log at 20 Hz (72,000 ticks; the simulator's episodes back to
+    back) through ``StreamingMonitor.push`` of an MLP monitor: resident memory grows by
+    at most 10 MB after the first 10 % of ticks, and the p99 latency of the last 10 % is
+    within 1.2x of the first 10 %'s. Prints both (docs/monitor.md)."""
+    import gc
+    import time
+
+    import numpy as np
+
+    from navfail.data import logs
+    from navfail.experiments.replay import monitor_rows
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.streaming import StreamingMonitor
+    from navfail.sim import SimConfig, simulate
+    from tests.conftest import train_in_process
+
+    cfg = SimConfig.from_dict({"n_episodes": 160})
+    log = logs.log_from_episodes(simulate(cfg, 0), cfg)
+    got = train_in_process([*DATA, "model=mlp", "model.max_epochs=3", "fold=0",
+                            "logger=none", f"paths.cache_dir={tmp_path / 'cache'}"],
+                           tmp_path / "run")
+    stream = StreamingMonitor(export_monitor(got["folds"][0]["checkpoint"],
+                                             tmp_path / "m.pt"))
+    episodes = []
+    total = 0
+    for k in range(log.n_episodes):
+        rows = monitor_rows(stream.metadata, log, k).tolist()
+        episodes.append(rows)
+        total += len(rows)
+        if total >= 72_000:
+            break
+    assert total >= 72_000
+    n = 72_000
+    lat = np.empty(n)
+    rss = {}
+    i = 0
+    gc.collect()
+    for rows in episodes:
+        stream.reset()
+        for row in rows:
+            if i == n:
+                break
+            t = time.perf_counter_ns()
+            stream.push(row)
+            lat[i] = time.perf_counter_ns() - t
+            i += 1
+            if i in (n // 10, n):
+                rss[i] = _rss_mb()
+    tenth = n // 10
+    first, last = np.percentile(lat[:tenth], 99), np.percentile(lat[-tenth:], 99)
+    growth = rss[n] - rss[tenth]
+    print(f"\nsoak: {n} ticks; RSS {rss[tenth]:.1f} MB after the first 10 %, "
+          f"{rss[n]:.1f} MB at the end (+{growth:.2f} MB); p50 "
+          f"{np.median(lat) / 1e3:.1f} us; p99 first 10 % {first / 1e3:.1f} us, last 10 % "
+          f"{last / 1e3:.1f} us (ratio {last / first:.3f})")
+    assert growth <= 10.0
+    assert last <= 1.2 * first
+
+
+def _peak_replay_rss_mb(monitor, folder, run) -> tuple[float, str]:
+    """Peak resident memory (MB) of ``scripts/replay.py`` over ``folder``, in a fresh
+    interpreter."""
+    import subprocess
+    import sys
+
+    from tests.conftest import child_env
+
+    code = ("import resource, runpy, sys; sys.argv = sys.argv[1:]\n"
+            "try:\n    runpy.run_path(sys.argv[0], run_name='__main__')\n"
+            "finally:\n    print('peak_kb', resource.getrusage(resource.RUSAGE_SELF)"
+            ".ru_maxrss, file=sys.stderr)")
+    r = subprocess.run([sys.executable, "-c", code, str(ROOT / "scripts" / "replay.py"),
+                        f"monitor={monitor}", f"log={folder}", "bag=simulated",
+                        "max_figures=0", f"hydra.run.dir={run}"],
+                       capture_output=True, text=True, env=child_env(NAVFAIL_ROOT=str(ROOT)),
+                       cwd=ROOT, timeout=1800)
+    assert r.returncode == 0, r.stderr[-2000:]
+    peak = [ln for ln in r.stderr.splitlines() if ln.startswith("peak_kb")][-1]
+    return int(peak.split()[1]) / 1024, r.stdout
+
+
+@pytest.mark.slow
+def test_replay_of_200_bags_runs_in_the_memory_of_one(trained, tmp_path):
+    """``replay.py`` over a folder of 200 bags holds one bag at a time: its peak resident
+    memory over 200 bags is within 10 MB of its peak over 20. Prints both."""
+    import shutil
+
+    import numpy as np
+
+    from navfail.data import bags
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 10})
+    src = tmp_path / "src"
+    for k in range(10):
+        bags.write_bag(simulate(cfg, 0, np.array([k])), cfg, src / f"s{k}", "mcap")
+    peaks = {}
+    for n in (20, 200):
+        folder = tmp_path / f"bags{n}"
+        for j in range(n):
+            shutil.copytree(src / f"s{j % 10}", folder / f"b{j:03d}")
+        peaks[n], out = _peak_replay_rss_mb(trained["monitor"], folder, tmp_path / f"r{n}")
+        assert f"{n} episode(s)" in out
+    print(f"\nreplay peak RSS: 20 bags {peaks[20]:.1f} MB, 200 bags {peaks[200]:.1f} MB "
+          f"(+{peaks[200] - peaks[20]:.1f} MB)")
+    assert peaks[200] - peaks[20] <= 10.0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+import shutil
 import subprocess
 
 import numpy as np
@@ -462,26 +463,34 @@ def _forge(path, res):
                                 .hexdigest(), "result": res}))
 
 
-@pytest.mark.parametrize(("res", "why"), [
+WRONG_SHAPES = [
     ({"tables": {"table6": [1, 2]}}, "table 'table6' is not a mapping"),
     ({"tables": {"table6": {"title": "t", "labels": ["fold"], "metrics": ["hsr"],
                             "rows": [{"labels": {}, "cells": {}}]}}},
      "table 'table6', row 0: a label missing"),
     ({"tables": {}, "figures": ["gone.png"]}, "its figure gone.png is missing"),
-])
+]
+
+
 def test_stored_result_of_the_wrong_shape_is_named_when_report_skips_it(
-        quick, tmp_path, script_env, capsys, monkeypatch, res, why):
+        quick, tmp_path, script_env, capsys, monkeypatch):
     """Was: a stored result with a valid hash but the wrong shape ended in a traceback
     (or was dropped with only ``nothing stored for this config, skipped``)."""
     script_env = _store_copy(quick, tmp_path, script_env)
-    stored = list((tmp_path / "cache" / "reproduce" / "analyses").glob("paired-*.json"))
-    assert len(stored) == 1
-    _forge(stored[0], res)
-    r = reproduce_here(["analysis=report"], tmp_path / "b", script_env, capsys, monkeypatch)
-    assert r.returncode == 0, r.stderr[-3000:]
-    assert f"[reproduce] paired: nothing usable stored for this config ({stored[0].name} " \
-        f"was unusable: {why}), skipped" in r.stdout
-    assert not stored[0].exists()
+    analyses = tmp_path / "cache" / "reproduce" / "analyses"
+    for k, (res, why) in enumerate(WRONG_SHAPES):
+        stored = list(analyses.glob("paired-*.json"))
+        assert stored  # the quick profile's, and variants other tests stored
+        for f in stored:
+            _forge(f, res)
+        r = reproduce_here(["analysis=report"], tmp_path / f"b{k}", script_env, capsys,
+                           monkeypatch)
+        assert r.returncode == 0, r.stderr[-3000:]
+        assert re.search(r"\[reproduce\] paired: nothing usable stored for this config "
+                         rf"\(paired-\w+\.json was unusable: {re.escape(why)}\), skipped",
+                         r.stdout), r.stdout
+        assert len(list(analyses.glob("paired-*.json"))) == len(stored) - 1
+        shutil.copy(quick["cache"] / "reproduce" / "analyses" / stored[0].name, stored[0])
 
 
 def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_the_rest(
