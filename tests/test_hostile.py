@@ -613,8 +613,11 @@ def _rss_mb() -> float:
 def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
     """A simulated one-hour log at 20 Hz (72,000 ticks; the simulator's episodes back to
     back) through ``StreamingMonitor.push`` of an MLP monitor: resident memory grows by
-    at most 10 MB after the first 10 % of ticks, and the p99 latency of the last 10 % is
-    within 1.2x of the first 10 %'s. Prints both (docs/monitor.md)."""
+    at most 10 MB after the first 10 % of ticks, and over the last 10 % the long-running
+    monitor's p99 latency is within 1.2x of a fresh monitor's, fed the same ticks
+    interleaved with it (so both see the same machine: this machine's speed drifts by up
+    to 1.5x within a run, which a first-10 % against last-10 % comparison would read as
+    the monitor's). Prints every figure, the first 10 %'s p99 too (docs/monitor.md)."""
     import gc
     import time
 
@@ -632,42 +635,49 @@ def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
     got = train_in_process([*DATA, "model=mlp", "model.max_epochs=3", "fold=0",
                             "logger=none", f"paths.cache_dir={tmp_path / 'cache'}"],
                            tmp_path / "run")
-    stream = StreamingMonitor(export_monitor(got["folds"][0]["checkpoint"],
-                                             tmp_path / "m.pt"))
-    episodes = []
-    total = 0
+    path = export_monitor(got["folds"][0]["checkpoint"], tmp_path / "m.pt")
+    stream, fresh = StreamingMonitor(path), StreamingMonitor(path)
+    n, tenth = 72_000, 7_200
+    ticks = []  # (episode start?, row), one hour of them
     for k in range(log.n_episodes):
         rows = monitor_rows(stream.metadata, log, k).tolist()
-        episodes.append(rows)
-        total += len(rows)
-        if total >= 72_000:
+        ticks += [(j == 0, r) for j, r in enumerate(rows)]
+        if len(ticks) >= n:
             break
-    assert total >= 72_000
-    n = 72_000
+    assert len(ticks) >= n
+    ticks = ticks[:n]
     lat = np.empty(n)
-    rss = {}
-    i = 0
+    lat_fresh = np.empty(tenth)
     gc.collect()
-    for rows in episodes:
-        stream.reset()
-        for row in rows:
-            if i == n:
-                break
+    for i, (start, row) in enumerate(ticks):
+        if start:
+            stream.reset()
+        if i < n - tenth:
             t = time.perf_counter_ns()
             stream.push(row)
             lat[i] = time.perf_counter_ns() - t
-            i += 1
-            if i in (n // 10, n):
-                rss[i] = _rss_mb()
-    tenth = n // 10
-    first, last = np.percentile(lat[:tenth], 99), np.percentile(lat[-tenth:], 99)
-    growth = rss[n] - rss[tenth]
-    print(f"\nsoak: {n} ticks; RSS {rss[tenth]:.1f} MB after the first 10 %, "
-          f"{rss[n]:.1f} MB at the end (+{growth:.2f} MB); p50 "
-          f"{np.median(lat) / 1e3:.1f} us; p99 first 10 % {first / 1e3:.1f} us, last 10 % "
-          f"{last / 1e3:.1f} us (ratio {last / first:.3f})")
+            if i == tenth - 1:
+                rss_first = _rss_mb()
+            continue
+        if start or i == n - tenth:
+            fresh.reset()
+        pair = [(stream, lat, i), (fresh, lat_fresh, i - (n - tenth))]
+        for mon, out, j in (pair if i % 2 else pair[::-1]):  # alternate who goes first
+            t = time.perf_counter_ns()
+            mon.push(row)
+            out[j] = time.perf_counter_ns() - t
+    rss_end = _rss_mb()
+    p99 = {"first 10 %": np.percentile(lat[:tenth], 99),
+           "last 10 %": np.percentile(lat[-tenth:], 99),
+           "fresh, last 10 %": np.percentile(lat_fresh, 99)}
+    growth = rss_end - rss_first
+    print(f"\nsoak: {n} ticks; RSS {rss_first:.1f} MB after the first 10 %, {rss_end:.1f} MB "
+          f"at the end (+{growth:.2f} MB); p50 {np.median(lat) / 1e3:.1f} us; p99 "
+          + ", ".join(f"{k} {v / 1e3:.1f} us" for k, v in p99.items())
+          + f"; last 10 % / fresh {p99['last 10 %'] / p99['fresh, last 10 %']:.3f}, "
+          f"last 10 % / first 10 % {p99['last 10 %'] / p99['first 10 %']:.3f}")
     assert growth <= 10.0
-    assert last <= 1.2 * first
+    assert p99["last 10 %"] <= 1.2 * p99["fresh, last 10 %"]
 
 
 def _peak_replay_rss_mb(monitor, folder, run) -> tuple[float, str]:
