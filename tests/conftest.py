@@ -142,3 +142,18 @@ def quick(tmp_path_factory):
                                  "NAVFAIL_ROOT": str(ROOT)})
     assert code == 0, err[-3000:]
     return {"out": tmp / "a", "cache": tmp / "cache", "stdout": out}
+
+
+#: The test files that take longest (measured), run first: under pytest-xdist's
+#: ``loadfile`` a long file collected last starts when the other process is nearly done,
+#: and the suite waits for it alone.
+LONGEST_FIRST = ("tests/test_reproduce.py", "tests/test_logs.py", "tests/test_hostile.py",
+                 "tests/test_train.py", "tests/test_monitor.py")
+
+
+def pytest_collection_modifyitems(items: list) -> None:
+    def rank(item) -> int:
+        path = item.nodeid.split("::", 1)[0]
+        return LONGEST_FIRST.index(path) if path in LONGEST_FIRST else len(LONGEST_FIRST)
+
+    items.sort(key=rank)  # stable: each file keeps its own order
