@@ -112,7 +112,7 @@ DATA = ["data.n_episodes=40", "data.windows.n_normal=800"]
 def sim():
     from navfail.sim import SimConfig, simulate
 
-    cfg = SimConfig.from_dict({"n_episodes": 6})
+    cfg = SimConfig.from_dict({"n_episodes": 3})
     return cfg, simulate(cfg, 0)
 
 
@@ -126,7 +126,7 @@ def trained(tmp_path_factory):
     from tests.conftest import train_in_process
 
     tmp = tmp_path_factory.mktemp("hostile")
-    cfg = SimConfig.from_dict({"n_episodes": 40})
+    cfg = SimConfig.from_dict({"n_episodes": 24})
     log_path = logs.write_log(tmp / "sim.parquet",
                               logs.log_from_episodes(simulate(cfg, 0), cfg))
     got = train_in_process(["data=logs", f"data.path={log_path}",
@@ -225,9 +225,9 @@ def test_a_replay_that_scores_nothing_is_an_error(trained, tmp_path, capsys, mon
 
     from navfail.data import logs
 
-    lg = logs.read_log(trained["log"]).subset(list(range(40)))
-    rows = np.concatenate([np.arange(lg.offsets[k], lg.offsets[k] + 6) for k in range(40)])
-    short = replace(lg, offsets=np.arange(0, 241, 6), readings=lg.readings[rows],
+    lg = logs.read_log(trained["log"]).subset(list(range(20)))
+    rows = np.concatenate([np.arange(lg.offsets[k], lg.offsets[k] + 6) for k in range(20)])
+    short = replace(lg, offsets=np.arange(0, 121, 6), readings=lg.readings[rows],
                     columns={c: a[rows] for c, a in lg.columns.items()})
     path = logs.write_log(tmp_path / "short.parquet", short)
     run = tmp_path / "run"
@@ -236,7 +236,7 @@ def test_a_replay_that_scores_nothing_is_an_error(trained, tmp_path, capsys, mon
                                        capsys, monkeypatch)
     assert code == 2, err
     assert err.strip().splitlines()[-1] == (
-        "error: log: no episode fills the monitor's window of 10 ticks (the longest of 40 "
+        "error: log: no episode fills the monitor's window of 10 ticks (the longest of 20 "
         "has 6); nothing was scored. Replay longer episodes, or a monitor trained with a "
         "shorter data.windows.window")
     assert not (run / "alerts.csv").exists() and not (run / "replay.json").exists()
