@@ -208,7 +208,9 @@ def test_bag_import_reproduces_the_simulated_channels_and_labels(sim, tmp_path, 
     limits = {"x": 0.005, "y": 0.005, "theta": 0.01, "v": 0.01, "omega": 0.03}
     for c, lim in limits.items():
         assert err[c].max() <= lim, (c, err[c].max())
-    ranges = logs.clean_readings(log.readings, log.max_range)
+    from navfail.monitor.inputs import clean_ranges
+
+    ranges = clean_ranges(log.readings, log.max_range)
     assert np.allclose(ranges, ref.readings, atol=1e-6)
     assert np.array_equal(log.columns["clearance"], ref.columns["clearance"].astype(np.float32))
     assert (log.columns["severity"] == ref.columns["severity"]).mean() >= 0.99

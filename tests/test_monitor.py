@@ -274,7 +274,7 @@ def test_portable_formats_fail_safe(trained, portable, test_fold):
         np.testing.assert_array_equal(alert, p >= thr)
     # TorchScript raises on NaN pose, impossible velocity and negative ranges
     ts = load_script(trained["monitor"])
-    with pytest.raises(Exception, match="channel 'v' is NaN, infinite or beyond"):
+    with pytest.raises(Exception, match=r"channel 'v' is beyond \+-1e6 \(must be finite"):
         ts(torch.from_numpy(x[1:2]))
     with pytest.raises(Exception):  # noqa: B017 - the runtimes raise their own errors
         sess.run(None, {"raw": x[:, :, :9]})
@@ -410,8 +410,8 @@ def test_streaming_push_refuses_bad_steps_and_keeps_its_buffer(trained):
     good = [1.0, 1.0, 0.5, 0.4, 0.0, 2.0, 3.0, 4.0, 5.0, 5.0, 1.5]
     for _ in range(4):
         sm.push(good)
-    for bad, msg in (([*good[:3], float("nan"), *good[4:]], "channel 'v' is nan"),
-                     ([*good[:1], 2e6, *good[2:]], "channel 'y' is 2000000"),
+    for bad, msg in (([*good[:3], float("nan"), *good[4:]], "channel 'v' is NaN"),
+                     ([*good[:1], 2e6, *good[2:]], "channel 'y' is beyond"),
                      ([*good[:6], -0.5, *good[7:]], "range reading 'r1' is -0.5"),
                      (["a"] * 11, "expected 11 numbers"),
                      ({"x": 1.0}, "missing channels")):
@@ -447,3 +447,102 @@ def test_empty_batch_is_a_clear_error(trained):
     m = load_script(trained["monitor"])
     with pytest.raises(Exception, match=r"raw: empty batch \(0 windows\)"):
         m(torch.zeros(0, 10, 11))
+
+
+#: One bad value in the last step of a valid window: (channel index, value, the channel's
+#: name in the message, or None for a range).
+BAD_INPUTS = [(0, float("nan"), "x"), (1, float("inf"), "y"), (2, -float("inf"), "theta"),
+              (3, 2e6, "v"), (4, float("nan"), "omega"), (6, -0.5, None)]
+#: Values the rules accept as no echo (the maximum range): NaN, +inf, far beyond it.
+NO_ECHO = [float("nan"), float("inf"), 1e9]
+
+
+@pytest.fixture(scope="module")
+def entry_points(trained, portable):
+    """Every way a monitor scores a window, each a function of one ``(w, C)`` window that
+    returns ``(probability, alert)`` or raises: the scripted module (batch and push), the
+    unscripted module, ONNX, ``torch.export``, the streaming monitor, and the lockstep
+    loop's batch statistics scored as it scores them."""
+    from navfail.monitor import formats
+    from navfail.monitor.export import build_monitor, load_checkpoint
+    from navfail.monitor.incremental import BatchWindowStatistics, extractor_settings
+    from navfail.monitor.inputs import fail_safe_array
+    from navfail.monitor.streaming import StreamingMonitor
+
+    ts = load_script(trained["monitor"])
+    py = build_monitor(load_checkpoint(trained["ckpt"]))
+    sess, _ = formats.onnx_session(portable["onnx"])
+    program, _ = formats.load_program(portable["export"])
+
+    def batch(m):
+        def score(win):
+            with torch.no_grad():
+                p, a = m(torch.from_numpy(win[None].astype(np.float32)))
+            return float(p[0]), bool(a[0])
+        return score
+
+    def pushed(win):
+        ts.reset()
+        for step in win:
+            p, a, _ = ts.push(torch.from_numpy(step.astype(np.float32)))
+        return p, a
+
+    def onnx(win):
+        p, a = sess.run(None, {"raw": win[None].astype(np.float32)})
+        return float(p[0]), bool(a[0])
+
+    def streaming(win):
+        s = StreamingMonitor(ts)
+        for step in win:
+            out = s.push(step.tolist())
+        return out.probability, out.alert
+
+    def lockstep(win):
+        stats = BatchWindowStatistics(1, **extractor_settings(ts))
+        for step in win:
+            stats.push(stats.clean(step[None]))
+        x = torch.from_numpy(stats.features().astype(np.float32))
+        with torch.no_grad():
+            p = torch.sigmoid(ts.net(torch.addcmul(ts.feature_shift, x, ts.feature_scale)))
+        p = float(fail_safe_array(p.numpy().astype(np.float64))[0])
+        return p, p >= float(ts.threshold)
+
+    return {"torchscript": batch(ts), "torchscript push": pushed, "python": batch(py),
+            "onnx": onnx, "export": batch(program), "streaming": streaming,
+            "lockstep": lockstep}
+
+
+RAISING = ("torchscript", "torchscript push", "python", "streaming", "lockstep")
+
+
+@pytest.mark.parametrize(("channel", "value", "name"), BAD_INPUTS,
+                         ids=[f"{n or 'range'}={v}" for _, v, n in BAD_INPUTS])
+def test_every_entry_point_applies_the_same_input_rules(entry_points, test_fold, channel,
+                                                        value, name):
+    """The input rules of navfail.monitor.inputs through every entry point: the same
+    message where a scorer can raise, the fail-safe alert (probability 1) where it
+    cannot, never NaN and silence."""
+    from navfail.monitor.inputs import motion_error, range_error
+
+    win = test_fold[0].astype(np.float64).copy()
+    win[-1, channel] = value
+    expected = motion_error(name, value) if name is not None else range_error()
+    for where, score in entry_points.items():
+        if where in RAISING:
+            with pytest.raises(Exception) as e:
+                score(win)
+            assert expected in str(e.value), (where, str(e.value)[-300:])
+        else:
+            assert score(win) == (1.0, True), where
+
+
+@pytest.mark.parametrize("value", NO_ECHO)
+def test_every_entry_point_reads_no_echo_as_the_maximum_range(entry_points, test_fold,
+                                                             value):
+    win = test_fold[0].astype(np.float64).copy()
+    at_max = win.copy()
+    win[-1, 6], at_max[-1, 6] = value, 5.0
+    for where, score in entry_points.items():
+        p, a = score(win)
+        q, b = score(at_max)
+        assert abs(p - q) <= 1e-5 and a == b and 0.0 <= p <= 1.0, where

@@ -49,6 +49,7 @@ import numpy as np
 from navfail import labels
 from navfail.checks import ConfigError, brief, check_number, check_output_path
 from navfail.files import atomic_write
+from navfail.monitor.inputs import clean_ranges
 from navfail.sim.scenarios import Labels
 
 #: The file-metadata key and the schema this module reads and writes.
@@ -491,7 +492,7 @@ def label_distances(log: EpisodeLog) -> tuple[np.ndarray, np.ndarray]:
     if "clearance" in log.columns:
         near = log.columns["clearance"]
     else:
-        near = clean_readings(log.readings, log.max_range).min(axis=1)
+        near = clean_ranges(log.readings, log.max_range).min(axis=1)
     dev = np.empty(log.n_ticks)
     x, y = log.columns["x"], log.columns["y"]
     for k, m in enumerate(log.missions):
@@ -509,12 +510,6 @@ def label_log(log: EpisodeLog, th: LabelThresholds) -> np.ndarray:
     if "contact" in log.columns:
         out[log.columns["contact"]] = labels.COLLISION
     return out
-
-
-def clean_readings(r: np.ndarray, max_range: float) -> np.ndarray:
-    """The monitor's rule for ranges: no echo (NaN, +inf) and beyond the maximum range
-    read as the maximum range."""
-    return np.minimum(np.nan_to_num(r, nan=max_range, posinf=max_range), max_range)
 
 
 # ---------------------------------------------------------------------------- frames
@@ -592,7 +587,7 @@ def as_episodes(log: EpisodeLog, levels: np.ndarray, clearance_channel: bool):
         v=log.columns["v"].astype(f32), omega=log.columns["omega"].astype(f32),
         v_cmd=log.columns.get("v_cmd", nan).astype(f32),
         omega_cmd=log.columns.get("omega_cmd", nan).astype(f32),
-        readings=clean_readings(log.readings, log.max_range).astype(f32),
+        readings=clean_ranges(log.readings, log.max_range).astype(f32),
         min_distance=near.astype(f32), path_deviation=dev.astype(f32),
         distance_to_goal=np.hypot(gx - x, gy - y).astype(f32),
         clearance=(np.minimum(log.columns["clearance_reading"], log.max_range).astype(f32)

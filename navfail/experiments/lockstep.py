@@ -24,6 +24,7 @@ from navfail.monitor.incremental import (
     BatchWindowStatistics,
     extractor_settings,
 )
+from navfail.monitor.inputs import fail_safe_array
 from navfail.sim.scenarios import SimConfig
 from navfail.sim.vector_env import VectorNavigation
 
@@ -164,7 +165,7 @@ class LearnedMonitor(AlertSource):
                     p = torch.sigmoid(m.net(torch.addcmul(m.feature_shift, x,
                                                           m.feature_scale)))
                 # fail safe, as the monitor itself: a NaN probability alerts
-                prob[ready] = np.nan_to_num(p.numpy().astype(np.float64), nan=1.0)[ready]
+                prob[ready] = fail_safe_array(p.numpy().astype(np.float64))[ready]
             return ready & (prob >= self.threshold), prob, ready
         self.ring[:, :-1] = self.ring[:, 1:]
         self.ring[:, -1] = rows

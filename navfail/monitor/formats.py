@@ -5,7 +5,7 @@ network and threshold of the TorchScript :class:`~navfail.monitor.module.Monitor
 with the same inputs (raw windows ``(B, w, C)``) and outputs ``(probability,
 alert)``. A graph in these formats cannot raise on bad values, so validation
 becomes a **fail-safe**: a window whose pose or velocity is not finite or beyond
-:data:`~navfail.monitor.module.MOTION_LIMIT` in magnitude, or that
+:data:`~navfail.monitor.inputs.MOTION_LIMIT` in magnitude, or that
 has a negative range, or whose probability would not be a number, scores
 probability 1.0 and alert True (never NaN, never silence). A NaN or +inf range
 is "no echo" (the maximum range), as in the TorchScript monitor. Wrong shapes
@@ -30,7 +30,8 @@ from torch import Tensor, nn
 
 from navfail.checks import ConfigError
 from navfail.files import atomic_write_bytes
-from navfail.monitor.module import MOTION_LIMIT, Monitor
+from navfail.monitor.inputs import fail_safe_tensor, flag_tensor
+from navfail.monitor.module import Monitor
 
 FORMATS = ("torchscript", "onnx", "export")
 
@@ -50,20 +51,12 @@ class PortableMonitor(nn.Module):
             self.register_buffer(name, getattr(monitor, name).clone(), persistent=False)
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
-        x = raw.to(torch.float32)
-        motion, ranges = x[:, :, :5], x[:, :, 5:]
-        finite = motion.abs() <= MOTION_LIMIT  # False for NaN
-        bad = (~finite).flatten(1).any(dim=1) | (ranges < 0).flatten(1).any(dim=1)
-        motion = torch.where(finite, motion, torch.zeros_like(motion))
-        ranges = torch.clamp(torch.nan_to_num(ranges, nan=self.max_range,
-                                              posinf=self.max_range), min=0.0)
-        clean = torch.minimum(torch.cat([motion, ranges], dim=2), self.cap)
+        clean, broken = flag_tensor(raw.to(torch.float32), self.cap, self.max_range)
         if self.use_raw:
             z = clean * self.raw_scale + self.raw_shift
         else:
             z = self.extractor(clean) * self.feature_scale + self.feature_shift
-        p = torch.sigmoid(self.net(z)).reshape(-1)
-        p = torch.where(bad | torch.isnan(p), torch.ones_like(p), p)
+        p = fail_safe_tensor(torch.sigmoid(self.net(z)).reshape(-1), broken)
         return p, p >= self.threshold
 
 

@@ -39,7 +39,7 @@ from torch import Tensor, nn
 
 from navfail.checks import ConfigError
 from navfail.features import _MAD_TO_SIGMA
-from navfail.monitor.module import MOTION_CHANNELS, MOTION_LIMIT
+from navfail.monitor.inputs import clean_array
 
 #: Ticks between exact re-summations of the running sums.
 RESYNC = 1024
@@ -258,23 +258,9 @@ class BatchWindowStatistics:
         self.count = 0
 
     def clean(self, rows: np.ndarray) -> np.ndarray:
-        """The monitor's input rules on ``(n, C)`` rows: an error for a NaN, infinite or
-        out-of-range pose or velocity or a negative range; no echo (NaN, +inf) and
-        readings beyond the maximum range become the maximum range."""
-        rows = np.asarray(rows, dtype=np.float32)
-        motion = np.abs(rows[:, :5])
-        if not motion.max(initial=0.0) <= MOTION_LIMIT:  # NaN fails too
-            bad = ~(motion <= MOTION_LIMIT).all(axis=0)
-            name = MOTION_CHANNELS[int(bad.argmax())]
-            raise ConfigError(f"rows: pose or velocity channel {name!r} is NaN, infinite "
-                              f"or beyond +-{MOTION_LIMIT:g}")
-        ranges = rows[:, 5:]
-        if (ranges < 0).any():
-            raise ConfigError("rows: range readings must be >= 0 (NaN or +inf mean no echo)")
-        out = rows.copy()
-        out[:, 5:] = np.minimum(np.nan_to_num(ranges, nan=self.max_range,
-                                              posinf=self.max_range), self.max_range)
-        return out
+        """The monitor's input rules (:func:`navfail.monitor.inputs.clean_array`) on
+        ``(n, C)`` rows."""
+        return clean_array(rows, self.max_range)
 
     @property
     def ready(self) -> bool:

@@ -6,18 +6,11 @@ so one file holds the path from raw sensor data to a decision and loads with
 
 Inputs are raw windows ``(B, w, C)`` with the channels of
 ``metadata["channels"]`` (pose x, y in m, heading in rad, v in m/s, omega in
-rad/s, then each range reading in m). Validation happens inside the module:
-
-- wrong rank, window length or channel count: an error naming what was expected;
-- pose or velocity values that are NaN, infinite or beyond :data:`MOTION_LIMIT`
-  in magnitude (no robot is a million metres from its start or turns a million
-  rad/s; beyond that the float32 features would overflow), or a negative range:
-  an error naming the channel;
-- a range reading that is NaN or +inf is taken as *no echo* and replaced by the
-  maximum range, which is what a real ultrasound or LiDAR returns for a dropped
-  reading (documented safe default); ranges above the maximum are clipped to it;
-- a network that still answers NaN scores probability 1 (an alert): the monitor
-  never answers NaN and silence.
+rad/s, then each range reading in m). Validation happens inside the module: a wrong
+rank, window length or channel count is an error naming what was expected, and the
+values follow the input rules of :mod:`navfail.monitor.inputs` (an error for a pose
+or velocity that is NaN, infinite or huge, or a negative range; no echo at the
+maximum range; a NaN probability alerts).
 
 ``push(step)`` keeps a ring buffer of the last ``w`` steps for callers that feed
 one timestep at a time at their control rate; until the buffer is full it
@@ -36,10 +29,7 @@ from torch import Tensor, nn
 
 from navfail.checks import ConfigError
 from navfail.features import FeatureExtractor
-
-#: Largest magnitude accepted for pose (m, rad) and velocity (m/s, rad/s) readings.
-MOTION_LIMIT = 1e6
-MOTION_CHANNELS = ("x", "y", "theta", "v", "omega")
+from navfail.monitor.inputs import MOTION_LIMIT, clean_tensor, fail_safe_tensor
 
 
 class Monitor(nn.Module):
@@ -94,25 +84,8 @@ class Monitor(nn.Module):
         return self._clean(raw.to(torch.float32), "raw")
 
     def _clean(self, x: Tensor, name: str) -> Tensor:
-        """Value checks on ``(..., C)`` readings, then dropped ranges at max range."""
-        # the largest magnitude is NaN if any value is: one reduction covers both cases
-        if not float(x[..., :5].abs().amax()) <= self.motion_limit:
-            raise ValueError(name + ": " + self._motion_error(x))
-        if bool((x[..., 5:] < 0).any()):
-            raise ValueError(name + ": range readings must be >= 0 (NaN or +inf mean no echo)")
-        # no echo (NaN or +inf) -> maximum range; longer readings are clipped to it (the
-        # motion channels are finite here, so only ranges change)
-        return torch.minimum(torch.nan_to_num(x, nan=self.max_range, posinf=self.max_range),
-                             self.cap)
-
-    def _motion_error(self, x: Tensor) -> str:
-        ok = (x[..., :5].abs() <= self.motion_limit).reshape(-1, 5).all(dim=0)
-        names = ["x", "y", "theta", "v", "omega"]
-        for k in range(5):
-            if not bool(ok[k]):
-                return ("pose or velocity channel '" + names[k] + "' is NaN, infinite or "
-                        "beyond +-1e6 (channels 0-4 must be finite and physically possible)")
-        return "pose or velocity channels 0-4 are invalid"
+        """The input rules (:func:`navfail.monitor.inputs.clean_tensor`) on ``(..., C)``."""
+        return clean_tensor(x, self.cap, self.max_range, name, self.motion_limit)
 
     def probability(self, raw: Tensor) -> Tensor:
         """Failure probability of each (validated) window."""
@@ -125,9 +98,8 @@ class Monitor(nn.Module):
     def _scored(self, clean: Tensor) -> Tensor:
         with torch.no_grad():
             p = self.probability(clean)
-        # fail safe: a probability that is not a number (a network that overflows) alerts
-        # with probability 1, never NaN and silence
-        return torch.nan_to_num(p, nan=1.0)
+        # a probability that is not a number (a network that overflows) alerts
+        return fail_safe_tensor(p)
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
         p = self._scored(self.validate(raw))

@@ -10,7 +10,7 @@ Usage (``monitor.pt`` from ``scripts/export.py``; ``tests/test_monitor.py`` runs
         slow_down()
 
 Each step is checked as it arrives with the monitor's own rules (NaN or infinite
-pose or velocity, or beyond :data:`navfail.monitor.module.MOTION_LIMIT`: an error
+pose or velocity, or beyond :data:`navfail.monitor.inputs.MOTION_LIMIT`: an error
 naming the channel; a negative range: an error; NaN or +inf range: no echo, the
 maximum range). The window's features are then updated incrementally
 (:class:`navfail.monitor.incremental.WindowStatistics`) instead of recomputed,
@@ -33,7 +33,8 @@ import torch
 
 from navfail.checks import ConfigError
 from navfail.monitor.incremental import WindowStatistics, extractor_settings, numpy_network
-from navfail.monitor.module import MOTION_CHANNELS, MOTION_LIMIT, load_script
+from navfail.monitor.inputs import clean_step, fail_safe
+from navfail.monitor.module import load_script
 
 
 @dataclass(frozen=True)
@@ -92,9 +93,7 @@ class StreamingMonitor:
             z = self.fast(self.ring if self.use_raw else self.stats.features())
         else:
             z = self._net_logit()
-        p = _sigmoid(z)
-        if p != p:  # fail safe, as the batch monitor: never NaN and silence
-            p = 1.0
+        p = fail_safe(_sigmoid(z))  # as the batch monitor: never NaN and silence
         return Prediction(p, p >= self.threshold, True, 0)
 
     def _net_logit(self) -> float:
@@ -118,20 +117,8 @@ class StreamingMonitor:
                              f"got {step!r:.80}") from e
         if len(row) != self.n_channels:
             raise ConfigError(f"step: expected {self.n_channels} values ({self.channels}), "
-                             f"got {len(row)}")
-        for k in range(5):
-            if not abs(row[k]) <= MOTION_LIMIT:
-                raise ConfigError(f"step: pose or velocity channel {MOTION_CHANNELS[k]!r} is "
-                                 f"{row[k]}; must be finite and within +-{MOTION_LIMIT:g}")
-        mr = self.max_range
-        for k in range(5, self.n_channels):
-            r = row[k]
-            if r < 0:
-                raise ConfigError(f"step: range reading {self.channels[k]!r} is {r}; must be "
-                                 ">= 0 (NaN or +inf mean no echo)")
-            if not r <= mr:  # no echo (NaN, +inf) or beyond the maximum range
-                row[k] = mr
-        return row
+                              f"got {len(row)}")
+        return clean_step(row, self.max_range, "step", self.channels)
 
     def reload(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
         """Swap in another monitor (a retrained one, say) without a gap in the alerts: the
