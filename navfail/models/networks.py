@@ -17,6 +17,9 @@ class LogisticNet(nn.Module):
 
     def __init__(self, n_inputs: int) -> None:
         super().__init__()
+        #: What the network is, for code that runs it another way (the streaming
+        #: monitor's NumPy path); an attribute, so it survives TorchScript and export.
+        self.kind = "lr"
         self.linear = nn.Linear(n_inputs, 1)
 
     def forward(self, x: Tensor) -> Tensor:
@@ -29,6 +32,7 @@ class MLPNet(nn.Module):
     def __init__(self, n_inputs: int, hidden: Sequence[int] = (128, 64, 32),
                  dropout: float = 0.0) -> None:
         super().__init__()
+        self.kind = "mlp"
         layers: list[nn.Module] = []
         prev = n_inputs
         for h in hidden:
@@ -52,6 +56,7 @@ class Conv1DNet(nn.Module):
 
     def __init__(self, n_channels: int, width: int = 32, kernel_size: int = 3) -> None:
         super().__init__()
+        self.kind = "conv1d"
         self.conv1 = nn.Conv1d(n_channels, width, kernel_size, padding=kernel_size - 1)
         self.conv2 = nn.Conv1d(width, width, kernel_size, dilation=2,
                                padding=2 * (kernel_size - 1))

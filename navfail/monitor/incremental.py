@@ -329,24 +329,26 @@ def numpy_network(net: nn.Module, scale: Tensor, shift: Tensor,
                   window: int) -> Callable[[list], float] | None:
     """The monitor's network, with its input scaler folded in, as a float64 NumPy
     function of one input (the 21 features for ``lr`` and ``mlp``, the buffered raw
-    rows for ``conv1d``) returning the logit; ``None`` for any other network.
+    rows for ``conv1d``) returning the logit; ``None`` for any other network (one
+    without navfail's ``kind``, e.g. from a monitor exported before networks carried it:
+    the caller then runs the network itself).
 
     At batch 1 a TorchScript call costs mostly interpreter overhead (about 15 us for
     the 128-64-32 MLP, 90 us for the 1D-conv network); a few NumPy products cost a
     few. The weights are the network's own; dropout is the identity in a monitor
     (evaluation mode). Tested against the network on every window of a stream.
     """
-    name = getattr(net, "original_name", type(net).__name__)
+    kind = getattr(net, "kind", None)  # navfail's networks say what they are
     s, t = _f64(scale), _f64(shift)
-    if name in ("LogisticNet", "MLPNet"):
-        chain = _chain([net.linear] if name == "LogisticNet" else list(net.layers.children()))
+    if kind in ("lr", "mlp"):
+        chain = _chain([net.linear] if kind == "lr" else list(net.layers.children()))
         if chain is None or chain[0] is None:
             return None
         w, b = chain[0]
         # (x * s + t) @ W + b = x @ (s[:, None] * W) + (t @ W + b)
         chain[0] = (s[:, None] * w, t @ w + b)
         return partial(_run_chain, chain)
-    if name == "Conv1DNet":
+    if kind == "conv1d":
         head = _chain(list(net.head.children()))
         convs = [_conv(net.conv1), _conv(net.conv2)]
         if head is None or None in convs:
