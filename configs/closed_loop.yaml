@@ -13,7 +13,7 @@ eval_seed: 1        # the episodes every condition drives (unseen by the monitor
 n_episodes: 300     # of the evaluation dataset
 threshold: 0.5      # the monitors' training-time threshold (their reported test metrics)
 weightings: [class_balanced, fixed, dynamic, adaptive]
-weighting_params: {}  # per scheme overrides, e.g. {fixed: {lam: 1.0}}
+weighting_params: {}  # per scheme overrides, e.g. +weighting_params.fixed.lam=1.0
 # operating points, chosen on calibration episodes before the test and then frozen
 target_fprs: [0.02, 0.05, 0.1, 0.2]   # false-alarm budgets on the calibration episodes
 thresholds: [0.5]                      # fixed thresholds (the paper's 0.5)

@@ -169,6 +169,19 @@ def check_choice(name: str, v: Any, allowed: Iterable[str]) -> str:
     return v
 
 
+def check_path(name: str, v: Any) -> Path:
+    """``v`` as a path: a non-empty string (or path), never a number or a list.
+
+    >>> check_path("log", 123)
+    Traceback (most recent call last):
+    ...
+    navfail.checks.ConfigError: log: must be a file or folder path, got 123
+    """
+    if isinstance(v, os.PathLike) or (isinstance(v, str) and v.strip()):
+        return Path(v)
+    raise ConfigError(f"{name}: must be a file or folder path, got {brief(v)}")
+
+
 def check_output_path(name: str, path: Any) -> Path:
     """``path`` as a place a file can be written, checked before any work: every folder
     above it that exists is a folder (not a file in the way) and the nearest one is
@@ -182,7 +195,7 @@ def check_output_path(name: str, path: Any) -> Path:
     ...     print(str(e).replace(a_file.name, "<a file>"))
     out: cannot write <a file>/robot.parquet: <a file> is a file, not a folder
     """
-    p = Path(path)
+    p = check_path(name, path)
     if p.is_dir():
         raise ConfigError(f"{name}: {p} is a folder; give a file name")
     parent = p.parent

@@ -122,13 +122,43 @@ def check_launcher(launcher: Any) -> None:
             check_number(f"{at}ray.remote.num_gpus", remote["num_gpus"], 0.0)
 
 
+def check_new_top_level_keys(overrides: list[str], config: DictConfig) -> None:
+    """Refuse ``+name=value`` that adds a top-level setting the job does not have: the job
+    would never read it (a typo of a real setting, usually). Nested additions
+    (``+trainer.x``, ``+model.x``, ``+weighting_params.fixed.lam``) are each block's to
+    check.
+
+    >>> check_new_top_level_keys(["+foo=1"], OmegaConf.create({"seed": 0, "foo": 1}))
+    Traceback (most recent call last):
+    ...
+    navfail.checks.ConfigError: foo: unknown setting; allowed: seed
+    """
+    for o in overrides:
+        if not o.startswith("+") or o.startswith("++"):
+            continue
+        key = o[1:].split("=", 1)[0]
+        if "." not in key and "/" not in key:
+            allowed = sorted(k for k in config if k not in ("hydra", key))
+            raise ConfigError(f"{key}: unknown setting; allowed: {', '.join(allowed)}")
+
+
 class LauncherSettings(Callback):
-    """Hydra callback (``configs/hydra/default.yaml``): checks the launcher's settings
-    with :func:`check_launcher` before the sweep starts, exiting 2 with one line."""
+    """Hydra callback (``configs/hydra/default.yaml``): before a run, refuses a new
+    top-level setting (:func:`check_new_top_level_keys`); before a sweep, also checks the
+    launcher's settings (:func:`check_launcher`); either exits 2 with one line."""
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(config, launcher=False)
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(config, launcher=True)
+
+    @staticmethod
+    def _check(config: DictConfig, launcher: bool) -> None:
         try:
-            check_launcher(config.hydra.launcher)
+            check_new_top_level_keys(list(config.hydra.overrides.task), config)
+            if launcher:
+                check_launcher(config.hydra.launcher)
         except ConfigError as e:
             print(f"error: {bounded(str(e))}", file=sys.stderr)
             sys.exit(2)

@@ -64,7 +64,8 @@ class WindowConfig:
             raise ConfigError(f"{prefix}.window: the features need at least 3 steps, "
                              f"got {cfg.window}")
         if cfg.n_normal is not None:  # null keeps every normal window
-            check_int(f"{prefix}.n_normal", cfg.n_normal, low=0)
+            # 0 would train on failure windows alone: one class, nothing to tell apart
+            check_int(f"{prefix}.n_normal", cfg.n_normal, low=1)
         check_number(f"{prefix}.feature_noise_sigma", cfg.feature_noise_sigma, 0.0)
         return cfg
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from navfail.checks import ConfigError, check_bool, check_choice, check_number
+from navfail.checks import ConfigError, check_bool, check_choice, check_number, check_path
 from navfail.cli import set_project_root
 
 set_project_root(__file__)
@@ -30,6 +30,9 @@ def main(cfg: DictConfig) -> str:
         if not cfg.ckpt:
             raise ConfigError("ckpt: give the checkpoint to export, e.g. "
                              "ckpt=checkpoints/train/<run>/fold_0/best.ckpt")
+        check_path("ckpt", cfg.ckpt)
+        if cfg.out:
+            check_path("out", cfg.out)
         if cfg.threshold is not None:
             check_number("threshold", cfg.threshold, 0.0, 1.0)
         check_choice("format", cfg.format, SUFFIX)
@@ -39,7 +42,7 @@ def main(cfg: DictConfig) -> str:
         if out.suffix != f".{want}":
             raise ConfigError(f"out: a {cfg.format} monitor file ends in .{want}, got {out}")
         path = export_monitor(cfg.ckpt, out, cfg.threshold, cfg.format,
-                              overwrite=bool(cfg.overwrite))
+                              overwrite=cfg.overwrite)
         write_json(Path(cfg.paths.output_dir) / "export.json",
                    {"ckpt": str(cfg.ckpt), "monitor": str(path), "format": cfg.format})
         print(f"monitor written to {path}")

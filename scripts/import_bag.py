@@ -14,7 +14,7 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_bool, check_path
 from navfail.cli import set_project_root
 
 set_project_root(__file__)
@@ -33,12 +33,14 @@ def main(cfg: DictConfig) -> str:
         if not cfg.bags or not cfg.out:
             raise ConfigError("bags, out: give the bag(s) and the log to write, e.g. "
                               "bags=my_bag/ out=runs.parquet")
-        out = check_log_target(cfg.out, bool(cfg.overwrite))
+        check_path("bags", cfg.bags)
+        overwrite = check_bool("overwrite", cfg.overwrite)
+        out = check_log_target(check_path("out", cfg.out), overwrite)
         settings = BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
         th = LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels, resolve=True),
                                        "labels")
         log = import_bags(cfg.bags, settings, th)
-        path = write_log(out, log, overwrite=bool(cfg.overwrite))
+        path = write_log(out, log, overwrite=overwrite)
         counts = severity_counts(log)
         summary = {"bags": str(cfg.bags), "out": str(path), "episodes": log.n_episodes,
                    "ticks": log.n_ticks, "severity_ticks": counts,

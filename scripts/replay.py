@@ -23,7 +23,7 @@ set_project_root(__file__)
 def main(cfg: DictConfig) -> dict:
     from pathlib import Path
 
-    from navfail.checks import check_int
+    from navfail.checks import check_int, check_path
     from navfail.cli import run_validated
     from navfail.data import bags, logs
     from navfail.experiments.replay import replay_to_folder
@@ -32,6 +32,8 @@ def main(cfg: DictConfig) -> dict:
         if not cfg.monitor or not cfg.log:
             raise ConfigError("monitor, log: give the exported monitor and the log, e.g. "
                               "monitor=best.monitor.pt log=runs.parquet")
+        check_path("monitor", cfg.monitor)
+        check_path("log", cfg.log)
         check_int("max_figures", cfg.max_figures, low=0)
         th = logs.LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels), "labels")
         settings = bags.BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))

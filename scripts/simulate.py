@@ -14,7 +14,7 @@ import time
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_bool, check_path
 from navfail.cli import run_validated, set_project_root
 from navfail.files import write_json
 
@@ -40,18 +40,22 @@ def main(cfg: DictConfig) -> dict:
     win_cfg = run_validated(lambda: WindowConfig.from_dict(data.get("windows")))
     run_validated(lambda: check_window_span(sim_cfg, win_cfg))
     seed = run_validated(lambda: _seed(cfg.seed))
+    overwrite = run_validated(lambda: check_bool("overwrite", cfg.overwrite))
+    force = run_validated(lambda: check_bool("force", cfg.force))
     if cfg.export:  # refuse a bad export target before simulating
         from navfail.data.logs import check_log_target
 
-        run_validated(lambda: check_log_target(cfg.export, bool(cfg.overwrite), "export"))
+        run_validated(lambda: check_log_target(check_path("export", cfg.export), overwrite,
+                                               "export"))
     if cfg.export_bag:
         from navfail.data.bags import check_bag_target
 
-        run_validated(lambda: check_bag_target(cfg.export_bag, cfg.export_bag_storage,
+        run_validated(lambda: check_bag_target(check_path("export_bag", cfg.export_bag),
+                                               cfg.export_bag_storage,
                                                "export_bag"))
     t0 = time.perf_counter()
     cache_dir = cfg.paths.cache_dir if cfg.data.get("cache", True) else None
-    if cfg.force and cache_dir is not None:
+    if force and cache_dir is not None:
         from navfail.data.simulated import cache_path
 
         cache_path(sim_cfg, seed, cache_dir).unlink(missing_ok=True)
@@ -69,7 +73,7 @@ def main(cfg: DictConfig) -> dict:
         from navfail.data.logs import log_from_episodes, write_log
 
         out = run_validated(lambda: write_log(cfg.export, log_from_episodes(episodes, sim_cfg),
-                                              overwrite=bool(cfg.overwrite)))
+                                              overwrite=overwrite))
         print(f"episode log written to {out} ({episodes.n_episodes} episodes, "
               f"{episodes.n_steps} ticks)")
     if cfg.export_bag:

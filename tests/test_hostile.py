@@ -5,6 +5,7 @@ would fail on the code before this round."""
 from __future__ import annotations
 
 import os
+import re
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -727,3 +728,186 @@ def test_replay_of_200_bags_runs_in_the_memory_of_one(trained, tmp_path):
     print(f"\nreplay peak RSS: 20 bags {peaks[20]:.1f} MB, 200 bags {peaks[200]:.1f} MB "
           f"(+{peaks[200] - peaks[20]:.1f} MB)")
     assert peaks[200] - peaks[20] <= 10.0
+
+
+# ------------------------------------------------------------------ found by a hostile review
+
+
+@pytest.mark.parametrize(("job", "args", "message"), [
+    ("import_bag", ["bags=x", "out=x.parquet", "overwrite=no"],
+     "overwrite: must be true or false, got 'no'"),
+    ("simulate", ["force=maybe"], "force: must be true or false, got 'maybe'"),
+    ("simulate", ["overwrite=off"], "overwrite: must be true or false, got 'off'"),
+    ("reproduce", ["profile=quick", "publish=maybe"], "publish: must be true or false"),
+    ("reproduce", ["profile=quick", "publish=true"], "publish: the quick profile is a smoke"),
+    ("reproduce", ["profile=quick", "force=maybe"], "force: must be true or false"),
+    ("reproduce", ["profile=quick", "seed=abc"], "seed: must be an integer >= 0, got 'abc'"),
+    ("reproduce", ["profile=quick", "analysis=123"], "analysis: must be a list"),
+    ("export", ["ckpt=[a,b]"], "ckpt: must be a file or folder path, got ['a', 'b']"),
+    ("export", ["ckpt=x.ckpt", "out=123"], "out: must be a file or folder path, got 123"),
+    ("replay", ["monitor=123", "log=x"], "monitor: must be a file or folder path, got 123"),
+    ("replay", ["monitor=x", "log=[a,b]"], "log: must be a file or folder path"),
+    ("replay", ["monitor=x.pt", "log=/no/such.parquet"], "monitor: no such file x.pt"),
+    ("import_bag", ["bags=123", "out=x.parquet"], "bags: must be a file or folder path"),
+    ("import_bag", ["bags=x", "out=123"], "out: must be a file or folder path, got 123"),
+    ("import_bag", ["bags=x", "out=x.parquet", "bag.dt=1e-9"],
+     "bag.dt: must be a finite number >= 0.001, got 1e-09"),
+    ("import_bag", ["bags=x", "out=x.parquet", "bag.max_range=-5"], "bag.max_range: must be"),
+    ("import_bag", ["bags=x", "out=x.parquet", "bag.beam_angles_deg=[0,0]"],
+     "bag.beam_angles_deg: each beam angle once, got [0.0, 0.0]"),
+    ("simulate", ["export=123"], "export: must be a file or folder path, got 123"),
+    ("train", ["data=logs", "data.path=123"], "data.path: must be a file or folder path"),
+    ("train", ["model=lr", "data.windows.n_normal=0"],
+     "data.windows.n_normal: must be an integer >= 1, got 0"),
+    ("train", ["model=lr", "+model.foo=1"], "model.foo: unknown setting of"),
+    ("train", ["model=xgb", "+model.foo=1"], "model.foo: unknown XGBoost setting"),
+    ("train", ["+foo=1"], "foo: unknown setting; allowed: calibration, callbacks"),
+    ("export", ["+foo=1"], "foo: unknown setting; allowed: ckpt, format, out"),
+    ("closed_loop", ["+weighting_params.fixed.lam=-5"],
+     "weighting_params.fixed.lam: must be a finite number >= 0, got -5"),
+])
+def test_settings_a_hostile_review_found(job, args, message, tmp_path, capsys, monkeypatch):
+    """Each was a raw traceback, a wrong name, or silently accepted (``overwrite=no``
+    replaced the file: any non-empty string was true; ``publish=maybe`` overwrote the
+    committed report with the quick profile's)."""
+    code, _, err = script_in_process(job, [*args, f"hydra.run.dir={tmp_path}"], capsys,
+                                     monkeypatch, {"NAVFAIL_CACHE_DIR": str(tmp_path / "c")})
+    assert code == 2, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith(f"error: {message}"), err[-500:]
+
+
+def test_replay_names_the_log_setting(trained, tmp_path, capsys, monkeypatch):
+    (tmp_path / "empty").mkdir()
+    for log, message in ((tmp_path / "none.parquet", "log: no such file or folder"),
+                         (tmp_path / "empty", "log: ")):
+        code, _, err = script_in_process("replay", [f"monitor={trained['monitor']}",
+                                                    f"log={log}",
+                                                    f"hydra.run.dir={tmp_path / 'r'}"],
+                                         capsys, monkeypatch)
+        assert code == 2 and err.strip().splitlines()[-1].startswith(f"error: {message}")
+
+
+def _edit_log(trained, tmp_path, edit_meta=None, edit_table=None):
+    import json
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from navfail.data import logs
+
+    table = pq.read_table(trained["log"])
+    meta = json.loads(table.schema.metadata[logs.META_KEY])
+    if edit_meta:
+        meta = edit_meta(meta)
+    if edit_table:
+        table = edit_table(table, pa)
+    path = tmp_path / "edited.parquet"
+    pq.write_table(table.replace_schema_metadata({logs.META_KEY: json.dumps(meta)}), path)
+    return path
+
+
+def _huge_x(table, pa):
+    x = table.column("x").to_numpy().copy()
+    x[30] = 1e30
+    return table.set_column(table.column_names.index("x"), "x", pa.array(x))
+
+
+@pytest.mark.parametrize(("edit_meta", "edit_table", "message"), [
+    (None, _huge_x, r"episode 0, column 'x': 1e\+30 at tick 30 \(t = 3\.000 s\); a pose or "
+     r"velocity must be within \+-1e\+06"),
+    (lambda m: {**m, "v_max": -1}, None, r"metadata v_max: must be a finite number > 0"),
+    (lambda m: {**m, "v_max": "abc"}, None, r"metadata v_max: must be a finite number > 0"),
+    (lambda m: [1, 2], None, r"the 'navfail' metadata must be a JSON object, got list"),
+    (lambda m: {**m, "goal": [1]}, None, r"the file, metadata goal: must be \[x, y\]"),
+    (lambda m: {**m, "start": "abc"}, None, r"the file, metadata start: must be \[x, y\]"),
+    (lambda m: {**m, "episodes": []}, None, r"metadata episodes must map each episode id"),
+    (lambda m: {**m, "episodes": {**m["episodes"], "0": {**m["episodes"]["0"],
+                                                         "goal": [1e9, 0]}}}, None,
+     r"episode 0, metadata goal: must be \[x, y\], finite and within \+-1e\+06 m"),
+])
+def test_log_values_and_metadata_a_hostile_review_found(trained, tmp_path, edit_meta,
+                                                        edit_table, message):
+    """Each was accepted (a negative v_max trained; a file-level goal of [1] was never
+    read) or failed late (a finite huge x reached training as NaN features, sklearn's
+    ``Input contains NaN`` traceback; replay named no file, episode or tick)."""
+    from navfail.data import logs
+
+    path = _edit_log(trained, tmp_path, edit_meta, edit_table)
+    with pytest.raises(logs.LogError, match=message):
+        logs.read_log(path)
+
+
+def test_a_bag_topic_named_but_absent_is_refused(sim, tmp_path):
+    """Was: skipped silently, and the labels changed (near-miss ticks 191 -> 89)."""
+    from navfail.data import bags, logs
+
+    bag = _bag(sim, tmp_path / "bag")
+    s = bags.BagImport.from_dict({"topics": {"odom": "/odom", "scan": "/scan",
+                                             "clearance": "/nope"}})
+    with pytest.raises(logs.LogError, match=r"no topic '/nope' \(topics.clearance\); the bag "
+                       r"has \['/bumper', '/clearance', "):
+        bags.import_bags(bag, s)
+
+
+def test_checkpoints_and_monitors_a_hostile_review_found(trained, tmp_path):
+    import shutil
+
+    import torch
+
+    from navfail.checks import ConfigError
+    from navfail.models.checkpoints import read_checkpoint
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.module import load_script
+    from navfail.monitor.streaming import StreamingMonitor
+
+    ck = torch.load(trained["ckpt"], weights_only=True)
+    ck["state_dict"] = {k: torch.full_like(v, float("nan")) if v.is_floating_point() else v
+                        for k, v in ck["state_dict"].items()}
+    torch.save(ck, tmp_path / "nan.ckpt")
+    with pytest.raises(ConfigError, match=r"weights \['linear.weight', 'linear.bias'\] are "
+                       "not finite"):
+        export_monitor(tmp_path / "nan.ckpt", tmp_path / "nan.pt")
+    # a monitor file with NaN weights (written by hand) is refused on load and on reload
+    m = load_script(trained["monitor"])
+    with torch.no_grad():
+        m.net.linear.weight.fill_(float("nan"))
+    m.save(str(tmp_path / "nan_monitor.pt"))
+    with pytest.raises(ConfigError, match="are not finite"):
+        load_script(tmp_path / "nan_monitor.pt")
+    running = StreamingMonitor(trained["monitor"])
+    with pytest.raises(ConfigError, match="are not finite"):
+        running.reload(tmp_path / "nan_monitor.pt")
+    for bad in (torch.nn.Linear(2, 1), None, 3):
+        with pytest.raises(ConfigError, match="is not a navfail monitor"):
+            running.reload(bad)
+    # a folder, an unpickled object and a truncated file, each said plainly
+    shutil.copy(trained["ckpt"], tmp_path / "trunc.ckpt")
+    data = (tmp_path / "trunc.ckpt").read_bytes()
+    (tmp_path / "trunc.ckpt").write_bytes(data[: len(data) // 3])
+    torch.save({"x": torch.nn.Linear(1, 1)}, tmp_path / "obj.ckpt")
+    for path, message in ((tmp_path, "is a folder; give the checkpoint file"),
+                          (tmp_path / "obj.ckpt", "holds more than tensors and plain data"),
+                          (tmp_path / "trunc.ckpt", "is not a readable checkpoint (truncated")):
+        with pytest.raises(ConfigError, match=re.escape(message)) as e:
+            read_checkpoint(path)
+        assert len(str(e.value)) < 500 and "\n" not in str(e.value)
+
+
+def test_streaming_push_refuses_what_is_not_one_timestep_of_numbers(trained):
+    """Was: raw RuntimeError, OverflowError and AttributeError, or silent acceptance of
+    numeric strings, bools, None (read as no echo) and misspelt channel names."""
+    import torch
+
+    from navfail.checks import ConfigError
+    from navfail.monitor.streaming import StreamingMonitor
+
+    s = StreamingMonitor(trained["monitor"])
+    good = [1.0, 1.0, 0.5, 0.4, 0.0, 2.0, 3.0, 4.0, 5.0, 5.0][: s.n_channels]
+    assert s.push(torch.tensor(good, requires_grad=True)).steps_needed == 9
+    for bad in ([10**400, *good[1:]], ["1"] * len(good), [True] * len(good),
+                [None, *good[1:]], [good], None, "1,2,3"):
+        with pytest.raises(ConfigError, match="step: expected"):
+            s.push(bad)
+    with pytest.raises(ConfigError, match=r"unknown \['zz'\]"):
+        s.push({**dict(zip(s.channels, good, strict=True)), "zz": 1.0})
+    assert s.steps_needed() == 9  # nothing bad entered the buffer

@@ -413,7 +413,7 @@ def test_streaming_push_refuses_bad_steps_and_keeps_its_buffer(trained):
     for bad, msg in (([*good[:3], float("nan"), *good[4:]], "channel 'v' is NaN"),
                      ([*good[:1], 2e6, *good[2:]], "channel 'y' is beyond"),
                      ([*good[:6], -0.5, *good[7:]], "range reading 'r1' is -0.5"),
-                     (["a"] * 11, "expected 11 numbers"),
+                     (["a"] * 11, "expected one timestep of 11 numbers"),
                      ({"x": 1.0}, "missing channels")):
         with pytest.raises(ValueError, match=msg):
             sm.push(bad)

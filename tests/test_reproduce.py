@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import re
-import shutil
 import subprocess
 
 import numpy as np
@@ -478,9 +477,10 @@ def test_stored_result_of_the_wrong_shape_is_named_when_report_skips_it(
     (or was dropped with only ``nothing stored for this config, skipped``)."""
     script_env = _store_copy(quick, tmp_path, script_env)
     analyses = tmp_path / "cache" / "reproduce" / "analyses"
+    originals = sorted((quick["cache"] / "reproduce" / "analyses").glob("paired-*.json"))
+    assert originals  # the quick profile's, and variants other tests stored
     for k, (res, why) in enumerate(WRONG_SHAPES):
-        stored = list(analyses.glob("paired-*.json"))
-        assert stored  # the quick profile's, and variants other tests stored
+        stored = [analyses / f.name for f in originals]
         for f in stored:
             _forge(f, res)
         r = reproduce_here(["analysis=report"], tmp_path / f"b{k}", script_env, capsys,
@@ -490,7 +490,6 @@ def test_stored_result_of_the_wrong_shape_is_named_when_report_skips_it(
                          rf"\(paired-\w+\.json was unusable: {re.escape(why)}\), skipped",
                          r.stdout), r.stdout
         assert len(list(analyses.glob("paired-*.json"))) == len(stored) - 1
-        shutil.copy(quick["cache"] / "reproduce" / "analyses" / stored[0].name, stored[0])
 
 
 def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_the_rest(

@@ -40,11 +40,13 @@ import numpy as np
 from navfail import labels
 from navfail.checks import (
     ConfigError,
+    brief,
     check_choice,
     check_int,
     check_list,
     check_number,
     check_output_path,
+    check_path,
     reject_unknown,
 )
 from navfail.data.logs import EpisodeLog, LabelThresholds, LogError, Mission, label_log, validate
@@ -74,54 +76,59 @@ class BagImport:
     max_stamp_backstep_s: float = 0.1
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> BagImport:
-        reject_unknown("", d, ("topics", "dt", "max_range", "beam_angles_deg",
-                               "beam_half_width_deg", "split_gap_s", "min_ticks",
-                               "max_stamp_backstep_s"))
+    def from_dict(cls, d: dict[str, Any], prefix: str = "bag") -> BagImport:
+        """The settings of a ``bag`` config block; errors name ``<prefix>.<field>``."""
+        at = f"{prefix}." if prefix else ""
+        reject_unknown(prefix, d, ("topics", "dt", "max_range", "beam_angles_deg",
+                                   "beam_half_width_deg", "split_gap_s", "min_ticks",
+                                   "max_stamp_backstep_s"))
         topics = dict(d.get("topics") or {})
-        reject_unknown("topics", topics, TOPICS)
+        reject_unknown(f"{at}topics", topics, TOPICS)
         for t in REQUIRED_TOPICS:
             if not topics.get(t):
-                raise ConfigError(f"topics.{t}: required (the {EXPECTED[t][0]} topic)")
+                raise ConfigError(f"{at}topics.{t}: required (the {EXPECTED[t][0]} topic)")
+        angles = tuple(check_number(f"{at}beam_angles_deg", a, -360.0, 360.0)
+                       for a in check_list(f"{at}beam_angles_deg", d.get(
+                           "beam_angles_deg", cls.beam_angles_deg), min_len=1))
+        if len(set(angles)) != len(angles):
+            raise ConfigError(f"{at}beam_angles_deg: each beam angle once, got {list(angles)}")
         out = cls(topics={k: v for k, v in topics.items() if v},
-                  dt=check_number("dt", d.get("dt", 0.1), 0.0, open_low=True),
-                  max_range=check_number("max_range", d.get("max_range", 5.0), 0.0,
+                  # 1 ms: a tick rate of 1 kHz, ten times any navigation stack's
+                  dt=check_number(f"{at}dt", d.get("dt", 0.1), 1e-3),
+                  max_range=check_number(f"{at}max_range", d.get("max_range", 5.0), 0.0,
                                          open_low=True),
-                  beam_angles_deg=tuple(check_number("beam_angles_deg", a, -360.0, 360.0)
-                                        for a in check_list("beam_angles_deg", d.get(
-                                            "beam_angles_deg", cls.beam_angles_deg))),
-                  beam_half_width_deg=check_number("beam_half_width_deg",
+                  beam_angles_deg=angles,
+                  beam_half_width_deg=check_number(f"{at}beam_half_width_deg",
                                                    d.get("beam_half_width_deg", 22.5), 0.0,
                                                    180.0, open_low=True),
-                  split_gap_s=check_number("split_gap_s", d.get("split_gap_s", 1.0), 0.0,
+                  split_gap_s=check_number(f"{at}split_gap_s", d.get("split_gap_s", 1.0), 0.0,
                                            open_low=True),
-                  min_ticks=check_int("min_ticks", d.get("min_ticks", 2), low=2),
+                  min_ticks=check_int(f"{at}min_ticks", d.get("min_ticks", 2), low=2),
                   max_stamp_backstep_s=check_number(
-                      "max_stamp_backstep_s", d.get("max_stamp_backstep_s", 0.1), 0.0))
-        if not out.beam_angles_deg:
-            raise ConfigError("beam_angles_deg: needs at least one beam angle")
+                      f"{at}max_stamp_backstep_s", d.get("max_stamp_backstep_s", 0.1), 0.0))
         if out.split_gap_s <= out.dt:
-            raise ConfigError(f"split_gap_s: must exceed dt ({out.dt}), got {out.split_gap_s}")
+            raise ConfigError(f"{at}split_gap_s: must exceed dt ({out.dt}), got "
+                              f"{out.split_gap_s}")
         return out
 
 
-def bag_paths(path: str | Path) -> list[Path]:
+def bag_paths(path: str | Path, field: str = "bags") -> list[Path]:
     """The bags under ``path``: itself if it is a bag (a rosbag2 folder with
     ``metadata.yaml``, a ``.db3`` / ``.mcap`` file or a ROS 1 ``.bag``), else every bag
     directly inside it, sorted by name."""
-    p = Path(path)
+    p = check_path(field, path)
     if _is_bag(p):
         return [p]
     if p.is_dir():
         found = sorted(c for c in p.iterdir() if _is_bag(c))
         if found:
             return found
-        raise ConfigError(f"bags: {p} is neither a bag nor a folder of bags (a rosbag2 "
+        raise ConfigError(f"{field}: {p} is neither a bag nor a folder of bags (a rosbag2 "
                           "folder with metadata.yaml, a .db3 / .mcap file or a ROS 1 .bag)")
     if p.exists():
-        raise ConfigError(f"bags: {p} is not a bag (a rosbag2 folder with metadata.yaml, a "
+        raise ConfigError(f"{field}: {p} is not a bag (a rosbag2 folder with metadata.yaml, a "
                           ".db3 / .mcap file or a ROS 1 .bag)")
-    raise ConfigError(f"bags: no such file or folder {p}")
+    raise ConfigError(f"{field}: no such file or folder {p}")
 
 
 def _is_bag(p: Path) -> bool:
@@ -191,12 +198,14 @@ def _import_one(bag: Path, s: BagImport) -> list[dict[str, Any]]:
             for key in REQUIRED_TOPICS:
                 if s.topics[key] not in by_topic:
                     raise LogError(f"{bag}: no topic {s.topics[key]!r} (topics.{key}); the "
-                                   f"bag has {sorted(by_topic)}")
+                                   f"bag has {brief(sorted(by_topic))}")
             conns = []
             for key, topic in s.topics.items():
                 c = by_topic.get(topic)
-                if c is None:
-                    continue  # an optional topic this bag does not carry
+                if c is None:  # a topic named in the settings is one the user expects
+                    raise LogError(f"{bag}: no topic {topic!r} (topics.{key}); the bag has "
+                                   f"{brief(sorted(by_topic))}. Leave topics.{key} null for "
+                                   "bags without it")
                 allowed = EXPECTED[key]
                 if allowed is not None and c.msgtype not in allowed:
                     raise LogError(f"{bag}: topic {topic!r} (topics.{key}) is {c.msgtype}; "

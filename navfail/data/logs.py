@@ -47,9 +47,9 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError, brief, check_number, check_output_path
+from navfail.checks import ConfigError, brief, check_number, check_output_path, check_path
 from navfail.files import atomic_write
-from navfail.monitor.inputs import clean_ranges
+from navfail.monitor.inputs import MOTION_LIMIT, clean_ranges
 from navfail.sim.scenarios import Labels
 
 #: The file-metadata key and the schema this module reads and writes.
@@ -223,23 +223,24 @@ def log_from_episodes(ep, cfg, source: str = "navfail simulator") -> EpisodeLog:
 # ---------------------------------------------------------------------------- reading
 
 
-def log_files(path: str | Path) -> list[Path]:
-    """The Parquet files of ``path`` (a file, or a folder's ``*.parquet`` sorted by name)."""
-    p = Path(path)
+def log_files(path: str | Path, field: str = "data.path") -> list[Path]:
+    """The Parquet files of ``path`` (a file, or a folder's ``*.parquet`` sorted by name);
+    errors name the setting ``field``."""
+    p = check_path(field, path)
     if p.is_dir():
         files = sorted(p.glob("*.parquet"))
         if not files:
-            raise LogError(f"data.path: {p} holds no .parquet files")
+            raise LogError(f"{field}: {p} holds no .parquet files")
         return files
     if not p.is_file():
-        raise LogError(f"data.path: no such file or folder {p}")
+        raise LogError(f"{field}: no such file or folder {p}")
     return [p]
 
 
-def read_log(path: str | Path) -> EpisodeLog:
+def read_log(path: str | Path, field: str = "data.path") -> EpisodeLog:
     """Read and validate one Parquet log, or every ``*.parquet`` file of a folder (one
     episode may not span two files; every file must share dt, beams and range)."""
-    logs = [_read_one(f) for f in log_files(path)]
+    logs = [_read_one(f) for f in log_files(path, field)]
     if len(logs) == 1:
         return logs[0]
     first = logs[0]
@@ -286,6 +287,9 @@ def _read_one(path: Path) -> EpisodeLog:
         meta = json.loads(raw_meta)
     except ValueError:
         raise LogError(f"{name}: the 'navfail' metadata is not JSON") from None
+    if not isinstance(meta, dict):
+        raise LogError(f"{name}: the 'navfail' metadata must be a JSON object, got "
+                       f"{type(meta).__name__}")
     if meta.get("format") != FORMAT or meta.get("version") != SCHEMA_VERSION:
         raise LogError(f"{name}: metadata format {meta.get('format')!r} version "
                        f"{meta.get('version')!r}; this navfail reads {FORMAT!r} version "
@@ -367,12 +371,25 @@ def _read_one(path: Path) -> EpisodeLog:
     if "severity" in names:
         columns["severity"] = col("severity", np.int8)
     readings = np.stack([col(f"r{i}") for i in range(n_beams)], axis=1)
-    eps_meta = meta.get("episodes") or {}
+    eps_meta = meta.get("episodes")
+    eps_meta = {} if eps_meta is None else eps_meta
+    if not isinstance(eps_meta, dict) or not all(isinstance(e, dict)
+                                                 for e in eps_meta.values()):
+        raise LogError(f"{name}: metadata episodes must map each episode id to its mission "
+                       f"({{id: {{start, goal, path}}}}), got {brief(meta.get('episodes'))}")
+    for key in ("start", "goal"):  # the file's defaults, checked even where unused
+        if meta.get(key) is not None:
+            _point(name, "the file", key, meta[key])
     missions = [_mission(name, eid, eps_meta.get(str(eid), {}), meta, columns,
                          int(o), int(c))
                 for eid, o, c in zip(ids, np.concatenate([[0], np.cumsum(counts)[:-1]]),
                                      counts, strict=True)]
     v_max = meta.get("v_max")
+    if v_max is not None:
+        try:
+            check_number("metadata v_max", v_max, 0.0, open_low=True)
+        except ConfigError as e:
+            raise LogError(f"{name}: {e}") from None
     log = EpisodeLog(ids=ids, offsets=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
                      columns=columns, readings=readings, dt=float(dt),
                      beam_angles_deg=tuple(float(a) for a in meta["beam_angles_deg"]),
@@ -387,6 +404,16 @@ def _plain(v: Any) -> Any:
     return int(v) if isinstance(v, int | np.integer) else str(v)
 
 
+def _point(name: str, where: str, key: str, v: Any) -> tuple[float, float]:
+    """A mission point from the metadata: ``[x, y]``, finite, within the motion limit."""
+    if (not isinstance(v, list | tuple) or len(v) != 2
+            or not all(isinstance(c, int | float) and not isinstance(c, bool)
+                       and math.isfinite(c) and abs(c) <= MOTION_LIMIT for c in v)):
+        raise LogError(f"{name}: {where}, metadata {key}: must be [x, y], finite and within "
+                       f"+-{MOTION_LIMIT:g} m, got {brief(v)}")
+    return float(v[0]), float(v[1])
+
+
 def _mission(name: str, eid: Any, em: dict, meta: dict, columns: dict, start_row: int,
              count: int) -> Mission:
     """An episode's mission: its own metadata, else the file's default, else (start, goal)
@@ -396,10 +423,7 @@ def _mission(name: str, eid: Any, em: dict, meta: dict, columns: dict, start_row
         v = em.get(key, meta.get(key))
         if v is None:
             return float(columns["x"][row]), float(columns["y"][row])
-        if (not isinstance(v, list | tuple) or len(v) != 2
-                or not all(isinstance(c, int | float) and math.isfinite(c) for c in v)):
-            raise LogError(f"{name}: episode {eid!r}, metadata {key}: must be [x, y], got {v!r}")
-        return float(v[0]), float(v[1])
+        return _point(name, f"episode {eid!r}", key, v)
 
     path = em.get("path")
     if path is not None:
@@ -436,6 +460,11 @@ def validate(log: EpisodeLog, name: str = "log") -> None:
                 i = int(np.argmax(bad))
                 raise LogError(f"{where}, column {c!r}: {a[i]} at tick {i} (t = "
                                f"{t[rows][i]:.3f} s); values must be finite")
+            if c in POSE and not np.abs(a).max() <= MOTION_LIMIT:
+                i = int(np.argmax(np.abs(a) > MOTION_LIMIT))
+                raise LogError(f"{where}, column {c!r}: {a[i]:g} at tick {i} (t = "
+                               f"{t[rows][i]:.3f} s); a pose or velocity must be within "
+                               f"+-{MOTION_LIMIT:g}, as the monitor reads it")
         for c in ("clearance", "clearance_reading"):
             if c in log.columns and (log.columns[c][rows] < 0).any():
                 i = int(np.argmax(log.columns[c][rows] < 0))

@@ -124,7 +124,12 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
                          f"{', '.join(weightings)}")
     params = {w: dict(given.get(w) or {}) for w in weightings}
     for w, p in params.items():
-        weight_fn_from_config({"scheme": w, "params": p})
+        try:
+            weight_fn_from_config({"scheme": w, "params": p})
+        except ConfigError as e:
+            msg = str(e)
+            raise ConfigError(msg if msg.startswith("weighting_params.")
+                              else f"weighting_params.{w}.{msg}") from None
     return sim_cfg, params
 
 

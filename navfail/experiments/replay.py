@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from navfail import labels
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_path
 from navfail.data.bags import BagImport, bag_paths, import_bag_log
 from navfail.data.logs import (
     EpisodeLog,
@@ -202,9 +202,9 @@ def log_parts(path: str | Path, bag_settings: BagImport,
     """``(number of parts, the parts)`` of what ``path`` names, read one at a time: each
     Parquet file of a log (or a folder of them), or each bag of a bag (or a folder of
     bags), so a replay holds one part in memory, never the fleet."""
-    p = Path(path)
+    p = check_path("log", path)
     if p.suffix == ".parquet" or (p.is_dir() and any(p.glob("*.parquet"))):
-        files = log_files(p)
+        files = log_files(p, "log")
         first = read_log(files[0])  # fails fast on a bad first file
 
         def parquet() -> Iterator[EpisodeLog]:
@@ -218,7 +218,7 @@ def log_parts(path: str | Path, bag_settings: BagImport,
                 yield lg
 
         return len(files), parquet()
-    found = bag_paths(p)
+    found = bag_paths(p, "log")
 
     def each_bag() -> Iterator[EpisodeLog]:
         empty = []

@@ -25,7 +25,14 @@ from typing import Any
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.checks import ConfigError, check_int, check_list, check_number
+from navfail.checks import (
+    ConfigError,
+    check_bool,
+    check_int,
+    check_list,
+    check_number,
+    check_path,
+)
 from navfail.data.logs import LabelThresholds
 from navfail.experiments.analyses import NAMES, run_analysis, sections
 from navfail.experiments.analyses.context import Context
@@ -45,7 +52,7 @@ def select(analysis: Any) -> tuple[list[str], bool]:
     """``(names, compute)`` for the ``analysis`` setting; ``report`` computes nothing."""
     if analysis in ("all", "report"):
         return list(NAMES), analysis == "all"
-    names = [analysis] if isinstance(analysis, str) else list(analysis)
+    names = [analysis] if isinstance(analysis, str) else check_list("analysis", analysis)
     bad = [n for n in names if n not in NAMES]
     if bad or not names:
         raise ConfigError(f"analysis: unknown {bad[0] if bad else names!r}; allowed: all, "
@@ -86,7 +93,16 @@ def check_config(c: dict[str, Any]) -> None:
     from navfail.experiments.closed_loop import check_config as check_closed_loop
     from navfail.weighting import DEFAULTS
 
+    check_int("seed", c["seed"], low=0)
     check_int("n_folds", c["n_folds"], low=2)
+    for flag in ("force", "publish"):
+        check_bool(flag, c[flag])
+    if c["publish"] and c.get("profile_name", "default") == "quick":
+        raise ConfigError("publish: the quick profile is a smoke test on small data; "
+                          "docs/REPRODUCTION.md is published from the default profile (or "
+                          "your own), never from profile=quick")
+    if c["data"].get("logs", {}).get("path"):
+        check_path("data.logs.path", c["data"]["logs"]["path"])
     for name, d in c["data"].items():
         if isinstance(d, dict) and d.get("kind", "sim") == "sim" and name != "logs":
             SimConfig.from_dict(d, prefix=f"data.{name}")
@@ -195,7 +211,7 @@ def log_digest(path: str | None) -> list[list[str]]:
     from navfail.data.logs import log_files
 
     out = []
-    for f in log_files(path):
+    for f in log_files(path, "data.logs.path"):
         h = hashlib.sha256()
         with open(f, "rb") as fh:
             for chunk in iter(lambda: fh.read(1 << 20), b""):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -73,6 +74,10 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
         except InstantiationException as e:  # Hydra wraps our own setting errors
             if isinstance(e.__cause__, ConfigError):
                 raise e.__cause__ from None
+            unknown = re.search(r"unexpected keyword argument '(\w+)'", str(e.__cause__))
+            if isinstance(e.__cause__, TypeError) and unknown:
+                raise ConfigError(f"model.{unknown.group(1)}: unknown setting of "
+                                  f"{cfg.get('_target_')}") from None
             raise
 
     factory()  # every setting checked now, before any data is built

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from sklearn.ensemble import RandomForestClassifier
 
-from navfail.checks import check_int, check_number
+from navfail.checks import ConfigError, check_int, check_number
 from navfail.models.base import two_columns
 
 
@@ -48,6 +48,13 @@ class XGBoostEstimator:
         n_estimators = check_int("model.n_estimators", n_estimators, low=1)
         max_depth = check_int("model.max_depth", max_depth, low=1)
         learning_rate = check_number("model.learning_rate", learning_rate, 0.0, open_low=True)
+        from xgboost import XGBClassifier
+
+        # XGBoost passes unknown keywords to its booster and only warns at fit
+        unknown = sorted(set(kwargs) - set(XGBClassifier().get_params()))
+        if unknown:
+            raise ConfigError(f"model.{unknown[0]}: unknown XGBoost setting (see "
+                              "xgboost.XGBClassifier's parameters)")
         self.params = dict(n_estimators=n_estimators, max_depth=max_depth,
                            learning_rate=learning_rate, n_jobs=n_jobs, random_state=seed,
                            tree_method="hist", eval_metric="logloss", **kwargs)

@@ -60,6 +60,11 @@ def build_monitor(ck: dict[str, Any], threshold: float | None = None,
                     **(hp.get("net") or {}))
     state = {k[len("net."):]: v for k, v in (ck.get("state_dict") or {}).items()
              if k.startswith("net.")}
+    broken = [k for k, v in state.items() if not bool(torch.isfinite(v).all())]
+    if broken:
+        raise ConfigError(f"ckpt: {where}: weights {brief(broken)} are not finite (NaN or "
+                          "infinite: a diverged fit); such a monitor would alert on every "
+                          "window. Train again, e.g. with a lower model.optimizer.lr")
     try:
         net.load_state_dict(state)
     except RuntimeError as e:

@@ -27,7 +27,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, bounded
 from navfail.features import FeatureExtractor
 from navfail.monitor.inputs import MOTION_LIMIT, clean_tensor, fail_safe_tensor
 
@@ -172,11 +172,23 @@ def load_script(path: str | Path, field: str = "monitor") -> torch.jit.ScriptMod
             m = torch.jit.load(str(p))
         except (RuntimeError, ValueError, OSError) as e:
             first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-            raise ConfigError(f"{field}: {p} is not a TorchScript file ({first[:120]}); a "
-                              "training checkpoint (.ckpt) becomes a monitor with "
+            raise ConfigError(f"{field}: {p} is not a TorchScript file ({bounded(first, 200)}); "
+                              "a training checkpoint (.ckpt) becomes a monitor with "
                               "scripts/export.py") from None
+    return check_monitor(m, f"{field}: {p}")
+
+
+def check_monitor(m: object, where: str = "monitor") -> torch.jit.ScriptModule:
+    """``m`` if it is a navfail monitor (metadata, push, reset) with finite weights; else a
+    :class:`ConfigError` saying what it is."""
     if not (hasattr(m, "metadata") and hasattr(m, "push") and hasattr(m, "reset")):
-        raise ConfigError(f"{field}: {p} is TorchScript but not a navfail monitor (no "
+        what = "TorchScript but " if isinstance(m, torch.jit.ScriptModule) else ""
+        raise ConfigError(f"{where} is {what}not a navfail monitor ({type(m).__name__}: no "
                           "metadata, push or reset); export one with scripts/export.py")
+    bad = [n for n, t in [*m.named_parameters(), *m.named_buffers()]
+           if t.is_floating_point() and n not in ("cap",) and not bool(torch.isfinite(t).all())]
+    if bad:
+        raise ConfigError(f"{where}: weights {bad[:5]} are not finite (NaN or infinite); such a "
+                          "monitor would alert on every window")
     return m
 

@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, brief
 from navfail.monitor.incremental import WindowStatistics, extractor_settings, numpy_network
 from navfail.monitor.inputs import clean_step, fail_safe
-from navfail.monitor.module import load_script
+from navfail.monitor.module import check_monitor, load_script
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,8 @@ class StreamingMonitor:
     """
 
     def __init__(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
-        self.module = load_script(monitor) if isinstance(monitor, str | Path) else monitor
+        self.module = (load_script(monitor) if isinstance(monitor, str | Path)
+                       else check_monitor(monitor))
         m = self.module
         self.metadata = json.loads(m.metadata)
         self.channels: list[str] = list(self.metadata["channels"])
@@ -107,14 +108,23 @@ class StreamingMonitor:
     def _clean(self, step) -> list[float]:
         if isinstance(step, Mapping):
             missing = [c for c in self.channels if c not in step]
-            if missing:
-                raise ConfigError(f"step: missing channels {missing}; expected {self.channels}")
+            extra = [c for c in step if c not in self.channels]
+            if missing or extra:
+                raise ConfigError(f"step: missing channels {missing}, unknown {brief(extra)}; "
+                                  f"expected {self.channels}")
             step = [step[c] for c in self.channels]
+        if isinstance(step, torch.Tensor):
+            step = step.detach().cpu().numpy()
         try:
-            row = np.asarray(step, dtype=np.float32).reshape(-1).tolist()
-        except (TypeError, ValueError) as e:
+            arr = np.asarray(step)
+        except (ValueError, OverflowError) as e:  # ragged, or an integer beyond any float
             raise ConfigError(f"step: expected {self.n_channels} numbers ({self.channels}), "
-                             f"got {step!r:.80}") from e
+                              f"got {brief(step, 80)} ({e})") from None
+        if arr.ndim != 1 or arr.dtype.kind not in "fiu":  # no text, None, bool or nesting
+            raise ConfigError(f"step: expected one timestep of {self.n_channels} numbers "
+                              f"({self.channels}), got {brief(step, 80)} (a dropped range is "
+                              "NaN, never None)")
+        row = arr.astype(np.float32).tolist()
         if len(row) != self.n_channels:
             raise ConfigError(f"step: expected {self.n_channels} values ({self.channels}), "
                               f"got {len(row)}")
