@@ -743,6 +743,7 @@ def test_replay_of_200_bags_runs_in_the_memory_of_one(trained, tmp_path):
     ("reproduce", ["profile=quick", "force=maybe"], "force: must be true or false"),
     ("reproduce", ["profile=quick", "seed=abc"], "seed: must be an integer >= 0, got 'abc'"),
     ("reproduce", ["profile=quick", "analysis=123"], "analysis: must be a list"),
+    ("reproduce", ["profile=quick", "+analyses.foo=1"], "analyses.foo: unknown setting"),
     ("export", ["ckpt=[a,b]"], "ckpt: must be a file or folder path, got ['a', 'b']"),
     ("export", ["ckpt=x.ckpt", "out=123"], "out: must be a file or folder path, got 123"),
     ("replay", ["monitor=123", "log=x"], "monitor: must be a file or folder path, got 123"),

@@ -32,6 +32,7 @@ from navfail.checks import (
     check_list,
     check_number,
     check_path,
+    reject_unknown,
 )
 from navfail.data.logs import LabelThresholds
 from navfail.experiments.analyses import NAMES, run_analysis, sections
@@ -109,6 +110,9 @@ def check_config(c: dict[str, Any]) -> None:
     if c["data"].get("logs"):
         LabelThresholds.from_dict(c["data"]["logs"].get("labels"), "data.logs.labels")
     a = c["analyses"]
+    # the settings blocks of the analyses (and the figure block, "frontier"), and the
+    # shared calibration share: a key beyond them is never read (a typo, usually)
+    reject_unknown("analyses", a, (*NAMES, "frontier", "cal_fraction"))
     models = list(c["models"])
     for name, m in c["models"].items():
         try:
