@@ -210,8 +210,9 @@ def test_odometry_stamps_that_run_backwards_are_refused(sim, tmp_path):
                        r"run backwards by 4\.9\d\d s at message"):
         bags.import_bags(jumped, settings)
     # stamps reordered by less than the tolerance are publishers' jitter: sorted, kept
-    jitter = _rewrite_bag(bag, tmp_path / "jitter", lambda t: 0.03 * (round(t * 20) % 2))
-    assert bags.import_bags(jitter, settings).n_ticks == clean.n_ticks
+    # (every other 20 Hz message 70 ms late: each falls 20 ms behind the one before it)
+    jitter = _rewrite_bag(bag, tmp_path / "jitter", lambda t: 0.07 * (round(t * 20) % 2))
+    assert abs(bags.import_bags(jitter, settings).n_ticks - clean.n_ticks) <= 1
     with pytest.raises(logs.ConfigError, match="max_stamp_backstep_s: must be a finite number "
                        ">= 0"):
         bags.BagImport.from_dict({"topics": {"odom": "/odom", "scan": "/scan"},

@@ -505,13 +505,27 @@ def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_
         for f in store.glob(f"{name}-*.json"):
             f.unlink()
     before = {f.name for f in store.glob("*.json")}
-    p = subprocess.Popen([python, str(ROOT / "scripts" / "reproduce.py"), "profile=quick",
-                          f"hydra.run.dir={tmp_path / 'a'}"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, env=script_env, cwd=ROOT)
+    # the signal lands while robustness computes, by construction: its analysis is held
+    # (after a line saying so) until the signal ends the process
+    held = ("import runpy, sys, time\n"
+            "import navfail.experiments.reproduce as R\n"
+            "real = R.run_analysis\n"
+            "def run(name, ctx):\n"
+            "    if name == 'robustness':\n"
+            "        print('held', flush=True)\n"
+            "        time.sleep(300)\n"
+            "    return real(name, ctx)\n"
+            "R.run_analysis = run\n"
+            "sys.argv = sys.argv[1:]\n"
+            "runpy.run_path(sys.argv[0], run_name='__main__')\n")
+    p = subprocess.Popen([python, "-c", held, str(ROOT / "scripts" / "reproduce.py"),
+                          "profile=quick", f"hydra.run.dir={tmp_path / 'a'}"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=script_env, cwd=ROOT)
     seen = []
     for line in p.stdout:
         seen.append(line)
-        if line.startswith("[reproduce] robustness ..."):  # paired is done, robustness runs
+        if line.strip() == "held":  # paired is done, robustness is under way
             p.send_signal(signal.SIGTERM)
             break
     rest, _ = p.communicate(timeout=300)
