@@ -24,7 +24,6 @@ from navfail.monitor.incremental import (
     BatchWindowStatistics,
     extractor_settings,
 )
-from navfail.monitor.inputs import fail_safe_array
 from navfail.sim.scenarios import SimConfig
 from navfail.sim.vector_env import VectorNavigation
 
@@ -159,13 +158,10 @@ class LearnedMonitor(AlertSource):
             full = self.stats.push(self.stats.clean(rows))
             ready = active & full
             if full:
-                m = self.monitor
                 x = torch.from_numpy(self.stats.features().astype(np.float32))
-                with torch.no_grad():
-                    p = torch.sigmoid(m.net(torch.addcmul(m.feature_shift, x,
-                                                          m.feature_scale)))
-                # fail safe, as the monitor itself: a NaN probability alerts
-                prob[ready] = fail_safe_array(p.numpy().astype(np.float64))[ready]
+                with torch.no_grad():  # the monitor's own scoring core (fail-safe inside)
+                    p = self.monitor.score_inputs(x)
+                prob[ready] = p.numpy().astype(np.float64)[ready]
             return ready & (prob >= self.threshold), prob, ready
         self.ring[:, :-1] = self.ring[:, 1:]
         self.ring[:, -1] = rows

@@ -31,12 +31,12 @@ from torch import Tensor, nn
 from navfail.checks import ConfigError
 from navfail.files import atomic_write_bytes
 from navfail.monitor.inputs import fail_safe_tensor, flag_tensor
-from navfail.monitor.module import Monitor
+from navfail.monitor.module import Monitor, ScoringCore
 
 FORMATS = ("torchscript", "onnx", "export")
 
 
-class PortableMonitor(nn.Module):
+class PortableMonitor(ScoringCore, nn.Module):
     """The monitor's scoring path with fail-safe validation (no exceptions in the graph)."""
 
     def __init__(self, monitor: Monitor) -> None:
@@ -52,11 +52,8 @@ class PortableMonitor(nn.Module):
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
         clean, broken = flag_tensor(raw.to(torch.float32), self.cap, self.max_range)
-        if self.use_raw:
-            z = clean * self.raw_scale + self.raw_shift
-        else:
-            z = self.extractor(clean) * self.feature_scale + self.feature_shift
-        p = fail_safe_tensor(torch.sigmoid(self.net(z)).reshape(-1), broken)
+        x = clean if self.use_raw else self.extractor(clean)
+        p = fail_safe_tensor(self.score_inputs(x).reshape(-1), broken)
         return p, p >= self.threshold
 
 

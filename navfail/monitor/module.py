@@ -32,7 +32,25 @@ from navfail.features import FeatureExtractor
 from navfail.monitor.inputs import MOTION_LIMIT, clean_tensor, fail_safe_tensor
 
 
-class Monitor(nn.Module):
+class ScoringCore:
+    """The scoring core every way of running a monitor shares: the network's input (the
+    21 window features, or the clean raw window for a raw-window network) -> the fold's
+    scaler -> the network -> sigmoid -> the fail-safe probability. A mixin of
+    :class:`Monitor` (scripted with it, exported as ``score_inputs``) and of the ONNX and
+    ``torch.export`` wrapper; the streaming monitor and the lockstep loop call the
+    scripted method."""
+
+    @torch.jit.export
+    def score_inputs(self, x: Tensor) -> Tensor:
+        """Fail-safe probabilities of a batch of network inputs."""
+        if self.use_raw:
+            z = torch.addcmul(self.raw_shift, x, self.raw_scale)
+        else:
+            z = torch.addcmul(self.feature_shift, x, self.feature_scale)
+        return fail_safe_tensor(torch.sigmoid(self.net(z)))
+
+
+class Monitor(ScoringCore, nn.Module):
     """Raw windows in, failure probability and alert out."""
 
     def __init__(self, extractor: FeatureExtractor, net: nn.Module, use_raw: bool,
@@ -89,17 +107,11 @@ class Monitor(nn.Module):
 
     def probability(self, raw: Tensor) -> Tensor:
         """Failure probability of each (validated) window."""
-        if self.use_raw:
-            x = torch.addcmul(self.raw_shift, raw, self.raw_scale)
-        else:
-            x = torch.addcmul(self.feature_shift, self.extractor(raw), self.feature_scale)
-        return torch.sigmoid(self.net(x))
+        return self.score_inputs(raw if self.use_raw else self.extractor(raw))
 
     def _scored(self, clean: Tensor) -> Tensor:
         with torch.no_grad():
-            p = self.probability(clean)
-        # a probability that is not a number (a network that overflows) alerts
-        return fail_safe_tensor(p)
+            return self.probability(clean)
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
         p = self._scored(self.validate(raw))

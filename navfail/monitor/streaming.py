@@ -16,8 +16,8 @@ maximum range). The window's features are then updated incrementally
 (:class:`navfail.monitor.incremental.WindowStatistics`) instead of recomputed,
 and the project's networks (logistic, MLP, 1D-conv) run as NumPy products of
 their own weights (:func:`~navfail.monitor.incremental.numpy_network`; any other
-network runs as the monitor's TorchScript network), so a tick costs a fraction
-of a full window (``scripts/bench.py monitor`` measures both).
+network is scored by the file's own batch call on the buffered window), so a tick
+costs a fraction of a full window (``scripts/bench.py monitor`` measures both).
 """
 
 from __future__ import annotations
@@ -92,18 +92,19 @@ class StreamingMonitor:
             return Prediction(math.nan, False, False, self.steps_needed())
         if self.fast is not None:
             z = self.fast(self.ring if self.use_raw else self.stats.features())
+            p = fail_safe(_sigmoid(z))  # as the batch monitor: never NaN and silence
         else:
-            z = self._net_logit()
-        p = fail_safe(_sigmoid(z))  # as the batch monitor: never NaN and silence
+            p = self._module_probability()
         return Prediction(p, p >= self.threshold, True, 0)
 
-    def _net_logit(self) -> float:
+    def _module_probability(self) -> float:
+        """Any other network (or a file exported before networks said what they are): the
+        file's own batch call on the buffered clean window, its scoring core and
+        fail-safe included."""
+        window = self.ring if self.use_raw else np.array(self.stats.rows)
         with torch.no_grad():
-            if self.use_raw:
-                x = torch.from_numpy(self.ring.astype(np.float32))
-            else:
-                x = torch.tensor(self.stats.features(), dtype=torch.float32)
-            return float(self.net(torch.addcmul(self.shift, x, self.scale).unsqueeze(0)))
+            p, _ = self.module(torch.from_numpy(window.astype(np.float32)[None]))
+        return float(p[0])
 
     def _clean(self, step) -> list[float]:
         if isinstance(step, Mapping):
