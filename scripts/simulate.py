@@ -42,6 +42,8 @@ def main(cfg: DictConfig) -> dict:
     seed = run_validated(lambda: _seed(cfg.seed))
     overwrite = run_validated(lambda: check_bool("overwrite", cfg.overwrite))
     force = run_validated(lambda: check_bool("force", cfg.force))
+    if cfg.export and cfg.export_bag:
+        run_validated(lambda: _distinct(cfg.export, cfg.export_bag))
     if cfg.export:  # refuse a bad export target before simulating
         from navfail.data.logs import check_log_target
 
@@ -89,6 +91,13 @@ def main(cfg: DictConfig) -> dict:
 def _not_simulated(kind: object) -> None:
     raise ConfigError(f"data.kind: {kind!r} is recorded data, not simulated; choose "
                      "data=sim or data=sim_collision")
+
+
+def _distinct(log: object, bag: object) -> None:
+    a, b = check_path("export", log).resolve(), check_path("export_bag", bag).resolve()
+    if a == b or a in b.parents or b in a.parents:
+        raise ConfigError(f"export_bag: {bag} must differ from export ({log}), and neither "
+                          "may lie inside the other")
 
 
 def _seed(v: object) -> int:

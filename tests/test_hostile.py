@@ -756,7 +756,11 @@ def test_replay_of_200_bags_runs_in_the_memory_of_one(trained, tmp_path):
      "bag.dt: must be a finite number >= 0.001, got 1e-09"),
     ("import_bag", ["bags=x", "out=x.parquet", "bag.max_range=-5"], "bag.max_range: must be"),
     ("import_bag", ["bags=x", "out=x.parquet", "bag.beam_angles_deg=[0,0]"],
-     "bag.beam_angles_deg: each beam angle once, got [0.0, 0.0]"),
+     "bag.beam_angles_deg: each beam direction once (angles modulo 360), got [0.0, 0.0]"),
+    ("import_bag", ["bags=x", "out=x.parquet", "bag.beam_angles_deg=[-180,180]"],
+     "bag.beam_angles_deg: each beam direction once"),
+    ("simulate", ["export=same.parquet", "export_bag=same.parquet"],
+     "export_bag: same.parquet must differ from export (same.parquet)"),
     ("simulate", ["export=123"], "export: must be a file or folder path, got 123"),
     ("train", ["data=logs", "data.path=123"], "data.path: must be a file or folder path"),
     ("train", ["model=lr", "data.windows.n_normal=0"],
@@ -913,3 +917,18 @@ def test_streaming_push_refuses_what_is_not_one_timestep_of_numbers(trained):
     with pytest.raises(ConfigError, match=r"unknown \['zz'\]"):
         s.push({**dict(zip(s.channels, good, strict=True)), "zz": 1.0})
     assert s.steps_needed() == 9  # nothing bad entered the buffer
+
+
+def test_a_second_run_of_the_same_name_keeps_the_first_runs_checkpoints(tmp_path):
+    """Was: ``hydra.run.dir=a/run`` then ``hydra.run.dir=b/run`` wrote both runs' checkpoints
+    to ``checkpoints/train/run/`` and the second replaced the first's, exit 0."""
+    from tests.conftest import train_in_process
+
+    shared = [*DATA, "model=lr", "model.max_epochs=2", "fold=0", "logger=none",
+              f"paths.checkpoint_dir={tmp_path / 'ckpt'}"]
+    first = train_in_process(shared, tmp_path / "a" / "run")["folds"][0]["checkpoint"]
+    before = open(first, "rb").read()
+    second = train_in_process([*shared, "seed=3"], tmp_path / "b" / "run")
+    second = second["folds"][0]["checkpoint"]
+    assert second != first and "/run-2/" in second
+    assert open(first, "rb").read() == before

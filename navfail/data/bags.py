@@ -90,8 +90,10 @@ class BagImport:
         angles = tuple(check_number(f"{at}beam_angles_deg", a, -360.0, 360.0)
                        for a in check_list(f"{at}beam_angles_deg", d.get(
                            "beam_angles_deg", cls.beam_angles_deg), min_len=1))
-        if len(set(angles)) != len(angles):
-            raise ConfigError(f"{at}beam_angles_deg: each beam angle once, got {list(angles)}")
+        directions = [round(a % 360.0, 9) for a in angles]  # -180 and 180 are one beam
+        if len(set(directions)) != len(directions):
+            raise ConfigError(f"{at}beam_angles_deg: each beam direction once (angles modulo "
+                              f"360), got {list(angles)}")
         out = cls(topics={k: v for k, v in topics.items() if v},
                   # 1 ms: a tick rate of 1 kHz, ten times any navigation stack's
                   dt=check_number(f"{at}dt", d.get("dt", 0.1), 1e-3),

@@ -83,7 +83,10 @@ def check_compatible(meta: dict, log: EpisodeLog, where: str = "log") -> None:
                           f"{fc['max_range']} m")
     if fc.get("clearance") and "clearance_reading" not in log.columns:
         raise ConfigError(f"{where}: the monitor reads a clearance channel; the log has no "
-                          "'clearance_reading' column")
+                          "'clearance_reading' column (a bag's clearance topic is the label "
+                          "source, not a reading). Replay it with a monitor of the beams "
+                          "alone: trained with data.sensing=sensed on the simulator, or "
+                          "data=logs data.clearance_channel=false on your logs")
 
 
 def monitor_rows(monitor_meta: dict, log: EpisodeLog, k: int) -> np.ndarray:

@@ -141,6 +141,15 @@ def train(cfg: DictConfig) -> dict:
     run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \
         else out_dir.name
     ckpt_root = Path(cfg.paths.checkpoint_dir) / cfg.task_name / run_name
+    if cfg.ckpt_path is None and cfg.callbacks.model_checkpoint:
+        # another run with the same run-folder name (hydra.run.dir=.../run twice) left its
+        # checkpoints here: never replace them, take the next free name
+        base, n = ckpt_root, 1
+        while ckpt_root.exists() and any(ckpt_root.iterdir()):
+            n += 1
+            ckpt_root = base.with_name(f"{base.name}-{n}")
+        if n > 1:
+            print(f"checkpoints: {base} holds another run's; this run's go to {ckpt_root}")
     hparams = {"model": model_name, "weighting": weighting["scheme"],
                "data": data.get("name", "?"), "seed": cfg.seed, "threshold": cfg.threshold,
                **{f"w_{k}": v for k, v in (weighting.get("params") or {}).items()}}
