@@ -142,7 +142,7 @@ def check_new_top_level_keys(overrides: list[str], config: DictConfig) -> None:
             raise ConfigError(f"{key}: unknown setting; allowed: {', '.join(allowed)}")
 
 
-class LauncherSettings(Callback):
+class SettingsCheck(Callback):
     """Hydra callback (``configs/hydra/default.yaml``): before a run, refuses a new
     top-level setting (:func:`check_new_top_level_keys`); before a sweep, also checks the
     launcher's settings (:func:`check_launcher`); either exits 2 with one line."""

@@ -6,6 +6,7 @@ sweep:
 job:
   chdir: false
 callbacks:
-  # a launcher setting the plugin would refuse mid-sweep is refused first, by name
-  launcher_settings:
-    _target_: navfail.cli.LauncherSettings
+  # refused first, by name: a new top-level setting (+foo=1), and a launcher setting
+  # the plugin would refuse mid-sweep
+  settings_check:
+    _target_: navfail.cli.SettingsCheck

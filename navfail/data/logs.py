@@ -246,11 +246,7 @@ def read_log(path: str | Path, field: str = "data.path") -> EpisodeLog:
     first = logs[0]
     seen: dict[str, str] = {}
     for lg in logs:
-        for name in ("dt", "beam_angles_deg", "max_range"):
-            if getattr(lg, name) != getattr(first, name):
-                raise LogError(f"{lg.files[0]}: {name} {getattr(lg, name)} differs from "
-                               f"{first.files[0]}'s {getattr(first, name)}; one dataset needs "
-                               "one tick rate and one sensor layout")
+        check_same_layout(lg, first)
         for eid in lg.ids:
             key = str(eid)
             if key in seen:
@@ -266,6 +262,15 @@ def read_log(path: str | Path, field: str = "data.path") -> EpisodeLog:
                    missions=[m for lg in logs for m in lg.missions],
                    files=[f for lg in logs for f in lg.files],
                    v_max=first.v_max, source=", ".join(sorted({lg.source for lg in logs})))
+
+
+def check_same_layout(log: EpisodeLog, first: EpisodeLog) -> None:
+    """Refuse a log file whose tick or sensor layout differs from the dataset's first."""
+    for name in ("dt", "beam_angles_deg", "max_range"):
+        if getattr(log, name) != getattr(first, name):
+            raise LogError(f"{log.files[0]}: {name} {getattr(log, name)} differs from "
+                           f"{first.files[0]}'s {getattr(first, name)}; one dataset needs "
+                           "one tick rate and one sensor layout")
 
 
 def _read_one(path: Path) -> EpisodeLog:

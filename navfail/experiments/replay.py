@@ -26,6 +26,7 @@ from navfail.data.logs import (
     EpisodeLog,
     LabelThresholds,
     Mission,
+    check_same_layout,
     in_frame,
     label_log,
     log_files,
@@ -102,10 +103,11 @@ def monitor_rows(monitor_meta: dict, log: EpisodeLog, k: int) -> np.ndarray:
     return out
 
 
-def replay_log(monitor: torch.jit.ScriptModule | torch.nn.Module, log: EpisodeLog,
-               thresholds: LabelThresholds | None = None) -> Replay:
-    """Every tick of ``log`` through ``monitor`` (reset at each episode start)."""
-    stream = StreamingMonitor(monitor)
+def replay_log(monitor: StreamingMonitor | torch.jit.ScriptModule | torch.nn.Module,
+               log: EpisodeLog, thresholds: LabelThresholds | None = None) -> Replay:
+    """Every tick of ``log`` through ``monitor`` (reset at each episode start); a
+    :class:`StreamingMonitor` given is reused (a replay of many parts makes one)."""
+    stream = monitor if isinstance(monitor, StreamingMonitor) else StreamingMonitor(monitor)
     meta = stream.metadata
     check_compatible(meta, log)
     horizon = int(meta.get("horizon") or 0)
@@ -214,10 +216,7 @@ def log_parts(path: str | Path, bag_settings: BagImport,
             yield first
             for f in files[1:]:
                 lg = read_log(f)
-                for name in ("dt", "beam_angles_deg", "max_range"):
-                    if getattr(lg, name) != getattr(first, name):
-                        raise ConfigError(f"log: {f}: {name} {getattr(lg, name)} differs "
-                                          f"from {files[0]}'s {getattr(first, name)}")
+                check_same_layout(lg, first)
                 yield lg
 
         return len(files), parquet()
@@ -248,10 +247,10 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
     from navfail.monitor.module import load_script
     from navfail.report.figures import replay_episode
 
-    monitor = load_script(monitor_path)
-    threshold = float(monitor.threshold)
+    monitor = StreamingMonitor(load_script(monitor_path))
+    threshold = monitor.threshold
     n_parts, parts = log_parts(log_path, bag_settings, thresholds)
-    summ = ReplaySummary(int(monitor.window))
+    summ = ReplaySummary(monitor.window)
     kept: list[tuple] = []  # the figures' data, drawn once the replay has succeeded
 
     def write(tmp: Path) -> None:
