@@ -31,7 +31,7 @@ test: $(VENV)/.installed
 	$(PY) -m pytest -n $(TEST_PROCS) --maxprocesses 4 --dist loadfile $(ARGS)
 
 bench: $(VENV)/.installed
-	$(PY) scripts/bench.py $(or $(ARGS),all)
+	$(PY) -m benchmarks $(or $(ARGS),all)
 
 clean:
 	rm -rf $(VENV) .cache .pytest_cache .ruff_cache

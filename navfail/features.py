@@ -334,7 +334,7 @@ def features_one_window(window: np.ndarray, start=(1.0, 1.0), goal=(19.0, 19.0),
                         clearance: bool = False) -> np.ndarray:
     """The 21 features of one window with a plain per-window NumPy loop.
 
-    The straightforward baseline for ``scripts/bench.py features`` and the
+    The straightforward baseline for ``python -m benchmarks features`` and the
     independent reference the tests compare :class:`FeatureExtractor` with.
     """
     w = np.asarray(window, dtype=np.float64)

@@ -8,7 +8,7 @@ model's result.
     python scripts/calibrate_sim.py layouts      # the number of shared maps
 
 ``controller`` sweeps physical controller parameters on per-episode maps (the
-map population) and picks, among the settings inside the issue's bounds, the
+map population) and picks, among the settings inside the written bounds, the
 one with the smallest
 ``|in_event - 0.5| / 0.05 + |ln(pd / 2.89%)| / ln 1.5 + |ln(nm / 2.06%)| / ln 1.5``.
 ``layouts`` takes the smallest K in (5, 10, 25, 50, 100, 200, 500) for which
@@ -64,7 +64,7 @@ def measure(over: dict, seed: int = 0) -> dict[str, float]:
 
 
 def inside(m: dict[str, float]) -> bool:
-    """The issue's bounds: timesteps +-30 %, deviation and near-miss shares within x1.5 of
+    """The written bounds: timesteps +-30 %, deviation and near-miss shares within x1.5 of
     the paper's, collisions under 0.05 %."""
     ref = PRIMARY_DATASET
     pd, nm = 100 * ref["shares"]["path_deviation"], 100 * ref["shares"]["near_miss"]

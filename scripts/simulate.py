@@ -50,7 +50,7 @@ def main(cfg: DictConfig) -> dict:
         run_validated(lambda: check_log_target(check_path("export", cfg.export), overwrite,
                                                "export"))
     if cfg.export_bag:
-        from navfail.data.bags import check_bag_target
+        from navfail.data.sim_recordings import check_bag_target
 
         run_validated(lambda: check_bag_target(check_path("export_bag", cfg.export_bag),
                                                cfg.export_bag_storage,
@@ -72,14 +72,15 @@ def main(cfg: DictConfig) -> dict:
     print(format_window_summary(summary["windows"], sim_cfg.name, summary["episodes"]))
     write_json(f"{cfg.paths.output_dir}/summary.json", summary)
     if cfg.export:
-        from navfail.data.logs import log_from_episodes, write_log
+        from navfail.data.logs import write_log
+        from navfail.data.sim_recordings import log_from_episodes
 
         out = run_validated(lambda: write_log(cfg.export, log_from_episodes(episodes, sim_cfg),
                                               overwrite=overwrite))
         print(f"episode log written to {out} ({episodes.n_episodes} episodes, "
               f"{episodes.n_steps} ticks)")
     if cfg.export_bag:
-        from navfail.data.bags import write_bag
+        from navfail.data.sim_recordings import write_bag
 
         out = run_validated(lambda: write_bag(episodes, sim_cfg, cfg.export_bag,
                                               cfg.export_bag_storage, seed=seed))

@@ -7,7 +7,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from navfail.experiments.closed_loop import frontier_verdict
-from navfail.experiments.lockstep import (
+from navfail.experiments.closed_loop.lockstep import (
     AlertSource,
     LearnedMonitor,
     OracleMonitor,
@@ -17,7 +17,7 @@ from navfail.experiments.lockstep import (
     run_lockstep,
     summarize,
 )
-from navfail.experiments.step_loop import run_episode
+from navfail.experiments.closed_loop.step_loop import run_episode
 from navfail.sim import SimConfig
 from navfail.sim.env import NavigationEnv
 from tests.conftest import ROOT
@@ -180,7 +180,7 @@ def test_fallback_always_on_is_the_primary_controller(setup):
     study's controller; an alert that never comes on changes nothing."""
     from dataclasses import replace
 
-    from navfail.sim import layout as L
+    from navfail.sim import slots as L
     from navfail.sim.vector_env import VectorNavigation
 
     cfg, _ = setup

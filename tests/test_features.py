@@ -102,7 +102,7 @@ def test_the_named_columns_match_what_forward_reads():
 
 def test_features_are_placed_by_name():
     """Every feature names one intermediate column, and the offsets ``forward`` reads by
-    position are those names' positions in STAGE1 (issue #12)."""
+    position are those names' positions in STAGE1."""
     from navfail.features import FEATURE_NAMES, FEATURE_SOURCES, STAGE1, STAGE2, TAIL
 
     assert list(FEATURE_SOURCES) == list(FEATURE_NAMES)

@@ -11,6 +11,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from navfail.checks import ConfigError
+from navfail.data import sim_recordings
 from tests.conftest import ROOT, script_in_process
 
 JOBS = ("train", "closed_loop", "reproduce", "simulate", "import_bag", "replay")
@@ -94,7 +96,7 @@ def test_a_string_where_a_list_belongs_is_refused_by_name(job, tmp_path, capsys)
 
 
 def test_a_list_setting_on_the_command_line(tmp_path, capsys, monkeypatch):
-    """The issue's own case, through the script: ``policies=scale``."""
+    """The reported case, through the script: ``policies=scale``."""
     code, _, err = script_in_process("closed_loop", ["policies=scale",
                                                      f"hydra.run.dir={tmp_path}"],
                                      capsys, monkeypatch,
@@ -129,7 +131,7 @@ def trained(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("hostile")
     cfg = SimConfig.from_dict({"n_episodes": 24})
     log_path = logs.write_log(tmp / "sim.parquet",
-                              logs.log_from_episodes(simulate(cfg, 0), cfg))
+                              sim_recordings.log_from_episodes(simulate(cfg, 0), cfg))
     got = train_in_process(["data=logs", f"data.path={log_path}",
                             "data.clearance_channel=false", "data.windows.n_normal=1500",
                             "model=lr", "model.max_epochs=3", "fold=0", "logger=none",
@@ -140,10 +142,9 @@ def trained(tmp_path_factory):
 
 
 def _bag(sim, path, storage="mcap"):
-    from navfail.data import bags
 
     cfg, ep = sim
-    return bags.write_bag(ep, cfg, path, storage)
+    return sim_recordings.write_bag(ep, cfg, path, storage)
 
 
 # ------------------------------------------------------------------ the twelve cases
@@ -213,7 +214,7 @@ def test_odometry_stamps_that_run_backwards_are_refused(sim, tmp_path):
     # (every other 20 Hz message 70 ms late: each falls 20 ms behind the one before it)
     jitter = _rewrite_bag(bag, tmp_path / "jitter", lambda t: 0.07 * (round(t * 20) % 2))
     assert abs(bags.import_bags(jitter, settings).n_ticks - clean.n_ticks) <= 1
-    with pytest.raises(logs.ConfigError, match="max_stamp_backstep_s: must be a finite number "
+    with pytest.raises(ConfigError, match="max_stamp_backstep_s: must be a finite number "
                        ">= 0"):
         bags.BagImport.from_dict({"topics": {"odom": "/odom", "scan": "/scan"},
                                   "max_stamp_backstep_s": -1})
@@ -625,7 +626,6 @@ def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
 
     import numpy as np
 
-    from navfail.data import logs
     from navfail.experiments.replay import monitor_rows
     from navfail.monitor.export import export_monitor
     from navfail.monitor.streaming import StreamingMonitor
@@ -633,7 +633,7 @@ def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
     from tests.conftest import train_in_process
 
     cfg = SimConfig.from_dict({"n_episodes": 160})
-    log = logs.log_from_episodes(simulate(cfg, 0), cfg)
+    log = sim_recordings.log_from_episodes(simulate(cfg, 0), cfg)
     got = train_in_process([*DATA, "model=mlp", "model.max_epochs=3", "fold=0",
                             "logger=none", f"paths.cache_dir={tmp_path / 'cache'}"],
                            tmp_path / "run")
@@ -712,13 +712,12 @@ def test_replay_of_200_bags_runs_in_the_memory_of_one(trained, tmp_path):
 
     import numpy as np
 
-    from navfail.data import bags
     from navfail.sim import SimConfig, simulate
 
     cfg = SimConfig.from_dict({"n_episodes": 10})
     src = tmp_path / "src"
     for k in range(10):
-        bags.write_bag(simulate(cfg, 0, np.array([k])), cfg, src / f"s{k}", "mcap")
+        sim_recordings.write_bag(simulate(cfg, 0, np.array([k])), cfg, src / f"s{k}", "mcap")
     peaks = {}
     for n in (20, 200):
         folder = tmp_path / f"bags{n}"

@@ -1,5 +1,5 @@
 """The import graph flows one way: no cycles between navfail's modules, and no import
-from a lower layer into a higher one (issue #12)."""
+from a lower layer into a higher one."""
 
 import ast
 

@@ -1,6 +1,6 @@
 """Episode logs (Parquet) and ROS bags: the simulator as a producer, exact round trips,
 bad logs refused by name, bag import against the simulator's channels and labels,
-training on logs and bags, replay, and a submitit sweep (issue #13)."""
+training on logs and bags, replay, and a submitit sweep."""
 
 import csv
 import json
@@ -13,7 +13,8 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
-from navfail.data import bags, logs
+from navfail.checks import ConfigError
+from navfail.data import bags, logs, sim_recordings
 from navfail.data.simulated import build_sim_table
 from navfail.sim import SimConfig, simulate
 from tests.conftest import ROOT, script_in_process, train_in_process
@@ -33,7 +34,7 @@ def sim():
 def exported(sim, tmp_path_factory):
     cfg, ep = sim
     path = tmp_path_factory.mktemp("log") / "sim.parquet"
-    logs.write_log(path, logs.log_from_episodes(ep, cfg))
+    logs.write_log(path, sim_recordings.log_from_episodes(ep, cfg))
     return path
 
 
@@ -43,7 +44,7 @@ def imported(sim, tmp_path_factory):
     jitter +-2 ms) and back."""
     cfg, ep = sim
     d = tmp_path_factory.mktemp("bag")
-    bags.write_bag(ep, cfg, d / "run", "mcap")
+    sim_recordings.write_bag(ep, cfg, d / "run", "mcap")
     log = bags.import_bags(d / "run", bags.BagImport.from_dict({"topics": TOPICS}))
     out = d / "imported.parquet"
     logs.write_log(out, log)
@@ -75,8 +76,8 @@ def test_episodes_with_their_own_missions_share_the_monitor_frame(sim):
     feature beyond float32 rounding and no label: the features read the pose only
     relative to the start-goal line and the goal."""
     cfg, ep = sim
-    log = logs.log_from_episodes(ep, cfg)
-    moved = logs.log_from_episodes(ep, cfg)
+    log = sim_recordings.log_from_episodes(ep, cfg)
+    moved = sim_recordings.log_from_episodes(ep, cfg)
     rng = np.random.default_rng(0)
     missions = []
     for k in range(log.n_episodes):
@@ -178,7 +179,7 @@ def test_foreign_truncated_and_clashing_files_are_refused(exported, tmp_path):
 
 def test_a_refused_write_leaves_nothing_behind(sim, exported, tmp_path):
     cfg, ep = sim
-    log = logs.log_from_episodes(ep, cfg)
+    log = sim_recordings.log_from_episodes(ep, cfg)
     log.columns["y"][3] = np.inf
     out = tmp_path / "x.parquet"
     with pytest.raises(logs.LogError, match="column 'y'"):
@@ -197,9 +198,9 @@ def test_bag_import_reproduces_the_simulated_channels_and_labels(sim, tmp_path, 
     cfg, _ = sim
     three = simulate(cfg, 0, np.arange(3))
     path = tmp_path / ("run.bag" if storage == "ros1" else "run")
-    bags.write_bag(three, cfg, path, storage)
+    sim_recordings.write_bag(three, cfg, path, storage)
     log = bags.import_bags(path, bags.BagImport.from_dict({"topics": TOPICS}))
-    ref = logs.log_from_episodes(three, cfg)
+    ref = sim_recordings.log_from_episodes(three, cfg)
     assert log.ids == ["run/0", "run/1", "run/2"]
     assert log.lengths.tolist() == ref.lengths.tolist()
     err = {c: np.abs(log.columns[c] - ref.columns[c]) for c in ("x", "y", "v", "omega")}
@@ -227,7 +228,7 @@ def test_bag_import_reproduces_the_simulated_channels_and_labels(sim, tmp_path, 
 def test_a_folder_of_bags_and_bad_bags(sim, tmp_path):
     cfg, _ = sim
     for k, storage in enumerate(("sqlite3", "mcap")):
-        bags.write_bag(simulate(cfg, 0, np.array([k])), cfg, tmp_path / "bags" / f"b{k}",
+        sim_recordings.write_bag(simulate(cfg, 0, np.array([k])), cfg, tmp_path / "bags" / f"b{k}",
                        storage)
     settings = bags.BagImport.from_dict({"topics": TOPICS})
     log = bags.import_bags(tmp_path / "bags", settings)
@@ -239,19 +240,19 @@ def test_a_folder_of_bags_and_bad_bags(sim, tmp_path):
                        r"sensor_msgs/msg/LaserScan; expected geometry_msgs/msg/Twist"):
         bags.import_bags(tmp_path / "bags" / "b0",
                          bags.BagImport.from_dict({"topics": {**TOPICS, "cmd": "/scan"}}))
-    with pytest.raises(bags.ConfigError, match="is not a bag"):
+    with pytest.raises(ConfigError, match="is not a bag"):
         bags.import_bags(ROOT / "README.md", settings)
     (tmp_path / "empty").mkdir()
-    with pytest.raises(bags.ConfigError, match="neither a bag nor a folder of bags"):
+    with pytest.raises(ConfigError, match="neither a bag nor a folder of bags"):
         bags.import_bags(tmp_path / "empty", settings)
     broken = tmp_path / "broken"
     broken.mkdir()
     (broken / "metadata.yaml").write_text("not: [a bag")
     with pytest.raises(logs.LogError, match="cannot read the bag"):
         bags.import_bags(broken, settings)
-    with pytest.raises(bags.ConfigError, match=r"topics\.scan: required"):
+    with pytest.raises(ConfigError, match=r"topics\.scan: required"):
         bags.BagImport.from_dict({"topics": {"odom": "/odom"}})
-    with pytest.raises(bags.ConfigError, match=r"topics\.lidar: unknown"):
+    with pytest.raises(ConfigError, match=r"topics\.lidar: unknown"):
         bags.BagImport.from_dict({"topics": {**TOPICS, "lidar": "/x"}})
 
 
@@ -309,7 +310,7 @@ def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
     other = logs.read_log(exported).subset([0])
     other.readings = other.readings[:, :4]
     other.beam_angles_deg = other.beam_angles_deg[:4]
-    with pytest.raises(logs.ConfigError, match="4 range readings per tick, the monitor "
+    with pytest.raises(ConfigError, match="4 range readings per tick, the monitor "
                        "reads 5"):
         replay_log(monitor, other)
 
@@ -318,7 +319,7 @@ def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_
                                    capsys, monkeypatch):
     cfg, _ = sim
     bag = tmp_path / "one"
-    bags.write_bag(simulate(cfg, 3, np.arange(2)), cfg, bag, "sqlite3")
+    sim_recordings.write_bag(simulate(cfg, 3, np.arange(2)), cfg, bag, "sqlite3")
     out = tmp_path / "one.parquet"
     topics = [f"bag.topics.{k}={v}" for k, v in TOPICS.items()]
     r = subprocess.run([python, str(ROOT / "scripts/import_bag.py"), f"bags={bag}",

@@ -155,7 +155,7 @@ def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
 def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(trained):
     from omegaconf import OmegaConf
 
-    from navfail.experiments.step_loop import run_condition
+    from navfail.experiments.closed_loop.step_loop import run_condition
     from navfail.sim import SimConfig, simulate
 
     with open(ROOT / "configs" / "data" / "sim_collision.yaml") as f:
@@ -188,7 +188,7 @@ def test_closed_loop_script(tmp_path, script_env, python, capsys, monkeypatch):
         "fixed t=0.5"]
     assert [r["kind"] for r in out["records"]] == ["none", "rule", "oracle", "learned",
                                                    "learned"]
-    assert "Floor of the issue" in out["verdict"]["text"]
+    assert "The floor (at least" in out["verdict"]["text"]
     code, _, err = script_in_process("closed_loop", ["policies=[hover]",
                                                      f"hydra.run.dir={tmp_path}/bad"],
                                      capsys, monkeypatch, script_env)

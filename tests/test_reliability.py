@@ -1,4 +1,4 @@
-"""Nothing lost, nothing silent: one test per class of fault (issue #14), in-process where
+"""Nothing lost, nothing silent: one test per class of fault, in-process where
 the behaviour does not need a script around it."""
 
 import json
@@ -139,7 +139,7 @@ def test_closed_loop_and_bench_arguments():
     import sys
 
     for arg in ("--closed-loop-episodes=-1", "--repeats=0", "--reference-episodes=0"):
-        r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "sim", arg],
+        r = subprocess.run([sys.executable, "-m", "benchmarks", "sim", arg], cwd=ROOT,
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and "must be an integer >= 1" in r.stderr, (arg, r.stderr)
         assert "Traceback" not in r.stderr

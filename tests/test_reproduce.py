@@ -100,7 +100,7 @@ def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, capsys
     assert_report(md, RUN_SECTIONS)
     for fig in ("figure1", "figure2", "frontier", "lambda", "closed_loop", "guarantees"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
-    # conformal risk control: the issue's tidy table, and the guarantee on the quick data
+    # conformal risk control: the tidy table, and the guarantee on the quick data
     with open(out / "tables" / "guarantees__crc.csv") as f:
         crc = list(csv.DictReader(f))
     assert list(crc[0])[:8] == ["model", "weighting", "alpha", "realized_risk_mean",
@@ -282,7 +282,7 @@ def test_cv_predictions_are_cached(tmp_path, monkeypatch):
         np.testing.assert_array_equal(fa["proba"], fb["proba"])
     with pytest.raises(AssertionError, match="retrained"):  # another spec is not a hit
         runs.cv_predictions(spec.replace(params=(("lam", 1.0),)), table, store=tmp_path)
-    with pytest.raises(AssertionError, match="retrained"):  # nor another gap (issue #12)
+    with pytest.raises(AssertionError, match="retrained"):  # nor another gap
         runs.cv_predictions(spec.replace(gap=spec.gap + 1), table, store=tmp_path)
 
 
@@ -333,7 +333,7 @@ def test_run_spec_resolves_protocol_gap_and_validation_once():
 
 def test_run_spec_holds_a_config_given_in_parts_and_refuses_what_json_cannot():
     """A dict holding parts of a Hydra config (as ``{**dict(compose(...)), ...}`` gives)
-    is the same spec as the plain config; ``scripts/bench.py closed_loop`` built one and
+    is the same spec as the plain config; ``python -m benchmarks closed_loop`` built one and
     trained on the string of its ``net`` section before the spec converted it."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
@@ -446,7 +446,7 @@ def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
 
 
 def test_verdicts_read_the_papers_numbers_from_paper_py():
-    """No paper value is typed into a verdict: each comes from navfail.paper (issue #12)."""
+    """No paper value is typed into a verdict: each comes from navfail.paper."""
     src = (ROOT / "navfail" / "report" / "verdicts.py").read_text()
     typed = re.findall(r"paper[:'s]* [-+]?\d[\d,.]*|\(\d\.\d{3}\)", src)
     assert not typed, typed

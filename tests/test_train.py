@@ -283,7 +283,7 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
 def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     """A user's own ``Trainer`` on ``NavDataModule`` + ``LitClassifier`` trains, validates,
     tests and predicts, and with the same seed gives the predictions of the estimator
-    ``scripts/train.py`` uses (same batches, scaling and weights; issue #12)."""
+    ``scripts/train.py`` uses (same batches, scaling and weights)."""
     import lightning as L
 
     from navfail.data.datamodules import NavDataModule

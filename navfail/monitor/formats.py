@@ -33,8 +33,6 @@ from navfail.files import atomic_write_bytes
 from navfail.monitor.inputs import fail_safe_tensor, flag_tensor
 from navfail.monitor.module import Monitor, ScoringCore
 
-FORMATS = ("torchscript", "onnx", "export")
-
 
 class PortableMonitor(ScoringCore, nn.Module):
     """The monitor's scoring path with fail-safe validation (no exceptions in the graph)."""

@@ -17,7 +17,7 @@ maximum range). The window's features are then updated incrementally
 and the project's networks (logistic, MLP, 1D-conv) run as NumPy products of
 their own weights (:func:`~navfail.monitor.incremental.numpy_network`; any other
 network is scored by the file's own batch call on the buffered window), so a tick
-costs a fraction of a full window (``scripts/bench.py monitor`` measures both).
+costs a fraction of a full window (``python -m benchmarks monitor`` measures both).
 """
 
 from __future__ import annotations

@@ -365,7 +365,7 @@ def _claim_strata(R: dict) -> dict | None:
 
 
 def _claim_floors(R: dict) -> dict | None:
-    """Issue #10's floors on the default scenario (means over layout seeds)."""
+    """The simulator's floors on the default scenario (means over layout seeds)."""
     f = (_g(R, "scenarios") or {}).get("default")
     if not f or "lr/class_balanced" not in f:
         return None
@@ -389,7 +389,7 @@ def _claim_floors(R: dict) -> dict | None:
            "(docs/simulator.md); section 14 shows what each simulator setting changes.")
     status = ("holds" if met == len(checks) else "holds partly" if met else "does not hold")
     return _v(status, "(Beyond the paper) The default scenario reaches the simulator floors "
-              "of issue #10 (means over layout seeds).", ev)
+              "of the shared-maps scenario (means over layout seeds).", ev)
 
 
 def _claim_closed_loop(R: dict) -> dict | None:

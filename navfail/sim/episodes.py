@@ -9,8 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navfail.checks import ConfigError, check_int
-from navfail.sim import kernels
-from navfail.sim import layout as slots
+from navfail.sim import kernels, slots
 from navfail.sim.rng import episode_keys, layout_keys
 from navfail.sim.scenarios import SimConfig
 

@@ -14,7 +14,7 @@ from collections.abc import Iterator
 import numba as nb
 import numpy as np
 
-from navfail.sim import layout as slots
+from navfail.sim import slots
 from navfail.sim.rng import (
     STREAM_CLEARANCE,
     STREAM_DRIFT,

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from navfail.checks import ConfigError, check_bool, check_int, check_number
-from navfail.sim import layout as slots
+from navfail.sim import slots
 
 
 @dataclass(frozen=True)

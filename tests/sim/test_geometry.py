@@ -50,7 +50,7 @@ def test_ray_walls_hand_cases(p, angle_deg, expected):
 
 def test_true_ranges_cap_at_max_range_and_see_nearest():
     g = np.zeros(40)
-    from navfail.sim import layout as L
+    from navfail.sim import slots as L
 
     g[L.G_ARENA] = 20.0
     g[L.G_MAX_RANGE] = 5.0

@@ -1,4 +1,4 @@
-"""Obstacle layouts, the clearance channel and the two sensing modes (issue #10)."""
+"""Obstacle layouts, the clearance channel and the two sensing modes."""
 
 import numpy as np
 import pytest

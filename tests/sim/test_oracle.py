@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from navfail.sim import SimConfig, reference, simulate
-from navfail.sim.layout import RECORD_NAMES
+from navfail.sim.slots import RECORD_NAMES
 
 COLLISION = {
     "n_episodes": 16, "terminate_on_contact": True,

@@ -1,4 +1,4 @@
-"""The full-size datasets land in the paper's regime (issue targets)."""
+"""The full-size datasets land in the paper's regime (the written targets)."""
 
 import numpy as np
 import pytest
@@ -39,7 +39,7 @@ def test_collision_dataset_matches_paper_regime():
 
 def test_calibration_script_measures_and_judges_by_its_written_rules():
     """scripts/calibrate_sim.py's pieces on a small dataset: the label statistics it reads,
-    the issue's bounds and the loss it ranks settings by (its full grids take minutes)."""
+    the written bounds and the loss it ranks settings by (its full grids take minutes)."""
     import runpy
 
     from tests.conftest import ROOT

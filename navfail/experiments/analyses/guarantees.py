@@ -31,7 +31,7 @@ from navfail.experiments.analyses.tables import cell, row, table
 TIDY_COLUMNS = ["model", "weighting", "alpha", "realized_risk_mean", "realized_risk_p90",
                 "fpr_mean", "threshold_mean", "n_calibration_episodes", "loss", "hsr_mean",
                 "risk_no_alert", "splits"]
-#: Monte-Carlo tolerance of the empirical check (issue #15).
+#: Monte-Carlo tolerance of the empirical check.
 TOLERANCE = 0.002
 #: A weighting pays fewer false alarms at an alpha if its FPR is lower than every other
 #: weighting's of the same model on at least this share of the shared splits.

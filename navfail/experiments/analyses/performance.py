@@ -75,7 +75,7 @@ def latency(ctx: Context) -> dict[str, Any]:
         ["model", "approach"], ["ms_per_sample", "fit_s_per_fold"], rows,
         "The paper gives upper bounds ('below'). Timed on the machine that ran the "
         "reproduction, feature extraction excluded as in the paper; the exported monitor's "
-        "batch-1 latency with features is `python scripts/bench.py monitor`.")},
+        "batch-1 latency with features is `python -m benchmarks monitor`.")},
         "facts": facts}
 
 

@@ -5,7 +5,7 @@ seed), with 20 % of the training episodes held out as calibration episodes;
 each monitor's operating points (thresholds for false-alarm budgets, and fixed
 thresholds such as the paper's 0.5) are chosen on those episodes and frozen.
 Then every condition drives the same episodes of an unseen evaluation seed, in
-lockstep (:mod:`navfail.experiments.lockstep`): no monitor; a rule that slows
+lockstep (:mod:`navfail.experiments.closed_loop.lockstep`): no monitor; a rule that slows
 while the clearance is under d; the privileged oracle (an upper bound); every
 learned monitor at every operating point; each under every response policy.
 """
@@ -23,8 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from navfail.calibration import threshold_for_fpr
 from navfail.checks import ConfigError, check_choice, check_int, check_list, check_number
 from navfail.data.load import load_table
-from navfail.experiments.crossval import fold_meta
-from navfail.experiments.lockstep import (
+from navfail.experiments.closed_loop.lockstep import (
     POLICIES,
     AlertSource,
     LearnedMonitor,
@@ -35,6 +34,7 @@ from navfail.experiments.lockstep import (
     run_lockstep,
     summarize,
 )
+from navfail.experiments.crossval import fold_meta
 from navfail.experiments.spec import RunSpec
 from navfail.files import write_csv, write_json, write_text
 from navfail.models.factory import estimator_factory, is_lightning
@@ -208,7 +208,7 @@ def best_under_goal_floor(records: list[dict], floor: float) -> dict | None:
 
 def frontier_verdict(records: list[dict], tolerance: float = 0.05) -> dict[str, Any]:
     """Fewest episodes in contact each family reaches at a goal rate within ``tolerance``
-    of no monitor (the issue's floor), and at lower goal-rate floors down to 0.2, for the
+    of no monitor (the floor), and at lower goal-rate floors down to 0.2, for the
     families: class-balanced monitors, cost-sensitive monitors, the rule, the oracle."""
     base = records[0]
     c0 = base["episodes_in_contact"]
@@ -245,8 +245,8 @@ def frontier_verdict(records: list[dict], tolerance: float = 0.05) -> dict[str, 
             f"has {c0} contacts. " + "; ".join(lines) + ". "
             f"Cost-sensitive training gives fewer contacts than class-balanced training plus "
             f"a threshold at {cs_better} of {len(table)} floors, more at {cb_better}; a "
-            f"learned monitor beats the rule at {beat_rule} of {len(table)} floors. Floor of "
-            f"the issue (at least halve the {c0} contacts within {tolerance:g} of no "
+            f"learned monitor beats the rule at {beat_rule} of {len(table)} floors. The floor "
+            f"(at least halve the {c0} contacts within {tolerance:g} of no "
             f"monitor's goal rate): {'met' if floor_met else 'not met'}.")
     return {"goal_floors": floors, "baseline_contacts": c0, "floor_met": bool(floor_met),
             "cost_sensitive_better_floors": int(cs_better),

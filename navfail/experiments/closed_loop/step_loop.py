@@ -1,7 +1,7 @@
 """Closed loop, one episode and one monitor call at a time: the reference implementation.
 
 The experiments drive all episodes of a condition in lockstep
-(:mod:`navfail.experiments.lockstep`); this step-by-step loop is the plain
+(:mod:`navfail.experiments.closed_loop.lockstep`); this step-by-step loop is the plain
 version they are tested against and benchmarked beside.
 
 Every condition drives the same seeded episodes. When the monitor alerts, the

@@ -5,8 +5,8 @@ at a frozen threshold, or the privileged oracle) plus a response
 :class:`Policy`. :func:`run_lockstep` drives the episodes of
 :class:`~navfail.sim.vector_env.VectorNavigation` together and scores all of
 them with one batched monitor call per tick; for the same seeds it reproduces
-the step-by-step loop of :func:`navfail.experiments.step_loop.run_episode`
-(tested), about 60x faster (``scripts/bench.py closed_loop``). A feature monitor is
+the step-by-step loop of :func:`navfail.experiments.closed_loop.step_loop.run_episode`
+(tested), about 60x faster (``python -m benchmarks closed_loop``). A feature monitor is
 scored from :class:`~navfail.monitor.incremental.BatchWindowStatistics` and its own
 network; a raw-window monitor with one batched TorchScript call per tick.
 """

@@ -1,0 +1,1 @@
+"""navfail's benchmarks (``python -m benchmarks <name>``); see ``__main__``."""
