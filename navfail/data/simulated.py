@@ -9,14 +9,12 @@ import numpy as np
 from navfail import labels
 from navfail.checks import ConfigError
 from navfail.data import cache
-from navfail.data.table import FeatureTable
-from navfail.features import FeatureExtractor, add_range_feature_noise, extract_features
+from navfail.data.table import FeatureTable, table_from_windows
+from navfail.features import FeatureExtractor, add_range_feature_noise
 from navfail.sim import Episodes, SimConfig, simulate
 from navfail.windows import (
     WindowConfig,
     WindowSet,
-    channel_names,
-    channel_units,
     make_windows,
     subsample_normals,
     window_counts,
@@ -181,24 +179,14 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
         raise ConfigError(f"data.windows.window: no episode has {window} steps (longest "
                          f"{int(episodes.lengths.max()) if episodes.n_episodes else 0}); "
                          "lower the window or raise world.max_steps")
-    counts_all = window_counts(ws)
-    ws = ws.subset(subsample_normals(ws, n_normal, seed))
-    fx = feature_extractor_for(cfg, window)
-    feats = extract_features(ws.raw, fx)
-    feats = add_range_feature_noise(feats, feature_noise_sigma, seed)
-    return FeatureTable(
-        features=feats, raw=ws.raw, target=ws.target, cost=ws.cost, severity=ws.severity,
-        V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode, order=ws.end_row,
-        layout=ws.layout,
+    return table_from_windows(
+        ws, feature_extractor_for(cfg, window), n_normal=n_normal, seed=seed, layout=True,
+        transform=lambda f: add_range_feature_noise(f, feature_noise_sigma, seed),
         info={"protocol": protocol, "sensing": cfg.sensing,
               "layouts": {"mode": cfg.layouts,
                           "distinct": len(np.unique(episodes.layout)),
                           "layout_seed": cfg.layout_seed},
-              "candidate_windows": counts_all, "windows": window_counts(ws),
               "window": window, "stride": stride, "horizon": horizon,
-              "feature_noise_sigma": feature_noise_sigma, "n_normal": n_normal,
-              "feature_config": fx.config(), "data_fingerprint": cfg.fingerprint(seed),
-              "beam_angles_deg": [float(a) for a in cfg.sensors.angles_deg],
-              "channels": list(channel_names(fx.n_sensors, fx.clearance)),
-              "channel_units": list(channel_units(fx.n_sensors, fx.clearance))},
-    )
+              "feature_noise_sigma": feature_noise_sigma,
+              "data_fingerprint": cfg.fingerprint(seed),
+              "beam_angles_deg": [float(a) for a in cfg.sensors.angles_deg]})

@@ -1,21 +1,29 @@
 """The in-memory table every model learns from: windows, features, labels, context.
 
-The shared format: it imports no data source.
-:func:`navfail.data.simulated.build_sim_table` turns a simulated dataset into it
-(windows, majority subsampling, the 21 features, the paper's optional
-range-feature noise); :mod:`navfail.data.uci` builds the same table from the UCI
-recording.
+The shared format: it imports no data source. :func:`table_from_windows` is the one
+pipeline from windows to the table (majority subsampling, the 21 features, an
+optional feature transform), used by :func:`navfail.data.simulated.build_sim_table`
+and :func:`navfail.data.logs.build_log_table`; :mod:`navfail.data.uci` builds the
+same table from the UCI recording.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from navfail.features import FEATURE_NAMES
+from navfail.features import FEATURE_NAMES, FeatureExtractor, extract_features
+from navfail.windows import (
+    WindowSet,
+    channel_names,
+    channel_units,
+    subsample_normals,
+    window_counts,
+)
 
 
 @dataclass
@@ -46,3 +54,31 @@ class FeatureTable:
             if kw[k] is not None:
                 kw[k] = kw[k][idx]
         return FeatureTable(**kw)
+
+
+def table_from_windows(ws: WindowSet, fx: FeatureExtractor, *, n_normal: int | None,
+                       seed: int, info: dict[str, Any],
+                       transform: Callable[[np.ndarray], np.ndarray] | None = None,
+                       layout: bool = False) -> FeatureTable:
+    """Windows -> subsample the normals -> features -> the table: one pipeline for every
+    source (the simulator and episode logs).
+
+    ``info`` is the source's own description (its beam angles included); the window
+    counts before and after the subsampling, ``n_normal``, the extractor's config and
+    the channel names and units are added here. ``transform`` edits the features (the
+    simulator's optional range-feature noise); ``layout`` keeps each window's
+    obstacle-map id.
+    """
+    counts_all = window_counts(ws)
+    ws = ws.subset(subsample_normals(ws, n_normal, seed))
+    feats = extract_features(ws.raw, fx)
+    if transform is not None:
+        feats = transform(feats)
+    return FeatureTable(
+        features=feats, raw=ws.raw, target=ws.target, cost=ws.cost, severity=ws.severity,
+        V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode, order=ws.end_row,
+        layout=ws.layout if layout else None,
+        info={**info, "candidate_windows": counts_all, "windows": window_counts(ws),
+              "n_normal": n_normal, "feature_config": fx.config(),
+              "channels": list(channel_names(fx.n_sensors, fx.clearance)),
+              "channel_units": list(channel_units(fx.n_sensors, fx.clearance))})

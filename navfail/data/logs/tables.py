@@ -77,15 +77,8 @@ def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horiz
     ``v_max`` (the speed context's scale) defaults to the log's metadata, else the
     largest speed in the log.
     """
-    from navfail.data.table import FeatureTable
-    from navfail.features import extract_features
-    from navfail.windows import (
-        channel_names,
-        channel_units,
-        make_windows,
-        subsample_normals,
-        window_counts,
-    )
+    from navfail.data.table import table_from_windows
+    from navfail.windows import make_windows
 
     th = thresholds or LabelThresholds()
     short = np.flatnonzero(log.lengths < window + horizon)
@@ -102,18 +95,10 @@ def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horiz
     ws = make_windows(ep, levels, window=window, stride=stride, horizon=horizon,
                       cost_ratio=th.cost_ratio, v_max=vm, max_range=log.max_range,
                       clearance=use_reading)
-    counts_all = window_counts(ws)
-    ws = ws.subset(subsample_normals(ws, n_normal, seed))
-    fx = extractor_for(log, window, use_reading)
-    return FeatureTable(
-        features=extract_features(ws.raw, fx), raw=ws.raw, target=ws.target, cost=ws.cost,
-        severity=ws.severity, V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode,
-        order=ws.end_row, layout=None,
+    return table_from_windows(
+        ws, extractor_for(log, window, use_reading), n_normal=n_normal, seed=seed,
         info={"protocol": protocol, "sensing": "paper" if use_reading else "sensed",
               "source": log.source, "files": sorted(set(log.files)),
               "episodes": log.n_episodes, "ticks": log.n_ticks,
-              "candidate_windows": counts_all, "windows": window_counts(ws),
-              "window": window, "stride": stride, "horizon": horizon, "n_normal": n_normal,
-              "feature_config": fx.config(), "beam_angles_deg": list(log.beam_angles_deg),
-              "channels": list(channel_names(fx.n_sensors, fx.clearance)),
-              "channel_units": list(channel_units(fx.n_sensors, fx.clearance))})
+              "window": window, "stride": stride, "horizon": horizon,
+              "beam_angles_deg": list(log.beam_angles_deg)})
