@@ -28,6 +28,17 @@ def set_project_root(script: str) -> Path:
     return root
 
 
+def data_config(name: str, configs: str | Path) -> dict[str, Any]:
+    """``configs/data/<name>.yaml`` composed as Hydra composes it for a job (its label
+    rule and window settings come from the ``labels`` and ``windows`` groups), as a dict.
+    """
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(str(Path(configs).resolve()), version_base="1.3"):
+        cfg = compose(f"data/{name}")
+    return OmegaConf.to_container(cfg["data"], resolve=True)
+
+
 def run_validated(fn: Callable[[], Any]) -> Any:
     """Run ``fn``; a :class:`~navfail.checks.ConfigError` (a setting, file or argument
     navfail refused, naming it) or a refused overwrite exits 2 with its one-line message;

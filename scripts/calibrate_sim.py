@@ -23,8 +23,7 @@ import itertools
 import math
 from pathlib import Path
 
-import yaml
-
+from navfail.cli import data_config
 from navfail.data.simulated import summarize, summarize_windows
 from navfail.paper import PRIMARY_DATASET
 from navfail.sim import SimConfig, simulate
@@ -39,7 +38,7 @@ GRID = {"controller.front_half_angle_deg": [90.0], "controller.slow_dist": [2.0,
 
 def measure(over: dict, seed: int = 0) -> dict[str, float]:
     """Label statistics of the primary dataset with dotted-key overrides ``over``."""
-    d = yaml.safe_load((ROOT / "configs" / "data" / "sim.yaml").read_text())
+    d = data_config("sim", ROOT / "configs")
     windows = WindowConfig.from_dict(d.pop("windows"))
     d = copy.deepcopy(d)
     for key, v in over.items():

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import yaml
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -84,3 +85,18 @@ def test_every_model_option_instantiates():
             cfg = compose("train", overrides=[f"model={f.stem}"])
         est = estimator_factory(OmegaConf.to_container(cfg.model, resolve=True))()
         assert hasattr(est, "fit") and hasattr(est, "predict_proba"), f.stem
+
+
+def test_data_sources_share_one_label_rule_and_one_window_block():
+    """The label rule and the window settings are written once (the ``labels`` and
+    ``windows`` groups) and reach every data source through its defaults."""
+    from navfail.cli import data_config
+
+    labels = yaml.safe_load((ROOT / "configs" / "labels" / "default.yaml").read_text())
+    windows = yaml.safe_load((ROOT / "configs" / "windows" / "default.yaml").read_text())
+    for name in ("sim", "sim_collision", "logs"):
+        d = data_config(name, ROOT / "configs")
+        assert d["labels"] == labels and d["windows"] == windows, name
+    for f in (ROOT / "configs" / "data").glob("*.yaml"):
+        raw = yaml.safe_load(f.read_text())
+        assert "windows" not in raw and "labels" not in raw, f.name

@@ -153,16 +153,14 @@ def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
 
 
 def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(trained):
-    from omegaconf import OmegaConf
 
+    from navfail.cli import data_config
     from navfail.experiments.closed_loop.step_loop import run_condition
     from navfail.sim import SimConfig, simulate
 
-    with open(ROOT / "configs" / "data" / "sim_collision.yaml") as f:
-        raw = OmegaConf.load(f)
-    base = OmegaConf.merge(OmegaConf.load(ROOT / "configs" / "data" / "sim.yaml"), raw)
-    base.pop("defaults", None)
-    cfg = SimConfig.from_dict(OmegaConf.to_container(base) | {"n_episodes": 6})
+    base = data_config("sim_collision", ROOT / "configs")
+    base.pop("windows")
+    cfg = SimConfig.from_dict(base | {"n_episodes": 6})
     m = load_script(trained["monitor"])
     a = run_condition(cfg, 3, 6, m)
     b = run_condition(cfg, 3, 6, m)

@@ -5,6 +5,7 @@
 # scripts/simulate.py export=sim.parquet (the simulator as a producer).
 defaults:
   - /labels@labels: default   # the paper's label rule (configs/labels/default.yaml)
+  - /windows@windows: default # configs/windows/default.yaml
   - _self_
 
 kind: logs
@@ -15,9 +16,3 @@ v_max: null                # speed context scale (m/s); null: the log's metadata
 protocol: group_kfold      # episode-level GroupKFold, as for simulated data
 val_fraction: 0.15    # training episodes held out for validation (best epoch, early stopping;
                       # LR (use_validation: false) and the trees train on all, as the paper)
-windows:
-  window: 10
-  stride: 3
-  horizon: 50
-  n_normal: 30000          # normal windows kept after subsampling (null: keep all)
-  feature_noise_sigma: 0.0 # must stay 0 for logs

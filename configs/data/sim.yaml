@@ -1,6 +1,11 @@
 # Primary simulated study (paper section 3.5). Paper values where the paper gives
 # one; the controller's gains were calibrated (docs/simulator.md) so that the
 # dataset lands in the paper's regime. Label thresholds are the paper's.
+defaults:
+  - /labels@labels: default     # configs/labels/default.yaml
+  - /windows@windows: default   # configs/windows/default.yaml
+  - _self_
+
 kind: sim
 name: sim
 n_episodes: 2000
@@ -60,15 +65,3 @@ scenarios:
   dropout:     {sigma: 0.05, dropout: 0.3, drift_rate: 0.0,  repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
   drift_noisy: {sigma: 0.15, dropout: 0.0, drift_rate: 0.015, repulsion_scale: 1.0, speed_scale: 1.0, extra_obstacles: 0}
 mix: {normal: 0.40, noisy: 0.10, drift: 0.15, aggressive: 0.15, dropout: 0.10, drift_noisy: 0.10}
-labels:
-  path_deviation_m: 3.0
-  near_miss_m: 0.8
-  collision_m: 0.2
-  cost_ratio: [1.0, 5.0, 25.0]
-# how episodes become samples (sections 3.1, 3.6, 4.3)
-windows:
-  window: 10
-  stride: 3
-  horizon: 50
-  n_normal: 30000           # normal windows kept after subsampling (null: keep all)
-  feature_noise_sigma: 0.0  # extra noise on the six proximity features, offline only (docs/deviations.md)

@@ -138,11 +138,10 @@ def test_window_longer_than_every_episode_is_an_error():
 def test_simconfig_defaults_equal_the_primary_yaml():
     """configs/data/sim.yaml and SimConfig() describe the same dataset (one source of
     truth for the simulator's defaults, pinned)."""
-    import yaml
-
+    from navfail.cli import data_config
     from tests.conftest import ROOT
 
-    d = yaml.safe_load((ROOT / "configs" / "data" / "sim.yaml").read_text())
+    d = data_config("sim", ROOT / "configs")
     for k in ("windows", "cache", "kind", "protocol"):
         d.pop(k, None)
     assert SimConfig.from_dict(d).to_dict() == SimConfig().to_dict()
