@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from navfail.checks import ConfigError, check_int, check_number
+from navfail.labels import CostLevels
 from navfail.metrics.sweeps import threshold_sweep
 
 
@@ -64,7 +65,6 @@ def threshold_max_cw_f1(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
 
 #: Losses for :func:`crc_threshold`: which missed windows count.
 CRC_LOSSES = ("missed_cost", "missed_high_severity")
-HIGH_SEVERITY = 5.0  # near-miss and collision
 
 
 @dataclass(frozen=True)
@@ -83,13 +83,16 @@ class CRCThreshold:
 
 
 def episode_losses(cost: np.ndarray, episode: np.ndarray, loss: str = "missed_cost",
-                   max_cost: float = 25.0) -> tuple[np.ndarray, np.ndarray]:
+                   levels: CostLevels | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Each window's share of its episode's loss if it is missed, and episode indices.
 
     The loss of an episode at threshold ``t`` is the mean over its windows of
-    ``cost * [proba < t] / max_cost`` (``loss="missed_high_severity"``: only windows
-    of cost >= 5 count), so it lies in [0, 1] and never falls as ``t`` rises.
+    ``cost * [proba < t] / max_cost``, ``max_cost`` the collision cost of ``levels``
+    (default the paper's 1:5:25; ``loss="missed_high_severity"``: only windows of a
+    near-miss's cost or more count), so it lies in [0, 1] and never falls as ``t`` rises.
     """
+    lv = levels or CostLevels()
+    max_cost = lv.collision
     if loss not in CRC_LOSSES:
         raise ConfigError(f"calibration.loss: unknown {loss!r}; allowed: {', '.join(CRC_LOSSES)}")
     c = np.asarray(cost, dtype=np.float64).reshape(-1)
@@ -98,9 +101,9 @@ def episode_losses(cost: np.ndarray, episode: np.ndarray, loss: str = "missed_co
     if len(c) != len(inv):
         raise ConfigError(f"episode: {len(inv)} ids for {len(c)} windows")
     if not (np.isfinite(c).all() and (c >= 0).all() and (c <= max_cost).all()):
-        raise ConfigError(f"cost: must lie in [0, {max_cost:g}] (max_cost)")
+        raise ConfigError(f"cost: must lie in [0, {max_cost:g}] (the collision cost)")
     if loss == "missed_high_severity":
-        c = np.where(c >= HIGH_SEVERITY, c, 0.0)
+        c = np.where(c >= lv.high_severity, c, 0.0)
     return c / (max_cost * counts[inv]), inv
 
 
@@ -116,7 +119,8 @@ def check_crc_floor(alpha: float, n: int, where: str = "", hint: str = "") -> No
 
 
 def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alpha: float,
-                  loss: str = "missed_cost", max_cost: float = 25.0) -> CRCThreshold:
+                  loss: str = "missed_cost", levels: CostLevels | None = None
+                  ) -> CRCThreshold:
     """Conformal risk control (Angelopoulos et al., 2022) of the missed consequence cost.
 
     Alerts are ``proba >= t``. On ``n`` calibration episodes, with ``R_n(t)`` the mean
@@ -145,7 +149,7 @@ def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     if not 0.0 < a < 1.0:
         raise ConfigError(f"calibration.alpha: must be in (0, 1), got {alpha!r}")
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
-    share, inv = episode_losses(cost, episode, loss, max_cost)
+    share, inv = episode_losses(cost, episode, loss, levels)
     if len(p) != len(share) or len(p) == 0:
         raise ConfigError(f"proba: {len(p)} values for {len(share)} calibration windows")
     if not np.isfinite(p).all():
@@ -184,7 +188,7 @@ def _crc_sorted(p: np.ndarray, share: np.ndarray, n: int,
 def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
                     episode: np.ndarray, alphas: list[float], n_splits: int = 200,
                     cal_share: float = 0.5, seed: int = 0, loss: str = "missed_cost",
-                    max_cost: float = 25.0) -> dict[str, np.ndarray | int]:
+                    levels: CostLevels | None = None) -> dict[str, np.ndarray | int]:
     """The guarantee checked empirically: over ``n_splits`` random splits of the episodes
     into calibration (``cal_share``) and test, calibrate on one part with
     :func:`crc_threshold`'s rule and measure on the other.
@@ -201,9 +205,10 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
         raise ConfigError(f"cal_share: must be in (0, 1), got {cal_share!r}")
     check_int("n_splits", n_splits, low=1)
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
-    share, inv = episode_losses(cost, episode, loss, max_cost)
+    share, inv = episode_losses(cost, episode, loss, levels)
     neg = np.asarray(target).reshape(-1) == 0
-    high = np.asarray(cost, dtype=np.float64).reshape(-1) >= HIGH_SEVERITY
+    high = (np.asarray(cost, dtype=np.float64).reshape(-1)
+            >= (levels or CostLevels()).high_severity)
     o = np.argsort(p, kind="stable")
     p, share, inv, neg, high = p[o], share[o], inv[o], neg[o], high[o]
     n_ep = int(inv.max()) + 1
@@ -267,11 +272,12 @@ def check_calibration(cfg: dict | None) -> dict:
 
 
 def calibrate(cfg: dict, proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
-              episode: np.ndarray) -> dict:
+              episode: np.ndarray, levels: CostLevels | None = None) -> dict:
     """The threshold of a checked ``calibration`` config on calibration windows, with
     what it was chosen on (``threshold`` plus the method's record)."""
     if cfg["method"] == "crc":
-        return crc_threshold(proba, cost, episode, cfg["alpha"], cfg["loss"]).as_dict()
+        return crc_threshold(proba, cost, episode, cfg["alpha"], cfg["loss"],
+                             levels).as_dict()
     if cfg["method"] == "target_fpr":
         return {"method": "target_fpr", "target_fpr": cfg["target_fpr"],
                 "threshold": threshold_for_fpr(proba, target, cfg["target_fpr"]),

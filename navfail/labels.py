@@ -9,11 +9,22 @@ configured ratio (paper 1:5:25).
 array([0, 2, 3, 1], dtype=int8)
 >>> cost_of(np.array([0, 1, 2, 3], dtype=np.int8))
 array([ 0.,  1.,  5., 25.], dtype=float32)
+
+The costs are one fact, :class:`CostLevels`: a table carries the levels its costs came
+from, and the metrics, calibration and the weights' cost remapping read "high
+severity" (near-miss and worse) and "collision" from there, not from typed numbers.
+
+>>> levels = CostLevels((1.0, 3.0, 9.0))
+>>> levels.high_severity, levels.collision
+(3.0, 9.0)
+>>> levels.level_of(np.array([0.0, 9.0, 3.0]))
+array([0, 3, 2], dtype=int8)
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,6 +32,54 @@ from navfail.checks import ConfigError
 
 NORMAL, PATH_DEVIATION, NEAR_MISS, COLLISION = 0, 1, 2, 3
 SEVERITY_NAMES = ("normal", "path_deviation", "near_miss", "collision")
+#: The paper's costs of path deviation, near-miss and collision (1:5:25).
+DEFAULT_COSTS = (1.0, 5.0, 25.0)
+
+
+@dataclass(frozen=True)
+class CostLevels:
+    """The cost of each severity level above normal (path deviation, near-miss,
+    collision): three positive, non-decreasing numbers."""
+
+    costs: tuple[float, float, float] = DEFAULT_COSTS
+
+    def __post_init__(self) -> None:
+        try:
+            c = tuple(float(v) for v in self.costs)
+        except (TypeError, ValueError):
+            c = ()
+        if len(c) != 3 or not all(np.isfinite(v) and v > 0 for v in c) or list(c) != sorted(c):
+            raise ConfigError(f"cost_ratio: must be three positive, non-decreasing costs "
+                              f"(path deviation, near-miss, collision), got {list(self.costs)}")
+        object.__setattr__(self, "costs", c)
+
+    @property
+    def high_severity(self) -> float:
+        """The smallest cost that counts as high severity: a near-miss's."""
+        return self.costs[NEAR_MISS - 1]
+
+    @property
+    def collision(self) -> float:
+        """A collision's cost, the largest."""
+        return self.costs[COLLISION - 1]
+
+    def of(self, levels: np.ndarray) -> np.ndarray:
+        """The cost of each severity level (0 for normal), float32."""
+        return cost_of(levels, self.costs)
+
+    def level_of(self, cost: np.ndarray) -> np.ndarray:
+        """The severity level of each cost; a cost that is not one of these levels' (or 0)
+        is refused, never mapped to a guess."""
+        c = np.asarray(cost, dtype=np.float64)
+        table = np.array([0.0, *self.costs])
+        match = np.isclose(c[..., None], table, rtol=1e-6, atol=0.0)
+        known = match.any(axis=-1)
+        if not known.all():
+            bad = np.unique(c[~known])[:5].tolist()
+            raise ConfigError(f"cost: {bad} are not costs of these levels (0 and "
+                              f"{list(self.costs)}); the table and the cost levels disagree")
+        # equal costs on two levels: the higher level, as the label rule's worst-level-wins
+        return (len(table) - 1 - np.argmax(match[..., ::-1], axis=-1)).astype(np.int8)
 
 
 def severity(min_distance: np.ndarray, path_deviation: np.ndarray, *,
@@ -63,7 +122,7 @@ def severity_for(cfg, min_distance: np.ndarray, path_deviation: np.ndarray,
                     near_miss_distance=near)
 
 
-def cost_of(levels: np.ndarray, cost_ratio: Sequence[float] = (1.0, 5.0, 25.0)) -> np.ndarray:
+def cost_of(levels: np.ndarray, cost_ratio: Sequence[float] = DEFAULT_COSTS) -> np.ndarray:
     """Consequence cost of each severity level (0 for normal)."""
     if len(cost_ratio) != 3:
         raise ConfigError(f"cost_ratio: needs three costs, got {list(cost_ratio)}")

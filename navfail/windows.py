@@ -126,7 +126,7 @@ def window_ends(offsets: np.ndarray, window: int, stride: int) -> np.ndarray:
 
 
 def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int = 3,
-                 horizon: int = 50, cost_ratio: tuple[float, float, float] = (1.0, 5.0, 25.0),
+                 horizon: int = 50, cost_ratio: tuple[float, float, float] = lab.DEFAULT_COSTS,
                  v_max: float = 1.5, max_range: float = 5.0, clearance: bool = False
                  ) -> WindowSet:
     """Cut an :class:`~navfail.sim.Episodes` record into labelled windows.

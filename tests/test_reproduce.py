@@ -252,10 +252,34 @@ def test_threshold_helpers_reject_bad_input():
     assert 0.2 < t <= 0.4  # catches every positive, no negative
 
 
-def test_cost_remap_maps_levels():
-    f = spec.cost_remap((1, 2, 5))
+def test_cost_remap_maps_levels_and_refuses_unknown_costs():
+    from navfail.checks import ConfigError
+    from navfail.labels import CostLevels
+
+    paper = CostLevels()
+    f = spec.cost_remap((1, 2, 5), paper)
     np.testing.assert_array_equal(f(np.array([0, 1, 5, 25], dtype=np.float32)), [0, 1, 2, 5])
-    assert spec.cost_remap((1, 5, 25)) is None and spec.cost_remap(None) is None
+    assert spec.cost_remap((1, 5, 25), paper) is None and spec.cost_remap(None, paper) is None
+    # the table's own levels are the source: costs 1:3:9 map by level, not by value
+    g = spec.cost_remap((1, 5, 25), CostLevels((1, 3, 9)))
+    np.testing.assert_array_equal(g(np.array([0, 9, 3, 1])), [0, 25, 5, 1])
+    with pytest.raises(ConfigError, match=r"cost: \[7.0\] are not costs of these levels"):
+        f(np.array([0.0, 7.0]))  # once mapped silently to 0
+
+
+def test_high_severity_follows_the_tables_cost_levels():
+    """Changing the cost ratio of the labels does not redefine HSR or collision recall:
+    both read the levels the costs were made with."""
+    from navfail.labels import CostLevels
+    from navfail.metrics.evaluation import evaluate
+
+    levels = CostLevels((1.0, 3.0, 9.0))
+    p = np.array([0.9, 0.1, 0.9, 0.1, 0.0])
+    y = np.array([1, 1, 1, 1, 0])
+    c = np.array([9.0, 9.0, 3.0, 1.0, 0.0])
+    r = evaluate(p, y, c, levels=levels)
+    assert r["hsr"] == pytest.approx(2 / 3) and r["collision_recall"] == 0.5
+    assert np.isnan(evaluate(p, y, c)["collision_recall"])  # the paper's 25: no collision
 
 
 def test_cv_predictions_are_cached(tmp_path, monkeypatch):

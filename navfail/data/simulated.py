@@ -181,6 +181,7 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                          "lower the window or raise world.max_steps")
     return table_from_windows(
         ws, feature_extractor_for(cfg, window), n_normal=n_normal, seed=seed, layout=True,
+        levels=cfg.labels.levels,
         transform=lambda f: add_range_feature_noise(f, feature_noise_sigma, seed),
         info={"protocol": protocol, "sensing": cfg.sensing,
               "layouts": {"mode": cfg.layouts,

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from navfail.features import FEATURE_NAMES, FeatureExtractor, extract_features
+from navfail.labels import CostLevels
 from navfail.windows import (
     WindowSet,
     channel_names,
@@ -43,6 +44,9 @@ class FeatureTable:
     layout: np.ndarray | None = None  # int (N,) obstacle-map id (layout_kfold), if any
     feature_names: tuple[str, ...] = FEATURE_NAMES
     info: dict[str, Any] = field(default_factory=dict)
+    #: the cost of each severity level that ``cost`` was made with: metrics, calibration
+    #: and the weights' cost remapping read high severity and collision from here
+    levels: CostLevels = field(default_factory=CostLevels)
 
     def __len__(self) -> int:
         return len(self.target)
@@ -57,13 +61,14 @@ class FeatureTable:
 
 
 def table_from_windows(ws: WindowSet, fx: FeatureExtractor, *, n_normal: int | None,
-                       seed: int, info: dict[str, Any],
+                       seed: int, info: dict[str, Any], levels: CostLevels,
                        transform: Callable[[np.ndarray], np.ndarray] | None = None,
                        layout: bool = False) -> FeatureTable:
     """Windows -> subsample the normals -> features -> the table: one pipeline for every
     source (the simulator and episode logs).
 
-    ``info`` is the source's own description (its beam angles included); the window
+    ``levels`` are the costs the windows were labelled with; ``info`` is the source's
+    own description (its beam angles included); the window
     counts before and after the subsampling, ``n_normal``, the extractor's config and
     the channel names and units are added here. ``transform`` edits the features (the
     simulator's optional range-feature noise); ``layout`` keeps each window's
@@ -77,7 +82,7 @@ def table_from_windows(ws: WindowSet, fx: FeatureExtractor, *, n_normal: int | N
     return FeatureTable(
         features=feats, raw=ws.raw, target=ws.target, cost=ws.cost, severity=ws.severity,
         V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode, order=ws.end_row,
-        layout=ws.layout if layout else None,
+        layout=ws.layout if layout else None, levels=levels,
         info={**info, "candidate_windows": counts_all, "windows": window_counts(ws),
               "n_normal": n_normal, "feature_config": fx.config(),
               "channels": list(channel_names(fx.n_sensors, fx.clearance)),

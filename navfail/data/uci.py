@@ -43,7 +43,7 @@ import numpy as np
 
 from navfail.checks import ConfigError
 from navfail.data.table import FeatureTable
-from navfail.labels import cost_of
+from navfail.labels import CostLevels
 
 DATA_DIR = Path(__file__).resolve().parent / "uci_wall_following"
 DEFAULT_PATH = DATA_DIR / "sensor_readings_24.data"
@@ -144,11 +144,12 @@ def build_uci_table(path: str | Path | None = None, *, window: int = 10, horizon
                            f"steps with a {horizon}-step horizon need at least "
                            f"{window + horizon} (data.window, data.horizon)")
     cost_t = np.array([LABEL_COST[n] for n in names], dtype=np.float32)
-    level_t = np.select([cost_t >= 5, cost_t >= 1], [2, 1], 0).astype(np.int8)
+    levels = CostLevels()  # the primary scale: the turns' costs 1 and 5 are its levels 1, 2
+    level_t = levels.level_of(cost_t)
     ends = np.arange(window - 1, len(r) - horizon)
     ahead = np.stack([level_t[ends + k] for k in range(1, horizon + 1)], axis=1).max(axis=1)
     wins = r[ends[:, None] - (window - 1) + np.arange(window)[None, :]]
-    cost = cost_of(ahead)  # levels 1 and 2: the primary scale's 1 and 5
+    cost = levels.of(ahead)
     d = wins[:, -1].min(axis=1)
     dmax = float(r.max())
     return FeatureTable(
@@ -158,7 +159,7 @@ def build_uci_table(path: str | Path | None = None, *, window: int = 10, horizon
         U_raw=wins[:, -1].std(axis=1).astype(np.float32),
         P=(1.0 - np.minimum(d, dmax) / dmax).astype(np.float32),
         group=np.arange(len(ends)), order=ends.astype(np.int64),
-        feature_names=UCI_FEATURE_NAMES,
+        feature_names=UCI_FEATURE_NAMES, levels=levels,
         info={"source": str(path or DEFAULT_PATH), "window": window, "horizon": horizon,
               "stride": 1, "samples": len(ends), "continuous": True, "protocol": protocol},
     )

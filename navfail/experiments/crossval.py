@@ -87,7 +87,7 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
     t2 = time.perf_counter()
     y = test["target"].numpy().astype(np.int64)
     c = test["cost"].numpy().astype(np.float64)
-    res = FoldResult(fold, evaluate(proba, y, c, threshold), proba, y, c, dm.idx.test,
+    res = FoldResult(fold, evaluate(proba, y, c, threshold, table.levels), proba, y, c, dm.idx.test,
                      t1 - t0, t2 - t1, {"estimator": est, "datamodule": dm})
     res.metrics["latency_ms_per_sample"] = 1000.0 * (t2 - t1) / max(len(y), 1)
     if len(dm.idx.calibration):

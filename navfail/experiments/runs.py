@@ -36,7 +36,7 @@ class CVRun:
 
     def fold_metrics(self, table: FeatureTable, threshold: float = 0.5) -> list[dict]:
         return [evaluate(f["proba"], table.target[f["test_idx"]], table.cost[f["test_idx"]],
-                         threshold) for f in self.folds]
+                         threshold, table.levels) for f in self.folds]
 
     def summary(self, table: FeatureTable, threshold: float = 0.5) -> dict[str, dict]:
         return aggregate(self.fold_metrics(table, threshold))

@@ -32,10 +32,9 @@ from navfail.data.load import DEFAULT_VAL_FRACTION
 from navfail.data.splits import PROTOCOLS, FoldIndices, fold_indices
 from navfail.data.table import FeatureTable
 from navfail.experiments import crossval
+from navfail.labels import CostLevels
 from navfail.models.factory import estimator_factory, is_lightning, reject_moved
 
-#: The label costs of path deviation, near-miss and collision (a cost-ratio sweep maps them).
-STANDARD_COSTS = (1.0, 5.0, 25.0)
 #: Bumped when what a key covers changes meaning (3: the whole spec, threshold included).
 KEY_VERSION = 3
 
@@ -129,7 +128,8 @@ class RunSpec:
                         protocol=self.protocol, gap=self.gap,
                         val_fraction=self.val_fraction, threshold=self.threshold,
                         seed=self.seed, cal_fraction=self.cal_fraction,
-                        cost_for_weights=cost_remap(self.cost_ratio), fit_kwargs=fit_kwargs)
+                        cost_for_weights=cost_remap(self.cost_ratio, table.levels),
+                        fit_kwargs=fit_kwargs)
 
 
 def uses_validation(model_cfg: Mapping[str, Any]) -> bool:
@@ -138,18 +138,20 @@ def uses_validation(model_cfg: Mapping[str, Any]) -> bool:
     return is_lightning(dict(model_cfg)) and bool(model_cfg.get("use_validation", True))
 
 
-def cost_remap(ratio: tuple[float, float, float] | None
+def cost_remap(ratio: tuple[float, float, float] | None, levels: CostLevels
                ) -> Callable[[np.ndarray], np.ndarray] | None:
-    """Map the label costs (1, 5, 25) to ``ratio``, for a cost-ratio sweep."""
-    if ratio is None or tuple(float(r) for r in ratio) == STANDARD_COSTS:
+    """Map a table's label costs (its ``levels``) to the costs ``ratio`` gives the same
+    severity levels, for a cost-ratio sweep; a cost that is none of the levels' is
+    refused (:meth:`~navfail.labels.CostLevels.level_of`)."""
+    if ratio is None:
         return None
-    lut = dict(zip(STANDARD_COSTS, (float(r) for r in ratio), strict=True))
+    target = CostLevels(tuple(ratio))
+    if target == levels:
+        return None
+    lut = np.array([0.0, *target.costs])
 
     def remap(c: np.ndarray) -> np.ndarray:
-        out = np.zeros_like(c, dtype=np.float64)
-        for src, dst in lut.items():
-            out[np.isclose(c, src)] = dst
-        return out
+        return lut[levels.level_of(c)]
 
     return remap
 

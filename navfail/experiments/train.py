@@ -193,9 +193,9 @@ def train(cfg: DictConfig) -> dict:
         if cal["method"] != "none":
             ci = res.extra["cal_idx"]
             record = calibrate(cal, res.extra["cal_proba"], table.target[ci], table.cost[ci],
-                               table.group[ci])
+                               table.group[ci], table.levels)
             threshold = float(record["threshold"])
-            res.metrics = evaluate(res.proba, res.target, res.cost, threshold) | {
+            res.metrics = evaluate(res.proba, res.target, res.cost, threshold, table.levels) | {
                 "latency_ms_per_sample": res.metrics["latency_ms_per_sample"]}
         m = res.metrics
         print(f"fold {k + 1}/{cfg.n_folds}: fit {res.fit_seconds:.1f} s, HSR {m['hsr']:.3f}, "
@@ -204,7 +204,7 @@ def train(cfg: DictConfig) -> dict:
               flush=True)
         if cfg.logger.enabled:
             write_fold_summary(str(tb_dir), res.proba, res.target, res.cost, threshold,
-                               hparams, m)
+                               hparams, m, table.levels.high_severity)
         est = res.extra["estimator"]
         _add_metrics_to_checkpoint(getattr(est, "best_checkpoint_", None), m, record)
         results.append({"fold": k, **m, "threshold": threshold, "calibration": record,

@@ -41,11 +41,15 @@ import torch
 from torch import Tensor
 
 from navfail.checks import ConfigError, check_number
+from navfail.labels import CostLevels
 
 ArrayLike = Tensor | np.ndarray
 
-HIGH_SEVERITY_COST = 5.0
-COLLISION_COST = 25.0
+#: The paper's cost levels' "high severity" (near-miss and worse) and collision costs:
+#: the defaults for a user's own costs; navfail's tables carry their own
+#: (:class:`navfail.labels.CostLevels`).
+HIGH_SEVERITY_COST = CostLevels().high_severity
+COLLISION_COST = CostLevels().collision
 
 
 def _as_tensor(x: Any, name: str) -> Tensor:

@@ -27,9 +27,10 @@ SWEPT = ("hsr", "cdr", "cw_f1", "fpr", "missed_cost")
 
 
 def threshold_sweep(proba: ArrayLike, target: ArrayLike, cost: ArrayLike,
-                    n: int = 101, thresholds: Sequence[float] | np.ndarray | None = None
-                    ) -> dict[str, np.ndarray]:
-    """:data:`SWEPT` at ``thresholds`` (default ``n`` evenly spaced over [0, 1])."""
+                    n: int = 101, thresholds: Sequence[float] | np.ndarray | None = None,
+                    min_cost: float = functional.HIGH_SEVERITY_COST) -> dict[str, np.ndarray]:
+    """:data:`SWEPT` at ``thresholds`` (default ``n`` evenly spaced over [0, 1]); HSR
+    counts the samples of cost ``>= min_cost``."""
     ts = np.linspace(0.0, 1.0, n) if thresholds is None else np.asarray(thresholds, float)
     for t in ts:
         functional.check_threshold(float(t))
@@ -38,6 +39,7 @@ def threshold_sweep(proba: ArrayLike, target: ArrayLike, cost: ArrayLike,
     fns = {"hsr": functional.high_severity_recall, "cdr": functional.cost_detection_rate,
            "cw_f1": functional.cost_weighted_f1, "fpr": functional.false_positive_rate,
            "missed_cost": functional.missed_cost}
-    out = {name: np.array([float(fn(proba, target, cost, threshold=float(t), **kw))
+    out = {name: np.array([float(fn(proba, target, cost, threshold=float(t),
+                                    **(kw | {"min_cost": min_cost} if name == "hsr" else kw)))
                            for t in ts]) for name, fn in fns.items()}
     return {"threshold": ts, **out}

@@ -55,6 +55,7 @@ from navfail.metrics import (
     FalsePositiveRate,
     HighSeverityRecall,
 )
+from navfail.metrics.functional import HIGH_SEVERITY_COST
 from navfail.models.base import two_columns
 from navfail.models.networks import ARCHS, build_net
 
@@ -69,7 +70,8 @@ class LitClassifier(L.LightningModule):
 
     def __init__(self, arch: str = "mlp", n_features: int = 21, n_channels: int = 10,
                  net: dict[str, Any] | None = None, optimizer: OptimizerFactory | None = None,
-                 l2: float = 0.0, threshold: float = 0.5, navfail: dict | None = None) -> None:
+                 l2: float = 0.0, threshold: float = 0.5, navfail: dict | None = None,
+                 high_severity_cost: float = HIGH_SEVERITY_COST) -> None:
         super().__init__()
         if arch not in ARCHS:
             raise ConfigError(f"model.arch: unknown {arch!r}; allowed: {', '.join(ARCHS)}")
@@ -79,7 +81,7 @@ class LitClassifier(L.LightningModule):
         self.optimizer_factory = optimizer or functools.partial(torch.optim.Adam, lr=1e-3)
         self.l2 = float(l2)
         self.stage_metrics = torch.nn.ModuleDict({stage: torch.nn.ModuleDict({
-            "hsr": HighSeverityRecall(threshold=threshold),
+            "hsr": HighSeverityRecall(threshold=threshold, min_cost=high_severity_cost),
             "cdr": CostDetectionRate(threshold=threshold),
             "cw_f1": CostWeightedF1(threshold=threshold),
             "fpr": FalsePositiveRate(threshold=threshold),
@@ -116,7 +118,8 @@ class LitClassifier(L.LightningModule):
     def for_data(cls, dm: NavDataModule, arch: str = "mlp", **kwargs: Any) -> LitClassifier:
         """A classifier sized for ``dm``'s table (its feature count and raw channels)."""
         t = dm.table
-        return cls(arch, n_features=t.features.shape[1], n_channels=t.raw.shape[2], **kwargs)
+        return cls(arch, n_features=t.features.shape[1], n_channels=t.raw.shape[2],
+                   **({"high_severity_cost": t.levels.high_severity} | kwargs))
 
     def _evaluate(self, batch: dict[str, Tensor], stage: str) -> None:
         loss, logits = self._loss(batch)
@@ -336,18 +339,21 @@ class LightningEstimator:
         stopping when it holds validation episodes out)."""
         dm.setup("fit")
         t = dm.table
-        return self._fit(dm, t.features.shape[1], t.raw.shape[2], **kwargs)
+        return self._fit(dm, t.features.shape[1], t.raw.shape[2],
+                         high_severity_cost=t.levels.high_severity, **kwargs)
 
     def _fit(self, dm: L.LightningDataModule, n_features: int, n_channels: int, *,
              logger: Any = False, callbacks: list | None = None,
              checkpoint_dir: str | None = None, ckpt_path: str | None = None,
-             navfail_meta: dict | None = None, **_: Any) -> LightningEstimator:
+             navfail_meta: dict | None = None,
+             high_severity_cost: float = HIGH_SEVERITY_COST, **_: Any) -> LightningEstimator:
         L.seed_everything(self.seed, workers=True, verbose=False)
         n_fit = len(dm.dataset("fit"))
         l2 = self.l2 if self.C is None else sklearn_equivalent_l2(n_fit, self.C)
         module = LitClassifier(self.arch, n_features=n_features, n_channels=n_channels,
                                net=self.net, optimizer=self.optimizer, l2=l2,
-                               threshold=self.threshold, navfail=navfail_meta)
+                               threshold=self.threshold, navfail=navfail_meta,
+                               high_severity_cost=high_severity_cost)
         cbs = list(callbacks or [])
         ckpt_cb = None
         keeper = None

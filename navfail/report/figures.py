@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from navfail.files import atomic_write
+from navfail.metrics.functional import HIGH_SEVERITY_COST
 from navfail.metrics.sweeps import threshold_sweep
 
 OURS, PAPER = "#4c72b0", "#c44e52"
@@ -74,9 +75,10 @@ def figure2(results: dict[str, dict], t9: dict, path: Path) -> str:
 
 
 def sweep(proba: np.ndarray, target: np.ndarray, cost: np.ndarray, n_folds: int,
-          n: int = 201) -> dict[str, np.ndarray]:
-    """HSR, FPR and missed cost per fold as the threshold moves (pooled test folds)."""
-    s = threshold_sweep(proba, target, cost, n)
+          n: int = 201, min_cost: float = HIGH_SEVERITY_COST) -> dict[str, np.ndarray]:
+    """HSR (cost ``>= min_cost``), FPR and missed cost per fold as the threshold moves
+    (pooled test folds)."""
+    s = threshold_sweep(proba, target, cost, n, min_cost=min_cost)
     # close the curve at "never alert" (a threshold above 1)
     total = float(np.asarray(cost, dtype=np.float64)[np.asarray(target) == 1].sum())
     return {"threshold": np.append(s["threshold"], np.inf), "hsr": np.append(s["hsr"], 0.0),

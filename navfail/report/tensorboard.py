@@ -11,12 +11,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from torch.utils.tensorboard import SummaryWriter
 
+from navfail.metrics.functional import HIGH_SEVERITY_COST
 from navfail.metrics.sweeps import threshold_sweep
 
 
 def hsr_fpr_figure(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
-                   threshold: float, title: str = "") -> plt.Figure:
-    s = threshold_sweep(proba, target, cost)
+                   threshold: float, title: str = "",
+                   min_cost: float = HIGH_SEVERITY_COST) -> plt.Figure:
+    s = threshold_sweep(proba, target, cost, min_cost=min_cost)
     fig, ax = plt.subplots(figsize=(4.5, 3.5), dpi=100)
     ax.plot(s["fpr"], s["hsr"], lw=1.5)
     here = int(np.argmin(np.abs(s["threshold"] - threshold)))
@@ -34,12 +36,15 @@ def hsr_fpr_figure(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
 
 def write_fold_summary(log_dir: str, proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
                        threshold: float, hparams: dict[str, Any],
-                       results: dict[str, float]) -> None:
-    """Append the test fold's PR curve, HSR-vs-FPR figure and hparams to ``log_dir``."""
+                       results: dict[str, float],
+                       min_cost: float = HIGH_SEVERITY_COST) -> None:
+    """Append the test fold's PR curve, HSR-vs-FPR figure (high severity: cost
+    ``>= min_cost``) and hparams to ``log_dir``."""
     w = SummaryWriter(log_dir)
     try:
         w.add_pr_curve("test/pr_curve", np.asarray(target), np.asarray(proba), global_step=0)
-        w.add_figure("test/hsr_vs_fpr", hsr_fpr_figure(proba, target, cost, threshold),
+        w.add_figure("test/hsr_vs_fpr", hsr_fpr_figure(proba, target, cost, threshold,
+                                                           min_cost=min_cost),
                      global_step=0)
         clean = {k: v if isinstance(v, int | float | str | bool) else str(v)
                  for k, v in hparams.items()}

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from navfail import labels
 from navfail.checks import ConfigError, check_bool, check_int, check_number
 from navfail.sim import slots
 
@@ -105,7 +106,12 @@ class Labels:
     path_deviation_m: float = 3.0
     near_miss_m: float = 0.8
     collision_m: float = 0.2
-    cost_ratio: tuple[float, float, float] = (1.0, 5.0, 25.0)
+    cost_ratio: tuple[float, float, float] = labels.DEFAULT_COSTS
+
+    @property
+    def levels(self) -> labels.CostLevels:
+        """The cost of each level, the one fact metrics and calibration read."""
+        return labels.CostLevels(self.cost_ratio)
 
     @classmethod
     def from_dict(cls, d: Mapping | None, prefix: str = "data.labels") -> Labels:
@@ -122,12 +128,10 @@ class Labels:
             raise ConfigError(f"{prefix}: need 0 < collision_m < near_miss_m, got "
                               f"{self.collision_m}, {self.near_miss_m}")
         _positive(self.path_deviation_m, f"{prefix}.path_deviation_m")
-        if len(self.cost_ratio) != 3 or not all(
-            math.isfinite(v) and v > 0 for v in self.cost_ratio
-        ) or list(self.cost_ratio) != sorted(self.cost_ratio):
-            raise ConfigError(f"{prefix}.cost_ratio: must be three positive, "
-                              f"non-decreasing costs [deviation, near_miss, collision], "
-                              f"got {list(self.cost_ratio)}")
+        try:
+            labels.CostLevels(self.cost_ratio)
+        except ConfigError as e:
+            raise ConfigError(f"{prefix}.{e}") from None
 
 
 def _default_scenarios() -> dict[str, Scenario]:

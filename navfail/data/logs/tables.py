@@ -97,6 +97,7 @@ def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horiz
                       clearance=use_reading)
     return table_from_windows(
         ws, extractor_for(log, window, use_reading), n_normal=n_normal, seed=seed,
+        levels=th.levels,
         info={"protocol": protocol, "sensing": "paper" if use_reading else "sensed",
               "source": log.source, "files": sorted(set(log.files)),
               "episodes": log.n_episodes, "ticks": log.n_ticks,

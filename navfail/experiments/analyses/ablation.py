@@ -41,7 +41,8 @@ def threshold_moving_metrics(ctx: Context, t: FeatureTable) -> list[dict[str, fl
     for f in _nested(ctx, STANDARD).folds:
         ci, ti = f["cal_idx"], f["test_idx"]
         thr = threshold_max_cw_f1(f["cal_proba"], t.target[ci], t.cost[ci])
-        out.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr) | {"threshold": thr})
+        out.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr,
+                            t.levels) | {"threshold": thr})
     return out
 
 
@@ -81,14 +82,14 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
         for k in range(ctx.n_folds):
             fc = fixed.folds[k]
             ci = fc["cal_idx"]
-            tgt = (evaluate(fc["cal_proba"], t.target[ci], t.cost[ci])["fpr"]
+            tgt = (evaluate(fc["cal_proba"], t.target[ci], t.cost[ci], levels=t.levels)["fpr"]
                    if target == "own" else target)
             targets.append(tgt)
             for name, r in (("fixed", fixed), ("adaptive", adapt)):
                 f = r.folds[k]
                 thr = threshold_for_fpr(f["cal_proba"], t.target[f["cal_idx"]], tgt)
                 ti = f["test_idx"]
-                per[name].append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr))
+                per[name].append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr, t.levels))
         label = (f"fixed LR's own ({np.mean(targets):.3f})" if target == "own"
                  else f"{target:.3f}")
         fact = {"target_fpr": float(np.mean(targets))}
@@ -109,7 +110,7 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
                 for f in r.folds:
                     thr = threshold_for_fpr(f["cal_proba"], t.target[f["cal_idx"]], tgt)
                     ti = f["test_idx"]
-                    pf.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr))
+                    pf.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr, t.levels))
                 s = aggregate(pf)
                 fr_rows.append(row({"model": m, "condition": CONDITION_NAMES[c],
                                     "target_fpr": f"{tgt:g}"},

@@ -32,7 +32,8 @@ def trivial_rows(t: FeatureTable, folds: list[np.ndarray], metrics: list[str],
     """Predict-all-positive and predict-all-negative over the same test folds."""
     out = []
     for name, value in (("all_positive", 1.0), ("all_negative", 0.0)):
-        per = [evaluate(np.full(len(i), value), t.target[i], t.cost[i]) for i in folds]
+        per = [evaluate(np.full(len(i), value), t.target[i], t.cost[i], levels=t.levels)
+               for i in folds]
         out.append(row(labels(name), summary_cells(aggregate(per), metrics)))
     return out
 

@@ -33,7 +33,8 @@ def figures(ctx: Context) -> dict[str, Any]:
     curves = {}
     for c in ("class_balanced", "fixed", "dynamic", "adaptive"):
         p, idx = ctx.run("sim", "lr", c).pooled()
-        curves[CONDITION_NAMES[c]] = plots.sweep(p, t.target[idx], t.cost[idx], ctx.n_folds)
+        curves[CONDITION_NAMES[c]] = plots.sweep(p, t.target[idx], t.cost[idx], ctx.n_folds,
+                                                  min_cost=t.levels.high_severity)
     tm = aggregate(threshold_moving_metrics(ctx, t))
     ours_tm = {k: tm[k]["mean"] for k in ("hsr", "fpr", "missed_cost")}
     names.append(plots.frontier(curves, {CONDITION_NAMES[c]: paper.TABLE4[c] for c in CONDITIONS},

@@ -61,7 +61,7 @@ def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]
                 r = crc_split_check(p, t.cost[idx], t.target[idx], t.group[idx], alphas,
                                     n_splits=int(cfg["n_splits"]),
                                     cal_share=float(cfg["cal_share"]), seed=ctx.seed,
-                                    loss=loss)
+                                    loss=loss, levels=t.levels)
                 fpr_splits[(model, w, loss)] = r["fpr"]
                 for j, a in enumerate(alphas):
                     ok = not np.isnan(r["threshold"][0, j])

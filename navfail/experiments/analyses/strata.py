@@ -51,7 +51,7 @@ def strata(ctx: Context) -> dict[str, Any]:
             for name, parts in sel.items():
                 p = np.concatenate([a for a, _ in parts])
                 i = np.concatenate([b for _, b in parts])
-                met[name] = evaluate(p, t.target[i], t.cost[i])
+                met[name] = evaluate(p, t.target[i], t.cost[i], levels=t.levels)
                 met[name]["missed_cost"] /= ctx.n_folds
             ref = paper.TABLE8[(var, band)]
             rows.append(row({"variable": var, "band": band}, {
@@ -90,7 +90,7 @@ def collision(ctx: Context) -> dict[str, Any]:
         facts[c] = {k: s[k]["mean"] for k in s}
         facts.setdefault("collision_recall_std", {})[c] = s["collision_recall"]["std"]
     rows += trivial_rows(t, fold_test_indices(run), mets, lambda n: {"method": CONDITION_NAMES[n]})
-    n25 = int((t.cost >= 25).sum())
+    n25 = int((t.cost >= t.levels.collision).sum())
     facts["n_collision_windows"] = n25
     return {"tables": {"table9": table(
         f"Table 9: collision-inclusive evaluation ({model.upper()}, {len(t):,} windows, "
