@@ -15,8 +15,7 @@ def run(args: argparse.Namespace) -> dict:
     import torch
 
     from navfail.data.simulated import build_sim_table, load_episodes
-    from navfail.experiments.crossval import fold_meta
-    from navfail.monitor.export import make_monitor
+    from navfail.experiments.monitors import monitor_from_fold
     from navfail.monitor.module import script
     from navfail.sim import SimConfig
 
@@ -30,9 +29,8 @@ def run(args: argparse.Namespace) -> dict:
           f"at batch 4,096 on {threads} threads)")
     monitors = {}
     for name in ("lr", "mlp", "conv1d"):
-        res = run_spec(name, table, "fixed", max_epochs=2).run_fold(table, 0)
-        est, dm = res.extra["estimator"], res.extra["datamodule"]
-        eager = make_monitor(est.module_.net, name, fold_meta(dm) | {"threshold": 0.5})
+        spec = run_spec(name, table, "fixed", max_epochs=2)
+        eager = monitor_from_fold(spec, spec.run_fold(table, 0))
         scripted = script(eager)
         monitors[name] = (eager, scripted)
         row = {kind: _latency(m, raw, args, threads)

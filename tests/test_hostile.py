@@ -577,7 +577,7 @@ def test_a_monitor_file_replaced_under_a_running_monitor_changes_nothing_until_r
     shutil.copy(trained["monitor"], path)
     running, reference = StreamingMonitor(path), StreamingMonitor(trained["monitor"])
     log = logs.read_log(trained["log"])
-    rows = monitor_rows(running.metadata, log, 0)
+    rows = monitor_rows(running.meta, log, 0)
     other = export_monitor(trained["ckpt"], tmp_path / "other.pt", threshold=0.01)
     for i, row in enumerate(rows[:200]):
         if i == 50:
@@ -642,7 +642,7 @@ def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
     n, tenth = 72_000, 7_200
     ticks = []  # (episode start?, row), one hour of them
     for k in range(log.n_episodes):
-        rows = monitor_rows(stream.metadata, log, k).tolist()
+        rows = monitor_rows(stream.meta, log, k).tolist()
         ticks += [(j == 0, r) for j, r in enumerate(rows)]
         if len(ticks) >= n:
             break

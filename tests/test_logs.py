@@ -284,12 +284,13 @@ def log_monitor(exported, tmp_path_factory):
 
 def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
     from navfail.experiments.replay import monitor_rows, replay_log
+    from navfail.monitor.meta import MonitorMeta
     from navfail.monitor.module import load_script
 
     monitor = load_script(log_monitor)
     log = logs.read_log(exported).subset(list(range(5)))
     rep = replay_log(monitor, log)
-    meta = json.loads(monitor.metadata)
+    meta = MonitorMeta.from_dict(json.loads(monitor.metadata))
     for k in range(log.n_episodes):
         rows = log.episode_rows(k)
         steps = monitor_rows(meta, log, k).astype(np.float32)

@@ -80,13 +80,13 @@ def test_parity_with_the_python_pipeline(trained, test_fold):
     from navfail.models.lightning import LitClassifier
 
     ck = torch.load(trained["ckpt"], map_location="cpu", weights_only=True)
-    meta = ck["navfail"]
+    meta, scalers = ck["navfail"], ck["navfail"]["scalers"]
     lit = LitClassifier(**{k: v for k, v in ck["hyper_parameters"].items()})
     lit.load_state_dict(ck["state_dict"])
     lit.eval()
     fx = FeatureExtractor(**meta["feature_config"])  # the fold's (clearance channel) setup
-    x = (extract_features(test_fold, fx) - np.array(meta["feature_mean"], np.float32)) / np.array(
-        meta["feature_std"], np.float32)
+    x = (extract_features(test_fold, fx) - np.array(scalers["feature_mean"], np.float32)
+         ) / np.array(scalers["feature_std"], np.float32)
     with torch.inference_mode():
         ref = torch.sigmoid(lit(torch.from_numpy(x))).numpy()
     m = load_script(trained["monitor"])
@@ -370,6 +370,21 @@ def test_batched_statistics_equal_the_full_recomputation(clearance):
         bs.features()
 
 
+def _hand_made_meta(arch: str):
+    """The record of a monitor built by hand (no training): the paper's 11 channels."""
+    from navfail.features import FEATURE_NAMES, FeatureExtractor
+    from navfail.monitor.meta import MonitorMeta
+
+    channels = ("x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3", "r4", "clearance")
+    return MonitorMeta(
+        channels=channels, channel_units=("m",) * 11, window=10, horizon=50,
+        feature_names=FEATURE_NAMES, feature_config=FeatureExtractor(clearance=True).config(),
+        model=arch, arch=arch, weighting={"scheme": "none", "params": {}}, data="hand-made",
+        data_fingerprint=None, fold=0, seed=0, n_folds=5, protocol="group_kfold",
+        threshold=0.5, sensing="paper", layouts=None,
+        beam_angles_deg=(-90.0, -45.0, 0.0, 45.0, 90.0), metrics=None, calibration=None)
+
+
 @pytest.mark.parametrize("arch", ["lr", "mlp", "conv1d"])
 def test_streaming_push_equals_the_batch_monitor(arch):
     """``StreamingMonitor.push`` (incremental statistics, NumPy network for lr/mlp) gives
@@ -381,8 +396,7 @@ def test_streaming_push_equals_the_batch_monitor(arch):
 
     torch.manual_seed(0)
     net = build_net(arch, n_features=21, n_channels=11).eval()
-    meta = json.dumps({"channels": ["x", "y", "theta", "v", "omega", "r0", "r1", "r2", "r3",
-                                    "r4", "clearance"]})
+    meta = json.dumps(_hand_made_meta(arch).to_dict())
     m = script(Monitor(FeatureExtractor(clearance=True), net, arch == "conv1d",
                        torch.randn(21), torch.rand(21) + 0.5, torch.randn(11),
                        torch.rand(11) + 0.5, 0.5, 10, meta))
@@ -544,3 +558,23 @@ def test_every_entry_point_reads_no_echo_as_the_maximum_range(entry_points, test
         p, a = score(win)
         q, b = score(at_max)
         assert abs(p - q) <= 1e-5 and a == b and 0.0 <= p <= 1.0, where
+
+
+def test_a_checkpoint_without_the_whole_monitor_record_is_refused_by_field(trained, tmp_path):
+    """Export, streaming and replay read the monitor record with no defaults: a record
+    missing a field (an older navfail's checkpoint) is refused, naming the field."""
+    from navfail.checks import ConfigError
+    from navfail.monitor.export import export_monitor
+
+    ck = torch.load(trained["ckpt"], map_location="cpu", weights_only=True)
+    del ck["navfail"]["horizon"]
+    old = tmp_path / "old.ckpt"
+    torch.save(ck, old)
+    with pytest.raises(ConfigError, match=r"old.ckpt: the monitor record lacks \['horizon'\]"):
+        export_monitor(old, tmp_path / "m.pt")
+    ck["navfail"]["horizon"] = 50
+    del ck["navfail"]["scalers"]
+    torch.save(ck, old)
+    with pytest.raises(ConfigError, match="no fold scalers"):
+        export_monitor(old, tmp_path / "m.pt")
+    assert not (tmp_path / "m.pt").exists()

@@ -70,8 +70,12 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python, capsys,
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     ckpt = Path(m["folds"][0]["checkpoint"])
     ck = torch.load(ckpt, map_location="cpu", weights_only=True)
-    meta = ck["navfail"]
-    assert len(meta["feature_mean"]) == 21 and meta["weighting"]["scheme"] == "adaptive"
+    from navfail.monitor.meta import FoldScalers, MonitorMeta
+
+    meta = MonitorMeta.from_dict(ck["navfail"])
+    scalers = FoldScalers.from_dict(ck["navfail"]["scalers"])
+    assert len(scalers.feature_mean) == 21 and meta.weighting["scheme"] == "adaptive"
+    assert meta.metrics is not None and meta.fold == 0 and meta.arch == "mlp"
     assert ck["hyper_parameters"]["arch"] == "mlp"
     # resume the interrupted fit from the last checkpoint
     last = ckpt.parent / "last.ckpt"

@@ -30,23 +30,6 @@ class FoldResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def fold_meta(dm: NavDataModule) -> dict[str, Any]:
-    """What a checkpoint needs to be evaluated or exported alone (primitives only)."""
-    return {
-        "feature_mean": dm.feature_scaler.mean.tolist(),
-        "feature_std": dm.feature_scaler.std.tolist(),
-        "raw_mean": np.asarray(dm.raw_scaler.mean).reshape(-1).tolist(),
-        "raw_std": np.asarray(dm.raw_scaler.std).reshape(-1).tolist(),
-        "u_range": list(dm.u_range),
-        "feature_names": list(dm.table.feature_names),
-        "fold": dm.fold,
-        **{k: dm.table.info[k] for k in ("feature_config", "data_fingerprint", "channels",
-                                         "channel_units", "window", "horizon", "sensing",
-                                         "layouts", "beam_angles_deg")
-           if k in dm.table.info},
-    }
-
-
 def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estimator],
              scheme: str, params: dict[str, Any], *, n_folds: int = 5,
              protocol: str | None = None, gap: int = 15, val_fraction: float = 0.0,

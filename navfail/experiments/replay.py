@@ -33,6 +33,7 @@ from navfail.data.logs import (
     read_log,
 )
 from navfail.files import atomic_write, write_json
+from navfail.monitor.meta import MonitorMeta
 from navfail.monitor.streaming import StreamingMonitor
 from navfail.windows import worst_level_ahead
 
@@ -63,26 +64,25 @@ class Replay:
                                                 self.target, strict=True)]
 
 
-def check_compatible(meta: dict, log: EpisodeLog, where: str = "log") -> None:
+def check_compatible(meta: MonitorMeta, log: EpisodeLog, where: str = "log") -> None:
     """The log must feed what the monitor reads: its beams, tick and range."""
-    fc = meta.get("feature_config") or {}
+    fc = meta.feature_config
     n = log.readings.shape[1]
-    if int(fc.get("n_sensors", n)) != n:
+    if int(fc["n_sensors"]) != n:
         raise ConfigError(f"{where}: {n} range readings per tick, the monitor reads "
-                          f"{fc.get('n_sensors')} (monitor beams "
-                          f"{meta.get('beam_angles_deg')}, log beams "
+                          f"{fc['n_sensors']} (monitor beams "
+                          f"{list(meta.beam_angles_deg)}, log beams "
                           f"{list(log.beam_angles_deg)})")
-    angles = meta.get("beam_angles_deg")
-    if angles is not None and not np.allclose(angles, log.beam_angles_deg):
+    if not np.allclose(meta.beam_angles_deg, log.beam_angles_deg):
         raise ConfigError(f"{where}: beam angles {list(log.beam_angles_deg)} differ from the "
-                          f"monitor's {angles}")
-    if "dt" in fc and not np.isclose(float(fc["dt"]), log.dt):
+                          f"monitor's {list(meta.beam_angles_deg)}")
+    if not np.isclose(float(fc["dt"]), log.dt):
         raise ConfigError(f"{where}: tick dt = {log.dt} s, the monitor was trained at "
                           f"{fc['dt']} s")
-    if "max_range" in fc and not np.isclose(float(fc["max_range"]), log.max_range):
+    if not np.isclose(float(fc["max_range"]), log.max_range):
         raise ConfigError(f"{where}: max_range {log.max_range} m, the monitor's is "
                           f"{fc['max_range']} m")
-    if fc.get("clearance") and "clearance_reading" not in log.columns:
+    if fc["clearance"] and "clearance_reading" not in log.columns:
         raise ConfigError(f"{where}: the monitor reads a clearance channel; the log has no "
                           "'clearance_reading' column (a bag's clearance topic is the label "
                           "source, not a reading). Replay it with a monitor of the beams "
@@ -90,15 +90,15 @@ def check_compatible(meta: dict, log: EpisodeLog, where: str = "log") -> None:
                           "data=logs data.clearance_channel=false on your logs")
 
 
-def monitor_rows(monitor_meta: dict, log: EpisodeLog, k: int) -> np.ndarray:
+def monitor_rows(meta: MonitorMeta, log: EpisodeLog, k: int) -> np.ndarray:
     """Episode ``k``'s ticks in the monitor's channel order and mission frame, float64."""
-    fc = monitor_meta["feature_config"]
+    fc = meta.feature_config
     ref = Mission(tuple(fc["start"]), tuple(fc["goal"]))
     rows = log.episode_rows(k)
     f = in_frame(log, k, ref)
     cols = [f["x"], f["y"], f["theta"], log.columns["v"][rows], log.columns["omega"][rows]]
     out = np.column_stack([*cols, log.readings[rows]])
-    if fc.get("clearance"):
+    if fc["clearance"]:
         out = np.column_stack([out, log.columns["clearance_reading"][rows]])
     return out
 
@@ -108,9 +108,9 @@ def replay_log(monitor: StreamingMonitor | torch.jit.ScriptModule | torch.nn.Mod
     """Every tick of ``log`` through ``monitor`` (reset at each episode start); a
     :class:`StreamingMonitor` given is reused (a replay of many parts makes one)."""
     stream = monitor if isinstance(monitor, StreamingMonitor) else StreamingMonitor(monitor)
-    meta = stream.metadata
+    meta = stream.meta
     check_compatible(meta, log)
-    horizon = int(meta.get("horizon") or 0)
+    horizon = meta.horizon
     # the labels are always derived again under the given rule (a stored `severity` column
     # is the producer's, for inspection), as training does
     sev = label_log(log, thresholds or LabelThresholds())

@@ -98,6 +98,11 @@ class RunSpec:
         return dataclasses.replace(self, **changes)
 
     @property
+    def weighting(self) -> dict[str, Any]:
+        """The weighting scheme and its parameters, as a ``weighting`` config block."""
+        return {"scheme": self.scheme, "params": dict(self.params)}
+
+    @property
     def model_config(self) -> dict[str, Any]:
         """The resolved model config."""
         return json.loads(self.model_cfg)

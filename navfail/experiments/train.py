@@ -21,13 +21,14 @@ from omegaconf import DictConfig, OmegaConf
 from navfail.calibration import calibrate, check_calibration, check_crc_floor
 from navfail.checks import ConfigError, Interrupted, check_int, check_number
 from navfail.data.load import load_table
-from navfail.experiments.crossval import fold_meta
+from navfail.experiments.monitors import fold_record
 from navfail.experiments.runs import table_digest
 from navfail.experiments.spec import RunSpec
 from navfail.files import atomic_write_bytes, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.checkpoints import read_checkpoint
 from navfail.models.factory import estimator_factory, is_lightning
+from navfail.monitor.meta import MonitorMeta
 from navfail.report.tensorboard import write_fold_summary
 from navfail.report.text import format_cv_table
 from navfail.weighting import weight_fn_from_config
@@ -83,11 +84,11 @@ def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float],
     if not path:
         return
     ck = torch.load(path, map_location="cpu", weights_only=True)
-    meta = ck.setdefault("navfail", {})
-    meta["metrics"] = {k: float(v) for k, v in metrics.items()}
+    meta = MonitorMeta.from_dict(ck["navfail"], path).replace(
+        metrics={k: float(v) for k, v in metrics.items()})
     if calibration is not None:
-        meta["threshold"] = float(calibration["threshold"])
-        meta["calibration"] = calibration
+        meta = meta.replace(threshold=float(calibration["threshold"]), calibration=calibration)
+    ck["navfail"] = ck["navfail"] | meta.to_dict()
     atomic_write_bytes(path, lambda buf: torch.save(ck, buf))
 
 
@@ -125,7 +126,7 @@ def train(cfg: DictConfig) -> dict:
     protocol, model_name = spec.protocol, spec.model
     if resume is not None:
         n_inputs = table.raw.shape[2] if arch == "conv1d" else table.features.shape[1]
-        _check_resume(cfg.ckpt_path, resume, {"weighting": weighting, "data": data.get("name"),
+        _check_resume(cfg.ckpt_path, resume, {"weighting": spec.weighting, "data": spec.data,
                                       "data_fingerprint": table.info.get("data_fingerprint"),
                                       "fold": folds[0], "seed": cfg.seed,
                                       "model": model_name, "n_folds": cfg.n_folds,
@@ -167,10 +168,8 @@ def train(cfg: DictConfig) -> dict:
             logger = (TensorBoardLogger(str(tb_dir.parent), name="", version=tb_dir.name,
                                         default_hp_metric=False)
                       if cfg.logger.enabled else False)
-            meta = fold_meta(dm) | {"weighting": weighting, "data": data.get("name"),
-                                    "seed": cfg.seed, "n_folds": cfg.n_folds,
-                                    "protocol": protocol,
-                                    "model": model_name, "threshold": cfg.threshold}
+            record, scalers = fold_record(spec, dm)
+            meta = record.to_dict() | {"scalers": scalers.to_dict()}
             # resuming writes on in the checkpoint's own folder, so the best score and
             # files recorded before the interruption carry over
             ckpt_dir = (str(Path(cfg.ckpt_path).parent) if cfg.ckpt_path

@@ -25,6 +25,7 @@ from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes
 from navfail.models.checkpoints import read_checkpoint
 from navfail.models.networks import ARCHS, build_net
+from navfail.monitor.meta import FoldScalers, MonitorMeta
 from navfail.monitor.module import Monitor, save_script, script
 
 
@@ -44,18 +45,20 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"ckpt: {p} is not a navfail Lightning model (arch "
                          f"{hp.get('arch')!r}); exportable: {', '.join(ARCHS)}; tree models "
                          "(rf, xgb) cannot be exported as TorchScript")
-    meta = ck.get("navfail") or {}
-    if "feature_config" not in meta:
-        raise ConfigError(f"ckpt: {p} has no feature configuration (trained on UCI or with "
-                         "an older navfail); only models of simulated data or episode logs "
-                         "can be exported")
+    meta = MonitorMeta.from_dict(ck.get("navfail") or {}, f"ckpt: {p}")
+    FoldScalers.from_dict((ck.get("navfail") or {}).get("scalers"), f"ckpt: {p}")
+    if meta.feature_config is None:
+        raise ConfigError(f"ckpt: {p} has no feature configuration (trained on UCI); only "
+                         "models of simulated data or episode logs can be exported")
     return ck
 
 
 def build_monitor(ck: dict[str, Any], threshold: float | None = None,
                   where: str = "the checkpoint") -> Monitor:
     """The (unscripted) monitor of a loaded checkpoint (``where``: its file, for errors)."""
-    hp, meta = ck["hyper_parameters"], ck["navfail"]
+    hp = ck["hyper_parameters"]
+    meta = MonitorMeta.from_dict(ck["navfail"], f"ckpt: {where}")
+    scalers = FoldScalers.from_dict(ck["navfail"].get("scalers"), f"ckpt: {where}")
     net = build_net(hp["arch"], n_features=hp["n_features"], n_channels=hp["n_channels"],
                     **(hp.get("net") or {}))
     state = {k[len("net."):]: v for k, v in (ck.get("state_dict") or {}).items()
@@ -78,30 +81,28 @@ def build_monitor(ck: dict[str, Any], threshold: float | None = None,
             f"{hp['arch']!r}, net {hp.get('net') or {}}, {hp['n_features']} features, "
             f"{hp['n_channels']} channels): {first}. The architecture expects "
             f"{shapes(net.state_dict())}; the weights are {shapes(state)}") from None
-    return make_monitor(net, hp["arch"], meta, threshold)
+    if hp["arch"] != meta.arch:
+        raise ConfigError(f"ckpt: {where}: its model is a {hp['arch']!r} network, its "
+                          f"monitor record says {meta.arch!r}")
+    return make_monitor(net, meta, scalers, threshold)
 
 
-def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
+def make_monitor(net: torch.nn.Module, meta: MonitorMeta, scalers: FoldScalers,
                  threshold: float | None = None) -> Monitor:
-    """Assemble a monitor from a trained network and its fold's metadata (scalers etc.)."""
-    # checkpoints written before the extractor knew its window carry it beside
-    extractor = FeatureExtractor(**({"window": int(meta.get("window", 10))}
-                                    | meta["feature_config"]))
-    thr = float(meta.get("threshold", 0.5) if threshold is None else threshold)
-    info = {
-        "channels": meta.get("channels"), "channel_units": meta.get("channel_units"),
-        "window": meta.get("window"), "horizon": meta.get("horizon"),
-        "feature_names": meta.get("feature_names"), "feature_config": meta["feature_config"],
-        "model": meta.get("model", arch), "arch": arch,
-        "weighting": meta.get("weighting"), "data": meta.get("data"),
-        "data_fingerprint": meta.get("data_fingerprint"), "fold": meta.get("fold"),
-        "metrics": meta.get("metrics"), "threshold": thr,
+    """Assemble a monitor from a trained network, its fold's record and scalers; a
+    ``threshold`` given here replaces the record's (and its calibration)."""
+    if meta.feature_config is None or meta.channels is None:
+        raise ConfigError("ckpt: its data has no monitor channels (the UCI recording); "
+                          "only models of simulated data or episode logs can be exported")
+    extractor = FeatureExtractor(**meta.feature_config)
+    if threshold is not None:
         # how the threshold was chosen (conformal risk control: alpha, loss, calibration
-        # size, bound); a threshold given at export replaces it
-        "calibration": (meta.get("calibration") if threshold is None
-                        else {"method": "set at export", "threshold": thr}),
-        "sensing": meta.get("sensing", "sensed"), "layouts": meta.get("layouts"),
-        "beam_angles_deg": meta.get("beam_angles_deg"),
+        # size, bound) no longer applies
+        meta = meta.replace(threshold=float(threshold),
+                            calibration={"method": "set at export",
+                                         "threshold": float(threshold)})
+    info = {
+        **meta.to_dict(),
         "navfail_version": navfail_version(),
         "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "
                    "push(step (C,)) -> (probability, alert, ready)",
@@ -109,12 +110,12 @@ def make_monitor(net: torch.nn.Module, arch: str, meta: dict[str, Any],
         "clearance": ("channel 'clearance': distance (m) from the robot centre to the nearest "
                       "obstacle surface in any direction (a 360-degree scan or a costmap), "
                       "capped at the maximum range; NaN or +inf: nothing within range")
-        if "clearance" in (meta.get("channels") or []) else None,
+        if "clearance" in meta.channels else None,
     }
-    m = Monitor(extractor, net, arch == "conv1d",
-                torch.tensor(meta["feature_mean"]), torch.tensor(meta["feature_std"]),
-                torch.tensor(meta["raw_mean"]), torch.tensor(meta["raw_std"]), thr,
-                int(meta.get("window") or 10), json.dumps(info, sort_keys=True))
+    m = Monitor(extractor, net, meta.arch == "conv1d",
+                torch.tensor(scalers.feature_mean), torch.tensor(scalers.feature_std),
+                torch.tensor(scalers.raw_mean), torch.tensor(scalers.raw_std),
+                float(meta.threshold), meta.window, json.dumps(info, sort_keys=True))
     return m.eval()
 
 

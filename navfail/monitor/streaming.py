@@ -34,6 +34,7 @@ import torch
 from navfail.checks import ConfigError, brief
 from navfail.monitor.incremental import WindowStatistics, extractor_settings, numpy_network
 from navfail.monitor.inputs import clean_step, fail_safe
+from navfail.monitor.meta import MonitorMeta
 from navfail.monitor.module import check_monitor, load_script
 
 
@@ -60,7 +61,9 @@ class StreamingMonitor:
                        else check_monitor(monitor))
         m = self.module
         self.metadata = json.loads(m.metadata)
-        self.channels: list[str] = list(self.metadata["channels"])
+        self.meta = MonitorMeta.from_dict(self.metadata, f"monitor {monitor}"
+                                          if isinstance(monitor, str | Path) else "monitor")
+        self.channels: list[str] = list(self.meta.channels or ())
         self.window = int(m.window)
         self.n_channels = int(m.n_channels)
         self.max_range = float(m.max_range)

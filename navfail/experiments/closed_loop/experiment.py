@@ -34,11 +34,10 @@ from navfail.experiments.closed_loop.lockstep import (
     run_lockstep,
     summarize,
 )
-from navfail.experiments.crossval import fold_meta
+from navfail.experiments.monitors import monitor_from_fold
 from navfail.experiments.spec import RunSpec
 from navfail.files import write_csv, write_json, write_text
 from navfail.models.factory import estimator_factory, is_lightning
-from navfail.monitor.export import make_monitor
 from navfail.monitor.module import script
 from navfail.report.closed_loop import frontier_figure, markdown_table, row_text
 from navfail.sim import SimConfig
@@ -60,10 +59,7 @@ def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
                          model_cfg=model_cfg, scheme=scheme, params=params,
                          cal_fraction=cal_fraction, threshold=threshold, seed=seed)
     res = spec.run_fold(table, 0)
-    est, dm = res.extra["estimator"], res.extra["datamodule"]
-    meta = fold_meta(dm) | {"threshold": threshold, "weighting": {"scheme": scheme}}
-    monitor = make_monitor(est.module_.net, model_cfg["arch"], meta, threshold)
-    return (script(monitor), res.metrics, res.extra["cal_proba"],
+    return (script(monitor_from_fold(spec, res)), res.metrics, res.extra["cal_proba"],
             table.target[res.extra["cal_idx"]])
 
 
