@@ -44,7 +44,7 @@ def test_fold():
 
     cfg = SimConfig.from_dict({"n_episodes": 40})
     table = build_sim_table(simulate(cfg, 0), cfg, n_normal=800)
-    dm = NavDataModule(table, 0)
+    dm = NavDataModule(table, 0, weighting="adaptive")
     return table.raw[dm.idx.test]
 
 

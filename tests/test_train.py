@@ -300,7 +300,7 @@ def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     table = build_sim_table(simulate(cfg, 0), cfg, n_normal=3000)
     quiet = {"enable_progress_bar": False, "enable_model_summary": False, "logger": False,
              "enable_checkpointing": False}
-    dm = NavDataModule(table, 0, val_fraction=0.15)
+    dm = NavDataModule(table, 0, val_fraction=0.15, weighting="adaptive")
     assert dm.batch_size == 1024  # the models' (configs/model/mlp.yaml), not one huge batch
     L.seed_everything(0, verbose=False)
     model = LitClassifier.for_data(dm, "mlp")
@@ -323,7 +323,7 @@ def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
 
     # without validation episodes the estimator keeps the last epoch, as a plain Trainer
     # does (with them it restores the epoch of lowest validation loss)
-    dm = NavDataModule(table, 0, val_fraction=0.0)
+    dm = NavDataModule(table, 0, val_fraction=0.0, weighting="adaptive")
     L.seed_everything(0, verbose=False)
     model = LitClassifier.for_data(dm, "mlp")
     L.Trainer(max_epochs=3, deterministic=True, limit_val_batches=0, **quiet).fit(
@@ -332,5 +332,5 @@ def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     with torch.inference_mode():
         mine = torch.sigmoid(model.eval()(x)).numpy()
     est = LightningEstimator("mlp", max_epochs=3, patience=0, seed=0, trainer=quiet)
-    est.fit_datamodule(NavDataModule(table, 0, val_fraction=0.0))
+    est.fit_datamodule(NavDataModule(table, 0, val_fraction=0.0, weighting="adaptive"))
     np.testing.assert_allclose(est.predict_proba(x)[:, 1], mine, rtol=0, atol=1e-6)

@@ -35,9 +35,6 @@ from navfail.windows import context_matrix, fit_uncertainty_range
 log = logging.getLogger(__name__)
 
 WeightFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-#: The weighting of ``scripts/train.py``'s default (``configs/train.yaml``), with the
-#: parameters of ``configs/weighting/adaptive.yaml``.
-DEFAULT_WEIGHTING = "adaptive"
 
 
 @dataclass
@@ -63,7 +60,7 @@ class NavDataModule(L.LightningDataModule):
     def __init__(self, table: FeatureTable, fold: int = 0, *, n_folds: int = 5,
                  protocol: str | None = None, gap: int = 15, val_fraction: float = 0.15,
                  cal_fraction: float = 0.0, batch_size: int | None = DEFAULT_BATCH_SIZE,
-                 weighting: str | Mapping[str, Any] | None = DEFAULT_WEIGHTING,
+                 weighting: str | Mapping[str, Any] | None = None,
                  weight_fn: WeightFn | None = None, seed: int = 0,
                  keys: tuple[str, ...] | None = None) -> None:
         super().__init__()
@@ -76,7 +73,11 @@ class NavDataModule(L.LightningDataModule):
         self.cal_fraction = cal_fraction
         self.batch_size = None if batch_size is None else check_int("batch_size", batch_size,
                                                                      low=1)
-        if weight_fn is None and weighting is not None:
+        if weight_fn is None:
+            if weighting is None:
+                raise ConfigError("weighting: name the weighting scheme of the training "
+                                  "samples (e.g. weighting='adaptive', a weighting config "
+                                  "block, or 'none' for weight 1), or pass weight_fn")
             weight_fn = weight_fn_from_config({"scheme": weighting}
                                               if isinstance(weighting, str) else weighting)
         self.weight_fn = weight_fn

@@ -63,7 +63,7 @@ def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estima
         proba = est.predict_proba(test[key])[:, 1]
     else:  # scikit-learn / XGBoost read arrays
         est.fit(fit[key].numpy(), fit["target"].numpy().astype(np.int64),
-                sample_weight=fit["weight"].numpy(), cost=fit["cost"].numpy(), scheme=scheme,
+                sample_weight=fit["weight"].numpy(), cost=fit["cost"].numpy(),
                 **kwargs)
         t1 = time.perf_counter()
         proba = est.predict_proba(test[key].numpy())[:, 1]

@@ -116,7 +116,8 @@ class RunSpec:
     def estimator_factory(self, trainer: dict[str, Any] | None = None
                           ) -> Callable[[], Any]:
         """A factory of fresh estimators for this spec's model (settings checked now)."""
-        return estimator_factory(self.model_config, self.seed, self.threshold, trainer)
+        return estimator_factory(self.model_config, self.seed, self.threshold, trainer,
+                                 scheme=self.scheme)
 
     def fold_indices(self, table: FeatureTable, fold: int) -> FoldIndices:
         """Fit / validation / calibration / test indices of ``fold``."""

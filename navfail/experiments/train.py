@@ -114,7 +114,8 @@ def train(cfg: DictConfig) -> dict:
     arch = model_cfg.get("arch") if lightning else None
     resume = _check_checkpoint(cfg.ckpt_path, arch, folds)
     make_estimator = estimator_factory(
-        model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True))
+        model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True),
+        scheme=weighting["scheme"])
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
     spec = RunSpec.build(data=str(data.get("name", data.get("kind", "data"))), table=table,

@@ -33,3 +33,23 @@ def two_columns(p: np.ndarray) -> np.ndarray:
     """``(N,)`` positive-class probabilities -> scikit-learn's ``(N, 2)``."""
     p = np.asarray(p, dtype=np.float64).reshape(-1)
     return np.stack([1.0 - p, p], axis=1)
+
+
+class NavfailClassifier:
+    """What navfail's scikit-learn estimators share: ``predict_proba`` as two columns from
+    the subclass's ``positive_proba``, and ``predict`` at the 0.5 threshold (or the
+    estimator's ``threshold``). A subclass also inherits scikit-learn's
+    ``BaseEstimator`` and ``ClassifierMixin``."""
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        from sklearn.utils.validation import check_is_fitted
+
+        check_is_fitted(self)
+        return two_columns(self.positive_proba(X))
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        threshold = float(getattr(self, "threshold", 0.5))
+        return (self.predict_proba(X)[:, 1] >= threshold).astype(np.int64)
+
+    def positive_proba(self, X: np.ndarray) -> np.ndarray:
+        raise NotImplementedError

@@ -14,12 +14,13 @@ from navfail.checks import ConfigError
 from navfail.models.base import Estimator
 
 LIGHTNING_TARGET = "navfail.models.LightningEstimator"
+XGBOOST_TARGET = "navfail.models.XGBoostEstimator"
 
 #: The only callables a config may name in ``_target_``: a config is code, and Hydra's
 #: ``instantiate`` would call anything importable (``torch.load``, ``os.system``).
 ALLOWED_TARGETS = (
     LIGHTNING_TARGET, "navfail.models.RandomForestEstimator",
-    "navfail.models.XGBoostEstimator",
+    XGBOOST_TARGET,
     *(f"torch.optim.{o}" for o in ("Adam", "AdamW", "SGD", "LBFGS", "RMSprop", "Adagrad",
                                    "NAdam", "RAdam")),
     *(f"torch.optim.lr_scheduler.{s}" for s in ("StepLR", "CosineAnnealingLR",
@@ -53,14 +54,26 @@ def is_lightning(model_cfg: dict[str, Any]) -> bool:
     return model_cfg.get("_target_") == LIGHTNING_TARGET
 
 
+def for_scheme(model_cfg: dict[str, Any], scheme: str | None) -> dict[str, Any]:
+    """The model settings a weighting scheme implies, decided here once: under
+    ``class_balanced`` XGBoost uses positive-class scaling (the paper's standard
+    configuration, ``scale_pos_weight = n_neg / n_pos``) instead of per-sample weights."""
+    cfg = dict(model_cfg)
+    if (scheme == "class_balanced" and cfg.get("_target_") == XGBOOST_TARGET
+            and cfg.get("scale_pos_weight") is None):
+        cfg["scale_pos_weight"] = "balanced"
+    return cfg
+
+
 def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float = 0.5,
-                      trainer: dict[str, Any] | None = None
+                      trainer: dict[str, Any] | None = None, scheme: str | None = None
                       ) -> Callable[[], Estimator]:
     """A factory of fresh estimators, every setting checked now; ``trainer`` adds
-    Lightning ``Trainer`` arguments (progress bar off by default)."""
+    Lightning ``Trainer`` arguments (progress bar off by default), ``scheme`` the
+    settings the weighting scheme implies (:func:`for_scheme`)."""
     check_targets(model_cfg)
     reject_moved(model_cfg)
-    cfg = dict(model_cfg)
+    cfg = for_scheme(model_cfg, scheme)
     extra: dict[str, Any] = {"seed": seed}
     if is_lightning(cfg):
         tr = {"enable_progress_bar": False, **(trainer or {})}
@@ -70,7 +83,7 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
 
     def factory() -> Estimator:
         try:
-            return instantiate(cfg, _convert_="all", **extra)
+            return instantiate(cfg, _convert_="all", **extra).validate()
         except InstantiationException as e:  # Hydra wraps our own setting errors
             if isinstance(e.__cause__, ConfigError):
                 raise e.__cause__ from None

@@ -36,6 +36,8 @@ from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 from scipy.special import expit
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.validation import check_is_fitted
 from torch import Tensor
 from torchmetrics.classification import BinaryAUROC
 
@@ -55,8 +57,8 @@ from navfail.metrics import (
     FalsePositiveRate,
     HighSeverityRecall,
 )
-from navfail.metrics.functional import HIGH_SEVERITY_COST
-from navfail.models.base import two_columns
+from navfail.metrics.functional import HIGH_SEVERITY_COST, check_threshold
+from navfail.models.base import NavfailClassifier
 from navfail.models.networks import ARCHS, build_net
 
 if TYPE_CHECKING:
@@ -248,27 +250,25 @@ def _try_named(name: str, settings: Any, build: Callable[[Any], Any]) -> None:
     raise ConfigError(f"{name}: refused: {first}")
 
 
-class LightningEstimator:
-    """:class:`LitClassifier` behind ``fit`` / ``predict_proba``."""
+class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
+    """:class:`LitClassifier` behind scikit-learn's ``fit`` / ``predict_proba``.
+
+    A scikit-learn estimator: the constructor stores its arguments, :meth:`validate`
+    (called by ``fit`` and by the estimator factory, before any data) checks them, and
+    :func:`sklearn.base.clone`, ``Pipeline`` and ``cross_validate`` work with it.
+
+    >>> from sklearn.base import clone
+    >>> clone(LightningEstimator(arch="lr", max_epochs=3)).get_params()["max_epochs"]
+    3
+    """
 
     def __init__(self, arch: str = "mlp", net: dict[str, Any] | None = None,
                  optimizer: OptimizerFactory | None = None, l2: float = 0.0,
                  max_epochs: int = 200, batch_size: int | None = 1024, patience: int = 15,
                  seed: int = 0, threshold: float = 0.5, C: float | None = None,
                  use_validation: bool = True, trainer: dict[str, Any] | None = None) -> None:
-        check_choice("model.arch", arch, ARCHS)
-        max_epochs = check_int("model.max_epochs", max_epochs, low=1)
-        if batch_size is not None:
-            batch_size = check_int("model.batch_size", batch_size, low=1)
-        patience = check_int("model.patience", patience, low=0)
-        l2 = check_number("model.l2", l2, 0.0)
-        if C is not None:
-            C = check_number("model.C", C, 0.0, open_low=True)
         self.arch = arch
-        # whether the run holds validation episodes out (data.val_fraction of the training
-        # episodes): the spec reads it; the estimator validates on what it is given
-        self.use_validation = check_bool("model.use_validation", use_validation)
-        self.net = dict(net or {})
+        self.net = net
         self.optimizer = optimizer
         self.l2 = l2
         self.max_epochs = max_epochs
@@ -277,18 +277,42 @@ class LightningEstimator:
         self.seed = seed
         self.threshold = threshold
         self.C = C
-        self.trainer_kwargs = dict(trainer or {})
-        self.input_kind = "raw" if arch == "conv1d" else "features"
-        self.module_: LitClassifier | None = None
+        # whether the run holds validation episodes out (data.val_fraction of the training
+        # episodes): the spec reads it; the estimator validates on what it is given
+        self.use_validation = use_validation
+        self.trainer = trainer
+
+    @property
+    def input_kind(self) -> str:
+        """What the network reads: standardised raw windows (1D-conv) or the features."""
+        return "raw" if self.arch == "conv1d" else "features"
+
+    @property
+    def trainer_kwargs(self) -> dict[str, Any]:
+        return dict(self.trainer or {})
+
+    def validate(self) -> LightningEstimator:
+        """Check every setting, naming it; the network, optimizer and Trainer arguments
+        are tried on a stand-in (also called by :meth:`fit`)."""
+        check_choice("model.arch", self.arch, ARCHS)
+        check_int("model.max_epochs", self.max_epochs, low=1)
+        if self.batch_size is not None:
+            check_int("model.batch_size", self.batch_size, low=1)
+        check_int("model.patience", self.patience, low=0)
+        check_number("model.l2", self.l2, 0.0)
+        if self.C is not None:
+            check_number("model.C", self.C, 0.0, open_low=True)
+        check_bool("model.use_validation", self.use_validation)
+        check_threshold(self.threshold)
         self._check_library_settings()
-        self.best_checkpoint_: str | None = None
+        return self
 
     def _check_library_settings(self) -> None:
         """What this estimator hands to torch and Lightning (network, optimizer, Trainer
         arguments), tried now on a stand-in, so that a bad value is refused before any data
         is built, by the setting's name, not with the library's traceback mid-fit."""
         try:
-            net = build_net(self.arch, n_features=21, n_channels=10, **self.net)
+            net = build_net(self.arch, n_features=21, n_channels=10, **(self.net or {}))
         except TypeError as e:
             raise ConfigError(f"model.net: {e} (allowed: hidden, dropout for mlp; width, "
                               "kernel_size for conv1d)") from None
@@ -347,11 +371,13 @@ class LightningEstimator:
              checkpoint_dir: str | None = None, ckpt_path: str | None = None,
              navfail_meta: dict | None = None,
              high_severity_cost: float = HIGH_SEVERITY_COST, **_: Any) -> LightningEstimator:
+        self.validate()
+        self.best_checkpoint_: str | None = None
         L.seed_everything(self.seed, workers=True, verbose=False)
         n_fit = len(dm.dataset("fit"))
         l2 = self.l2 if self.C is None else sklearn_equivalent_l2(n_fit, self.C)
         module = LitClassifier(self.arch, n_features=n_features, n_channels=n_channels,
-                               net=self.net, optimizer=self.optimizer, l2=l2,
+                               net=dict(self.net or {}), optimizer=self.optimizer, l2=l2,
                                threshold=self.threshold, navfail=navfail_meta,
                                high_severity_cost=high_severity_cost)
         cbs = list(callbacks or [])
@@ -400,12 +426,12 @@ class LightningEstimator:
         module.trainer = None
         dm.trainer = None
         self.module_ = module.eval()
+        self.classes_ = np.array([0, 1])
         return self
 
     def decision_function(self, X: np.ndarray | Tensor, chunk: int = 65_536) -> np.ndarray:
         """Logits of ``X`` (an array or a float32 tensor; chunked, no gradients)."""
-        if self.module_ is None:
-            raise RuntimeError("LightningEstimator: call fit before predicting")
+        check_is_fitted(self)
         if not isinstance(X, Tensor):
             X = torch.from_numpy(np.asarray(X, dtype=np.float32))
         out = []
@@ -414,8 +440,8 @@ class LightningEstimator:
                 out.append(self.module_(X[a:a + chunk]).double().numpy())
         return np.concatenate(out) if out else np.zeros(0)
 
-    def predict_proba(self, X: np.ndarray | Tensor) -> np.ndarray:
-        return two_columns(expit(self.decision_function(X)))
+    def positive_proba(self, X: np.ndarray | Tensor) -> np.ndarray:
+        return expit(self.decision_function(X))
 
 
 def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:

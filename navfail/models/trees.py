@@ -1,79 +1,142 @@
-"""Tree baselines with the paper's hyperparameters (section 4.1)."""
+"""Tree baselines with the paper's hyperparameters (section 4.1).
+
+Both are scikit-learn estimators: the constructor stores its arguments, ``fit``
+validates them, and ``get_params`` / ``set_params`` / :func:`sklearn.base.clone` see
+every setting, the library settings passed through by keyword included.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.ensemble import RandomForestClassifier
 
 from navfail.checks import ConfigError, check_int, check_number
-from navfail.models.base import two_columns
+from navfail.models.base import NavfailClassifier
 
 
-class RandomForestEstimator:
-    """scikit-learn random forest (paper: 300 trees, depth 12)."""
+class _ExtraParams(BaseEstimator):
+    """``get_params`` / ``set_params`` over the named arguments and the library settings
+    given by keyword (``extra``), as XGBoost's own scikit-learn wrapper does."""
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        return super().get_params(deep) | dict(self.extra)
+
+    def set_params(self, **params: Any) -> _ExtraParams:
+        named = set(self._get_param_names())
+        for k, v in params.items():
+            if k in named:
+                setattr(self, k, v)
+            else:
+                self.extra[k] = v
+        return self
+
+
+class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
+    """scikit-learn random forest (paper: 300 trees, depth 12); other keywords go to
+    :class:`~sklearn.ensemble.RandomForestClassifier`.
+
+    >>> from sklearn.base import clone
+    >>> clone(RandomForestEstimator(n_estimators=10, min_samples_leaf=3)).get_params()[
+    ...     "min_samples_leaf"]
+    3
+    """
 
     input_kind = "features"
 
     def __init__(self, n_estimators: int = 300, max_depth: int | None = 12, n_jobs: int = -1,
-                 seed: int = 0, **kwargs: Any) -> None:
-        n_estimators = check_int("model.n_estimators", n_estimators, low=1)
-        if max_depth is not None:
-            max_depth = check_int("model.max_depth", max_depth, low=1)
-        self.model = RandomForestClassifier(n_estimators=n_estimators, max_depth=max_depth,
-                                            n_jobs=n_jobs, random_state=seed, **kwargs)
+                 seed: int = 0, **extra: Any) -> None:
+        self.n_estimators = n_estimators
+        self.max_depth = max_depth
+        self.n_jobs = n_jobs
+        self.seed = seed
+        self.extra = extra
+
+    def validate(self) -> RandomForestEstimator:
+        """Check every setting, naming it (also called by :meth:`fit`)."""
+        check_int("model.n_estimators", self.n_estimators, low=1)
+        if self.max_depth is not None:
+            check_int("model.max_depth", self.max_depth, low=1)
+        unknown = sorted(set(self.extra) - set(RandomForestClassifier().get_params()))
+        if unknown:
+            raise ConfigError(f"model.{unknown[0]}: unknown random-forest setting (see "
+                              "sklearn.ensemble.RandomForestClassifier's parameters)")
+        return self
 
     def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None,
             **_: Any) -> RandomForestEstimator:
-        self.model.fit(X, y, sample_weight=sample_weight)
+        self.validate()
+        self.model_ = RandomForestClassifier(
+            n_estimators=self.n_estimators, max_depth=self.max_depth, n_jobs=self.n_jobs,
+            random_state=self.seed, **self.extra)
+        self.model_.fit(X, y, sample_weight=sample_weight)
+        self.classes_ = self.model_.classes_
         return self
 
-    def predict_proba(self, X: np.ndarray) -> np.ndarray:
-        return two_columns(self.model.predict_proba(X)[:, 1])
+    def positive_proba(self, X: np.ndarray) -> np.ndarray:
+        return self.model_.predict_proba(X)[:, 1]
 
 
-class XGBoostEstimator:
-    """XGBoost (paper: 300 trees, depth 6, learning rate 0.1).
+class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
+    """XGBoost (paper: 300 trees, depth 6, learning rate 0.1); other keywords go to
+    :class:`xgboost.XGBClassifier`.
 
-    Under the class-balanced scheme the paper's standard configuration uses
-    positive-class scaling for XGBoost: ``fit(..., scheme="class_balanced")``
-    sets ``scale_pos_weight = n_neg / n_pos`` instead of per-sample weights.
+    ``scale_pos_weight="balanced"`` is the paper's standard configuration under the
+    class-balanced scheme: positive-class scaling ``n_neg / n_pos`` of the training
+    labels instead of per-sample weights (``sample_weight`` is then not used). The run
+    spec decides it, once, from the weighting scheme.
     """
 
     input_kind = "features"
 
     def __init__(self, n_estimators: int = 300, max_depth: int = 6, learning_rate: float = 0.1,
-                 n_jobs: int = -1, seed: int = 0, **kwargs: Any) -> None:
-        n_estimators = check_int("model.n_estimators", n_estimators, low=1)
-        max_depth = check_int("model.max_depth", max_depth, low=1)
-        learning_rate = check_number("model.learning_rate", learning_rate, 0.0, open_low=True)
+                 n_jobs: int = -1, seed: int = 0, scale_pos_weight: float | str | None = None,
+                 **extra: Any) -> None:
+        self.n_estimators = n_estimators
+        self.max_depth = max_depth
+        self.learning_rate = learning_rate
+        self.n_jobs = n_jobs
+        self.seed = seed
+        self.scale_pos_weight = scale_pos_weight
+        self.extra = extra
+
+    def validate(self) -> XGBoostEstimator:
+        """Check every setting, naming it (also called by :meth:`fit`)."""
         from xgboost import XGBClassifier
 
+        check_int("model.n_estimators", self.n_estimators, low=1)
+        check_int("model.max_depth", self.max_depth, low=1)
+        check_number("model.learning_rate", self.learning_rate, 0.0, open_low=True)
+        if self.scale_pos_weight not in (None, "balanced"):
+            check_number("model.scale_pos_weight", self.scale_pos_weight, 0.0, open_low=True)
         # XGBoost passes unknown keywords to its booster and only warns at fit
-        unknown = sorted(set(kwargs) - set(XGBClassifier().get_params()))
+        unknown = sorted(set(self.extra) - set(XGBClassifier().get_params()))
         if unknown:
             raise ConfigError(f"model.{unknown[0]}: unknown XGBoost setting (see "
                               "xgboost.XGBClassifier's parameters)")
-        self.params = dict(n_estimators=n_estimators, max_depth=max_depth,
-                           learning_rate=learning_rate, n_jobs=n_jobs, random_state=seed,
-                           tree_method="hist", eval_metric="logloss", **kwargs)
-        self.model = None
+        return self
 
     def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None,
-            scheme: str | None = None, **_: Any) -> XGBoostEstimator:
+            **_: Any) -> XGBoostEstimator:
         from xgboost import XGBClassifier
 
-        params = dict(self.params)
-        if scheme == "class_balanced":
+        self.validate()
+        params = dict(n_estimators=self.n_estimators, max_depth=self.max_depth,
+                      learning_rate=self.learning_rate, n_jobs=self.n_jobs,
+                      random_state=self.seed, tree_method="hist", eval_metric="logloss",
+                      **self.extra)
+        if self.scale_pos_weight == "balanced":
             n_pos = int(np.sum(y))
             params["scale_pos_weight"] = (len(y) - n_pos) / max(n_pos, 1)
             sample_weight = None
-        self.model = XGBClassifier(**params)
-        self.model.fit(X, y, sample_weight=sample_weight)
+        elif self.scale_pos_weight is not None:
+            params["scale_pos_weight"] = float(self.scale_pos_weight)
+        self.model_ = XGBClassifier(**params)
+        self.model_.fit(X, y, sample_weight=sample_weight)
+        self.classes_ = self.model_.classes_
         return self
 
-    def predict_proba(self, X: np.ndarray) -> np.ndarray:
-        if self.model is None:
-            raise RuntimeError("XGBoostEstimator: call fit before predict_proba")
-        return two_columns(self.model.predict_proba(X)[:, 1])
+    def positive_proba(self, X: np.ndarray) -> np.ndarray:
+        return self.model_.predict_proba(X)[:, 1]

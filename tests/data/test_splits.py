@@ -65,7 +65,7 @@ def test_bad_fold_arguments(table):
 
 
 def test_scaler_never_sees_test_data(table):
-    dm = NavDataModule(table, fold=2, val_fraction=0.15)
+    dm = NavDataModule(table, fold=2, val_fraction=0.15, weighting="adaptive")
     dm.setup()
     fit = table.features[dm.idx.fit].astype(np.float64)
     np.testing.assert_allclose(dm.feature_scaler.mean, fit.mean(0), rtol=1e-5, atol=1e-6)
@@ -95,10 +95,22 @@ def test_batches_are_slices_with_weights(table):
 
 @pytest.mark.parametrize("keys", [None, ("features", "target", "weight", "cost")])
 def test_release_frees_the_tensors_and_a_later_call_rebuilds_them(table, keys):
-    dm = NavDataModule(table, fold=0, val_fraction=0.15, keys=keys)
+    dm = NavDataModule(table, fold=0, val_fraction=0.15, keys=keys,
+                       weighting="adaptive")
     before = dm.dataset("test").tensors["features"].clone()
     loader_ds = dm.train_dataloader().dataset
     assert set(next(iter(dm.train_dataloader()))) == set(keys or dm.dataset("fit").tensors)
     dm.release()
     assert loader_ds.tensors == {}  # what a finished trainer's loader still refers to
     assert torch.equal(dm.dataset("test").tensors["features"], before)
+
+
+def test_the_data_module_needs_a_weighting(table):
+    """No silent default scheme: the caller names one (or 'none', or a weight_fn)."""
+    from navfail.checks import ConfigError
+
+    with pytest.raises(ConfigError, match="weighting: name the weighting scheme"):
+        NavDataModule(table, fold=0)
+    dm = NavDataModule(table, fold=0, weighting="none")
+    dm.setup()
+    assert float(dm.dataset("fit").tensors["weight"].std()) == 0.0

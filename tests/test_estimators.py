@@ -1,0 +1,57 @@
+"""navfail's models are scikit-learn estimators: clone, Pipeline, cross_validate."""
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.model_selection import GroupKFold, cross_validate
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+
+from navfail.checks import ConfigError
+from navfail.models import LightningEstimator, RandomForestEstimator, XGBoostEstimator
+
+
+@pytest.fixture(scope="module")
+def table():
+    from navfail.data.simulated import build_sim_table
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 60})
+    return build_sim_table(simulate(cfg, 0), cfg, n_normal=1500)
+
+
+ESTIMATORS = [
+    lambda: LightningEstimator(arch="lr", max_epochs=5, trainer={"enable_progress_bar": False}),
+    lambda: LightningEstimator(arch="mlp", net={"hidden": [16]}, max_epochs=20, patience=0,
+                               trainer={"enable_progress_bar": False}),
+    lambda: RandomForestEstimator(n_estimators=20, max_depth=4, min_samples_leaf=2),
+    lambda: XGBoostEstimator(n_estimators=20, scale_pos_weight="balanced", subsample=0.9),
+]
+
+
+@pytest.mark.parametrize("make", ESTIMATORS, ids=["lr", "mlp", "rf", "xgb"])
+def test_cross_validate_a_pipeline_with_episode_groups(make, table):
+    """A navfail model inside a Pipeline, cross-validated by scikit-learn over episode
+    groups with per-sample weights routed to the model; clone keeps every setting."""
+    est = make()
+    twin = clone(est)
+    assert twin is not est and twin.get_params() == est.get_params()
+    pipe = Pipeline([("scale", StandardScaler()), ("model", est)])
+    w = np.where(table.target == 1, 3.0, 1.0)
+    out = cross_validate(pipe, table.features, table.target, groups=table.group,
+                         cv=GroupKFold(n_splits=3), scoring="roc_auc",
+                         params={"model__sample_weight": w}, error_score="raise")
+    assert out["test_score"].shape == (3,) and (out["test_score"] > 0.7).all(), out
+
+
+def test_settings_are_checked_in_fit_and_set_params_reaches_them(table):
+    est = XGBoostEstimator(n_estimators=0)  # stored as given, as scikit-learn asks
+    with pytest.raises(ConfigError, match="model.n_estimators"):
+        est.fit(table.features, table.target)
+    est.set_params(n_estimators=5, max_bin=64)
+    assert est.get_params()["max_bin"] == 64
+    assert est.fit(table.features, table.target).predict(table.features).shape == (len(table),)
+    with pytest.raises(ConfigError, match="model.bogus: unknown XGBoost setting"):
+        XGBoostEstimator(bogus=1).fit(table.features, table.target)
+    with pytest.raises(ConfigError, match="model.max_epochs"):
+        LightningEstimator(max_epochs=0).validate()
