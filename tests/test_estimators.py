@@ -46,12 +46,12 @@ def test_cross_validate_a_pipeline_with_episode_groups(make, table):
 
 def test_settings_are_checked_in_fit_and_set_params_reaches_them(table):
     est = XGBoostEstimator(n_estimators=0)  # stored as given, as scikit-learn asks
-    with pytest.raises(ConfigError, match="model.n_estimators"):
+    with pytest.raises(ConfigError, match=r"model\.n_estimators"):
         est.fit(table.features, table.target)
     est.set_params(n_estimators=5, max_bin=64)
     assert est.get_params()["max_bin"] == 64
     assert est.fit(table.features, table.target).predict(table.features).shape == (len(table),)
-    with pytest.raises(ConfigError, match="model.bogus: unknown XGBoost setting"):
+    with pytest.raises(ConfigError, match=r"model\.bogus: unknown XGBoost setting"):
         XGBoostEstimator(bogus=1).fit(table.features, table.target)
-    with pytest.raises(ConfigError, match="model.max_epochs"):
+    with pytest.raises(ConfigError, match=r"model\.max_epochs"):
         LightningEstimator(max_epochs=0).validate()

@@ -205,7 +205,7 @@ def test_environment_api_refuses_bad_arguments():
         NavigationEnv(seed=-3)
     env = NavigationEnv(seed=0)
     with pytest.raises(ConfigError, match=r"step: call reset\(\) first"):
-        env.step(None)
+        env.step([0.5, 0.0])
     for options, msg in (({"episode": -2}, "options.episode: must be an integer >= 0"),
                          ({"episode": 1.5}, "options.episode: must be an integer >= 0"),
                          ({"bogus": 1}, "options.bogus: unknown setting"),
@@ -215,7 +215,7 @@ def test_environment_api_refuses_bad_arguments():
     with pytest.raises(ConfigError, match="seed: must be an integer >= 0"):
         env.reset(seed="x")
     env.reset(options={"episode": 1})
-    env.step(None)
+    env.step(env.controller_command())
 
 
 # ---------------------------------------------------------------- monitor files

@@ -1,20 +1,46 @@
-"""A Gymnasium-style single-episode environment over the compiled step.
+"""A Gymnasium environment over the compiled step: one episode of the navigation task.
 
-``NavigationEnv`` runs the same sensing, dynamics and labels as the batch
-simulator, for users who drive the robot themselves. Following Safety-Gymnasium,
-consequence costs are separate per-step signals in ``info`` (``cost``,
-``severity``, ``cost_path_deviation``, ``cost_near_miss``, ``cost_collision``),
-never folded into the reward (progress towards the goal, metres).
+``NavigationEnv`` runs the same sensing, dynamics and labels as the batch simulator,
+for users who drive the robot themselves (id ``navfail/Navigation-v0``).
 
-Actions are commanded ``(v, omega)``; pass ``action=None`` to let the built-in
-potential-field controller drive. Observation: the five noisy readings, then
-``v``, ``omega``, distance and bearing to the goal (bearing relative to heading).
+**Description.** A differential-drive robot crosses a 20 x 20 m arena from the start
+(1, 1) to the goal (19, 19) among circular obstacles, under one of the six operating
+configurations (sensor noise, drift, dropout, aggressive repulsion, ...).
+
+**Action space.** ``Box([0, -omega_max], [v_max, omega_max], (2,), float32)``: the
+commanded linear speed ``v`` (m/s) and turn rate ``omega`` (rad/s). The built-in
+potential-field controller's command is :meth:`NavigationEnv.controller_command`; the
+:class:`Autopilot` wrapper lets it drive.
+
+**Observation space.** ``Box((9,), float32)``: the five noisy range readings (m, no echo
+at the maximum range), then ``v``, ``omega``, the distance to the goal (m) and its
+bearing relative to the heading (rad).
+
+**Reward.** Progress towards the goal this step (m).
+
+**Cost.** As in Safety-Gymnasium, consequence costs are separate per-step signals in
+``info``, never folded into the reward: ``cost`` (path deviation 1, near-miss 5,
+collision 25 under the paper's ratio), ``severity`` (0-3) and ``cost_path_deviation``,
+``cost_near_miss``, ``cost_collision``.
+
+**Starting state.** At the start, heading to the goal, at rest; the map and noise streams
+are those of episode ``k`` of the env's seed (``k`` counts resets, or
+``options={"episode": k}``), as the batch simulator's episode ``k``.
+
+**Episode end.** Terminated at the goal (within the goal tolerance) or, with
+``terminate_on_contact``, at contact; truncated at the config's ``max_steps``.
+
+**Arguments.** ``cfg`` (a :class:`~navfail.sim.SimConfig`), ``configuration`` (one of
+its operating configurations), ``seed`` and ``render_mode`` (``None`` or
+``"rgb_array"``: a top-down image of the arena).
+
+**Version history.** v0: the first version.
 
 >>> env = NavigationEnv(seed=0)
 >>> obs, info = env.reset()
 >>> obs.shape
 (9,)
->>> obs, reward, terminated, truncated, info = env.step(None)
+>>> obs, reward, terminated, truncated, info = env.step(env.controller_command())
 >>> sorted(k for k in info if k.startswith("cost"))
 ['cost', 'cost_collision', 'cost_near_miss', 'cost_path_deviation']
 """
@@ -42,13 +68,20 @@ except ImportError:  # pragma: no cover - exercised only without the extra
     _Base = object
 
 
-class NavigationEnv(_Base):
-    """One episode of the navigation task, stepped by the caller."""
+RENDER_MODES = ("rgb_array",)
 
-    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
+
+class NavigationEnv(_Base):
+    """One episode of the navigation task, stepped by the caller (module docstring)."""
+
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}  # noqa: RUF012
 
     def __init__(self, cfg: SimConfig | None = None, configuration: str | None = None,
-                 seed: int = 0) -> None:
+                 seed: int = 0, render_mode: str | None = None) -> None:
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ConfigError(f"render_mode: unknown {render_mode!r}; allowed: None, "
+                              f"{', '.join(RENDER_MODES)}")
+        self.render_mode = render_mode
         self.cfg = cfg or SimConfig()
         self._set_configuration(configuration or self.cfg.configuration_names[0])
         self._g = self.cfg.global_vector()
@@ -178,17 +211,21 @@ class NavigationEnv(_Base):
                 "min_distance": float(d_obs), "path_deviation": float(dev),
                 "pose": (self.x, self.y, self.theta), "step": self.t}
 
-    def step(self, action: np.ndarray | None) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """Apply commanded (v, omega) (or the built-in controller's), advance one dt."""
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Apply the commanded (v, omega), advance one dt."""
         if self._key is None:
             raise ConfigError("step: call reset() first to start an episode")
         if action is None:
-            v_cmd, w_cmd = self.controller_command()
-        else:
+            raise ConfigError("action: must be two finite numbers (v, omega), got None; to "
+                              "let the built-in controller drive, pass "
+                              "env.controller_command() or wrap the env in Autopilot")
+        try:
             a = np.asarray(action, dtype=np.float64).reshape(-1)
-            if a.shape != (2,) or not np.all(np.isfinite(a)):
-                raise ConfigError(f"action: must be two finite numbers (v, omega), got {action!r}")
-            v_cmd, w_cmd = float(a[0]), float(a[1])
+        except (TypeError, ValueError):
+            a = np.zeros(0)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ConfigError(f"action: must be two finite numbers (v, omega), got {action!r}")
+        v_cmd, w_cmd = float(a[0]), float(a[1])
         d_before, _ = self._goal()
         self._bias = kernels.drift_step(self._key, self.t, self._bias, self._rate, self._g)
         self.x, self.y, self.theta, self.v, self.omega = kernels.integrate(
@@ -203,8 +240,75 @@ class NavigationEnv(_Base):
         return self._obs(), d_before - d_after, bool(terminated), bool(truncated), info
 
 
+    def render(self) -> np.ndarray | None:
+        """``render_mode="rgb_array"``: a top-down ``(400, 400, 3)`` uint8 image of the
+        arena (obstacles grey, the start-goal line and the goal green, the robot blue with
+        its heading); ``None`` without a render mode."""
+        if self.render_mode is None:
+            return None
+        if self._key is None:
+            raise ConfigError("render: call reset() first to start an episode")
+        return draw_arena(self._g[slots.G_ARENA], self.obstacles[:self._n_obs],
+                          (self._g[slots.G_START_X], self._g[slots.G_START_Y]),
+                          (self._g[slots.G_GOAL_X], self._g[slots.G_GOAL_Y]),
+                          (self.x, self.y, self.theta))
+
+
+def draw_arena(arena: float, obstacles: np.ndarray, start: tuple[float, float],
+               goal: tuple[float, float], pose: tuple[float, float, float],
+               size: int = 400) -> np.ndarray:
+    """A top-down image of the arena, NumPy only (y up)."""
+    px = size / float(arena)
+    c = (np.arange(size) + 0.5) / px
+    X, Y = np.meshgrid(c, c[::-1])
+    img = np.full((size, size, 3), 255, dtype=np.uint8)
+    for ox, oy, r in np.asarray(obstacles, dtype=np.float64).reshape(-1, 3):
+        img[(X - ox) ** 2 + (Y - oy) ** 2 <= r * r] = (128, 128, 128)
+    (sx, sy), (gx, gy) = start, goal
+    d = np.abs((gy - sy) * X - (gx - sx) * Y + gx * sy - gy * sx) / np.hypot(gx - sx, gy - sy)
+    img[d <= 0.6 / px] = (140, 200, 140)
+    img[(X - gx) ** 2 + (Y - gy) ** 2 <= 0.3 ** 2] = (0, 160, 0)
+    x, y, th = pose
+    img[(X - x) ** 2 + (Y - y) ** 2 <= 0.25 ** 2] = (30, 60, 220)
+    for t in np.linspace(0.0, 0.5, 12):
+        i = int((arena - (y + t * np.sin(th))) * px)
+        j = int((x + t * np.cos(th)) * px)
+        if 0 <= i < size and 0 <= j < size:
+            img[max(i - 1, 0):i + 2, max(j - 1, 0):j + 2] = (220, 40, 40)
+    return img
+
+
+class _PlainWrapper:  # pragma: no cover - used only without Gymnasium
+    def __init__(self, env: NavigationEnv) -> None:
+        self.env = env
+
+    @property
+    def unwrapped(self) -> NavigationEnv:
+        return self.env
+
+    def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict]:
+        return self.env.reset(**kwargs)
+
+
+class Autopilot(_gym.Wrapper if _gym is not None else _PlainWrapper):
+    """The built-in potential-field controller drives: ``step()`` takes no command (an
+    action given is ignored) and applies :meth:`NavigationEnv.controller_command`, as the
+    batch simulator's episodes do.
+
+    >>> env = Autopilot(NavigationEnv(seed=0))
+    >>> obs, info = env.reset()
+    >>> obs, reward, terminated, truncated, info = env.step()
+    """
+
+    def step(self, action: Any = None) -> tuple[np.ndarray, float, bool, bool, dict]:
+        base = self.env.unwrapped
+        return self.env.step(np.array(base.controller_command()))
+
+
 #: Gymnasium id: ``gymnasium.make("navfail/Navigation-v0", seed=0)`` after importing this
-#: module (keyword arguments go to :class:`NavigationEnv`).
+#: module, or, with no import, ``gymnasium.make("navfail.sim.env:navfail/Navigation-v0")``
+#: (Gymnasium 1.x has no plugin entry points: the module-qualified id imports the
+#: module that registers it). Keyword arguments go to :class:`NavigationEnv`.
 ENV_ID = "navfail/Navigation-v0"
 if _gym is not None and ENV_ID not in _gym.registry:
     _gym.register(id=ENV_ID, entry_point="navfail.sim.env:NavigationEnv")

@@ -117,7 +117,7 @@ def test_sensing_modes_through_table_env_and_features(sensing, channels):
     levels = label_episodes(ep, cfg)[s]
     rows, sev = [row], [env._info()["severity"]]
     while True:
-        _, _, term, trunc, info = env.step(None)
+        _, _, term, trunc, info = env.step(env.controller_command())
         rows.append(env.state_vector())
         sev.append(info["severity"])
         if term or trunc:
