@@ -6,8 +6,6 @@ defaults:
   - weighting: adaptive
   - calibration: none  # none | crc | target_fpr: each fold's threshold from held-out episodes
   - trainer: default
-  - logger: tensorboard
-  - callbacks: default
   - paths: default
   - hydra: default
   - experiment: null
@@ -20,3 +18,5 @@ n_folds: 5
 threshold: 0.5      # decision threshold for the reported metrics (calibration=none)
 protocol: null      # null: group_kfold for simulated data, data.protocol for UCI
 ckpt_path: null     # resume an interrupted fit (needs fold=<k>)
+tensorboard: true   # one TensorBoard run per fold under <run folder>/tensorboard/fold_<k>
+save_checkpoints: true  # each fold's best epoch under checkpoints/train/<run>/fold_<k>/

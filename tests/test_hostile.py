@@ -134,7 +134,7 @@ def trained(tmp_path_factory):
                               sim_recordings.log_from_episodes(simulate(cfg, 0), cfg))
     got = train_in_process(["data=logs", f"data.path={log_path}",
                             "data.clearance_channel=false", "data.windows.n_normal=1500",
-                            "model=lr", "model.max_epochs=3", "fold=0", "logger=none",
+                            "model=lr", "model.max_epochs=3", "fold=0", "tensorboard=false",
                             f"paths.cache_dir={tmp / 'cache'}"], tmp / "run")
     ckpt = got["folds"][0]["checkpoint"]
     return {"ckpt": ckpt, "monitor": export_monitor(ckpt, tmp / "m.pt"), "log": log_path,
@@ -635,7 +635,7 @@ def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
     cfg = SimConfig.from_dict({"n_episodes": 160})
     log = sim_recordings.log_from_episodes(simulate(cfg, 0), cfg)
     got = train_in_process([*DATA, "model=mlp", "model.max_epochs=3", "fold=0",
-                            "logger=none", f"paths.cache_dir={tmp_path / 'cache'}"],
+                            "tensorboard=false", f"paths.cache_dir={tmp_path / 'cache'}"],
                            tmp_path / "run")
     path = export_monitor(got["folds"][0]["checkpoint"], tmp_path / "m.pt")
     stream, fresh = StreamingMonitor(path), StreamingMonitor(path)
@@ -766,7 +766,9 @@ def test_replay_of_200_bags_runs_in_the_memory_of_one(trained, tmp_path):
      "data.windows.n_normal: must be an integer >= 1, got 0"),
     ("train", ["model=lr", "+model.foo=1"], "model.foo: unknown setting of"),
     ("train", ["model=xgb", "+model.foo=1"], "model.foo: unknown XGBoost setting"),
-    ("train", ["+foo=1"], "foo: unknown setting; allowed: calibration, callbacks"),
+    ("train", ["+foo=1"], "foo: unknown setting; allowed: calibration, ckpt_path"),
+    ("train", ["tensorboard=maybe"], "tensorboard: must be true or false, got 'maybe'"),
+    ("train", ["save_checkpoints=2"], "save_checkpoints: must be true or false, got 2"),
     ("export", ["+foo=1"], "foo: unknown setting; allowed: ckpt, format, out"),
     ("closed_loop", ["+weighting_params.fixed.lam=-5"],
      "weighting_params.fixed.lam: must be a finite number >= 0, got -5"),
@@ -923,7 +925,7 @@ def test_a_second_run_of_the_same_name_keeps_the_first_runs_checkpoints(tmp_path
     to ``checkpoints/train/run/`` and the second replaced the first's, exit 0."""
     from tests.conftest import train_in_process
 
-    shared = [*DATA, "model=lr", "model.max_epochs=2", "fold=0", "logger=none",
+    shared = [*DATA, "model=lr", "model.max_epochs=2", "fold=0", "tensorboard=false",
               f"paths.checkpoint_dir={tmp_path / 'ckpt'}"]
     first = train_in_process(shared, tmp_path / "a" / "run")["folds"][0]["checkpoint"]
     before = open(first, "rb").read()

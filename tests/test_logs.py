@@ -369,7 +369,7 @@ def test_submitit_local_sweep(exported, tmp_path, script_env, python):
     assert [x["weighting"]["scheme"] for x in res] == ["class_balanced", "fixed"]
     # a job in its own process gives what the same run gives here (same seed, same bytes)
     here = train_in_process(["data=logs", f"data.path={exported}", *SMALL, "fold=0",
-                             "weighting=fixed", "logger=none",
+                             "weighting=fixed", "tensorboard=false",
                              f"paths.cache_dir={tmp_path / 'cache'}"], tmp_path / "here")
     assert res[1]["folds"][0]["hsr"] == here["folds"][0]["hsr"]
     assert res[1]["folds"][0]["fpr"] == here["folds"][0]["fpr"]

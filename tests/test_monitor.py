@@ -24,7 +24,7 @@ def trained(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("monitor")
     env = child_env(NAVFAIL_CACHE_DIR=str(tmp / "cache"), NAVFAIL_ROOT=str(ROOT))
     got = train_in_process([*DATA, "model=mlp", "weighting=fixed", "fold=0",
-                            "model.max_epochs=3", "logger=none",
+                            "model.max_epochs=3", "tensorboard=false",
                             f"paths.cache_dir={tmp / 'cache'}",
                             f"paths.checkpoint_dir={tmp / 'ckpt'}"], tmp / "run")
     ckpt = got["folds"][0]["checkpoint"]

@@ -107,7 +107,7 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python, capsys,
 def test_resuming_a_checkpoint_of_other_data_is_refused(tmp_path):
     from navfail.checks import ConfigError
 
-    common = ["model=lr", "fold=0", "logger=none", f"paths.cache_dir={tmp_path}/cache",
+    common = ["model=lr", "fold=0", "tensorboard=false", f"paths.cache_dir={tmp_path}/cache",
               f"paths.checkpoint_dir={tmp_path}/ckpt"]
     m = train_in_process(["data=uci", "weighting=fixed", "model.max_epochs=3", *common],
                          tmp_path / "uci")
@@ -122,7 +122,7 @@ def test_sigterm_exits_non_zero_and_says_how_to_resume(tmp_path, script_env, pyt
     import time
 
     cmd = [python, str(ROOT / "scripts" / "train.py"), *TINY, "model=mlp", "fold=0",
-           "model.max_epochs=100000", "model.patience=0", "logger=none",
+           "model.max_epochs=100000", "model.patience=0", "tensorboard=false",
            f"hydra.run.dir={tmp_path}/run", f"paths.checkpoint_dir={tmp_path}/ckpt"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=script_env, cwd=ROOT)
@@ -189,7 +189,7 @@ def test_multirun_sweeps(tmp_path, script_env, capsys, monkeypatch):
     # Hydra's basic launcher runs the jobs one after the other, here in this process
     code, _, err = script_in_process(
         "train", ["-m", *TINY, "model=lr", "weighting=class_balanced,fixed", "fold=0",
-                  "logger=none", f"hydra.sweep.dir={tmp_path}/sweep",
+                  "tensorboard=false", f"hydra.sweep.dir={tmp_path}/sweep",
                   f"paths.checkpoint_dir={tmp_path}/ckpt"], capsys, monkeypatch, script_env)
     assert code == 0, err[-2000:]
     runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
@@ -262,7 +262,7 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
     from navfail.monitor.module import load_script
 
     args = [*TINY, "model=lr", "weighting=fixed", "fold=0", "model.max_epochs=3",
-            "calibration=crc", "calibration.fraction=0.5", "logger=none",
+            "calibration=crc", "calibration.fraction=0.5", "tensorboard=false",
             f"paths.cache_dir={tmp_path}/cache", f"paths.checkpoint_dir={tmp_path}/ckpt"]
     train_in_process([*args, "calibration.alpha=0.1"], tmp_path / "run")
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())

@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import calibrate, check_calibration, check_crc_floor
-from navfail.checks import ConfigError, Interrupted, check_int, check_number
+from navfail.checks import ConfigError, Interrupted, check_bool, check_int, check_number
 from navfail.data.load import load_table
 from navfail.experiments.monitors import fold_record
 from navfail.experiments.runs import table_digest
@@ -105,6 +105,8 @@ def train(cfg: DictConfig) -> dict:
     weighting = OmegaConf.to_container(cfg.weighting, resolve=True)
     weight_fn_from_config(weighting)  # validate before any work
     check_int("seed", cfg.seed, low=0)
+    check_bool("tensorboard", cfg.tensorboard)
+    check_bool("save_checkpoints", cfg.save_checkpoints)
     check_number("threshold", cfg.threshold, 0.0, 1.0)
     cal = check_calibration(OmegaConf.to_container(cfg.calibration, resolve=True)
                             if "calibration" in cfg else None)
@@ -143,7 +145,7 @@ def train(cfg: DictConfig) -> dict:
     run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \
         else out_dir.name
     ckpt_root = Path(cfg.paths.checkpoint_dir) / cfg.task_name / run_name
-    if cfg.ckpt_path is None and cfg.callbacks.model_checkpoint:
+    if cfg.ckpt_path is None and cfg.save_checkpoints:
         # another run with the same run-folder name (hydra.run.dir=.../run twice) left its
         # checkpoints here: never replace them, take the next free name
         base, n = ckpt_root, 1
@@ -168,7 +170,7 @@ def train(cfg: DictConfig) -> dict:
 
             logger = (TensorBoardLogger(str(tb_dir.parent), name="", version=tb_dir.name,
                                         default_hp_metric=False)
-                      if cfg.logger.enabled else False)
+                      if cfg.tensorboard else False)
             record, scalers = fold_record(spec, dm)
             meta = record.to_dict() | {"scalers": scalers.to_dict()}
             # resuming writes on in the checkpoint's own folder, so the best score and
@@ -176,7 +178,7 @@ def train(cfg: DictConfig) -> dict:
             ckpt_dir = (str(Path(cfg.ckpt_path).parent) if cfg.ckpt_path
                         else str(ckpt_root / f"fold_{k}"))
             return {"logger": logger, "navfail_meta": meta, "ckpt_path": cfg.ckpt_path,
-                    "checkpoint_dir": ckpt_dir if cfg.callbacks.model_checkpoint else None}
+                    "checkpoint_dir": ckpt_dir if cfg.save_checkpoints else None}
 
         try:
             res = spec.run_fold(table, k, make_estimator, fit_kwargs=fit_kwargs)
@@ -202,7 +204,7 @@ def train(cfg: DictConfig) -> dict:
               f"CDR {m['cdr']:.3f}, FPR {m['fpr']:.3f}, missed cost {m['missed_cost']:.0f}"
               + (f", threshold {threshold:.4f} ({_describe(record)})" if record else ""),
               flush=True)
-        if cfg.logger.enabled:
+        if cfg.tensorboard:
             write_fold_summary(str(tb_dir), res.proba, res.target, res.cost, threshold,
                                hparams, m, table.levels.high_severity)
         est = res.extra["estimator"]

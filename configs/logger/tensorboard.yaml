@@ -1,2 +1,0 @@
-# one TensorBoard run per fold under <run folder>/tensorboard/fold_<k>
-enabled: true
