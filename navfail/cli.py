@@ -28,6 +28,12 @@ def set_project_root(script: str) -> Path:
     return root
 
 
+def configs_dir() -> Path:
+    """The checkout's ``configs/``: under ``NAVFAIL_ROOT``, else beside the package."""
+    root = os.environ.get("NAVFAIL_ROOT") or Path(__file__).resolve().parents[1]
+    return Path(root).resolve() / "configs"
+
+
 def data_config(name: str, configs: str | Path) -> dict[str, Any]:
     """``configs/data/<name>.yaml`` composed as Hydra composes it for a job (its label
     rule and window settings come from the ``labels`` and ``windows`` groups), as a dict.

@@ -7,49 +7,10 @@
     python scripts/export.py ckpt=... out=monitor.pt overwrite=true   # replace a file
 """
 
-from __future__ import annotations
-
-import hydra
-from omegaconf import DictConfig
-
-from navfail.checks import ConfigError, check_bool, check_choice, check_number, check_path
 from navfail.cli import set_project_root
+from navfail.jobs.export import main
 
 set_project_root(__file__)
-
-
-@hydra.main(version_base="1.3", config_path="../configs", config_name="export")
-def main(cfg: DictConfig) -> str:
-    from pathlib import Path
-
-    from navfail.cli import run_validated
-    from navfail.files import write_json
-    from navfail.monitor.export import SUFFIX, export_monitor
-
-    def go() -> str:
-        if not cfg.ckpt:
-            raise ConfigError("ckpt: give the checkpoint to export, e.g. "
-                             "ckpt=checkpoints/train/<run>/fold_0/best.ckpt")
-        check_path("ckpt", cfg.ckpt)
-        if cfg.out:
-            check_path("out", cfg.out)
-        if cfg.threshold is not None:
-            check_number("threshold", cfg.threshold, 0.0, 1.0)
-        check_choice("format", cfg.format, SUFFIX)
-        check_bool("overwrite", cfg.overwrite)
-        out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(SUFFIX[cfg.format])
-        want = SUFFIX[cfg.format].rsplit(".", 1)[-1]
-        if out.suffix != f".{want}":
-            raise ConfigError(f"out: a {cfg.format} monitor file ends in .{want}, got {out}")
-        path = export_monitor(cfg.ckpt, out, cfg.threshold, cfg.format,
-                              overwrite=cfg.overwrite)
-        write_json(Path(cfg.paths.output_dir) / "export.json",
-                   {"ckpt": str(cfg.ckpt), "monitor": str(path), "format": cfg.format})
-        print(f"monitor written to {path}")
-        return str(path)
-
-    return run_validated(go)
-
 
 if __name__ == "__main__":
     main()

@@ -8,54 +8,10 @@ the monitor's target), ``replay.json`` and one figure per episode into the run
 folder; ``docs/logs.md``.
 """
 
-from __future__ import annotations
-
-import hydra
-from omegaconf import DictConfig, OmegaConf
-
-from navfail.checks import ConfigError
 from navfail.cli import set_project_root
+from navfail.jobs.replay import main
 
 set_project_root(__file__)
-
-
-@hydra.main(version_base="1.3", config_path="../configs", config_name="replay")
-def main(cfg: DictConfig) -> dict:
-    from pathlib import Path
-
-    from navfail.checks import check_int, check_path
-    from navfail.cli import run_validated
-    from navfail.data import bags, logs
-    from navfail.experiments.replay import replay_to_folder
-
-    def go() -> dict:
-        if not cfg.monitor or not cfg.log:
-            raise ConfigError("monitor, log: give the exported monitor and the log, e.g. "
-                              "monitor=best.monitor.pt log=runs.parquet")
-        check_path("monitor", cfg.monitor)
-        check_path("log", cfg.log)
-        check_int("max_figures", cfg.max_figures, low=0)
-        th = logs.LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels), "labels")
-        settings = bags.BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
-        out = Path(cfg.paths.output_dir)
-        result = replay_to_folder(cfg.monitor, cfg.log, settings, th, out, cfg.max_figures)
-        o = result["overall"]
-        print(f"{result['episodes']} episode(s), {o['ticks']} ticks, {o['scored']} scored; "
-              f"alert on {_pct(o['alert_share'])} of scored ticks, on "
-              f"{_pct(o['caught_share'])} of those with a failure ahead, "
-              f"{_pct(o['false_alarm_share'])} of the others")
-        if result["unscored_episodes"]:
-            print(f"  {result['unscored_episodes']} episode(s) shorter than the monitor's "
-                  f"window of {result['window']} ticks: none of their ticks was scored")
-        print(f"alerts.csv and figures in {out}")
-        return result
-
-    return run_validated(go)
-
-
-def _pct(x: float | None) -> str:
-    return "-" if x is None else f"{100 * x:.1f}%"
-
 
 if __name__ == "__main__":
     main()

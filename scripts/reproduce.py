@@ -8,23 +8,10 @@
     python scripts/reproduce.py publish=true           # also write docs/REPRODUCTION.md
 """
 
-from __future__ import annotations
-
-import hydra
-from omegaconf import DictConfig
-
 from navfail.cli import set_project_root
+from navfail.jobs.reproduce import main
 
 set_project_root(__file__)
-
-
-@hydra.main(version_base="1.3", config_path="../configs", config_name="reproduce")
-def main(cfg: DictConfig) -> str:
-    from navfail.cli import run_validated
-    from navfail.experiments.reproduce import reproduce
-
-    return str(run_validated(lambda: reproduce(cfg)))
-
 
 if __name__ == "__main__":
     main()

@@ -6,23 +6,10 @@
     python scripts/train.py -m hydra/launcher=joblib model=lr,mlp       # parallel
 """
 
-from __future__ import annotations
-
-import hydra
-from omegaconf import DictConfig
-
 from navfail.cli import set_project_root
+from navfail.jobs.train import main
 
 set_project_root(__file__)
-
-
-@hydra.main(version_base="1.3", config_path="../configs", config_name="train")
-def main(cfg: DictConfig) -> dict:
-    from navfail.cli import run_validated
-    from navfail.experiments.train import train
-
-    return run_validated(lambda: train(cfg))
-
 
 if __name__ == "__main__":
     main()

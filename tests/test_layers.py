@@ -63,3 +63,10 @@ def test_lower_layers_do_not_import_higher_ones():
            if m == low or m.startswith(low + ".") for d in ds
            if d.startswith(highs) and not d.startswith(low)]
     assert not bad, bad
+
+
+def test_only_the_jobs_import_the_jobs():
+    """``navfail.jobs`` is the top: the Hydra entry points; nothing below imports it."""
+    bad = [(m, d) for m, ds in _graph().items() if not m.startswith("navfail.jobs")
+           for d in ds if d.startswith("navfail.jobs")]
+    assert not bad, bad

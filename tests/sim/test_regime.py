@@ -38,19 +38,17 @@ def test_collision_dataset_matches_paper_regime():
 
 
 def test_calibration_script_measures_and_judges_by_its_written_rules():
-    """scripts/calibrate_sim.py's pieces on a small dataset: the label statistics it reads,
-    the written bounds and the loss it ranks settings by (its full grids take minutes)."""
-    import runpy
+    """The calibration rules' pieces (navfail.experiments.sim_calibration) on a small
+    dataset: the label statistics they read, the written bounds and the loss they rank
+    settings by (the full grids take minutes)."""
+    from navfail.experiments import sim_calibration as mod
 
-    from tests.conftest import ROOT
-
-    mod = runpy.run_path(str(ROOT / "scripts" / "calibrate_sim.py"))
-    m = mod["measure"]({"n_episodes": 200, "controller.k_rep": 2.5})
+    m = mod.measure({"n_episodes": 200, "controller.k_rep": 2.5})
     assert set(m) == {"timesteps", "pd", "nm", "col", "event_steps", "in_event",
                       "failure_windows"}
     assert 0 < m["pd"] < 100 and 0 < m["nm"] < 100 and 0 <= m["in_event"] <= 1
-    assert mod["inside"](m) is False  # 200 episodes are far below the paper's timesteps
-    assert mod["inside"](dict(m, timesteps=1_000_000, pd=2.89, nm=2.06, col=0.0))
-    assert mod["loss"](dict(m, pd=2.89, nm=2.06, in_event=0.5)) == pytest.approx(0.0, abs=1e-12)
-    assert mod["loss"](dict(m, pd=2.89 * 1.5, nm=2.06, in_event=0.5)) == pytest.approx(1.0)
-    assert "T=" in mod["line"](m)
+    assert mod.inside(m) is False  # 200 episodes are far below the paper's timesteps
+    assert mod.inside(dict(m, timesteps=1_000_000, pd=2.89, nm=2.06, col=0.0))
+    assert mod.loss(dict(m, pd=2.89, nm=2.06, in_event=0.5)) == pytest.approx(0.0, abs=1e-12)
+    assert mod.loss(dict(m, pd=2.89 * 1.5, nm=2.06, in_event=0.5)) == pytest.approx(1.0)
+    assert "T=" in mod.line(m)

@@ -1,0 +1,35 @@
+"""``scripts/import_bag.py``: ROS bags into one episode log, with navfail's labels."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from navfail.checks import ConfigError, check_bool, check_path
+from navfail.jobs import hydra_job
+
+
+@hydra_job("import_bag")
+def main(cfg: DictConfig) -> str:
+    from navfail.data.bags import BagImport, import_bags, severity_counts
+    from navfail.data.logs import LabelThresholds, check_log_target, write_log
+    from navfail.files import write_json
+
+    if not cfg.bags or not cfg.out:
+        raise ConfigError("bags, out: give the bag(s) and the log to write, e.g. "
+                          "bags=my_bag/ out=runs.parquet")
+    check_path("bags", cfg.bags)
+    overwrite = check_bool("overwrite", cfg.overwrite)
+    out = check_log_target(check_path("out", cfg.out), overwrite)
+    settings = BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
+    th = LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels, resolve=True), "labels")
+    log = import_bags(cfg.bags, settings, th)
+    path = write_log(out, log, overwrite=overwrite)
+    counts = severity_counts(log)
+    summary = {"bags": str(cfg.bags), "out": str(path), "episodes": log.n_episodes,
+               "ticks": log.n_ticks, "severity_ticks": counts, "columns": sorted(log.columns)}
+    write_json(Path(cfg.paths.output_dir) / "import.json", summary)
+    print(f"{log.n_episodes} episode(s), {log.n_ticks} ticks written to {path}")
+    print("  ticks by label: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    return str(path)
