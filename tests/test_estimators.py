@@ -51,6 +51,7 @@ def test_settings_are_checked_in_fit_and_set_params_reaches_them(table):
     est.set_params(n_estimators=5, max_bin=64)
     assert est.get_params()["max_bin"] == 64
     assert est.fit(table.features, table.target).predict(table.features).shape == (len(table),)
+    assert est.feature_importances_.shape == (table.features.shape[1],)
     with pytest.raises(ConfigError, match=r"model\.bogus: unknown XGBoost setting"):
         XGBoostEstimator(bogus=1).fit(table.features, table.target)
     with pytest.raises(ConfigError, match=r"model\.max_epochs"):

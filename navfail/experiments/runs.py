@@ -79,8 +79,7 @@ def cv_predictions(spec: RunSpec, table: FeatureTable, *,
             arrays[f"cal_idx_{k}"] = np.asarray(res.extra.get("cal_idx", []), dtype=np.int64)
             arrays[f"cal_proba_{k}"] = np.asarray(res.extra.get("cal_proba", []),
                                                   dtype=np.float64)
-            model = getattr(res.extra["estimator"], "model", None)
-            imp = getattr(model, "feature_importances_", None)
+            imp = getattr(res.extra["estimator"], "feature_importances_", None)
             arrays[f"importance_{k}"] = np.asarray([] if imp is None else imp, dtype=np.float64)
             seconds.append({"fit": res.fit_seconds, "predict": res.predict_seconds,
                             "n_test": len(res.test_idx)})

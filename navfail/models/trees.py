@@ -78,6 +78,11 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     def positive_proba(self, X: np.ndarray) -> np.ndarray:
         return self.model_.predict_proba(X)[:, 1]
 
+    @property
+    def feature_importances_(self) -> np.ndarray:
+        """The fitted library model's feature importances."""
+        return self.model_.feature_importances_
+
 
 class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     """XGBoost (paper: 300 trees, depth 6, learning rate 0.1); other keywords go to
@@ -140,3 +145,8 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
 
     def positive_proba(self, X: np.ndarray) -> np.ndarray:
         return self.model_.predict_proba(X)[:, 1]
+
+    @property
+    def feature_importances_(self) -> np.ndarray:
+        """The fitted library model's feature importances."""
+        return self.model_.feature_importances_
