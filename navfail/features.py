@@ -24,6 +24,7 @@ torch.Size([4, 21])
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import torch
@@ -300,16 +301,36 @@ class FeatureExtractor(nn.Module):
 
 def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,
                      chunk: int = 65_536) -> np.ndarray:
-    """Features of many raw windows, in chunks to bound memory (float32 ``(N, 21)``)."""
+    """Features of many raw windows, in chunks to bound memory (float32 ``(N, 21)``).
+
+    The same bytes on every run and thread count: each chunk is computed on one thread
+    (one multi-threaded call gave other last bits of three std features in 5 of 30 runs
+    on a 2-core machine, ``docs/features.md``), the chunks side by side on up to
+    ``torch.get_num_threads()`` threads. The torch thread count is 1 meanwhile.
+    """
     fx = extractor or FeatureExtractor()
     raw = np.asarray(raw, dtype=np.float32)
     if raw.ndim != 3 or raw.shape[2] < fx.n_channels or raw.shape[1] < 3:
         raise ConfigError(f"raw: need windows (N, w >= 3, C >= {fx.n_channels}), "
                          f"got shape {raw.shape}")
     out = np.empty((raw.shape[0], N_FEATURES), dtype=np.float32)
-    with torch.inference_mode():
-        for a in range(0, raw.shape[0], chunk):
+
+    def one(a: int) -> None:
+        with torch.inference_mode():
             out[a:a + chunk] = fx(torch.from_numpy(raw[a:a + chunk])).numpy()
+
+    starts = range(0, raw.shape[0], chunk)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        if threads > 1 and len(starts) > 1:
+            with ThreadPoolExecutor(min(threads, len(starts))) as pool:
+                list(pool.map(one, starts))
+        else:
+            for a in starts:
+                one(a)
+    finally:
+        torch.set_num_threads(threads)
     return out
 
 

@@ -110,3 +110,27 @@ def test_features_are_placed_by_name():
     assert [STAGE1.index(n) for n in ("goal_dx_first", "goal_dy_first", "goal_dx_last",
                                       "goal_dy_last", "heading_last", "disp_x",
                                       "goal_sum_x")] == [4, 5, 6, 7, 8, 10, 12]
+
+
+def test_features_are_the_same_bytes_at_any_thread_count():
+    """Each chunk on one thread, chunks side by side: the thread count changes nothing,
+    and the torch thread count is restored afterwards."""
+    import torch
+
+    from navfail.data.simulated import feature_extractor_for, sim_windows
+    from navfail.features import extract_features
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 30})
+    raw = sim_windows(simulate(cfg, 2), cfg, 10, 3, 50).raw
+    fx = feature_extractor_for(cfg, 10)
+    before = torch.get_num_threads()
+    out = {}
+    try:
+        for n in (1, 2, 3):
+            torch.set_num_threads(n)
+            out[n] = extract_features(raw, fx, chunk=1000)
+            assert torch.get_num_threads() == n
+    finally:
+        torch.set_num_threads(before)
+    assert out[1].tobytes() == out[2].tobytes() == out[3].tobytes()

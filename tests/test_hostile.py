@@ -396,12 +396,14 @@ def test_settings_handed_to_torch_and_lightning_are_named(arg, message, tmp_path
                                                          monkeypatch):
     """Was: raw tracebacks from torch (``Invalid learning rate``) and Lightning, after the
     data were built."""
-    from navfail.data import load
+    from navfail.experiments import train as train_job
 
     def built(*a, **k):
         raise AssertionError("data built before the settings were checked")
 
-    monkeypatch.setattr(load, "load_table", built)
+    # the job's own name for it: patching navfail.data.load.load_table instead would bind
+    # the fake into the job module if this test happened to import it first
+    monkeypatch.setattr(train_job, "load_table", built)
     code, _, err = script_in_process("train", ["model=mlp", arg, f"hydra.run.dir={tmp_path}"],
                                      capsys, monkeypatch)
     assert code == 2, err[-2000:]

@@ -30,23 +30,24 @@ class FoldResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def run_fold(table: FeatureTable, fold: int, make_estimator: Callable[[], Estimator],
-             scheme: str, params: dict[str, Any], *, n_folds: int = 5,
-             protocol: str | None = None, gap: int = 15, val_fraction: float = 0.0,
-             threshold: float = 0.5, seed: int = 0, cal_fraction: float = 0.0,
+def run_fold(spec: Any, table: FeatureTable, fold: int, make_estimator: Callable[[], Estimator],
              cost_for_weights: Callable[[np.ndarray], np.ndarray] | None = None,
              fit_kwargs: Callable[[NavDataModule], dict] | None = None) -> FoldResult:
-    """Train on one fold's fit partition, evaluate on its test fold.
+    """Train on one fold's fit partition under ``spec`` (a
+    :class:`~navfail.experiments.spec.RunSpec`: scheme and parameters, folds, protocol,
+    gap, validation and calibration shares, threshold, seed), evaluate on its test fold.
 
-    ``cal_fraction`` holds out that share of the training episodes as a
-    calibration partition (predicted into ``extra["cal_proba"]``, never trained
-    on); ``cost_for_weights`` maps the label costs to the costs the weighting
-    scheme sees (a cost-ratio sweep), while metrics keep the label costs.
+    The calibration share of the training episodes is predicted into
+    ``extra["cal_proba"]``, never trained on; ``cost_for_weights`` maps the label costs
+    to the costs the weighting scheme sees (a cost-ratio sweep), while metrics keep the
+    label costs. Call it as ``spec.run_fold(table, fold)``.
     """
+    scheme, params, threshold = spec.scheme, dict(spec.params), spec.threshold
     remap = cost_for_weights or (lambda c: c)
     est = make_estimator()
-    dm = NavDataModule(table, fold, n_folds=n_folds, protocol=protocol, gap=gap,
-                       val_fraction=val_fraction, cal_fraction=cal_fraction, seed=seed,
+    dm = NavDataModule(table, fold, n_folds=spec.n_folds, protocol=spec.protocol, gap=spec.gap,
+                       val_fraction=spec.val_fraction, cal_fraction=spec.cal_fraction,
+                       seed=spec.seed,
                        batch_size=getattr(est, "batch_size", DEFAULT_BATCH_SIZE),
                        keys=(est.input_kind, "target", "weight", "cost"),
                        weight_fn=lambda c, ctx, y: sample_weights(scheme, remap(c), ctx, y,

@@ -33,7 +33,9 @@ from navfail.data.splits import PROTOCOLS, FoldIndices, fold_indices
 from navfail.data.table import FeatureTable
 from navfail.experiments import crossval
 from navfail.labels import CostLevels
+from navfail.metrics.functional import check_threshold
 from navfail.models.factory import estimator_factory, is_lightning, reject_moved
+from navfail.weighting import weight_fn_from_config
 
 #: Bumped when what a key covers changes meaning (3: the whole spec, threshold included).
 KEY_VERSION = 3
@@ -90,12 +92,31 @@ class RunSpec:
                    cal_fraction=check_number("cal_fraction", cal_fraction, 0.0, 1.0,
                                              open_high=True),
                    cost_ratio=ratio,  # type: ignore[arg-type]
-                   threshold=check_number("threshold", threshold, 0.0, 1.0),
+                   threshold=check_threshold(threshold),
                    seed=check_int("seed", seed, low=0))
 
     def replace(self, **changes: Any) -> RunSpec:
         """A copy with ``changes`` (a spec is immutable)."""
         return dataclasses.replace(self, **changes)
+
+    @staticmethod
+    def check(cfg: Mapping[str, Any], trainer: dict[str, Any] | None = None
+              ) -> Callable[[], Any]:
+        """The run settings of a job config (``model``, ``weighting``, ``threshold``,
+        ``seed``, ``n_folds``, ``protocol``), checked before any data exists: the
+        weighting and its parameters, the numbers, and the model's settings tried on a
+        stand-in. Returns the estimator factory those settings make."""
+        weighting = _plain(cfg["weighting"])
+        weight_fn_from_config(weighting)
+        check_int("seed", cfg["seed"], low=0)
+        check_int("n_folds", cfg["n_folds"], low=2)
+        check_threshold(cfg["threshold"])
+        if cfg.get("protocol") is not None:
+            check_choice("protocol", cfg["protocol"], PROTOCOLS)
+        model_cfg = _plain(cfg["model"])
+        reject_moved(model_cfg)
+        return estimator_factory(model_cfg, cfg["seed"], cfg["threshold"], trainer,
+                                 scheme=weighting["scheme"])
 
     @property
     def weighting(self) -> dict[str, Any]:
@@ -129,13 +150,8 @@ class RunSpec:
                  make_estimator: Callable[[], Any] | None = None,
                  fit_kwargs: Callable[[Any], dict] | None = None) -> crossval.FoldResult:
         """Train on ``fold``'s fit partition and predict its test (and calibration) set."""
-        return crossval.run_fold(table, fold, make_estimator or self.estimator_factory(),
-                        self.scheme, dict(self.params), n_folds=self.n_folds,
-                        protocol=self.protocol, gap=self.gap,
-                        val_fraction=self.val_fraction, threshold=self.threshold,
-                        seed=self.seed, cal_fraction=self.cal_fraction,
-                        cost_for_weights=cost_remap(self.cost_ratio, table.levels),
-                        fit_kwargs=fit_kwargs)
+        return crossval.run_fold(self, table, fold, make_estimator or self.estimator_factory(),
+                                 cost_remap(self.cost_ratio, table.levels), fit_kwargs)
 
 
 def uses_validation(model_cfg: Mapping[str, Any]) -> bool:

@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import calibrate, check_calibration, check_crc_floor
-from navfail.checks import ConfigError, Interrupted, check_bool, check_int, check_number
+from navfail.checks import ConfigError, Interrupted, check_bool, check_int
 from navfail.data.load import load_table
 from navfail.experiments.monitors import fold_record
 from navfail.experiments.runs import table_digest
@@ -27,11 +27,10 @@ from navfail.experiments.spec import RunSpec
 from navfail.files import atomic_write_bytes, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.checkpoints import read_checkpoint
-from navfail.models.factory import estimator_factory, is_lightning
+from navfail.models.factory import is_lightning
 from navfail.monitor.meta import MonitorMeta
 from navfail.report.tensorboard import write_fold_summary
 from navfail.report.text import format_cv_table
-from navfail.weighting import weight_fn_from_config
 
 
 def _check_fold(fold: Any, n_folds: int) -> list[int]:
@@ -103,11 +102,9 @@ def _describe(record: dict) -> str:
 def train(cfg: DictConfig) -> dict:
     """Run the configured cross-validation; returns what ``metrics.json`` holds."""
     weighting = OmegaConf.to_container(cfg.weighting, resolve=True)
-    weight_fn_from_config(weighting)  # validate before any work
-    check_int("seed", cfg.seed, low=0)
+    make_estimator = RunSpec.check(cfg, OmegaConf.to_container(cfg.trainer, resolve=True))
     check_bool("tensorboard", cfg.tensorboard)
     check_bool("save_checkpoints", cfg.save_checkpoints)
-    check_number("threshold", cfg.threshold, 0.0, 1.0)
     cal = check_calibration(OmegaConf.to_container(cfg.calibration, resolve=True)
                             if "calibration" in cfg else None)
     folds = _check_fold(cfg.fold, cfg.n_folds)
@@ -115,9 +112,6 @@ def train(cfg: DictConfig) -> dict:
     lightning = is_lightning(model_cfg)
     arch = model_cfg.get("arch") if lightning else None
     resume = _check_checkpoint(cfg.ckpt_path, arch, folds)
-    make_estimator = estimator_factory(
-        model_cfg, cfg.seed, cfg.threshold, OmegaConf.to_container(cfg.trainer, resolve=True),
-        scheme=weighting["scheme"])
     data = OmegaConf.to_container(cfg.data, resolve=True)
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
     spec = RunSpec.build(data=str(data.get("name", data.get("kind", "data"))), table=table,
