@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from navfail.checks import ConfigError, check_int, check_number
+from navfail.checks import ConfigError, check_int, check_number, reject_unknown
 from navfail.labels import CostLevels
 from navfail.metrics.sweeps import threshold_sweep
 
@@ -256,10 +256,7 @@ def check_calibration(cfg: dict | None) -> dict:
     if method not in METHODS:
         raise ConfigError(f"calibration.method: unknown {method!r}; allowed: "
                          f"{', '.join(METHODS)}")
-    unknown = sorted(set(c) - set(METHODS[method]))
-    if unknown:
-        raise ConfigError(f"calibration: unknown setting(s) {unknown} for method {method!r}; "
-                         f"allowed: {sorted(METHODS[method]) or 'none'}")
+    reject_unknown("calibration", c, METHODS[method])
     out = {"method": method, **METHODS[method], **c}
     for key, lo, hi in (("alpha", 0.0, 1.0), ("fraction", 0.0, 1.0), ("target_fpr", 0.0, 1.0)):
         if key in out:

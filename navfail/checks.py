@@ -24,6 +24,7 @@ navfail.checks.ConfigError: policies: must be a list, e.g. policies=[scale] or [
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Iterable, Mapping
@@ -216,3 +217,107 @@ def reject_unknown(name: str, given: Mapping[str, Any], allowed: Iterable[str]) 
         where = f"{name}." if name else ""
         raise ConfigError(f"{where}{unknown[0]}: unknown setting; allowed: "
                           f"{', '.join(sorted(allowed)) or 'none'}")
+
+
+# ---------------------------------------------------------------- declarative settings
+
+
+@dataclasses.dataclass(frozen=True)
+class Bounds:
+    """What a setting allows, written once beside its field (:func:`bounds`)."""
+
+    low: float | None = None
+    high: float | None = None
+    open_low: bool = False
+    open_high: bool = False
+    choices: tuple[str, ...] | None = None
+    optional: bool = False  # None is allowed (e.g. "keep all")
+    min_len: int = 0  # a tuple's least number of entries
+
+
+def bounds(low: float | None = None, high: float | None = None, *, open_low: bool = False,
+           open_high: bool = False, choices: Iterable[str] | None = None,
+           optional: bool = False, min_len: int = 0) -> dict[str, Bounds]:
+    """Field metadata for :func:`from_mapping` and :func:`check_fields`, in the spirit of
+    scikit-learn's ``_parameter_constraints``: the rule lives on the field.
+
+    >>> @dataclasses.dataclass(frozen=True)
+    ... class Tick:
+    ...     dt: float = dataclasses.field(default=0.1, metadata=bounds(0.0, open_low=True))
+    ...     mode: str = dataclasses.field(default="a", metadata=bounds(choices=("a", "b")))
+    >>> from_mapping(Tick, {"dt": 0.05}, "bag")
+    Tick(dt=0.05, mode='a')
+    >>> from_mapping(Tick, {"dt": 0}, "bag")
+    Traceback (most recent call last):
+    ...
+    navfail.checks.ConfigError: bag.dt: must be a finite number > 0, got 0
+    >>> from_mapping(Tick, {"mode": "c"}, "bag")
+    Traceback (most recent call last):
+    ...
+    navfail.checks.ConfigError: bag.mode: unknown 'c'; allowed: a, b
+    """
+    return {"bounds": Bounds(low, high, open_low, open_high,
+                             None if choices is None else tuple(choices), optional, min_len)}
+
+
+def _default_of(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
+
+
+def check_value(name: str, v: Any, ref: Any, b: Bounds | None = None) -> Any:
+    """``v`` checked and converted as a setting whose default is ``ref`` (its type: bool,
+    int, float, str, or a tuple of numbers) under the rule ``b``."""
+    b = b or Bounds()
+    if v is None and b.optional:
+        return None
+    lo = -math.inf if b.low is None else b.low
+    hi = math.inf if b.high is None else b.high
+    if isinstance(ref, bool):
+        return check_bool(name, v)
+    if isinstance(ref, int):
+        int_lo = None if b.low is None else math.floor(b.low) + (1 if b.open_low else 0)
+        int_hi = None if b.high is None else math.ceil(b.high) - (1 if b.open_high else 0)
+        return check_int(name, v, low=int_lo, high=int_hi)
+    if isinstance(ref, float):
+        return check_number(name, v, lo, hi, open_low=b.open_low, open_high=b.open_high)
+    if isinstance(ref, tuple):
+        items = check_list(name, v, min_len=b.min_len)
+        return tuple(check_number(name, x, lo, hi, open_low=b.open_low,
+                                  open_high=b.open_high) for x in items)
+    if b.choices is not None:
+        return check_choice(name, v, b.choices)
+    if isinstance(ref, str) and not isinstance(v, str):
+        raise ConfigError(f"{name}: must be a string, got {brief(v)}")
+    return v
+
+
+def from_mapping(cls: type, d: Any, prefix: str, extra: Iterable[str] = ()) -> Any:
+    """The dataclass ``cls`` from a config mapping: an unknown key is refused (keys in
+    ``extra`` belong to someone else and are skipped), each given value is checked by
+    its field's type and :func:`bounds`, and the others keep their defaults."""
+    if d is None:
+        d = {}
+    if not isinstance(d, Mapping):
+        raise ConfigError(f"{prefix}: must be a mapping, got {brief(d)}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    skip = set(extra)
+    reject_unknown(prefix, {k: v for k, v in d.items() if k not in skip}, fields)
+    at = f"{prefix}." if prefix else ""
+    kw = {k: check_value(f"{at}{k}", v, _default_of(fields[k]),
+                         fields[k].metadata.get("bounds"))
+          for k, v in d.items() if k in fields}
+    return cls(**kw)
+
+
+def check_fields(obj: Any, prefix: str) -> None:
+    """Every field of the dataclass instance ``obj`` against its :func:`bounds` (for an
+    instance built in code rather than from a mapping)."""
+    at = f"{prefix}." if prefix else ""
+    for f in dataclasses.fields(obj):
+        b = f.metadata.get("bounds")
+        if b is not None:
+            check_value(f"{at}{f.name}", getattr(obj, f.name), _default_of(f), b)

@@ -18,6 +18,7 @@ from navfail.checks import (
     check_choice,
     check_int,
     check_number,
+    reject_unknown,
 )
 
 
@@ -155,8 +156,7 @@ def check_new_top_level_keys(overrides: list[str], config: DictConfig) -> None:
             continue
         key = o[1:].split("=", 1)[0]
         if "." not in key and "/" not in key:
-            allowed = sorted(k for k in config if k not in ("hydra", key))
-            raise ConfigError(f"{key}: unknown setting; allowed: {', '.join(allowed)}")
+            reject_unknown("", {key: None}, (k for k in config if k not in ("hydra", key)))
 
 
 class SettingsCheck(Callback):

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from navfail.checks import ConfigError, check_number
+from navfail.checks import ConfigError, check_number, reject_unknown
 
 SCHEMES = ("none", "class_balanced", "fixed", "dynamic", "adaptive")
 
@@ -120,9 +120,7 @@ def weight_fn_from_config(cfg: dict[str, Any]) -> Any:
     [0.6666666666666666, 1.3333333333333333]
     """
     cfg = dict(cfg)
-    unknown = sorted(set(cfg) - {"scheme", "params"})
-    if unknown:
-        raise ConfigError(f"weighting.{unknown[0]}: unknown field; allowed: scheme, params")
+    reject_unknown("weighting", cfg, ("scheme", "params"))
     scheme = cfg.get("scheme")
     params = dict(cfg.get("params") or {})
     sample_weights(scheme, np.array([0.0, 1.0]), np.zeros((2, 3)),

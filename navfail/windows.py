@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from navfail import labels as lab
-from navfail.checks import ConfigError, check_int, check_number
+from navfail.checks import ConfigError, bounds, from_mapping
 
 
 def channel_names(n_sensors: int = 5, clearance: bool = False) -> tuple[str, ...]:
@@ -41,33 +41,18 @@ CHANNELS = channel_names(5)
 class WindowConfig:
     """How episodes become samples (paper sections 3.1, 3.6 and 4.3)."""
 
-    window: int = 10
-    stride: int = 3
-    horizon: int = 50
-    n_normal: int | None = 30_000
-    feature_noise_sigma: float = 0.0
+    #: timesteps in a window; the features need at least 3
+    window: int = dataclasses.field(default=10, metadata=bounds(3))
+    stride: int = dataclasses.field(default=3, metadata=bounds(1))
+    horizon: int = dataclasses.field(default=50, metadata=bounds(0))
+    #: null keeps every normal window; 0 would train on failure windows alone
+    n_normal: int | None = dataclasses.field(default=30_000, metadata=bounds(1, optional=True))
+    feature_noise_sigma: float = dataclasses.field(default=0.0, metadata=bounds(0.0))
 
     @classmethod
     def from_dict(cls, d: dict | None, prefix: str = "data.windows") -> WindowConfig:
         """Validate a mapping; errors name the field and the allowed values."""
-        d = dict(d or {})
-        names = {f.name for f in dataclasses.fields(cls)}
-        for k in d:
-            if k not in names:
-                raise ConfigError(f"{prefix}.{k}: unknown field; allowed: "
-                                 f"{', '.join(sorted(names))}")
-        cfg = cls(**d)
-        for k in ("window", "stride"):
-            check_int(f"{prefix}.{k}", getattr(cfg, k), low=1)
-        check_int(f"{prefix}.horizon", cfg.horizon, low=0)
-        if cfg.window < 3:
-            raise ConfigError(f"{prefix}.window: the features need at least 3 steps, "
-                             f"got {cfg.window}")
-        if cfg.n_normal is not None:  # null keeps every normal window
-            # 0 would train on failure windows alone: one class, nothing to tell apart
-            check_int(f"{prefix}.n_normal", cfg.n_normal, low=1)
-        check_number(f"{prefix}.feature_noise_sigma", cfg.feature_noise_sigma, 0.0)
-        return cfg
+        return from_mapping(cls, d, prefix)
 
 
 @dataclass

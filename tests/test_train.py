@@ -147,7 +147,7 @@ def test_sigterm_exits_non_zero_and_says_how_to_resume(tmp_path, script_env, pyt
         (["weighting.params.lam=-2", "weighting=fixed"], "lam: must be a finite number"),
         (["ckpt_path=/no/such.ckpt", "fold=0"], "ckpt_path: no such file"),
         (["calibration=crc", "+calibration.beta=1"],
-         "calibration: unknown setting(s) ['beta'] for method 'crc'"),
+         "calibration.beta: unknown setting; allowed: alpha, fraction, loss"),
         (["calibration=crc", "calibration.alpha=2"],
          "calibration.alpha: must be a finite number in (0, 1), got 2"),
         (["calibration=crc", "calibration.loss=worst"], "calibration.loss: unknown 'worst'"),

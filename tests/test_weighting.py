@@ -80,7 +80,8 @@ def test_bad_input_names_the_argument(kwargs, match):
 def test_weighting_config_rejects_unknown_fields():
     from navfail.weighting import weight_fn_from_config
 
-    with pytest.raises(ValueError, match=r"weighting\.param: unknown field; allowed: scheme"):
+    with pytest.raises(ValueError,
+                       match=r"weighting\.param: unknown setting; allowed: params, scheme"):
         weight_fn_from_config({"scheme": "fixed", "param": {"lam": 9.0}})
 
 

@@ -29,6 +29,7 @@ rule set):
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -40,11 +41,10 @@ import numpy as np
 from navfail import labels
 from navfail.checks import (
     ConfigError,
+    bounds,
     brief,
-    check_int,
-    check_list,
-    check_number,
     check_path,
+    from_mapping,
     reject_unknown,
 )
 from navfail.data.logs import EpisodeLog, LabelThresholds, LogError, Mission, label_log, validate
@@ -65,47 +65,32 @@ class BagImport:
 
     topics: dict[str, str | None] = field(default_factory=lambda: {
         "odom": "/odom", "scan": "/scan"})
-    dt: float = 0.1
-    max_range: float = 5.0
-    beam_angles_deg: tuple[float, ...] = (-90.0, -45.0, 0.0, 45.0, 90.0)
-    beam_half_width_deg: float = 22.5
-    split_gap_s: float = 1.0
-    min_ticks: int = 2
-    max_stamp_backstep_s: float = 0.1
+    #: 1 ms at least: a tick rate of 1 kHz, ten times any navigation stack's
+    dt: float = field(default=0.1, metadata=bounds(1e-3))
+    max_range: float = field(default=5.0, metadata=bounds(0.0, open_low=True))
+    beam_angles_deg: tuple[float, ...] = field(default=(-90.0, -45.0, 0.0, 45.0, 90.0),
+                                               metadata=bounds(-360.0, 360.0, min_len=1))
+    beam_half_width_deg: float = field(default=22.5,
+                                       metadata=bounds(0.0, 180.0, open_low=True))
+    split_gap_s: float = field(default=1.0, metadata=bounds(0.0, open_low=True))
+    min_ticks: int = field(default=2, metadata=bounds(2))
+    max_stamp_backstep_s: float = field(default=0.1, metadata=bounds(0.0))
 
     @classmethod
     def from_dict(cls, d: dict[str, Any], prefix: str = "bag") -> BagImport:
         """The settings of a ``bag`` config block; errors name ``<prefix>.<field>``."""
         at = f"{prefix}." if prefix else ""
-        reject_unknown(prefix, d, ("topics", "dt", "max_range", "beam_angles_deg",
-                                   "beam_half_width_deg", "split_gap_s", "min_ticks",
-                                   "max_stamp_backstep_s"))
+        out = from_mapping(cls, d, prefix, extra=("topics",))
         topics = dict(d.get("topics") or {})
         reject_unknown(f"{at}topics", topics, TOPICS)
         for t in REQUIRED_TOPICS:
             if not topics.get(t):
                 raise ConfigError(f"{at}topics.{t}: required (the {EXPECTED[t][0]} topic)")
-        angles = tuple(check_number(f"{at}beam_angles_deg", a, -360.0, 360.0)
-                       for a in check_list(f"{at}beam_angles_deg", d.get(
-                           "beam_angles_deg", cls.beam_angles_deg), min_len=1))
-        directions = [round(a % 360.0, 9) for a in angles]  # -180 and 180 are one beam
+        directions = [round(a % 360.0, 9) for a in out.beam_angles_deg]  # -180 and 180: one
         if len(set(directions)) != len(directions):
             raise ConfigError(f"{at}beam_angles_deg: each beam direction once (angles modulo "
-                              f"360), got {list(angles)}")
-        out = cls(topics={k: v for k, v in topics.items() if v},
-                  # 1 ms: a tick rate of 1 kHz, ten times any navigation stack's
-                  dt=check_number(f"{at}dt", d.get("dt", 0.1), 1e-3),
-                  max_range=check_number(f"{at}max_range", d.get("max_range", 5.0), 0.0,
-                                         open_low=True),
-                  beam_angles_deg=angles,
-                  beam_half_width_deg=check_number(f"{at}beam_half_width_deg",
-                                                   d.get("beam_half_width_deg", 22.5), 0.0,
-                                                   180.0, open_low=True),
-                  split_gap_s=check_number(f"{at}split_gap_s", d.get("split_gap_s", 1.0), 0.0,
-                                           open_low=True),
-                  min_ticks=check_int(f"{at}min_ticks", d.get("min_ticks", 2), low=2),
-                  max_stamp_backstep_s=check_number(
-                      f"{at}max_stamp_backstep_s", d.get("max_stamp_backstep_s", 0.1), 0.0))
+                              f"360), got {list(out.beam_angles_deg)}")
+        out = dataclasses.replace(out, topics={k: v for k, v in topics.items() if v})
         if out.split_gap_s <= out.dt:
             raise ConfigError(f"{at}split_gap_s: must exceed dt ({out.dt}), got "
                               f"{out.split_gap_s}")

@@ -52,11 +52,8 @@ def _load(data: dict[str, Any], seed: int, cache_dir: str | Path | None) -> Feat
                                feature_noise_sigma=wcfg.feature_noise_sigma, seed=seed,
                                protocol=str(data.get("protocol", "group_kfold")))
     if kind == "uci":
-        allowed = {"kind", "name", "path", "verify", "window", "horizon", "protocol", "gap"}
-        unknown = sorted(set(data) - allowed)
-        if unknown:
-            raise ConfigError(f"data.{unknown[0]}: unknown field for kind uci; allowed: "
-                             f"{', '.join(sorted(allowed))}")
+        reject_unknown("data", data, ("kind", "name", "path", "verify", "window", "horizon",
+                                      "protocol", "gap"))
         window, horizon = data.get("window", 10), data.get("horizon", 5)
         for name, v, low in (("window", window, 2), ("horizon", horizon, 1)):
             check_int(f"data.{name}", v, low=low)

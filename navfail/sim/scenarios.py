@@ -29,7 +29,14 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
-from navfail.checks import ConfigError, check_bool, check_int, check_number
+from navfail.checks import (
+    ConfigError,
+    bounds,
+    check_fields,
+    check_number,
+    from_mapping,
+    reject_unknown,
+)
 from navfail.sim import slots
 
 
@@ -37,16 +44,16 @@ from navfail.sim import slots
 class World:
     """Arena, start/goal, obstacles and episode limits (paper section 3.5)."""
 
-    arena_size: float = 20.0
+    arena_size: float = field(default=20.0, metadata=bounds(0.0, open_low=True))
     start: tuple[float, float] = (1.0, 1.0)
     goal: tuple[float, float] = (19.0, 19.0)
-    n_obstacles: int = 8
-    radius_min: float = 0.3
-    radius_max: float = 1.2
-    keepout: float = 2.0
-    goal_tolerance: float = 0.5
-    max_steps: int = 500
-    dt: float = 0.1
+    n_obstacles: int = field(default=8, metadata=bounds(0.0))
+    radius_min: float = field(default=0.3, metadata=bounds(0.0, open_low=True))
+    radius_max: float = field(default=1.2, metadata=bounds(0.0, open_low=True))
+    keepout: float = field(default=2.0, metadata=bounds(0.0))
+    goal_tolerance: float = field(default=0.5, metadata=bounds(0.0, open_low=True))
+    max_steps: int = field(default=500, metadata=bounds(1))
+    dt: float = field(default=0.1, metadata=bounds(0.0, open_low=True))
     walls: bool = False
 
 
@@ -54,48 +61,49 @@ class World:
 class Robot:
     """Differential-drive limits."""
 
-    v_max: float = 1.5
-    a_max: float = 1.0
-    omega_max: float = 2.0
-    alpha_max: float = 4.0
+    v_max: float = field(default=1.5, metadata=bounds(0.0, open_low=True))
+    a_max: float = field(default=1.0, metadata=bounds(0.0, open_low=True))
+    omega_max: float = field(default=2.0, metadata=bounds(0.0, open_low=True))
+    alpha_max: float = field(default=4.0, metadata=bounds(0.0, open_low=True))
 
 
 @dataclass(frozen=True)
 class Sensors:
     """Range sensors: bearings relative to the heading, and their maximum range."""
 
-    angles_deg: tuple[float, ...] = (-90.0, -45.0, 0.0, 45.0, 90.0)
-    max_range: float = 5.0
-    clearance_sigma: float = 0.1
+    angles_deg: tuple[float, ...] = field(default=(-90.0, -45.0, 0.0, 45.0, 90.0),
+                                          metadata=bounds(min_len=1))
+    max_range: float = field(default=5.0, metadata=bounds(0.0, open_low=True))
+    clearance_sigma: float = field(default=0.1, metadata=bounds(0.0))
 
 
 @dataclass(frozen=True)
 class Controller:
     """Potential-field controller acting on the sensed ranges."""
 
-    k_att: float = 1.0
-    k_rep: float = 2.5
-    k_tangential: float = 1.0
-    influence: float = 2.5
-    k_heading: float = 2.0
-    cruise: float = 0.4
-    slow_dist: float = 2.25
-    stop_dist: float = 0.3
-    front_half_angle_deg: float = 90.0
+    k_att: float = field(default=1.0, metadata=bounds(0.0, open_low=True))
+    k_rep: float = field(default=2.5, metadata=bounds(0.0))
+    k_tangential: float = field(default=1.0, metadata=bounds(0.0))
+    influence: float = field(default=2.5, metadata=bounds(0.0, open_low=True))
+    k_heading: float = field(default=2.0, metadata=bounds(0.0, open_low=True))
+    cruise: float = field(default=0.4, metadata=bounds(0.0, open_low=True))
+    slow_dist: float = field(default=2.25, metadata=bounds(0.0, open_low=True))
+    stop_dist: float = field(default=0.3, metadata=bounds(0.0))
+    front_half_angle_deg: float = field(default=90.0, metadata=bounds(0.0))
     bounded: bool = False
-    repulsion_cap: float = 2.0
-    drift_noise: float = 0.02
+    repulsion_cap: float = field(default=2.0, metadata=bounds(0.0, open_low=True))
+    drift_noise: float = field(default=0.02, metadata=bounds(0.0))
 
 
 @dataclass(frozen=True)
 class Scenario:
     """One operating configuration: sensing quality, drift, avoidance gain, speed."""
 
-    sigma: float = 0.05
-    dropout: float = 0.0
-    drift_rate: float = 0.0
-    repulsion_scale: float = 1.0
-    speed_scale: float = 1.0
+    sigma: float = field(default=0.05, metadata=bounds(0.0))
+    dropout: float = field(default=0.0, metadata=bounds(0.0, 1.0))
+    drift_rate: float = field(default=0.0, metadata=bounds(0.0))
+    repulsion_scale: float = field(default=1.0, metadata=bounds(0.0))
+    speed_scale: float = field(default=1.0, metadata=bounds(0.0, open_low=True))
     extra_obstacles: int = 0
 
 
@@ -103,9 +111,9 @@ class Scenario:
 class Labels:
     """Severity thresholds (metres) and the cost of each level (section 3.1)."""
 
-    path_deviation_m: float = 3.0
-    near_miss_m: float = 0.8
-    collision_m: float = 0.2
+    path_deviation_m: float = field(default=3.0, metadata=bounds(0.0, open_low=True))
+    near_miss_m: float = field(default=0.8, metadata=bounds(0.0, open_low=True))
+    collision_m: float = field(default=0.2, metadata=bounds(0.0, open_low=True))
     cost_ratio: tuple[float, float, float] = labels.DEFAULT_COSTS
 
     @property
@@ -117,17 +125,17 @@ class Labels:
     def from_dict(cls, d: Mapping | None, prefix: str = "data.labels") -> Labels:
         """Validated thresholds from a config mapping (a ``labels`` block), the errors
         naming ``prefix``; recorded logs use the same rule (:mod:`navfail.data.logs`)."""
-        out = _build(cls, d or {}, prefix)
+        out = from_mapping(cls, d or {}, prefix)
         out.check(prefix)
         return out
 
     def check(self, prefix: str) -> None:
-        """0 < collision < near-miss distances, a positive deviation distance and three
-        positive, non-decreasing costs."""
-        if not 0 < self.collision_m < self.near_miss_m:
+        """Each field's bounds, collision < near-miss distance and three positive,
+        non-decreasing costs."""
+        check_fields(self, prefix)
+        if not self.collision_m < self.near_miss_m:
             raise ConfigError(f"{prefix}: need 0 < collision_m < near_miss_m, got "
                               f"{self.collision_m}, {self.near_miss_m}")
-        _positive(self.path_deviation_m, f"{prefix}.path_deviation_m")
         try:
             labels.CostLevels(self.cost_ratio)
         except ConfigError as e:
@@ -170,11 +178,11 @@ class SimConfig:
     """The whole simulated dataset: size, physics, scenarios and their mix."""
 
     name: str = "sim"
-    n_episodes: int = 2000
-    layouts: str = "shared"
-    n_layouts: int = 100
-    layout_seed: int = 0
-    sensing: str = "paper"
+    n_episodes: int = field(default=2000, metadata=bounds(1))
+    layouts: str = field(default="shared", metadata=bounds(choices=LAYOUT_MODES))
+    n_layouts: int = field(default=100, metadata=bounds(1))
+    layout_seed: int = field(default=0, metadata=bounds(0))
+    sensing: str = field(default="paper", metadata=bounds(choices=SENSING_MODES))
     world: World = field(default_factory=World)
     robot: Robot = field(default_factory=Robot)
     sensors: Sensors = field(default_factory=Sensors)
@@ -196,7 +204,7 @@ class SimConfig:
         # the data settings a split or a data module reads, beside the simulator's own
         allowed = {f.name for f in dataclasses.fields(cls)} | {"cache", "kind", "windows",
                                                                "protocol", "val_fraction"}
-        _reject_unknown(d, allowed, prefix)
+        reject_unknown(prefix, d, allowed)
         kw: dict[str, Any] = {}
         for name in ("name", "n_episodes", "terminate_on_contact", "layouts", "n_layouts",
                      "layout_seed", "sensing"):
@@ -205,18 +213,18 @@ class SimConfig:
         for name, typ in (("world", World), ("robot", Robot), ("sensors", Sensors),
                           ("controller", Controller), ("labels", Labels)):
             if name in d and d[name] is not None:
-                kw[name] = _build(typ, d[name], f"{prefix}.{name}")
+                kw[name] = from_mapping(typ, d[name], f"{prefix}.{name}")
         if "scenarios" in d and d["scenarios"] is not None:
             scen = d["scenarios"]
             if not isinstance(scen, Mapping):
                 raise ConfigError(f"{prefix}.scenarios: must be a mapping of name -> parameters")
-            kw["scenarios"] = {str(k): _build(Scenario, v or {}, f"{prefix}.scenarios.{k}")
+            kw["scenarios"] = {str(k): from_mapping(Scenario, v or {}, f"{prefix}.scenarios.{k}")
                                for k, v in scen.items()}
         if "mix" in d and d["mix"] is not None:
             mix = d["mix"]
             if not isinstance(mix, Mapping):
                 raise ConfigError(f"{prefix}.mix: must be a mapping of configuration -> share")
-            kw["mix"] = {str(k): _as_float(v, f"{prefix}.mix.{k}") for k, v in mix.items()}
+            kw["mix"] = {str(k): check_number(f"{prefix}.mix.{k}", v) for k, v in mix.items()}
         if d.get("protocol", "group_kfold") not in SIM_PROTOCOLS:
             raise ConfigError(f"{prefix}.protocol: unknown {d['protocol']!r} for simulated data; "
                              f"allowed: {', '.join(SIM_PROTOCOLS)}")
@@ -228,27 +236,11 @@ class SimConfig:
 
     def validate(self, prefix: str = "data") -> None:
         """Check every field; raise ConfigError naming the field and what is allowed."""
-        check_int(f"{prefix}.n_episodes", self.n_episodes, low=1)
-        if self.layouts not in LAYOUT_MODES:
-            raise ConfigError(f"{prefix}.layouts: unknown {self.layouts!r}; allowed: "
-                             f"{', '.join(LAYOUT_MODES)}")
-        if self.sensing not in SENSING_MODES:
-            raise ConfigError(f"{prefix}.sensing: unknown {self.sensing!r}; allowed: "
-                             f"{', '.join(SENSING_MODES)}")
-        check_int(f"{prefix}.n_layouts", self.n_layouts, low=1)
-        check_int(f"{prefix}.layout_seed", self.layout_seed, low=0)
+        check_fields(self, prefix)
+        for name in ("world", "robot", "sensors", "controller"):
+            check_fields(getattr(self, name), f"{prefix}.{name}")
         w = self.world
-        _positive(w.arena_size, f"{prefix}.world.arena_size")
-        _positive(w.dt, f"{prefix}.world.dt")
-        _positive(w.goal_tolerance, f"{prefix}.world.goal_tolerance")
-        _nonneg(w.keepout, f"{prefix}.world.keepout")
-        if not isinstance(w.max_steps, int) or w.max_steps <= 0:
-            raise ConfigError(f"{prefix}.world.max_steps: must be a positive integer, "
-                             f"got {w.max_steps!r}")
-        if not isinstance(w.n_obstacles, int) or w.n_obstacles < 0:
-            raise ConfigError(f"{prefix}.world.n_obstacles: must be an integer >= 0, "
-                             f"got {w.n_obstacles!r}")
-        if not 0 < w.radius_min <= w.radius_max:
+        if not w.radius_min <= w.radius_max:
             raise ConfigError(f"{prefix}.world.radius_min/radius_max: need 0 < radius_min <= "
                              f"radius_max, got {w.radius_min}, {w.radius_max}")
         for nm, pt in (("start", w.start), ("goal", w.goal)):
@@ -259,28 +251,13 @@ class SimConfig:
             raise ConfigError(f"{prefix}.world.goal: must be more than goal_tolerance "
                              f"({w.goal_tolerance}) from the start {list(w.start)}, "
                              f"got {list(w.goal)}")
-        for f in dataclasses.fields(Robot):
-            _positive(getattr(self.robot, f.name), f"{prefix}.robot.{f.name}")
-        if len(self.sensors.angles_deg) < 1:
-            raise ConfigError(f"{prefix}.sensors.angles_deg: needs at least one bearing")
-        _positive(self.sensors.max_range, f"{prefix}.sensors.max_range")
-        _nonneg(self.sensors.clearance_sigma, f"{prefix}.sensors.clearance_sigma")
         c = self.controller
-        for nm in ("k_att", "influence", "k_heading", "cruise", "slow_dist", "repulsion_cap"):
-            _positive(getattr(c, nm), f"{prefix}.controller.{nm}")
-        for nm in ("k_rep", "k_tangential", "stop_dist", "drift_noise", "front_half_angle_deg"):
-            _nonneg(getattr(c, nm), f"{prefix}.controller.{nm}")
         if c.stop_dist >= c.slow_dist:
             raise ConfigError(f"{prefix}.controller.stop_dist: must be below slow_dist "
                              f"({c.slow_dist}), got {c.stop_dist}")
         for name, s in self.scenarios.items():
             p = f"{prefix}.scenarios.{name}"
-            _nonneg(s.sigma, f"{p}.sigma")
-            if not 0.0 <= s.dropout <= 1.0:
-                raise ConfigError(f"{p}.dropout: must be a probability in [0, 1], got {s.dropout}")
-            _nonneg(s.drift_rate, f"{p}.drift_rate")
-            _nonneg(s.repulsion_scale, f"{p}.repulsion_scale")
-            _positive(s.speed_scale, f"{p}.speed_scale")
+            check_fields(s, p)
             if not isinstance(s.extra_obstacles, int) or w.n_obstacles + s.extra_obstacles < 0:
                 raise ConfigError(f"{p}.extra_obstacles: must be an integer with "
                                  f"n_obstacles + extra_obstacles >= 0, got {s.extra_obstacles!r}")
@@ -398,51 +375,3 @@ class SimConfig:
         ids = np.repeat(np.arange(len(names), dtype=np.int8), counts)
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 1)))
         return ids[rng.permutation(self.n_episodes)]
-
-
-def _reject_unknown(d: Mapping[str, Any], allowed: set[str], prefix: str) -> None:
-    unknown = sorted(set(d) - allowed)
-    if unknown:
-        raise ConfigError(f"{prefix}.{unknown[0]}: unknown field; allowed: "
-                         f"{', '.join(sorted(allowed))}")
-
-
-def _build(typ: type, d: Any, prefix: str) -> Any:
-    if not isinstance(d, Mapping):
-        raise ConfigError(f"{prefix}: must be a mapping, got {d!r}")
-    fields = {f.name: f for f in dataclasses.fields(typ)}
-    _reject_unknown(d, set(fields), prefix)
-    defaults = typ()
-    kw = {}
-    for k, v in d.items():
-        ref = getattr(defaults, k)
-        kw[k] = _coerce(v, ref, f"{prefix}.{k}")
-    return typ(**kw)
-
-
-def _coerce(v: Any, ref: Any, name: str) -> Any:
-    if isinstance(ref, bool):
-        return check_bool(name, v)
-    if isinstance(ref, int):
-        return check_int(name, v)
-    if isinstance(ref, float):
-        return _as_float(v, name)
-    if isinstance(ref, tuple):
-        if isinstance(v, str) or not hasattr(v, "__iter__"):
-            raise ConfigError(f"{name}: must be a list of numbers, got {v!r}")
-        return tuple(_as_float(x, name) for x in v)
-    return v
-
-
-def _as_float(v: Any, name: str) -> float:
-    return check_number(name, v)
-
-
-def _positive(v: float, name: str) -> None:
-    if not v > 0:
-        raise ConfigError(f"{name}: must be > 0, got {v}")
-
-
-def _nonneg(v: float, name: str) -> None:
-    if not v >= 0:
-        raise ConfigError(f"{name}: must be >= 0, got {v}")

@@ -25,7 +25,7 @@ from tests.conftest import ROOT, script_in_process
         ({"labels": {"cost_ratio": [5, 1, 25]}}, "data.labels.cost_ratio"),
         ({"controller": {"k_rep": "strong"}}, "data.controller.k_rep"),
         ({"robot": {"v_max": float("nan")}}, "data.robot.v_max"),
-        ({"bogus": 1}, "data.bogus: unknown field"),
+        ({"bogus": 1}, "data.bogus: unknown setting"),
     ],
 )
 def test_bad_config_names_the_field(over, field):
