@@ -172,6 +172,15 @@ def test_summary_pareto_and_verdict():
     assert v["goal_floors"][1:] == [0.6, 0.5, 0.4, 0.3, 0.2]
     assert v["best"][4]["cost-sensitive monitor"]["name"] == "fx2"  # 5 contacts at >= 0.3
     assert v["cost_sensitive_better_floors"] == 6 and v["learned_beats_rule_floors"] == 6
+    # the claim reads the configured tolerance from the analysis' facts, not a typed 0.05
+    from navfail.experiments.analyses import REGISTRY
+    from navfail.experiments.analyses.verdicts import claim_closed_loop
+
+    wide = frontier_verdict(recs, 0.1)
+    got = claim_closed_loop({"closed_loop": {"facts": {"verdict": wide}}})
+    assert "within 0.1 of no monitor" in got["claim"] and wide["tolerance"] == 0.1
+    owners = [a.name for a in REGISTRY if claim_closed_loop in a.claims]
+    assert owners == ["closed_loop"]
 
 
 def test_fallback_always_on_is_the_primary_controller(setup):

@@ -12,10 +12,9 @@ import pytest
 
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.experiments import runs, spec
-from navfail.experiments.analyses import REGISTRY
+from navfail.experiments.analyses import REGISTRY, verdicts
 from navfail.experiments.reproduce import analysis_key, select
 from navfail.report.reproduction import fmt_cell
-from navfail.report.verdicts import verdicts
 from tests.conftest import ROOT, script_in_process
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
@@ -471,7 +470,7 @@ def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
 
 def test_verdicts_read_the_papers_numbers_from_paper_py():
     """No paper value is typed into a verdict: each comes from navfail.paper."""
-    src = (ROOT / "navfail" / "report" / "verdicts.py").read_text()
+    src = (ROOT / "navfail" / "experiments" / "analyses" / "verdicts.py").read_text()
     typed = re.findall(r"paper[:'s]* [-+]?\d[\d,.]*|\(\d\.\d{3}\)", src)
     assert not typed, typed
 

@@ -35,12 +35,12 @@ from navfail.checks import (
     reject_unknown,
 )
 from navfail.data.logs import LabelThresholds
-from navfail.experiments.analyses import NAMES, run_analysis, sections
+from navfail.experiments.analyses import NAMES, run_analysis, sections, verdicts
 from navfail.experiments.analyses.context import Context
+from navfail.experiments.analyses.verdicts import GAIN_RULE
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.models.factory import estimator_factory
 from navfail.report.reproduction import render, write_tables
-from navfail.report.verdicts import verdicts
 from navfail.sim import SimConfig
 
 log = logging.getLogger(__name__)
@@ -64,7 +64,7 @@ def select(analysis: Any) -> tuple[list[str], bool]:
 def code_digest() -> str:
     """SHA-256 of the navfail source that computes results: a change there recomputes the
     analyses (their cross-validations are still reused when the data did not change).
-    Rendering, the verdicts (``navfail.report``) and this orchestration are left out: the
+    Rendering (``navfail.report``), the verdicts and this orchestration are left out: the
     report and its verdicts are recomputed on every invocation."""
     h = hashlib.sha256()
     root = Path(__file__).resolve().parents[1]
@@ -342,14 +342,15 @@ def reproduce(cfg: DictConfig) -> Path:
             "peak_rss_mb": peak_rss_mb(),
             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
     judged = verdicts(results)
-    write_text(out_dir / "REPRODUCTION.md", render(results, judged, sections(), meta, "figures"))
+    write_text(out_dir / "REPRODUCTION.md",
+               render(results, judged, sections(), meta, "figures", GAIN_RULE))
     if c["publish"]:
         docs = Path(c["paths"]["root_dir"]) / "docs"
         figs = docs / "figures" / "reproduction"
         for f in (out_dir / "figures").glob("*.png"):
             copy_file(f, figs / f.name)
         write_text(docs / "REPRODUCTION.md", render(results, judged, sections(), meta,
-                                                          "figures/reproduction"))
+                                                          "figures/reproduction", GAIN_RULE))
     print(f"report: {out_dir / 'REPRODUCTION.md'}")
     return out_dir
 

@@ -2,7 +2,8 @@
 
 Every cell prints ours (with its spread over folds), the paper's value and the
 difference ``ours - paper``. The verdicts are computed from the results by
-:func:`navfail.report.verdicts.verdicts`, never typed by hand.
+:func:`navfail.experiments.analyses.verdicts` (each claim beside its analysis), never
+typed by hand; this module only renders them.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 from navfail.files import write_csv, write_json
-from navfail.report.verdicts import GAIN_RULE
 
 COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
           "near_miss_steps", "rank", "folds_same_sign_as_paper", "normal", "path_deviation",
@@ -102,8 +102,10 @@ def write_tables(results: dict[str, dict], out_dir: Path) -> list[Path]:
 
 
 def render(results: dict[str, dict], verdicts: list[dict[str, str]],
-           sections: list[tuple[str, str]], meta: dict[str, Any], figure_dir: str) -> str:
-    """The whole report as Markdown: the ``verdicts`` (:mod:`navfail.report.verdicts`), then
+           sections: list[tuple[str, str]], meta: dict[str, Any], figure_dir: str,
+           gain_rule: str = "") -> str:
+    """The whole report as Markdown: the ``gain_rule`` and the ``verdicts``
+    (:mod:`navfail.experiments.analyses.verdicts`), then
     the tables of each analysis in ``sections`` (``(name, title)``, report order, from
     :data:`navfail.experiments.analyses.REGISTRY`); figures are linked under
     ``figure_dir``."""
@@ -118,7 +120,7 @@ def render(results: dict[str, dict], verdicts: list[dict[str, str]],
            "are listed in `docs/deviations.md`.", ""]
     vs = verdicts
     if vs:
-        out += [GAIN_RULE, ""]
+        out += [gain_rule, ""]
         out += ["## Verdicts on the paper's claims", "",
                 "| claim | verdict | evidence (ours vs paper) |", "|---|---|---|"]
         out += [f"| {v['claim']} | **{v['status']}** | {v['evidence']} |" for v in vs]

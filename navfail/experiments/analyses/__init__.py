@@ -29,50 +29,68 @@ from navfail.experiments.analyses import (
     strata,
     uci,
 )
+from navfail.experiments.analyses import verdicts as V
 from navfail.experiments.analyses.context import Context
+
+Claim = Callable[[dict[str, dict]], "dict[str, str] | None"]
 
 
 class Analysis(NamedTuple):
-    """One analysis: its name (``analysis=<name>``), report title and function."""
+    """One analysis: its name (``analysis=<name>``), report title and function, and the
+    claims it judges, each with its rule (:mod:`~navfail.experiments.analyses.verdicts`:
+    a function of the results returning the verdict, or None when untested)."""
 
     name: str
     title: str
     run: Callable[[Context], dict[str, Any]]
+    claims: tuple[Claim, ...] = ()
 
 
 REGISTRY: tuple[Analysis, ...] = (
     Analysis("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, "
-             "sections 5.1-5.2)", performance.models),
+             "sections 5.1-5.2)", performance.models, (V.claim_architecture,)),
     Analysis("latency", "2. Inference latency (section 5.4)", performance.latency),
     Analysis("sensitivity", "3. Sensitivity to lambda and to the cost ratio (section 5.5)",
-             performance.sensitivity),
-    Analysis("uci", "4. UCI SCITOS G5 wall-following robot (Table 3, section 5.6)", uci.uci),
+             performance.sensitivity, (V.claim_lambda, V.claim_ratio)),
+    Analysis("uci", "4. UCI SCITOS G5 wall-following robot (Table 3, section 5.6)", uci.uci,
+             (V.claim_uci,)),
     Analysis("ablation", "5. Five-condition ablation (Table 4, section 5.7)",
-             ablation.ablation),
+             ablation.ablation, (V.claim_fixed, V.claim_adaptive)),
     Analysis("matched_fpr", "6. Matched-FPR comparison and the frontier (Table 5, sections "
-             "4.4, 5.7)", ablation.matched_fpr),
+             "4.4, 5.7)", ablation.matched_fpr, (V.claim_matched,)),
     Analysis("paired", "7. Paired fold-level differences and their uncertainty (Table 6, "
-             "section 5.8)", paired.paired),
+             "section 5.8)", paired.paired, (V.claim_folds,)),
     Analysis("robustness", "8. Coefficient robustness (Table 7, section 5.9)",
-             paired.robustness),
-    Analysis("strata", "9. Risk-stratified terciles (Table 8, section 5.10)", strata.strata),
+             paired.robustness, (V.claim_coef,)),
+    Analysis("strata", "9. Risk-stratified terciles (Table 8, section 5.10)", strata.strata,
+             (V.claim_strata,)),
     Analysis("collision", "10. Collision-inclusive evaluation (Table 9, section 5.11)",
-             strata.collision),
-    Analysis("importance", "11. Feature importance (section 6.4)", strata.importance),
+             strata.collision, (V.claim_collision,)),
+    Analysis("importance", "11. Feature importance (section 6.4)", strata.importance,
+             (V.claim_importance,)),
     Analysis("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda "
              "curve)", figures.figures),
     Analysis("closed_loop", "13. Closed-loop frontier: monitors, rules and an oracle "
-             "(beyond the paper)", simulator.closed_loop),
+             "(beyond the paper)", simulator.closed_loop, (V.claim_closed_loop,)),
     Analysis("scenarios", "14. How the conclusions depend on the simulator (beyond the "
-             "paper)", simulator.scenarios),
+             "paper)", simulator.scenarios, (V.claim_floors,)),
     Analysis("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)",
              simulator.unseen_maps),
     Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
-             "(beyond the paper)", guarantees.guarantees),
+             "(beyond the paper)", guarantees.guarantees, (V.claim_guarantee,)),
     Analysis("logs", "17. Your own episode logs: models, weightings and the guarantee "
              "(data.logs.path; beyond the paper)", logs.logs),
 )
 NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)
+
+
+def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
+    """One verdict per claim whose analyses are in ``results``, in report order.
+
+    >>> verdicts({})
+    []
+    """
+    return [v for a in REGISTRY for claim in a.claims if (v := claim(results)) is not None]
 
 
 def sections() -> list[tuple[str, str]]:

@@ -245,6 +245,7 @@ def frontier_verdict(records: list[dict], tolerance: float = 0.05) -> dict[str, 
             f"(at least halve the {c0} contacts within {tolerance:g} of no "
             f"monitor's goal rate): {'met' if floor_met else 'not met'}.")
     return {"goal_floors": floors, "baseline_contacts": c0, "floor_met": bool(floor_met),
+            "tolerance": float(tolerance),
             "cost_sensitive_better_floors": int(cs_better),
             "class_balanced_better_floors": int(cb_better),
             "learned_beats_rule_floors": int(beat_rule), "best": table, "text": text}

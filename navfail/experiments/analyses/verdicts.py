@@ -8,13 +8,14 @@ each claim's own rule is in its code and, where it is not obvious, in its
 evidence text. Verdicts are recomputed from the stored results on every
 report, so changing a rule never recomputes an analysis.
 
->>> verdicts({})
-[]
+Each claim belongs to the analysis whose facts it judges: the registry
+(:data:`navfail.experiments.analyses.REGISTRY`) carries it beside that analysis, and
+:func:`navfail.experiments.analyses.verdicts` asks them in report order. The report
+(:mod:`navfail.report`) only renders what they return.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from itertools import pairwise
 
 from navfail import paper
@@ -68,7 +69,7 @@ def _apply_rule(status: str, ev: str, R: dict, hsr: float, fpr: float) -> tuple[
     return status, f"{ev}; {note}"
 
 
-def _claim_fixed(R: dict) -> dict | None:
+def claim_fixed(R: dict) -> dict | None:
     f = _g(R, "ablation")
     if f is None:
         return None
@@ -91,7 +92,7 @@ def _claim_fixed(R: dict) -> dict | None:
               f"{pcb['missed_cost']:,.0f} to {pfx['missed_cost']:,.0f}.", ev)
 
 
-def _claim_adaptive(R: dict) -> dict | None:
+def claim_adaptive(R: dict) -> dict | None:
     f = _g(R, "ablation")
     if f is None:
         return None
@@ -123,7 +124,7 @@ def _claim_adaptive(R: dict) -> dict | None:
               f"{pad['missed_cost']:,.0f}.", ev)
 
 
-def _claim_matched(R: dict) -> dict | None:
+def claim_matched(R: dict) -> dict | None:
     f = _g(R, "matched_fpr")
     if f is None:
         return None
@@ -159,7 +160,7 @@ def _claim_matched(R: dict) -> dict | None:
               "point.", ev)
 
 
-def _claim_folds(R: dict) -> dict | None:
+def claim_folds(R: dict) -> dict | None:
     f = _g(R, "paired")
     if f is None:
         return None
@@ -183,7 +184,7 @@ def _claim_folds(R: dict) -> dict | None:
     return _v(status, "The effect is consistent across all five folds.", ev)
 
 
-def _claim_coef(R: dict) -> dict | None:
+def claim_coef(R: dict) -> dict | None:
     f = _g(R, "robustness")
     if f is None:
         return None
@@ -202,7 +203,7 @@ def _claim_coef(R: dict) -> dict | None:
     return _v(status, "Results are stable across a threefold span of context coefficients.", ev)
 
 
-def _claim_collision(R: dict) -> dict | None:
+def claim_collision(R: dict) -> dict | None:
     f = _g(R, "collision")
     if f is None:
         return None
@@ -239,7 +240,7 @@ def _claim_collision(R: dict) -> dict | None:
               f"at FPR {p9[1]['fpr']:.3f} and {p9[2]['fpr']:.3f}.", ev)
 
 
-def _claim_lambda(R: dict) -> dict | None:
+def claim_lambda(R: dict) -> dict | None:
     f = _g(R, "sensitivity")
     if f is None:
         return None
@@ -257,7 +258,7 @@ def _claim_lambda(R: dict) -> dict | None:
               "F1 falls: lambda is a safety dial.", ev)
 
 
-def _claim_ratio(R: dict) -> dict | None:
+def claim_ratio(R: dict) -> dict | None:
     f = _g(R, "sensitivity")
     if f is None:
         return None
@@ -274,7 +275,7 @@ def _claim_ratio(R: dict) -> dict | None:
               "standard baseline.", ev)
 
 
-def _claim_uci(R: dict) -> dict | None:
+def claim_uci(R: dict) -> dict | None:
     f = _g(R, "uci")
     if f is None or "lr/cost_sensitive/stratified" not in f:
         return None
@@ -302,7 +303,7 @@ def _claim_uci(R: dict) -> dict | None:
               "improving F1.", ev)
 
 
-def _claim_importance(R: dict) -> dict | None:
+def claim_importance(R: dict) -> dict | None:
     f = _g(R, "importance")
     if not f:
         return None
@@ -323,7 +324,7 @@ def _claim_importance(R: dict) -> dict | None:
               f"({pi['sensor_noise']:.3f}).", ev)
 
 
-def _claim_architecture(R: dict) -> dict | None:
+def claim_architecture(R: dict) -> dict | None:
     f = _g(R, "models")
     if f is None:
         return None
@@ -342,7 +343,7 @@ def _claim_architecture(R: dict) -> dict | None:
     return _v(status, "Cost-sensitive training helps LR most and XGBoost least.", ev)
 
 
-def _claim_strata(R: dict) -> dict | None:
+def claim_strata(R: dict) -> dict | None:
     f = _g(R, "strata")
     if f is None:
         return None
@@ -364,7 +365,7 @@ def _claim_strata(R: dict) -> dict | None:
               "and in the high-velocity band.", ev)
 
 
-def _claim_floors(R: dict) -> dict | None:
+def claim_floors(R: dict) -> dict | None:
     """The simulator's floors on the default scenario (means over layout seeds)."""
     f = (_g(R, "scenarios") or {}).get("default")
     if not f or "lr/class_balanced" not in f:
@@ -392,18 +393,18 @@ def _claim_floors(R: dict) -> dict | None:
               "of the shared-maps scenario (means over layout seeds).", ev)
 
 
-def _claim_closed_loop(R: dict) -> dict | None:
+def claim_closed_loop(R: dict) -> dict | None:
     f = _g(R, "closed_loop")
     if f is None or "verdict" not in f:
         return None
     v = f["verdict"]
     status = "holds" if v["floor_met"] else "does not hold"
-    return _v(status, "(Beyond the paper) A learned monitor keeps the goal rate within 0.05 of "
-              "no monitor while at least halving the episodes that end in contact.",
-              v["text"])
+    return _v(status, f"(Beyond the paper) A learned monitor keeps the goal rate within "
+              f"{v['tolerance']:g} of no monitor while at least halving the episodes that end "
+              "in contact.", v["text"])
 
 
-def _claim_guarantee(R: dict) -> dict | None:
+def claim_guarantee(R: dict) -> dict | None:
     f = _g(R, "guarantees")
     if f is None:
         return None
@@ -457,14 +458,3 @@ def _claim_guarantee(R: dict) -> dict | None:
     status = ("does not hold" if not g["holds"] else
               "holds" if cs_wins > 0 and cb_wins == 0 else "holds partly")
     return _v(status, claim, ev)
-
-
-CLAIMS: tuple[Callable[[dict], dict | None], ...] = (
-    _claim_fixed, _claim_adaptive, _claim_matched, _claim_folds, _claim_coef, _claim_collision,
-    _claim_lambda, _claim_ratio, _claim_uci, _claim_architecture, _claim_strata,
-    _claim_importance, _claim_floors, _claim_closed_loop, _claim_guarantee)
-
-
-def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
-    """One verdict per claim whose analyses are in ``results``."""
-    return [v for c in CLAIMS if (v := c(results)) is not None]
