@@ -1,1 +1,12 @@
-"""The deployable runtime monitor: TorchScript export, streaming, closed-loop runs."""
+"""The deployable runtime monitor: what a robot runs beside its navigation stack.
+
+- :mod:`~navfail.monitor.inputs`: the input rules (no echo, motion limit, fail-safe);
+- :mod:`~navfail.monitor.module`: the TorchScript monitor and its scoring core;
+- :mod:`~navfail.monitor.meta`: the typed monitor record (:class:`MonitorMeta`);
+- :mod:`~navfail.monitor.export`: a checkpoint to a monitor file;
+- :mod:`~navfail.monitor.formats`: ONNX and ``torch.export`` (``.pt2``) monitors;
+- :mod:`~navfail.monitor.streaming` and :mod:`~navfail.monitor.incremental`: one tick at
+  a time, with running window statistics.
+
+It imports no simulator, data source or experiment (``tests/test_layers.py``).
+"""
