@@ -15,7 +15,7 @@ naming the channel; a negative range: an error; NaN or +inf range: no echo, the
 maximum range). The window's features are then updated incrementally
 (:class:`navfail.monitor.incremental.WindowStatistics`) instead of recomputed,
 and the project's networks (logistic, MLP, 1D-conv) run as NumPy products of
-their own weights (:func:`~navfail.monitor.incremental.numpy_network`; any other
+their own weights (:func:`~navfail.monitor.numpy_networks.numpy_network`; any other
 network is scored by the file's own batch call on the buffered window), so a tick
 costs a fraction of a full window (``python -m benchmarks monitor`` measures both).
 """
@@ -32,10 +32,11 @@ import numpy as np
 import torch
 
 from navfail.checks import ConfigError, brief
-from navfail.monitor.incremental import WindowStatistics, extractor_settings, numpy_network
+from navfail.monitor.incremental import WindowStatistics, extractor_settings
 from navfail.monitor.inputs import clean_step, fail_safe
 from navfail.monitor.meta import MonitorMeta
 from navfail.monitor.module import check_monitor, load_script
+from navfail.monitor.numpy_networks import numpy_network
 
 
 @dataclass(frozen=True)
