@@ -85,6 +85,17 @@ def check_number(name: str, v: Any, low: float = -math.inf, high: float = math.i
     return float(v)
 
 
+def check_threshold(v: Any, name: str = "threshold") -> float:
+    """A decision threshold (or a list entry of them): a number in [0, 1].
+
+    >>> check_threshold(1.5, "thresholds")
+    Traceback (most recent call last):
+    ...
+    navfail.checks.ConfigError: thresholds: must be a finite number in [0, 1], got 1.5
+    """
+    return check_number(name, v, 0.0, 1.0)
+
+
 def check_bool(name: str, v: Any, *, allow_none: bool = False) -> bool | None:
     """``v`` if it is true or false (or None, when ``allow_none``).
 

@@ -68,7 +68,7 @@ def code_digest() -> str:
     report and its verdicts are recomputed on every invocation."""
     h = hashlib.sha256()
     root = Path(__file__).resolve().parents[1]
-    skip = {Path(__file__).resolve()}
+    skip = {Path(__file__).resolve(), (root / "experiments" / "analyses" / "verdicts.py")}
     for f in sorted(root.rglob("*.py")):
         if f.resolve() in skip or f.relative_to(root).parts[0] == "report":
             continue

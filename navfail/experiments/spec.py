@@ -27,13 +27,12 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from navfail.checks import ConfigError, check_choice, check_int, check_number
+from navfail.checks import ConfigError, check_choice, check_int, check_number, check_threshold
 from navfail.data.load import DEFAULT_VAL_FRACTION
 from navfail.data.splits import PROTOCOLS, FoldIndices, fold_indices
 from navfail.data.table import FeatureTable
 from navfail.experiments import crossval
 from navfail.labels import CostLevels
-from navfail.metrics.functional import check_threshold
 from navfail.models.factory import estimator_factory, is_lightning, reject_moved
 from navfail.weighting import weight_fn_from_config
 

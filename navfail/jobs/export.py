@@ -6,7 +6,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from navfail.checks import ConfigError, check_bool, check_choice, check_number, check_path
+from navfail.checks import ConfigError, check_bool, check_choice, check_path, check_threshold
 from navfail.jobs import hydra_job
 
 
@@ -22,7 +22,7 @@ def main(cfg: DictConfig) -> str:
     if cfg.out:
         check_path("out", cfg.out)
     if cfg.threshold is not None:
-        check_number("threshold", cfg.threshold, 0.0, 1.0)
+        check_threshold(cfg.threshold)
     check_choice("format", cfg.format, SUFFIX)
     check_bool("overwrite", cfg.overwrite)
     out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(SUFFIX[cfg.format])

@@ -40,7 +40,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from navfail.checks import ConfigError, check_number
+from navfail.checks import ConfigError, check_number, check_threshold
 from navfail.labels import CostLevels
 
 ArrayLike = Tensor | np.ndarray
@@ -61,11 +61,6 @@ def _as_tensor(x: Any, name: str) -> Tensor:
             raise ConfigError(f"{name}: must be numeric (bool, int or float), got dtype {a.dtype}")
         return torch.from_numpy(np.ascontiguousarray(a))
     raise ConfigError(f"{name}: expected a torch tensor or NumPy array, got {type(x).__name__}")
-
-
-def check_threshold(threshold: float) -> float:
-    """Validate a decision threshold in [0, 1]."""
-    return check_number("threshold", threshold, 0.0, 1.0)
 
 
 def check_min_cost(min_cost: float, name: str = "min_cost") -> float:

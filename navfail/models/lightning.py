@@ -48,6 +48,7 @@ from navfail.checks import (
     check_choice,
     check_int,
     check_number,
+    check_threshold,
 )
 from navfail.data.datasets import WindowDataset, eval_loader, train_loader
 from navfail.files import atomic_write
@@ -57,7 +58,7 @@ from navfail.metrics import (
     FalsePositiveRate,
     HighSeverityRecall,
 )
-from navfail.metrics.functional import HIGH_SEVERITY_COST, check_threshold
+from navfail.metrics.functional import HIGH_SEVERITY_COST
 from navfail.models.base import NavfailClassifier
 from navfail.models.networks import ARCHS, build_net
 

@@ -21,7 +21,14 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
-from navfail.checks import ConfigError, check_choice, check_int, check_list, check_number
+from navfail.checks import (
+    ConfigError,
+    check_choice,
+    check_int,
+    check_list,
+    check_number,
+    check_threshold,
+)
 from navfail.data.load import load_table
 from navfail.experiments.closed_loop.lockstep import (
     POLICIES,
@@ -92,13 +99,14 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
         if isinstance(level, bool) or level not in (1, 2, 3) or not isinstance(level, int):
             raise ConfigError(f"oracle_levels: each must be 1 (any failure), 2 (near-miss or "
                               f"worse) or 3 (collision), got {level!r}")
-    for name in ("threshold", "goal_tolerance"):
-        check_number(name, cfg[name], 0.0, 1.0)
+    check_threshold(cfg.threshold)
+    check_number("goal_tolerance", cfg.goal_tolerance, 0.0, 1.0)
     for name in ("seed", "eval_seed", "n_episodes"):
         check_int(name, cfg[name], low=0)
-    for name in ("target_fprs", "thresholds"):
-        for v in lists[name]:
-            check_number(name, v, 0.0, 1.0)
+    for v in lists["target_fprs"]:
+        check_number("target_fprs", v, 0.0, 1.0)
+    for v in lists["thresholds"]:
+        check_threshold(v, "thresholds")
     for d in lists["rule_distances"]:
         check_number("rule_distances", d, 0.0, open_low=True)
     weightings = lists["weightings"]
