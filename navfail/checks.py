@@ -295,8 +295,18 @@ def check_value(name: str, v: Any, ref: Any, b: Bounds | None = None) -> Any:
         return check_int(name, v, low=int_lo, high=int_hi)
     if isinstance(ref, float):
         return check_number(name, v, lo, hi, open_low=b.open_low, open_high=b.open_high)
-    if isinstance(ref, tuple):
+    if isinstance(ref, tuple):  # entries alike: choices, integers, pairs or numbers
         items = check_list(name, v, min_len=b.min_len)
+        first = ref[0] if ref else None
+        if b.choices is not None:
+            return tuple(check_choice(name, x, b.choices) for x in items)
+        if isinstance(first, tuple):
+            return tuple(check_value(name, x, first, Bounds(b.low, b.high, b.open_low,
+                                                            b.open_high, min_len=len(first)))
+                         for x in items)
+        if _is_int(first):
+            return tuple(check_value(name, x, 0, Bounds(b.low, b.high, b.open_low,
+                                                        b.open_high)) for x in items)
         return tuple(check_number(name, x, lo, hi, open_low=b.open_low,
                                   open_high=b.open_high) for x in items)
     if b.choices is not None:

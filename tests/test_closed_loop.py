@@ -207,3 +207,32 @@ def test_fallback_always_on_is_the_primary_controller(setup):
     base = run_lockstep(cfg, 1, N, AlertSource(), Policy())
     assert never.steps.tolist() == base.steps.tolist() and never.slowed.sum() == 0
     assert fb.steps.tolist() != base.steps.tolist()  # the fallback does change the path
+
+
+def test_closed_loop_settings_are_declared_on_their_fields():
+    """Each closed-loop setting's rule is on its field: a bad entry of any list is
+    refused by the setting's name before any work."""
+    from omegaconf import OmegaConf
+
+    from navfail.checks import ConfigError
+    from navfail.experiments.closed_loop import check_config
+    from navfail.experiments.closed_loop.experiment import ClosedLoopSettings
+    from tests.conftest import ROOT
+
+    base = OmegaConf.load(ROOT / "configs" / "closed_loop.yaml")
+    keys = {f for f in ClosedLoopSettings.__dataclass_fields__}
+    assert keys <= set(base), keys - set(base)  # every declared setting is in the config
+    from navfail.cli import data_config
+
+    for key, bad, message in (("oracle_levels", [1, 4], "oracle_levels: must be an integer in "
+                               "[1, 3], got 4"),
+                              ("rule_distances", [0.5, 0], "rule_distances: must be a finite "
+                               "number > 0, got 0"),
+                              ("policies", ["scale", "hover"], "policies: unknown 'hover'"),
+                              ("debounce", [[1, 0]], "debounce: must be an integer >= 1"),
+                              ("speed_scale", 1.5, "speed_scale: must be a finite number in")):
+        cfg = OmegaConf.merge(base, {"data": data_config("sim_collision", ROOT / "configs"),
+                                     "model": {"_target_": "navfail.models.LightningEstimator",
+                                               "arch": "lr"}, key: bad})
+        with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            check_config(cfg)

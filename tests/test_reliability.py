@@ -133,7 +133,7 @@ def test_train_settings_fail_with_navfail_errors(override, msg):
 def test_closed_loop_and_bench_arguments():
     from navfail.experiments.closed_loop import check_config
 
-    with pytest.raises(ConfigError, match="n_episodes: must be an integer >= 0, got 'few'"):
+    with pytest.raises(ConfigError, match="n_episodes: must be an integer >= 1, got 'few'"):
         check_config(_compose("closed_loop", ["n_episodes=few"]))
     import subprocess
     import sys

@@ -12,7 +12,9 @@ learned monitor at every operating point; each under every response policy.
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,14 +23,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
-from navfail.checks import (
-    ConfigError,
-    check_choice,
-    check_int,
-    check_list,
-    check_number,
-    check_threshold,
-)
+from navfail.checks import ConfigError, bounds, from_mapping
 from navfail.data.load import load_table
 from navfail.experiments.closed_loop.lockstep import (
     POLICIES,
@@ -70,48 +65,53 @@ def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
             table.target[res.extra["cal_idx"]])
 
 
+@dataclass(frozen=True)
+class ClosedLoopSettings:
+    """The closed loop's own settings (``configs/closed_loop.yaml``), each rule on its
+    field; the cross-field rules are :func:`check_config`'s."""
+
+    seed: int = field(default=0, metadata=bounds(0))
+    eval_seed: int = field(default=1, metadata=bounds(0))
+    n_episodes: int = field(default=300, metadata=bounds(1))
+    threshold: float = field(default=0.5, metadata=bounds(0.0, 1.0))
+    # a monitored condition needs a weighting, a response, a debounce setting and an
+    # operating point; the rule and oracle baselines are optional
+    weightings: tuple[str, ...] = field(default=("fixed",),
+                                        metadata=bounds(choices=SCHEMES, min_len=1))
+    target_fprs: tuple[float, ...] = field(default=(0.1,), metadata=bounds(0.0, 1.0))
+    thresholds: tuple[float, ...] = field(default=(0.5,), metadata=bounds(0.0, 1.0))
+    policies: tuple[str, ...] = field(default=("scale",),
+                                      metadata=bounds(choices=POLICIES, min_len=1))
+    speed_scale: float = field(default=0.3, metadata=bounds(0.0, 1.0))
+    debounce: tuple[tuple[int, int], ...] = field(default=((1, 1),),
+                                                  metadata=bounds(1, min_len=1))
+    rule_distances: tuple[float, ...] = field(default=(0.8,),
+                                              metadata=bounds(0.0, open_low=True))
+    #: 1 any failure, 2 near-miss or collision, 3 collision
+    oracle_levels: tuple[int, ...] = field(default=(1,), metadata=bounds(1, 3))
+    goal_tolerance: float = field(default=0.05, metadata=bounds(0.0, 1.0))
+
+
 def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     """Validate a closed-loop config before any work; returns the simulator config and
     the weighting parameters of each scheme."""
     sim_cfg = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
-    # a monitored condition needs a response, a debounce setting, a weighting and an
-    # operating point; the rule and oracle baselines are optional
-    lists = {name: check_list(name, cfg[name], min_len=need) for name, need in (
-        ("policies", 1), ("debounce", 1), ("weightings", 1), ("target_fprs", 0),
-        ("thresholds", 0), ("rule_distances", 0), ("oracle_levels", 0))}
-    if not lists["target_fprs"] and not lists["thresholds"]:
+    names = [f.name for f in dataclasses.fields(ClosedLoopSettings)]
+    s = from_mapping(ClosedLoopSettings, {k: OmegaConf.to_container(cfg[k], resolve=True)
+                                          if OmegaConf.is_config(cfg[k]) else cfg[k]
+                                          for k in names}, "")
+    if not s.target_fprs and not s.thresholds:
         raise ConfigError("target_fprs, thresholds: both empty, so no monitor would be "
                           "driven; give at least one false-alarm budget or threshold")
-    for mode in lists["policies"]:
-        check_choice("policies", mode, POLICIES)
-    check_number("speed_scale", cfg.speed_scale, 0.0, 1.0)
-    for pair in lists["debounce"]:
-        if isinstance(pair, str | int | float) or len(pair) != 2:
+    for pair in s.debounce:
+        if len(pair) != 2:
             raise ConfigError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
-                              f">= 1, got {pair!r}")
-        for v in pair:
-            check_int("debounce", v, low=1)
+                              f">= 1, got {list(pair)!r}")
     if not policies_of(cfg):
         raise ConfigError("debounce: the graded response runs only with [1, 1] (it has no "
                           "alert state to debounce), so no policy is left; add [1, 1] or "
                           "another response")
-    for level in lists["oracle_levels"]:
-        if isinstance(level, bool) or level not in (1, 2, 3) or not isinstance(level, int):
-            raise ConfigError(f"oracle_levels: each must be 1 (any failure), 2 (near-miss or "
-                              f"worse) or 3 (collision), got {level!r}")
-    check_threshold(cfg.threshold)
-    check_number("goal_tolerance", cfg.goal_tolerance, 0.0, 1.0)
-    for name in ("seed", "eval_seed", "n_episodes"):
-        check_int(name, cfg[name], low=0)
-    for v in lists["target_fprs"]:
-        check_number("target_fprs", v, 0.0, 1.0)
-    for v in lists["thresholds"]:
-        check_threshold(v, "thresholds")
-    for d in lists["rule_distances"]:
-        check_number("rule_distances", d, 0.0, open_low=True)
-    weightings = lists["weightings"]
-    for w in weightings:
-        check_choice("weightings", w, SCHEMES)
+    weightings = list(s.weightings)
     if cfg.n_episodes < 1 or cfg.n_episodes > sim_cfg.n_episodes:
         raise ConfigError(f"n_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
                          f"got {cfg.n_episodes}")
