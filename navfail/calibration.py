@@ -14,11 +14,17 @@ before the test fold is scored, so no test label touches the operating point.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from navfail.checks import ConfigError, check_int, check_number, reject_unknown
+from navfail.checks import (
+    ConfigError,
+    bounds,
+    check_choice,
+    check_int,
+    from_mapping,
+)
 from navfail.labels import CostLevels
 from navfail.metrics.sweeps import threshold_sweep
 
@@ -240,9 +246,34 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
 
 # ---------------------------------------------------------------- from a config
 
+_SHARE = bounds(0.0, 1.0, open_low=True, open_high=True)
+
+
+@dataclass(frozen=True)
+class NoCalibration:
+    """``calibration: none``: the configured ``threshold`` is used as it is."""
+
+
+@dataclass(frozen=True)
+class CRCCalibration:
+    """``calibration: crc``: the threshold certified by conformal risk control."""
+
+    alpha: float = field(default=0.01, metadata=_SHARE)  # the missed-cost risk allowed
+    loss: str = field(default="missed_cost", metadata=bounds(choices=CRC_LOSSES))
+    fraction: float = field(default=0.2, metadata=_SHARE)  # training episodes held out
+
+
+@dataclass(frozen=True)
+class TargetFPRCalibration:
+    """``calibration: target_fpr``: the lowest threshold whose FPR on the calibration
+    episodes stays at or under the target."""
+
+    target_fpr: float = field(default=0.1, metadata=_SHARE)
+    fraction: float = field(default=0.2, metadata=_SHARE)
+
+
 #: ``calibration.method`` values and the settings each takes.
-METHODS = {"none": {}, "crc": {"alpha": 0.01, "loss": "missed_cost", "fraction": 0.2},
-           "target_fpr": {"target_fpr": 0.1, "fraction": 0.2}}
+METHODS = {"none": NoCalibration, "crc": CRCCalibration, "target_fpr": TargetFPRCalibration}
 
 
 def check_calibration(cfg: dict | None) -> dict:
@@ -252,20 +283,8 @@ def check_calibration(cfg: dict | None) -> dict:
     0.2
     """
     c = dict(cfg or {"method": "none"})
-    method = c.pop("method", "none")
-    if method not in METHODS:
-        raise ConfigError(f"calibration.method: unknown {method!r}; allowed: "
-                         f"{', '.join(METHODS)}")
-    reject_unknown("calibration", c, METHODS[method])
-    out = {"method": method, **METHODS[method], **c}
-    for key, lo, hi in (("alpha", 0.0, 1.0), ("fraction", 0.0, 1.0), ("target_fpr", 0.0, 1.0)):
-        if key in out:
-            out[key] = check_number(f"calibration.{key}", out[key], lo, hi, open_low=True,
-                                    open_high=True)
-    if "loss" in out and out["loss"] not in CRC_LOSSES:
-        raise ConfigError(f"calibration.loss: unknown {out['loss']!r}; allowed: "
-                         f"{', '.join(CRC_LOSSES)}")
-    return out
+    method = check_choice("calibration.method", c.pop("method", "none"), METHODS)
+    return {"method": method, **asdict(from_mapping(METHODS[method], c, "calibration"))}
 
 
 def calibrate(cfg: dict, proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
