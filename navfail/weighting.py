@@ -28,26 +28,72 @@ robustness sweep).
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
-from navfail.checks import ConfigError, check_number, reject_unknown
+from navfail.checks import ConfigError, bounds, check_choice, from_mapping, reject_unknown
 
 SCHEMES = ("none", "class_balanced", "fixed", "dynamic", "adaptive")
 
-DEFAULTS: dict[str, dict[str, float]] = {
-    "none": {},
-    "class_balanced": {},
-    "fixed": {"lam": 2.0},
-    "dynamic": {"lam": 2.0, "alpha": 0.5, "beta": 1.0, "gamma": 1.5, "coef_scale": 1.0},
-    "adaptive": {"lam0": 1.5, "alpha": 0.5, "beta": 1.0, "gamma": 1.5, "eta": 1.0,
-                 "rho": 2.0, "coef_scale": 1.0},
-}
+_COEF = bounds(0.0)
 
 
-def _check_param(name: str, v: Any) -> float:
-    return check_number(name, v, 0.0)
+@dataclass(frozen=True)
+class NoParams:
+    """``none`` and ``class_balanced`` take no parameters."""
+
+
+@dataclass(frozen=True)
+class FixedParams:
+    """``w = 1 + lam c`` (section 3.2)."""
+
+    lam: float = field(default=2.0, metadata=_COEF)
+
+
+@dataclass(frozen=True)
+class DynamicParams:
+    """``w = 1 + lam C_dyn``, ``C_dyn = c (1 + s (alpha V + beta U + gamma P))`` (3.3)."""
+
+    lam: float = field(default=2.0, metadata=_COEF)
+    alpha: float = field(default=0.5, metadata=_COEF)
+    beta: float = field(default=1.0, metadata=_COEF)
+    gamma: float = field(default=1.5, metadata=_COEF)
+    coef_scale: float = field(default=1.0, metadata=_COEF)
+
+
+@dataclass(frozen=True)
+class AdaptiveParams:
+    """``w = 1 + lam_i C_dyn``, ``lam_i = lam0 (1 + s (eta U + rho P))`` (3.4)."""
+
+    lam0: float = field(default=1.5, metadata=_COEF)
+    alpha: float = field(default=0.5, metadata=_COEF)
+    beta: float = field(default=1.0, metadata=_COEF)
+    gamma: float = field(default=1.5, metadata=_COEF)
+    eta: float = field(default=1.0, metadata=_COEF)
+    rho: float = field(default=2.0, metadata=_COEF)
+    coef_scale: float = field(default=1.0, metadata=_COEF)
+
+
+#: Each scheme's parameters, declared with their bounds.
+PARAMS: dict[str, type] = {"none": NoParams, "class_balanced": NoParams,
+                           "fixed": FixedParams, "dynamic": DynamicParams,
+                           "adaptive": AdaptiveParams}
+#: Each scheme's default parameters.
+DEFAULTS: dict[str, dict[str, float]] = {k: asdict(v()) for k, v in PARAMS.items()}
+
+
+def scheme_params(scheme: str, params: dict[str, Any] | None = None,
+                  prefix: str = "") -> dict[str, float]:
+    """``scheme``'s parameters: the given ones checked against their bounds, the others
+    at their defaults.
+
+    >>> scheme_params("fixed", {"lam": 1.0})
+    {'lam': 1.0}
+    """
+    check_choice("scheme", scheme, SCHEMES)
+    return asdict(from_mapping(PARAMS[scheme], params or {}, prefix))
 
 
 def sample_weights(scheme: str, cost: np.ndarray, context: np.ndarray | None = None,
@@ -57,14 +103,7 @@ def sample_weights(scheme: str, cost: np.ndarray, context: np.ndarray | None = N
     ``target`` (0/1) is needed only by ``class_balanced``; by default it is
     ``cost > 0`` (every positive carries a cost).
     """
-    if scheme not in SCHEMES:
-        raise ConfigError(f"scheme: unknown {scheme!r}; allowed: {', '.join(SCHEMES)}")
-    unknown = sorted(set(params) - set(DEFAULTS[scheme]))
-    if unknown:
-        allowed = ", ".join(DEFAULTS[scheme]) or "none"
-        raise ConfigError(f"{unknown[0]}: not a parameter of scheme {scheme!r}; "
-                         f"allowed: {allowed}")
-    p = {k: _check_param(k, params.get(k, v)) for k, v in DEFAULTS[scheme].items()}
+    p = scheme_params(scheme, params)
     c = np.asarray(cost, dtype=np.float64)
     if c.ndim != 1:
         raise ConfigError(f"cost: must be one-dimensional, got shape {c.shape}")
@@ -121,10 +160,9 @@ def weight_fn_from_config(cfg: dict[str, Any]) -> Any:
     """
     cfg = dict(cfg)
     reject_unknown("weighting", cfg, ("scheme", "params"))
-    scheme = cfg.get("scheme")
+    scheme = check_choice("weighting.scheme", cfg.get("scheme"), SCHEMES)
     params = dict(cfg.get("params") or {})
-    sample_weights(scheme, np.array([0.0, 1.0]), np.zeros((2, 3)),
-                   np.array([0, 1]), **params)  # validate now, before any work
+    scheme_params(scheme, params)  # checked now, before any work
 
     def fn(cost: np.ndarray, context: np.ndarray | None, target: np.ndarray) -> np.ndarray:
         return sample_weights(scheme, cost, context, target, **params)

@@ -59,7 +59,7 @@ def test_class_balanced_matches_sklearn():
         ({"scheme": "fixed", "lam": float("nan")}, "lam"),
         ({"scheme": "dynamic", "gamma": -0.1}, "gamma"),
         ({"scheme": "adaptive", "rho": -2}, "rho"),
-        ({"scheme": "fixed", "alpha": 1.0}, "alpha: not a parameter of scheme 'fixed'"),
+        ({"scheme": "fixed", "alpha": 1.0}, "alpha: unknown setting; allowed: lam"),
         ({"scheme": "dynamic", "context": None}, "context: the dynamic"),
         ({"scheme": "dynamic", "context": np.zeros((4, 3))}, r"context: must have shape \(5, 3\)"),
         ({"scheme": "adaptive", "context": np.full((5, 3), np.nan)}, "context: contains NaN"),
