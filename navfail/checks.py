@@ -244,6 +244,7 @@ class Bounds:
     choices: tuple[str, ...] | None = None
     optional: bool = False  # None is allowed (e.g. "keep all")
     min_len: int = 0  # a tuple's least number of entries
+    max_len: int | None = None  # and its most
 
 
 def bounds(low: float | None = None, high: float | None = None, *, open_low: bool = False,
@@ -290,19 +291,24 @@ def check_value(name: str, v: Any, ref: Any, b: Bounds | None = None) -> Any:
     if isinstance(ref, bool):
         return check_bool(name, v)
     if isinstance(ref, int):
-        int_lo = None if b.low is None else math.floor(b.low) + (1 if b.open_low else 0)
-        int_hi = None if b.high is None else math.ceil(b.high) - (1 if b.open_high else 0)
+        int_lo = (None if b.low is None else
+                  math.floor(b.low) + 1 if b.open_low else math.ceil(b.low))
+        int_hi = (None if b.high is None else
+                  math.ceil(b.high) - 1 if b.open_high else math.floor(b.high))
         return check_int(name, v, low=int_lo, high=int_hi)
     if isinstance(ref, float):
         return check_number(name, v, lo, hi, open_low=b.open_low, open_high=b.open_high)
     if isinstance(ref, tuple):  # entries alike: choices, integers, pairs or numbers
         items = check_list(name, v, min_len=b.min_len)
+        if b.max_len is not None and len(items) > b.max_len:
+            raise ConfigError(f"{name}: at most {b.max_len} entries, got {brief(items)}")
         first = ref[0] if ref else None
         if b.choices is not None:
             return tuple(check_choice(name, x, b.choices) for x in items)
         if isinstance(first, tuple):
             return tuple(check_value(name, x, first, Bounds(b.low, b.high, b.open_low,
-                                                            b.open_high, min_len=len(first)))
+                                                            b.open_high, min_len=len(first),
+                                                            max_len=len(first)))
                          for x in items)
         if _is_int(first):
             return tuple(check_value(name, x, 0, Bounds(b.low, b.high, b.open_low,

@@ -24,6 +24,7 @@ torch.Size([4, 21])
 from __future__ import annotations
 
 import math
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -320,18 +321,22 @@ def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,
             out[a:a + chunk] = fx(torch.from_numpy(raw[a:a + chunk])).numpy()
 
     starts = range(0, raw.shape[0], chunk)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        if threads > 1 and len(starts) > 1:
-            with ThreadPoolExecutor(min(threads, len(starts))) as pool:
-                list(pool.map(one, starts))
-        else:
-            for a in starts:
-                one(a)
-    finally:
-        torch.set_num_threads(threads)
+    with _ONE_THREAD:  # the thread count is the process's: one caller at a time
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            if threads > 1 and len(starts) > 1:
+                with ThreadPoolExecutor(min(threads, len(starts))) as pool:
+                    list(pool.map(one, starts))
+            else:
+                for a in starts:
+                    one(a)
+        finally:
+            torch.set_num_threads(threads)
     return out
+
+
+_ONE_THREAD = threading.Lock()
 
 
 def add_range_feature_noise(features: np.ndarray, sigma: float, seed: int) -> np.ndarray:

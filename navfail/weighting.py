@@ -162,7 +162,7 @@ def weight_fn_from_config(cfg: dict[str, Any]) -> Any:
     reject_unknown("weighting", cfg, ("scheme", "params"))
     scheme = check_choice("weighting.scheme", cfg.get("scheme"), SCHEMES)
     params = dict(cfg.get("params") or {})
-    scheme_params(scheme, params)  # checked now, before any work
+    scheme_params(scheme, params, "weighting.params")  # checked now, before any work
 
     def fn(cost: np.ndarray, context: np.ndarray | None, target: np.ndarray) -> np.ndarray:
         return sample_weights(scheme, cost, context, target, **params)

@@ -6,7 +6,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from navfail.experiments.closed_loop import frontier_verdict
+from navfail.experiments.analyses.verdicts import frontier_verdict
 from navfail.experiments.closed_loop.lockstep import (
     AlertSource,
     LearnedMonitor,
@@ -56,7 +56,7 @@ class _Shadow(LearnedMonitor):
     ``gap`` is the largest difference of their probabilities on the windows both scored."""
 
     def __init__(self, lead: LearnedMonitor, other: LearnedMonitor) -> None:
-        super().__init__(lead.monitor, lead.threshold, lead.name, lead.window)
+        super().__init__(lead.monitor, lead.threshold, lead.name)
         self.lead, self.other, self.gap, self.scored = lead, other, 0.0, 0
 
     def reset(self, venv):

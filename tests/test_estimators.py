@@ -56,3 +56,15 @@ def test_settings_are_checked_in_fit_and_set_params_reaches_them(table):
         XGBoostEstimator(bogus=1).fit(table.features, table.target)
     with pytest.raises(ConfigError, match=r"model\.max_epochs"):
         LightningEstimator(max_epochs=0).validate()
+
+
+def test_library_settings_that_navfail_sets_itself(table):
+    """``random_state`` is the run's seed (a second one is refused, by name, before the
+    fit); XGBoost's own ``tree_method`` may be overridden."""
+    with pytest.raises(ConfigError, match=r"model\.random_state: set from the run's seed"):
+        RandomForestEstimator(n_estimators=5, random_state=1).validate()
+    with pytest.raises(ConfigError, match=r"model\.random_state"):
+        XGBoostEstimator(n_estimators=5, random_state=1).fit(table.features, table.target)
+    est = XGBoostEstimator(n_estimators=5, tree_method="exact").fit(table.features,
+                                                                   table.target)
+    assert est.model_.get_params()["tree_method"] == "exact"

@@ -24,7 +24,7 @@ def fold_record(spec: RunSpec, dm: NavDataModule) -> tuple[MonitorMeta, FoldScal
     channels (the UCI recording) leaves channels, features and sensing ``None``: its
     folds are not exportable."""
     info = dm.table.info
-    arch = spec.model_config.get("arch", spec.model)
+    arch = spec.model_config["arch"]  # a Lightning model: the ones with a monitor
     meta = MonitorMeta(
         channels=info.get("channels"), channel_units=info.get("channel_units"),
         window=int(info["window"]), horizon=int(info["horizon"]),

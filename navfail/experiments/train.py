@@ -62,14 +62,15 @@ def _check_checkpoint(path: str | None, arch: str | None, folds: list[int]) -> d
 def _check_resume(path: str, ck: dict, now: dict[str, Any], n_inputs: int) -> None:
     """Refuse to resume a checkpoint trained under other settings (it would continue, and
     overwrite, that run's checkpoints with a different experiment), naming each field."""
-    hp, meta = ck.get("hyper_parameters") or {}, ck.get("navfail") or {}
+    hp = ck.get("hyper_parameters") or {}
+    meta = MonitorMeta.from_dict(ck.get("navfail") or {}, f"ckpt_path: {path}").to_dict()
     key = "n_channels" if hp.get("arch") == "conv1d" else "n_features"
     if hp.get(key) is not None and int(hp[key]) != n_inputs:
         raise ConfigError(f"ckpt_path: {path} holds a model of {hp[key]} input "
                           f"{key[2:]}, but this data has {n_inputs} (a UCI checkpoint has 20 "
                           "features, a simulated one 21)")
     diff = [f"{k}: checkpoint {meta[k]!r}, now {v!r}" for k, v in now.items()
-            if k in meta and meta[k] != v]
+            if meta[k] != v]
     if diff:
         raise ConfigError(f"ckpt_path: {path} was trained with other settings ("
                           + "; ".join(diff) + "); refusing to resume into that run. Resume "

@@ -404,7 +404,9 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
                   num_sanity_val_steps=0, deterministic=True, accelerator="cpu",
                   devices=1, log_every_n_steps=1, limit_val_batches=1.0 if has_val else 0)
         kw.update(self.trainer_kwargs)
-        logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+        lightning_log = logging.getLogger("lightning.pytorch")
+        level = lightning_log.level
+        lightning_log.setLevel(logging.WARNING)
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=".*LeafSpec.*")
             warnings.filterwarnings("ignore", message=".*does not have many workers.*")
@@ -418,6 +420,8 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
                                   + (f"state saved to {saved}" if ok
                                      else "no checkpoint was written"),
                                   checkpoint=str(saved) if ok else None) from None
+            finally:
+                lightning_log.setLevel(level)
         if keeper is not None and keeper.state is not None:
             module.load_state_dict(keeper.state)
         if ckpt_cb is not None and ckpt_cb.best_model_path:

@@ -34,6 +34,13 @@ class _ExtraParams(BaseEstimator):
         return self
 
 
+def _refuse_seed_twice(extra: dict[str, Any]) -> None:
+    """The library's ``random_state`` is the run's seed; a second one is refused."""
+    if "random_state" in extra:
+        raise ConfigError("model.random_state: set from the run's seed; give seed=<n> "
+                          "instead")
+
+
 class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     """scikit-learn random forest (paper: 300 trees, depth 12); other keywords go to
     :class:`~sklearn.ensemble.RandomForestClassifier`.
@@ -59,6 +66,7 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
         check_int("model.n_estimators", self.n_estimators, low=1)
         if self.max_depth is not None:
             check_int("model.max_depth", self.max_depth, low=1)
+        _refuse_seed_twice(self.extra)
         unknown = sorted(set(self.extra) - set(RandomForestClassifier().get_params()))
         if unknown:
             raise ConfigError(f"model.{unknown[0]}: unknown random-forest setting (see "
@@ -68,9 +76,9 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None,
             **_: Any) -> RandomForestEstimator:
         self.validate()
-        self.model_ = RandomForestClassifier(
-            n_estimators=self.n_estimators, max_depth=self.max_depth, n_jobs=self.n_jobs,
-            random_state=self.seed, **self.extra)
+        self.model_ = RandomForestClassifier(**(
+            dict(n_estimators=self.n_estimators, max_depth=self.max_depth, n_jobs=self.n_jobs,
+                 random_state=self.seed) | self.extra))
         self.model_.fit(X, y, sample_weight=sample_weight)
         self.classes_ = self.model_.classes_
         return self
@@ -116,6 +124,7 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
         check_number("model.learning_rate", self.learning_rate, 0.0, open_low=True)
         if self.scale_pos_weight not in (None, "balanced"):
             check_number("model.scale_pos_weight", self.scale_pos_weight, 0.0, open_low=True)
+        _refuse_seed_twice(self.extra)
         # XGBoost passes unknown keywords to its booster and only warns at fit
         unknown = sorted(set(self.extra) - set(XGBClassifier().get_params()))
         if unknown:
@@ -130,8 +139,8 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
         self.validate()
         params = dict(n_estimators=self.n_estimators, max_depth=self.max_depth,
                       learning_rate=self.learning_rate, n_jobs=self.n_jobs,
-                      random_state=self.seed, tree_method="hist", eval_metric="logloss",
-                      **self.extra)
+                      random_state=self.seed, tree_method="hist",
+                      eval_metric="logloss") | self.extra
         if self.scale_pos_weight == "balanced":
             n_pos = int(np.sum(y))
             params["scale_pos_weight"] = (len(y) - n_pos) / max(n_pos, 1)

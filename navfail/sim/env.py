@@ -83,6 +83,7 @@ class NavigationEnv(_Base):
                               f"{', '.join(RENDER_MODES)}")
         self.render_mode = render_mode
         self.cfg = cfg or SimConfig()
+        self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.cfg.world.dt)}
         self._set_configuration(configuration or self.cfg.configuration_names[0])
         self._g = self.cfg.global_vector()
         self._angles = self.cfg.sensor_angles()
@@ -301,6 +302,9 @@ class Autopilot(_gym.Wrapper if _gym is not None else _PlainWrapper):
     """
 
     def step(self, action: Any = None) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if action is not None:
+            raise ConfigError("action: the Autopilot drives with the built-in controller; "
+                              "call step() with no action, or step the unwrapped env")
         base = self.env.unwrapped
         return self.env.step(np.array(base.controller_command()))
 

@@ -32,6 +32,7 @@ from navfail import labels
 from navfail.checks import (
     ConfigError,
     bounds,
+    check_choice,
     check_fields,
     check_number,
     from_mapping,
@@ -225,9 +226,7 @@ class SimConfig:
             if not isinstance(mix, Mapping):
                 raise ConfigError(f"{prefix}.mix: must be a mapping of configuration -> share")
             kw["mix"] = {str(k): check_number(f"{prefix}.mix.{k}", v) for k, v in mix.items()}
-        if d.get("protocol", "group_kfold") not in SIM_PROTOCOLS:
-            raise ConfigError(f"{prefix}.protocol: unknown {d['protocol']!r} for simulated data; "
-                             f"allowed: {', '.join(SIM_PROTOCOLS)}")
+        check_choice(f"{prefix}.protocol", d.get("protocol", "group_kfold"), SIM_PROTOCOLS)
         token = _PREFIX.set(prefix)
         try:
             return cls(**kw)

@@ -105,7 +105,7 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
             f"{title}Conformal risk control, loss {loss}: realised risk, false alarms and "
             f"thresholds over {cfg['n_splits']} random calibration/test splits of the "
             "test episodes", ["model", "weighting", "alpha"], METRICS, rows,
-            _note(loss, records), data=t)
+            _note(loss, records, t.levels.collision), data=t)
     figures = []
     if ctx.fig_dir is not None and figure:
         from navfail.report.figures import fpr_against_alpha
@@ -117,12 +117,12 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
             "tidy": {"crc": {"columns": TIDY_COLUMNS, "records": records}}}
 
 
-def _note(loss: str, records: list[dict]) -> str:
+def _note(loss: str, records: list[dict], largest: float) -> str:
     n = records[0]["n_calibration_episodes"] if records else 0
     what = ("missed cost of every failure window" if loss == "missed_cost"
             else "missed cost of near-miss and collision windows only")
     return (f"Loss of an episode: the {what}, averaged over the episode's windows and "
-            "divided by the largest cost (25), so in [0, 1]. Threshold: the largest with "
+            f"divided by the largest cost ({largest:g}), so in [0, 1]. Threshold: the largest with "
             "(n/(n+1)) R_n + 1/(n+1) <= alpha on the n = "
             f"{n} calibration episodes of a split; realised risk: the mean loss of the "
             "other half's episodes at that threshold (mean and 90th percentile over "

@@ -16,7 +16,9 @@ Each claim belongs to the analysis whose facts it judges: the registry
 
 from __future__ import annotations
 
+import math
 from itertools import pairwise
+from typing import Any
 
 from navfail import paper
 
@@ -391,6 +393,64 @@ def claim_floors(R: dict) -> dict | None:
     status = ("holds" if met == len(checks) else "holds partly" if met else "does not hold")
     return _v(status, "(Beyond the paper) The default scenario reaches the simulator floors "
               "of the shared-maps scenario (means over layout seeds).", ev)
+
+
+# ---------------------------------------------------------------- the closed loop
+
+
+def best_under_goal_floor(records: list[dict], floor: float) -> dict | None:
+    """The record with the fewest contacts among those whose goal rate is >= ``floor``."""
+    ok = [r for r in records if r["goal_rate"] >= floor - 1e-12]
+    return min(ok, key=lambda r: (r["episodes_in_contact"], -r["goal_rate"])) if ok else None
+
+
+def frontier_verdict(records: list[dict], tolerance: float) -> dict[str, Any]:
+    """Fewest episodes in contact each family reaches at a goal rate within ``tolerance``
+    of no monitor (the floor), and at lower goal-rate floors down to 0.2, for the
+    families: class-balanced monitors, cost-sensitive monitors, the rule, the oracle."""
+    base = records[0]
+    c0 = base["episodes_in_contact"]
+    top = base["goal_rate"] - tolerance
+    floors = [top, *[f for f in (0.6, 0.5, 0.4, 0.3, 0.2) if f < top - 1e-9]]
+    fam = {"class-balanced monitor": [r for r in records if r["weighting"] == "class_balanced"],
+           "cost-sensitive monitor": [r for r in records if r["kind"] == "learned"
+                                      and r["weighting"] != "class_balanced"],
+           "rule": [r for r in records if r["kind"] == "rule"],
+           "oracle": [r for r in records if r["kind"] == "oracle"]}
+    table = [{"goal_floor": f, **{k: best_under_goal_floor(v, f) for k, v in fam.items()}}
+             for f in floors]
+
+    def n(r: dict | None) -> float:
+        return math.inf if r is None else r["episodes_in_contact"]
+
+    cs_better = sum(n(t["cost-sensitive monitor"]) < n(t["class-balanced monitor"])
+                    for t in table)
+    cb_better = sum(n(t["cost-sensitive monitor"]) > n(t["class-balanced monitor"])
+                    for t in table)
+    beat_rule = sum(min(n(t["cost-sensitive monitor"]), n(t["class-balanced monitor"]))
+                    < n(t["rule"]) for t in table)
+    first = table[0]
+    learned = min(n(first["cost-sensitive monitor"]), n(first["class-balanced monitor"]))
+    floor_met = learned <= c0 / 2
+    lines = []
+    for t in table:
+        parts = [f"{k} " + ("-" if t[k] is None else str(t[k]["episodes_in_contact"]))
+                 for k in fam]
+        lines.append(f"goal rate >= {t['goal_floor']:.3f}: " + ", ".join(parts))
+    text = (f"Rule of the verdict: at each goal-rate floor, the fewest episodes in contact "
+            f"of each family ('-': none keeps that goal rate); the first floor is no "
+            f"monitor's goal rate {base['goal_rate']:.3f} minus {tolerance:g}, and no monitor "
+            f"has {c0} contacts. " + "; ".join(lines) + ". "
+            f"Cost-sensitive training gives fewer contacts than class-balanced training plus "
+            f"a threshold at {cs_better} of {len(table)} floors, more at {cb_better}; a "
+            f"learned monitor beats the rule at {beat_rule} of {len(table)} floors. The floor "
+            f"(at least halve the {c0} contacts within {tolerance:g} of no "
+            f"monitor's goal rate): {'met' if floor_met else 'not met'}.")
+    return {"goal_floors": floors, "baseline_contacts": c0, "floor_met": bool(floor_met),
+            "tolerance": float(tolerance),
+            "cost_sensitive_better_floors": int(cs_better),
+            "class_balanced_better_floors": int(cb_better),
+            "learned_beats_rule_floors": int(beat_rule), "best": table, "text": text}
 
 
 def claim_closed_loop(R: dict) -> dict | None:

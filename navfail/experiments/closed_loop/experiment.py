@@ -23,8 +23,9 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
-from navfail.checks import ConfigError, bounds, from_mapping
+from navfail.checks import ConfigError, bounds, from_mapping, reject_unknown
 from navfail.data.load import load_table
+from navfail.experiments.analyses.verdicts import frontier_verdict
 from navfail.experiments.closed_loop.lockstep import (
     POLICIES,
     AlertSource,
@@ -43,7 +44,7 @@ from navfail.models.factory import estimator_factory, is_lightning
 from navfail.monitor.module import script
 from navfail.report.closed_loop import frontier_figure, markdown_table, row_text
 from navfail.sim import SimConfig
-from navfail.weighting import SCHEMES, weight_fn_from_config
+from navfail.weighting import SCHEMES, scheme_params
 
 COLUMNS = ("name", "kind", "weighting", "threshold", "target_fpr", "distance", "policy",
            "episodes", "episodes_in_contact", "goal_rate", "mean_time_to_goal_s",
@@ -103,37 +104,25 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     if not s.target_fprs and not s.thresholds:
         raise ConfigError("target_fprs, thresholds: both empty, so no monitor would be "
                           "driven; give at least one false-alarm budget or threshold")
-    for pair in s.debounce:
-        if len(pair) != 2:
-            raise ConfigError(f"debounce: each entry must be [on_ticks, off_ticks], integers "
-                              f">= 1, got {list(pair)!r}")
     if not policies_of(cfg):
         raise ConfigError("debounce: the graded response runs only with [1, 1] (it has no "
                           "alert state to debounce), so no policy is left; add [1, 1] or "
                           "another response")
     weightings = list(s.weightings)
-    if cfg.n_episodes < 1 or cfg.n_episodes > sim_cfg.n_episodes:
+    if s.n_episodes > sim_cfg.n_episodes:
         raise ConfigError(f"n_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
-                         f"got {cfg.n_episodes}")
-    if cfg.eval_seed == cfg.seed:
+                         f"got {s.n_episodes}")
+    if s.eval_seed == s.seed:
         raise ConfigError("eval_seed: must differ from seed, so monitors drive unseen episodes")
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     if not is_lightning(model_cfg):
         raise ConfigError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
     estimator_factory(model_cfg)  # network, optimizer and trainer settings, before any work
     given = OmegaConf.to_container(cfg.weighting_params, resolve=True) or {}
-    unknown = sorted(set(given) - set(weightings))
-    if unknown:
-        raise ConfigError(f"weighting_params.{unknown[0]}: not among the weightings; allowed: "
-                         f"{', '.join(weightings)}")
+    reject_unknown("weighting_params", given, weightings)
     params = {w: dict(given.get(w) or {}) for w in weightings}
     for w, p in params.items():
-        try:
-            weight_fn_from_config({"scheme": w, "params": p})
-        except ConfigError as e:
-            msg = str(e)
-            raise ConfigError(msg if msg.startswith("weighting_params.")
-                              else f"weighting_params.{w}.{msg}") from None
+        scheme_params(w, p, f"weighting_params.{w}")
     return sim_cfg, params
 
 
@@ -175,7 +164,7 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
         for d in cfg.rule_distances:
             add(RuleMonitor(float(d)), p, distance=float(d))
         for level in cfg.oracle_levels:
-            add(OracleMonitor(int(table.info.get("horizon", 50)), int(level)), p)
+            add(OracleMonitor(int(table.info["horizon"]), int(level)), p)
     monitors = {}
     for w in params:
         mon, m, cal_p, cal_y = train_monitor(table, model_cfg, w, params[w], cfg.seed,
@@ -202,58 +191,3 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
                + "\n\n" + verdict["text"] + "\n")
     frontier_figure(records, out_dir / "closed_loop.png")
     return records
-
-
-def best_under_goal_floor(records: list[dict], floor: float) -> dict | None:
-    """The record with the fewest contacts among those whose goal rate is >= ``floor``."""
-    ok = [r for r in records if r["goal_rate"] >= floor - 1e-12]
-    return min(ok, key=lambda r: (r["episodes_in_contact"], -r["goal_rate"])) if ok else None
-
-
-def frontier_verdict(records: list[dict], tolerance: float = 0.05) -> dict[str, Any]:
-    """Fewest episodes in contact each family reaches at a goal rate within ``tolerance``
-    of no monitor (the floor), and at lower goal-rate floors down to 0.2, for the
-    families: class-balanced monitors, cost-sensitive monitors, the rule, the oracle."""
-    base = records[0]
-    c0 = base["episodes_in_contact"]
-    top = base["goal_rate"] - tolerance
-    floors = [top, *[f for f in (0.6, 0.5, 0.4, 0.3, 0.2) if f < top - 1e-9]]
-    fam = {"class-balanced monitor": [r for r in records if r["weighting"] == "class_balanced"],
-           "cost-sensitive monitor": [r for r in records if r["kind"] == "learned"
-                                      and r["weighting"] != "class_balanced"],
-           "rule": [r for r in records if r["kind"] == "rule"],
-           "oracle": [r for r in records if r["kind"] == "oracle"]}
-    table = [{"goal_floor": f, **{k: best_under_goal_floor(v, f) for k, v in fam.items()}}
-             for f in floors]
-
-    def n(r: dict | None) -> float:
-        return np.inf if r is None else r["episodes_in_contact"]
-
-    cs_better = sum(n(t["cost-sensitive monitor"]) < n(t["class-balanced monitor"])
-                    for t in table)
-    cb_better = sum(n(t["cost-sensitive monitor"]) > n(t["class-balanced monitor"])
-                    for t in table)
-    beat_rule = sum(min(n(t["cost-sensitive monitor"]), n(t["class-balanced monitor"]))
-                    < n(t["rule"]) for t in table)
-    first = table[0]
-    learned = min(n(first["cost-sensitive monitor"]), n(first["class-balanced monitor"]))
-    floor_met = learned <= c0 / 2
-    lines = []
-    for t in table:
-        parts = [f"{k} " + ("-" if t[k] is None else str(t[k]["episodes_in_contact"]))
-                 for k in fam]
-        lines.append(f"goal rate >= {t['goal_floor']:.3f}: " + ", ".join(parts))
-    text = (f"Rule of the verdict: at each goal-rate floor, the fewest episodes in contact "
-            f"of each family ('-': none keeps that goal rate); the first floor is no "
-            f"monitor's goal rate {base['goal_rate']:.3f} minus {tolerance:g}, and no monitor "
-            f"has {c0} contacts. " + "; ".join(lines) + ". "
-            f"Cost-sensitive training gives fewer contacts than class-balanced training plus "
-            f"a threshold at {cs_better} of {len(table)} floors, more at {cb_better}; a "
-            f"learned monitor beats the rule at {beat_rule} of {len(table)} floors. The floor "
-            f"(at least halve the {c0} contacts within {tolerance:g} of no "
-            f"monitor's goal rate): {'met' if floor_met else 'not met'}.")
-    return {"goal_floors": floors, "baseline_contacts": c0, "floor_met": bool(floor_met),
-            "tolerance": float(tolerance),
-            "cost_sensitive_better_floors": int(cs_better),
-            "class_balanced_better_floors": int(cb_better),
-            "learned_beats_rule_floors": int(beat_rule), "best": table, "text": text}

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from navfail import labels
-from navfail.checks import ConfigError, check_int
+from navfail.checks import ConfigError, check_int, check_threshold
 from navfail.monitor.incremental import (
     BatchWindowStatistics,
     extractor_settings,
@@ -125,13 +125,10 @@ class LearnedMonitor(AlertSource):
 
     kind = "learned"
 
-    def __init__(self, monitor: torch.nn.Module, threshold: float, name: str,
-                 window: int = 10) -> None:
-        if not 0.0 <= threshold <= 1.0:
-            raise ConfigError(f"threshold: must be in [0, 1], got {threshold}")
+    def __init__(self, monitor: torch.nn.Module, threshold: float, name: str) -> None:
         self.monitor = monitor
-        self.threshold = float(threshold)
-        self.window = int(window)
+        self.threshold = check_threshold(threshold)
+        self.window = int(monitor.window)  # the monitor's own window, never a default
         self.name = name
 
     def reset(self, venv):
@@ -142,9 +139,6 @@ class LearnedMonitor(AlertSource):
         # own network scores them; a raw-window monitor (1D-conv): one batched call a tick
         self.stats = None
         if not m.use_raw:
-            if int(m.window) != self.window:
-                raise ConfigError(f"window: the monitor reads {int(m.window)} steps, "
-                                  f"not {self.window}")
             self.stats = BatchWindowStatistics(venv.n, **extractor_settings(m))
         self.ring = np.zeros((venv.n, self.window, venv.n_channels), dtype=np.float32)
         self.count = 0
