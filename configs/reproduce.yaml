@@ -61,7 +61,7 @@ analyses:
     variants:                 # each changes the default data config at layout seed 0
       per_episode_maps: {layouts: per_episode}
       sensed: {sensing: sensed}
-      old_controller_sensed:  # pre-#10 maps, walls and controller, beam-only sensing
+      old_controller_sensed:  # the maps, walls and controller before the shared-maps scenario, beam-only sensing
         layouts: per_episode
         sensing: sensed
         world: {walls: true}

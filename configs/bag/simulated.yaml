@@ -1,4 +1,4 @@
-# The topics of a bag written by `scripts/simulate.py export_bag=...` (navfail.data.bags.write_bag)
+# The topics of a bag written by `scripts/simulate.py export_bag=...` (navfail.data.sim_recordings.write_bag)
 defaults:
   - default
   - _self_

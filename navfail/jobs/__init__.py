@@ -4,7 +4,9 @@ Each job is a function of its composed config, made an entry point by
 :func:`hydra_job`: Hydra reads ``configs/<name>.yaml`` of the checkout (the
 ``NAVFAIL_ROOT`` the script sets), and a bad setting is one line and exit status 2
 (:func:`navfail.cli.run_validated`). Called with a config (``main(cfg)``), the job
-runs on it directly, as a Hydra main does. Nothing below ``navfail.jobs`` imports it.
+runs on it directly, as a Hydra main does; a job that reads Hydra's runtime settings
+(``HydraConfig``: train, reproduce) needs them set, as Hydra sets them. Nothing below
+``navfail.jobs`` imports it.
 """
 
 from __future__ import annotations

@@ -5,8 +5,9 @@
 - :mod:`~navfail.monitor.meta`: the typed monitor record (:class:`MonitorMeta`);
 - :mod:`~navfail.monitor.export`: a checkpoint to a monitor file;
 - :mod:`~navfail.monitor.formats`: ONNX and ``torch.export`` (``.pt2``) monitors;
-- :mod:`~navfail.monitor.streaming` and :mod:`~navfail.monitor.incremental`: one tick at
-  a time, with running window statistics.
+- :mod:`~navfail.monitor.streaming`, :mod:`~navfail.monitor.incremental` and
+  :mod:`~navfail.monitor.numpy_networks`: one tick at a time, with running window
+  statistics and the network as NumPy products of its weights.
 
 It imports no simulator, data source or experiment (``tests/test_layers.py``).
 """
