@@ -23,6 +23,7 @@ from navfail.checks import (
     bounds,
     check_choice,
     check_int,
+    check_number,
     from_mapping,
 )
 from navfail.labels import CostLevels
@@ -45,8 +46,7 @@ def threshold_for_fpr(proba: np.ndarray, target: np.ndarray, target_fpr: float) 
     Alerts are ``proba >= threshold``. With ties the rate can fall below the target;
     it never exceeds it.
     """
-    if not 0.0 <= float(target_fpr) <= 1.0:
-        raise ConfigError(f"target_fpr: must be in [0, 1], got {target_fpr!r}")
+    check_number("target_fpr", target_fpr, 0.0, 1.0)
     p, y = _check(proba, target)
     neg = np.sort(p[y == 0])[::-1]
     if len(neg) == 0:
@@ -151,9 +151,7 @@ def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     >>> crc_threshold(p, c, ep, alpha=0.05).threshold  # and the 0.8 one (cost 5)
     0.9
     """
-    a = float(alpha)
-    if not 0.0 < a < 1.0:
-        raise ConfigError(f"calibration.alpha: must be in (0, 1), got {alpha!r}")
+    a = check_number("calibration.alpha", alpha, 0.0, 1.0, open_low=True, open_high=True)
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     share, inv = episode_losses(cost, episode, loss, levels)
     if len(p) != len(share) or len(p) == 0:
@@ -207,8 +205,7 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     construction, so the mean realised risk over splits should not exceed ``alpha``
     beyond Monte-Carlo error.
     """
-    if not 0.0 < cal_share < 1.0:
-        raise ConfigError(f"cal_share: must be in (0, 1), got {cal_share!r}")
+    check_number("cal_share", cal_share, 0.0, 1.0, open_low=True, open_high=True)
     check_int("n_splits", n_splits, low=1)
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     share, inv = episode_losses(cost, episode, loss, levels)

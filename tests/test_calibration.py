@@ -89,7 +89,7 @@ def test_alpha_below_the_floor_names_the_calibration_size_it_needs():
 
 
 @pytest.mark.parametrize("kwargs, msg", [
-    ({"alpha": 0.0}, r"calibration.alpha: must be in \(0, 1\)"),
+    ({"alpha": 0.0}, r"calibration.alpha: must be a finite number in \(0, 1\)"),
     ({"alpha": 0.05, "loss": "worst"}, "calibration.loss: unknown 'worst'; allowed: "
                                        "missed_cost, missed_high_severity"),
 ])

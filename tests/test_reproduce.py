@@ -161,14 +161,14 @@ def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_e
     ("analysis=[models,nope]", "analysis: unknown 'nope'"),
     ("analyses.models.models=[lr,svm]", "analyses.models.models: unknown model 'svm'; allowed:"),
     ("analyses.frontier.fprs=[0.1,1.5]", "analyses.frontier.fprs: must be a finite number in"),
-    ("analyses.sensitivity.cost_ratios=[[1,2]]", "analyses.sensitivity.cost_ratios: each ratio"),
+    ("analyses.sensitivity.cost_ratios=[[1,2]]", "analyses.sensitivity.cost_ratios: must be three positive"),
     ("analyses.guarantees.losses=[worst]", "analyses.guarantees.losses: unknown 'worst'"),
     ("analyses.guarantees.runs=[{model: svm, weightings: [fixed]}]",
      "analyses.guarantees.runs: unknown model 'svm'"),
     ("+analyses.closed_loop.policies=[brake]",
      "analyses.closed_loop.policies: unknown 'brake'"),
     ("+analyses.closed_loop.weighting_params.fixd.lam=1",
-     "analyses.closed_loop.weighting_params.fixd: not among the weightings"),
+     "analyses.closed_loop.weighting_params.fixd: unknown setting"),
 ])
 def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path):
     """In-process: the checks ``scripts/reproduce.py`` runs before any work (its exit code

@@ -147,7 +147,8 @@ def check_config(c: dict[str, Any]) -> None:
         try:
             CostLevels(tuple(check_list("analyses.sensitivity.cost_ratios", r)))
         except ConfigError as e:
-            raise ConfigError(f"analyses.sensitivity.{e}") from None
+            why = str(e).split(": ", 1)[-1]
+            raise ConfigError(f"analyses.sensitivity.cost_ratios: {why}") from None
     check_int("analyses.paired.n_boot", a["paired"]["n_boot"], low=1)
     _check_guarantees(a["guarantees"], models)
     lg = a["logs"]

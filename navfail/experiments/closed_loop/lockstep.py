@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from navfail import labels
-from navfail.checks import ConfigError, check_int, check_threshold
+from navfail.checks import ConfigError, check_int, check_number, check_threshold
 from navfail.monitor.incremental import (
     BatchWindowStatistics,
     extractor_settings,
@@ -55,8 +55,7 @@ class Policy:
         if self.mode not in POLICIES:
             raise ConfigError(f"policy.mode: unknown {self.mode!r}; allowed: "
                              f"{', '.join(POLICIES)}")
-        if not 0.0 <= self.speed_scale <= 1.0:
-            raise ConfigError(f"policy.speed_scale: must be in [0, 1], got {self.speed_scale}")
+        check_number("policy.speed_scale", self.speed_scale, 0.0, 1.0)
         for name in ("on_ticks", "off_ticks"):
             check_int(f"policy.{name}", getattr(self, name), low=1)
 

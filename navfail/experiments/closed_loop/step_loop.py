@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from navfail import labels
-from navfail.checks import ConfigError
+from navfail.checks import ConfigError, check_number
 from navfail.sim.env import NavigationEnv
 from navfail.sim.scenarios import SimConfig
 
@@ -69,8 +69,7 @@ def run_condition(cfg: SimConfig, seed: int, n_episodes: int,
     """Summary over episodes ``0 .. n_episodes-1`` of dataset (cfg, seed)."""
     if mode not in MODES:
         raise ConfigError(f"mode: unknown {mode!r}; allowed: {', '.join(MODES)}")
-    if not 0.0 <= speed_scale <= 1.0:
-        raise ConfigError(f"speed_scale: must be in [0, 1], got {speed_scale}")
+    check_number("speed_scale", speed_scale, 0.0, 1.0)
     confs = cfg.assign_configurations(seed)
     names = cfg.configuration_names
     env = NavigationEnv(cfg, configuration=names[0], seed=seed)
