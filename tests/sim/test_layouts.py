@@ -63,7 +63,7 @@ def test_layout_bytes_are_deterministic_in_chunks():
     ("n_layouts", 0, "data.n_layouts: must be an integer >= 1"),
     ("layout_seed", -1, "data.layout_seed"),
     ("sensing", "lidar", "data.sensing: unknown 'lidar'; allowed: paper, sensed"),
-    ("protocol", "bogus", "data.protocol: unknown 'bogus' for simulated data"),
+    ("protocol", "bogus", "data.protocol: unknown 'bogus'; allowed: group_kfold, layout_kfold"),
 ])
 def test_bad_layout_and_sensing_settings(field, value, match):
     with pytest.raises(ValueError, match=match):
