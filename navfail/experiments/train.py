@@ -219,6 +219,10 @@ def train(cfg: DictConfig) -> dict:
     print(format_cv_table(summary))
     write_json(out_dir / "metrics.json", summary)
     print(f"run folder: {out_dir}")
+    saved = [r["checkpoint"] for r in results if r["checkpoint"]]
+    if saved:  # Lightning models; trees have no checkpoint
+        print(f"checkpoints: {Path(saved[0]).parent.parent} (fold_<k>/best.ckpt; export with "
+              f"scripts/export.py ckpt={saved[0]})")
     return summary
 
 
