@@ -60,7 +60,8 @@ def test_gymnasium_checker_and_registration():
         # the checker's advice (normalised action box, a finite distance bound) is not a
         # failure: the action is a physical (v, omega) command, the distance unbounded
         warnings.filterwarnings("ignore", message=".*(symmetric and normalized|infinity).*")
-        check_env(NavigationEnv(seed=0))
+        # made through the registry, so the checker also renders every render mode
+        check_env(gym.make(ENV_ID, seed=0).unwrapped)
     env = gym.make(ENV_ID, seed=3)
     obs, _ = env.reset(seed=5)
     ref, _ = NavigationEnv(seed=3).reset(seed=5)
