@@ -53,10 +53,10 @@ class FixedParams:
 
 
 @dataclass(frozen=True)
-class DynamicParams:
-    """``w = 1 + lam C_dyn``, ``C_dyn = c (1 + s (alpha V + beta U + gamma P))`` (3.3)."""
+class _ContextCoefficients:
+    """The dynamic consequence's context coefficients, shared by both context schemes:
+    ``C_dyn = c (1 + s (alpha V + beta U + gamma P))``, ``s = coef_scale``."""
 
-    lam: float = field(default=2.0, metadata=_COEF)
     alpha: float = field(default=0.5, metadata=_COEF)
     beta: float = field(default=1.0, metadata=_COEF)
     gamma: float = field(default=1.5, metadata=_COEF)
@@ -64,16 +64,19 @@ class DynamicParams:
 
 
 @dataclass(frozen=True)
-class AdaptiveParams:
+class DynamicParams(_ContextCoefficients):
+    """``w = 1 + lam C_dyn`` (section 3.3)."""
+
+    lam: float = field(default=2.0, metadata=_COEF)
+
+
+@dataclass(frozen=True)
+class AdaptiveParams(_ContextCoefficients):
     """``w = 1 + lam_i C_dyn``, ``lam_i = lam0 (1 + s (eta U + rho P))`` (3.4)."""
 
     lam0: float = field(default=1.5, metadata=_COEF)
-    alpha: float = field(default=0.5, metadata=_COEF)
-    beta: float = field(default=1.0, metadata=_COEF)
-    gamma: float = field(default=1.5, metadata=_COEF)
     eta: float = field(default=1.0, metadata=_COEF)
     rho: float = field(default=2.0, metadata=_COEF)
-    coef_scale: float = field(default=1.0, metadata=_COEF)
 
 
 #: Each scheme's parameters, declared with their bounds.
