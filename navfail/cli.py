@@ -35,13 +35,14 @@ def configs_dir() -> Path:
     return Path(root).resolve() / "configs"
 
 
-def data_config(name: str, configs: str | Path) -> dict[str, Any]:
+def data_config(name: str, configs: str | Path | None = None) -> dict[str, Any]:
     """``configs/data/<name>.yaml`` composed as Hydra composes it for a job (its label
     rule and window settings come from the ``labels`` and ``windows`` groups), as a dict.
     """
     from hydra import compose, initialize_config_dir
 
-    with initialize_config_dir(str(Path(configs).resolve()), version_base="1.3"):
+    root = configs_dir() if configs is None else Path(configs).resolve()
+    with initialize_config_dir(str(root), version_base="1.3"):
         cfg = compose(f"data/{name}")
     return OmegaConf.to_container(cfg["data"], resolve=True)
 

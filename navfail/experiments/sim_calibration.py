@@ -22,7 +22,7 @@ import copy
 import itertools
 import math
 
-from navfail.cli import configs_dir, data_config
+from navfail.cli import data_config
 from navfail.data.simulated import summarize, summarize_windows
 from navfail.paper import PRIMARY_DATASET
 from navfail.sim import SimConfig, simulate
@@ -36,7 +36,7 @@ GRID = {"controller.front_half_angle_deg": [90.0], "controller.slow_dist": [2.0,
 
 def measure(over: dict, seed: int = 0) -> dict[str, float]:
     """Label statistics of the primary dataset with dotted-key overrides ``over``."""
-    d = data_config("sim", configs_dir())
+    d = data_config("sim")
     windows = WindowConfig.from_dict(d.pop("windows"))
     d = copy.deepcopy(d)
     for key, v in over.items():

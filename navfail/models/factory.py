@@ -83,7 +83,7 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
 
     def factory() -> Estimator:
         try:
-            return instantiate(cfg, _convert_="all", **extra).validate()
+            return instantiate(cfg, _convert_="all", **extra)
         except InstantiationException as e:  # Hydra wraps our own setting errors
             if isinstance(e.__cause__, ConfigError):
                 raise e.__cause__ from None
@@ -93,5 +93,5 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
                                   f"{cfg.get('_target_')}") from None
             raise
 
-    factory()  # every setting checked now, before any data is built
+    factory().validate()  # every setting checked now, before any data; fit checks again
     return factory

@@ -45,11 +45,6 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"ckpt: {p} is not a navfail Lightning model (arch "
                          f"{hp.get('arch')!r}); exportable: {', '.join(ARCHS)}; tree models "
                          "(rf, xgb) cannot be exported as TorchScript")
-    meta = MonitorMeta.from_dict(ck.get("navfail") or {}, f"ckpt: {p}")
-    FoldScalers.from_dict((ck.get("navfail") or {}).get("scalers"), f"ckpt: {p}")
-    if meta.feature_config is None:
-        raise ConfigError(f"ckpt: {p} has no feature configuration (trained on UCI); only "
-                         "models of simulated data or episode logs can be exported")
     return ck
 
 
@@ -57,8 +52,9 @@ def build_monitor(ck: dict[str, Any], threshold: float | None = None,
                   where: str = "the checkpoint") -> Monitor:
     """The (unscripted) monitor of a loaded checkpoint (``where``: its file, for errors)."""
     hp = ck["hyper_parameters"]
-    meta = MonitorMeta.from_dict(ck["navfail"], f"ckpt: {where}")
-    scalers = FoldScalers.from_dict(ck["navfail"].get("scalers"), f"ckpt: {where}")
+    record = ck.get("navfail") or {}
+    meta = MonitorMeta.from_dict(record, f"ckpt: {where}")
+    scalers = FoldScalers.from_dict(record.get("scalers"), f"ckpt: {where}")
     net = build_net(hp["arch"], n_features=hp["n_features"], n_channels=hp["n_channels"],
                     **(hp.get("net") or {}))
     state = {k[len("net."):]: v for k, v in (ck.get("state_dict") or {}).items()
@@ -84,15 +80,15 @@ def build_monitor(ck: dict[str, Any], threshold: float | None = None,
     if hp["arch"] != meta.arch:
         raise ConfigError(f"ckpt: {where}: its model is a {hp['arch']!r} network, its "
                           f"monitor record says {meta.arch!r}")
-    return make_monitor(net, meta, scalers, threshold)
+    return make_monitor(net, meta, scalers, threshold, where)
 
 
 def make_monitor(net: torch.nn.Module, meta: MonitorMeta, scalers: FoldScalers,
-                 threshold: float | None = None) -> Monitor:
+                 threshold: float | None = None, where: str = "the fold") -> Monitor:
     """Assemble a monitor from a trained network, its fold's record and scalers; a
     ``threshold`` given here replaces the record's (and its calibration)."""
     if meta.feature_config is None or meta.channels is None:
-        raise ConfigError("ckpt: its data has no monitor channels (the UCI recording); "
+        raise ConfigError(f"ckpt: {where} has no feature configuration (trained on UCI); "
                           "only models of simulated data or episode logs can be exported")
     extractor = FeatureExtractor(**meta.feature_config)
     if threshold is not None:
