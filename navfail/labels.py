@@ -36,6 +36,20 @@ SEVERITY_NAMES = ("normal", "path_deviation", "near_miss", "collision")
 DEFAULT_COSTS = (1.0, 5.0, 25.0)
 
 
+def check_costs(name: str, costs: Sequence[float]) -> tuple[float, float, float]:
+    """Three positive, non-decreasing costs (path deviation, near-miss, collision), or a
+    :class:`ConfigError` naming ``name``."""
+    try:
+        c = tuple(float(v) for v in costs)
+    except (TypeError, ValueError):
+        c = ()
+    if len(c) != 3 or not all(np.isfinite(v) and v > 0 for v in c) or list(c) != sorted(c):
+        raise ConfigError(f"{name}: must be three positive, non-decreasing costs "
+                          f"(path deviation, near-miss, collision), got "
+                          f"{list(costs) if isinstance(costs, Sequence) else costs!r}")
+    return c  # type: ignore[return-value]
+
+
 @dataclass(frozen=True)
 class CostLevels:
     """The cost of each severity level above normal (path deviation, near-miss,
@@ -44,14 +58,7 @@ class CostLevels:
     costs: tuple[float, float, float] = DEFAULT_COSTS
 
     def __post_init__(self) -> None:
-        try:
-            c = tuple(float(v) for v in self.costs)
-        except (TypeError, ValueError):
-            c = ()
-        if len(c) != 3 or not all(np.isfinite(v) and v > 0 for v in c) or list(c) != sorted(c):
-            raise ConfigError(f"cost_ratio: must be three positive, non-decreasing costs "
-                              f"(path deviation, near-miss, collision), got {list(self.costs)}")
-        object.__setattr__(self, "costs", c)
+        object.__setattr__(self, "costs", check_costs("cost_ratio", self.costs))
 
     @property
     def high_severity(self) -> float:

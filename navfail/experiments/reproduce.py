@@ -39,7 +39,7 @@ from navfail.experiments.analyses import NAMES, run_analysis, sections, verdicts
 from navfail.experiments.analyses.context import Context
 from navfail.experiments.analyses.verdicts import GAIN_RULE
 from navfail.files import copy_file, jsonable, write_json, write_text
-from navfail.labels import CostLevels
+from navfail.labels import check_costs
 from navfail.models.factory import estimator_factory
 from navfail.report.reproduction import render, write_tables
 from navfail.sim import SimConfig
@@ -144,11 +144,8 @@ def check_config(c: dict[str, Any]) -> None:
                            min_len=1):
         check_int("analyses.scenarios.layout_seeds", seed, low=0)
     for r in check_list("analyses.sensitivity.cost_ratios", a["sensitivity"]["cost_ratios"]):
-        try:
-            CostLevels(tuple(check_list("analyses.sensitivity.cost_ratios", r)))
-        except ConfigError as e:
-            why = str(e).split(": ", 1)[-1]
-            raise ConfigError(f"analyses.sensitivity.cost_ratios: {why}") from None
+        check_costs("analyses.sensitivity.cost_ratios",
+                    check_list("analyses.sensitivity.cost_ratios", r))
     check_int("analyses.paired.n_boot", a["paired"]["n_boot"], low=1)
     _check_guarantees(a["guarantees"], models)
     lg = a["logs"]

@@ -137,10 +137,7 @@ class Labels:
         if not self.collision_m < self.near_miss_m:
             raise ConfigError(f"{prefix}: need 0 < collision_m < near_miss_m, got "
                               f"{self.collision_m}, {self.near_miss_m}")
-        try:
-            labels.CostLevels(self.cost_ratio)
-        except ConfigError as e:
-            raise ConfigError(f"{prefix}.{e}") from None
+        labels.check_costs(f"{prefix}.cost_ratio", self.cost_ratio)
 
 
 def _default_scenarios() -> dict[str, Scenario]:
