@@ -2,8 +2,8 @@
 # python scripts/reproduce.py analysis=ablation    one analysis
 # python scripts/reproduce.py profile=quick        every analysis on a small dataset
 # python scripts/reproduce.py analysis=logs data.logs.path=robot.parquet   your own logs
-# python scripts/reproduce.py -m analysis=models,uci,ablation hydra/launcher=joblib
-#   (parallel; then `python scripts/reproduce.py analysis=report` assembles)
+# python scripts/reproduce.py launcher=ray launcher.address=auto   on a Ray cluster
+# python scripts/reproduce.py launcher=submitit launcher.slurm_partition=cpu   on SLURM
 defaults:
   - data@data.sim: sim
   - data@data.sim_collision: sim_collision
@@ -19,6 +19,7 @@ defaults:
   - weighting@weightings.fixed: fixed
   - weighting@weightings.dynamic: dynamic
   - weighting@weightings.adaptive: adaptive
+  - launcher: local     # where the tasks run: local | ray | submitit (configs/launcher/)
   - paths: default
   - hydra: default
   - _self_

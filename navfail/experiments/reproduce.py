@@ -35,9 +35,11 @@ from navfail.checks import (
     reject_unknown,
 )
 from navfail.data.logs import LabelThresholds
-from navfail.experiments.analyses import NAMES, run_analysis, sections, verdicts
+from navfail.experiments import launchers
+from navfail.experiments.analyses import ANALYSES, NAMES, run_analysis, sections, verdicts
 from navfail.experiments.analyses.context import Context
 from navfail.experiments.analyses.verdicts import GAIN_RULE
+from navfail.experiments.launchers import LauncherSettings, task_threads
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.labels import check_costs
 from navfail.models.factory import estimator_factory
@@ -303,35 +305,48 @@ def reproduce(cfg: DictConfig) -> Path:
                               "data.logs.path=<file.parquet or folder> (docs/logs.md)")
         names.remove("logs")  # `all`: every analysis that applies
     check_config(c)
+    launcher = LauncherSettings.from_dict(c["launcher"])
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     store = Path(c["paths"]["cache_dir"]) / "reproduce"
     results: dict[str, dict] = {}
     code = code_digest()
-    for name in names:
-        key = analysis_key(c, name, code)
-        path = store / "analyses" / f"{name}-{key}.json"
-        fig_dir = store / "figures" / f"{name}-{key}"
-        res, why = (None, None) if c["force"] else _load_result(path, fig_dir)
-        if res is not None:
-            res["reused"] = True
-        elif compute:
-            print(f"[reproduce] {name} ...", flush=True)
-            res = run_analysis(name, Context(c, store, fig_dir))
-            res["peak_rss_mb"] = peak_rss_mb()  # of the process so far: which analysis peaks
-            try:
-                store_result(path, res)
-            except OSError as e:  # a full disk or read-only store: keep the result
-                log.warning("could not store %s (%s); the report still uses it", path, e)
-            print(f"[reproduce] {name} done in {res['seconds']:.1f} s (peak memory so far "
-                  f"{res['peak_rss_mb']:,.0f} MB)", flush=True)
-            res["reused"] = False
-        else:
-            print(f"[reproduce] {name}: nothing {'usable ' if why else ''}stored for this "
-                  f"config{f' ({why})' if why else ''}, skipped", flush=True)
-            continue
-        for fig in res.get("figures", []):
-            copy_file(fig_dir / fig, out_dir / "figures" / fig)
-        results[name] = res
+    where = {name: (store / "analyses" / f"{name}-{key}.json",
+                    store / "figures" / f"{name}-{key}")
+             for name in names for key in [analysis_key(c, name, code)]}
+    stored = {name: (None, None) if c["force"] else _load_result(*where[name])
+              for name in names}
+    todo = [n for n in names if compute and stored[n][0] is None]
+    failed: list[str] = []
+    with launchers.engine(launcher) as tasks:
+        needs = {n: submit_tasks(n, c, store, where[n], tasks) for n in todo}
+        for name in names:
+            path, fig_dir = where[name]
+            res, why = stored[name]
+            if name in todo:
+                if errors := tasks.wait(needs[name]):
+                    failed += errors
+                    continue
+                if needs[name] and ANALYSES[name].standalone:  # a worker computed it
+                    res, why = _load_result(path, fig_dir)
+            if res is not None:
+                res["reused"] = name not in todo
+            elif compute:
+                print(f"[reproduce] {name} ...", flush=True)
+                with task_threads(launcher.threads_per_task):  # as a worker runs it
+                    res = compute_analysis(name, c, store, fig_dir, path)
+                print(f"[reproduce] {name} done in {res['seconds']:.1f} s (peak memory so "
+                      f"far {res['peak_rss_mb']:,.0f} MB)", flush=True)
+                res["reused"] = False
+            else:
+                print(f"[reproduce] {name}: nothing {'usable ' if why else ''}stored for "
+                      f"this config{f' ({why})' if why else ''}, skipped", flush=True)
+                continue
+            for fig in res.get("figures", []):
+                copy_file(fig_dir / fig, out_dir / "figures" / fig)
+            results[name] = res
+    if failed:
+        raise RuntimeError(f"{len(failed)} tasks failed (what finished is stored: a re-run "
+                           "computes only the rest): " + "; ".join(failed))
     write_tables(results, out_dir)
     write_json(out_dir / "results.json", results)
     meta = {"command": "python scripts/reproduce.py" + "".join(
@@ -352,6 +367,50 @@ def reproduce(cfg: DictConfig) -> Path:
                                                           "figures/reproduction", GAIN_RULE))
     print(f"report: {out_dir / 'REPRODUCTION.md'}")
     return out_dir
+
+
+def compute_analysis(name: str, c: dict[str, Any], store: Path, fig_dir: Path,
+                     path: Path) -> dict[str, Any]:
+    """Compute analysis ``name`` and store its result at ``path`` (also what a launcher's
+    worker runs for an analysis that reads no cross-validation)."""
+    res = run_analysis(name, Context(c, store, fig_dir))
+    res["peak_rss_mb"] = peak_rss_mb()  # of the process so far: which analysis peaks
+    try:
+        store_result(path, res)
+    except OSError as e:  # a full disk or read-only store: keep the result
+        log.warning("could not store %s (%s); the report still uses it", path, e)
+    return res
+
+
+def submit_tasks(name: str, c: dict[str, Any], store: Path, where: tuple[Path, Path],
+                 tasks: launchers.Engine) -> list[str]:
+    """Hand the engine ``tasks`` what analysis ``name`` needs computed; the keys to wait
+    for. An analysis that reads no cross-validation (the closed loop) is one task when the
+    engine runs tasks beside each other; any other analysis is run on stand-in predictions
+    (:func:`navfail.experiments.runs.stand_in`) to find each cross-validation it reads
+    that the store lacks, each handed over as soon as it is found, so that the workers
+    fit while the rest is planned."""
+    import tempfile
+
+    path, fig_dir = where
+    if ANALYSES[name].standalone:
+        if not tasks.settings.parallel:
+            return []
+        return [tasks.submit(launchers.AnalysisTask(name, json.dumps(c, default=str),
+                                                    str(store), str(fig_dir), str(path)))]
+    keys: list[str] = []
+
+    class Plan(list):
+        def append(self, task: launchers.CVTask) -> None:
+            keys.append(tasks.submit(task))
+
+    with tempfile.TemporaryDirectory() as scratch:  # the stand-ins' figures
+        try:
+            ANALYSES[name].run(Context(c, store, Path(scratch), plan=Plan()))
+        except Exception as e:  # planning only: the analysis itself runs later
+            log.info("planning %s stopped early (%s: %s); it computes the rest itself",
+                     name, type(e).__name__, e)
+    return keys
 
 
 def peak_rss_mb() -> float:

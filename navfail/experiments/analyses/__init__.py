@@ -38,12 +38,15 @@ Claim = Callable[[dict[str, dict]], "dict[str, str] | None"]
 class Analysis(NamedTuple):
     """One analysis: its name (``analysis=<name>``), report title and function, and the
     claims it judges, each with its rule (:mod:`~navfail.experiments.analyses.verdicts`:
-    a function of the results returning the verdict, or None when untested)."""
+    a function of the results returning the verdict, or None when untested). A
+    ``standalone`` analysis reads no cross-validation from the store: a launcher runs it
+    as one task beside the cross-validations (:mod:`navfail.experiments.launchers`)."""
 
     name: str
     title: str
     run: Callable[[Context], dict[str, Any]]
     claims: tuple[Claim, ...] = ()
+    standalone: bool = False
 
 
 REGISTRY: tuple[Analysis, ...] = (
@@ -71,7 +74,8 @@ REGISTRY: tuple[Analysis, ...] = (
     Analysis("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda "
              "curve)", figures.figures),
     Analysis("closed_loop", "13. Closed-loop frontier: monitors, rules and an oracle "
-             "(beyond the paper)", simulator.closed_loop, (V.claim_closed_loop,)),
+             "(beyond the paper)", simulator.closed_loop, (V.claim_closed_loop,),
+             standalone=True),
     Analysis("scenarios", "14. How the conclusions depend on the simulator (beyond the "
              "paper)", simulator.scenarios, (V.claim_floors,)),
     Analysis("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)",
@@ -82,6 +86,7 @@ REGISTRY: tuple[Analysis, ...] = (
              "(data.logs.path; beyond the paper)", logs.logs),
 )
 NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)
+ANALYSES: dict[str, Analysis] = {a.name: a for a in REGISTRY}
 
 
 def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
@@ -101,7 +106,7 @@ def sections() -> list[tuple[str, str]]:
 def run_analysis(name: str, ctx: Context) -> dict[str, Any]:
     """Run one analysis, timing it."""
     t0 = time.perf_counter()
-    out = {a.name: a for a in REGISTRY}[name].run(ctx)
+    out = ANALYSES[name].run(ctx)
     out["seconds"] = time.perf_counter() - t0
     out["cv_seconds"] = sum(ctx.cv_seconds.values())
     return out

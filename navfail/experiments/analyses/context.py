@@ -4,19 +4,21 @@ shared cross-validation store (every run a :class:`~navfail.experiments.spec.Run
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 from navfail.data.load import load_table
 from navfail.data.table import FeatureTable
-from navfail.experiments.runs import CVRun, cv_predictions
+from navfail.experiments.runs import CVRun, cv_predictions, run_path, stand_in
 from navfail.experiments.spec import RunSpec
 
 
 class Context:
     """Resolved reproduction config, loaded tables and the run cache."""
 
-    def __init__(self, cfg: dict[str, Any], store: Path, fig_dir: Path) -> None:
+    def __init__(self, cfg: dict[str, Any], store: Path, fig_dir: Path,
+                 plan: list | None = None) -> None:
         self.cfg = cfg
         self.seed = int(cfg["seed"])
         self.n_folds = int(cfg["n_folds"])
@@ -28,11 +30,18 @@ class Context:
         self.derived_data: dict[str, dict[str, Any]] = {}
         #: fit + predict seconds of every cross-validation used, as first computed
         self.cv_seconds: dict[RunSpec, float] = {}
+        #: planning: the cross-validations the analysis needs that the store lacks are
+        #: appended here (as launcher tasks) and answered with stand-ins
+        self.plan = plan
+
+    def data_config(self, data: str) -> dict[str, Any]:
+        """The data config of ``data``: a derived one (a simulator variant) or the run's."""
+        return self.derived_data.get(data) or self.cfg["data"][data]
 
     def table(self, data: str) -> FeatureTable:
         if data not in self._tables:
-            spec = self.derived_data.get(data) or self.cfg["data"][data]
-            self._tables[data] = load_table(spec, self.seed, self.cfg["paths"]["cache_dir"])
+            self._tables[data] = load_table(self.data_config(data), self.seed,
+                                            self.cfg["paths"]["cache_dir"])
         return self._tables[data]
 
     def spec(self, data: str, model: str, scheme: str, params: dict | None = None,
@@ -48,6 +57,14 @@ class Context:
     def run(self, data: str, model: str, scheme: str, params: dict | None = None,
             **kw: Any) -> CVRun:
         spec = self.spec(data, model, scheme, params, **kw)
+        if self.plan is not None and not run_path(spec, self.table(data),
+                                                  self.store / "runs").exists():
+            from navfail.experiments.launchers import CVTask
+
+            self.plan.append(CVTask(spec, json.dumps(self.data_config(data), sort_keys=True),
+                                    self.seed, self.cfg["paths"]["cache_dir"],
+                                    str(self.store / "runs")))
+            return stand_in(spec, self.table(data))
         run = cv_predictions(spec, self.table(data), store=self.store / "runs")
         self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
         return run
