@@ -5,6 +5,8 @@
     python -m benchmarks train        # Lightning LR / MLP vs scikit-learn
     python -m benchmarks monitor      # exported monitor latency vs the in-Python pipeline
     python -m benchmarks closed_loop  # lockstep closed loop vs the step-by-step loop
+    python -m benchmarks import       # a folder of bags, one per worker vs serial
+    python -m benchmarks fit          # one fold of each model: 1 thread vs all, forest sizes
     python -m benchmarks all          # (make bench)
 
 Run from the checkout's root. Results are also written as JSON to
@@ -17,11 +19,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from benchmarks import closed_loop, features, monitor, sim, train
+from benchmarks import bag_import, closed_loop, features, fit, monitor, sim, train
 from benchmarks.common import ROOT
 
 BENCHES = {"sim": sim.run, "features": features.run, "train": train.run,
-           "monitor": monitor.run, "closed_loop": closed_loop.run}
+           "monitor": monitor.run, "closed_loop": closed_loop.run, "import": bag_import.run,
+           "fit": fit.run}
 
 
 def _positive(text: str) -> int:
@@ -49,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--latency-calls", type=_positive, default=3000)
     p.add_argument("--closed-loop-episodes", type=_positive, default=300)
     p.add_argument("--reference-closed-loop-episodes", type=_positive, default=20)
+    p.add_argument("--bags", type=_positive, default=8)
+    p.add_argument("--bag-episodes", type=_positive, default=20)
     p.add_argument("--full-mlp", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--out-dir", type=Path, default=ROOT / "logs" / "bench")
     args = p.parse_args(argv)

@@ -12,4 +12,6 @@ task_name: import_bag
 bags: null
 out: null
 overwrite: false    # replace an existing `out` (atomically)
+workers: 1          # bags read at a time, one per worker process (0: one per core); the
+                    # log is the same bytes whatever the number
 # labels written to the `severity` column: configs/labels/default.yaml

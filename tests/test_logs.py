@@ -233,6 +233,12 @@ def test_a_folder_of_bags_and_bad_bags(sim, tmp_path):
     settings = bags.BagImport.from_dict({"topics": TOPICS})
     log = bags.import_bags(tmp_path / "bags", settings)
     assert log.ids == ["b0", "b1"]
+    # one bag per worker process: the same log, byte for byte once written
+    parallel = bags.import_bags(tmp_path / "bags", settings, workers=2)
+    logs.write_log(tmp_path / "serial.parquet", log)
+    logs.write_log(tmp_path / "parallel.parquet", parallel)
+    assert (tmp_path / "serial.parquet").read_bytes() == (
+        tmp_path / "parallel.parquet").read_bytes()
     with pytest.raises(logs.LogError, match=r"no topic '/odometry' \(topics.odom\)"):
         bags.import_bags(tmp_path / "bags" / "b0",
                          bags.BagImport.from_dict({"topics": {**TOPICS, "odom": "/odometry"}}))

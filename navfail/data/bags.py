@@ -123,13 +123,25 @@ def _is_bag(p: Path) -> bool:
 
 
 def import_bags(path: str | Path, settings: BagImport,
-                thresholds: LabelThresholds | None = None) -> EpisodeLog:
+                thresholds: LabelThresholds | None = None, workers: int = 1) -> EpisodeLog:
     """Every bag under ``path`` as one episode log; episode ids are ``<bag name>`` or
     ``<bag name>/<k>`` where a bag splits into several. The per-tick ``severity``
-    column is the project's label of each tick (:func:`navfail.data.logs.label_log`)."""
+    column is the project's label of each tick (:func:`navfail.data.logs.label_log`).
+    ``workers > 1`` reads that many bags at a time, one per worker process; the log is
+    the same bytes (the bags are joined in the same order)."""
+    bags = bag_paths(path)
     parts = []
-    for bag in bag_paths(path):
-        parts.extend(_import_one(bag, settings))
+    if workers > 1 and len(bags) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, len(bags)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            for bag_parts in pool.map(_import_one, bags, [settings] * len(bags)):
+                parts.extend(bag_parts)
+    else:
+        for bag in bags:
+            parts.extend(_import_one(bag, settings))
     log = _log_of(parts, settings, thresholds)
     if log is None:
         raise ConfigError(f"bags: no episode of at least {settings.min_ticks} ticks with "

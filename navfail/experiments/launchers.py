@@ -189,18 +189,25 @@ class AnalysisTask:
 
 Task = CVTask | AnalysisTask
 
+#: Tables a worker keeps, the most recently used last: tasks of one data config follow
+#: each other, but the analyses interleave a few (a table is tens of MB)
 _TABLES: dict[tuple[str, int], Any] = {}
+KEEP_TABLES = 4
 
 
 def _table(data: str, seed: int, cache_dir: str | None) -> Any:
-    """The table of a data config, built once per worker process."""
+    """The table of a data config, built once per worker process (up to
+    :data:`KEEP_TABLES` kept)."""
     from navfail.data.load import load_table
 
     key = (data, seed)
-    if key not in _TABLES:
-        _TABLES.clear()  # one table at a time: a worker's memory stays that of one table
-        _TABLES[key] = load_table(json.loads(data), seed, cache_dir)
-    return _TABLES[key]
+    table = _TABLES.pop(key, None)
+    if table is None:
+        table = load_table(json.loads(data), seed, cache_dir)
+        while len(_TABLES) >= KEEP_TABLES:
+            _TABLES.pop(next(iter(_TABLES)))
+    _TABLES[key] = table
+    return table
 
 
 def _run_task(task: Task, threads: int) -> tuple[str, float]:

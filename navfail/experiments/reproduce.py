@@ -318,7 +318,9 @@ def reproduce(cfg: DictConfig) -> Path:
     todo = [n for n in names if compute and stored[n][0] is None]
     failed: list[str] = []
     with launchers.engine(launcher) as tasks:
-        needs = {n: submit_tasks(n, c, store, where[n], tasks) for n in todo}
+        # the analyses that are one task each first: the closed loop is the longest task
+        order = sorted(todo, key=lambda n: not ANALYSES[n].standalone)
+        needs = {n: submit_tasks(n, c, store, where[n], tasks) for n in order}
         for name in names:
             path, fig_dir = where[name]
             res, why = stored[name]

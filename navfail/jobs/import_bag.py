@@ -6,7 +6,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.checks import ConfigError, check_bool, check_path
+from navfail.checks import ConfigError, check_bool, check_int, check_path
 from navfail.jobs import hydra_job
 
 
@@ -21,10 +21,11 @@ def main(cfg: DictConfig) -> str:
                           "bags=my_bag/ out=runs.parquet")
     check_path("bags", cfg.bags)
     overwrite = check_bool("overwrite", cfg.overwrite)
+    workers = check_int("workers", cfg.workers, low=0) or _cores()
     out = check_log_target(check_path("out", cfg.out), overwrite)
     settings = BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
     th = LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels, resolve=True), "labels")
-    log = import_bags(cfg.bags, settings, th)
+    log = import_bags(cfg.bags, settings, th, workers=workers)
     path = write_log(out, log, overwrite=overwrite)
     counts = severity_counts(log)
     summary = {"bags": str(cfg.bags), "out": str(path), "episodes": log.n_episodes,
@@ -33,3 +34,10 @@ def main(cfg: DictConfig) -> str:
     print(f"{log.n_episodes} episode(s), {log.n_ticks} ticks written to {path}")
     print("  ticks by label: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     return str(path)
+
+
+def _cores() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+        os.cpu_count() or 1)

@@ -130,7 +130,10 @@ class LitClassifier(L.LightningModule):
         y = batch["target"].to(torch.int64)
         c = batch["cost"]
         n = len(y)
-        self.log(f"{stage}/loss", loss, on_epoch=True, prog_bar=stage == "val", batch_size=n)
+        # synchronised over the processes of a distributed fit (early stopping reads it);
+        # nothing to do in one process
+        self.log(f"{stage}/loss", loss, on_epoch=True, prog_bar=stage == "val", batch_size=n,
+                 sync_dist=True)
         for name, m in self.stage_metrics[stage].items():
             if name == "auroc":
                 m.update(p, y)
@@ -173,8 +176,9 @@ class LitClassifier(L.LightningModule):
 class BestStateKeeper(L.Callback):
     """Keep a copy of the weights at the lowest ``val/loss`` in memory.
 
-    The best epoch is restored after ``fit`` whether or not checkpoints are
-    written to disk.
+    The best epoch is restored at the end of ``fit`` (in every process of a distributed
+    fit, so that the weights a spawned fit hands back are the best epoch's) whether or
+    not checkpoints are written to disk.
     """
 
     def __init__(self, monitor: str = "val/loss") -> None:
@@ -189,6 +193,10 @@ class BestStateKeeper(L.Callback):
         if v is not None and float(v) < self.best:
             self.best = float(v)
             self.state = {k: t.detach().clone() for k, t in pl_module.state_dict().items()}
+
+    def on_fit_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if self.state is not None:
+            pl_module.load_state_dict(self.state)
 
 
 class SaveOnSigterm(Callback):
@@ -422,8 +430,6 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
                                   checkpoint=str(saved) if ok else None) from None
             finally:
                 lightning_log.setLevel(level)
-        if keeper is not None and keeper.state is not None:
-            module.load_state_dict(keeper.state)
         if ckpt_cb is not None and ckpt_cb.best_model_path:
             self.best_checkpoint_ = ckpt_cb.best_model_path
         # the trainer refers to the module and the data module and they to it: keep neither
