@@ -41,7 +41,19 @@ def run(args: argparse.Namespace) -> dict:
               f"{s_['windows_per_s']:>10,.0f} windows/s | in-Python p50 {e_['p50_us']:6.0f} us "
               f" p99 {e_['p99_us']:6.0f} us  {e_['windows_per_s']:>10,.0f} windows/s | p50 "
               f"ratio {e_['p50_us'] / s_['p50_us']:.2f}x")
+    out["trivial"] = _trivial(raw, args.latency_calls)
+    t50 = out["trivial"]["p50_us"]
+    print(f"  trivial TorchScript Linear + sigmoid (the floor of one TorchScript call) p50 "
+          f"{t50:.1f} us; monitor forward / trivial: " + ", ".join(
+              f"{n} {out[n]['scripted']['p50_us'] / t50:.1f}x" for n in monitors)
+          + " (target <= 4x)")
     out["push"] = _bench_push(monitors, table, args.latency_calls)
+    print("  StreamingMonitor.push / trivial: " + ", ".join(
+        f"{n} {out['push'][n]['incremental']['p50_us'] / t50:.2f}x" for n in monitors)
+        + " (target <= 0.5x)")
+    for n in monitors:
+        out[n]["forward_over_trivial"] = out[n]["scripted"]["p50_us"] / t50
+        out["push"][n]["push_over_trivial"] = out["push"][n]["incremental"]["p50_us"] / t50
     out["features"] = _bench_extractor(raw, args.latency_calls, table.info["feature_config"])
     f = out["features"]
     print(f"  features alone: scripted extractor p50 {f['scripted_p50_us']:.0f} us "
@@ -61,6 +73,23 @@ def run(args: argparse.Namespace) -> dict:
                   f" {r['windows_per_s']:>10,.0f} windows/s | TorchScript p50 / this "
                   f"{ratio:.2f}x | max |p - TorchScript| {r['max_abs_diff_vs_scripted']:.1e}")
     return out
+
+
+def _trivial(raw, calls: int) -> dict:
+    """Batch-1 latency of a TorchScript ``Linear(21, 1)`` + sigmoid on 1 thread: what one
+    TorchScript call costs with almost no work, the floor the monitor is measured against
+    (scripted, as the monitor is, rather than traced: the same graph of two operations)."""
+    import torch
+
+    from navfail.monitor.module import script
+
+    traced = script(torch.nn.Sequential(torch.nn.Linear(21, 1), torch.nn.Sigmoid()).eval())
+    x = torch.randn(max(len(raw), 1), 1, 21)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    lat = _call_latency_us(traced, x, calls)
+    torch.set_num_threads(threads)
+    return {"p50_us": float(np.percentile(lat, 50)), "p99_us": float(np.percentile(lat, 99))}
 
 
 def _latency(m, raw, args, threads: int) -> dict:

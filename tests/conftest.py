@@ -35,6 +35,9 @@ def _share_the_cores() -> None:
     # the children started with child_env
     os.environ["OMP_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = str(n)
     CHILD_THREADS["NUMBA_NUM_THREADS"] = str(n)
+    # the reproduction's tasks run in the test's own process (launcher.workers), unless a
+    # test asks for workers: the test processes already hold every core
+    os.environ["NAVFAIL_WORKERS"] = "1"
 
 
 _share_the_cores()

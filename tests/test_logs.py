@@ -381,6 +381,26 @@ def test_submitit_local_sweep(exported, tmp_path, script_env, python):
     assert res[1]["folds"][0]["fpr"] == here["folds"][0]["fpr"]
 
 
+def test_ray_sweep(exported, tmp_path, script_env, python):
+    """Two training jobs as Ray tasks on a local 2-CPU cluster the sweep starts
+    (``hydra/launcher=ray``, navfail's Hydra plugin), the same results as the same run
+    here."""
+    pytest.importorskip("ray", reason="the [cluster] extra (installed by the dev install)")
+    sweep = tmp_path / "sweep"
+    r = subprocess.run([python, str(ROOT / "scripts/train.py"), "-m", "hydra/launcher=ray",
+                        "hydra.launcher.ray.init.num_cpus=2", f"hydra.sweep.dir={sweep}",
+                        "data=logs", f"data.path={exported}", *SMALL, "fold=0",
+                        "weighting=class_balanced,fixed"],
+                       env=script_env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    res = [json.loads((sweep / str(k) / "metrics.json").read_text()) for k in (0, 1)]
+    assert [x["weighting"]["scheme"] for x in res] == ["class_balanced", "fixed"]
+    here = train_in_process(["data=logs", f"data.path={exported}", *SMALL, "fold=0",
+                             "weighting=fixed", "tensorboard=false",
+                             f"paths.cache_dir={tmp_path / 'cache'}"], tmp_path / "here")
+    assert res[1]["folds"][0]["hsr"] == here["folds"][0]["hsr"]
+
+
 def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, capsys,
                                     monkeypatch):
     """``analysis=logs``: the models x weightings table with the trivial rows and the

@@ -565,3 +565,63 @@ def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_
     assert r.returncode == 0, r.stderr[-3000:]
     computed = re.findall(r"^\[reproduce\] (\w+) \.\.\.$", r.stdout, flags=re.M)
     assert computed == ["robustness", "collision"]
+
+
+def _stored_runs(store) -> dict:
+    """Every stored cross-validation's arrays, as bytes, by file name."""
+    from navfail.data import cache
+
+    return {f.name: {k: v.tobytes() for k, v in cache.load(f)[0].items()}
+            for f in sorted((store / "reproduce" / "runs").glob("*.npz"))}
+
+
+def _tables(run_dir, names) -> dict:
+    res = json.loads((run_dir / "results.json").read_text())
+    return {n: (res[n]["tables"], res[n].get("facts")) for n in names}
+
+
+@pytest.mark.parametrize("launcher", [["launcher.workers=2"],
+                                      ["launcher=ray", "launcher.num_cpus=2"]],
+                         ids=["local_2_workers", "ray_local_cluster"])
+def test_every_launcher_stores_the_same_bytes(launcher, quick, tmp_path, script_env,
+                                              capsys, monkeypatch):
+    """The quick profile's ablation (five cross-validations) and closed loop (a task of
+    its own) on two local workers and on a local 2-CPU Ray cluster: every stored array
+    and every table as the quick profile computed them here, in one process."""
+    if launcher[0] == "launcher=ray":
+        pytest.importorskip("ray", reason="the [cluster] extra (installed by the dev install)")
+    names = ["ablation", "closed_loop"]
+    r = reproduce_here([f"analysis=[{','.join(names)}]", *launcher], tmp_path / "a",
+                       script_env, capsys, monkeypatch)
+    assert r.returncode == 0, r.stderr[-3000:]
+    engine = "2 worker processes" if launcher[0] != "launcher=ray" else "a local Ray cluster"
+    assert f"({engine}, 1 thread(s) each)" in r.stdout
+    assert "analysis closed_loop: " in r.stdout  # a worker computed it
+    ours = _stored_runs(tmp_path / "cache")
+    theirs = _stored_runs(quick["cache"])
+    assert len(ours) == 5 and ours == {k: theirs[k] for k in ours}
+    assert _tables(tmp_path / "a", names) == _tables(quick["out"], names)
+
+
+def test_a_rerun_computes_only_what_is_missing(quick, tmp_path, script_env, capsys,
+                                               monkeypatch):
+    """A cross-validation lost with its worker (its file gone) is the only one a re-run
+    computes, and it comes back the same bytes."""
+    script_env = _store_copy(quick, tmp_path, script_env)
+    runs = tmp_path / "cache" / "reproduce" / "runs"
+    before = _stored_runs(tmp_path / "cache")
+    lost = {f.name for f in runs.glob("sim-lr-adaptive-*.npz")}
+    for name in lost:
+        (runs / name).unlink()
+    for f in (tmp_path / "cache" / "reproduce" / "analyses").glob("ablation-*.json"):
+        f.unlink()
+    r = reproduce_here(["analysis=ablation"], tmp_path / "a", script_env, capsys, monkeypatch)
+    assert r.returncode == 0, r.stderr[-3000:]
+    after = _stored_runs(tmp_path / "cache")
+    again = set(after) - (set(before) - lost)
+    # only the lost runs the ablation reads were computed, each the same bytes as before
+    assert again and again <= lost
+    computed = re.findall(r"\[reproduce\]   \d+/\d+ (\S+)", r.stdout)
+    assert len(computed) == len(again)
+    assert all(c.startswith("sim/lr/adaptive") for c in computed)
+    assert after == {k: before[k] for k in after}
