@@ -68,3 +68,17 @@ def test_library_settings_that_navfail_sets_itself(table):
     est = XGBoostEstimator(n_estimators=5, tree_method="exact").fit(table.features,
                                                                    table.target)
     assert est.model_.get_params()["tree_method"] == "exact"
+
+
+def test_a_forest_draws_at_most_max_samples_windows_per_tree():
+    """A whole ``max_samples`` caps each tree's bootstrap draw; a table with fewer
+    windows draws them all, as with ``max_samples=None``."""
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(300, 4)).astype(np.float32)
+    y = (X[:, 0] + 0.3 * rng.normal(size=300) > 0).astype(np.int64)
+    whole = RandomForestEstimator(n_estimators=5, max_depth=4, max_samples=None).fit(X, y)
+    capped = RandomForestEstimator(n_estimators=5, max_depth=4, max_samples=1000).fit(X, y)
+    assert np.array_equal(whole.predict_proba(X), capped.predict_proba(X))
+    small = RandomForestEstimator(n_estimators=5, max_depth=4, max_samples=50).fit(X, y)
+    assert small.model_.max_samples == 50
+    assert not np.array_equal(whole.predict_proba(X), small.predict_proba(X))

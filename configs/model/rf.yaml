@@ -1,8 +1,9 @@
 # Random forest, paper 4.1: 300 trees, depth 12. Each tree grows on a bootstrap draw of
-# a quarter of the training windows (max_samples), not of all of them: 2.9x faster to
-# fit, AUROC 0.9863 against 0.9874 on fold 0 of the primary dataset (docs/deviations.md)
+# at most 12,000 training windows (max_samples; a quarter of a fold of the primary
+# dataset), not of all of them: about 3x faster to fit there, while smaller tables (UCI)
+# draw every window as before (docs/deviations.md). max_samples=null: every window.
 _target_: navfail.models.RandomForestEstimator
 n_estimators: 300
 max_depth: 12
-max_samples: 0.25
+max_samples: 12000
 n_jobs: -1

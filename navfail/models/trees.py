@@ -41,9 +41,14 @@ def _refuse_seed_twice(extra: dict[str, Any]) -> None:
                           "instead")
 
 
+def _is_count(v: Any) -> bool:
+    return isinstance(v, int | np.integer) and not isinstance(v, bool)
+
+
 class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     """scikit-learn random forest (paper: 300 trees, depth 12); other keywords go to
-    :class:`~sklearn.ensemble.RandomForestClassifier`.
+    :class:`~sklearn.ensemble.RandomForestClassifier`. A whole ``max_samples`` is a cap on
+    the windows each tree draws: a table with fewer draws all of them.
 
     >>> from sklearn.base import clone
     >>> clone(RandomForestEstimator(n_estimators=10, min_samples_leaf=3)).get_params()[
@@ -76,9 +81,14 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None,
             **_: Any) -> RandomForestEstimator:
         self.validate()
+        extra = dict(self.extra)
+        # a whole number of windows per tree is a cap: a smaller table bootstraps all of
+        # its windows, as scikit-learn's default does
+        if _is_count(extra.get("max_samples")) and extra["max_samples"] >= len(X):
+            extra["max_samples"] = None
         self.model_ = RandomForestClassifier(**(
             dict(n_estimators=self.n_estimators, max_depth=self.max_depth, n_jobs=self.n_jobs,
-                 random_state=self.seed) | self.extra))
+                 random_state=self.seed) | extra))
         self.model_.fit(X, y, sample_weight=sample_weight)
         self.classes_ = self.model_.classes_
         return self
