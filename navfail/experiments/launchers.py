@@ -163,13 +163,16 @@ class CVTask:
 
 @dataclass(frozen=True)
 class AnalysisTask:
-    """One analysis that reads no cross-validation, computed and stored by a worker."""
+    """One analysis that reads no cross-validation, computed and stored by a worker:
+    ``compute(analysis, cfg, store, fig_dir, path)`` (the runner's own function, given
+    by reference, e.g. :func:`navfail.experiments.reproduce.compute_analysis`)."""
 
     analysis: str
     cfg: str  # the resolved reproduction config, JSON
     store: str
     fig_dir: str
     path: str
+    compute: Callable[[str, dict, Path, Path, Path], Any]
 
     @property
     def name(self) -> str:
@@ -180,10 +183,8 @@ class AnalysisTask:
         return self.path
 
     def __call__(self) -> str:
-        from navfail.experiments.reproduce import compute_analysis
-
-        compute_analysis(self.analysis, json.loads(self.cfg), Path(self.store),
-                         Path(self.fig_dir), Path(self.path))
+        self.compute(self.analysis, json.loads(self.cfg), Path(self.store),
+                     Path(self.fig_dir), Path(self.path))
         return self.name
 
 

@@ -40,6 +40,7 @@ from navfail.experiments.analyses import ANALYSES, NAMES, run_analysis, sections
 from navfail.experiments.analyses.context import Context
 from navfail.experiments.analyses.verdicts import GAIN_RULE
 from navfail.experiments.launchers import LauncherSettings, task_threads
+from navfail.experiments.spec import RunSpec
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.labels import check_costs
 from navfail.models.factory import estimator_factory
@@ -399,12 +400,16 @@ def submit_tasks(name: str, c: dict[str, Any], store: Path, where: tuple[Path, P
         if not tasks.settings.parallel:
             return []
         return [tasks.submit(launchers.AnalysisTask(name, json.dumps(c, default=str),
-                                                    str(store), str(fig_dir), str(path)))]
+                                                    str(store), str(fig_dir), str(path),
+                                                    compute_analysis))]
     keys: list[str] = []
 
     class Plan(list):
-        def append(self, task: launchers.CVTask) -> None:
-            keys.append(tasks.submit(task))
+        def append(self, run: tuple[RunSpec, dict[str, Any]]) -> None:
+            spec, data = run
+            keys.append(tasks.submit(launchers.CVTask(
+                spec, json.dumps(data, sort_keys=True), int(c["seed"]),
+                c["paths"]["cache_dir"], str(store / "runs"))))
 
     with tempfile.TemporaryDirectory() as scratch:  # the stand-ins' figures
         try:

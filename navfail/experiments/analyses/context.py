@@ -4,7 +4,6 @@ shared cross-validation store (every run a :class:`~navfail.experiments.spec.Run
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +29,8 @@ class Context:
         self.derived_data: dict[str, dict[str, Any]] = {}
         #: fit + predict seconds of every cross-validation used, as first computed
         self.cv_seconds: dict[RunSpec, float] = {}
-        #: planning: the cross-validations the analysis needs that the store lacks are
-        #: appended here (as launcher tasks) and answered with stand-ins
+        #: planning: each cross-validation the analysis needs that the store lacks is
+        #: appended here as ``(spec, data config)`` and answered with a stand-in
         self.plan = plan
 
     def data_config(self, data: str) -> dict[str, Any]:
@@ -59,11 +58,7 @@ class Context:
         spec = self.spec(data, model, scheme, params, **kw)
         if self.plan is not None and not run_path(spec, self.table(data),
                                                   self.store / "runs").exists():
-            from navfail.experiments.launchers import CVTask
-
-            self.plan.append(CVTask(spec, json.dumps(self.data_config(data), sort_keys=True),
-                                    self.seed, self.cfg["paths"]["cache_dir"],
-                                    str(self.store / "runs")))
+            self.plan.append((spec, self.data_config(data)))
             return stand_in(spec, self.table(data))
         run = cv_predictions(spec, self.table(data), store=self.store / "runs")
         self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
