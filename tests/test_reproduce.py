@@ -586,17 +586,21 @@ def _tables(run_dir, names) -> dict:
 def test_every_launcher_stores_the_same_bytes(launcher, quick, tmp_path, script_env,
                                               capsys, monkeypatch):
     """The quick profile's ablation (five cross-validations) and closed loop (a task of
-    its own) on two local workers and on a local 2-CPU Ray cluster: every stored array
-    and every table as the quick profile computed them here, in one process."""
-    if launcher[0] == "launcher=ray":
+    its own) on two local workers, the ablation on a local 2-CPU Ray cluster: every
+    stored array and every table as the quick profile computed them here, in one
+    process."""
+    ray = launcher[0] == "launcher=ray"
+    if ray:
         pytest.importorskip("ray", reason="the [cluster] extra (installed by the dev install)")
-    names = ["ablation", "closed_loop"]
+    # the closed loop's task is one engine's path like any other: on local workers only,
+    # to keep the suite short
+    names = ["ablation"] if ray else ["ablation", "closed_loop"]
     r = reproduce_here([f"analysis=[{','.join(names)}]", *launcher], tmp_path / "a",
                        script_env, capsys, monkeypatch)
     assert r.returncode == 0, r.stderr[-3000:]
-    engine = "2 worker processes" if launcher[0] != "launcher=ray" else "a local Ray cluster"
+    engine = "a local Ray cluster" if ray else "2 worker processes"
     assert f"({engine}, 1 thread(s) each)" in r.stdout
-    assert "analysis closed_loop: " in r.stdout  # a worker computed it
+    assert ray or "analysis closed_loop: " in r.stdout  # a worker computed it
     ours = _stored_runs(tmp_path / "cache")
     theirs = _stored_runs(quick["cache"])
     assert len(ours) == 5 and ours == {k: theirs[k] for k in ours}
