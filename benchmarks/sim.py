@@ -96,7 +96,8 @@ def _against_minimal_kernel(cfg, repeats: int) -> dict:
     # the same step: the same trajectories
     assert n_steps == ep.n_steps and np.array_equal(lengths, np.diff(ep.offsets)), \
         "minimal kernel and simulator disagree on episode lengths"
-    assert np.allclose(out[:n_steps, 0], ep.x, atol=1e-5), "trajectories differ"
+    worst = float(np.abs(out[:n_steps, :2] - np.stack([ep.x, ep.y], 1)).max())
+    assert worst < 1e-4, f"trajectories differ by up to {worst} m"
     res = {"one_thread_simulate_steps_per_s": ep.n_steps / t_sim,
            "one_thread_minimal_kernel_steps_per_s": n_steps / t_min}
     res["share_of_minimal_kernel"] = t_min / t_sim

@@ -161,7 +161,7 @@ def run(keys: np.ndarray, layout_keys: np.ndarray, g: np.ndarray, angles: np.nda
                 break
             # drift, then the acceleration-limited unicycle step
             if rate != 0.0:
-                bias += rate * dt + g[slots.G_DRIFT_NOISE] * np.sqrt(dt) * normal(
+                bias = bias + rate * dt + g[slots.G_DRIFT_NOISE] * np.sqrt(dt) * normal(
                     key, STREAM_DRIFT, t)
             dv, dw = g[slots.G_A_MAX] * dt, g[slots.G_ALPHA_MAX] * dt
             vt = min(max(v_cmd, 0.0), g[slots.G_V_MAX])

@@ -98,8 +98,10 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     keys = episode_keys(seed, ids)
     layout = cfg.assign_layouts(seed)[ids]
     lkeys = keys if cfg.layouts == "per_episode" else layout_keys(cfg.layout_seed, layout)
-    rec = np.zeros((n, t_max, slots.R_SIZE))
-    readings = np.zeros((n, t_max, len(angles)))
+    # every row an episode runs is written by the kernel and only those are kept
+    # (_compact), so the buffers need no zeroing
+    rec = np.empty((n, t_max, slots.R_SIZE))
+    readings = np.empty((n, t_max, len(angles)))
     obstacles = np.zeros((n, max_obs, 3))
     lengths = np.zeros(n, dtype=np.int64)
     n_obs = np.zeros(n, dtype=np.int64)
