@@ -17,8 +17,8 @@ def run(args: argparse.Namespace) -> dict:
     from navfail.sim import SimConfig, simulate
 
     cfg = SimConfig.from_dict({"n_episodes": args.bags * args.bag_episodes})
-    topics = {"cmd": "/cmd_vel", "path": "/plan", "contact": "/bumper",
-              "clearance": "/clearance"}
+    topics = {"odom": "/odom", "scan": "/scan", "cmd": "/cmd_vel", "path": "/plan",
+              "contact": "/bumper", "clearance": "/clearance"}
     settings = BagImport.from_dict({"topics": topics})
     workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
         os.cpu_count() or 1)
