@@ -361,7 +361,7 @@ def test_ray_launcher_settings_are_checked():
     from navfail.checks import ConfigError
     from navfail.cli import check_launcher
 
-    ray = "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"
+    ray = "hydra_plugins.navfail_ray_launcher.ray_launcher.RayLauncher"  # navfail's plugin
     with pytest.raises(ConfigError, match=r"hydra.launcher.ray.remote.num_cpus: must be a "
                        r"finite number > 0, got 0"):
         check_launcher({"_target_": ray, "ray": {"remote": {"num_cpus": 0}}})
