@@ -76,9 +76,12 @@ def test_a_forest_draws_at_most_max_samples_windows_per_tree():
     rng = np.random.default_rng(0)
     X = rng.normal(size=(300, 4)).astype(np.float32)
     y = (X[:, 0] + 0.3 * rng.normal(size=300) > 0).astype(np.int64)
-    whole = RandomForestEstimator(n_estimators=5, max_depth=4, max_samples=None).fit(X, y)
-    capped = RandomForestEstimator(n_estimators=5, max_depth=4, max_samples=1000).fit(X, y)
+    # one job: with several, scikit-learn sums the trees' votes in whichever order its
+    # threads finish, which can change the last bit
+    kw = {"n_estimators": 5, "max_depth": 4, "n_jobs": 1}
+    whole = RandomForestEstimator(**kw, max_samples=None).fit(X, y)
+    capped = RandomForestEstimator(**kw, max_samples=1000).fit(X, y)
     assert np.array_equal(whole.predict_proba(X), capped.predict_proba(X))
-    small = RandomForestEstimator(n_estimators=5, max_depth=4, max_samples=50).fit(X, y)
+    small = RandomForestEstimator(**kw, max_samples=50).fit(X, y)
     assert small.model_.max_samples == 50
     assert not np.array_equal(whole.predict_proba(X), small.predict_proba(X))
