@@ -166,8 +166,21 @@ def weight_fn_from_config(cfg: dict[str, Any]) -> Any:
     scheme = check_choice("weighting.scheme", cfg.get("scheme"), SCHEMES)
     params = dict(cfg.get("params") or {})
     scheme_params(scheme, params, "weighting.params")  # checked now, before any work
+    return SchemeWeights(scheme, tuple(sorted(params.items())))
 
-    def fn(cost: np.ndarray, context: np.ndarray | None, target: np.ndarray) -> np.ndarray:
-        return sample_weights(scheme, cost, context, target, **params)
 
-    return fn
+@dataclass(frozen=True)
+class SchemeWeights:
+    """``(cost, context, target) -> weights`` of one scheme and its parameters; a plain
+    object rather than a closure, so that a data module holding it can be sent to other
+    processes (Lightning's spawned DDP pickles it). ``remap`` maps the label costs to
+    the costs the scheme sees (a cost-ratio sweep)."""
+
+    scheme: str
+    params: tuple[tuple[str, float], ...] = ()
+    remap: Any = None
+
+    def __call__(self, cost: np.ndarray, context: np.ndarray | None,
+                 target: np.ndarray) -> np.ndarray:
+        c = cost if self.remap is None else self.remap(cost)
+        return sample_weights(self.scheme, c, context, target, **dict(self.params))

@@ -14,7 +14,7 @@ from navfail.data.datasets import DEFAULT_BATCH_SIZE
 from navfail.data.table import FeatureTable
 from navfail.metrics.evaluation import evaluate
 from navfail.models.base import Estimator
-from navfail.weighting import sample_weights
+from navfail.weighting import SchemeWeights
 
 
 @dataclass
@@ -43,15 +43,14 @@ def run_fold(spec: Any, table: FeatureTable, fold: int, make_estimator: Callable
     label costs. Call it as ``spec.run_fold(table, fold)``.
     """
     scheme, params, threshold = spec.scheme, dict(spec.params), spec.threshold
-    remap = cost_for_weights or (lambda c: c)
     est = make_estimator()
     dm = NavDataModule(table, fold, n_folds=spec.n_folds, protocol=spec.protocol, gap=spec.gap,
                        val_fraction=spec.val_fraction, cal_fraction=spec.cal_fraction,
                        seed=spec.seed,
                        batch_size=getattr(est, "batch_size", DEFAULT_BATCH_SIZE),
                        keys=(est.input_kind, "target", "weight", "cost"),
-                       weight_fn=lambda c, ctx, y: sample_weights(scheme, remap(c), ctx, y,
-                                                                  **params))
+                       weight_fn=SchemeWeights(scheme, tuple(sorted(params.items())),
+                                                cost_for_weights))
     dm.setup()
     key = est.input_kind
     fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors

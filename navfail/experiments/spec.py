@@ -169,12 +169,19 @@ def cost_remap(ratio: tuple[float, float, float] | None, levels: CostLevels
     target = CostLevels(tuple(ratio))
     if target == levels:
         return None
-    lut = np.array([0.0, *target.costs])
+    return CostRemap((0.0, *target.costs), levels)
 
-    def remap(c: np.ndarray) -> np.ndarray:
-        return lut[levels.level_of(c)]
 
-    return remap
+@dataclass(frozen=True)
+class CostRemap:
+    """Label costs (``levels``) to the costs ``lut`` gives the same severity levels (a
+    plain object, so that it travels to other processes)."""
+
+    lut: tuple[float, ...]
+    levels: CostLevels
+
+    def __call__(self, c: np.ndarray) -> np.ndarray:
+        return np.asarray(self.lut)[self.levels.level_of(c)]
 
 
 def _plain(model_cfg: Mapping[str, Any]) -> dict[str, Any]:
