@@ -61,7 +61,11 @@ def run_fold(spec: Any, table: FeatureTable, fold: int, make_estimator: Callable
         est.fit_datamodule(dm, **kwargs)
         t1 = time.perf_counter()
         proba = est.predict_proba(test[key])[:, 1]
-    else:  # scikit-learn / XGBoost read arrays
+    else:  # scikit-learn / XGBoost / the rules read arrays
+        if getattr(est, "reads_feature_scaler", False):  # a rule: its quantities by name
+            kwargs |= {"feature_names": table.feature_names,
+                       "feature_mean": dm.feature_scaler.mean,
+                       "feature_std": dm.feature_scaler.std}
         est.fit(fit[key].numpy(), fit["target"].numpy().astype(np.int64),
                 sample_weight=fit["weight"].numpy(), cost=fit["cost"].numpy(),
                 **kwargs)

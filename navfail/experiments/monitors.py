@@ -24,7 +24,7 @@ def fold_record(spec: RunSpec, dm: NavDataModule) -> tuple[MonitorMeta, FoldScal
     channels (the UCI recording) leaves channels, features and sensing ``None``: its
     folds are not exportable."""
     info = dm.table.info
-    arch = spec.model_config["arch"]  # a Lightning model: the ones with a monitor
+    arch = spec.model_config["arch"]  # a Lightning model or a rule: the ones with a monitor
     meta = MonitorMeta(
         channels=info.get("channels"), channel_units=info.get("channel_units"),
         window=int(info["window"]), horizon=int(info["horizon"]),
@@ -48,4 +48,4 @@ def monitor_from_fold(spec: RunSpec, res: FoldResult) -> Monitor:
     threshold, with the fold's test metrics in its record."""
     est, dm = res.extra["estimator"], res.extra["datamodule"]
     meta, scalers = fold_record(spec, dm)
-    return make_monitor(est.module_.net, meta.replace(metrics=dict(res.metrics)), scalers)
+    return make_monitor(est.monitor_net, meta.replace(metrics=dict(res.metrics)), scalers)

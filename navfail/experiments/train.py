@@ -27,7 +27,7 @@ from navfail.experiments.spec import RunSpec
 from navfail.files import atomic_write_bytes, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.checkpoints import read_checkpoint
-from navfail.models.factory import is_lightning
+from navfail.models.factory import exports_monitor, is_lightning
 from navfail.monitor.meta import MonitorMeta
 from navfail.report.tensorboard import write_fold_summary
 from navfail.report.text import format_cv_table
@@ -111,6 +111,7 @@ def train(cfg: DictConfig) -> dict:
     folds = _check_fold(cfg.fold, cfg.n_folds)
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     lightning = is_lightning(model_cfg)
+    monitor = exports_monitor(model_cfg)  # a Lightning network or a rule: a checkpoint
     arch = model_cfg.get("arch") if lightning else None
     resume = _check_checkpoint(cfg.ckpt_path, arch, folds)
     data = OmegaConf.to_container(cfg.data, resolve=True)
@@ -159,13 +160,14 @@ def train(cfg: DictConfig) -> dict:
         tb_dir = out_dir / "tensorboard" / f"fold_{k}"
 
         def fit_kwargs(dm, k=k, tb_dir=tb_dir):
-            if not lightning:
+            if not monitor:
                 return {}
-            from lightning.pytorch.loggers import TensorBoardLogger
+            logger = False
+            if lightning and cfg.tensorboard:
+                from lightning.pytorch.loggers import TensorBoardLogger
 
-            logger = (TensorBoardLogger(str(tb_dir.parent), name="", version=tb_dir.name,
-                                        default_hp_metric=False)
-                      if cfg.tensorboard else False)
+                logger = TensorBoardLogger(str(tb_dir.parent), name="", version=tb_dir.name,
+                                           default_hp_metric=False)
             record, scalers = fold_record(spec, dm)
             meta = record.to_dict() | {"scalers": scalers.to_dict()}
             # resuming writes on in the checkpoint's own folder, so the best score and
@@ -220,7 +222,7 @@ def train(cfg: DictConfig) -> dict:
     write_json(out_dir / "metrics.json", summary)
     print(f"run folder: {out_dir}")
     saved = [r["checkpoint"] for r in results if r["checkpoint"]]
-    if saved:  # Lightning models; trees have no checkpoint
+    if saved:  # Lightning models and rules; trees have no checkpoint
         print(f"checkpoints: {Path(saved[0]).parent.parent} (fold_<k>/best.ckpt; export with "
               f"scripts/export.py ckpt={saved[0]})")
     return summary

@@ -16,6 +16,7 @@ from navfail.models.base import Estimator
 _LAZY = {"LightningEstimator": "navfail.models.lightning",
          "LitClassifier": "navfail.models.lightning",
          "RandomForestEstimator": "navfail.models.trees",
+         "RuleEstimator": "navfail.models.rules",
          "XGBoostEstimator": "navfail.models.trees"}
 
 __all__ = ["Estimator", *_LAZY]

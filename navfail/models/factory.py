@@ -15,12 +15,13 @@ from navfail.models.base import Estimator
 
 LIGHTNING_TARGET = "navfail.models.LightningEstimator"
 XGBOOST_TARGET = "navfail.models.XGBoostEstimator"
+RULE_TARGET = "navfail.models.RuleEstimator"
 
 #: The only callables a config may name in ``_target_``: a config is code, and Hydra's
 #: ``instantiate`` would call anything importable (``torch.load``, ``os.system``).
 ALLOWED_TARGETS = (
     LIGHTNING_TARGET, "navfail.models.RandomForestEstimator",
-    XGBOOST_TARGET,
+    XGBOOST_TARGET, RULE_TARGET,
     *(f"torch.optim.{o}" for o in ("Adam", "AdamW", "SGD", "LBFGS", "RMSprop", "Adagrad",
                                    "NAdam", "RAdam")),
     *(f"torch.optim.lr_scheduler.{s}" for s in ("StepLR", "CosineAnnealingLR",
@@ -54,6 +55,16 @@ def is_lightning(model_cfg: dict[str, Any]) -> bool:
     return model_cfg.get("_target_") == LIGHTNING_TARGET
 
 
+def is_rule(model_cfg: dict[str, Any]) -> bool:
+    """Whether the config builds a hand rule (``model=rule_*``: nothing to train)."""
+    return model_cfg.get("_target_") == RULE_TARGET
+
+
+def exports_monitor(model_cfg: dict[str, Any]) -> bool:
+    """Whether the config's model becomes a monitor (a Lightning network or a rule)."""
+    return is_lightning(model_cfg) or is_rule(model_cfg)
+
+
 def for_scheme(model_cfg: dict[str, Any], scheme: str | None) -> dict[str, Any]:
     """The model settings a weighting scheme implies, decided here once: under
     ``class_balanced`` XGBoost uses positive-class scaling (the paper's standard
@@ -80,6 +91,8 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
         if tr["enable_progress_bar"] is None:  # a bar on a terminal; in a log, \r floods it
             tr["enable_progress_bar"] = sys.stdout.isatty()
         extra |= {"threshold": threshold, "trainer": tr}
+    elif is_rule(cfg):
+        extra["threshold"] = threshold
 
     def factory() -> Estimator:
         try:

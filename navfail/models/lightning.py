@@ -297,6 +297,11 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         return "raw" if self.arch == "conv1d" else "features"
 
     @property
+    def monitor_net(self) -> torch.nn.Module:
+        """The trained network a monitor of this model holds."""
+        return self.module_.net
+
+    @property
     def trainer_kwargs(self) -> dict[str, Any]:
         return dict(self.trainer or {})
 

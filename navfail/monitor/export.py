@@ -24,7 +24,7 @@ from navfail.checks import ConfigError, brief
 from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes
 from navfail.models.checkpoints import read_checkpoint
-from navfail.models.networks import ARCHS, build_net
+from navfail.models.networks import MONITOR_ARCHS, build_net
 from navfail.monitor.meta import FoldScalers, MonitorMeta
 from navfail.monitor.module import Monitor, save_script, script
 
@@ -41,9 +41,9 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     p = Path(path)
     ck = read_checkpoint(p, "ckpt")
     hp = ck.get("hyper_parameters") or {}
-    if hp.get("arch") not in ARCHS:
-        raise ConfigError(f"ckpt: {p} is not a navfail Lightning model (arch "
-                         f"{hp.get('arch')!r}); exportable: {', '.join(ARCHS)}; tree models "
+    if hp.get("arch") not in MONITOR_ARCHS:
+        raise ConfigError(f"ckpt: {p} is not a navfail Lightning model or rule (arch "
+                         f"{hp.get('arch')!r}); exportable: {', '.join(MONITOR_ARCHS)}; tree models "
                          "(rf, xgb) cannot be exported as TorchScript")
     return ck
 
