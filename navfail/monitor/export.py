@@ -1,4 +1,4 @@
-"""Export a trained Lightning checkpoint as one TorchScript monitor file.
+"""Export a trained Lightning checkpoint (or a rule's) as one TorchScript monitor file.
 
 The file holds the feature extractor (the same torch code that built the
 training data), the fold's scalers, the network and the decision threshold,
@@ -43,8 +43,8 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     hp = ck.get("hyper_parameters") or {}
     if hp.get("arch") not in MONITOR_ARCHS:
         raise ConfigError(f"ckpt: {p} is not a navfail Lightning model or rule (arch "
-                         f"{hp.get('arch')!r}); exportable: {', '.join(MONITOR_ARCHS)}; tree models "
-                         "(rf, xgb) cannot be exported as TorchScript")
+                         f"{hp.get('arch')!r}); exportable: {', '.join(MONITOR_ARCHS)}; "
+                         "tree models (rf, xgb) cannot be exported as TorchScript")
     return ck
 
 
