@@ -14,6 +14,10 @@ defaults:
   - model@models.conv1d: conv1d
   - model@models.rf: rf
   - model@models.xgb: xgb
+  - model@models.rule_clearance: rule_clearance   # hand rules: rows beside every model's
+  - model@models.rule_ttc: rule_ttc
+  - model@models.rule_deviation: rule_deviation
+  - model@models.rule_any: rule_any
   - weighting@weightings.none: none            # weighting defaults: the same files as train
   - weighting@weightings.class_balanced: class_balanced
   - weighting@weightings.fixed: fixed
@@ -34,6 +38,7 @@ publish: false      # also write docs/REPRODUCTION.md and docs/figures/reproduct
 
 analyses:
   cal_fraction: 0.2            # nested calibration share of each training fold (4.4)
+  rules: [rule_clearance, rule_ttc, rule_deviation, rule_any]   # rows in every table
   models:
     models: [lr, rf, xgb, mlp, conv1d]
   uci:

@@ -43,7 +43,7 @@ from navfail.experiments.launchers import LauncherSettings, task_threads
 from navfail.experiments.spec import RunSpec
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.labels import check_costs
-from navfail.models.factory import estimator_factory
+from navfail.models.factory import estimator_factory, is_rule
 from navfail.report.reproduction import render, write_tables
 from navfail.sim import SimConfig
 
@@ -116,7 +116,7 @@ def check_config(c: dict[str, Any]) -> None:
     a = c["analyses"]
     # the settings blocks of the analyses (and the figure block, "frontier"), and the
     # shared calibration share: a key beyond them is never read (a typo, usually)
-    reject_unknown("analyses", a, (*NAMES, "frontier", "cal_fraction"))
+    reject_unknown("analyses", a, (*NAMES, "frontier", "cal_fraction", "rules"))
     models = list(c["models"])
     for name, m in c["models"].items():
         try:
@@ -129,6 +129,12 @@ def check_config(c: dict[str, Any]) -> None:
     for field in ("models", "uci", "frontier", "unseen_maps", "logs"):
         if "models" in a.get(field, {}):
             _names(f"analyses.{field}.models", a[field]["models"], models)
+    if a.get("rules"):
+        _names("analyses.rules", a["rules"], models)
+    for r in a.get("rules") or []:
+        if not is_rule(c["models"][r]):
+            raise ConfigError(f"analyses.rules: {r!r} is not a hand rule (a rule model's "
+                              "_target_ is navfail.models.RuleEstimator)")
     for field in ("sensitivity", "collision", "closed_loop"):
         m = a[field]["model"]
         if m not in models:

@@ -87,9 +87,11 @@ def sweep(proba: np.ndarray, target: np.ndarray, cost: np.ndarray, n_folds: int,
 
 
 def frontier(curves: dict[str, dict[str, np.ndarray]], points: dict[str, dict[str, Any]],
-             path: Path, extra: dict[str, dict[str, float]] | None = None) -> str:
+             path: Path, extra: dict[str, dict[str, float]] | None = None,
+             rules: dict[str, dict[str, np.ndarray]] | None = None) -> str:
     """The safety frontier: HSR and missed cost against FPR, one curve per condition;
-    ``points`` are the paper's operating points, ``extra`` our other ones."""
+    ``points`` are the paper's operating points, ``extra`` our other ones, ``rules`` the
+    hand rules' curves (dashed, a dot at their configured limit)."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
     for name, p in (extra or {}).items():
         for ax, metric in zip(axes, ("hsr", "missed_cost"), strict=True):
@@ -102,6 +104,13 @@ def frontier(curves: dict[str, dict[str, np.ndarray]], points: dict[str, dict[st
         for ax, metric in zip(axes, ("hsr", "missed_cost"), strict=True):
             ax.plot(s["fpr"], s[metric], color=col, lw=1.4, label=f"{name} (ours)")
             ax.plot(s["fpr"][at], s[metric][at], "o", color=col)
+    for j, (name, s) in enumerate((rules or {}).items()):
+        col = colors[(len(curves) + j) % len(colors)]
+        at = int(np.argmin(np.abs(s["threshold"] - 0.5)))
+        for ax, metric in zip(axes, ("hsr", "missed_cost"), strict=True):
+            ax.plot(s["fpr"], s[metric], "--", color=col, lw=1.2,
+                    label=name if ax is axes[0] else None)
+            ax.plot(s["fpr"][at], s[metric][at], "o", color=col, mfc="white")
     for i, (name, p) in enumerate(points.items()):
         col = colors[i % len(colors)] if name in curves else "#555555"
         for ax, metric in zip(axes, ("hsr", "missed_cost"), strict=True):
@@ -116,8 +125,9 @@ def frontier(curves: dict[str, dict[str, np.ndarray]], points: dict[str, dict[st
         ax.set_xlim(0, 1)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="lower right")
-    fig.suptitle("Safety frontier (LR): curves sweep the threshold, dots = 0.5, stars = the "
-                 "paper's operating points", fontsize=10)
+    fig.suptitle("Safety frontier (LR; dashed: hand rules): curves sweep the threshold, dots "
+                 "= 0.5 (a rule's own limit), stars = the paper's operating points",
+                 fontsize=10)
     return _save(fig, path)
 
 

@@ -51,7 +51,7 @@ class Analysis(NamedTuple):
 
 REGISTRY: tuple[Analysis, ...] = (
     Analysis("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, "
-             "sections 5.1-5.2)", performance.models, (V.claim_architecture,)),
+             "sections 5.1-5.2)", performance.models, (V.claim_architecture, V.claim_rules)),
     Analysis("latency", "2. Inference latency (section 5.4)", performance.latency),
     Analysis("sensitivity", "3. Sensitivity to lambda and to the cost ratio (section 5.5)",
              performance.sensitivity, (V.claim_lambda, V.claim_ratio)),

@@ -14,9 +14,12 @@ from navfail.data.table import FeatureTable
 from navfail.experiments.analyses.common import (
     CONDITION_NAMES,
     CONDITIONS,
+    RULE_SCHEME,
     STANDARD,
     fold_test_indices,
     lift_note,
+    rule_label,
+    rule_names,
     trivial_rows,
 )
 from navfail.experiments.analyses.context import Context
@@ -68,6 +71,18 @@ def ablation(ctx: Context) -> dict[str, Any]:
         "facts": facts}
 
 
+def _at_calibrated_fprs(run: CVRun, t: FeatureTable, targets: list[float]
+                        ) -> list[dict[str, float]]:
+    """Per fold: the threshold reaching fold k's target FPR on its calibration episodes,
+    frozen, then the test fold's metrics."""
+    out = []
+    for f, tgt in zip(run.folds, targets, strict=True):
+        thr = threshold_for_fpr(f["cal_proba"], t.target[f["cal_idx"]], tgt)
+        ti = f["test_idx"]
+        out.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr, t.levels))
+    return out
+
+
 def matched_fpr(ctx: Context) -> dict[str, Any]:
     """Table 5 (nested calibration) and the frontier at fixed FPRs."""
     t = ctx.table("sim")
@@ -98,6 +113,12 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
             rows.append(row({"target_fpr": label, "method": CONDITION_NAMES[name]},
                             summary_cells(s, mets, paper.TABLE5[name])))
             fact[name] = {k: s[k]["mean"] for k in s}
+        fact["rules"] = {}
+        for name in rule_names(ctx):  # each rule at the same per-fold target FPRs
+            s = aggregate(_at_calibrated_fprs(_nested(ctx, RULE_SCHEME, name), t, targets))
+            rows.append(row({"target_fpr": label, "method": rule_label(ctx, name)},
+                            summary_cells(s, mets)))
+            fact["rules"][name] = {k: s[k]["mean"] for k in s}
         fact["d_hsr"] = fact["adaptive"]["hsr"] - fact["fixed"]["hsr"]
         facts["own" if target == "own" else f"{target:g}"] = fact
     # the frontier: each condition at fixed target FPRs, thresholds from calibration
@@ -117,6 +138,15 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
                                    summary_cells(s, ["hsr", "fpr", "missed_cost", "cw_f1",
                                                      LIFT])))
                 frontier[f"{m}/{c}/{tgt:g}"] = {k: s[k]["mean"] for k in s}
+    for name in rule_names(ctx):
+        r = _nested(ctx, RULE_SCHEME, name)
+        for tgt in ctx.analysis["frontier"]["fprs"]:
+            s = aggregate(_at_calibrated_fprs(r, t, [float(tgt)] * len(r.folds)))
+            fr_rows.append(row({"model": "-", "condition": rule_label(ctx, name),
+                                "target_fpr": f"{tgt:g}"},
+                               summary_cells(s, ["hsr", "fpr", "missed_cost", "cw_f1",
+                                                 LIFT])))
+            frontier[f"{name}/{RULE_SCHEME}/{tgt:g}"] = {k: s[k]["mean"] for k in s}
     facts["frontier"] = frontier
     return {"tables": {
         "table5": table("Table 5: matched FPR, nested calibration", ["target_fpr", "method"],
@@ -128,7 +158,8 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
                         "calibration episodes (the paper's procedure); since our fixed LR "
                         "runs far more conservatively than the paper's, the rows at the "
                         "paper's own operating point (0.333) are the like-for-like "
-                        "comparison.", data=t),
+                        "comparison. Rule rows: each hand rule with the limit that reaches the "
+                        "same target FPR on the same calibration episodes.", data=t),
         "frontier": table("Beyond the paper: HSR at fixed false-positive rates (thresholds "
                           "chosen on calibration episodes)", ["model", "condition",
                                                               "target_fpr"],

@@ -1,5 +1,5 @@
 """What several analyses share: the two approaches of Tables 1-3, the ablation's
-conditions, the trivial rows and the HSR-lift note.
+conditions, the trivial rows, the hand-rule rows and the HSR-lift note.
 """
 
 from __future__ import annotations
@@ -8,7 +8,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from navfail.calibration import threshold_for_fpr
 from navfail.data.table import FeatureTable
+from navfail.experiments.analyses.context import Context
 from navfail.experiments.analyses.tables import (
     row,
     summary_cells,
@@ -35,6 +37,52 @@ def trivial_rows(t: FeatureTable, folds: list[np.ndarray], metrics: list[str],
         per = [evaluate(np.full(len(i), value), t.target[i], t.cost[i], levels=t.levels)
                for i in folds]
         out.append(row(labels(name), summary_cells(aggregate(per), metrics)))
+    return out
+
+
+#: A rule trains on nothing, so the weighting is moot; its runs use the unweighted one.
+RULE_SCHEME = "none"
+#: The false-alarm rates at which learned models and rules are compared offline (fixed
+#: before the first comparison was run).
+MATCHED_FPRS = (0.05, 0.1, 0.2)
+
+
+def rule_names(ctx: Context) -> list[str]:
+    """The hand rules every table carries (``analyses.rules``)."""
+    return list(ctx.analysis.get("rules") or [])
+
+
+def rule_label(ctx: Context, name: str) -> str:
+    """A rule's name with its operating point, e.g. ``rule: clearance < 0.8 m``."""
+    c = ctx.cfg["models"][name]
+    limits = {"clearance": f"clearance < {c.get('distance_m', 0.8):g} m",
+              "ttc": f"time to collision < {c.get('ttc_s', 2.0):g} s",
+              "deviation": f"path deviation > {c.get('deviation_m', 1.5):g} m"}
+    rule = c.get("rule", "clearance")
+    return "rule: " + (" or ".join(limits.values()) if rule == "any" else limits[rule])
+
+
+def rule_rows(ctx: Context, data: str, metrics: list[str], labels: Callable[[str], dict]
+              ) -> tuple[list[dict], dict[str, dict]]:
+    """Each hand rule at its configured limit over the same folds: rows and facts."""
+    rows, facts = [], {}
+    t = ctx.table(data)
+    for name in rule_names(ctx):
+        s = ctx.run(data, name, RULE_SCHEME).summary(t)
+        rows.append(row(labels(name), summary_cells(s, metrics)))
+        facts[name] = {k: s[k]["mean"] for k in s}
+    return rows, facts
+
+
+def at_fpr_on_test(run: CVRun, t: FeatureTable, fpr: float) -> list[dict[str, float]]:
+    """Per fold: the metrics at the threshold that reaches ``fpr`` on the test fold itself
+    (reading the fold's ROC curve: a comparison of rankings at one false-alarm rate, not
+    a deployable operating point, which calibration episodes choose)."""
+    out = []
+    for f in run.folds:
+        ti = f["test_idx"]
+        thr = threshold_for_fpr(f["proba"], t.target[ti], fpr)
+        out.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr, t.levels))
     return out
 
 

@@ -11,6 +11,9 @@ from navfail.experiments.analyses.common import (
     APPROACH,
     CONDITION_NAMES,
     CONDITIONS,
+    RULE_SCHEME,
+    rule_label,
+    rule_names,
 )
 from navfail.experiments.analyses.context import Context
 from navfail.metrics.evaluation import aggregate
@@ -35,11 +38,17 @@ def figures(ctx: Context) -> dict[str, Any]:
         p, idx = ctx.run("sim", "lr", c).pooled()
         curves[CONDITION_NAMES[c]] = plots.sweep(p, t.target[idx], t.cost[idx], ctx.n_folds,
                                                   min_cost=t.levels.high_severity)
+    rules = {}
+    for name in rule_names(ctx):
+        p, idx = ctx.run("sim", name, RULE_SCHEME).pooled()
+        rules[rule_label(ctx, name)] = plots.sweep(p, t.target[idx], t.cost[idx], ctx.n_folds,
+                                                   min_cost=t.levels.high_severity)
     tm = aggregate(threshold_moving_metrics(ctx, t))
     ours_tm = {k: tm[k]["mean"] for k in ("hsr", "fpr", "missed_cost")}
     names.append(plots.frontier(curves, {CONDITION_NAMES[c]: paper.TABLE4[c] for c in CONDITIONS},
                             ctx.fig_dir / "frontier.png",
-                            extra={f"{CONDITION_NAMES['threshold_moving']} (ours)": ours_tm}))
+                            extra={f"{CONDITION_NAMES['threshold_moving']} (ours)": ours_tm},
+                            rules=rules))
     cfg = ctx.analysis["sensitivity"]
     lam = [(float(v), ctx.run("sim", cfg["model"], "fixed", {"lam": float(v)}).summary(t))
            for v in cfg["lambdas"]]

@@ -43,7 +43,15 @@ METRICS = ["realized_risk_mean", "realized_risk_p90", "fpr_mean", "hsr_mean",
 def guarantees(ctx: Context) -> dict[str, Any]:
     """Realised risk, false alarms and thresholds of CRC over random episode splits."""
     cfg = ctx.analysis["guarantees"]
-    return guarantee_result(ctx, "sim", cfg["runs"], cfg, figure="guarantees.png")
+    return guarantee_result(ctx, "sim", [*cfg["runs"], *rule_runs(ctx)], cfg,
+                            figure="guarantees.png")
+
+
+def rule_runs(ctx: Context) -> list[dict]:
+    """The hand rules as CRC runs (one weighting: a rule trains on nothing)."""
+    from navfail.experiments.analyses.common import RULE_SCHEME, rule_names
+
+    return [{"model": n, "weightings": [RULE_SCHEME]} for n in rule_names(ctx)]
 
 
 def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]

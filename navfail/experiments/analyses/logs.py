@@ -11,10 +11,12 @@ from navfail.experiments.analyses.common import (
     CONDITION_NAMES,
     fold_test_indices,
     lift_note,
+    rule_label,
+    rule_rows,
     trivial_rows,
 )
 from navfail.experiments.analyses.context import Context
-from navfail.experiments.analyses.guarantees import guarantee_result
+from navfail.experiments.analyses.guarantees import guarantee_result, rule_runs
 from navfail.experiments.analyses.tables import (
     row,
     summary_cells,
@@ -36,11 +38,16 @@ def logs(ctx: Context) -> dict[str, Any]:
             s = run.summary(t)
             rows.append(row({"model": m, "weighting": w}, summary_cells(s, metrics)))
             facts[f"{m}/{w}"] = {k: s[k]["mean"] for k in s}
+    rrows, rfacts = rule_rows(ctx, "logs", metrics,
+                              lambda n: {"model": rule_label(ctx, n), "weighting": "-"})
+    rows += rrows
+    facts |= rfacts
     rows += trivial_rows(t, fold_test_indices(run), metrics,
                          lambda n: {"model": CONDITION_NAMES[n], "weighting": "-"})
     files = ", ".join(Path(f).name for f in t.info.get("files", []))
     res = guarantee_result(ctx, "logs", [{"model": m, "weightings": list(cfg["weightings"])}
-                                         for m in cfg["models"]], cfg["guarantees"],
+                                         for m in cfg["models"]] + rule_runs(ctx),
+                           cfg["guarantees"],
                            title="Your logs: ")
     res["tables"] = {"models": table(
         f"Your logs ({files}; {t.info.get('episodes', '?')} episodes): every model and "

@@ -12,9 +12,15 @@ from navfail import paper
 from navfail.experiments.analyses.common import (
     APPROACH,
     CONDITION_NAMES,
+    MATCHED_FPRS,
+    RULE_SCHEME,
     STANDARD,
+    at_fpr_on_test,
     fold_test_indices,
     lift_note,
+    rule_label,
+    rule_names,
+    rule_rows,
     trivial_rows,
 )
 from navfail.experiments.analyses.context import Context
@@ -27,12 +33,25 @@ from navfail.experiments.analyses.tables import (
 
 
 def models(ctx: Context) -> dict[str, Any]:
-    """Tables 1 and 2: every model, standard (class-balanced) vs cost-sensitive (fixed)."""
+    """Tables 1 and 2: every model, standard (class-balanced) vs cost-sensitive (fixed),
+    beside the hand rules and the trivial rows; and every model against the rules at
+    matched false-alarm rates."""
     t = ctx.table("sim")
     std_m = ["f1", "auroc", "recall", "precision", "fpr"]
     cs_m = ["hsr", "cdr", "cw_f1", "missed_cost", "fpr", "hsr_lift"]
     rows1, rows2, facts = [], [], {}
     run = None
+    matched_rows, matched = [], {}
+    at_m = [f"hsr@{f:g}" for f in MATCHED_FPRS]
+
+    def matched_row(labels: dict, r) -> dict[str, list[float]]:
+        per = {f: [m["hsr"] for m in at_fpr_on_test(r, t, f)] for f in MATCHED_FPRS}
+        auroc = [m["auroc"] for m in r.fold_metrics(t)]
+        matched_rows.append(row(labels, {
+            **{f"hsr@{f:g}": cell(np.mean(v), None, np.std(v)) for f, v in per.items()},
+            "auroc": cell(np.mean(auroc), None, np.std(auroc))}))
+        return {f"{f:g}": v for f, v in per.items()}
+
     for m in ctx.analysis["models"]["models"]:
         for a, scheme in APPROACH.items():
             run = ctx.run("sim", m, scheme)
@@ -42,20 +61,43 @@ def models(ctx: Context) -> dict[str, Any]:
             rows2.append(row({"model": m, "approach": a},
                              summary_cells(s, cs_m, paper.TABLE2.get((m, a)))))
             facts[f"{m}/{a}"] = {k: s[k]["mean"] for k in s}
+            matched[f"{m}/{a}"] = matched_row({"model": m, "approach": a}, run)
     folds = fold_test_indices(run)
-    rows1 += trivial_rows(t, folds, std_m, lambda n: {"model": CONDITION_NAMES[n],
-                                                       "approach": "-"})
-    rows2 += trivial_rows(t, folds, cs_m, lambda n: {"model": CONDITION_NAMES[n],
-                                                      "approach": "-"})
+
+    def rule_labels(n: str) -> dict:
+        return {"model": rule_label(ctx, n), "approach": "-"}
+
+    for rows_, mets in ((rows1, std_m), (rows2, cs_m)):
+        rows_ += rule_rows(ctx, "sim", mets, rule_labels)[0]
+        rows_ += trivial_rows(t, folds, mets, lambda n: {"model": CONDITION_NAMES[n],
+                                                          "approach": "-"})
+    rules = {}
+    for n in rule_names(ctx):
+        rules[n] = matched_row(rule_labels(n), ctx.run("sim", n, RULE_SCHEME))
+    rule_facts = rule_rows(ctx, "sim", cs_m, rule_labels)[1]
     return {"tables": {
         "table1": table("Table 1: standard metrics (episode-level GroupKFold)",
                         ["model", "approach"], std_m, rows1,
                         "std = class-balanced, cs = fixed w = 1 + 2c. The paper's Table 1 has "
-                        "no FPR column (its Table 4 gives the LR's: 0.143 and 0.333).",
-                        data=t),
+                        "no FPR column (its Table 4 gives the LR's: 0.143 and 0.333). Rule "
+                        "rows: hand rules at the limit they name (nothing trained; "
+                        "`model=rule_*`).", data=t),
         "table2": table("Table 2: cost-sensitive metrics", ["model", "approach"], cs_m, rows2,
-                        "Missed cost is per test fold. " + lift_note(), data=t)},
-        "facts": facts}
+                        "Missed cost is per test fold. Each row runs at its own operating "
+                        "point (threshold 0.5, or the rule's limit); the comparison at equal "
+                        "false-alarm rates is the next table. " + lift_note(), data=t),
+        "rules_matched": table(
+            "Beyond the paper: learned models against the hand rules at matched "
+            "false-positive rates", ["model", "approach"], [*at_m, "auroc"], matched_rows,
+            "hsr@f: high-severity recall at the threshold that reaches FPR f on each test "
+            "fold itself (the fold's ROC curve read at f: the rankings compared at one "
+            "false-alarm rate, the same for every row). Deployable operating points, "
+            "chosen on calibration episodes, are in Table 5 and the frontier table. A rule's "
+            "score is monotone in its quantity, so its row is the rule at the limit that "
+            "reaches f.", data=t)},
+        "facts": {**facts, "rules": rule_facts,
+                  "matched_hsr": {"fprs": list(MATCHED_FPRS), "models": matched,
+                                  "rules": rules}}}
 
 
 def latency(ctx: Context) -> dict[str, Any]:

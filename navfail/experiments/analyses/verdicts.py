@@ -330,7 +330,7 @@ def claim_architecture(R: dict) -> dict | None:
     f = _g(R, "models")
     if f is None:
         return None
-    names = dict.fromkeys(m.split("/")[0] for m in f)  # in table order
+    names = dict.fromkeys(m.split("/")[0] for m in f if "/" in m)  # in table order
     gains = {m: f[f"{m}/cost_sensitive"]["hsr"] - f[f"{m}/standard"]["hsr"] for m in names}
     if not {"lr", "xgb"} <= set(gains):
         return None
@@ -343,6 +343,46 @@ def claim_architecture(R: dict) -> dict | None:
     status = ("holds" if order[0] == "lr" and order[-1] == "xgb" else "holds partly"
               if order[0] == "lr" or order[-1] == "xgb" else "does not hold")
     return _v(status, "Cost-sensitive training helps LR most and XGBoost least.", ev)
+
+
+#: How a learned model is judged against the hand rules offline (fixed before the first
+#: comparison was run).
+RULES_RULE = ("At each false-positive rate of the matched-FPR table, the learned row with "
+              "the highest mean HSR is set against the rule row with the highest mean HSR, "
+              "both read off the same test folds' ROC curves; the learned model beats the "
+              "rules there if its HSR is higher on every fold (a one-sided sign test over "
+              "5 folds: p = 1/32). *Holds* at every rate, *holds partly* at some, *does not "
+              "hold* at none. The best learned row is chosen on the same folds, which "
+              "favours it.")
+
+
+def claim_rules(R: dict) -> dict | None:
+    f = (_g(R, "models") or {}).get("matched_hsr")
+    if not f or not f["rules"] or not f["models"]:
+        return None
+    wins, parts = [], []
+    for fpr in (f"{x:g}" for x in f["fprs"]):
+        def mean(d: dict, fpr: str = fpr) -> float:
+            return sum(d[fpr]) / len(d[fpr])
+
+        best_m = max(f["models"], key=lambda k: mean(f["models"][k]))
+        best_r = max(f["rules"], key=lambda k: mean(f["rules"][k]))
+        m, r = f["models"][best_m][fpr], f["rules"][best_r][fpr]
+        above = sum(a > b for a, b in zip(m, r, strict=True))
+        wins.append(above == len(m))
+        parts.append(f"at FPR {fpr}: {best_m} HSR {mean(f['models'][best_m]):.3f} vs "
+                     f"{best_r} {mean(f['rules'][best_r]):.3f} (higher on {above} of "
+                     f"{len(m)} folds)")
+    ev = "; ".join(parts)
+    base, clr = f["models"].get("lr/standard"), f["rules"].get("rule_clearance")
+    if base and clr:
+        ev += ("; the paper's baseline (class-balanced LR) against the clearance rule: "
+               + ", ".join(f"{x} {sum(base[x]) / len(base[x]):.3f} vs "
+                           f"{sum(clr[x]) / len(clr[x]):.3f}" for x in base))
+    status = ("holds" if all(wins) else "holds partly" if any(wins) else "does not hold")
+    return _v(status, "Beyond the paper: offline, a learned model catches more high-severity "
+              "windows than the best hand rule at the same false-alarm rate.",
+              f"{ev}. Rule: {RULES_RULE}")
 
 
 def claim_strata(R: dict) -> dict | None:
