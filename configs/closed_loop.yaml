@@ -1,31 +1,44 @@
-# python scripts/closed_loop.py                 every condition under every policy
-# python scripts/closed_loop.py policies=[scale] debounce=[[1,1]] model=lr
+# python scripts/closed_loop.py                        the whole experiment
+# python scripts/closed_loop.py monitors=[lr] train_seeds=[0] policies=[scale]   a first look
 defaults:
   - data: sim_collision
-  - model: mlp
+  - model@models.lr: lr          # every model the loop may run, by name
+  - model@models.mlp: mlp
+  - model@models.xgb: xgb
+  - model@models.conv1d: conv1d
+  - model@models.rf: rf
+  - model@models.rule_clearance: rule_clearance
+  - model@models.rule_ttc: rule_ttc
   - paths: default
   - hydra: default
   - _self_
 
 task_name: closed_loop
-seed: 0             # training data seed
-eval_seed: 1        # the episodes every condition drives (unseen by the monitors)
-n_episodes: 300     # of the evaluation dataset
-threshold: 0.5      # the monitors' training-time threshold (their reported test metrics)
-weightings: [class_balanced, fixed, dynamic, adaptive]
+monitors: [lr, mlp, xgb]        # learned monitors: networks or tree ensembles
+rules: [rule_clearance, rule_ttc]   # hand rules, run through the same monitor path
+train_seeds: [0, 2, 3]          # each: the training data's seed and the model's
+eval_seed: 1                    # the episodes every condition drives (no monitor saw them)
+heldout_layout_seed: 1000       # maps no monitor trained on (null: seen maps only)
+n_episodes: 300                 # of the evaluation dataset
+max_steps: 1000                 # closed-loop time limit (100 s, over twice the nominal
+                                # ~44 s to goal); training keeps data.world.max_steps
+sensitivity_max_steps: 500      # also on seen maps at this limit, a labelled row (null: no)
+threshold: 0.5                  # the monitors' training-time threshold (test metrics)
+weightings: [class_balanced, fixed]
 weighting_params: {}  # per scheme overrides, e.g. +weighting_params.fixed.lam=1.0
 # operating points, chosen on calibration episodes before the test and then frozen
 target_fprs: [0.02, 0.05, 0.1, 0.2]   # false-alarm budgets on the calibration episodes
-thresholds: [0.5]                      # fixed thresholds (the paper's 0.5)
+thresholds: [0.5]                      # fixed thresholds of the learned monitors
+rule_distances: [0.5, 0.8, 1.0, 1.5]   # the clearance rule's own limits (m)
+rule_ttcs: [1.0, 2.0, 3.0, 5.0]        # the time-to-collision rule's own limits (s)
 # responses: scale (speed x speed_scale while alerting), stop_rotate, graded (speed falls
 # smoothly with the probability), fallback (the primary study's controller drives while
 # alerting: a change of path, not of speed); debounce: [on after k ticks above, off
 # after m below]
-policies: [scale, stop_rotate, graded, fallback]
+policies: [scale, stop_rotate]
 speed_scale: 0.3
-debounce: [[1, 1], [3, 5]]
-rule_distances: [0.5, 0.8, 1.0, 1.5]   # rule monitor: slow while the clearance < d (m)
-oracle_levels: [1, 2]   # privileged upper bound: slow when a failure of this level or worse
-                        # (1 any failure, the monitors' target; 2 near-miss or collision)
-                        # lies within the horizon
-goal_tolerance: 0.05                   # verdict: goal rate within this of no monitor
+debounce: [[1, 1]]
+oracle_levels: [3, 2]   # privileged: respond when a collision (3) / a near-miss or worse (2)
+                        # lies within the horizon of the nominal controller
+success_floors: [0.5, 0.6, 0.7, 0.8, 0.9]   # the verdict's success-rate floors
+n_boot: 1000            # bootstrap resamples of the episodes

@@ -59,7 +59,8 @@ analyses:
   collision:
     model: lr
   closed_loop:                 # overrides of configs/closed_loop.yaml (its other settings)
-    model: mlp
+    policies: [scale]          # one response and the calibrated budgets only, to keep the
+    thresholds: []             # reproduction's share of the loop near five minutes
   scenarios:
     layout_seeds: [0, 1, 2]   # headline figures as mean +/- std over these map draws
     weightings: [class_balanced, fixed, dynamic, adaptive]

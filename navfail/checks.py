@@ -305,6 +305,12 @@ def check_value(name: str, v: Any, ref: Any, b: Bounds | None = None) -> Any:
         first = ref[0] if ref else None
         if b.choices is not None:
             return tuple(check_choice(name, x, b.choices) for x in items)
+        if isinstance(first, str):  # names checked where they are known
+            for x in items:
+                if not isinstance(x, str):
+                    raise ConfigError(f"{name}: entries must be names (strings), got "
+                                      f"{brief(x)}")
+            return tuple(items)
         if isinstance(first, tuple):
             return tuple(check_value(name, x, first, Bounds(b.low, b.high, b.open_low,
                                                             b.open_high, min_len=len(first),

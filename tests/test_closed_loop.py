@@ -1,19 +1,22 @@
-"""The lockstep closed loop: same trajectories as step by step, policies, rules, oracle,
-Pareto set and the verdict rule."""
+"""The lockstep closed loop: same trajectories as step by step, many conditions at once,
+policies, rules, trees, the oracle, the summaries and the verdict's rules."""
 
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from navfail.experiments.analyses.verdicts import frontier_verdict
+from navfail.experiments.analyses.verdicts import closed_loop_verdict
 from navfail.experiments.closed_loop.lockstep import (
     AlertSource,
+    AlwaysOn,
+    Condition,
     LearnedMonitor,
     OracleMonitor,
+    Outcome,
     Policy,
-    RuleMonitor,
     pareto,
+    run_conditions,
     run_lockstep,
     summarize,
 )
@@ -33,22 +36,22 @@ def setup(tmp_path_factory):
 
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
         c = compose("closed_loop", overrides=["data.n_episodes=60",
-                                              "data.windows.n_normal=1500", "model=lr",
-                                              "model.max_epochs=5"])
+                                              "data.windows.n_normal=1500",
+                                              "models.lr.max_epochs=5"])
     data = OmegaConf.to_container(c.data, resolve=True)
     cfg = SimConfig.from_dict(data)
     table = load_table(data, 0, tmp_path_factory.mktemp("cache"))
-    monitor, *_ = train_monitor(table, OmegaConf.to_container(c.model), "fixed",
-                                             {}, 0, 0.5)
-    return cfg, monitor
+    trained = train_monitor(table, OmegaConf.to_container(c.models.lr), "fixed", {}, 0, 0.5)
+    return cfg, trained.make(0.5, "lr").monitor
 
 
 class _BatchedCall(LearnedMonitor):
     """The raw-window path (one batched TorchScript call a tick) for a feature monitor."""
 
-    def reset(self, venv):
-        super().reset(venv)
-        self.stats = None
+    def reset(self, venv, idx, tick):
+        super().reset(venv, idx, tick)
+        self.key = None
+        tick.register_raw(self.window)
 
 
 class _Shadow(LearnedMonitor):
@@ -59,17 +62,17 @@ class _Shadow(LearnedMonitor):
         super().__init__(lead.monitor, lead.threshold, lead.name)
         self.lead, self.other, self.gap, self.scored = lead, other, 0.0, 0
 
-    def reset(self, venv):
-        self.lead.reset(venv)
-        self.other.reset(venv)
+    def reset(self, venv, idx, tick):
+        self.lead.reset(venv, idx, tick)
+        self.other.reset(venv, idx, tick)
 
-    def observe(self, venv, rows, active):
-        above, p, ready = self.lead.observe(venv, rows, active)
-        _, q, ready_other = self.other.observe(venv, rows, active)
+    def observe(self, tick):
+        p, ready = self.lead.observe(tick)
+        q, ready_other = self.other.observe(tick)
         assert (ready == ready_other).all()
         self.gap = max(self.gap, float(np.abs(p - q)[ready].max(initial=0.0)))
         self.scored += int(ready.sum())
-        return above, p, ready
+        return p, ready
 
 
 def test_incremental_and_batched_scoring_drive_the_same_episodes(setup):
@@ -119,10 +122,10 @@ def test_policies_rules_and_oracle_change_the_loop(setup):
     cfg, monitor = setup
     base = run_lockstep(cfg, 1, N, AlertSource(), Policy())
     assert base.slowed.sum() == 0
-    slow = run_lockstep(cfg, 1, N, RuleMonitor(100.0), Policy("scale", 0.5))  # always on
+    slow = run_lockstep(cfg, 1, N, AlwaysOn(), Policy("scale", 0.5))
     assert (slow.slowed == slow.steps - 1).all()
     assert slow.steps.sum() > base.steps.sum()  # half speed: longer episodes
-    stop = run_lockstep(cfg, 1, N, RuleMonitor(100.0), Policy("stop_rotate"))
+    stop = run_lockstep(cfg, 1, N, AlwaysOn(), Policy("stop_rotate"))
     assert not stop.reached.any()  # never moves forward
     deb = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.5, "lr"), Policy("scale", 0.3, 3, 5))
     plain = run_lockstep(cfg, 1, N, LearnedMonitor(monitor, 0.5, "lr"), Policy("scale", 0.3))
@@ -132,8 +135,10 @@ def test_policies_rules_and_oracle_change_the_loop(setup):
     oracle = run_lockstep(cfg, 1, N, OracleMonitor(50), Policy())
     high = run_lockstep(cfg, 1, N, OracleMonitor(50, min_level=2), Policy())
     assert oracle.slowed.sum() > high.slowed.sum() > 0  # near-misses are a subset of failures
-    with pytest.raises(ValueError, match="graded needs a learned monitor"):
-        run_lockstep(cfg, 1, N, RuleMonitor(1.0), Policy("graded"))
+    collision = run_lockstep(cfg, 1, N, OracleMonitor(50, min_level=3), Policy())
+    assert high.slowed.sum() >= collision.slowed.sum()
+    with pytest.raises(ValueError, match="graded needs a monitor's probability"):
+        run_lockstep(cfg, 1, N, AlwaysOn(), Policy("graded"))
 
 
 def test_policy_validation():
@@ -143,44 +148,89 @@ def test_policy_validation():
         Policy(on_ticks=0)
 
 
-def test_summary_pareto_and_verdict():
+def test_summary_counts_a_failed_episode_at_the_limit():
     rng = np.random.default_rng(0)
-
-    class Out:
-        steps = rng.integers(100, 500, 50)
-        collided = rng.random(50) < 0.2
-        reached = ~collided & (rng.random(50) < 0.8)
-        near_miss_steps = rng.integers(0, 10, 50)
-        slowed = np.zeros(50)
-
-    s = summarize(Out(), 0.1, n_boot=500)
+    n = 50
+    steps = rng.integers(100, 500, n)
+    collided = rng.random(n) < 0.2
+    reached = ~collided & (rng.random(n) < 0.8)
+    out = Outcome(steps, collided, reached, np.zeros(n), np.zeros(n), reached.copy())
+    base = Outcome(steps - 10, collided, reached, np.zeros(n), np.zeros(n), reached.copy())
+    s = summarize(out, 0.1, n_boot=500, limit_steps=1000, baseline=base)
     lo, hi = s["episodes_in_contact_ci95"]
-    assert lo <= s["episodes_in_contact"] <= hi and s["goal_rate_ci95"][0] <= s["goal_rate"]
+    assert lo <= s["episodes_in_contact"] <= hi
+    assert s["success_rate_ci95"][0] <= s["success_rate"] <= s["success_rate_ci95"][1]
+    assert s["success_rate"] == pytest.approx(reached.mean())
+    assert s["extra_time_p50_s"] == pytest.approx(1.0)  # 10 more ticks; failures at the limit
+    t = out.mission_time(0.1, 1000)
+    assert (t[~reached] == 100.0).all() and np.allclose(t[reached], (steps[reached] - 1) / 10)
+    mean = Outcome.mean([out, Outcome(steps, ~collided, ~reached, np.zeros(n), np.zeros(n))])
+    assert np.allclose(mean.collided, 0.5) and np.allclose(mean.reached, 0.5)
 
-    def rec(name, kind, w, c, g):
-        return {"name": name, "kind": kind, "weighting": w, "policy": "scale x0.3",
-                "episodes_in_contact": c, "goal_rate": g}
 
-    recs = [rec("none", "none", None, 40, 0.80), rec("rule", "rule", None, 30, 0.78),
-            rec("cb", "learned", "class_balanced", 25, 0.77),
-            rec("fx", "learned", "fixed", 15, 0.76), rec("fx2", "learned", "fixed", 5, 0.40)]
-    assert pareto(recs) == [True, True, True, True, True]
-    assert pareto([*recs, rec("dom", "rule", None, 50, 0.5)])[-1] is False
-    v = frontier_verdict(recs, 0.05)
-    assert v["best"][0]["cost-sensitive monitor"]["name"] == "fx"
-    assert v["floor_met"]  # 15 <= 40 / 2 at goal rate >= 0.75
-    assert v["goal_floors"][1:] == [0.6, 0.5, 0.4, 0.3, 0.2]
-    assert v["best"][4]["cost-sensitive monitor"]["name"] == "fx2"  # 5 contacts at >= 0.3
-    assert v["cost_sensitive_better_floors"] == 6 and v["learned_beats_rule_floors"] == 6
-    # the claim reads the configured tolerance from the analysis' facts, not a typed 0.05
-    from navfail.experiments.analyses import REGISTRY
-    from navfail.experiments.analyses.verdicts import claim_closed_loop
+def test_pareto_and_the_verdict_choose_on_half_and_judge_on_the_other():
+    def rec(i, name, kind, w=None, policy="scale x0.3"):
+        return {"id": i, "name": name, "kind": kind, "weighting": w, "policy": policy,
+                "maps": "held-out", "max_steps": 1000, "episodes_in_contact": 0,
+                "success_rate": 0.0}
 
-    wide = frontier_verdict(recs, 0.1)
-    got = claim_closed_loop({"closed_loop": {"facts": {"verdict": wide}}})
-    assert "within 0.1 of no monitor" in got["claim"] and wide["tolerance"] == 0.1
-    owners = [a.name for a in REGISTRY if claim_closed_loop in a.claims]
-    assert owners == ["closed_loop"]
+    n = 200
+    rng = np.random.default_rng(1)
+    episodes = {}
+
+    def add(i, contact_p, success_p):
+        c = rng.random(n) < contact_p
+        episodes[f"{i}/contact"] = c.astype(float)
+        episodes[f"{i}/success"] = ((~c) & (rng.random(n) < success_p)).astype(float)
+
+    recs = [rec(0, "no monitor", "none"), rec(1, "rule d=0.8", "rule"),
+            rec(2, "xgb fixed FPR 0.05", "learned", "fixed"),
+            rec(3, "lr class_balanced FPR 0.05", "learned", "class_balanced"),
+            rec(4, "oracle", "oracle")]
+    add(0, 0.30, 1.0)
+    add(1, 0.20, 1.0)
+    add(2, 0.02, 1.0)   # far fewer contacts at the same success
+    add(3, 0.19, 1.0)
+    add(4, 0.0, 1.0)
+    from types import SimpleNamespace
+
+    s = SimpleNamespace(success_floors=(0.5, 0.99), n_boot=500, eval_seed=1, max_steps=1000)
+    v = closed_loop_verdict(recs, episodes, s)
+    f0, f1 = v["groups"][0]["floors"]
+    assert f0["best"]["learned"].startswith("xgb fixed") and f0["best"]["rules"].startswith(
+        "rule")  # the oracle is never a competitor
+    assert f0["q1"]["winner"] == "first" and f0["q1"]["hi"] < 0
+    assert f0["q2"]["winner"] == "first"  # cost-sensitive (xgb fixed) beats class-balanced
+    assert f1["q1"] is None  # no condition keeps a 0.99 success rate
+    assert v["status"] == "holds" and v["learned_wins"] == 1
+    assert "rules fixed before the run" in v["text"]
+    for r in recs:
+        r["episodes_in_contact"] = episodes[f"{r['id']}/contact"].sum()
+        r["success_rate"] = episodes[f"{r['id']}/success"].mean()
+    assert pareto(recs[:4])[2] is True and pareto(recs[:4])[0] is False
+
+
+def test_many_conditions_at_once_drive_each_as_alone(setup):
+    """One lockstep run of several conditions (operating points sharing one scorer, the
+    oracle, the response always on) gives each condition the episodes it has alone."""
+    cfg, monitor = setup
+    calls = []
+
+    class Counted(LearnedMonitor):
+        def observe(self, tick):
+            calls.append(tick.count)
+            return super().observe(tick)
+
+    base = Counted(monitor, 0.99, "lr")
+    conds = [Condition(base), Condition(base.at(0.9, "lr 0.9")), Condition(AlwaysOn()),
+             Condition(OracleMonitor(50, 3)), Condition(base.at(0.5, "lr 0.5"))]
+    together = run_conditions(cfg, 1, N, conds, Policy("scale", 0.3))
+    assert len(calls) == len(set(calls))  # one batched call per tick for the three points
+    for c, got in zip(conds, together, strict=True):
+        alone = run_lockstep(cfg, 1, N, c.source, Policy("scale", 0.3))
+        for field in ("steps", "collided", "reached", "near_miss_steps", "slowed"):
+            assert getattr(got, field).tolist() == getattr(alone, field).tolist(), field
+    assert together[0].slowed.sum() < together[1].slowed.sum() < together[4].slowed.sum()
 
 
 def test_fallback_always_on_is_the_primary_controller(setup):
@@ -193,7 +243,7 @@ def test_fallback_always_on_is_the_primary_controller(setup):
     from navfail.sim.vector_env import VectorNavigation
 
     cfg, _ = setup
-    fb = run_lockstep(cfg, 1, N, RuleMonitor(100.0), Policy("fallback"))
+    fb = run_lockstep(cfg, 1, N, AlwaysOn(), Policy("fallback"))
     primary = replace(cfg, controller=SimConfig().controller)
     ref = run_lockstep(primary, 1, N, AlertSource(), Policy())
     # the fallback runs at nominal gains: compare the episodes whose scenario has them
@@ -203,7 +253,7 @@ def test_fallback_always_on_is_the_primary_controller(setup):
     for field in ("steps", "collided", "near_miss_steps"):
         assert getattr(fb, field)[nominal].tolist() == getattr(ref, field)[nominal].tolist()
     assert (fb.slowed == fb.steps - 1).all()
-    never = run_lockstep(cfg, 1, N, RuleMonitor(1e-9), Policy("fallback"))
+    never = run_lockstep(cfg, 1, N, AlertSource(), Policy("fallback"))
     base = run_lockstep(cfg, 1, N, AlertSource(), Policy())
     assert never.steps.tolist() == base.steps.tolist() and never.slowed.sum() == 0
     assert fb.steps.tolist() != base.steps.tolist()  # the fallback does change the path
@@ -230,9 +280,16 @@ def test_closed_loop_settings_are_declared_on_their_fields():
                                "number > 0, got 0"),
                               ("policies", ["scale", "hover"], "policies: unknown 'hover'"),
                               ("debounce", [[1, 0]], "debounce: must be an integer >= 1"),
-                              ("speed_scale", 1.5, "speed_scale: must be a finite number in")):
+                              ("speed_scale", 1.5, "speed_scale: must be a finite number in"),
+                              ("rules", ["lr"], "rules: 'lr' is not a hand rule"),
+                              ("monitors", ["nope"], "monitors: unknown model 'nope'"),
+                              ("eval_seed", 0, "eval_seed: must differ from every training"),
+                              ("heldout_layout_seed", 0, "heldout_layout_seed: must differ")):
         cfg = OmegaConf.merge(base, {"data": data_config("sim_collision", ROOT / "configs"),
-                                     "model": {"_target_": "navfail.models.LightningEstimator",
-                                               "arch": "lr"}, key: bad})
+                                     "models": {"lr": {"_target_":
+                                                       "navfail.models.LightningEstimator",
+                                                       "arch": "lr"}},
+                                     "monitors": ["lr"], "rules": [], "train_seeds": [0],
+                                     key: bad})
         with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
             check_config(cfg)

@@ -27,11 +27,18 @@ analyses:
     n_boot: 200
   closed_loop:
     n_episodes: 12
+    monitors: [lr, xgb]
+    train_seeds: [0, 2]
     weightings: [class_balanced, fixed]
     target_fprs: [0.1]
-    policies: [scale, graded]
+    thresholds: []
+    policies: [scale]
     debounce: [[1, 1]]
     rule_distances: [0.8]
+    rule_ttcs: [2.0]
+    oracle_levels: [3]
+    success_floors: [0.5, 0.8]
+    n_boot: 200
   scenarios:
     layout_seeds: [0, 1]
     weightings: [class_balanced, fixed]

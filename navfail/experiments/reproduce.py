@@ -135,7 +135,7 @@ def check_config(c: dict[str, Any]) -> None:
         if not is_rule(c["models"][r]):
             raise ConfigError(f"analyses.rules: {r!r} is not a hand rule (a rule model's "
                               "_target_ is navfail.models.RuleEstimator)")
-    for field in ("sensitivity", "collision", "closed_loop"):
+    for field in ("sensitivity", "collision"):
         m = a[field]["model"]
         if m not in models:
             raise ConfigError(f"analyses.{field}.model: unknown model {m!r}; allowed: "

@@ -293,14 +293,19 @@ class BatchWindowStatistics:
         self.count += 1
         return self.ready
 
-    def features(self) -> np.ndarray:
-        """The 21 features of every stream's buffered window, ``(n, 21)`` float64."""
+    def features(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """The 21 features of every stream's buffered window (or of the streams ``rows``),
+        ``(n, 21)`` float64."""
         if not self.ready:
             raise RuntimeError(f"features: {self.w - self.count} more steps needed")
-        v, om, minr, dev, spread, dist = self.series
-        acc, last = self.acc, self.last[-1]
+        if rows is None:
+            series, acc, last, d2 = self.series, self.acc, self.last[-1], self.d2
+        else:
+            series, acc = self.series[:, rows], self.acc[rows]
+            last, d2 = self.last[-1][rows], self.d2[rows]
+        v, om, minr, dev, spread, dist = series
         bearing = np.arctan2(self.gy - last[:, 1], self.gx - last[:, 0]) - last[:, 2]
-        flat = np.sort(self.d2.reshape(self.n, -1), axis=1)  # NaN sorts last
+        flat = np.sort(d2.reshape(len(last), -1), axis=1)  # NaN sorts last
         k = flat.shape[1] - np.isnan(flat).sum(axis=1)
         med = np.take_along_axis(flat, np.maximum((k - 1) // 2, 0)[:, None], axis=1)[:, 0]
         noise = np.where(k > 0, med, 0.0) * _MAD_TO_SIGMA

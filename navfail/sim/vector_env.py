@@ -109,14 +109,16 @@ class VectorNavigation:
         extra = [self.clearance[:, None]] if self.clearance_channel else []
         return np.concatenate([self.state, self.readings, *extra], axis=1).astype(np.float32)
 
-    def lookahead(self, horizon: int) -> np.ndarray:
-        """Worst severity each running episode would meet in the next ``horizon`` steps
-        under the nominal controller (-1 for ended episodes): the oracle's knowledge."""
+    def lookahead(self, horizon: int, mask: np.ndarray | None = None) -> np.ndarray:
+        """Worst severity each running episode (of ``mask``, by default all) would meet in
+        the next ``horizon`` steps under the nominal controller (-1 for ended episodes):
+        the oracle's knowledge."""
         lb = self.cfg.labels
         out = np.zeros(self.n, dtype=np.int64)
+        which = self.active if mask is None else self.active & np.asarray(mask, np.bool_)
         kernels.lookahead_batch(self.keys, self.t, self.state, self.bias, self.rate,
                                 self.obstacles, self.n_obs, self.g, self.angles, self.params,
-                                self.active, int(horizon),
+                                which, int(horizon),
                                 np.array([lb.path_deviation_m, lb.near_miss_m, lb.collision_m]),
                                 self.cfg.sensing == "sensed", out)
         return out

@@ -29,20 +29,43 @@ from navfail.files import copy_file
 
 def closed_loop_config(cfg: dict[str, Any]) -> DictConfig:
     """The ``scripts/closed_loop.py`` config the reproduction's closed loop runs: the
-    settings of ``configs/closed_loop.yaml`` with ``analyses.closed_loop`` on top."""
+    settings of ``configs/closed_loop.yaml`` with ``analyses.closed_loop`` on top, and the
+    reproduction's models."""
     base = OmegaConf.to_container(OmegaConf.load(
         Path(cfg["paths"]["root_dir"]) / "configs" / "closed_loop.yaml"), resolve=False)
     for k in ("defaults", "task_name"):
         base.pop(k, None)
     cl = dict(cfg["analyses"]["closed_loop"])
     return OmegaConf.create({**base, "data": cfg["data"]["sim_collision"],
-                             "model": cfg["models"][cl.pop("model")],
-                             "paths": cfg["paths"], "seed": cfg["seed"], **cl})
+                             "models": cfg["models"], "paths": cfg["paths"], **cl})
+
+
+CL_METRICS = ["episodes_in_contact", "contacts_ci_lo", "contacts_ci_hi", "success_rate",
+              "success_ci_lo", "success_ci_hi", "goal_rate", "extra_time_p50_s",
+              "extra_time_p90_s", "slowed_fraction", "offline_fpr"]
+
+
+def _cl_row(r: dict) -> dict:
+    return row({"maps": r["maps"], "limit": r["max_steps"], "condition": r["name"],
+                "kind": r["kind"], "policy": r["policy"]}, {
+        "episodes_in_contact": cell(r["episodes_in_contact"]),
+        "contacts_ci_lo": cell(r["episodes_in_contact_ci95"][0]),
+        "contacts_ci_hi": cell(r["episodes_in_contact_ci95"][1]),
+        "success_rate": cell(r["success_rate"]),
+        "success_ci_lo": cell(r["success_rate_ci95"][0]),
+        "success_ci_hi": cell(r["success_rate_ci95"][1]),
+        "goal_rate": cell(r["goal_rate"]),
+        "extra_time_p50_s": cell(r["extra_time_p50_s"]),
+        "extra_time_p90_s": cell(r["extra_time_p90_s"]),
+        "slowed_fraction": cell(r["slowed_fraction"]),
+        "offline_fpr": cell(r["offline_fpr"])})
 
 
 def closed_loop(ctx: Context) -> dict[str, Any]:
-    """Beyond the paper: the closed-loop frontier (monitors at frozen operating points,
-    rules, the oracle, every policy); the report shows its Pareto set."""
+    """Beyond the paper: learned monitors against the hand rules in the loop, on seen and
+    held-out maps; the report shows the baselines, the Pareto sets and the verdict."""
+    import json
+
     from navfail.experiments.closed_loop import closed_loop_experiment
 
     cfg = closed_loop_config(ctx.cfg)
@@ -50,39 +73,58 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     records = closed_loop_experiment(cfg, out)
     copy_file(out / "closed_loop.png", ctx.fig_dir / "closed_loop.png")
-    import json
-
     verdict = json.loads((out / "closed_loop.json").read_text())["verdict"]
-    trows = []
-    for r in records:
-        if not (r["pareto"] or r["kind"] == "none"):
-            continue
-        trows.append(row({"condition": r["name"], "kind": r["kind"], "policy": r["policy"]}, {
-            "episodes_in_contact": cell(r["episodes_in_contact"]),
-            "contacts_ci_lo": cell(r["episodes_in_contact_ci95"][0]),
-            "contacts_ci_hi": cell(r["episodes_in_contact_ci95"][1]),
-            "goal_rate": cell(r["goal_rate"]), "goal_ci_lo": cell(r["goal_rate_ci95"][0]),
-            "goal_ci_hi": cell(r["goal_rate_ci95"][1]),
-            "mean_time_to_goal_s": cell(r["mean_time_to_goal_s"]),
-            "slowed_fraction": cell(r["slowed_fraction"]),
-            "near_miss_steps": cell(r["near_miss_steps"])}))
-    return {"tables": {"closed_loop": table(
-        f"Beyond the paper: closed-loop Pareto set ({cfg.n_episodes} unseen episodes of the "
-        f"collision-inclusive simulator, {len(records)} conditions)",
-        ["condition", "kind", "policy"],
-        ["episodes_in_contact", "contacts_ci_lo", "contacts_ci_hi", "goal_rate", "goal_ci_lo",
-         "goal_ci_hi", "mean_time_to_goal_s", "slowed_fraction", "near_miss_steps"], trows,
-        "No other condition has both fewer episodes in contact and a higher goal rate than a "
-        "row of this table (95 % bootstrap intervals over episodes). Monitors: one "
-        f"{ctx.cfg['analyses']['closed_loop']['model'].upper()} per weighting trained on fold "
-        "0, thresholds chosen on its calibration episodes (false-alarm budgets) or fixed, "
-        "then frozen. Rule: slow while the clearance channel is under d. Oracle: slows "
-        "exactly when the nominal controller would meet a failure within the horizon (an "
-        "upper bound, privileged). " + verdict["text"])},
+    shown = [r for r in records if r["pareto"] or r["kind"] in ("none", "always", "oracle")]
+    vrows = []
+    for g in verdict["groups"]:
+        for f in g["floors"]:
+            for q, who in (("q1", "learned vs rules"), ("q2", "cost-sensitive vs "
+                                                            "class-balanced")):
+                c = f[q]
+                if c is None:
+                    continue
+                vrows.append(row({"maps": g["maps"], "limit": g["max_steps"],
+                                  "success_floor": f"{f['floor']:g}", "question": who,
+                                  "first": f"{c['first']} ({c['first_policy']})",
+                                  "second": f"{c['second']} ({c['second_policy']})",
+                                  "winner": c["winner"]},
+                                 {"first_contacts": cell(c["first_contacts"]),
+                                  "second_contacts": cell(c["second_contacts"]),
+                                  "difference": cell(c["diff"]), "ci_lo": cell(c["lo"]),
+                                  "ci_hi": cell(c["hi"]),
+                                  "first_success": cell(c["first_success"]),
+                                  "second_success": cell(c["second_success"])}))
+    s = cfg
+    monitors = ", ".join(s.monitors)
+    return {"tables": {
+        "closed_loop": table(
+            f"Beyond the paper: the closed loop, baselines and Pareto sets ({s.n_episodes} "
+            f"unseen episodes of the collision-inclusive simulator per map set, "
+            f"{len(records)} conditions)", ["maps", "limit", "condition", "kind", "policy"],
+            CL_METRICS, [_cl_row(r) for r in shown],
+            "Success: the goal without contact. Extra time: mission time minus no monitor's "
+            "on the same episode (a failed episode counts at the time limit), p50 and p90 "
+            "over episodes. 95 % bootstrap intervals over episodes. Learned monitors "
+            f"({monitors}; weightings {', '.join(s.weightings)}; training seeds "
+            f"{', '.join(str(x) for x in s.train_seeds)}): trained on fold 0 of each seed's "
+            "data, thresholds chosen on its calibration episodes (false-alarm budgets) or "
+            "fixed, then frozen; each row is the recipe averaged over the seeds, episode by "
+            "episode, so contacts may be fractional. Rules: the clearance and time-to-"
+            "collision rules at their own limits and at calibrated budgets, run through the "
+            "same monitor path. Held-out maps: drawn from layout seed "
+            f"{s.heldout_layout_seed}, which no monitor trained on. The oracle is "
+            "privileged and no upper bound on the frontier; it is left out of the Pareto "
+            "sets. offline_fpr: the monitor's FPR on its fold's test windows at the same "
+            "threshold, beside the time it responds in the loop."),
+        "closed_loop_verdict": table(
+            "Beyond the paper: the closed-loop verdict, floor by floor (chosen on the even "
+            "episodes, judged on the odd ones)", ["maps", "limit", "success_floor",
+                                                 "question", "first", "second", "winner"],
+            ["first_contacts", "second_contacts", "difference", "ci_lo", "ci_hi",
+             "first_success", "second_success"], vrows, verdict["text"])},
         "figures": ["closed_loop.png"],
-        "facts": {"verdict": {k: v for k, v in verdict.items() if k != "best"},
-                  "baseline_contacts": records[0]["episodes_in_contact"],
-                  "n_conditions": len(records)}}
+        "facts": {"verdict": {k: v for k, v in verdict.items() if k != "groups"},
+                  "groups": verdict["groups"], "n_conditions": len(records)}}
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

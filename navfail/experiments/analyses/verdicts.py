@@ -16,7 +16,6 @@ Each claim belongs to the analysis whose facts it judges: the registry
 
 from __future__ import annotations
 
-import math
 from itertools import pairwise
 from typing import Any
 
@@ -350,8 +349,9 @@ def claim_architecture(R: dict) -> dict | None:
 RULES_RULE = ("At each false-positive rate of the matched-FPR table, the learned row with "
               "the highest mean HSR is set against the rule row with the highest mean HSR, "
               "both read off the same test folds' ROC curves; the learned model beats the "
-              "rules there if its HSR is higher on every fold (a one-sided sign test over "
-              "5 folds: p = 1/32). *Holds* at every rate, *holds partly* at some, *does not "
+              "rules there if its HSR is higher on every fold (a one-sided sign test: p = "
+              "1/2^k over k folds, 1/32 over the default 5). *Holds* at every rate, *holds "
+              "partly* at some, *does not "
               "hold* at none. The best learned row is chosen on the same folds, which "
               "favours it.")
 
@@ -438,70 +438,140 @@ def claim_floors(R: dict) -> dict | None:
 # ---------------------------------------------------------------- the closed loop
 
 
-def best_under_goal_floor(records: list[dict], floor: float) -> dict | None:
-    """The record with the fewest contacts among those whose goal rate is >= ``floor``."""
-    ok = [r for r in records if r["goal_rate"] >= floor - 1e-12]
-    return min(ok, key=lambda r: (r["episodes_in_contact"], -r["goal_rate"])) if ok else None
+#: The closed loop's verdict rules, fixed before the first run of the experiment that they
+#: judge and printed before its first episode (``scripts/closed_loop.py``).
+CLOSED_LOOP_RULES = (
+    "Families. Learned: every network and tree-ensemble monitor, one condition per recipe "
+    "(model, weighting, operating point, response) averaged episode by episode over its "
+    "training seeds. Hand rules: every clearance and time-to-collision rule at every "
+    "operating point, and the two trivial rules, no monitor and the response always on. "
+    "The oracle is privileged: shown, never a competitor.",
+    "Choice and judgement. The even-numbered episodes choose, at each success-rate floor, "
+    "each family's best condition: the fewest episodes in contact among those whose "
+    "success rate (the goal without contact) on those episodes is at least the floor "
+    "(ties: the higher success rate). The odd-numbered episodes judge the chosen pair, so "
+    "neither side is judged on the episodes that chose it.",
+    "Q1, learned against rules: at a floor, the learned monitor beats the rules if its "
+    "contact episodes minus the rule's, on the judging episodes, have a paired 95 % "
+    "bootstrap interval (episodes resampled together) entirely below 0; the rules beat it "
+    "if the interval is entirely above 0; otherwise neither.",
+    "Q2, cost-sensitive against class-balanced training: the same comparison between the "
+    "best fixed-weighted and the best class-balanced learned monitor.",
+    "Q3, on-policy retraining: judged per round once rounds are run (adapt.rounds).",
+    "Headline: on held-out maps at the closed-loop time limit, holds if the learned monitor "
+    "beats the rules at one or more floors and they beat it at none; holds partly if each "
+    "side wins somewhere; does not hold if it wins nowhere.",
+)
 
 
-def frontier_verdict(records: list[dict], tolerance: float) -> dict[str, Any]:
-    """Fewest episodes in contact each family reaches at a goal rate within ``tolerance``
-    of no monitor (the floor), and at lower goal-rate floors down to 0.2, for the
-    families: class-balanced monitors, cost-sensitive monitors, the rule, the oracle."""
-    base = records[0]
-    c0 = base["episodes_in_contact"]
-    top = base["goal_rate"] - tolerance
-    floors = [top, *[f for f in (0.6, 0.5, 0.4, 0.3, 0.2) if f < top - 1e-9]]
-    fam = {"class-balanced monitor": [r for r in records if r["weighting"] == "class_balanced"],
-           "cost-sensitive monitor": [r for r in records if r["kind"] == "learned"
-                                      and r["weighting"] != "class_balanced"],
-           "rule": [r for r in records if r["kind"] == "rule"],
-           "oracle": [r for r in records if r["kind"] == "oracle"]}
-    table = [{"goal_floor": f, **{k: best_under_goal_floor(v, f) for k, v in fam.items()}}
-             for f in floors]
+def _best(cands: list[dict], episodes: dict, pick, floor: float) -> dict | None:
+    """The candidate with the fewest contacts on ``pick`` among those whose success rate
+    on ``pick`` is at least ``floor`` (ties: higher success)."""
+    best, key = None, None
+    for r in cands:
+        succ = float(episodes[f"{r['id']}/success"][pick].mean())
+        if succ < floor - 1e-12:
+            continue
+        k = (float(episodes[f"{r['id']}/contact"][pick].sum()), -succ)
+        if key is None or k < key:
+            best, key = r, k
+    return best
 
-    def n(r: dict | None) -> float:
-        return math.inf if r is None else r["episodes_in_contact"]
 
-    cs_better = sum(n(t["cost-sensitive monitor"]) < n(t["class-balanced monitor"])
-                    for t in table)
-    cb_better = sum(n(t["cost-sensitive monitor"]) > n(t["class-balanced monitor"])
-                    for t in table)
-    beat_rule = sum(min(n(t["cost-sensitive monitor"]), n(t["class-balanced monitor"]))
-                    < n(t["rule"]) for t in table)
-    first = table[0]
-    learned = min(n(first["cost-sensitive monitor"]), n(first["class-balanced monitor"]))
-    floor_met = learned <= c0 / 2
-    lines = []
-    for t in table:
-        parts = [f"{k} " + ("-" if t[k] is None else str(t[k]["episodes_in_contact"]))
-                 for k in fam]
-        lines.append(f"goal rate >= {t['goal_floor']:.3f}: " + ", ".join(parts))
-    text = (f"Rule of the verdict: at each goal-rate floor, the fewest episodes in contact "
-            f"of each family ('-': none keeps that goal rate); the first floor is no "
-            f"monitor's goal rate {base['goal_rate']:.3f} minus {tolerance:g}, and no monitor "
-            f"has {c0} contacts. " + "; ".join(lines) + ". "
-            f"Cost-sensitive training gives fewer contacts than class-balanced training plus "
-            f"a threshold at {cs_better} of {len(table)} floors, more at {cb_better}; a "
-            f"learned monitor beats the rule at {beat_rule} of {len(table)} floors. The floor "
-            f"(at least halve the {c0} contacts within {tolerance:g} of no "
-            f"monitor's goal rate): {'met' if floor_met else 'not met'}.")
-    return {"goal_floors": floors, "baseline_contacts": c0, "floor_met": bool(floor_met),
-            "tolerance": float(tolerance),
-            "cost_sensitive_better_floors": int(cs_better),
-            "class_balanced_better_floors": int(cb_better),
-            "learned_beats_rule_floors": int(beat_rule), "best": table, "text": text}
+def _compare(a: dict | None, b: dict | None, episodes: dict, judge, n_boot: int,
+             seed: int) -> dict[str, Any] | None:
+    from navfail.experiments.closed_loop.lockstep import paired_difference
+
+    if a is None or b is None:
+        return None
+    ca, cb = (episodes[f"{r['id']}/contact"][judge] for r in (a, b))
+    d = paired_difference(ca, cb, n_boot, seed)
+    winner = "first" if d["hi"] < 0 else "second" if d["lo"] > 0 else "neither"
+    return {**d, "winner": winner, "first": a["name"], "second": b["name"],
+            "first_policy": a["policy"], "second_policy": b["policy"],
+            "first_contacts": float(ca.sum()), "second_contacts": float(cb.sum()),
+            "first_success": float(episodes[f"{a['id']}/success"][judge].mean()),
+            "second_success": float(episodes[f"{b['id']}/success"][judge].mean())}
+
+
+def closed_loop_verdict(records: list[dict], episodes: dict[str, Any], settings: Any
+                        ) -> dict[str, Any]:
+    """The closed loop judged by :data:`CLOSED_LOOP_RULES`, per map set and time limit:
+    each family's best condition at each success-rate floor and the paired comparisons.
+    ``episodes`` holds each record's per-episode contact and success (``<id>/contact``,
+    ``<id>/success``); ``settings`` the floors, bootstrap size and seed."""
+    import numpy as np
+
+    groups = []
+    for maps, limit in dict.fromkeys((r["maps"], r["max_steps"]) for r in records):
+        grp = [r for r in records if r["maps"] == maps and r["max_steps"] == limit]
+        n = len(episodes[f"{grp[0]['id']}/contact"])
+        choose = np.arange(n) % 2 == 0
+        judge = ~choose
+        fam = {"learned": [r for r in grp if r["kind"] == "learned"],
+               "rules": [r for r in grp if r["kind"] in ("rule", "none", "always")],
+               "cost-sensitive": [r for r in grp if r["kind"] == "learned"
+                                  and r["weighting"] != "class_balanced"],
+               "class-balanced": [r for r in grp if r["kind"] == "learned"
+                                  and r["weighting"] == "class_balanced"]}
+        floors = []
+        for f in settings.success_floors:
+            best = {k: _best(v, episodes, choose, float(f)) for k, v in fam.items()}
+            floors.append({
+                "floor": float(f), "best": {k: None if v is None else v["name"] + ", "
+                                            + v["policy"] for k, v in best.items()},
+                "q1": _compare(best["learned"], best["rules"], episodes, judge,
+                               settings.n_boot, settings.eval_seed),
+                "q2": _compare(best["cost-sensitive"], best["class-balanced"], episodes,
+                               judge, settings.n_boot, settings.eval_seed)})
+        groups.append({"maps": maps, "max_steps": int(limit), "floors": floors,
+                       "judging_episodes": int(judge.sum())})
+
+    def wins(g: dict, q: str, who: str) -> int:
+        return sum(1 for f in g["floors"] if f[q] and f[q]["winner"] == who)
+
+    head = next((g for g in groups if g["maps"] == "held-out"
+                 and g["max_steps"] == settings.max_steps), None)
+    if head is None:
+        head = next(g for g in groups if g["max_steps"] == settings.max_steps)
+    lw, rw = wins(head, "q1", "first"), wins(head, "q1", "second")
+    status = ("holds" if lw and not rw else "holds partly" if lw and rw
+              else "does not hold")
+
+    def sentence(g: dict) -> str:
+        parts = []
+        for f in g["floors"]:
+            q = f["q1"]
+            if q is None:
+                parts.append(f"success >= {f['floor']:g}: no comparison (a family keeps no "
+                             "condition at this floor)")
+                continue
+            who = {"first": "learned", "second": "rules", "neither": "neither"}[q["winner"]]
+            parts.append(f"success >= {f['floor']:g}: {q['first']} ({q['first_policy']}) "
+                         f"{q['first_contacts']:.1f} contacts vs {q['second']} "
+                         f"({q['second_policy']}) {q['second_contacts']:.1f}, difference "
+                         f"{q['diff']:+.1f} (95 % CI {q['lo']:+.1f} to {q['hi']:+.1f}): "
+                         f"{who}")
+        q2 = (wins(g, "q2", "first"), wins(g, "q2", "second"))
+        return (f"{g['maps']} maps, limit {g['max_steps']} steps ({g['judging_episodes']} "
+                f"judging episodes): " + "; ".join(parts) + f". Cost-sensitive beats "
+                f"class-balanced at {q2[0]} floors, loses at {q2[1]}")
+
+    text = ("Closed-loop verdict (rules fixed before the run: " + " ".join(CLOSED_LOOP_RULES)
+            + ") " + ". ".join(sentence(g) for g in groups) + ".")
+    return {"status": status, "learned_wins": lw, "rule_wins": rw,
+            "headline_maps": head["maps"], "groups": groups, "text": text,
+            "rules": list(CLOSED_LOOP_RULES)}
 
 
 def claim_closed_loop(R: dict) -> dict | None:
     f = _g(R, "closed_loop")
-    if f is None or "verdict" not in f:
+    if f is None or "verdict" not in f or "status" not in f["verdict"]:
         return None
     v = f["verdict"]
-    status = "holds" if v["floor_met"] else "does not hold"
-    return _v(status, f"(Beyond the paper) A learned monitor keeps the goal rate within "
-              f"{v['tolerance']:g} of no monitor while at least halving the episodes that end "
-              "in contact.", v["text"])
+    return _v(v["status"], "(Beyond the paper) In the closed loop, on maps no monitor "
+              "trained on, a learned monitor has fewer episodes in contact than the best "
+              "hand rule at the same success-rate floor.", v["text"])
 
 
 def claim_guarantee(R: dict) -> dict | None:

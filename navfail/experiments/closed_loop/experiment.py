@@ -1,69 +1,112 @@
-"""The closed-loop experiment: a frontier of monitors, rules and an oracle.
+"""The closed-loop experiment: should a robot run a learned monitor instead of a rule?
 
-Monitors are trained on fold 0 of the collision-inclusive dataset (training
-seed), with 20 % of the training episodes held out as calibration episodes;
-each monitor's operating points (thresholds for false-alarm budgets, and fixed
-thresholds such as the paper's 0.5) are chosen on those episodes and frozen.
-Then every condition drives the same episodes of an unseen evaluation seed, in
-lockstep (:mod:`navfail.experiments.closed_loop.lockstep`): no monitor; a rule that slows
-while the clearance is under d; the privileged oracle (an upper bound); every
-learned monitor at every operating point; each under every response policy.
+Monitors (networks, tree ensembles and the hand rules, all through one path) are
+trained on fold 0 of the collision-inclusive dataset of each training seed, with 20 %
+of the training episodes held out as calibration episodes; each monitor's operating
+points (thresholds for false-alarm budgets, fixed thresholds, and a rule's own limits)
+are chosen before any closed-loop episode and frozen. Then every condition drives the
+same episodes of an unseen evaluation seed, on the maps the monitors trained on and on
+maps none of them saw, in lockstep (:mod:`navfail.experiments.closed_loop.lockstep`):
+no monitor, the response always on, the hand rules, the privileged oracle and every
+learned monitor at every operating point, under every response policy. A learned
+monitor's condition is its recipe (model, weighting, operating point) averaged over its
+training seeds, episode by episode. The verdict's rules
+(:func:`navfail.experiments.analyses.verdicts.closed_loop_verdict`) are printed before
+the first episode runs.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import threshold_for_fpr
 from navfail.checks import ConfigError, bounds, from_mapping, reject_unknown
 from navfail.data.load import load_table
-from navfail.experiments.analyses.verdicts import frontier_verdict
+from navfail.experiments.analyses.verdicts import CLOSED_LOOP_RULES, closed_loop_verdict
 from navfail.experiments.closed_loop.lockstep import (
     POLICIES,
     AlertSource,
+    AlwaysOn,
+    Condition,
     LearnedMonitor,
     OracleMonitor,
+    Outcome,
     Policy,
-    RuleMonitor,
+    TreeMonitor,
     pareto,
-    run_lockstep,
+    run_conditions,
     summarize,
 )
 from navfail.experiments.monitors import monitor_from_fold
 from navfail.experiments.spec import RunSpec
+from navfail.features import FeatureExtractor
 from navfail.files import write_csv, write_json, write_text
-from navfail.models.factory import estimator_factory, is_lightning
+from navfail.models.factory import estimator_factory, exports_monitor, is_rule
+from navfail.monitor.incremental import extractor_settings
 from navfail.monitor.module import script
 from navfail.report.closed_loop import frontier_figure, markdown_table, row_text
 from navfail.sim import SimConfig
 from navfail.weighting import SCHEMES, scheme_params
 
-COLUMNS = ("name", "kind", "weighting", "threshold", "target_fpr", "distance", "policy",
-           "episodes", "episodes_in_contact", "goal_rate", "mean_time_to_goal_s",
-           "slowed_fraction", "near_miss_steps", "pareto")
+COLUMNS = ("name", "kind", "model", "weighting", "point", "threshold", "target_fpr",
+           "offline_fpr", "policy", "maps", "max_steps", "episodes", "episodes_in_contact",
+           "success_rate", "goal_rate", "extra_time_p50_s", "extra_time_p90_s",
+           "slowed_fraction", "mean_time_to_goal_s", "pareto")
+TREE_TARGETS = ("navfail.models.XGBoostEstimator", "navfail.models.RandomForestEstimator")
+
+
+@dataclass
+class TrainedMonitor:
+    """A monitor trained on one seed's fold 0: how to score with it at a threshold, and
+    what its operating points are chosen on (calibration episodes) and checked against
+    (the fold's test windows)."""
+
+    make: Any  # threshold, name -> AlertSource
+    metrics: dict[str, float]
+    cal_proba: np.ndarray
+    cal_target: np.ndarray
+    test_proba: np.ndarray
+    test_target: np.ndarray
+
+
+def _settings(info: dict) -> dict:
+    """The window-feature settings of a table (its extractor and window)."""
+    fx = FeatureExtractor(**info["feature_config"])
+    return extractor_settings(type("Stub", (), {"extractor": fx, "window": info["window"]}))
 
 
 def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
-                  threshold: float, cal_fraction: float = 0.2
-                  ) -> tuple[torch.jit.ScriptModule, dict, np.ndarray, np.ndarray]:
-    """A scripted monitor trained on fold 0 (calibration episodes held out); returns it,
-    its test metrics and the calibration probabilities and targets."""
-    if not is_lightning(model_cfg):
-        raise ConfigError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
-    spec = RunSpec.build(data="sim", table=table, model=model_cfg["arch"],
-                         model_cfg=model_cfg, scheme=scheme, params=params,
-                         cal_fraction=cal_fraction, threshold=threshold, seed=seed)
+                  threshold: float, cal_fraction: float = 0.2, model: str | None = None
+                  ) -> TrainedMonitor:
+    """A monitor trained on fold 0 (calibration episodes held out): a network or a hand
+    rule becomes its scripted monitor, a tree ensemble scores through its library."""
+    if not (exports_monitor(model_cfg) or model_cfg.get("_target_") in TREE_TARGETS):
+        raise ConfigError("model: the closed loop needs a network (lr, mlp, conv1d), a tree "
+                          "ensemble (xgb, rf) or a hand rule (rule_*)")
+    name = model or model_cfg.get("arch") or "model"
+    spec = RunSpec.build(data="sim", table=table, model=name, model_cfg=model_cfg,
+                         scheme=scheme, params=params, cal_fraction=cal_fraction,
+                         threshold=threshold, seed=seed)
     res = spec.run_fold(table, 0)
-    return (script(monitor_from_fold(spec, res)), res.metrics, res.extra["cal_proba"],
-            table.target[res.extra["cal_idx"]])
+    kind = "rule" if is_rule(model_cfg) else "learned"
+    if exports_monitor(model_cfg):
+        proto: AlertSource = LearnedMonitor(script(monitor_from_fold(spec, res)), threshold,
+                                            name, kind)
+    else:
+        est, dm = res.extra["estimator"], res.extra["datamodule"]
+        proto = TreeMonitor(est, dm.feature_scaler.mean, dm.feature_scaler.std,
+                            _settings(table.info), threshold, name)
+    # every operating point reads the same probabilities: one batched call a tick
+    return TrainedMonitor(proto.at, res.metrics, res.extra["cal_proba"],
+                          table.target[res.extra["cal_idx"]], res.proba, res.target)
 
 
 @dataclass(frozen=True)
@@ -71,12 +114,16 @@ class ClosedLoopSettings:
     """The closed loop's own settings (``configs/closed_loop.yaml``), each rule on its
     field; the cross-field rules are :func:`check_config`'s."""
 
-    seed: int = field(default=0, metadata=bounds(0))
+    monitors: tuple[str, ...] = field(default=("lr",), metadata=bounds(min_len=1))
+    rules: tuple[str, ...] = field(default=("rule_clearance",), metadata=bounds())
+    train_seeds: tuple[int, ...] = field(default=(0,), metadata=bounds(0, min_len=1))
     eval_seed: int = field(default=1, metadata=bounds(0))
+    heldout_layout_seed: int | None = field(default=1000,
+                                            metadata=bounds(0, optional=True))
     n_episodes: int = field(default=300, metadata=bounds(1))
+    max_steps: int = field(default=1000, metadata=bounds(1))
+    sensitivity_max_steps: int | None = field(default=500, metadata=bounds(1, optional=True))
     threshold: float = field(default=0.5, metadata=bounds(0.0, 1.0))
-    # a monitored condition needs a weighting, a response, a debounce setting and an
-    # operating point; the rule and oracle baselines are optional
     weightings: tuple[str, ...] = field(default=("fixed",),
                                         metadata=bounds(choices=SCHEMES, min_len=1))
     target_fprs: tuple[float, ...] = field(default=(0.1,), metadata=bounds(0.0, 1.0))
@@ -88,19 +135,26 @@ class ClosedLoopSettings:
                                                   metadata=bounds(1, min_len=1))
     rule_distances: tuple[float, ...] = field(default=(0.8,),
                                               metadata=bounds(0.0, open_low=True))
+    rule_ttcs: tuple[float, ...] = field(default=(2.0,), metadata=bounds(0.0, open_low=True))
     #: 1 any failure, 2 near-miss or collision, 3 collision
-    oracle_levels: tuple[int, ...] = field(default=(1,), metadata=bounds(1, 3))
-    goal_tolerance: float = field(default=0.05, metadata=bounds(0.0, 1.0))
+    oracle_levels: tuple[int, ...] = field(default=(3,), metadata=bounds(1, 3))
+    success_floors: tuple[float, ...] = field(default=(0.8,),
+                                              metadata=bounds(0.0, 1.0, min_len=1))
+    n_boot: int = field(default=1000, metadata=bounds(100))
+
+
+def settings_of(cfg: DictConfig) -> ClosedLoopSettings:
+    names = [f.name for f in dataclasses.fields(ClosedLoopSettings)]
+    return from_mapping(ClosedLoopSettings, {
+        k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k])
+        else cfg[k] for k in names if k in cfg}, "")
 
 
 def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     """Validate a closed-loop config before any work; returns the simulator config and
     the weighting parameters of each scheme."""
     sim_cfg = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
-    names = [f.name for f in dataclasses.fields(ClosedLoopSettings)]
-    s = from_mapping(ClosedLoopSettings, {k: OmegaConf.to_container(cfg[k], resolve=True)
-                                          if OmegaConf.is_config(cfg[k]) else cfg[k]
-                                          for k in names}, "")
+    s = settings_of(cfg)
     if not s.target_fprs and not s.thresholds:
         raise ConfigError("target_fprs, thresholds: both empty, so no monitor would be "
                           "driven; give at least one false-alarm budget or threshold")
@@ -108,19 +162,35 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
         raise ConfigError("debounce: the graded response runs only with [1, 1] (it has no "
                           "alert state to debounce), so no policy is left; add [1, 1] or "
                           "another response")
-    weightings = list(s.weightings)
     if s.n_episodes > sim_cfg.n_episodes:
         raise ConfigError(f"n_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
-                         f"got {s.n_episodes}")
-    if s.eval_seed == s.seed:
-        raise ConfigError("eval_seed: must differ from seed, so monitors drive unseen episodes")
-    model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
-    if not is_lightning(model_cfg):
-        raise ConfigError("model: the closed loop needs an exportable model (lr, mlp, conv1d)")
-    estimator_factory(model_cfg)  # network, optimizer and trainer settings, before any work
+                          f"got {s.n_episodes}")
+    if s.eval_seed in s.train_seeds:
+        raise ConfigError(f"eval_seed: must differ from every training seed "
+                          f"{list(s.train_seeds)}, so monitors drive unseen episodes")
+    if s.heldout_layout_seed is not None and s.heldout_layout_seed == sim_cfg.layout_seed:
+        raise ConfigError("heldout_layout_seed: must differ from data.layout_seed, so the "
+                          "held-out maps are maps no monitor trained on")
+    if s.heldout_layout_seed is not None and sim_cfg.layouts == "per_episode":
+        raise ConfigError("heldout_layout_seed: data.layouts is per_episode (every episode "
+                          "its own map: all evaluation maps are unseen); set it to null")
+    models = OmegaConf.to_container(cfg.models, resolve=True)
+    for field_name, names in (("monitors", s.monitors), ("rules", s.rules)):
+        for m in names:
+            if m not in models:
+                raise ConfigError(f"{field_name}: unknown model {m!r}; allowed: "
+                                  f"{', '.join(models)}")
+            mc = models[m]
+            if field_name == "rules" and not is_rule(mc):
+                raise ConfigError(f"rules: {m!r} is not a hand rule (model=rule_*)")
+            if field_name == "monitors" and (is_rule(mc) or not (
+                    exports_monitor(mc) or mc.get("_target_") in TREE_TARGETS)):
+                raise ConfigError(f"monitors: {m!r} is not a learned model the loop can run "
+                                  "(a network: lr, mlp, conv1d; a tree ensemble: xgb, rf)")
+            estimator_factory(mc)  # every setting, before any work
     given = OmegaConf.to_container(cfg.weighting_params, resolve=True) or {}
-    reject_unknown("weighting_params", given, weightings)
-    params = {w: dict(given.get(w) or {}) for w in weightings}
+    reject_unknown("weighting_params", given, list(s.weightings))
+    params = {w: dict(given.get(w) or {}) for w in s.weightings}
     for w, p in params.items():
         scheme_params(w, p, f"weighting_params.{w}")
     return sim_cfg, params
@@ -137,57 +207,161 @@ def policies_of(cfg: DictConfig) -> list[Policy]:
     return out
 
 
+def _sigmoid(z: float) -> float:
+    return 1.0 / (1.0 + math.exp(-z))
+
+
+def rule_points(model_cfg: dict, s: ClosedLoopSettings) -> list[tuple[str, float]]:
+    """A rule's own limits (the distance or time grid) as thresholds of its monitor: its
+    probability is ``sigmoid(margin)``, so the threshold of limit L is the probability at
+    L (alert exactly past L)."""
+    rule = model_cfg.get("rule", "clearance")
+    if rule == "clearance":
+        d0, sc = float(model_cfg.get("distance_m", 0.8)), float(model_cfg.get("scale_m", 0.5))
+        return [(f"d={d:g} m", _sigmoid((d0 - d) / sc)) for d in s.rule_distances]
+    if rule == "ttc":
+        t0, sc = float(model_cfg.get("ttc_s", 2.0)), float(model_cfg.get("scale_s", 1.0))
+        return [(f"ttc={t:g} s", _sigmoid((t0 - t) / sc)) for t in s.rule_ttcs]
+    return []
+
+
+@dataclass
+class Recipe:
+    """One monitor condition: its label fields and a source per training seed."""
+
+    labels: dict[str, Any]
+    sources: list[AlertSource]
+
+
+def recipes(cfg: DictConfig, s: ClosedLoopSettings, params: dict[str, dict], data: dict
+            ) -> tuple[list[Recipe], dict[str, Any]]:
+    """Train every monitor on every training seed and freeze its operating points: the
+    conditions they make and a record of each monitor."""
+    models = OmegaConf.to_container(cfg.models, resolve=True)
+    out, record = [], {}
+    work = [(m, w) for m in s.monitors for w in s.weightings]
+    work += [(r, "none") for r in s.rules]  # a rule trains on nothing: one weighting
+    for name, w in work:
+        mc = models[name]
+        seeds = s.train_seeds[:1] if is_rule(mc) else s.train_seeds  # no fit, no seed
+        trained = [train_monitor(load_table(data, seed, cfg.paths.cache_dir), mc, w,
+                                 params.get(w, {}), seed, s.threshold, model=name)
+                   for seed in seeds]
+        points: list[tuple[str, list[float], float | None]] = []
+        for f in s.target_fprs:
+            points.append((f"FPR {f:g}", [threshold_for_fpr(t.cal_proba, t.cal_target, f)
+                                          for t in trained], float(f)))
+        if is_rule(mc):
+            points += [(lab, [thr] * len(trained), None) for lab, thr in rule_points(mc, s)]
+        else:
+            points += [(f"t={t:g}", [float(t)] * len(trained), None) for t in s.thresholds]
+        record[f"{name}/{w}"] = {
+            "seeds": list(seeds),
+            "test_auroc": [float(t.metrics["auroc"]) for t in trained],
+            "test_hsr": [float(t.metrics["hsr"]) for t in trained]}
+        kind = "rule" if is_rule(mc) else "learned"
+        for label, thrs, fpr in points:
+            offline = [float(np.mean(t.test_proba[t.test_target == 0] >= thr))
+                       for t, thr in zip(trained, thrs, strict=True)]
+            title = name if kind == "rule" else f"{name} {w}"
+            out.append(Recipe(
+                {"name": f"{title} {label}", "kind": kind, "model": name,
+                 "weighting": None if kind == "rule" else w, "point": label,
+                 "threshold": float(np.mean(thrs)), "target_fpr": fpr,
+                 "offline_fpr": float(np.mean(offline))},
+                [t.make(thr, f"{title} {label}") for t, thr in zip(trained, thrs,
+                                                                    strict=True)]))
+    return out, record
+
+
+def _baselines(s: ClosedLoopSettings, horizon: int) -> list[Recipe]:
+    base = [Recipe({"name": "no monitor", "kind": "none"}, [AlertSource()]),
+            Recipe({"name": "response always on", "kind": "always"}, [AlwaysOn()])]
+    for level in s.oracle_levels:
+        o = OracleMonitor(horizon, int(level))
+        base.append(Recipe({"name": o.name, "kind": "oracle"}, [o]))
+    return base
+
+
+def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
+          policy: Policy, maps: str, max_steps: int) -> tuple[list[dict], list[Outcome]]:
+    """Every recipe under ``policy`` on one map set at one time limit, in one lockstep run;
+    a record and a (seed-averaged) per-episode outcome per recipe."""
+    world = dataclasses.replace(sim_cfg.world, max_steps=int(max_steps))
+    cfg = dataclasses.replace(sim_cfg, world=world)
+    if maps == "held-out":
+        cfg = dataclasses.replace(cfg, layout_seed=int(s.heldout_layout_seed))
+    graded = policy.mode == "graded"
+    todo = [r for r in all_recipes if not graded or all(x.graded for x in r.sources)]
+    # each source holds its own frozen threshold; a recipe's sources are its seeds
+    conds = [Condition(src) for r in todo for src in r.sources]
+    outs = run_conditions(cfg, s.eval_seed, s.n_episodes, conds, policy)
+    per, k = [], 0
+    for r in todo:
+        per.append(Outcome.mean(outs[k:k + len(r.sources)]))
+        k += len(r.sources)
+    dt = sim_cfg.world.dt
+    base = per[0]  # no monitor comes first
+    records = []
+    for r, o in zip(todo, per, strict=True):
+        rec = {"weighting": None, "model": None, "point": None, "threshold": None,
+               "target_fpr": None, "offline_fpr": None, **r.labels, "policy": policy.label,
+               "maps": maps, "max_steps": int(max_steps),
+               **summarize(o, dt, n_boot=s.n_boot, seed=s.eval_seed,
+                           limit_steps=int(max_steps), baseline=base)}
+        records.append(rec)
+    return records, per
+
+
 def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
-    """Every condition (none, rules, oracle, learned monitors at frozen operating points)
-    under every policy, on the same unseen episodes; writes closed_loop.{json,csv,md,png}."""
+    """Every condition under every policy, on the same unseen episodes, on seen and
+    held-out maps; writes closed_loop.{json,csv,md,png} and the per-episode outcomes."""
     sim_cfg, params = check_config(cfg)
+    s = settings_of(cfg)
     policies = policies_of(cfg)
     data = OmegaConf.to_container(cfg.data, resolve=True)
-    model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
-    table = load_table(data, cfg.seed, cfg.paths.cache_dir)
-    dt = sim_cfg.world.dt
+    print("closed loop: the verdict's rules, fixed before the first episode:\n  "
+          + "\n  ".join(CLOSED_LOOP_RULES), flush=True)
     t0 = time.perf_counter()
+    learned, monitors = recipes(cfg, s, params, data)
+    t_train = time.perf_counter() - t0
+    horizon = int(load_table(data, s.train_seeds[0], cfg.paths.cache_dir).info["horizon"])
+    all_recipes = _baselines(s, horizon) + learned
+    runs = [("seen", s.max_steps)]
+    if s.heldout_layout_seed is not None:
+        runs.append(("held-out", s.max_steps))
+    if s.sensitivity_max_steps is not None and s.sensitivity_max_steps != s.max_steps:
+        runs.append(("seen", s.sensitivity_max_steps))
     records: list[dict[str, Any]] = []
-
-    def add(source, policy: Policy, **labels: Any) -> None:
-        out = run_lockstep(sim_cfg, cfg.eval_seed, cfg.n_episodes, source, policy)
-        rec = {"name": source.name, "kind": source.kind, "weighting": None, "threshold": None,
-               "target_fpr": None, "distance": None, "policy": policy.label, **labels,
-               **summarize(out, dt, seed=cfg.eval_seed)}
-        records.append(rec)
-        print(row_text(rec), flush=True)
-
-    add(AlertSource(), Policy(speed_scale=float(cfg.speed_scale)))
-    for p in policies:
-        if p.mode == "graded":
-            continue
-        for d in cfg.rule_distances:
-            add(RuleMonitor(float(d)), p, distance=float(d))
-        for level in cfg.oracle_levels:
-            add(OracleMonitor(int(table.info["horizon"]), int(level)), p)
-    monitors = {}
-    for w in params:
-        mon, m, cal_p, cal_y = train_monitor(table, model_cfg, w, params[w], cfg.seed,
-                                             float(cfg.threshold))
-        points = [(f"FPR {f:g}", threshold_for_fpr(cal_p, cal_y, float(f)), float(f))
-                  for f in cfg.target_fprs]
-        points += [(f"t={t:g}", float(t), None) for t in cfg.thresholds]
-        monitors[w] = {"test_hsr": m["hsr"], "test_fpr": m["fpr"],
-                       "operating_points": [{"label": a, "threshold": b, "target_fpr": c}
-                                            for a, b, c in points]}
-        for label, thr, fpr in points:
-            for p in policies:
-                add(LearnedMonitor(mon, thr, f"{w} {label}"), p, weighting=w, threshold=thr,
-                    target_fpr=fpr)
-    for rec, on in zip(records, pareto(records), strict=True):
-        rec["pareto"] = on
-    verdict = frontier_verdict(records, float(cfg.goal_tolerance))
+    episodes: dict[str, np.ndarray] = {}
+    for maps, limit in runs:
+        for p in policies:
+            recs, per = drive(sim_cfg, s, all_recipes, p, maps, limit)
+            for rec, o in zip(recs, per, strict=True):
+                i = len(records)
+                rec["id"] = i
+                records.append(rec)
+                episodes[f"{i}/contact"] = np.asarray(o.collided, np.float64)
+                episodes[f"{i}/success"] = np.asarray(o.reached, np.float64)
+                print(row_text(rec), flush=True)
+    for maps, limit in runs:  # the oracle is privileged: never on the frontier
+        group = [r for r in records if r["maps"] == maps and r["max_steps"] == limit]
+        fair = [r for r in group if r["kind"] != "oracle"]
+        for rec, on in zip(fair, pareto(fair), strict=True):
+            rec["pareto"] = on
+        for rec in group:
+            rec.setdefault("pareto", False)
+    verdict = closed_loop_verdict(records, episodes, s)
     write_json(out_dir / "closed_loop.json", {
         "records": records, "monitors": monitors, "verdict": verdict,
-        "eval_seed": cfg.eval_seed, "n_episodes": cfg.n_episodes,
+        "settings": dataclasses.asdict(s), "train_seconds": t_train,
         "wall_time_s": time.perf_counter() - t0})
+    np.savez_compressed(out_dir / "closed_loop_episodes.npz", **{
+        k.replace("/", "__"): v for k, v in episodes.items()})
     write_csv(out_dir / "closed_loop.csv", records, COLUMNS)
-    write_text(out_dir / "closed_loop.md", markdown_table([r for r in records if r["pareto"]])
+    main = [r for r in records if r["max_steps"] == s.max_steps]
+    write_text(out_dir / "closed_loop.md", markdown_table([r for r in main if r["pareto"]
+                                                           or r["kind"] in ("none", "always")])
                + "\n\n" + verdict["text"] + "\n")
-    frontier_figure(records, out_dir / "closed_loop.png")
+    frontier_figure(main, out_dir / "closed_loop.png")
     return records

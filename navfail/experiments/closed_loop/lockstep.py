@@ -1,25 +1,31 @@
-"""The closed loop in lockstep: every episode of a condition advances one tick per call.
+"""The closed loop in lockstep: every episode of every condition advances one tick per call.
 
-A *condition* is an alert source (no monitor, a clearance rule, a learned monitor
-at a frozen threshold, or the privileged oracle) plus a response
-:class:`Policy`. :func:`run_lockstep` drives the episodes of
-:class:`~navfail.sim.vector_env.VectorNavigation` together and scores all of
-them with one batched monitor call per tick; for the same seeds it reproduces
-the step-by-step loop of :func:`navfail.experiments.closed_loop.step_loop.run_episode`
-(tested), about 60x faster (``python -m benchmarks closed_loop``). A feature monitor is
-scored from :class:`~navfail.monitor.incremental.BatchWindowStatistics` and its own
-network; a raw-window monitor with one batched TorchScript call per tick.
+A *condition* is an alert source (no monitor, the response always on, a monitor (a
+network, a hand rule or a tree ensemble) at a frozen threshold, or the privileged
+oracle) plus a response :class:`Policy`. :func:`run_conditions` drives the episodes of
+many conditions together in one :class:`~navfail.sim.vector_env.VectorNavigation`
+(each condition its own copy of the same episodes): per tick, one physics step for all,
+one update of the window features for all, and one batched call per monitor over the
+rows of every condition it serves. For the same seeds each condition reproduces the
+step-by-step loop of :func:`navfail.experiments.closed_loop.step_loop.run_episode`
+(tested), many times faster (``python -m benchmarks closed_loop``). Feature monitors
+are scored from :class:`~navfail.monitor.incremental.BatchWindowStatistics`; a
+raw-window monitor with one batched TorchScript call per tick.
 """
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import torch
 
 from navfail import labels
 from navfail.checks import ConfigError, check_int, check_number, check_threshold
+from navfail.features import FEATURE_NAMES
 from navfail.monitor.incremental import (
     BatchWindowStatistics,
     extractor_settings,
@@ -67,42 +73,115 @@ class Policy:
         return f"{self.mode}{speed}{deb}"
 
 
+class Tick:
+    """What every alert source reads at one tick: the environment, this tick's rows and
+    running episodes, and the window features (or raw windows) of every row, updated once
+    per tick for all sources that registered them."""
+
+    def __init__(self, venv: VectorNavigation) -> None:
+        self.venv = venv
+        self._stats: dict[tuple, BatchWindowStatistics] = {}
+        self._features: dict[tuple, np.ndarray] = {}
+        self._rings: dict[int, np.ndarray] = {}
+        self.count = 0
+        self.rows = np.zeros((venv.n, venv.n_channels), dtype=np.float32)
+        self.active = np.ones(venv.n, dtype=bool)
+
+    def register_features(self, settings: dict) -> tuple:
+        """The key of the window features with ``settings``
+        (:func:`~navfail.monitor.incremental.extractor_settings`), kept from now on."""
+        key = tuple(sorted(settings.items()))
+        if key not in self._stats:
+            self._stats[key] = BatchWindowStatistics(self.venv.n, **settings)
+        return key
+
+    def register_raw(self, window: int) -> None:
+        """Keep the last ``window`` rows of every episode from now on."""
+        self._rings.setdefault(int(window), np.zeros((self.venv.n, int(window),
+                                                     self.venv.n_channels), np.float32))
+
+    def advance(self, rows: np.ndarray, active: np.ndarray) -> None:
+        """One tick: every buffer moves (one contiguous copy, cheaper than a masked one;
+        an ended episode is never scored again, so its buffer may hold anything)."""
+        self.rows, self.active = rows, active
+        self.count += 1
+        self._features = {}
+        for st in self._stats.values():
+            st.push(st.clean(rows))
+        for ring in self._rings.values():
+            ring[:, :-1] = ring[:, 1:]
+            ring[:, -1] = rows
+
+    def features(self, key: tuple) -> np.ndarray | None:
+        """The window features of every running episode's row (float32; the rows of ended
+        episodes are left at zero, never scored), or None until a window is full (all
+        episodes start together, so every window fills at the same tick)."""
+        st = self._stats[key]
+        if not st.ready:
+            return None
+        if key not in self._features:
+            live = np.flatnonzero(self.active)
+            out = np.zeros((self.venv.n, len(FEATURE_NAMES)), dtype=np.float32)
+            if len(live):
+                out[live] = st.features(live if len(live) < self.venv.n else None)
+            self._features[key] = out
+        return self._features[key]
+
+    def raw(self, window: int) -> np.ndarray | None:
+        """The last ``window`` rows of every episode, or None until they exist."""
+        return self._rings[window] if self.count >= window else None
+
+
 class AlertSource:
-    """Per tick: which running episodes are above threshold, and a probability."""
+    """Per tick, a probability for each row it serves (``idx``); a condition alerts where it
+    is at or above the condition's threshold. The base class never alerts (no monitor)."""
 
     kind = "none"
     name = "no monitor"
+    threshold = 0.5
+    #: whether the probability is graded (a ``graded`` response needs one)
+    graded = False
 
-    def reset(self, venv: VectorNavigation) -> None:
-        self.n = venv.n
+    @property
+    def scorer(self) -> AlertSource:
+        """The source whose probabilities this one reads: itself, or the source it was
+        derived from at another threshold (:meth:`at`); sources that share a scorer share
+        one batched call per tick."""
+        return self.__dict__.get("_scorer", self)
 
-    def observe(self, venv: VectorNavigation, rows: np.ndarray, active: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-        """``(above, probability or None, ready)`` for every episode."""
-        z = np.zeros(self.n, dtype=bool)
-        return z, None, np.ones(self.n, dtype=bool)
+    def at(self, threshold: float, name: str) -> AlertSource:
+        """This source at another threshold, sharing its probabilities."""
+        other = copy.copy(self)
+        other.threshold = check_threshold(threshold)
+        other.name = name
+        other._scorer = self.scorer
+        return other
+
+    def reset(self, venv: VectorNavigation, idx: np.ndarray, tick: Tick) -> None:
+        self.idx = idx
+
+    def observe(self, tick: Tick) -> tuple[np.ndarray, np.ndarray]:
+        """``(probability, ready)`` for the rows of ``idx``."""
+        n = len(self.idx)
+        return np.zeros(n), np.ones(n, dtype=bool)
 
 
-class RuleMonitor(AlertSource):
-    """Alert while the clearance channel (or, without one, the smallest beam) is below ``d``."""
+class AlwaysOn(AlertSource):
+    """The response on at every tick: the cost of responding without a monitor."""
 
-    kind = "rule"
+    kind = "always"
+    name = "response always on"
 
-    def __init__(self, distance: float) -> None:
-        if not distance > 0:
-            raise ConfigError(f"rule distance: must be > 0, got {distance}")
-        self.distance = float(distance)
-        self.name = f"rule d={self.distance:g}"
-
-    def observe(self, venv, rows, active):
-        near = venv.clearance if venv.clearance_channel else venv.readings.min(axis=1)
-        return active & (near < self.distance), None, np.ones(self.n, dtype=bool)
+    def observe(self, tick):
+        n = len(self.idx)
+        return np.ones(n), np.ones(n, dtype=bool)
 
 
 class OracleMonitor(AlertSource):
-    """Privileged upper bound: alert exactly when the nominal controller would meet a
-    failure of severity level ``min_level`` or worse (1: any failure, the monitors'
-    training target; 2: near-miss or collision) within ``horizon`` steps."""
+    """Privileged: alert exactly when the nominal controller would meet a failure of
+    severity level ``min_level`` or worse (1: any failure, the monitors' training target;
+    2: near-miss or collision; 3: collision) within ``horizon`` steps. No upper bound on
+    the frontier: it knows the future of the nominal controller, not of the response."""
 
     kind = "oracle"
 
@@ -112,61 +191,103 @@ class OracleMonitor(AlertSource):
         self.horizon = int(horizon)
         self.min_level = int(min_level)
         what = {1: "any failure", 2: "near-miss or worse", 3: "collision"}[self.min_level]
-        self.name = f"oracle ({what}, h={self.horizon})"
+        self.name = f"oracle ({what}, h={self.horizon}; privileged)"
 
-    def observe(self, venv, rows, active):
-        return (active & (venv.lookahead(self.horizon) >= self.min_level), None,
-                np.ones(self.n, dtype=bool))
+    def reset(self, venv, idx, tick):
+        super().reset(venv, idx, tick)
+        self.mask = np.zeros(venv.n, dtype=bool)
+        self.mask[idx] = True
+
+    def observe(self, tick):
+        ahead = tick.venv.lookahead(self.horizon, self.mask)[self.idx]
+        return (ahead >= self.min_level).astype(np.float64), np.ones(len(self.idx), bool)
 
 
 class LearnedMonitor(AlertSource):
-    """A (scripted) navfail monitor at a frozen threshold, fed one row per tick."""
+    """A (scripted) navfail monitor (a network or a hand rule) at a frozen threshold."""
 
     kind = "learned"
+    graded = True
 
-    def __init__(self, monitor: torch.nn.Module, threshold: float, name: str) -> None:
+    def __init__(self, monitor: torch.nn.Module, threshold: float, name: str,
+                 kind: str = "learned") -> None:
         self.monitor = monitor
         self.threshold = check_threshold(threshold)
         self.window = int(monitor.window)  # the monitor's own window, never a default
         self.name = name
+        self.kind = kind
 
-    def reset(self, venv):
-        super().reset(venv)
-        m = self.monitor
-        # a feature monitor: its window features are updated per tick for all episodes
-        # at once (BatchWindowStatistics, as the streaming monitor does for one) and its
-        # own network scores them; a raw-window monitor (1D-conv): one batched call a tick
-        self.stats = None
-        if not m.use_raw:
-            self.stats = BatchWindowStatistics(venv.n, **extractor_settings(m))
-        self.ring = np.zeros((venv.n, self.window, venv.n_channels), dtype=np.float32)
-        self.count = 0
+    def reset(self, venv, idx, tick):
+        super().reset(venv, idx, tick)
+        self.key = None
+        if self.monitor.use_raw:  # a raw-window monitor (1D-conv): one batched call a tick
+            tick.register_raw(self.window)
+        else:  # window features updated per tick for all rows, scored by its own network
+            self.key = tick.register_features(extractor_settings(self.monitor))
 
-    def observe(self, venv, rows, active):
-        # every buffer moves (one contiguous copy, cheaper than a masked one): an episode
-        # that has ended is never scored again, so its buffer may hold anything. All
-        # episodes start together, so the first full window comes at the same tick.
-        prob = np.zeros(self.n)
-        if self.stats is not None:
-            full = self.stats.push(self.stats.clean(rows))
-            ready = active & full
-            if full:
-                x = torch.from_numpy(self.stats.features().astype(np.float32))
-                with torch.no_grad():  # the monitor's own scoring core (fail-safe inside)
-                    p = self.monitor.score_inputs(x)
-                prob[ready] = p.numpy().astype(np.float64)[ready]
-            return ready & (prob >= self.threshold), prob, ready
-        self.ring[:, :-1] = self.ring[:, 1:]
-        self.ring[:, -1] = rows
-        self.count += 1
-        ready = active & (self.count >= self.window)
-        idx = np.flatnonzero(ready)
-        if len(idx):
-            batch = self.ring if len(idx) == self.n else self.ring[idx]  # no copy if all
-            with torch.no_grad():
-                p, _ = self.monitor(torch.from_numpy(batch))
-            prob[idx] = p.numpy()
-        return ready & (prob >= self.threshold), prob, ready
+    def observe(self, tick):
+        n = len(self.idx)
+        prob = np.zeros(n)
+        x = tick.features(self.key) if self.key is not None else tick.raw(self.window)
+        if x is None:
+            return prob, np.zeros(n, dtype=bool)
+        live = tick.active[self.idx]  # an ended episode is never scored again
+        if not live.any():
+            return prob, live
+        rows = self.idx[live]
+        batch = x if len(rows) == len(x) else x[rows]  # no copy if it serves every row
+        with torch.no_grad():  # the monitor's own scoring core (fail-safe inside)
+            t = torch.from_numpy(np.ascontiguousarray(batch))
+            p = self.monitor.score_inputs(t) if self.key is not None else self.monitor(t)[0]
+        prob[live] = p.numpy()
+        return prob, live
+
+
+class TreeMonitor(AlertSource):
+    """A tree ensemble (XGBoost, random forest) scored through its library's batched
+    ``predict_proba`` on the window features, standardised with its fold's scaler. A
+    probability that is not finite alerts (fail-safe)."""
+
+    kind = "learned"
+    graded = True
+
+    def __init__(self, estimator: Any, feature_mean: np.ndarray, feature_std: np.ndarray,
+                 settings: dict, threshold: float, name: str) -> None:
+        self.estimator = estimator
+        self.mean = np.asarray(feature_mean, np.float32)
+        self.std = np.asarray(feature_std, np.float32)
+        self.settings = dict(settings)
+        self.window = int(settings["window"])
+        self.threshold = check_threshold(threshold)
+        self.name = name
+
+    def reset(self, venv, idx, tick):
+        super().reset(venv, idx, tick)
+        self.key = tick.register_features(self.settings)
+
+    def observe(self, tick):
+        n = len(self.idx)
+        prob = np.zeros(n)
+        x = tick.features(self.key)
+        live = tick.active[self.idx]
+        if x is None or not live.any():
+            return prob, live & (x is not None)
+        z = ((x[self.idx[live]] - self.mean) / self.std).astype(np.float32)
+        p = np.asarray(self.estimator.predict_proba(z)[:, 1], dtype=np.float64)
+        prob[live] = np.where(np.isfinite(p), p, 1.0)
+        return prob, live
+
+
+@dataclass(frozen=True)
+class Condition:
+    """An alert source at a threshold (``None``: the source's own)."""
+
+    source: AlertSource
+    threshold: float | None = None
+
+    @property
+    def limit(self) -> float:
+        return float(self.source.threshold if self.threshold is None else self.threshold)
 
 
 @dataclass
@@ -175,23 +296,64 @@ class Outcome:
 
     steps: np.ndarray  # states visited, start included (the simulator's timesteps)
     collided: np.ndarray
-    reached: np.ndarray
+    reached: np.ndarray  # the goal without contact: a success
     near_miss_steps: np.ndarray
     slowed: np.ndarray  # ticks responding (slowed, stopped or on the fallback controller;
     # graded: the summed share of the full slow-down)
+    goal: np.ndarray | None = None  # the goal, contact or not (None: as ``reached``)
+
+    def mission_time(self, dt: float, limit_steps: int) -> np.ndarray:
+        """Seconds to the goal for a success; the time limit for any other episode (a
+        time-out, or a contact: the mission was not done within the limit)."""
+        return np.where(self.reached, (self.steps - 1) * dt, limit_steps * dt)
+
+    @staticmethod
+    def mean(outs: Sequence[Outcome]) -> Outcome:
+        """The per-episode mean over conditions that drove the same episodes (a monitor
+        recipe over its training seeds): rates become shares."""
+        def m(name: str) -> np.ndarray:
+            return np.mean([np.asarray(getattr(o, name), np.float64) for o in outs], axis=0)
+
+        return Outcome(m("steps"), m("collided"), m("reached"), m("near_miss_steps"),
+                       m("slowed"), m("goal_or_reached"))
+
+    @property
+    def goal_or_reached(self) -> np.ndarray:
+        return self.reached if self.goal is None else self.goal
 
 
 def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
                  policy: Policy) -> Outcome:
-    """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` together."""
-    if policy.mode == "graded" and not isinstance(source, LearnedMonitor):
-        raise ConfigError("policy.mode: graded needs a learned monitor's probability")
-    venv = VectorNavigation(cfg, seed, np.arange(n_episodes))
+    """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` with one condition."""
+    return run_conditions(cfg, seed, n_episodes, [Condition(source)], policy)[0]
+
+
+def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
+                   conditions: Sequence[Condition], policy: Policy) -> list[Outcome]:
+    """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` under every
+    condition at once (each its own copy of the episodes; conditions that share a source
+    share its batched call); one :class:`Outcome` per condition."""
+    if not conditions:
+        return []
+    if policy.mode == "graded" and not all(c.source.graded for c in conditions):
+        raise ConfigError("policy.mode: graded needs a monitor's probability")
+    k = len(conditions)
+    venv = VectorNavigation(cfg, seed, np.tile(np.arange(n_episodes), k))
+    n = venv.n
     g_fallback = (replace(cfg, controller=SimConfig().controller).global_vector()
                   if policy.mode == "fallback" else None)
     rows, cmd = venv.reset()
-    source.reset(venv)
-    n = venv.n
+    tick = Tick(venv)
+    thr = np.repeat([check_threshold(c.limit) for c in conditions], n_episodes)
+    served: dict[int, tuple[AlertSource, list[int]]] = {}
+    for j, c in enumerate(conditions):
+        sc = c.source.scorer
+        served.setdefault(id(sc), (sc, []))[1].append(j)
+    groups = []
+    for source, js in served.values():
+        idx = np.concatenate([np.arange(j * n_episodes, (j + 1) * n_episodes) for j in js])
+        source.reset(venv, idx, tick)
+        groups.append((source, idx))
     steps = np.ones(n, dtype=np.int64)
     near = np.zeros(n, dtype=np.int64)
     slowed = np.zeros(n)
@@ -199,17 +361,23 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
     alert = np.zeros(n, dtype=bool)
     up = np.zeros(n, dtype=np.int64)
     down = np.zeros(n, dtype=np.int64)
+    prob = np.zeros(n)
+    ready = np.zeros(n, dtype=bool)
     s = policy.speed_scale
     while venv.active.any():
         act = venv.active.copy()
-        above, prob, ready = source.observe(venv, rows, act)
+        tick.advance(rows, act)
+        for source, idx in groups:
+            prob[idx], ready[idx] = source.observe(tick)
+        ready &= act
         factor = np.ones(n)
         if policy.mode == "graded":
-            thr = max(source.threshold, 1e-9)
-            g = np.where(ready, 1.0 - (1.0 - s) * np.minimum(prob / thr, 1.0), 1.0)
+            g = np.where(ready, 1.0 - (1.0 - s) * np.minimum(prob / np.maximum(thr, 1e-9),
+                                                               1.0), 1.0)
             factor = g
             slowed[act] += (1.0 - g[act]) / max(1.0 - s, 1e-9)
         else:
+            above = ready & (prob >= thr)
             up = np.where(above, up + 1, 0)
             down = np.where(above, 0, down + 1)
             alert = np.where(up >= policy.on_ticks, True,
@@ -225,36 +393,70 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
         near += sev == labels.NEAR_MISS
         collided |= sev == labels.COLLISION
         rows, cmd = venv.rows(), venv.commands()
-    return Outcome(steps, collided, venv.terminated & ~collided, near, slowed)
+    reached = venv.terminated & ~collided
+    goal = venv.terminated & ~(collided & bool(cfg.terminate_on_contact))
+    return [Outcome(*(a[j * n_episodes:(j + 1) * n_episodes]
+                      for a in (steps, collided, reached, near, slowed, goal)))
+            for j in range(k)]
 
 
-def summarize(out: Outcome, dt: float, n_boot: int = 1000, seed: int = 0) -> dict:
-    """Counts, rates and 95 % bootstrap intervals over episodes (contacts, goal rate)."""
+def summarize(out: Outcome, dt: float, n_boot: int = 1000, seed: int = 0,
+              limit_steps: int | None = None, baseline: Outcome | None = None) -> dict:
+    """Counts, rates and 95 % bootstrap intervals over episodes: contacts, goal rate,
+    success rate (the goal without contact); with ``limit_steps`` and a ``baseline`` (no
+    monitor, the same episodes) the extra mission time per episode (p50, p90: a failed
+    episode counts at the limit). The same resampled episodes serve every statistic."""
     n = len(out.steps)
-    reached = out.reached
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 7)))
     pick = rng.integers(0, n, size=(n_boot, n))
-    contacts = out.collided[pick].sum(axis=1)
-    goals = reached[pick].mean(axis=1)
-    moves = max(int((out.steps - 1).sum()), 1)
-    return {
+    reached = np.asarray(out.reached, np.float64)
+    goal = np.asarray(out.goal_or_reached, np.float64)
+    collided = np.asarray(out.collided, np.float64)
+
+    def ci(x: np.ndarray) -> list[float]:
+        return [float(np.percentile(x, 2.5)), float(np.percentile(x, 97.5))]
+
+    moves = max(float((np.asarray(out.steps) - 1).sum()), 1.0)
+    ok = reached > 0
+    res = {
         "episodes": n,
-        "episodes_in_contact": int(out.collided.sum()),
-        "episodes_in_contact_ci95": [float(np.percentile(contacts, 2.5)),
-                                     float(np.percentile(contacts, 97.5))],
-        "goal_rate": float(reached.mean()),
-        "goal_rate_ci95": [float(np.percentile(goals, 2.5)), float(np.percentile(goals, 97.5))],
-        "mean_time_to_goal_s": float((out.steps[reached] - 1).mean() * dt) if reached.any()
+        "episodes_in_contact": float(collided.sum()),
+        "episodes_in_contact_ci95": ci(collided[pick].sum(axis=1)),
+        "goal_rate": float(goal.mean()),
+        "goal_rate_ci95": ci(goal[pick].mean(axis=1)),
+        "success_rate": float(reached.mean()),
+        "success_rate_ci95": ci(reached[pick].mean(axis=1)),
+        "mean_time_to_goal_s": float(np.average((np.asarray(out.steps) - 1)[ok] * dt,
+                                                weights=reached[ok])) if ok.any()
         else float("nan"),
-        "slowed_fraction": float(out.slowed.sum() / moves),
-        "near_miss_steps": int(out.near_miss_steps.sum()),
-        "timesteps": int(out.steps.sum()),
+        "slowed_fraction": float(np.asarray(out.slowed).sum() / moves),
+        "near_miss_steps": float(np.asarray(out.near_miss_steps).sum()),
+        "timesteps": float(np.asarray(out.steps).sum()),
     }
+    if limit_steps is not None and baseline is not None:
+        extra = out.mission_time(dt, limit_steps) - baseline.mission_time(dt, limit_steps)
+        for q in (50, 90):
+            res[f"extra_time_p{q}_s"] = float(np.percentile(extra, q))
+            res[f"extra_time_p{q}_s_ci95"] = ci(np.percentile(extra[pick], q, axis=1))
+    return res
+
+
+def paired_difference(a: np.ndarray, b: np.ndarray, n_boot: int = 2000, seed: int = 0
+                      ) -> dict[str, float]:
+    """``sum(a) - sum(b)`` over the same episodes with its paired 95 % bootstrap interval
+    (episodes resampled together), e.g. contact episodes of two conditions."""
+    d = np.asarray(a, np.float64) - np.asarray(b, np.float64)
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 11)))
+    sums = d[rng.integers(0, len(d), size=(n_boot, len(d)))].sum(axis=1)
+    return {"diff": float(d.sum()), "lo": float(np.percentile(sums, 2.5)),
+            "hi": float(np.percentile(sums, 97.5))}
 
 
 def pareto(records: list[dict]) -> list[bool]:
-    """Which records no other record beats on both contacts (fewer) and goal rate (higher)."""
-    pts = [(r["episodes_in_contact"], r["goal_rate"]) for r in records]
+    """Which records no other record beats on both contacts (fewer) and success rate
+    (higher; the goal rate for records without one)."""
+    pts = [(r["episodes_in_contact"], r.get("success_rate", r.get("goal_rate")))
+           for r in records]
     out = []
     for c, g in pts:
         dominated = any((c2 <= c and g2 >= g) and (c2 < c or g2 > g) for c2, g2 in pts)

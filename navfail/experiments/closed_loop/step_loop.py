@@ -14,6 +14,7 @@ are exactly those of the batch simulator.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -26,6 +27,35 @@ from navfail.sim.scenarios import SimConfig
 MODES = ("scale", "stop_rotate")
 
 
+class TreeStepMonitor:
+    """A tree ensemble fed one timestep at a time (``push`` / ``reset``, as a scripted
+    monitor): incremental window features (:class:`~navfail.monitor.incremental.
+    WindowStatistics`), the fold's scaler, one ``predict_proba`` call per step. The
+    step-by-step reference of :class:`~navfail.experiments.closed_loop.lockstep.TreeMonitor`."""
+
+    def __init__(self, source: Any) -> None:
+        from navfail.monitor.incremental import WindowStatistics
+        from navfail.monitor.inputs import clean_array
+
+        self.source, self.threshold = source, source.threshold
+        self.stats = WindowStatistics(**source.settings)
+        self.max_range = float(source.settings["max_range"])
+        self._clean = clean_array
+
+    def reset(self) -> None:
+        self.stats.reset()
+
+    def push(self, step: torch.Tensor) -> tuple[float, bool, bool]:
+        row = self._clean(np.asarray(step, np.float32)[None, :], self.max_range)[0]
+        if not self.stats.push(row.tolist()):
+            return float("nan"), False, False
+        x = np.asarray(self.stats.features(), np.float32)[None, :]
+        z = ((x - self.source.mean) / self.source.std).astype(np.float32)
+        p = float(self.source.estimator.predict_proba(z)[0, 1])
+        p = p if np.isfinite(p) else 1.0
+        return p, p >= self.threshold, True
+
+
 @dataclass
 class EpisodeOutcome:
     steps: int  # states visited (the simulator's timesteps), start included
@@ -36,7 +66,7 @@ class EpisodeOutcome:
 
 
 def run_episode(env: NavigationEnv, episode: int, configuration: str,
-                monitor: torch.nn.Module | None, mode: str = "scale",
+                monitor: torch.nn.Module | TreeStepMonitor | None, mode: str = "scale",
                 speed_scale: float = 0.3) -> EpisodeOutcome:
     """One episode with (or without) a monitor in the loop."""
     env.reset(options={"episode": episode, "configuration": configuration})
@@ -64,7 +94,7 @@ def run_episode(env: NavigationEnv, episode: int, configuration: str,
 
 
 def run_condition(cfg: SimConfig, seed: int, n_episodes: int,
-                  monitor: torch.nn.Module | None, mode: str = "scale",
+                  monitor: torch.nn.Module | TreeStepMonitor | None, mode: str = "scale",
                   speed_scale: float = 0.3) -> dict[str, float]:
     """Summary over episodes ``0 .. n_episodes-1`` of dataset (cfg, seed)."""
     if mode not in MODES:
