@@ -35,7 +35,7 @@ rule_ttcs: [1.0, 2.0, 3.0, 5.0]        # the time-to-collision rule's own limits
 # smoothly with the probability), fallback (the primary study's controller drives while
 # alerting: a change of path, not of speed); debounce: [on after k ticks above, off
 # after m below]
-policies: [scale, stop_rotate]
+policies: [scale, fallback]
 speed_scale: 0.3
 debounce: [[1, 1]]
 oracle_levels: [3, 2]   # privileged: respond when a collision (3) / a near-miss or worse (2)

@@ -59,8 +59,8 @@ analyses:
   collision:
     model: lr
   closed_loop:                 # overrides of configs/closed_loop.yaml (its other settings)
-    policies: [scale]          # one response and the calibrated budgets only, to keep the
-    thresholds: []             # reproduction's share of the loop near five minutes
+    policies: [scale, fallback]   # slowing down, and changing the path; the calibrated
+    thresholds: []                # budgets only: the reproduction's loop near five minutes
   scenarios:
     layout_seeds: [0, 1, 2]   # headline figures as mean +/- std over these map draws
     weightings: [class_balanced, fixed, dynamic, adaptive]

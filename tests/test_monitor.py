@@ -171,22 +171,28 @@ def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(train
 
 
 def test_closed_loop_script(tmp_path, script_env, python, capsys, monkeypatch):
-    r = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "model=lr",
-                        "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=3",
+    r = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "monitors=[lr]",
+                        "rules=[rule_clearance]", "train_seeds=[0]", "models.lr.max_epochs=3",
+                        "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=4",
                         "weightings=[fixed]", "policies=[scale]", "debounce=[[1,1]]",
-                        "rule_distances=[0.8]", "oracle_levels=[1]", "target_fprs=[0.1]",
+                        "rule_distances=[0.8]", "oracle_levels=[3]", "target_fprs=[0.1]",
+                        "sensitivity_max_steps=null", "n_boot=100",
                         f"hydra.run.dir={tmp_path}/run"],
                        capture_output=True, text=True, env=script_env, cwd=ROOT, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
-    for f in ("closed_loop.json", "closed_loop.csv", "closed_loop.md", "closed_loop.png"):
+    assert r.stdout.index("fixed before the first episode") < r.stdout.index("no monitor")
+    for f in ("closed_loop.json", "closed_loop.csv", "closed_loop.md", "closed_loop.png",
+              "closed_loop_episodes.npz"):
         assert (tmp_path / "run" / f).exists()
     out = json.loads((tmp_path / "run" / "closed_loop.json").read_text())
-    assert [r["name"] for r in out["records"]] == [
-        "no monitor", "rule d=0.8", "oracle (any failure, h=50)", "fixed FPR 0.1",
-        "fixed t=0.5"]
-    assert [r["kind"] for r in out["records"]] == ["none", "rule", "oracle", "learned",
-                                                   "learned"]
-    assert "The floor (at least" in out["verdict"]["text"]
+    names = ["no monitor", "response always on", "oracle (collision, h=50; privileged)",
+             "lr fixed FPR 0.1", "lr fixed t=0.5", "rule_clearance FPR 0.1",
+             "rule_clearance d=0.8 m"]
+    assert [r["name"] for r in out["records"]] == names + names  # seen, then held-out maps
+    assert [r["maps"] for r in out["records"]] == ["seen"] * 7 + ["held-out"] * 7
+    assert [r["kind"] for r in out["records"][:7]] == ["none", "always", "oracle", "learned",
+                                                      "learned", "rule", "rule"]
+    assert "rules fixed before the run" in out["verdict"]["text"]
     code, _, err = script_in_process("closed_loop", ["policies=[hover]",
                                                      f"hydra.run.dir={tmp_path}/bad"],
                                      capsys, monkeypatch, script_env)

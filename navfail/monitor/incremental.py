@@ -216,14 +216,12 @@ class BatchWindowStatistics:
     vectorised over the streams: the batched counterpart of :class:`WindowStatistics`
     for the lockstep closed loop.
 
-    Each tick derives the new step's series values (minimum range, path deviation,
-    range spread, goal distance, acceleration, second differences of each sensor)
-    once and shifts them into ``(n, w)`` buffers; the features are a few reductions
-    over those buffers, so a tick costs about 40 NumPy calls on ``(n,)``-sized arrays
-    whatever the window, instead of the full window's recomputation. Rows must be
-    clean (:meth:`clean` applies the monitor's rules). Float64 from the float32 rows;
-    equal to :class:`~navfail.features.FeatureExtractor` up to float32 rounding
-    (``tests/test_monitor.py``).
+    Each tick writes the new rows into one slot of a ring ``(n, w, C)`` (no shifting);
+    the features are one compiled pass over the rings of the streams asked for
+    (:func:`navfail.monitor.window_kernel.window_features`, one stream per parallel
+    iteration). Rows must be clean (:meth:`clean` applies the monitor's rules). Float64
+    from the float32 rows; equal to :class:`~navfail.features.FeatureExtractor` up to
+    float32 rounding (``tests/test_monitor.py``).
 
     >>> bs = BatchWindowStatistics(n=2, window=3)
     >>> row = np.array([[1.0, 1.0, 0.0, 0.5, 0.0, 5.0, 5.0, 2.0, 5.0, 5.0]] * 2)
@@ -239,22 +237,17 @@ class BatchWindowStatistics:
                  window: int = 10, clearance: bool = False) -> None:
         one = WindowStatistics(start, goal, dt, max_range, front_sensor, n_sensors, window,
                                clearance)  # the same checks and constants
-        self.n, self.w, self.dt = int(n), one.w, one.dt
-        self.sx, self.sy, self.gx, self.gy = one.sx, one.sy, one.gx, one.gy
-        self.dev_a, self.dev_b = one.dev_a, one.dev_b
+        self.n, self.w = int(n), one.w
         self.front, self.n_sensors, self.clearance = one.front, one.n_sensors, one.clearance
-        self.max_range, self.noise_cut = float(max_range), one.noise_cut
-        # slope of a series z over the window: z @ trend (least squares against j * dt)
-        self.trend = (np.arange(self.w) - one.trend_c) / one.trend_den
+        self.max_range = float(max_range)
+        self.consts = np.array([one.sx, one.sy, one.gx, one.gy, one.dev_a, one.dev_b,
+                                one.dt, one.noise_cut, _MAD_TO_SIGMA])
         self.reset()
 
     def reset(self) -> None:
         """Forget every buffered step (all streams start a new episode)."""
-        n, w, s = self.n, self.w, self.n_sensors
-        self.series = np.zeros((6, n, w))  # v, omega, min range, deviation, spread, dist
-        self.acc = np.zeros((n, w - 1))
-        self.d2 = np.full((n, w - 2, s), np.nan)  # |second differences|, NaN where masked
-        self.last = np.zeros((3, n, s + 5 + int(self.clearance)))  # the newest three rows
+        self.ring = np.zeros((self.n, self.w, 5 + self.n_sensors + int(self.clearance)),
+                             dtype=np.float32)
         self.count = 0
 
     def clean(self, rows: np.ndarray) -> np.ndarray:
@@ -269,58 +262,22 @@ class BatchWindowStatistics:
     def push(self, rows: np.ndarray) -> bool:
         """Add one clean step of every stream, ``(n, C)``; returns whether a whole window
         is buffered."""
-        r64 = rows.astype(np.float64)
-        ranges = r64[:, 5:5 + self.n_sensors]
-        x, y, v = r64[:, 0], r64[:, 1], r64[:, 3]
-        minr = r64[:, 5 + self.n_sensors] if self.clearance else ranges.min(axis=1)
-        dev = np.abs(self.dev_a * (x - self.sx) + self.dev_b * (y - self.sy))
-        dist = np.hypot(self.gx - x, self.gy - y)
-        ser = self.series
-        ser[:, :, :-1] = ser[:, :, 1:]
-        new = ser[:, :, -1]
-        new[0], new[1], new[2], new[3], new[5] = v, r64[:, 4], minr, dev, dist
-        new[4] = ranges.var(axis=1)
-        self.acc[:, :-1] = self.acc[:, 1:]
-        self.acc[:, -1] = (v - ser[0, :, -2]) / self.dt
-        self.last[:-1] = self.last[1:]
-        self.last[-1] = r64
-        self.d2[:, :-1] = self.d2[:, 1:]
-        a, b, c = (self.last[k][:, 5:5 + self.n_sensors] for k in range(3))
-        d = np.abs(c - 2.0 * b + a)
-        cut = self.noise_cut
-        d[(a >= cut) | (b >= cut) | (c >= cut)] = np.nan
-        self.d2[:, -1] = d
+        self.ring[:, self.count % self.w] = rows
         self.count += 1
         return self.ready
 
     def features(self, rows: np.ndarray | None = None) -> np.ndarray:
         """The 21 features of every stream's buffered window (or of the streams ``rows``),
         ``(n, 21)`` float64."""
+        from navfail.monitor.window_kernel import window_features
+
         if not self.ready:
             raise RuntimeError(f"features: {self.w - self.count} more steps needed")
-        if rows is None:
-            series, acc, last, d2 = self.series, self.acc, self.last[-1], self.d2
-        else:
-            series, acc = self.series[:, rows], self.acc[rows]
-            last, d2 = self.last[-1][rows], self.d2[rows]
-        v, om, minr, dev, spread, dist = series
-        bearing = np.arctan2(self.gy - last[:, 1], self.gx - last[:, 0]) - last[:, 2]
-        flat = np.sort(d2.reshape(len(last), -1), axis=1)  # NaN sorts last
-        k = flat.shape[1] - np.isnan(flat).sum(axis=1)
-        med = np.take_along_axis(flat, np.maximum((k - 1) // 2, 0)[:, None], axis=1)[:, 0]
-        noise = np.where(k > 0, med, 0.0) * _MAD_TO_SIGMA
-        aom = np.abs(om)
-        return np.stack([
-            v.mean(axis=1), v.std(axis=1), v[:, -1],
-            acc.mean(axis=1), acc.std(axis=1), acc[:, -1],
-            aom.mean(axis=1), om.std(axis=1), aom.max(axis=1),
-            minr.mean(axis=1), minr.min(axis=1), minr[:, -1], minr @ self.trend,
-            spread.mean(axis=1), last[:, self.front],
-            dev[:, -1], dev @ self.trend,
-            np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))),
-            dist[:, -1], dist[:, 0] - dist[:, -1],
-            noise,
-        ], axis=1)
+        idx = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+        out = np.empty((len(idx), 21))
+        window_features(self.ring, self.count, idx, self.consts, self.front, self.n_sensors,
+                        self.clearance, out)
+        return out
 
 
 def _std(mean_square: float, mean: float) -> float:

@@ -335,7 +335,8 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
     records: list[dict[str, Any]] = []
     episodes: dict[str, np.ndarray] = {}
     for maps, limit in runs:
-        for p in policies:
+        # the sensitivity limit runs the first response only (its question is the limit)
+        for p in policies if limit == s.max_steps else policies[:1]:
             recs, per = drive(sim_cfg, s, all_recipes, p, maps, limit)
             for rec, o in zip(recs, per, strict=True):
                 i = len(records)

@@ -1,0 +1,136 @@
+"""The 21 window features of many streams at once, as one compiled pass over a ring of
+rows: the engine of :class:`~navfail.monitor.incremental.BatchWindowStatistics`.
+
+Each stream's last ``w`` clean rows sit in a ring ``(n, w, C)`` (float32, slot
+``t % w`` holds tick ``t``); :func:`window_features` reads the rows of the streams it is
+asked for, oldest first, and computes the features exactly as
+:func:`navfail.features.features_one_window` defines them, in float64, one stream per
+parallel iteration (so the result does not depend on the number of threads).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, parallel=True)
+def window_features(ring: np.ndarray, count: int, rows: np.ndarray, consts: np.ndarray,
+                    front: int, n_sensors: int, clearance: bool, out: np.ndarray) -> None:
+    """Features of streams ``rows`` into ``out[i]`` for ``rows[i]``; ``consts`` holds
+    ``sx, sy, gx, gy, dev_a, dev_b, dt, noise_cut, mad_to_sigma``."""
+    n_rows, w = len(rows), ring.shape[1]
+    sx, sy, gx, gy = consts[0], consts[1], consts[2], consts[3]
+    dev_a, dev_b, dt, cut, mad = consts[4], consts[5], consts[6], consts[7], consts[8]
+    c = 0.5 * (w - 1)
+    den = 0.0
+    for j in range(w):
+        den += (j - c) * (j - c)
+    den *= dt
+    for i in nb.prange(n_rows):
+        e = rows[i]
+        v = np.empty(w)
+        om = np.empty(w)
+        minr = np.empty(w)
+        dev = np.empty(w)
+        dist = np.empty(w)
+        spread = np.empty(w)
+        d2 = np.empty((w - 2) * n_sensors)
+        k = 0
+        for j in range(w):
+            r = ring[e, (count + j) % w]
+            x, y = np.float64(r[0]), np.float64(r[1])
+            v[j] = r[3]
+            om[j] = r[4]
+            m = np.float64(r[5])
+            s1 = 0.0
+            for q in range(n_sensors):
+                val = np.float64(r[5 + q])
+                s1 += val
+                if val < m:
+                    m = val
+            mean = s1 / n_sensors
+            s2 = 0.0
+            for q in range(n_sensors):
+                d = np.float64(r[5 + q]) - mean
+                s2 += d * d
+            spread[j] = s2 / n_sensors
+            minr[j] = np.float64(r[5 + n_sensors]) if clearance else m
+            dev[j] = abs(dev_a * (x - sx) + dev_b * (y - sy))
+            dist[j] = math.hypot(gx - x, gy - y)
+            if j >= 2:
+                a_ = ring[e, (count + j - 2) % w]
+                b_ = ring[e, (count + j - 1) % w]
+                for q in range(n_sensors):
+                    ra, rb, rc = (np.float64(a_[5 + q]), np.float64(b_[5 + q]),
+                                  np.float64(r[5 + q]))
+                    if ra < cut and rb < cut and rc < cut:
+                        d2[k] = abs(rc - 2.0 * rb + ra)
+                        k += 1
+        last = ring[e, (count + w - 1) % w]
+        sv = 0.0
+        som = 0.0
+        saom = 0.0
+        maom = 0.0
+        sm = 0.0
+        mm = minr[0]
+        tm = 0.0
+        td = 0.0
+        ssp = 0.0
+        for j in range(w):
+            sv += v[j]
+            som += om[j]
+            a = abs(om[j])
+            saom += a
+            if a > maom:
+                maom = a
+            sm += minr[j]
+            if minr[j] < mm:
+                mm = minr[j]
+            tm += (j - c) * minr[j]
+            td += (j - c) * dev[j]
+            ssp += spread[j]
+        mv, mom = sv / w, som / w
+        qv = 0.0
+        qom = 0.0
+        for j in range(w):
+            qv += (v[j] - mv) * (v[j] - mv)
+            qom += (om[j] - mom) * (om[j] - mom)
+        sa = 0.0
+        for j in range(1, w):
+            sa += (v[j] - v[j - 1]) / dt
+        ma = sa / (w - 1)
+        qa = 0.0
+        for j in range(1, w):
+            d = (v[j] - v[j - 1]) / dt - ma
+            qa += d * d
+        bearing = math.atan2(gy - np.float64(last[1]), gx - np.float64(last[0])) \
+            - np.float64(last[2])
+        noise = 0.0
+        if k > 0:
+            srt = np.sort(d2[:k])
+            noise = srt[(k - 1) // 2] * mad
+        o = out[i]
+        o[0] = mv
+        o[1] = math.sqrt(qv / w)
+        o[2] = v[w - 1]
+        o[3] = ma
+        o[4] = math.sqrt(qa / (w - 1))
+        o[5] = (v[w - 1] - v[w - 2]) / dt
+        o[6] = saom / w
+        o[7] = math.sqrt(qom / w)
+        o[8] = maom
+        o[9] = sm / w
+        o[10] = mm
+        o[11] = minr[w - 1]
+        o[12] = tm / den
+        o[13] = ssp / w
+        o[14] = last[front]
+        o[15] = dev[w - 1]
+        o[16] = td / den
+        o[17] = abs(math.atan2(math.sin(bearing), math.cos(bearing)))
+        o[18] = dist[w - 1]
+        o[19] = dist[0] - dist[w - 1]
+        o[20] = noise
