@@ -24,7 +24,8 @@ def fold_record(spec: RunSpec, dm: NavDataModule) -> tuple[MonitorMeta, FoldScal
     channels (the UCI recording) leaves channels, features and sensing ``None``: its
     folds are not exportable."""
     info = dm.table.info
-    arch = spec.model_config["arch"]  # a Lightning model or a rule: the ones with a monitor
+    # a Lightning network or a rule names its arch; a tree model is its name (xgb, rf)
+    arch = spec.model_config.get("arch") or spec.model
     meta = MonitorMeta(
         channels=info.get("channels"), channel_units=info.get("channel_units"),
         window=int(info["window"]), horizon=int(info["horizon"]),

@@ -27,7 +27,7 @@ from navfail.experiments.spec import RunSpec
 from navfail.files import atomic_write_bytes, write_json
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.checkpoints import read_checkpoint
-from navfail.models.factory import exports_monitor, is_lightning
+from navfail.models.factory import TREE_TARGETS, exports_monitor, is_lightning
 from navfail.monitor.meta import MonitorMeta
 from navfail.report.tensorboard import write_fold_summary
 from navfail.report.text import format_cv_table
@@ -83,11 +83,19 @@ def _add_metrics_to_checkpoint(path: str | None, metrics: dict[str, float],
     best checkpoint (rewritten atomically); an exported monitor carries both."""
     if not path:
         return
-    ck = torch.load(path, map_location="cpu", weights_only=True)
-    meta = MonitorMeta.from_dict(ck["navfail"], path).replace(
+    from navfail.monitor.trees import is_tree_checkpoint, read_tree_checkpoint, set_record
+
+    tree = is_tree_checkpoint(path)
+    record = read_tree_checkpoint(path)[1] if tree else None
+    ck = None if tree else torch.load(path, map_location="cpu", weights_only=True)
+    old = record if tree else ck["navfail"]
+    meta = MonitorMeta.from_dict(old, path).replace(
         metrics={k: float(v) for k, v in metrics.items()})
     if calibration is not None:
         meta = meta.replace(threshold=float(calibration["threshold"]), calibration=calibration)
+    if tree:
+        set_record(path, old | meta.to_dict())
+        return
     ck["navfail"] = ck["navfail"] | meta.to_dict()
     atomic_write_bytes(path, lambda buf: torch.save(ck, buf))
 
@@ -111,7 +119,8 @@ def train(cfg: DictConfig) -> dict:
     folds = _check_fold(cfg.fold, cfg.n_folds)
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     lightning = is_lightning(model_cfg)
-    monitor = exports_monitor(model_cfg)  # a Lightning network or a rule: a checkpoint
+    # a Lightning network, a rule or a tree ensemble: a checkpoint that exports
+    monitor = exports_monitor(model_cfg) or model_cfg.get("_target_") in TREE_TARGETS
     arch = model_cfg.get("arch") if lightning else None
     resume = _check_checkpoint(cfg.ckpt_path, arch, folds)
     data = OmegaConf.to_container(cfg.data, resolve=True)
@@ -222,9 +231,10 @@ def train(cfg: DictConfig) -> dict:
     write_json(out_dir / "metrics.json", summary)
     print(f"run folder: {out_dir}")
     saved = [r["checkpoint"] for r in results if r["checkpoint"]]
-    if saved:  # Lightning models and rules; trees have no checkpoint
-        print(f"checkpoints: {Path(saved[0]).parent.parent} (fold_<k>/best.ckpt; export with "
-              f"scripts/export.py ckpt={saved[0]})")
+    if saved:  # Lightning models, rules and tree ensembles
+        print(f"checkpoints: {Path(saved[0]).parent.parent} (fold_<k>/{Path(saved[0]).name}; "
+              f"export with scripts/export.py ckpt={saved[0]}"
+              + (" format=onnx)" if saved[0].endswith(".onnx") else ")"))
     return summary
 
 

@@ -16,6 +16,8 @@ from navfail.models.base import Estimator
 LIGHTNING_TARGET = "navfail.models.LightningEstimator"
 XGBOOST_TARGET = "navfail.models.XGBoostEstimator"
 RULE_TARGET = "navfail.models.RuleEstimator"
+#: The tree ensembles: no torch graph, a tree checkpoint (navfail.monitor.trees)
+TREE_TARGETS = ("navfail.models.XGBoostEstimator", "navfail.models.RandomForestEstimator")
 
 #: The only callables a config may name in ``_target_``: a config is code, and Hydra's
 #: ``instantiate`` would call anything importable (``torch.load``, ``os.system``).

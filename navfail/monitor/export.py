@@ -6,9 +6,8 @@ plus metadata (JSON, also readable as ``monitor.metadata``): channel order and
 units, window length, horizon, weighting, data hash, the test metrics the fold
 reached and the navfail version. It loads with ``torch.jit.load`` alone.
 
-Tree models (rf, xgb) have no torch graph to script and no checkpoint; export
-refuses them. Use their scikit-learn / XGBoost objects directly, or train the
-`lr`, `mlp` or `conv1d` model for deployment.
+Tree models (rf, xgb) have no torch graph to script: their checkpoints
+(``best.trees.onnx``) export as one ONNX monitor (:mod:`navfail.monitor.trees`).
 """
 
 from __future__ import annotations
@@ -97,7 +96,18 @@ def make_monitor(net: torch.nn.Module, meta: MonitorMeta, scalers: FoldScalers,
         meta = meta.replace(threshold=float(threshold),
                             calibration={"method": "set at export",
                                          "threshold": float(threshold)})
-    info = {
+    m = Monitor(extractor, net, meta.arch == "conv1d",
+                torch.tensor(scalers.feature_mean), torch.tensor(scalers.feature_std),
+                torch.tensor(scalers.raw_mean), torch.tensor(scalers.raw_std),
+                float(meta.threshold), meta.window, json.dumps(monitor_info(meta),
+                                                               sort_keys=True))
+    return m.eval()
+
+
+def monitor_info(meta: MonitorMeta) -> dict[str, Any]:
+    """A monitor file's metadata: its record, the navfail version and what its inputs and
+    outputs mean (every format, neural or tree)."""
+    return {
         **meta.to_dict(),
         "navfail_version": navfail_version(),
         "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "
@@ -108,11 +118,6 @@ def make_monitor(net: torch.nn.Module, meta: MonitorMeta, scalers: FoldScalers,
                       "capped at the maximum range; NaN or +inf: nothing within range")
         if "clearance" in meta.channels else None,
     }
-    m = Monitor(extractor, net, meta.arch == "conv1d",
-                torch.tensor(scalers.feature_mean), torch.tensor(scalers.feature_std),
-                torch.tensor(scalers.raw_mean), torch.tensor(scalers.raw_std),
-                float(meta.threshold), meta.window, json.dumps(info, sort_keys=True))
-    return m.eval()
 
 
 SUFFIX = {"torchscript": ".monitor.pt", "onnx": ".monitor.onnx", "export": ".monitor.pt2"}
@@ -133,6 +138,13 @@ def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = 
                           "another file")
     if out.exists() and not overwrite:
         raise ConfigError(f"out: {out} exists; pass overwrite=true to replace it")
+    from navfail.monitor.trees import export_tree_monitor, is_tree_checkpoint
+
+    if is_tree_checkpoint(ckpt):
+        if fmt != "onnx":
+            raise ConfigError(f"format: a tree checkpoint ({ckpt}) exports as onnx only (one "
+                              f"graph of the features and the ensemble); got {fmt!r}")
+        return export_tree_monitor(ckpt, out, threshold, overwrite)
     monitor = build_monitor(load_checkpoint(ckpt), threshold, str(ckpt))
     if fmt != "torchscript":
         from navfail.monitor import formats

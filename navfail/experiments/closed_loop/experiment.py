@@ -49,7 +49,7 @@ from navfail.experiments.monitors import monitor_from_fold
 from navfail.experiments.spec import RunSpec
 from navfail.features import FeatureExtractor
 from navfail.files import write_csv, write_json, write_text
-from navfail.models.factory import estimator_factory, exports_monitor, is_rule
+from navfail.models.factory import TREE_TARGETS, estimator_factory, exports_monitor, is_rule
 from navfail.monitor.incremental import extractor_settings
 from navfail.monitor.module import script
 from navfail.report.closed_loop import frontier_figure, markdown_table, row_text
@@ -60,7 +60,6 @@ COLUMNS = ("name", "kind", "model", "weighting", "point", "threshold", "target_f
            "offline_fpr", "policy", "maps", "max_steps", "episodes", "episodes_in_contact",
            "success_rate", "goal_rate", "extra_time_p50_s", "extra_time_p90_s",
            "slowed_fraction", "mean_time_to_goal_s", "pareto")
-TREE_TARGETS = ("navfail.models.XGBoostEstimator", "navfail.models.RandomForestEstimator")
 
 
 @dataclass

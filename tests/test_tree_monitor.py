@@ -1,0 +1,110 @@
+"""Tree ensembles as monitors: the checkpoint, one ONNX graph from raw windows to an
+alert, parity with the library's own predict_proba, and the fail-safe."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from navfail.checks import ConfigError
+from tests.test_monitor import _edge_windows
+
+
+@pytest.fixture(scope="module")
+def fold():
+    from navfail.data.simulated import build_sim_table
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 60})
+    return build_sim_table(simulate(cfg, 0), cfg, n_normal=1500)
+
+
+def _trained(table, model, tmp):
+    from navfail.experiments.monitors import fold_record
+    from navfail.experiments.spec import RunSpec
+
+    cfg = {"xgb": {"_target_": "navfail.models.XGBoostEstimator", "n_estimators": 60,
+                   "max_depth": 6, "n_jobs": 1},
+           "rf": {"_target_": "navfail.models.RandomForestEstimator", "n_estimators": 30,
+                  "max_depth": 10, "n_jobs": 1}}[model]
+    spec = RunSpec.build(data="sim", table=table, model=model, model_cfg=cfg,
+                         scheme="fixed", params={"lam": 2.0})
+
+    def kwargs(dm):
+        meta, scalers = fold_record(spec, dm)
+        return {"navfail_meta": meta.to_dict() | {"scalers": scalers.to_dict()},
+                "checkpoint_dir": str(tmp / model)}
+
+    res = spec.run_fold(table, 0, fit_kwargs=kwargs)
+    return res, res.extra["estimator"]
+
+
+@pytest.mark.parametrize("model", ["xgb", "rf"])
+def test_a_tree_monitor_matches_its_library_on_ten_thousand_edge_windows(fold, model,
+                                                                         tmp_path):
+    from navfail.features import FeatureExtractor
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.formats import onnx_session
+    from navfail.monitor.inputs import clean_array
+
+    res, est = _trained(fold, model, tmp_path)
+    ckpt = est.best_checkpoint_
+    assert ckpt.endswith(".trees.onnx")
+    out = export_monitor(ckpt, tmp_path / f"{model}.monitor.onnx", fmt="onnx")
+    sess, meta = onnx_session(out)
+    assert meta["arch"] == model and meta["window"] == 10
+    x = _edge_windows(fold.raw[res.test_idx])
+    p, alert = sess.run(None, {"raw": x})
+    assert p.shape == (10_000,) and alert.dtype == bool
+    # the library on the navfail features of the same cleaned windows, the fold's scaler
+    max_range = meta["feature_config"]["max_range"]
+    clean = clean_array(x.reshape(-1, x.shape[2]), max_range).reshape(x.shape)
+    fx = FeatureExtractor(**meta["feature_config"])
+    with torch.no_grad():
+        feats = fx(torch.from_numpy(clean)).numpy()
+    dm = res.extra["datamodule"]
+    z = dm.feature_scaler.transform(feats)
+    ref = est.predict_proba(z)[:, 1]
+    gap = np.abs(p - ref)
+    assert gap.max() <= 1e-5, (gap.max(), int((gap > 1e-5).sum()))
+    assert np.array_equal(alert, p >= meta["threshold"])
+
+
+def test_a_tree_monitor_fails_safe_and_refuses_other_formats(fold, tmp_path):
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.formats import onnx_session
+
+    res, est = _trained(fold, "xgb", tmp_path)
+    out = export_monitor(est.best_checkpoint_, tmp_path / "m.monitor.onnx", fmt="onnx",
+                         threshold=0.7)
+    sess, meta = onnx_session(out)
+    assert meta["threshold"] == 0.7 and meta["calibration"]["method"] == "set at export"
+    x = np.repeat(fold.raw[res.test_idx][:1], 3, axis=0).astype(np.float32)
+    x[0, 4, 0] = np.nan        # a pose that is not a number
+    x[1, 2, 6] = -1.0          # a negative range
+    p, alert = sess.run(None, {"raw": x})
+    assert p[0] == 1.0 and p[1] == 1.0 and alert[0] and alert[1]
+    assert 0.0 <= p[2] < 1.0
+    with pytest.raises(ConfigError, match="exports as onnx only"):
+        export_monitor(est.best_checkpoint_, tmp_path / "m.pt", fmt="torchscript")
+    stray = tmp_path / "x.trees.onnx"
+    stray.write_bytes(b"not onnx")
+    with pytest.raises(ConfigError, match="not a readable ONNX tree checkpoint"):
+        export_monitor(stray, tmp_path / "y.monitor.onnx", fmt="onnx")
+
+
+def test_training_writes_tree_checkpoints_that_carry_the_fold_metrics(tmp_path):
+    from navfail.monitor.trees import read_tree_checkpoint
+    from tests.conftest import train_in_process
+
+    got = train_in_process(["data.n_episodes=40", "data.windows.n_normal=800", "model=xgb",
+                            "model.n_estimators=20", "weighting=class_balanced", "fold=1",
+                            "tensorboard=false", f"paths.cache_dir={tmp_path / 'cache'}"],
+                           tmp_path / "run")
+    ckpt = got["folds"][0]["checkpoint"]
+    assert ckpt.endswith("fold_1/best.trees.onnx")
+    _, record = read_tree_checkpoint(ckpt)
+    assert record["metrics"]["hsr"] == pytest.approx(got["folds"][0]["hsr"])
+    assert record["fold"] == 1 and record["arch"] == "xgb"
+    json.dumps(record)  # plain data
