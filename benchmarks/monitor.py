@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> dict:
     print(f"  features alone: scripted extractor p50 {f['scripted_p50_us']:.0f} us "
           f"({f['aten_ops']} aten operations in its graph) | NumPy per-window loop p50 "
           f"{f['numpy_p50_us']:.0f} us | ratio {f['numpy_p50_us'] / f['scripted_p50_us']:.2f}x")
+    out["trees"] = _bench_trees(table, raw, out["push"], args.latency_calls)
     # the portable formats last: exporting leaves TorchScript slower in the same process
     for name, (eager, scripted) in monitors.items():
         with torch.inference_mode():
@@ -186,6 +187,57 @@ def _bench_push(monitors: dict, table, calls: int) -> dict:
               f"  p99 {f_['p99_us']:6.1f} us | p50 ratio {f_['p50_us'] / i_['p50_us']:.2f}x "
               f"(target <= 30 us)")
     torch.set_num_threads(threads)
+    return out
+
+
+def _bench_trees(table, raw, push: dict, calls: int) -> dict:
+    """Tree monitors (XGBoost, random forest; paper sizes, ONNX Runtime on 1 thread): the
+    whole-window graph at batch 1 and ``StreamingMonitor.push``, beside the MLP's push
+    measured above in the same run."""
+    import tempfile
+
+    import onnxruntime as ort
+
+    from navfail.experiments.monitors import fold_record
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.streaming import StreamingMonitor
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 4})
+    ep = simulate(cfg, 11)
+    cols = [ep.x, ep.y, ep.theta, ep.v, ep.omega, *ep.readings.T]
+    if table.info["feature_config"].get("clearance", False):
+        cols.append(ep.clearance)
+    steps = np.stack(cols, 1).astype(np.float32)
+    mlp = push["mlp"]["incremental"]["p50_us"]
+    out: dict = {}
+    tmp = Path(tempfile.mkdtemp())
+    for name in ("xgb", "rf"):
+        spec = run_spec(name, table, "fixed", n_jobs=1)
+
+        def kwargs(dm, spec=spec, name=name):
+            meta, scalers = fold_record(spec, dm)
+            return {"navfail_meta": meta.to_dict() | {"scalers": scalers.to_dict()},
+                    "checkpoint_dir": str(tmp / name)}
+
+        est = spec.run_fold(table, 0, fit_kwargs=kwargs).extra["estimator"]
+        path = export_monitor(est.best_checkpoint_, tmp / f"{name}.monitor.onnx", fmt="onnx")
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = opts.inter_op_num_threads = 1
+        sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        windows = raw.numpy()[:, None]
+        whole = _call_latency_us(lambda x, s=sess: s.run(None, {"raw": x}), windows, calls)
+        sm = StreamingMonitor(path)  # its ensemble runs on one thread
+        lat = _call_latency_us(sm.push, steps, calls)
+        row = {"window_p50_us": float(np.percentile(whole, 50)),
+               "push_p50_us": float(np.percentile(lat, 50)),
+               "push_p99_us": float(np.percentile(lat, 99))}
+        row["push_over_mlp_push"] = row["push_p50_us"] / mlp
+        out[name] = row
+        print(f"  {name:<7} tree monitor (ONNX) whole window p50 {row['window_p50_us']:6.1f} us"
+              f" | StreamingMonitor.push p50 {row['push_p50_us']:6.1f} us  p99 "
+              f"{row['push_p99_us']:6.1f} us | push / MLP push {row['push_over_mlp_push']:.2f}x "
+              "(target <= 1.5x)")
     return out
 
 

@@ -9,6 +9,6 @@ defaults:
   - _self_
 
 task_name: replay
-monitor: null          # a TorchScript monitor from scripts/export.py
+monitor: null          # a monitor from scripts/export.py: TorchScript, or a tree monitor (.onnx)
 log: null              # a .parquet episode log, a folder of them, or a bag / folder of bags
 max_figures: 20        # one figure per episode, for the first this many episodes

@@ -108,3 +108,31 @@ def test_training_writes_tree_checkpoints_that_carry_the_fold_metrics(tmp_path):
     assert record["metrics"]["hsr"] == pytest.approx(got["folds"][0]["hsr"])
     assert record["fold"] == 1 and record["arch"] == "xgb"
     json.dumps(record)  # plain data
+
+
+def test_a_tree_monitor_streams_and_replays(fold, tmp_path):
+    """StreamingMonitor runs a tree monitor file step by step (incremental features, the
+    file's own ensemble) and agrees with the whole-window graph; replay reads it."""
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.formats import onnx_session
+    from navfail.monitor.streaming import StreamingMonitor
+
+    res, est = _trained(fold, "xgb", tmp_path)
+    out = export_monitor(est.best_checkpoint_, tmp_path / "m.monitor.onnx", fmt="onnx")
+    sess, _ = onnx_session(out)
+    windows = fold.raw[res.test_idx][:300].astype(np.float32)
+    batch = sess.run(None, {"raw": windows})[0]
+    stream = StreamingMonitor(out)
+    got = []
+    for w in windows:
+        stream.reset()
+        for row in w:
+            p = stream.push(row)
+        assert p.ready
+        got.append(p.probability)
+    gap = np.abs(np.array(got) - batch)
+    # features from the incremental statistics round differently from the graph's: a
+    # split may move, so a few windows may differ by one tree's share
+    assert np.median(gap) < 1e-6 and (gap > 1e-4).mean() <= 0.01, (gap > 1e-4).sum()
+    with pytest.raises(ConfigError, match="no such file"):
+        StreamingMonitor(tmp_path / "none.onnx")

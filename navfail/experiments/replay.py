@@ -244,10 +244,10 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
     file) at a time, writing ``alerts.csv`` (atomically, as it goes), ``replay.json`` and
     a figure for each of the first ``max_figures`` episodes into ``out``; returns what
     ``replay.json`` holds. A replay that scores no tick is refused and writes nothing."""
-    from navfail.monitor.module import load_script
     from navfail.report.figures import replay_episode
 
-    monitor = StreamingMonitor(load_script(monitor_path))
+    # a TorchScript monitor, or a tree monitor's ONNX file
+    monitor = StreamingMonitor(monitor_path)
     threshold = monitor.threshold
     n_parts, parts = log_parts(log_path, bag_settings, thresholds)
     summ = ReplaySummary(monitor.window)

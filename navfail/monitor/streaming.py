@@ -50,7 +50,8 @@ class Prediction:
 
 
 class StreamingMonitor:
-    """A TorchScript monitor (file or module) behind ``push(step) -> Prediction``.
+    """A TorchScript monitor (file or module), or a tree monitor's ONNX file, behind
+    ``push(step) -> Prediction``.
 
     ``step`` is a sequence in the monitor's channel order, or a mapping from
     channel name (``metadata["channels"]``) to value. Probabilities equal the
@@ -58,6 +59,10 @@ class StreamingMonitor:
     """
 
     def __init__(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
+        self.tree = None
+        if isinstance(monitor, str | Path) and str(monitor).endswith(".onnx"):
+            self._init_tree(monitor)
+            return
         self.module = (load_script(monitor) if isinstance(monitor, str | Path)
                        else check_monitor(monitor))
         m = self.module
@@ -82,6 +87,31 @@ class StreamingMonitor:
         self.ring = np.zeros((self.window, self.n_channels))
         self.filled = 0
 
+    def _init_tree(self, path: str | Path) -> None:
+        """A tree monitor (``*.monitor.onnx`` of XGBoost or a forest): incremental features,
+        then the file's own ensemble (:class:`~navfail.monitor.trees.TreeScorer`)."""
+        from navfail.features import FeatureExtractor
+        from navfail.monitor.meta import FoldScalers
+        from navfail.monitor.trees import TreeScorer, load_tree_monitor
+
+        model, self.metadata = load_tree_monitor(path)
+        self.meta = MonitorMeta.from_dict(self.metadata, f"monitor {path}")
+        self.module = None
+        self.channels = list(self.meta.channels or ())
+        self.window = int(self.meta.window)
+        self.n_channels = len(self.channels)
+        fx = FeatureExtractor(**self.meta.feature_config)
+        self.max_range = float(fx.max_range)
+        self.threshold = float(self.meta.threshold)
+        self.use_raw = False
+        self.fast = None
+        self.tree = TreeScorer(model, FoldScalers.from_dict(self.metadata.get("scalers"),
+                                                            f"monitor {path}"))
+        self.stats = WindowStatistics(**extractor_settings(
+            type("Stub", (), {"extractor": fx, "window": self.window})))
+        self.ring = np.zeros((self.window, self.n_channels))
+        self.filled = 0
+
     def push(self, step: Sequence[float] | Mapping[str, float] | torch.Tensor) -> Prediction:
         """Feed one timestep; a bad step raises and leaves the buffer unchanged."""
         row = self._clean(step)
@@ -94,7 +124,9 @@ class StreamingMonitor:
             ready = self.stats.push(row)
         if not ready:
             return Prediction(math.nan, False, False, self.steps_needed())
-        if self.fast is not None:
+        if self.tree is not None:
+            p = fail_safe(self.tree(self.stats.features()))
+        elif self.fast is not None:
             z = self.fast(self.ring if self.use_raw else self.stats.features())
             p = fail_safe(_sigmoid(z))  # as the batch monitor: never NaN and silence
         else:

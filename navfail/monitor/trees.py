@@ -239,12 +239,64 @@ def export_tree_monitor(ckpt: str | Path, out: str | Path, threshold: float | No
     n_channels = len(meta.channels)
     front = TreeFront(fx, torch.tensor(scalers.feature_mean), torch.tensor(scalers.feature_std),
                       float(fx.max_range), n_channels)
+    # the scalers travel in the metadata too: a streaming monitor scores the ensemble on
+    # its incremental features (TreeScorer)
+    info = monitor_info(meta) | {"scalers": scalers.to_dict()}
     model = compose(_front_onnx(front, meta.window, n_channels), trees, meta.threshold,
-                    json.dumps(monitor_info(meta), sort_keys=True))
+                    json.dumps(info, sort_keys=True))
     return atomic_write_bytes(Path(out), lambda buf: onnx.save(model, buf),
                               overwrite=overwrite)
 
 
-def library_probability(model: Any, z: np.ndarray) -> np.ndarray:
-    """The library's own ``predict_proba`` (positive class) on standardised features."""
-    return np.asarray(model.predict_proba(np.asarray(z, np.float32))[:, 1], np.float64)
+class TreeScorer:
+    """The ensemble of a tree monitor file, on one window's features at a time: the
+    fold's scaler (the training's float32 operations), then the ensemble's own ONNX
+    subgraph in ONNX Runtime. For :class:`~navfail.monitor.streaming.StreamingMonitor`."""
+
+    def __init__(self, model: Any, scalers: FoldScalers) -> None:
+        import onnxruntime as ort
+        from onnx.shape_inference import infer_shapes
+        from onnx.utils import Extractor
+
+        # the ensemble reads "features_in" (the front's features, cast to its input type)
+        sub = Extractor(infer_shapes(model)).extract_model(["features_in"],
+                                                           ["trees/probabilities"])
+        opts = ort.SessionOptions()  # one window at a time: one thread, no pool to wake
+        opts.intra_op_num_threads = opts.inter_op_num_threads = 1
+        self.session = ort.InferenceSession(sub.SerializeToString(), opts,
+                                            providers=["CPUExecutionProvider"])
+        elem = sub.graph.input[0].type.tensor_type.elem_type
+        self.dtype = np.float64 if elem == 11 else np.float32  # 11: TensorProto.DOUBLE
+        self.mean = np.asarray(scalers.feature_mean, np.float32)
+        self.std = np.asarray(scalers.feature_std, np.float32)
+
+    def __call__(self, features: list[float] | np.ndarray) -> float:
+        z = (np.asarray(features, np.float32) - self.mean) / self.std
+        p = self.session.run(["trees/probabilities"],
+                             {"features_in": z.astype(self.dtype)[None]})[0]
+        return float(p[0, 1])
+
+
+def load_tree_monitor(path: str | Path) -> tuple[Any, dict]:
+    """``(model, metadata)`` of a tree monitor file; a neural ONNX monitor or any other
+    file is refused, saying what to use instead."""
+    _need_onnx()
+    import onnx
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"monitor: no such file {p}")
+    try:
+        model = onnx.load(str(p))
+    except Exception as e:
+        raise ConfigError(f"monitor: {p} is not a readable ONNX file "
+                          f"({type(e).__name__})") from None
+    meta = {e.key: e.value for e in model.metadata_props}
+    if "navfail.json" not in meta:
+        raise ConfigError(f"monitor: {p} is not a navfail monitor (no navfail.json metadata)")
+    info = json.loads(meta["navfail.json"])
+    if info.get("arch") not in TREE_ARCHS:
+        raise ConfigError(f"monitor: {p} is a neural ONNX monitor ({info.get('arch')!r}); "
+                          "stream its TorchScript file (scripts/export.py format="
+                          "torchscript), or run the ONNX file on whole windows")
+    return model, info
