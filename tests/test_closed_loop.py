@@ -29,18 +29,24 @@ N = 8
 
 
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory):
-    """The collision-inclusive config and a small LR monitor trained on it."""
+def data(tmp_path_factory):
+    """The collision-inclusive config, its simulator config and a small training table."""
     from navfail.data.load import load_table
-    from navfail.experiments.closed_loop import train_monitor
 
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
         c = compose("closed_loop", overrides=["data.n_episodes=60",
                                               "data.windows.n_normal=1500",
                                               "models.lr.max_epochs=5"])
-    data = OmegaConf.to_container(c.data, resolve=True)
-    cfg = SimConfig.from_dict(data)
-    table = load_table(data, 0, tmp_path_factory.mktemp("cache"))
+    d = OmegaConf.to_container(c.data, resolve=True)
+    return c, SimConfig.from_dict(d), load_table(d, 0, tmp_path_factory.mktemp("cache"))
+
+
+@pytest.fixture(scope="module")
+def setup(data):
+    """The simulator config and a small LR monitor trained on it."""
+    from navfail.experiments.closed_loop import train_monitor
+
+    c, cfg, table = data
     trained = train_monitor(table, OmegaConf.to_container(c.models.lr), "fixed", {}, 0, 0.5)
     return cfg, trained.make(0.5, "lr").monitor
 
@@ -293,3 +299,24 @@ def test_closed_loop_settings_are_declared_on_their_fields():
                                      key: bad})
         with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
             check_config(cfg)
+
+
+def test_a_tree_monitor_in_lockstep_drives_as_step_by_step(data):
+    """XGBoost scored through its library per tick for every episode drives the episodes
+    its one-call-per-step reference drives."""
+    from navfail.experiments.closed_loop import train_monitor
+    from navfail.experiments.closed_loop.step_loop import TreeStepMonitor
+
+    _, cfg, table = data
+    xgb = {"_target_": "navfail.models.XGBoostEstimator", "n_estimators": 10, "max_depth": 4,
+           "n_jobs": 1}
+    src = train_monitor(table, xgb, "fixed", {}, 0, 0.5, model="xgb").make(0.6, "xgb")
+    out = run_lockstep(cfg, 1, N, src, Policy("scale", 0.3))
+    names, confs = cfg.configuration_names, cfg.assign_configurations(1)
+    env = NavigationEnv(cfg, configuration=names[0], seed=1)
+    ref = [run_episode(env, k, names[confs[k]], TreeStepMonitor(src), "scale", 0.3)
+           for k in range(N)]
+    assert out.steps.tolist() == [r.steps for r in ref]
+    assert out.slowed.astype(int).tolist() == [r.slowed_steps for r in ref]
+    assert 0 < out.slowed.sum() < (out.steps - 1).sum()
+

@@ -40,18 +40,33 @@ def _trained(table, model, tmp):
     return res, res.extra["estimator"]
 
 
+@pytest.fixture(scope="module")
+def xgb_monitor(fold, tmp_path_factory):
+    """An XGBoost fold trained, checkpointed and exported once for the tests below."""
+    from navfail.monitor.export import export_monitor
+
+    tmp = tmp_path_factory.mktemp("trees")
+    res, est = _trained(fold, "xgb", tmp)
+    return res, est, export_monitor(est.best_checkpoint_, tmp / "xgb.monitor.onnx",
+                                    fmt="onnx")
+
+
 @pytest.mark.parametrize("model", ["xgb", "rf"])
 def test_a_tree_monitor_matches_its_library_on_ten_thousand_edge_windows(fold, model,
-                                                                         tmp_path):
+                                                                         tmp_path,
+                                                                         xgb_monitor):
     from navfail.features import FeatureExtractor
     from navfail.monitor.export import export_monitor
     from navfail.monitor.formats import onnx_session
     from navfail.monitor.inputs import clean_array
 
-    res, est = _trained(fold, model, tmp_path)
-    ckpt = est.best_checkpoint_
-    assert ckpt.endswith(".trees.onnx")
-    out = export_monitor(ckpt, tmp_path / f"{model}.monitor.onnx", fmt="onnx")
+    if model == "xgb":
+        res, est, out = xgb_monitor
+    else:
+        res, est = _trained(fold, model, tmp_path)
+        out = export_monitor(est.best_checkpoint_, tmp_path / f"{model}.monitor.onnx",
+                             fmt="onnx")
+    assert est.best_checkpoint_.endswith(".trees.onnx")
     sess, meta = onnx_session(out)
     assert meta["arch"] == model and meta["window"] == 10
     x = _edge_windows(fold.raw[res.test_idx])
@@ -71,11 +86,11 @@ def test_a_tree_monitor_matches_its_library_on_ten_thousand_edge_windows(fold, m
     assert np.array_equal(alert, p >= meta["threshold"])
 
 
-def test_a_tree_monitor_fails_safe_and_refuses_other_formats(fold, tmp_path):
+def test_a_tree_monitor_fails_safe_and_refuses_other_formats(fold, tmp_path, xgb_monitor):
     from navfail.monitor.export import export_monitor
     from navfail.monitor.formats import onnx_session
 
-    res, est = _trained(fold, "xgb", tmp_path)
+    res, est, _ = xgb_monitor
     out = export_monitor(est.best_checkpoint_, tmp_path / "m.monitor.onnx", fmt="onnx",
                          threshold=0.7)
     sess, meta = onnx_session(out)
@@ -110,15 +125,13 @@ def test_training_writes_tree_checkpoints_that_carry_the_fold_metrics(tmp_path):
     json.dumps(record)  # plain data
 
 
-def test_a_tree_monitor_streams_and_replays(fold, tmp_path):
+def test_a_tree_monitor_streams(fold, tmp_path, xgb_monitor):
     """StreamingMonitor runs a tree monitor file step by step (incremental features, the
-    file's own ensemble) and agrees with the whole-window graph; replay reads it."""
-    from navfail.monitor.export import export_monitor
+    file's own ensemble) and agrees with the whole-window graph."""
     from navfail.monitor.formats import onnx_session
     from navfail.monitor.streaming import StreamingMonitor
 
-    res, est = _trained(fold, "xgb", tmp_path)
-    out = export_monitor(est.best_checkpoint_, tmp_path / "m.monitor.onnx", fmt="onnx")
+    res, _, out = xgb_monitor
     sess, _ = onnx_session(out)
     windows = fold.raw[res.test_idx][:300].astype(np.float32)
     batch = sess.run(None, {"raw": windows})[0]

@@ -28,7 +28,9 @@ analyses:
   closed_loop:
     n_episodes: 12
     monitors: [lr, xgb]
-    train_seeds: [0, 2]
+    train_seeds: [0]
+    max_steps: 600              # shorter limits: the quick loop's ticks are its cost
+    sensitivity_max_steps: 300
     weightings: [class_balanced, fixed]
     target_fprs: [0.1]
     thresholds: []

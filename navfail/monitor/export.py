@@ -13,7 +13,6 @@ Tree models (rf, xgb) have no torch graph to script: their checkpoints
 from __future__ import annotations
 
 import json
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
@@ -24,15 +23,8 @@ from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes
 from navfail.models.checkpoints import read_checkpoint
 from navfail.models.networks import MONITOR_ARCHS, build_net
-from navfail.monitor.meta import FoldScalers, MonitorMeta
+from navfail.monitor.meta import FoldScalers, MonitorMeta, monitor_info
 from navfail.monitor.module import Monitor, save_script, script
-
-
-def navfail_version() -> str:
-    try:
-        return version("navfail")
-    except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
-        return "unknown"
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -102,22 +94,6 @@ def make_monitor(net: torch.nn.Module, meta: MonitorMeta, scalers: FoldScalers,
                 float(meta.threshold), meta.window, json.dumps(monitor_info(meta),
                                                                sort_keys=True))
     return m.eval()
-
-
-def monitor_info(meta: MonitorMeta) -> dict[str, Any]:
-    """A monitor file's metadata: its record, the navfail version and what its inputs and
-    outputs mean (every format, neural or tree)."""
-    return {
-        **meta.to_dict(),
-        "navfail_version": navfail_version(),
-        "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "
-                   "push(step (C,)) -> (probability, alert, ready)",
-        "dropped_reading": "a NaN or +inf range is taken as no echo (maximum range)",
-        "clearance": ("channel 'clearance': distance (m) from the robot centre to the nearest "
-                      "obstacle surface in any direction (a 360-degree scan or a costmap), "
-                      "capped at the maximum range; NaN or +inf: nothing within range")
-        if "clearance" in meta.channels else None,
-    }
 
 
 SUFFIX = {"torchscript": ".monitor.pt", "onnx": ".monitor.onnx", "export": ".monitor.pt2"}

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 from navfail.checks import ConfigError, brief
@@ -119,3 +120,26 @@ class FoldScalers:
             raise ConfigError(f"{where}: no fold scalers ({', '.join(names)}); it was "
                               "written by an older navfail: train the fold again")
         return cls(**{n: d[n] for n in names})
+
+
+def navfail_version() -> str:
+    try:
+        return version("navfail")
+    except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "unknown"
+
+
+def monitor_info(meta: MonitorMeta) -> dict[str, Any]:
+    """A monitor file's metadata: its record, the navfail version and what its inputs and
+    outputs mean (every format, neural or tree)."""
+    return {
+        **meta.to_dict(),
+        "navfail_version": navfail_version(),
+        "outputs": "forward(raw (B, w, C)) -> (probability (B,), alert (B,)); "
+                   "push(step (C,)) -> (probability, alert, ready)",
+        "dropped_reading": "a NaN or +inf range is taken as no echo (maximum range)",
+        "clearance": ("channel 'clearance': distance (m) from the robot centre to the nearest "
+                      "obstacle surface in any direction (a 360-degree scan or a costmap), "
+                      "capped at the maximum range; NaN or +inf: nothing within range")
+        if "clearance" in meta.channels else None,
+    }

@@ -29,7 +29,7 @@ from navfail.checks import ConfigError
 from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes
 from navfail.monitor.inputs import flag_tensor
-from navfail.monitor.meta import FoldScalers, MonitorMeta
+from navfail.monitor.meta import FoldScalers, MonitorMeta, monitor_info
 
 #: The tree models a monitor can hold.
 TREE_ARCHS = ("xgb", "rf")
@@ -222,8 +222,6 @@ def export_tree_monitor(ckpt: str | Path, out: str | Path, threshold: float | No
     """The tree checkpoint ``ckpt`` as an ONNX monitor at ``out`` (atomically); a
     ``threshold`` given here replaces the record's."""
     import onnx
-
-    from navfail.monitor.export import monitor_info
 
     trees, record = read_tree_checkpoint(ckpt)
     meta = MonitorMeta.from_dict(record, f"ckpt: {ckpt}")
