@@ -345,6 +345,22 @@ def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_
     assert {"episode", "t", "probability", "alert", "severity", "target"} <= set(rows[0])
     assert sorted(p.name for p in (tmp_path / "replay" / "figures").iterdir()) == \
         ["one_0.png", "one_1.png"]
+    # the alerts as a ROS 2 bag (MCAP), read back with rosbags: one risk and one alert
+    # message per scored tick, stamped with the log's times
+    from rosbags.highlevel import AnyReader
+
+    scored = [r for r in rows if r["ready"] == "1"]
+    with AnyReader([tmp_path / "replay" / "alerts"]) as reader:
+        got = {"/navfail/risk": [], "/navfail/alert": []}
+        for con, stamp, raw in reader.messages():
+            got[con.topic].append((stamp, reader.deserialize(raw, con.msgtype).data))
+    assert (tmp_path / "replay" / "alerts" / "alerts.mcap").exists()
+    assert len(got["/navfail/risk"]) == len(got["/navfail/alert"]) == len(scored)
+    assert [round(s / 1e9, 6) for s, _ in got["/navfail/risk"]] == \
+        [round(float(r["t"]), 6) for r in scored]
+    assert np.allclose([v for _, v in got["/navfail/risk"]],
+                       [float(r["probability"]) for r in scored], atol=1e-6)
+    assert [v for _, v in got["/navfail/alert"]] == [r["alert"] == "1" for r in scored]
     # straight from the bag (in this process), and with a beam layout the monitor does
     # not read
     code, _, err = script_in_process("replay", [f"monitor={log_monitor}", f"log={bag}",

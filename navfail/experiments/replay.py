@@ -12,6 +12,7 @@ the monitor's training target (a failure at the tick or within its horizon ahead
 from __future__ import annotations
 
 import csv
+import shutil
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -238,12 +239,63 @@ def log_parts(path: str | Path, bag_settings: BagImport,
     return len(found), each_bag()
 
 
+class AlertsBag:
+    """``alerts/``: a ROS 2 bag (MCAP storage, ``alerts/alerts.mcap``) of the replay, for
+    Foxglove beside the original bag or ``ros2 bag play``: ``/navfail/risk``
+    (``std_msgs/msg/Float32``, the probability, once the window is full) and
+    ``/navfail/alert`` (``std_msgs/msg/Bool``) at each scored tick, stamped with the
+    log's times. Written under a temporary name and renamed into place when the replay
+    has succeeded, so a failed replay leaves no partial bag."""
+
+    def __init__(self, out: Path) -> None:
+        import os
+
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+
+        self.final = out / "alerts"
+        self.tmp = out / f".alerts.tmp-{os.getpid()}"
+        if self.tmp.exists():
+            shutil.rmtree(self.tmp)
+        self.ts = get_typestore(Stores.ROS2_HUMBLE)
+        self.writer = Writer(self.tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.risk = self.writer.add_connection("/navfail/risk", "std_msgs/msg/Float32",
+                                               typestore=self.ts)
+        self.alert = self.writer.add_connection("/navfail/alert", "std_msgs/msg/Bool",
+                                                typestore=self.ts)
+
+    def add(self, rep: Replay) -> None:
+        T = self.ts.types
+        for t, p, a, r in zip(rep.t, rep.probability, rep.alert, rep.ready, strict=True):
+            if not r:
+                continue
+            ns = max(round(float(t) * 1e9), 0)
+            self.writer.write(self.risk, ns, self.ts.serialize_cdr(
+                T["std_msgs/msg/Float32"](data=float(p)), "std_msgs/msg/Float32"))
+            self.writer.write(self.alert, ns, self.ts.serialize_cdr(
+                T["std_msgs/msg/Bool"](data=bool(a)), "std_msgs/msg/Bool"))
+
+    def close(self, keep: bool) -> None:
+        self.writer.close()
+        if not keep:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            return
+        if self.final.exists():
+            shutil.rmtree(self.final)
+        (self.tmp / f"{self.tmp.name}.mcap").rename(self.tmp / "alerts.mcap")
+        meta = self.tmp / "metadata.yaml"
+        meta.write_text(meta.read_text().replace(f"{self.tmp.name}.mcap", "alerts.mcap"))
+        self.tmp.rename(self.final)
+
+
 def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_settings: BagImport,
                      thresholds: LabelThresholds, out: Path, max_figures: int = 20) -> dict:
     """Replay every episode under ``log_path`` through the monitor, one part (bag or log
     file) at a time, writing ``alerts.csv`` (atomically, as it goes), ``replay.json`` and
     a figure for each of the first ``max_figures`` episodes into ``out``; returns what
-    ``replay.json`` holds. A replay that scores no tick is refused and writes nothing."""
+    ``replay.json`` holds, and the alerts as a ROS 2 bag (:class:`AlertsBag`). A replay
+    that scores no tick is refused and writes nothing."""
     from navfail.report.figures import replay_episode
 
     # a TorchScript monitor, or a tree monitor's ONNX file
@@ -252,6 +304,8 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
     n_parts, parts = log_parts(log_path, bag_settings, thresholds)
     summ = ReplaySummary(monitor.window)
     kept: list[tuple] = []  # the figures' data, drawn once the replay has succeeded
+    out.mkdir(parents=True, exist_ok=True)
+    bag = AlertsBag(out)
 
     def write(tmp: Path) -> None:
         with open(tmp, "w", newline="") as f:
@@ -261,6 +315,7 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
                 rep = replay_log(monitor, log, thresholds)
                 summ.add(rep, log)
                 w.writerows(rep.rows())
+                bag.add(rep)
                 for k in range(log.n_episodes):
                     if len(kept) >= max_figures:
                         break
@@ -270,7 +325,12 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
                                  rep.alert[rows].copy(), rep.severity[rows].copy(), m))
         summ.check_scored()
 
-    atomic_write(out / "alerts.csv", write)
+    try:
+        atomic_write(out / "alerts.csv", write)
+    except BaseException:
+        bag.close(keep=False)
+        raise
+    bag.close(keep=True)
     for eid, x, y, p, a, sev, m in kept:
         name = str(eid).replace("/", "_")
         replay_episode(x, y, p, a, sev, f"{eid} ({Path(monitor_path).name})",
