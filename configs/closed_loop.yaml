@@ -42,3 +42,11 @@ oracle_levels: [3, 2]   # privileged: respond when a collision (3) / a near-miss
                         # lies within the horizon of the nominal controller
 success_floors: [0.5, 0.6, 0.7, 0.8, 0.9]   # the verdict's success-rate floors
 n_boot: 1000            # bootstrap resamples of the episodes
+adapt:                  # on-policy retraining in the spirit of DAgger (rounds: 0 = off)
+  rounds: 0
+  model: lr             # the recipe retrained: one of the monitors ...
+  weighting: fixed      # ... under one of the weightings ...
+  target_fpr: 0.05      # ... at a false-alarm budget chosen on its calibration episodes
+  policy: fallback      # the response it is deployed with while collecting
+  episodes: 200         # training-seed episodes driven per round
+  stride: 3             # a labelled window every stride ticks of each running episode

@@ -61,6 +61,7 @@ analyses:
   closed_loop:                 # overrides of configs/closed_loop.yaml (its other settings)
     policies: [scale, fallback]   # slowing down, and changing the path; the calibrated
     thresholds: []                # budgets only: the reproduction's loop near five minutes
+    adapt: {rounds: 3}            # on-policy retraining of the fixed LR at FPR 0.05
   scenarios:
     layout_seeds: [0, 1, 2]   # headline figures as mean +/- std over these map draws
     weightings: [class_balanced, fixed, dynamic, adaptive]

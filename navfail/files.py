@@ -87,6 +87,8 @@ def atomic_write(path: str | Path, write: Callable[[Path], Any], *,
         raise
     except OSError as e:  # a full disk, a quota, a read-only mount: name the target
         Path(tmp).unlink(missing_ok=True)
+        if e.filename is not None and Path(e.filename) != Path(tmp):
+            raise  # another file written alongside, already named (a replay's bag)
         reason = e.strerror or str(e) or type(e).__name__
         raise OSError(e.errno, f"cannot write it ({reason}); nothing was written under "
                       "that name", str(path)) from e

@@ -320,3 +320,26 @@ def test_a_tree_monitor_in_lockstep_drives_as_step_by_step(data):
     assert out.slowed.astype(int).tolist() == [r.slowed_steps for r in ref]
     assert 0 < out.slowed.sum() < (out.steps - 1).sum()
 
+
+
+def test_on_policy_windows_are_labelled_by_the_nominal_controller_and_join_the_table(
+        setup, data):
+    """A collection round records each running episode's window every ``stride`` ticks,
+    labels it with the nominal controller's worst severity within the horizon (the
+    oracle's machinery), and adds it to the training table as new episodes."""
+    from navfail.experiments.closed_loop.adapt import add_windows, collect
+
+    cfg, monitor = setup
+    _, _, table = data
+    src = LearnedMonitor(monitor, 0.5, "lr")
+    got = collect(cfg, 0, 4, src, Policy("fallback"), horizon=50, stride=5, window=10)
+    ws = got.windows
+    assert ws.raw.shape[1:] == (10, table.raw.shape[2]) and len(ws) > 20
+    assert set(np.unique(ws.severity)) <= {0, 1, 2, 3}
+    assert np.array_equal(ws.target, (ws.severity > 0).astype(np.int8))
+    assert 0 < got.responding <= 1
+    grown = add_windows(table, ws)
+    assert len(grown) == len(table) + len(ws)
+    assert set(grown.group[len(table):]).isdisjoint(set(table.group))
+    assert grown.info["on_policy_windows"] == len(ws)
+    assert np.array_equal(grown.features[:len(table)], table.features)

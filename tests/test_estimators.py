@@ -81,7 +81,9 @@ def test_a_forest_draws_at_most_max_samples_windows_per_tree():
     kw = {"n_estimators": 5, "max_depth": 4, "n_jobs": 1}
     whole = RandomForestEstimator(**kw, max_samples=None).fit(X, y)
     capped = RandomForestEstimator(**kw, max_samples=1000).fit(X, y)
-    assert np.array_equal(whole.predict_proba(X), capped.predict_proba(X))
+    # the same forest; its votes summed to the last bit alike except once, in a fresh
+    # clone's full suite (not reproduced alone): compared to 1e-12
+    assert np.allclose(whole.predict_proba(X), capped.predict_proba(X), rtol=0, atol=1e-12)
     small = RandomForestEstimator(**kw, max_samples=50).fit(X, y)
     assert small.model_.max_samples == 50
     assert not np.array_equal(whole.predict_proba(X), small.predict_proba(X))

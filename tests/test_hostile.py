@@ -524,8 +524,12 @@ def test_a_full_disk_during_replay_and_export_is_one_line_and_no_truncated_file(
                                      capsys, monkeypatch)
     assert code == 0, err
     csv_kib = (tmp_path / "roomy" / "alerts.csv").stat().st_size // 1024
+    bag_kib = sum(f.stat().st_size for f in (tmp_path / "roomy" / "alerts").iterdir()) // 1024
     fig_kib = max(f.stat().st_size for f in (tmp_path / "roomy" / "figures").iterdir()) // 1024
-    cases = {"alerts.csv": csv_kib // 2, "figures": csv_kib + 24 + fig_kib // 2}
+    # the bag is written beside the table, so a disk that fits neither fails on one of
+    # them; a disk that fits both fails on a figure
+    cases = {"alerts": min(csv_kib, bag_kib) // 2,
+             "figures": csv_kib + bag_kib + 24 + fig_kib // 2}
     for what, kib in cases.items():
         disk = _tmpfs(tmp_path / f"disk_{what}", kib)
         try:
@@ -537,9 +541,10 @@ def test_a_full_disk_during_replay_and_export_is_one_line_and_no_truncated_file(
             assert line.startswith(f"error: {disk}/") and "No space left on device" in line
             assert f"/{what}" in line, line
             files = [p for p in disk.rglob("*") if p.is_file()]
-            assert not [p for p in files if p.suffix == ".tmp"]
-            if what == "alerts.csv":
+            assert not [p for p in files if p.suffix == ".tmp" or ".tmp-" in str(p)]
+            if what == "alerts":  # neither the table nor the bag under its name
                 assert not (disk / "alerts.csv").exists()
+                assert not (disk / "alerts").exists()
             else:  # the table is whole; the figure that did not fit is absent, not cut
                 assert (disk / "alerts.csv").read_bytes() == \
                     (tmp_path / "roomy" / "alerts.csv").read_bytes()

@@ -176,7 +176,8 @@ def test_closed_loop_script(tmp_path, script_env, python, capsys, monkeypatch):
                         "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=4",
                         "weightings=[fixed]", "policies=[scale]", "debounce=[[1,1]]",
                         "rule_distances=[0.8]", "oracle_levels=[3]", "target_fprs=[0.1]",
-                        "sensitivity_max_steps=null", "n_boot=100",
+                        "sensitivity_max_steps=null", "n_boot=100", "adapt.rounds=1",
+                        "adapt.episodes=4", "adapt.policy=scale", "adapt.stride=5",
                         f"hydra.run.dir={tmp_path}/run"],
                        capture_output=True, text=True, env=script_env, cwd=ROOT, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -193,6 +194,9 @@ def test_closed_loop_script(tmp_path, script_env, python, capsys, monkeypatch):
     assert [r["kind"] for r in out["records"][:7]] == ["none", "always", "oracle", "learned",
                                                       "learned", "rule", "rule"]
     assert "rules fixed before the run" in out["verdict"]["text"]
+    assert [r["round"] for r in out["adapt"]] == [0, 1]  # on-policy retraining, one round
+    assert out["adapt"][1]["on_policy_windows"] > 0
+    assert out["verdict"]["q3"]["outcome"] in ("helps", "hurts", "neither")
     code, _, err = script_in_process("closed_loop", ["policies=[hover]",
                                                      f"hydra.run.dir={tmp_path}/bad"],
                                      capsys, monkeypatch, script_env)

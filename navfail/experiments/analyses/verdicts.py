@@ -457,7 +457,13 @@ CLOSED_LOOP_RULES = (
     "if the interval is entirely above 0; otherwise neither.",
     "Q2, cost-sensitive against class-balanced training: the same comparison between the "
     "best fixed-weighted and the best class-balanced learned monitor.",
-    "Q3, on-policy retraining: judged per round once rounds are run (adapt.rounds).",
+    "Q3, on-policy retraining (adapt.rounds > 0): the last round's monitor against round "
+    "0's on the same evaluation episodes; it helps if its success rate minus round 0's "
+    "has a paired 95 % bootstrap interval above 0 and its contact episodes minus round "
+    "0's an interval not above 0; it hurts if the success interval is below 0 or the "
+    "contact interval above 0; otherwise neither. Its target: by round 3 at the latest, "
+    "the share of time the monitor is on in the loop is at most 1.5 times its offline "
+    "FPR at the same threshold.",
     "Headline: on held-out maps at the closed-loop time limit, holds if the learned monitor "
     "beats the rules at one or more floors and they beat it at none; holds partly if each "
     "side wins somewhere; does not hold if it wins nowhere.",
@@ -494,8 +500,8 @@ def _compare(a: dict | None, b: dict | None, episodes: dict, judge, n_boot: int,
             "second_success": float(episodes[f"{b['id']}/success"][judge].mean())}
 
 
-def closed_loop_verdict(records: list[dict], episodes: dict[str, Any], settings: Any
-                        ) -> dict[str, Any]:
+def closed_loop_verdict(records: list[dict], episodes: dict[str, Any], settings: Any,
+                        adapt: dict | None = None) -> dict[str, Any]:
     """The closed loop judged by :data:`CLOSED_LOOP_RULES`, per map set and time limit:
     each family's best condition at each success-rate floor and the paired comparisons.
     ``episodes`` holds each record's per-episode contact and success (``<id>/contact``,
@@ -559,9 +565,42 @@ def closed_loop_verdict(records: list[dict], episodes: dict[str, Any], settings:
 
     text = ("Closed-loop verdict (rules fixed before the run: " + " ".join(CLOSED_LOOP_RULES)
             + ") " + ". ".join(sentence(g) for g in groups) + ".")
+    q3 = adapt_verdict(adapt, settings) if adapt else None
+    if q3 is not None:
+        text += " " + q3["text"]
     return {"status": status, "learned_wins": lw, "rule_wins": rw,
             "headline_maps": head["maps"], "groups": groups, "text": text,
-            "rules": list(CLOSED_LOOP_RULES)}
+            "rules": list(CLOSED_LOOP_RULES), "q3": q3}
+
+
+def adapt_verdict(adapt: dict, settings: Any) -> dict[str, Any]:
+    """Q3 of :data:`CLOSED_LOOP_RULES` from the rounds of on-policy retraining (their
+    records and per-episode contact and success)."""
+    from navfail.experiments.closed_loop.lockstep import paired_difference
+
+    rounds, ep = adapt["rounds"], adapt["episodes"]
+    last = len(rounds) - 1
+    ds = paired_difference(ep[f"{last}/success"], ep["0/success"], settings.n_boot,
+                           settings.eval_seed)
+    dc = paired_difference(ep[f"{last}/contact"], ep["0/contact"], settings.n_boot,
+                           settings.eval_seed)
+    helps = ds["lo"] > 0 and dc["hi"] <= 0
+    hurts = ds["hi"] < 0 or dc["lo"] > 0
+    outcome = "helps" if helps else "hurts" if hurts else "neither"
+    met = [r["round"] for r in rounds if r["round"] <= 3 and r["alert_over_offline_fpr"]
+           <= 1.5]
+    per = "; ".join(f"round {r['round']}: on {r['slowed_fraction']:.3f} of the time at "
+                    f"offline FPR {r['offline_fpr']:.3f} ({r['alert_over_offline_fpr']:.1f}x), "
+                    f"{r['episodes_in_contact']:.0f} contacts, success {r['success_rate']:.3f}, "
+                    f"extra time p90 {r['extra_time_p90_s']:+.1f} s" for r in rounds)
+    text = (f"Q3, on-policy retraining ({adapt['label']}, {adapt['maps']} maps): {per}. Round "
+            f"{last} against round 0: success {ds['diff'] / len(ep['0/success']):+.3f} "
+            f"(paired 95 % CI {ds['lo'] / len(ep['0/success']):+.3f} to "
+            f"{ds['hi'] / len(ep['0/success']):+.3f}), contacts {dc['diff']:+.0f} (CI "
+            f"{dc['lo']:+.0f} to {dc['hi']:+.0f}): {outcome}. Target (alert share <= 1.5x the "
+            f"offline FPR by round 3): {'met at round ' + str(met[0]) if met else 'not met'}.")
+    return {"outcome": outcome, "success": ds, "contacts": dc, "target_met_round":
+            met[0] if met else None, "text": text}
 
 
 def claim_closed_loop(R: dict) -> dict | None:

@@ -142,6 +142,25 @@ class ClosedLoopSettings:
     n_boot: int = field(default=1000, metadata=bounds(100))
 
 
+@dataclass(frozen=True)
+class AdaptSettings:
+    """On-policy retraining (``adapt.*``): ``rounds`` of collection with the previous
+    round's monitor, counterfactual labels and retraining, for one recipe."""
+
+    rounds: int = field(default=0, metadata=bounds(0, 10))
+    model: str = "lr"
+    weighting: str = field(default="fixed", metadata=bounds(choices=SCHEMES))
+    target_fpr: float = field(default=0.05, metadata=bounds(0.0, 1.0))
+    policy: str = field(default="fallback", metadata=bounds(choices=POLICIES))
+    episodes: int = field(default=200, metadata=bounds(1))
+    stride: int = field(default=3, metadata=bounds(1))
+
+
+def adapt_of(cfg: DictConfig) -> AdaptSettings:
+    given = OmegaConf.to_container(cfg.adapt, resolve=True) if "adapt" in cfg else {}
+    return from_mapping(AdaptSettings, given, "adapt")
+
+
 def settings_of(cfg: DictConfig) -> ClosedLoopSettings:
     names = [f.name for f in dataclasses.fields(ClosedLoopSettings)]
     return from_mapping(ClosedLoopSettings, {
@@ -187,6 +206,20 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
                 raise ConfigError(f"monitors: {m!r} is not a learned model the loop can run "
                                   "(a network: lr, mlp, conv1d; a tree ensemble: xgb, rf)")
             estimator_factory(mc)  # every setting, before any work
+    a = adapt_of(cfg)
+    if a.rounds:
+        if a.model not in s.monitors:
+            raise ConfigError(f"adapt.model: {a.model!r} is not one of the monitors "
+                              f"({', '.join(s.monitors)})")
+        if a.weighting not in s.weightings:
+            raise ConfigError(f"adapt.weighting: {a.weighting!r} is not one of the "
+                              f"weightings ({', '.join(s.weightings)})")
+        if a.policy == "graded":
+            raise ConfigError("adapt.policy: graded has no alert to collect under; allowed: "
+                              "scale, stop_rotate, fallback")
+        if a.episodes > sim_cfg.n_episodes:
+            raise ConfigError(f"adapt.episodes: must be in [1, data.n_episodes="
+                              f"{sim_cfg.n_episodes}], got {a.episodes}")
     given = OmegaConf.to_container(cfg.weighting_params, resolve=True) or {}
     reject_unknown("weighting_params", given, list(s.weightings))
     params = {w: dict(given.get(w) or {}) for w in s.weightings}
@@ -312,6 +345,61 @@ def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
     return records, per
 
 
+def _world(sim_cfg: SimConfig, max_steps: int, layout_seed: int | None = None) -> SimConfig:
+    cfg = dataclasses.replace(sim_cfg, world=dataclasses.replace(sim_cfg.world,
+                                                                 max_steps=int(max_steps)))
+    return cfg if layout_seed is None else dataclasses.replace(cfg,
+                                                               layout_seed=int(layout_seed))
+
+
+def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
+                 params: dict[str, dict], data: dict, sim_cfg: SimConfig) -> dict | None:
+    """Rounds of on-policy retraining (:mod:`navfail.experiments.closed_loop.adapt`) of
+    one recipe (``adapt.model`` under ``adapt.weighting`` at ``adapt.target_fpr``, first
+    training seed), each round's monitor driven on the evaluation episodes (held-out maps
+    when there are any) beside no monitor; None without rounds."""
+    if not a.rounds:
+        return None
+    from navfail.experiments.closed_loop.adapt import add_windows, collect
+
+    mc = OmegaConf.to_container(cfg.models, resolve=True)[a.model]
+    seed = s.train_seeds[0]
+    table = load_table(data, seed, cfg.paths.cache_dir)
+    horizon, window = int(table.info["horizon"]), int(table.info["window"])
+    policy = Policy(a.policy, float(s.speed_scale))
+    maps = "held-out" if s.heldout_layout_seed is not None else "seen"
+    evaluate_on = _world(sim_cfg, s.max_steps, s.heldout_layout_seed)
+    collect_on = _world(sim_cfg, s.max_steps)  # the training seed's episodes and maps
+    rounds, episodes = [], {}
+    for r in range(a.rounds + 1):
+        trained = train_monitor(table, mc, a.weighting, params.get(a.weighting, {}), seed,
+                                s.threshold, model=a.model)
+        thr = threshold_for_fpr(trained.cal_proba, trained.cal_target, a.target_fpr)
+        offline = float(np.mean(trained.test_proba[trained.test_target == 0] >= thr))
+        src = trained.make(thr, f"{a.model} {a.weighting} FPR {a.target_fpr:g} round {r}")
+        base, out = run_conditions(evaluate_on, s.eval_seed, s.n_episodes,
+                                   [Condition(AlertSource()), Condition(src)], policy)
+        summ = summarize(out, sim_cfg.world.dt, n_boot=s.n_boot, seed=s.eval_seed,
+                         limit_steps=s.max_steps, baseline=base)
+        rec = {"round": r, "threshold": thr, "offline_fpr": offline,
+               "alert_over_offline_fpr": summ["slowed_fraction"] / max(offline, 1e-9),
+               "training_windows": len(table),
+               "on_policy_windows": int(table.info.get("on_policy_windows", 0)), **summ}
+        rounds.append(rec)
+        episodes[f"{r}/contact"] = np.asarray(out.collided, np.float64)
+        episodes[f"{r}/success"] = np.asarray(out.reached, np.float64)
+        print(f"adapt round {r}: on {summ['slowed_fraction']:.3f} of the time at offline FPR "
+              f"{offline:.3f}, contacts {summ['episodes_in_contact']:.0f}, success "
+              f"{summ['success_rate']:.3f} ({len(table):,} training windows)", flush=True)
+        if r < a.rounds:
+            got = collect(collect_on, seed, a.episodes, src, policy, horizon, a.stride,
+                          window)
+            table = add_windows(table, got.windows)
+    return {"rounds": rounds, "episodes": episodes, "maps": maps,
+            "label": f"{a.model} {a.weighting} at FPR {a.target_fpr:g}, {policy.label}, "
+                     f"{a.episodes} training-seed episodes a round"}
+
+
 def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
     """Every condition under every policy, on the same unseen episodes, on seen and
     held-out maps; writes closed_loop.{json,csv,md,png} and the per-episode outcomes."""
@@ -351,9 +439,11 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
             rec["pareto"] = on
         for rec in group:
             rec.setdefault("pareto", False)
-    verdict = closed_loop_verdict(records, episodes, s)
+    adapt = adapt_rounds(cfg, s, adapt_of(cfg), params, data, sim_cfg)
+    verdict = closed_loop_verdict(records, episodes, s, adapt)
     write_json(out_dir / "closed_loop.json", {
         "records": records, "monitors": monitors, "verdict": verdict,
+        "adapt": None if adapt is None else adapt["rounds"],
         "settings": dataclasses.asdict(s), "train_seconds": t_train,
         "wall_time_s": time.perf_counter() - t0})
     np.savez_compressed(out_dir / "closed_loop_episodes.npz", **{

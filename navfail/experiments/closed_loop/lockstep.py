@@ -16,7 +16,7 @@ raw-window monitor with one batched TorchScript call per tick.
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -329,10 +329,13 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
 
 
 def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
-                   conditions: Sequence[Condition], policy: Policy) -> list[Outcome]:
+                   conditions: Sequence[Condition], policy: Policy,
+                   on_tick: Callable[[Tick, np.ndarray], None] | None = None
+                   ) -> list[Outcome]:
     """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` under every
     condition at once (each its own copy of the episodes; conditions that share a source
-    share its batched call); one :class:`Outcome` per condition."""
+    share its batched call); one :class:`Outcome` per condition. ``on_tick(tick,
+    running)`` sees every tick before the sources score it (on-policy data collection)."""
     if not conditions:
         return []
     if policy.mode == "graded" and not all(c.source.graded for c in conditions):
@@ -367,6 +370,8 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
     while venv.active.any():
         act = venv.active.copy()
         tick.advance(rows, act)
+        if on_tick is not None:
+            on_tick(tick, act)
         for source, idx in groups:
             prob[idx], ready[idx] = source.observe(tick)
         ready &= act
