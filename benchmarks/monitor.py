@@ -151,6 +151,17 @@ def _call_latency_us(fn, inputs, calls: int, warmup: int = 100) -> np.ndarray:
     return np.array(lat[warmup:]) * 1e6
 
 
+def _stream_steps(table) -> np.ndarray:
+    """Four simulated episodes as one stream of timesteps in the table's channel order."""
+    from navfail.sim import SimConfig, simulate
+
+    ep = simulate(SimConfig.from_dict({"n_episodes": 4}), 11)
+    cols = [ep.x, ep.y, ep.theta, ep.v, ep.omega, *ep.readings.T]
+    if table.info["feature_config"].get("clearance", False):
+        cols.append(ep.clearance)
+    return np.stack(cols, 1).astype(np.float32)
+
+
 def _bench_push(monitors: dict, table, calls: int) -> dict:
     """Streaming latency at batch 1 on one thread: ``StreamingMonitor.push`` (incremental
     window statistics) against the scripted module's ``push`` (the whole window again),
@@ -158,14 +169,8 @@ def _bench_push(monitors: dict, table, calls: int) -> dict:
     import torch
 
     from navfail.monitor.streaming import StreamingMonitor
-    from navfail.sim import SimConfig, simulate
 
-    cfg = SimConfig.from_dict({"n_episodes": 4})
-    ep = simulate(cfg, 11)
-    cols = [ep.x, ep.y, ep.theta, ep.v, ep.omega, *ep.readings.T]
-    if table.info["feature_config"].get("clearance", False):
-        cols.append(ep.clearance)
-    steps = np.stack(cols, 1).astype(np.float32)
+    steps = _stream_steps(table)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     out: dict = {}
@@ -201,14 +206,8 @@ def _bench_trees(table, raw, push: dict, calls: int) -> dict:
     from navfail.experiments.monitors import fold_record
     from navfail.monitor.export import export_monitor
     from navfail.monitor.streaming import StreamingMonitor
-    from navfail.sim import SimConfig, simulate
 
-    cfg = SimConfig.from_dict({"n_episodes": 4})
-    ep = simulate(cfg, 11)
-    cols = [ep.x, ep.y, ep.theta, ep.v, ep.omega, *ep.readings.T]
-    if table.info["feature_config"].get("clearance", False):
-        cols.append(ep.clearance)
-    steps = np.stack(cols, 1).astype(np.float32)
+    steps = _stream_steps(table)
     mlp = push["mlp"]["incremental"]["p50_us"]
     out: dict = {}
     tmp = Path(tempfile.mkdtemp())

@@ -89,6 +89,21 @@ def ensemble_onnx(model: Any, n_features: int) -> Any:
     return m
 
 
+def _load_onnx(p: Path, field: str, what: str) -> Any:
+    """The ONNX model at ``p``; a missing, truncated or foreign file is an error naming
+    ``field`` and the file."""
+    _need_onnx()
+    import onnx
+
+    if not p.is_file():
+        raise ConfigError(f"{field}: no such file {p}")
+    try:
+        return onnx.load(str(p))
+    except Exception as e:  # a truncated or foreign file: protobuf's own error types
+        raise ConfigError(f"{field}: {p} is not a readable {what} "
+                          f"({type(e).__name__})") from None
+
+
 def write_tree_checkpoint(path: str | Path, model: Any, n_features: int, record: dict
                           ) -> Path:
     """Save a fitted ensemble and its fold's monitor record (``MonitorMeta`` fields and
@@ -105,17 +120,8 @@ def write_tree_checkpoint(path: str | Path, model: Any, n_features: int, record:
 
 def read_tree_checkpoint(path: str | Path) -> tuple[Any, dict]:
     """``(ensemble graph, record)`` of a tree checkpoint; anything else is refused."""
-    _need_onnx()
-    import onnx
-
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"ckpt: no such file {p}")
-    try:
-        m = onnx.load(str(p))
-    except Exception as e:  # a truncated or foreign file: protobuf's own error types
-        raise ConfigError(f"ckpt: {p} is not a readable ONNX tree checkpoint "
-                          f"({type(e).__name__})") from None
+    m = _load_onnx(p, "ckpt", "ONNX tree checkpoint")
     meta = {e.key: e.value for e in m.metadata_props}
     if RECORD_KEY not in meta:
         raise ConfigError(f"ckpt: {p} is an ONNX file but not a navfail tree checkpoint (no "
@@ -278,17 +284,8 @@ class TreeScorer:
 def load_tree_monitor(path: str | Path) -> tuple[Any, dict]:
     """``(model, metadata)`` of a tree monitor file; a neural ONNX monitor or any other
     file is refused, saying what to use instead."""
-    _need_onnx()
-    import onnx
-
     p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"monitor: no such file {p}")
-    try:
-        model = onnx.load(str(p))
-    except Exception as e:
-        raise ConfigError(f"monitor: {p} is not a readable ONNX file "
-                          f"({type(e).__name__})") from None
+    model = _load_onnx(p, "monitor", "ONNX file")
     meta = {e.key: e.value for e in model.metadata_props}
     if "navfail.json" not in meta:
         raise ConfigError(f"monitor: {p} is not a navfail monitor (no navfail.json metadata)")
