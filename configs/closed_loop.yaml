@@ -50,3 +50,5 @@ adapt:                  # on-policy retraining in the spirit of DAgger (rounds: 
   policy: fallback      # the response it is deployed with while collecting
   episodes: 200         # training-seed episodes driven per round
   stride: 3             # a labelled window every stride ticks of each running episode
+example_episodes: 3      # evaluation episodes written as ROS 2 bags (MCAP): no monitor and the
+                        # verdict's chosen pair (examples/<condition>/), for Foxglove

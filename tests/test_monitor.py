@@ -2,6 +2,7 @@
 streaming, and closed-loop determinism."""
 
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -197,6 +198,20 @@ def test_closed_loop_script(tmp_path, script_env, python, capsys, monkeypatch):
     assert [r["round"] for r in out["adapt"]] == [0, 1]  # on-policy retraining, one round
     assert out["adapt"][1]["on_policy_windows"] > 0
     assert out["verdict"]["q3"]["outcome"] in ("helps", "hurts", "neither")
+    # example episodes as ROS 2 bags (MCAP), read back with rosbags
+    from rosbags.highlevel import AnyReader
+
+    assert out["examples"] and out["examples"][0].endswith("no_monitor__scale_x0.3")
+    for bag in out["examples"]:
+        with AnyReader([Path(bag)]) as reader:
+            counts: dict = {}
+            for con, _, raw in reader.messages():
+                counts[con.topic] = counts.get(con.topic, 0) + 1
+                if con.topic == "/scan":
+                    scan = reader.deserialize(raw, con.msgtype)
+        assert set(counts) == {"/odom", "/scan", "/navfail/risk", "/navfail/alert"}, counts
+        assert counts["/odom"] == counts["/scan"] >= counts["/navfail/risk"] > 0
+        assert len(scan.ranges) == 5 and scan.range_max == 5.0
     code, _, err = script_in_process("closed_loop", ["policies=[hover]",
                                                      f"hydra.run.dir={tmp_path}/bad"],
                                      capsys, monkeypatch, script_env)

@@ -11,9 +11,7 @@ the monitor's training target (a failure at the tick or within its horizon ahead
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import shutil
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -245,72 +243,23 @@ class AlertsBag:
     Foxglove beside the original bag or ``ros2 bag play``: ``/navfail/risk``
     (``std_msgs/msg/Float32``, the probability, once the window is full) and
     ``/navfail/alert`` (``std_msgs/msg/Bool``) at each scored tick, stamped with the
-    log's times. Written under a temporary name and renamed into place when the replay
-    has succeeded, so a failed replay leaves no partial bag; a write that fails (a full
-    disk) names the bag."""
+    log's times (:class:`navfail.report.mcap.McapBag`: renamed into place when the replay
+    has succeeded; a failed write names the bag)."""
 
     def __init__(self, out: Path) -> None:
-        import os
+        from navfail.report.mcap import RISK_TOPICS, McapBag
 
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
-
-        self.final = out / "alerts"
-        self.tmp = out / f".alerts.tmp-{os.getpid()}"
-        if self.tmp.exists():
-            shutil.rmtree(self.tmp)
-        self.ts = get_typestore(Stores.ROS2_HUMBLE)
-        self.writer = Writer(self.tmp, version=9, storage_plugin=StoragePlugin.MCAP)
-        with self._named():
-            self.writer.open()
-            self.risk = self.writer.add_connection("/navfail/risk", "std_msgs/msg/Float32",
-                                                   typestore=self.ts)
-            self.alert = self.writer.add_connection("/navfail/alert", "std_msgs/msg/Bool",
-                                                    typestore=self.ts)
-
-    @contextlib.contextmanager
-    def _named(self):
-        """An operating-system error of the bag's writer as one naming the bag (nothing
-        is left under its name)."""
-        try:
-            yield
-        except Exception as e:
-            cause = e if isinstance(e, OSError) else e.__cause__ or e.__context__
-            if not isinstance(cause, OSError):
-                raise
-            shutil.rmtree(self.tmp, ignore_errors=True)
-            reason = cause.strerror or str(cause) or type(cause).__name__
-            raise OSError(cause.errno, f"cannot write it ({reason}); nothing was written "
-                          "under that name", str(self.final)) from e
+        self.bag = McapBag(out / "alerts", RISK_TOPICS)
 
     def add(self, rep: Replay) -> None:
-        T = self.ts.types
-        with self._named():
-            for t, p, a, r in zip(rep.t, rep.probability, rep.alert, rep.ready,
-                                  strict=True):
-                if not r:
-                    continue
-                ns = max(round(float(t) * 1e9), 0)
-                self.writer.write(self.risk, ns, self.ts.serialize_cdr(
-                    T["std_msgs/msg/Float32"](data=float(p)), "std_msgs/msg/Float32"))
-                self.writer.write(self.alert, ns, self.ts.serialize_cdr(
-                    T["std_msgs/msg/Bool"](data=bool(a)), "std_msgs/msg/Bool"))
+        from navfail.report.mcap import write_risk
+
+        for t, p, a, r in zip(rep.t, rep.probability, rep.alert, rep.ready, strict=True):
+            if r:
+                write_risk(self.bag, float(t), float(p), bool(a))
 
     def close(self, keep: bool) -> None:
-        if not keep:
-            with contextlib.suppress(Exception):
-                self.writer.close()
-            shutil.rmtree(self.tmp, ignore_errors=True)
-            return
-        with self._named():
-            self.writer.close()
-            if self.final.exists():
-                shutil.rmtree(self.final)
-            (self.tmp / f"{self.tmp.name}.mcap").rename(self.tmp / "alerts.mcap")
-            meta = self.tmp / "metadata.yaml"
-            meta.write_text(meta.read_text().replace(f"{self.tmp.name}.mcap",
-                                                     "alerts.mcap"))
-            self.tmp.rename(self.final)
+        self.bag.close(keep)
 
 
 def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_settings: BagImport,

@@ -140,6 +140,8 @@ class ClosedLoopSettings:
     success_floors: tuple[float, ...] = field(default=(0.8,),
                                               metadata=bounds(0.0, 1.0, min_len=1))
     n_boot: int = field(default=1000, metadata=bounds(100))
+    #: episodes written as ROS 2 bags (MCAP) for no monitor and the verdict's chosen pair
+    example_episodes: int = field(default=3, metadata=bounds(0))
 
 
 @dataclass(frozen=True)
@@ -400,6 +402,37 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
                      f"{a.episodes} training-seed episodes a round"}
 
 
+def write_example_bags(folder: Path, sim_cfg: SimConfig, s: ClosedLoopSettings,
+                       verdict: dict, records: list[dict], all_recipes: list[Recipe],
+                       policies: list[Policy]) -> list[str]:
+    """The first ``example_episodes`` evaluation episodes as ROS 2 bags (MCAP) for no
+    monitor and for the pair the verdict chose at its highest compared floor on the
+    headline maps (a learned recipe's first training seed); the bags' folders."""
+    from navfail.experiments.closed_loop.examples import slug, write_examples
+
+    if not s.example_episodes:
+        return []
+    head = next((g for g in verdict["groups"] if g["maps"] == verdict["headline_maps"]
+                 and g["max_steps"] == s.max_steps), None)
+    pair = next((f["q1"] for f in reversed(head["floors"]) if f["q1"]), None) if head \
+        else None
+    chosen = [("no monitor", policies[0].label)]
+    if pair is not None:
+        chosen += [(pair["first"], pair["first_policy"]), (pair["second"],
+                                                           pair["second_policy"])]
+    by_name = {r.labels["name"]: r for r in all_recipes}
+    by_label = {p.label: p for p in policies}
+    cfg = _world(sim_cfg, s.max_steps, s.heldout_layout_seed
+                 if verdict["headline_maps"] == "held-out" else None)
+    out = []
+    for name, label in chosen:
+        bag = write_examples(folder / slug(f"{name}__{label}"), cfg, s.eval_seed,
+                             min(s.example_episodes, s.n_episodes),
+                             by_name[name].sources[0], by_label[label])
+        out.append(str(bag))
+    return out
+
+
 def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
     """Every condition under every policy, on the same unseen episodes, on seen and
     held-out maps; writes closed_loop.{json,csv,md,png} and the per-episode outcomes."""
@@ -441,9 +474,11 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
             rec.setdefault("pareto", False)
     adapt = adapt_rounds(cfg, s, adapt_of(cfg), params, data, sim_cfg)
     verdict = closed_loop_verdict(records, episodes, s, adapt)
+    examples = write_example_bags(out_dir / "examples", sim_cfg, s, verdict, records,
+                                  all_recipes, policies)
     write_json(out_dir / "closed_loop.json", {
         "records": records, "monitors": monitors, "verdict": verdict,
-        "adapt": None if adapt is None else adapt["rounds"],
+        "adapt": None if adapt is None else adapt["rounds"], "examples": examples,
         "settings": dataclasses.asdict(s), "train_seconds": t_train,
         "wall_time_s": time.perf_counter() - t0})
     np.savez_compressed(out_dir / "closed_loop_episodes.npz", **{

@@ -335,7 +335,9 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
     """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` under every
     condition at once (each its own copy of the episodes; conditions that share a source
     share its batched call); one :class:`Outcome` per condition. ``on_tick(tick,
-    running)`` sees every tick before the sources score it (on-policy data collection)."""
+    running)`` sees every tick after the decision and before the step, with
+    ``tick.prob``, ``tick.ready`` and ``tick.responding`` set (on-policy data, example
+    episodes)."""
     if not conditions:
         return []
     if policy.mode == "graded" and not all(c.source.graded for c in conditions):
@@ -370,8 +372,6 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
     while venv.active.any():
         act = venv.active.copy()
         tick.advance(rows, act)
-        if on_tick is not None:
-            on_tick(tick, act)
         for source, idx in groups:
             prob[idx], ready[idx] = source.observe(tick)
         ready &= act
@@ -393,6 +393,10 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
             else:
                 factor[on] = s if policy.mode == "scale" else 0.0
             slowed[on] += 1
+        if on_tick is not None:  # the state before the step, and this tick's decision
+            tick.prob, tick.ready = prob, ready
+            tick.responding = factor < 1.0 if g_fallback is None else on
+            on_tick(tick, act)
         sev, _ = venv.step(cmd[:, 0] * factor, cmd[:, 1])
         steps[act] += 1
         near += sev == labels.NEAR_MISS
