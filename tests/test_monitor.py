@@ -2,9 +2,9 @@
 streaming, and closed-loop determinism."""
 
 import json
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
