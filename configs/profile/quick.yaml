@@ -41,6 +41,7 @@ analyses:
     oracle_levels: [3]
     success_floors: [0.5, 0.8]
     n_boot: 200
+    adapt: {rounds: 1, episodes: 6, stride: 5}
   scenarios:
     layout_seeds: [0, 1]
     weightings: [class_balanced, fixed]

@@ -73,7 +73,18 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     records = closed_loop_experiment(cfg, out)
     copy_file(out / "closed_loop.png", ctx.fig_dir / "closed_loop.png")
-    verdict = json.loads((out / "closed_loop.json").read_text())["verdict"]
+    stored = json.loads((out / "closed_loop.json").read_text())
+    verdict = stored["verdict"]
+    round_rows = [row({"round": r["round"]}, {
+        "training_windows": cell(r["training_windows"]),
+        "on_policy_windows": cell(r["on_policy_windows"]),
+        "threshold": cell(r["threshold"]), "slowed_fraction": cell(r["slowed_fraction"]),
+        "offline_fpr": cell(r["offline_fpr"]),
+        "alert_over_offline_fpr": cell(r["alert_over_offline_fpr"]),
+        "episodes_in_contact": cell(r["episodes_in_contact"]),
+        "success_rate": cell(r["success_rate"]),
+        "extra_time_p50_s": cell(r["extra_time_p50_s"]),
+        "extra_time_p90_s": cell(r["extra_time_p90_s"])}) for r in stored.get("adapt") or []]
     shown = [r for r in records if r["pareto"] or r["kind"] in ("none", "always", "oracle")]
     vrows = []
     for g in verdict["groups"]:
@@ -121,7 +132,14 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
             "episodes, judged on the odd ones)", ["maps", "limit", "success_floor",
                                                  "question", "first", "second", "winner"],
             ["first_contacts", "second_contacts", "difference", "ci_lo", "ci_hi",
-             "first_success", "second_success"], vrows, verdict["text"])},
+             "first_success", "second_success"], vrows, verdict["text"]),
+        **({"closed_loop_rounds": table(
+            "Beyond the paper: on-policy retraining, round by round (each round's monitor on "
+            "the evaluation episodes)", ["round"],
+            ["training_windows", "on_policy_windows", "threshold", "slowed_fraction",
+             "offline_fpr", "alert_over_offline_fpr", "episodes_in_contact", "success_rate",
+             "extra_time_p50_s", "extra_time_p90_s"], round_rows,
+            (verdict.get("q3") or {}).get("text", ""))} if round_rows else {})},
         "figures": ["closed_loop.png"],
         "facts": {"verdict": {k: v for k, v in verdict.items() if k != "groups"},
                   "groups": verdict["groups"], "n_conditions": len(records)}}
