@@ -238,28 +238,14 @@ def log_parts(path: str | Path, bag_settings: BagImport,
     return len(found), each_bag()
 
 
-class AlertsBag:
-    """``alerts/``: a ROS 2 bag (MCAP storage, ``alerts/alerts.mcap``) of the replay, for
-    Foxglove beside the original bag or ``ros2 bag play``: ``/navfail/risk``
-    (``std_msgs/msg/Float32``, the probability, once the window is full) and
-    ``/navfail/alert`` (``std_msgs/msg/Bool``) at each scored tick, stamped with the
-    log's times (:class:`navfail.report.mcap.McapBag`: renamed into place when the replay
-    has succeeded; a failed write names the bag)."""
+def _write_alerts(bag, rep: Replay) -> None:
+    """A replay's scored ticks into ``alerts/``: ``/navfail/risk`` (the probability) and
+    ``/navfail/alert``, stamped with the log's times."""
+    from navfail.report.mcap import write_risk
 
-    def __init__(self, out: Path) -> None:
-        from navfail.report.mcap import RISK_TOPICS, McapBag
-
-        self.bag = McapBag(out / "alerts", RISK_TOPICS)
-
-    def add(self, rep: Replay) -> None:
-        from navfail.report.mcap import write_risk
-
-        for t, p, a, r in zip(rep.t, rep.probability, rep.alert, rep.ready, strict=True):
-            if r:
-                write_risk(self.bag, float(t), float(p), bool(a))
-
-    def close(self, keep: bool) -> None:
-        self.bag.close(keep)
+    for t, p, a, r in zip(rep.t, rep.probability, rep.alert, rep.ready, strict=True):
+        if r:
+            write_risk(bag, float(t), float(p), bool(a))
 
 
 def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_settings: BagImport,
@@ -267,9 +253,11 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
     """Replay every episode under ``log_path`` through the monitor, one part (bag or log
     file) at a time, writing ``alerts.csv`` (atomically, as it goes), ``replay.json`` and
     a figure for each of the first ``max_figures`` episodes into ``out``; returns what
-    ``replay.json`` holds, and the alerts as a ROS 2 bag (:class:`AlertsBag`). A replay
-    that scores no tick is refused and writes nothing."""
+    ``replay.json`` holds, and the alerts as a ROS 2 bag ``alerts/`` (MCAP storage, for
+    Foxglove or ``ros2 bag play``; :class:`navfail.report.mcap.McapBag`). A replay that
+    scores no tick is refused and writes nothing."""
     from navfail.report.figures import replay_episode
+    from navfail.report.mcap import RISK_TOPICS, McapBag
 
     # a TorchScript monitor, or a tree monitor's ONNX file
     monitor = StreamingMonitor(monitor_path)
@@ -278,7 +266,7 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
     summ = ReplaySummary(monitor.window)
     kept: list[tuple] = []  # the figures' data, drawn once the replay has succeeded
     out.mkdir(parents=True, exist_ok=True)
-    bag = AlertsBag(out)
+    bag = McapBag(out / "alerts", RISK_TOPICS)
 
     def write(tmp: Path) -> None:
         with open(tmp, "w", newline="") as f:
@@ -288,7 +276,7 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
                 rep = replay_log(monitor, log, thresholds)
                 summ.add(rep, log)
                 w.writerows(rep.rows())
-                bag.add(rep)
+                _write_alerts(bag, rep)
                 for k in range(log.n_episodes):
                     if len(kept) >= max_figures:
                         break

@@ -204,11 +204,16 @@ class WindowStatistics:
 def extractor_settings(monitor: nn.Module) -> dict:
     """The feature settings of a (scripted) monitor's extractor, as keyword arguments of
     :class:`WindowStatistics` and :class:`BatchWindowStatistics`."""
-    fx = monitor.extractor
+    return window_settings(monitor.extractor, int(monitor.window))
+
+
+def window_settings(fx: nn.Module, window: int) -> dict:
+    """:func:`extractor_settings` of an extractor and a window length (a tree monitor's,
+    which holds no scripted module)."""
     return {"start": (float(fx.sx), float(fx.sy)), "goal": (float(fx.gx), float(fx.gy)),
             "dt": float(fx.dt), "max_range": float(fx.max_range),
             "front_sensor": int(fx.front_sensor), "n_sensors": int(fx.n_sensors),
-            "window": int(monitor.window), "clearance": bool(fx.clearance)}
+            "window": int(window), "clearance": bool(fx.clearance)}
 
 
 class BatchWindowStatistics:

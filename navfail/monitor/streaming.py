@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from navfail.checks import ConfigError, brief
-from navfail.monitor.incremental import WindowStatistics, extractor_settings
+from navfail.monitor.incremental import WindowStatistics, extractor_settings, window_settings
 from navfail.monitor.inputs import clean_step, fail_safe
 from navfail.monitor.meta import MonitorMeta
 from navfail.monitor.module import check_monitor, load_script
@@ -107,8 +107,7 @@ class StreamingMonitor:
         self.fast = None
         self.tree = TreeScorer(model, FoldScalers.from_dict(self.metadata.get("scalers"),
                                                             f"monitor {path}"))
-        self.stats = WindowStatistics(**extractor_settings(
-            type("Stub", (), {"extractor": fx, "window": self.window})))
+        self.stats = WindowStatistics(**window_settings(fx, self.window))
         self.ring = np.zeros((self.window, self.n_channels))
         self.filled = 0
 

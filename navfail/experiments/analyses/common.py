@@ -54,12 +54,13 @@ def rule_names(ctx: Context) -> list[str]:
 
 def rule_label(ctx: Context, name: str) -> str:
     """A rule's name with its operating point, e.g. ``rule: clearance < 0.8 m``."""
-    c = ctx.cfg["models"][name]
-    limits = {"clearance": f"clearance < {c.get('distance_m', 0.8):g} m",
-              "ttc": f"time to collision < {c.get('ttc_s', 2.0):g} s",
-              "deviation": f"path deviation > {c.get('deviation_m', 1.5):g} m"}
-    rule = c.get("rule", "clearance")
-    return "rule: " + (" or ".join(limits.values()) if rule == "any" else limits[rule])
+    from navfail.models.factory import estimator_factory
+
+    r = estimator_factory(ctx.cfg["models"][name])()  # its settings, defaults resolved
+    limits = {"clearance": f"clearance < {r.distance_m:g} m",
+              "ttc": f"time to collision < {r.ttc_s:g} s",
+              "deviation": f"path deviation > {r.deviation_m:g} m"}
+    return "rule: " + (" or ".join(limits.values()) if r.rule == "any" else limits[r.rule])
 
 
 def rule_rows(ctx: Context, data: str, metrics: list[str], labels: Callable[[str], dict]

@@ -67,14 +67,15 @@ def models(ctx: Context) -> dict[str, Any]:
     def rule_labels(n: str) -> dict:
         return {"model": rule_label(ctx, n), "approach": "-"}
 
+    rule_facts: dict = {}
     for rows_, mets in ((rows1, std_m), (rows2, cs_m)):
-        rows_ += rule_rows(ctx, "sim", mets, rule_labels)[0]
+        got, rule_facts = rule_rows(ctx, "sim", mets, rule_labels)
+        rows_ += got
         rows_ += trivial_rows(t, folds, mets, lambda n: {"model": CONDITION_NAMES[n],
                                                           "approach": "-"})
     rules = {}
     for n in rule_names(ctx):
         rules[n] = matched_row(rule_labels(n), ctx.run("sim", n, RULE_SCHEME))
-    rule_facts = rule_rows(ctx, "sim", cs_m, rule_labels)[1]
     return {"tables": {
         "table1": table("Table 1: standard metrics (episode-level GroupKFold)",
                         ["model", "approach"], std_m, rows1,

@@ -48,41 +48,27 @@ def collect(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
     response, and label every ``stride``-th window of each running episode
     counterfactually (the nominal controller's worst severity within ``horizon``)."""
     raws, levels, eps, lay, conf = [], [], [], [], []
+    names = cfg.configuration_names
+    ring: list[np.ndarray] = []  # slot t % window holds tick t's rows
 
     def record(tick: Tick, active: np.ndarray) -> None:
-        if tick.count < window or (tick.count - window) % stride:
-            return
-        ring = tick.raw(window)
+        if not ring:
+            ring.append(np.zeros((window, *tick.rows.shape), dtype=np.float32))
+        ring[0][(tick.count - 1) % window] = tick.rows
         rows = np.flatnonzero(active)
-        if ring is None or not len(rows):
+        if tick.count < window or (tick.count - window) % stride or not len(rows):
             return
+        order = (tick.count + np.arange(window)) % window  # oldest first
         mask = np.zeros(tick.venv.n, dtype=bool)
         mask[rows] = True
         ahead = tick.venv.lookahead(horizon, mask)[rows]
-        raws.append(ring[rows].copy())
+        raws.append(ring[0][order][:, rows].transpose(1, 0, 2))
         levels.append(np.maximum(ahead, 0))
         eps.append(tick.venv.episodes[rows])
         lay.append(tick.venv.layout[rows])
-        names = cfg.configuration_names
         conf.append(np.array([names.index(tick.venv.configurations[i]) for i in rows]))
 
-    class Recording(AlertSource):
-        """The source, with the raw rows kept for the recorder."""
-
-        def __init__(self) -> None:
-            self.inner = source
-            self.kind, self.name = source.kind, source.name
-            self.threshold, self.graded = source.threshold, source.graded
-
-        def reset(self, venv, idx, tick):
-            tick.register_raw(window)
-            self.inner.reset(venv, idx, tick)
-            self.idx = idx
-
-        def observe(self, tick):
-            return self.inner.observe(tick)
-
-    out = run_conditions(cfg, seed, n_episodes, [Condition(Recording())], policy,
+    out = run_conditions(cfg, seed, n_episodes, [Condition(source)], policy,
                          on_tick=record)[0]
     lv = np.concatenate(levels).astype(np.int8)
     raw = np.concatenate(raws).astype(np.float32)

@@ -50,7 +50,7 @@ from navfail.experiments.spec import RunSpec
 from navfail.features import FeatureExtractor
 from navfail.files import write_csv, write_json, write_text
 from navfail.models.factory import TREE_TARGETS, estimator_factory, exports_monitor, is_rule
-from navfail.monitor.incremental import extractor_settings
+from navfail.monitor.incremental import window_settings
 from navfail.monitor.module import script
 from navfail.report.closed_loop import frontier_figure, markdown_table, row_text
 from navfail.sim import SimConfig
@@ -75,11 +75,14 @@ class TrainedMonitor:
     test_proba: np.ndarray
     test_target: np.ndarray
 
+    def offline_fpr(self, threshold: float) -> float:
+        """The false-positive rate on the fold's test windows at ``threshold``."""
+        return float(np.mean(self.test_proba[self.test_target == 0] >= threshold))
+
 
 def _settings(info: dict) -> dict:
     """The window-feature settings of a table (its extractor and window)."""
-    fx = FeatureExtractor(**info["feature_config"])
-    return extractor_settings(type("Stub", (), {"extractor": fx, "window": info["window"]}))
+    return window_settings(FeatureExtractor(**info["feature_config"]), int(info["window"]))
 
 
 def train_monitor(table, model_cfg: dict, scheme: str, params: dict, seed: int,
@@ -249,13 +252,13 @@ def rule_points(model_cfg: dict, s: ClosedLoopSettings) -> list[tuple[str, float
     """A rule's own limits (the distance or time grid) as thresholds of its monitor: its
     probability is ``sigmoid(margin)``, so the threshold of limit L is the probability at
     L (alert exactly past L)."""
-    rule = model_cfg.get("rule", "clearance")
-    if rule == "clearance":
-        d0, sc = float(model_cfg.get("distance_m", 0.8)), float(model_cfg.get("scale_m", 0.5))
-        return [(f"d={d:g} m", _sigmoid((d0 - d) / sc)) for d in s.rule_distances]
-    if rule == "ttc":
-        t0, sc = float(model_cfg.get("ttc_s", 2.0)), float(model_cfg.get("scale_s", 1.0))
-        return [(f"ttc={t:g} s", _sigmoid((t0 - t) / sc)) for t in s.rule_ttcs]
+    rule = estimator_factory(model_cfg)()  # its settings, defaults resolved
+    if rule.rule == "clearance":
+        return [(f"d={d:g} m", _sigmoid((rule.distance_m - d) / rule.scale_m))
+                for d in s.rule_distances]
+    if rule.rule == "ttc":
+        return [(f"ttc={t:g} s", _sigmoid((rule.ttc_s - t) / rule.scale_s))
+                for t in s.rule_ttcs]
     return []
 
 
@@ -295,8 +298,7 @@ def recipes(cfg: DictConfig, s: ClosedLoopSettings, params: dict[str, dict], dat
             "test_hsr": [float(t.metrics["hsr"]) for t in trained]}
         kind = "rule" if is_rule(mc) else "learned"
         for label, thrs, fpr in points:
-            offline = [float(np.mean(t.test_proba[t.test_target == 0] >= thr))
-                       for t, thr in zip(trained, thrs, strict=True)]
+            offline = [t.offline_fpr(thr) for t, thr in zip(trained, thrs, strict=True)]
             title = name if kind == "rule" else f"{name} {w}"
             out.append(Recipe(
                 {"name": f"{title} {label}", "kind": kind, "model": name,
@@ -321,10 +323,7 @@ def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
           policy: Policy, maps: str, max_steps: int) -> tuple[list[dict], list[Outcome]]:
     """Every recipe under ``policy`` on one map set at one time limit, in one lockstep run;
     a record and a (seed-averaged) per-episode outcome per recipe."""
-    world = dataclasses.replace(sim_cfg.world, max_steps=int(max_steps))
-    cfg = dataclasses.replace(sim_cfg, world=world)
-    if maps == "held-out":
-        cfg = dataclasses.replace(cfg, layout_seed=int(s.heldout_layout_seed))
+    cfg = _world(sim_cfg, max_steps, s.heldout_layout_seed if maps == "held-out" else None)
     graded = policy.mode == "graded"
     todo = [r for r in all_recipes if not graded or all(x.graded for x in r.sources)]
     # each source holds its own frozen threshold; a recipe's sources are its seeds
@@ -377,7 +376,7 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
         trained = train_monitor(table, mc, a.weighting, params.get(a.weighting, {}), seed,
                                 s.threshold, model=a.model)
         thr = threshold_for_fpr(trained.cal_proba, trained.cal_target, a.target_fpr)
-        offline = float(np.mean(trained.test_proba[trained.test_target == 0] >= thr))
+        offline = trained.offline_fpr(thr)
         src = trained.make(thr, f"{a.model} {a.weighting} FPR {a.target_fpr:g} round {r}")
         base, out = run_conditions(evaluate_on, s.eval_seed, s.n_episodes,
                                    [Condition(AlertSource()), Condition(src)], policy)
@@ -403,8 +402,8 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
 
 
 def write_example_bags(folder: Path, sim_cfg: SimConfig, s: ClosedLoopSettings,
-                       verdict: dict, records: list[dict], all_recipes: list[Recipe],
-                       policies: list[Policy]) -> list[str]:
+                       verdict: dict, all_recipes: list[Recipe], policies: list[Policy]
+                       ) -> list[str]:
     """The first ``example_episodes`` evaluation episodes as ROS 2 bags (MCAP) for no
     monitor and for the pair the verdict chose at its highest compared floor on the
     headline maps (a learned recipe's first training seed); the bags' folders."""
@@ -445,7 +444,7 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
     t0 = time.perf_counter()
     learned, monitors = recipes(cfg, s, params, data)
     t_train = time.perf_counter() - t0
-    horizon = int(load_table(data, s.train_seeds[0], cfg.paths.cache_dir).info["horizon"])
+    horizon = int(data["windows"]["horizon"])
     all_recipes = _baselines(s, horizon) + learned
     runs = [("seen", s.max_steps)]
     if s.heldout_layout_seed is not None:
@@ -474,8 +473,8 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
             rec.setdefault("pareto", False)
     adapt = adapt_rounds(cfg, s, adapt_of(cfg), params, data, sim_cfg)
     verdict = closed_loop_verdict(records, episodes, s, adapt)
-    examples = write_example_bags(out_dir / "examples", sim_cfg, s, verdict, records,
-                                  all_recipes, policies)
+    examples = write_example_bags(out_dir / "examples", sim_cfg, s, verdict, all_recipes,
+                                  policies)
     write_json(out_dir / "closed_loop.json", {
         "records": records, "monitors": monitors, "verdict": verdict,
         "adapt": None if adapt is None else adapt["rounds"], "examples": examples,
