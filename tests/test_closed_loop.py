@@ -147,6 +147,51 @@ def test_policies_rules_and_oracle_change_the_loop(setup):
         run_lockstep(cfg, 1, N, AlwaysOn(), Policy("graded"))
 
 
+class _FreshOracle(OracleMonitor):
+    """The oracle with every rollout simulated afresh at every tick."""
+
+    def observe(self, tick):
+        tick.venv.forget_lookahead()
+        return super().observe(tick)
+
+
+def test_kept_rollouts_give_the_oracle_the_same_answers(setup):
+    cfg, _ = setup
+    for policy in (Policy("scale", 0.3), Policy("fallback")):
+        kept = run_conditions(cfg, 1, N, [Condition(OracleMonitor(50, 2)),
+                                          Condition(OracleMonitor(50, 3))], policy)
+        fresh = run_conditions(cfg, 1, N, [Condition(_FreshOracle(50, 2)),
+                                           Condition(_FreshOracle(50, 3))], policy)
+        for a, b in zip(kept, fresh, strict=True):
+            for f in ("steps", "collided", "reached", "slowed"):
+                np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+def test_kept_rollouts_survive_detours_strides_and_a_new_horizon(setup):
+    from navfail.sim.vector_env import VectorNavigation
+
+    cfg, _ = setup
+    rng = np.random.default_rng(0)
+    venv, fresh = VectorNavigation(cfg, 1, np.arange(N)), VectorNavigation(cfg, 1, np.arange(N))
+    (_, cmd), _ = venv.reset(), fresh.reset()
+    asked = 0
+    for tick in range(400):
+        if tick % 3 == 0 or tick > 300:  # every 3rd tick, then every tick
+            h = 50 if tick < 350 else 20
+            mask = rng.random(N) < 0.8
+            fresh.forget_lookahead()
+            np.testing.assert_array_equal(venv.lookahead(h, mask), fresh.lookahead(h, mask))
+            asked += 1
+        slow = np.where(rng.random(N) < 0.1, 0.5, 1.0)  # a detour now and then
+        v, w = cmd[:, 0] * slow, cmd[:, 1]
+        venv.step(v, w)
+        fresh.step(v, w)
+        if not venv.active.any():
+            break
+        cmd = venv.commands()
+    assert asked > 100
+
+
 def test_policy_validation():
     with pytest.raises(ValueError, match=r"policy\.mode: unknown 'brake'"):
         Policy("brake")

@@ -394,48 +394,96 @@ def advance_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.n
         t[e] += 1
 
 
+@nb.njit(cache=True)
+def lookahead_step(key: int, tt: int, s: np.ndarray, obstacles: np.ndarray, n_obs: int,
+                   g: np.ndarray, angles: np.ndarray, p: np.ndarray, rate: float,
+                   thresholds: np.ndarray, sensed: bool, r: np.ndarray, nxt: np.ndarray
+                   ) -> tuple[int, bool]:
+    """One step of the nominal controller from ``s = (x, y, theta, v, omega, bias)`` at
+    tick ``tt``: its severity level and whether it is at the goal; unless it is, the next
+    state goes to ``nxt``. ``thresholds``: path deviation, near-miss and collision metres."""
+    x, y, th, v, w, b = s[0], s[1], s[2], s[3], s[4], s[5]
+    vis = sense(key, tt, x, y, th, obstacles, n_obs, g, angles, p[slots.P_SIGMA],
+                p[slots.P_DROPOUT], r)
+    d = min_surface_distance(x, y, obstacles, n_obs, g)
+    near = vis if sensed else d
+    level = 0
+    if path_deviation(x, y, g) > thresholds[0]:
+        level = 1
+    if near < thresholds[1]:
+        level = 2
+    if d < thresholds[2]:
+        level = 3
+    if np.hypot(g[slots.G_GOAL_X] - x, g[slots.G_GOAL_Y] - y) < g[slots.G_GOAL_TOL]:
+        return level, True
+    v_cmd, w_cmd = controller(r, x, y, th, g, angles, p[slots.P_REP_SCALE],
+                              p[slots.P_SPEED_SCALE])
+    b = drift_step(key, tt, b, rate, g)
+    x, y, th, v, w = integrate(x, y, th, v, w, v_cmd, w_cmd + b, g)
+    nxt[0], nxt[1], nxt[2], nxt[3], nxt[4], nxt[5] = x, y, th, v, w, b
+    return level, False
+
+
 @nb.njit(cache=True, parallel=True)
 def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.ndarray,
                     rate: np.ndarray, obstacles: np.ndarray, n_obs: np.ndarray, g: np.ndarray,
                     angles: np.ndarray, params: np.ndarray, active: np.ndarray, horizon: int,
-                    thresholds: np.ndarray, sensed: bool, out: np.ndarray) -> None:
+                    thresholds: np.ndarray, sensed: bool, c_t0: np.ndarray, c_n: np.ndarray,
+                    c_done: np.ndarray, c_states: np.ndarray, c_levels: np.ndarray,
+                    out: np.ndarray) -> None:
     """Worst severity level in the next ``horizon`` steps of each active episode if the
     nominal controller drove from now on (the privileged oracle of the closed loop).
 
     Uses the episode's own random streams, so it sees the very noise and drift the
     episode will meet. ``thresholds``: path deviation, near-miss and collision metres.
+
+    The rollout is a pure function of the tick and the state, so each episode keeps its
+    last one (``c_*``: start tick, steps evaluated, ended, states ``(horizon + 2, 6)``
+    and levels): when the episode now stands bit for bit on a state of that rollout (it
+    drove the nominal controller since), the rollout is shifted and only its new steps
+    are simulated; otherwise it is simulated afresh. ``c_t0 = -1`` forgets a rollout.
     """
-    n_s = angles.shape[0]
+    max_t = int(g[slots.G_MAX_STEPS])
     for e in nb.prange(keys.shape[0]):
         if not active[e]:
             out[e] = -1
             continue
-        p = params[e]
-        x, y, th, v, w = state[e, 0], state[e, 1], state[e, 2], state[e, 3], state[e, 4]
-        b = bias[e]
-        r = np.empty(n_s)
-        worst = 0
-        max_t = int(g[slots.G_MAX_STEPS])
-        for j in range(horizon + 1):
+        cs, cl = c_states[e], c_levels[e]
+        k = t[e] - c_t0[e]
+        hit = False
+        if c_t0[e] >= 0 and 1 <= k < c_n[e]:
+            s = cs[k]
+            hit = (s[0] == state[e, 0] and s[1] == state[e, 1] and s[2] == state[e, 2]
+                   and s[3] == state[e, 3] and s[4] == state[e, 4] and s[5] == bias[e])
+        if hit:
+            m = c_n[e] - k
+            for j in range(m + 1):
+                cs[j] = cs[j + k]
+            for j in range(m):
+                cl[j] = cl[j + k]
+            c_n[e] = m
+        else:
+            c_n[e] = 0
+            c_done[e] = False
+            for i in range(5):
+                cs[0, i] = state[e, i]
+            cs[0, 5] = bias[e]
+        c_t0[e] = t[e]
+        r = np.empty(angles.shape[0])
+        while not c_done[e] and c_n[e] < horizon + 1:
+            j = c_n[e]
             tt = t[e] + j
             if tt >= max_t:
+                c_done[e] = True
                 break
-            vis = sense(keys[e], tt, x, y, th, obstacles[e], n_obs[e], g, angles,
-                        p[slots.P_SIGMA], p[slots.P_DROPOUT], r)
-            d = min_surface_distance(x, y, obstacles[e], n_obs[e], g)
-            near = vis if sensed else d
-            level = 0
-            if path_deviation(x, y, g) > thresholds[0]:
-                level = 1
-            if near < thresholds[1]:
-                level = 2
-            if d < thresholds[2]:
-                level = 3
-            worst = max(worst, level)
-            if np.hypot(g[slots.G_GOAL_X] - x, g[slots.G_GOAL_Y] - y) < g[slots.G_GOAL_TOL]:
-                break
-            v_cmd, w_cmd = controller(r, x, y, th, g, angles, p[slots.P_REP_SCALE],
-                                      p[slots.P_SPEED_SCALE])
-            b = drift_step(keys[e], tt, b, rate[e], g)
-            x, y, th, v, w = integrate(x, y, th, v, w, v_cmd, w_cmd + b, g)
+            level, at_goal = lookahead_step(keys[e], tt, cs[j], obstacles[e], n_obs[e], g,
+                                            angles, params[e], rate[e], thresholds, sensed,
+                                            r, cs[j + 1])
+            cl[j] = level
+            c_n[e] = j + 1
+            if at_goal:
+                c_done[e] = True
+        worst = 0
+        for j in range(c_n[e]):
+            worst = max(worst, cl[j])
         out[e] = worst

@@ -95,6 +95,7 @@ class VectorNavigation:
         self.d_obs = np.zeros(n)
         self.clearance = np.zeros(n)
         self.cmd = np.zeros((n, 2))
+        self.forget_lookahead()
         with kernels.torch_threads_kept():  # the first parallel kernel of a vector env
             self._sense()
         return self.rows(), self.cmd.copy()
@@ -112,16 +113,29 @@ class VectorNavigation:
     def lookahead(self, horizon: int, mask: np.ndarray | None = None) -> np.ndarray:
         """Worst severity each running episode (of ``mask``, by default all) would meet in
         the next ``horizon`` steps under the nominal controller (-1 for ended episodes):
-        the oracle's knowledge."""
+        the oracle's knowledge. Each episode's last rollout is kept and reused while the
+        episode drives along it, so a tick usually simulates one new step, not
+        ``horizon``; the answer is the same (:func:`~navfail.sim.kernels.lookahead_batch`).
+        """
         lb = self.cfg.labels
+        horizon = int(horizon)
+        if getattr(self, "_ahead_h", None) != horizon:  # a rollout of another length
+            self._ahead_h = horizon
+            self._ahead = (np.full(self.n, -1, np.int64), np.zeros(self.n, np.int64),
+                           np.zeros(self.n, np.bool_), np.zeros((self.n, horizon + 2, 6)),
+                           np.zeros((self.n, horizon + 1), np.int64))
         out = np.zeros(self.n, dtype=np.int64)
         which = self.active if mask is None else self.active & np.asarray(mask, np.bool_)
         kernels.lookahead_batch(self.keys, self.t, self.state, self.bias, self.rate,
                                 self.obstacles, self.n_obs, self.g, self.angles, self.params,
-                                which, int(horizon),
+                                which, horizon,
                                 np.array([lb.path_deviation_m, lb.near_miss_m, lb.collision_m]),
-                                self.cfg.sensing == "sensed", out)
+                                self.cfg.sensing == "sensed", *self._ahead, out)
         return out
+
+    def forget_lookahead(self) -> None:
+        """Drop every kept rollout: the next :meth:`lookahead` simulates each afresh."""
+        self._ahead_h = None
 
     def commands(self) -> np.ndarray:
         """What the built-in controller commands now, ``(n, 2)`` (v, omega)."""
