@@ -367,6 +367,28 @@ def test_a_tree_monitor_in_lockstep_drives_as_step_by_step(data):
 
 
 
+def test_outcomes_do_not_depend_on_the_driving_threads(setup, data):
+    """One thread or two for the kernels and XGBoost's prediction: the same episodes."""
+    from navfail.experiments.closed_loop import train_monitor
+    from navfail.experiments.closed_loop.lockstep import drive_threads
+
+    cfg, monitor = setup
+    _, _, table = data
+    xgb = {"_target_": "navfail.models.XGBoostEstimator", "n_estimators": 30, "max_depth": 4,
+           "n_jobs": -1}
+    trees = train_monitor(table, xgb, "fixed", {}, 0, 0.5, model="xgb")
+    conds = [Condition(OracleMonitor(50, 2)), Condition(LearnedMonitor(monitor, 0.5, "lr"))]
+    conds += [Condition(trees.make(t, f"xgb {t}")) for t in (0.3, 0.5, 0.7, 0.9)]
+    runs = []
+    for n in (1, 2):
+        with drive_threads(n):
+            runs.append(run_conditions(cfg, 1, 40, conds, Policy("fallback")))
+    for a, b in zip(*runs, strict=True):
+        for f in ("steps", "collided", "reached", "slowed"):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    assert sum(o.slowed.sum() for o in runs[0][2:]) > 0  # the trees did respond
+
+
 def test_on_policy_windows_are_labelled_by_the_nominal_controller_and_join_the_table(
         setup, data):
     """A collection round records each running episode's window every ``stride`` ticks,

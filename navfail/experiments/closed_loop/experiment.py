@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +42,7 @@ from navfail.experiments.closed_loop.lockstep import (
     Outcome,
     Policy,
     TreeMonitor,
+    drive_threads,
     pareto,
     run_conditions,
     summarize,
@@ -143,6 +145,8 @@ class ClosedLoopSettings:
     success_floors: tuple[float, ...] = field(default=(0.8,),
                                               metadata=bounds(0.0, 1.0, min_len=1))
     n_boot: int = field(default=1000, metadata=bounds(100))
+    #: threads of the driving (0: every core); training keeps its own count
+    drive_threads: int = field(default=0, metadata=bounds(0))
     #: episodes written as ROS 2 bags (MCAP) for no monitor and the verdict's chosen pair
     example_episodes: int = field(default=3, metadata=bounds(0))
 
@@ -328,7 +332,8 @@ def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
     todo = [r for r in all_recipes if not graded or all(x.graded for x in r.sources)]
     # each source holds its own frozen threshold; a recipe's sources are its seeds
     conds = [Condition(src) for r in todo for src in r.sources]
-    outs = run_conditions(cfg, s.eval_seed, s.n_episodes, conds, policy)
+    with drive_threads(threads_of(s)):
+        outs = run_conditions(cfg, s.eval_seed, s.n_episodes, conds, policy)
     per, k = [], 0
     for r in todo:
         per.append(Outcome.mean(outs[k:k + len(r.sources)]))
@@ -344,6 +349,14 @@ def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
                            limit_steps=int(max_steps), baseline=base)}
         records.append(rec)
     return records, per
+
+
+def threads_of(s: ClosedLoopSettings) -> int:
+    """The driving's thread count: ``drive_threads``, or every core of this process."""
+    if s.drive_threads:
+        return s.drive_threads
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
 
 
 def _world(sim_cfg: SimConfig, max_steps: int, layout_seed: int | None = None) -> SimConfig:
@@ -378,8 +391,9 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
         thr = threshold_for_fpr(trained.cal_proba, trained.cal_target, a.target_fpr)
         offline = trained.offline_fpr(thr)
         src = trained.make(thr, f"{a.model} {a.weighting} FPR {a.target_fpr:g} round {r}")
-        base, out = run_conditions(evaluate_on, s.eval_seed, s.n_episodes,
-                                   [Condition(AlertSource()), Condition(src)], policy)
+        with drive_threads(threads_of(s)):
+            base, out = run_conditions(evaluate_on, s.eval_seed, s.n_episodes,
+                                       [Condition(AlertSource()), Condition(src)], policy)
         summ = summarize(out, sim_cfg.world.dt, n_boot=s.n_boot, seed=s.eval_seed,
                          limit_steps=s.max_steps, baseline=base)
         rec = {"round": r, "threshold": thr, "offline_fpr": offline,
@@ -393,8 +407,9 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
               f"{offline:.3f}, contacts {summ['episodes_in_contact']:.0f}, success "
               f"{summ['success_rate']:.3f} ({len(table):,} training windows)", flush=True)
         if r < a.rounds:
-            got = collect(collect_on, seed, a.episodes, src, policy, horizon, a.stride,
-                          window)
+            with drive_threads(threads_of(s)):
+                got = collect(collect_on, seed, a.episodes, src, policy, horizon, a.stride,
+                              window)
             table = add_windows(table, got.windows)
     return {"rounds": rounds, "episodes": episodes, "maps": maps,
             "label": f"{a.model} {a.weighting} at FPR {a.target_fpr:g}, {policy.label}, "

@@ -15,8 +15,9 @@ raw-window monitor with one batched TorchScript call per tick.
 
 from __future__ import annotations
 
+import contextlib
 import copy
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -320,6 +321,29 @@ class Outcome:
     @property
     def goal_or_reached(self) -> np.ndarray:
         return self.reached if self.goal is None else self.goal
+
+
+@contextlib.contextmanager
+def drive_threads(n: int) -> Iterator[None]:
+    """The loop's compiled kernels (simulator, oracle, window features) and XGBoost's
+    prediction on ``n`` threads, while torch (training, the networks' scoring) keeps its
+    own count. Each episode's row is computed by one thread in every kernel and
+    XGBoost predicts each row on one thread, so the outcomes do not depend on ``n``
+    (``tests/test_closed_loop.py``); the forest's vote sum does, so it is left at its
+    own ``n_jobs``."""
+    import numba
+    from threadpoolctl import threadpool_limits
+
+    check_int("drive_threads", n, low=1)
+    kept = numba.get_num_threads(), torch.get_num_threads()
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    try:
+        with threadpool_limits(n, user_api="openmp"):  # XGBoost's OpenMP pool ...
+            torch.set_num_threads(kept[1])  # ... and torch's, put back
+            yield
+    finally:
+        numba.set_num_threads(kept[0])
+        torch.set_num_threads(kept[1])
 
 
 def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
