@@ -172,17 +172,15 @@ def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(train
 
 
 def test_closed_loop_script(tmp_path, script_env, python, capsys, monkeypatch):
-    r = subprocess.run([python, str(ROOT / "scripts" / "closed_loop.py"), "monitors=[lr]",
-                        "rules=[rule_clearance]", "train_seeds=[0]", "models.lr.max_epochs=3",
-                        "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=4",
-                        "weightings=[fixed]", "policies=[scale]", "debounce=[[1,1]]",
-                        "rule_distances=[0.8]", "oracle_levels=[3]", "target_fprs=[0.1]",
-                        "sensitivity_max_steps=null", "n_boot=100", "adapt.rounds=1",
-                        "adapt.episodes=4", "adapt.policy=scale", "adapt.stride=5",
-                        f"hydra.run.dir={tmp_path}/run"],
-                       capture_output=True, text=True, env=script_env, cwd=ROOT, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    assert r.stdout.index("fixed before the first episode") < r.stdout.index("no monitor")
+    code, stdout, err = script_in_process("closed_loop", [
+        "monitors=[lr]", "rules=[rule_clearance]", "train_seeds=[0]", "models.lr.max_epochs=3",
+        "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=4",
+        "weightings=[fixed]", "policies=[scale]", "debounce=[[1,1]]", "rule_distances=[0.8]",
+        "oracle_levels=[3]", "target_fprs=[0.1]", "sensitivity_max_steps=null", "n_boot=100",
+        "adapt.rounds=1", "adapt.episodes=4", "adapt.policy=scale", "adapt.stride=5",
+        "drive_threads=1", f"hydra.run.dir={tmp_path}/run"], capsys, monkeypatch, script_env)
+    assert code == 0, err[-3000:]
+    assert stdout.index("fixed before the first episode") < stdout.index("no monitor")
     for f in ("closed_loop.json", "closed_loop.csv", "closed_loop.md", "closed_loop.png",
               "closed_loop_episodes.npz"):
         assert (tmp_path / "run" / f).exists()

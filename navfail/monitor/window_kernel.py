@@ -16,6 +16,20 @@ import numba as nb
 import numpy as np
 
 
+@nb.njit(cache=True)
+def lower_median(a: np.ndarray, k: int) -> float:
+    """The element at index ``(k - 1) // 2`` of ``sorted(a[:k])``, sorting ``a[:k]`` in
+    place by insertion: for the few dozen values of a window, faster than ``np.sort``."""
+    for i in range(1, k):
+        x = a[i]
+        j = i - 1
+        while j >= 0 and a[j] > x:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = x
+    return a[(k - 1) // 2]
+
+
 @nb.njit(cache=True, parallel=True)
 def window_features(ring: np.ndarray, count: int, rows: np.ndarray, consts: np.ndarray,
                     front: int, n_sensors: int, clearance: bool, out: np.ndarray) -> None:
@@ -110,8 +124,7 @@ def window_features(ring: np.ndarray, count: int, rows: np.ndarray, consts: np.n
             - np.float64(last[2])
         noise = 0.0
         if k > 0:
-            srt = np.sort(d2[:k])
-            noise = srt[(k - 1) // 2] * mad
+            noise = lower_median(d2, k) * mad
         o = out[i]
         o[0] = mv
         o[1] = math.sqrt(qv / w)
