@@ -91,6 +91,9 @@ def run(keys: np.ndarray, layout_keys: np.ndarray, g: np.ndarray, angles: np.nda
                     d = max(d, 0.0)
                 for j in range(n_obs):
                     fx, fy = x - obs[j, 0], y - obs[j, 1]
+                    reach = obs[j, 2] + rmax + 1e-6  # beyond the range: never hit
+                    if fx * fx + fy * fy > reach * reach:
+                        continue
                     cc = fx * fx + fy * fy - obs[j, 2] * obs[j, 2]
                     if cc <= 0.0:
                         d = 0.0

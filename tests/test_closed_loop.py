@@ -367,6 +367,27 @@ def test_a_tree_monitor_in_lockstep_drives_as_step_by_step(data):
 
 
 
+def test_what_a_condition_responds_to(setup):
+    """The oracle responds exactly where a failure of its level lies ahead of the nominal
+    controller, so none of its responses is needless at that level; the response always
+    on has needless ones, and every share is a share."""
+    from navfail.experiments.closed_loop.anatomy import responding_states
+
+    cfg, _ = setup
+    got = responding_states(cfg, 1, N, [OracleMonitor(50, 2), OracleMonitor(50, 3),
+                                        AlwaysOn()], Policy("fallback"), 50)
+    near, collision, always = got
+    assert near["responding_ticks"] > 0 and near["no_near_miss_ahead"] == 0.0
+    assert collision["no_collision_ahead"] == 0.0
+    assert always["no_near_miss_ahead"] > 0.5
+    assert always["responding_ticks"] > near["responding_ticks"]
+    for r in got:
+        for k in ("no_near_miss_ahead", "no_collision_ahead", "clearance_opening"):
+            assert 0.0 <= r[k] <= 1.0
+        assert r["no_collision_ahead"] >= r["no_near_miss_ahead"]
+        assert r["median_clearance_m"] > 0
+
+
 def test_outcomes_do_not_depend_on_the_driving_threads(setup, data):
     """One thread or two for the kernels and XGBoost's prediction: the same episodes."""
     from navfail.experiments.closed_loop import train_monitor

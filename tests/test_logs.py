@@ -322,23 +322,23 @@ def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
         replay_log(monitor, other)
 
 
-def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_env, python,
-                                   capsys, monkeypatch):
+def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_env, capsys,
+                                   monkeypatch):
     cfg, _ = sim
     bag = tmp_path / "one"
     sim_recordings.write_bag(simulate(cfg, 3, np.arange(2)), cfg, bag, "sqlite3")
     out = tmp_path / "one.parquet"
     topics = [f"bag.topics.{k}={v}" for k, v in TOPICS.items()]
-    r = subprocess.run([python, str(ROOT / "scripts/import_bag.py"), f"bags={bag}",
-                        f"out={out}", *topics], env=script_env, capture_output=True,
-                       text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert "2 episode(s)" in r.stdout and out.exists()
+    code, stdout, err = script_in_process("import_bag", [f"bags={bag}", f"out={out}",
+                                                        *topics], capsys, monkeypatch,
+                                          script_env)
+    assert code == 0, err
+    assert "2 episode(s)" in stdout and out.exists()
     assert "severity" in pq.read_schema(out).names
-    r = subprocess.run([python, str(ROOT / "scripts/replay.py"), f"monitor={log_monitor}",
-                        f"log={out}", f"hydra.run.dir={tmp_path / 'replay'}"],
-                       env=script_env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    code, _, err = script_in_process("replay", [f"monitor={log_monitor}", f"log={out}",
+                                                f"hydra.run.dir={tmp_path / 'replay'}"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 0, err
     with open(tmp_path / "replay" / "alerts.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == logs.read_log(out).n_ticks

@@ -106,14 +106,21 @@ def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: 
     arena's edge bounds the pose but is not an obstacle, for rays and labels alike.
     """
     walls = g[slots.G_WALLS] > 0.0
+    rmax = g[slots.G_MAX_RANGE]
     for i in range(angles.shape[0]):
         a = theta + angles[i]
         ux = np.cos(a)
         uy = np.sin(a)
         d = ray_walls(x, y, ux, uy, g[slots.G_ARENA]) if walls else np.inf
         for j in range(n_obs):
-            d = min(d, ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1], obstacles[j, 2]))
-        out[i] = min(d, g[slots.G_MAX_RANGE])
+            # an obstacle whose surface lies beyond the maximum range (with a margin far
+            # above rounding) cannot shorten a capped reading: no ray is cast at it
+            fx, fy = x - obstacles[j, 0], y - obstacles[j, 1]
+            reach = obstacles[j, 2] + rmax + 1e-6
+            if fx * fx + fy * fy <= reach * reach:
+                d = min(d, ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1],
+                                      obstacles[j, 2]))
+        out[i] = min(d, rmax)
 
 
 @nb.njit(cache=True)

@@ -133,6 +133,24 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
                                                  "question", "first", "second", "winner"],
             ["first_contacts", "second_contacts", "difference", "ci_lo", "ci_hi",
              "first_success", "second_success"], vrows, verdict["text"]),
+        **({"closed_loop_responds_to": table(
+            "Beyond the paper: what each side of the verdict's chosen pair responds to "
+            "(the states with its response on)", ["side", "condition", "policy", "maps"],
+            ["responding_ticks", "no_near_miss_ahead", "no_collision_ahead",
+             "clearance_opening", "median_clearance_m"], [
+                row({k: r[k] for k in ("side", "condition", "policy", "maps")},
+                    {k: cell(r[k]) for k in ("responding_ticks", "no_near_miss_ahead",
+                                              "no_collision_ahead", "clearance_opening",
+                                              "median_clearance_m")})
+                for r in stored["responds_to"]],
+            "The pair the verdict compared at its highest floor on the headline maps (a "
+            "learned recipe's first training seed), on the same evaluation episodes. "
+            "no_near_miss_ahead, no_collision_ahead: the share of the responding ticks in "
+            "which the nominal controller, driving on from that state, would meet no "
+            "near-miss or worse (no collision) within the horizon: responses the state did "
+            "not need. clearance_opening: the share in which the true clearance is larger "
+            "than a tick before. median_clearance_m: the true clearance while responding.")}
+           if stored.get("responds_to") else {}),
         **({"closed_loop_rounds": table(
             "Beyond the paper: on-policy retraining, round by round (each round's monitor on "
             "the evaluation episodes)", ["round"],

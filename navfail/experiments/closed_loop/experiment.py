@@ -416,6 +416,42 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
                      f"{a.episodes} training-seed episodes a round"}
 
 
+def chosen_pair(verdict: dict, s: ClosedLoopSettings) -> dict | None:
+    """The learned-against-rules comparison the verdict made at its highest compared
+    floor on the headline maps at the closed-loop limit (None: no floor compared)."""
+    head = next((g for g in verdict["groups"] if g["maps"] == verdict["headline_maps"]
+                 and g["max_steps"] == s.max_steps), None)
+    return next((f["q1"] for f in reversed(head["floors"]) if f["q1"]), None) if head \
+        else None
+
+
+def what_each_side_responds_to(sim_cfg: SimConfig, s: ClosedLoopSettings, verdict: dict,
+                               all_recipes: list[Recipe], policies: list[Policy],
+                               horizon: int) -> list[dict[str, Any]]:
+    """For the verdict's chosen pair (each recipe's first training seed) on the headline
+    maps, the states each responds in (:mod:`~navfail.experiments.closed_loop.anatomy`):
+    what the rule sees that the learned monitor misses."""
+    from navfail.experiments.closed_loop.anatomy import responding_states
+
+    pair = chosen_pair(verdict, s)
+    if pair is None:
+        return []
+    by_name = {r.labels["name"]: r for r in all_recipes}
+    by_label = {p.label: p for p in policies}
+    cfg = _world(sim_cfg, s.max_steps, s.heldout_layout_seed
+                 if verdict["headline_maps"] == "held-out" else None)
+    out = []
+    for side in ("first", "second"):
+        name, label = pair[side], pair[f"{side}_policy"]
+        rec = by_name[name]
+        got = responding_states(cfg, s.eval_seed, s.n_episodes, [rec.sources[0]],
+                                by_label[label], horizon, threads_of(s))[0]
+        out.append({"side": "learned" if side == "first" else "rule", "condition": name,
+                    "kind": rec.labels["kind"], "policy": label,
+                    "maps": verdict["headline_maps"], **got})
+    return out
+
+
 def write_example_bags(folder: Path, sim_cfg: SimConfig, s: ClosedLoopSettings,
                        verdict: dict, all_recipes: list[Recipe], policies: list[Policy]
                        ) -> list[str]:
@@ -426,10 +462,7 @@ def write_example_bags(folder: Path, sim_cfg: SimConfig, s: ClosedLoopSettings,
 
     if not s.example_episodes:
         return []
-    head = next((g for g in verdict["groups"] if g["maps"] == verdict["headline_maps"]
-                 and g["max_steps"] == s.max_steps), None)
-    pair = next((f["q1"] for f in reversed(head["floors"]) if f["q1"]), None) if head \
-        else None
+    pair = chosen_pair(verdict, s)
     chosen = [("no monitor", policies[0].label)]
     if pair is not None:
         chosen += [(pair["first"], pair["first_policy"]), (pair["second"],
@@ -490,9 +523,19 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
     verdict = closed_loop_verdict(records, episodes, s, adapt)
     examples = write_example_bags(out_dir / "examples", sim_cfg, s, verdict, all_recipes,
                                   policies)
+    responds_to = what_each_side_responds_to(sim_cfg, s, verdict, all_recipes, policies,
+                                             horizon)
+    for r in responds_to:
+        print(f"responds to ({r['side']}, {r['condition']}, {r['policy']}): "
+              f"{r['responding_ticks']} ticks, no near-miss ahead in "
+              f"{r['no_near_miss_ahead']:.3f}, no collision ahead in "
+              f"{r['no_collision_ahead']:.3f}, clearance opening in "
+              f"{r['clearance_opening']:.3f}, median clearance "
+              f"{r['median_clearance_m']:.2f} m", flush=True)
     write_json(out_dir / "closed_loop.json", {
         "records": records, "monitors": monitors, "verdict": verdict,
         "adapt": None if adapt is None else adapt["rounds"], "examples": examples,
+        "responds_to": responds_to,
         "settings": dataclasses.asdict(s), "train_seconds": t_train,
         "wall_time_s": time.perf_counter() - t0})
     np.savez_compressed(out_dir / "closed_loop_episodes.npz", **{

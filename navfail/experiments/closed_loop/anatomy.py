@@ -1,0 +1,73 @@
+"""What a condition responds to in the loop: the states in which it has the response on.
+
+For each responding tick of each episode, three facts of the state the robot is in:
+whether the nominal controller, driving on from there, would meet a near-miss or worse
+(or a collision) within the horizon (the oracle's lookahead: a response where it would
+not is one the state did not need), whether the true clearance is opening (larger than a
+tick before), and the true clearance itself. Set side by side for a learned monitor and a
+hand rule, they say what the rule sees that the monitor misses.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from navfail import labels
+from navfail.experiments.closed_loop.lockstep import (
+    AlertSource,
+    Condition,
+    Policy,
+    Tick,
+    drive_threads,
+    run_conditions,
+)
+from navfail.sim.scenarios import SimConfig
+
+
+def responding_states(cfg: SimConfig, seed: int, n_episodes: int,
+                      sources: list[AlertSource], policy: Policy, horizon: int,
+                      threads: int = 1) -> list[dict[str, Any]]:
+    """Episodes ``0 .. n_episodes-1`` of ``(cfg, seed)`` under each source (one lockstep
+    run); per source, its responding ticks and the shares of them in which no near-miss
+    or worse (no collision) lay ahead of the nominal controller, in which the clearance
+    was opening, and the median true clearance (m)."""
+    k = len(sources)
+    ticks = np.zeros(k)
+    needless = np.zeros((k, 2))  # no near-miss or worse ahead; no collision ahead
+    opening = np.zeros(k)
+    clearances: list[list[np.ndarray]] = [[] for _ in range(k)]
+    state: dict[str, np.ndarray] = {}
+
+    def record(tick: Tick, active: np.ndarray) -> None:
+        venv = tick.venv
+        now = venv.d_obs.copy()
+        before = state.get("clearance", now)
+        on = tick.responding & active
+        if on.any():
+            ahead = venv.lookahead(horizon, on)
+            for j in range(k):
+                rows = np.flatnonzero(on[j * n_episodes:(j + 1) * n_episodes]) + j * n_episodes
+                if not len(rows):
+                    continue
+                ticks[j] += len(rows)
+                needless[j, 0] += np.sum(ahead[rows] < labels.NEAR_MISS)
+                needless[j, 1] += np.sum(ahead[rows] < labels.COLLISION)
+                opening[j] += np.sum(now[rows] > before[rows])
+                clearances[j].append(now[rows])
+        state["clearance"] = now
+
+    with drive_threads(threads):
+        run_conditions(cfg, seed, n_episodes, [Condition(s) for s in sources], policy,
+                       on_tick=record)
+    out = []
+    for j, src in enumerate(sources):
+        n = max(ticks[j], 1.0)
+        c = np.concatenate(clearances[j]) if clearances[j] else np.zeros(0)
+        out.append({"name": src.name, "responding_ticks": int(ticks[j]),
+                    "no_near_miss_ahead": float(needless[j, 0] / n),
+                    "no_collision_ahead": float(needless[j, 1] / n),
+                    "clearance_opening": float(opening[j] / n),
+                    "median_clearance_m": float(np.median(c)) if len(c) else float("nan")})
+    return out
