@@ -92,7 +92,8 @@ def script_in_process(name: str, args: list[str], capsys, monkeypatch,
     second interpreter start (a few seconds of imports each); Hydra's global state is
     cleared afterwards."""
     for k, v in (env or {}).items():
-        monkeypatch.setenv(k, v)
+        if k not in CHILD_THREADS:  # this process's numba threads already run
+            monkeypatch.setenv(k, v)
     script = str(ROOT / "scripts" / f"{name}.py")
     monkeypatch.setattr(sys, "argv", [script, *args])
     code = _run_main(script)
