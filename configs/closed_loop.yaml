@@ -42,8 +42,8 @@ oracle_levels: [3, 2]   # privileged: respond when a collision (3) / a near-miss
                         # lies within the horizon of the nominal controller
 success_floors: [0.5, 0.6, 0.7, 0.8, 0.9]   # the verdict's success-rate floors
 n_boot: 1000            # bootstrap resamples of the episodes
-drive_threads: 0        # threads of the driving (0: every core; outcomes do not depend on it);
-                        # training keeps its own count (one a task in the reproduction)
+drive_threads: 0        # threads of the driving (0: this process's share: every core for the
+                        # script, one a task in the reproduction); outcomes do not depend on it
 adapt:                  # on-policy retraining in the spirit of DAgger (rounds: 0 = off)
   rounds: 0
   model: lr             # the recipe retrained: one of the monitors ...

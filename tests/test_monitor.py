@@ -214,6 +214,10 @@ def test_closed_loop_script(tmp_path, script_env, capsys, monkeypatch):
                                                      f"hydra.run.dir={tmp_path}/bad"],
                                      capsys, monkeypatch, script_env)
     assert code == 2 and "policies: unknown 'hover'" in err
+    code, _, err = script_in_process("closed_loop", ["drive_threads=-1",
+                                                     f"hydra.run.dir={tmp_path}/bad2"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 2 and "drive_threads" in err
 
 
 def test_push_checks_each_step_as_it_arrives(trained, test_fold):

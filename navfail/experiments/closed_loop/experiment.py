@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -145,7 +144,7 @@ class ClosedLoopSettings:
     success_floors: tuple[float, ...] = field(default=(0.8,),
                                               metadata=bounds(0.0, 1.0, min_len=1))
     n_boot: int = field(default=1000, metadata=bounds(100))
-    #: threads of the driving (0: every core); training keeps its own count
+    #: threads of the driving (0: this process's share); training keeps its own count
     drive_threads: int = field(default=0, metadata=bounds(0))
     #: episodes written as ROS 2 bags (MCAP) for no monitor and the verdict's chosen pair
     example_episodes: int = field(default=3, metadata=bounds(0))
@@ -352,11 +351,12 @@ def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
 
 
 def threads_of(s: ClosedLoopSettings) -> int:
-    """The driving's thread count: ``drive_threads``, or every core of this process."""
-    if s.drive_threads:
-        return s.drive_threads
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
-        (os.cpu_count() or 1)
+    """The driving's thread count: ``drive_threads``, or (0) the threads this process runs
+    on (numba's count: every core for the script, a task's share in the reproduction,
+    where the other workers hold the other cores)."""
+    import numba
+
+    return s.drive_threads or numba.get_num_threads()
 
 
 def _world(sim_cfg: SimConfig, max_steps: int, layout_seed: int | None = None) -> SimConfig:
