@@ -398,13 +398,14 @@ def submit_tasks(name: str, c: dict[str, Any], store: Path, where: tuple[Path, P
     engine runs tasks beside each other; any other analysis is run on stand-in predictions
     (:func:`navfail.experiments.runs.stand_in`) to find each cross-validation it reads
     that the store lacks, each handed over as soon as it is found, so that the workers
-    fit while the rest is planned."""
+    fit while the rest is planned. An engine without workers of its own
+    (``launcher.workers=1``) gets nothing: planning would only run every analysis twice."""
     import tempfile
 
     path, fig_dir = where
+    if not tasks.settings.parallel:  # one process: each analysis fits what it reads itself
+        return []
     if ANALYSES[name].standalone:
-        if not tasks.settings.parallel:
-            return []
         return [tasks.submit(launchers.AnalysisTask(name, json.dumps(c, default=str),
                                                     str(store), str(fig_dir), str(path),
                                                     compute_analysis))]
