@@ -625,7 +625,9 @@ def test_a_rerun_computes_only_what_is_missing(quick, tmp_path, script_env, caps
     again = set(after) - (set(before) - lost)
     # only the lost runs the ablation reads were computed, each the same bytes as before
     assert again and again <= lost
-    computed = re.findall(r"\[reproduce\]   \d+/\d+ (\S+)", r.stdout)
+    # every cross-validation fitted logs its folds, whichever process or engine fitted it
+    computed = re.findall(r"\] - (\S+) fold 0: fit",
+                          (tmp_path / "a" / "reproduce.log").read_text())
     assert len(computed) == len(again)
     assert all(c.startswith("sim/lr/adaptive") for c in computed)
     assert after == {k: before[k] for k in after}
