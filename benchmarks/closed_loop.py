@@ -51,4 +51,34 @@ def run(args: argparse.Namespace) -> dict:
               f"episodes: {bool(same)}")
         out[name] = {"lockstep_steps_per_s": lock, "step_by_step_steps_per_s": step,
                      "ratio": lock / step, "same_steps": bool(same)}
+    out["oracle"] = _oracle(cfg, n, args.repeats)
     return out
+
+
+def _oracle(cfg, n: int, repeats: int) -> dict:
+    """The two oracles (near-miss and collision level) under the fallback response with
+    the episodes' rollouts kept, against every rollout simulated afresh each tick."""
+    from navfail.experiments.closed_loop.lockstep import (
+        Condition,
+        OracleMonitor,
+        Policy,
+        run_conditions,
+    )
+
+    class Fresh(OracleMonitor):
+        def observe(self, tick):
+            tick.venv.forget_lookahead()
+            return super().observe(tick)
+
+    def drive(kind):
+        return run_conditions(cfg, 1, n, [Condition(kind(50, 2)), Condition(kind(50, 3))],
+                              Policy("fallback"))
+
+    same = all((a.steps == b.steps).all() and (a.slowed == b.slowed).all()
+               for a, b in zip(drive(OracleMonitor), drive(Fresh), strict=True))
+    kept_s = best_time(lambda: drive(OracleMonitor), repeats)
+    fresh_s = best_time(lambda: drive(Fresh), repeats)
+    print(f"  oracle, 2 levels, {n} episodes, fallback: rollouts kept {kept_s:.2f} s, "
+          f"afresh each tick {fresh_s:.2f} s, {fresh_s / kept_s:.1f}x; same episodes: {same}")
+    return {"kept_s": kept_s, "fresh_s": fresh_s, "ratio": fresh_s / kept_s,
+            "same": bool(same)}

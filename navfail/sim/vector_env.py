@@ -64,6 +64,7 @@ class VectorNavigation:
         self._lkeys = (self.keys if cfg.layouts == "per_episode"
                        else layout_keys(cfg.layout_seed, self.layout))
         self.clearance_channel = cfg.sensing == "paper"
+        self._ahead_h: int | None = None  # the horizon of the kept rollouts (lookahead)
 
     @property
     def n_channels(self) -> int:
@@ -119,7 +120,7 @@ class VectorNavigation:
         """
         lb = self.cfg.labels
         horizon = int(horizon)
-        if getattr(self, "_ahead_h", None) != horizon:  # a rollout of another length
+        if self._ahead_h != horizon:  # none kept yet, or rollouts of another length
             self._ahead_h = horizon
             self._ahead = (np.full(self.n, -1, np.int64), np.zeros(self.n, np.int64),
                            np.zeros(self.n, np.bool_), np.zeros((self.n, horizon + 2, 6)),

@@ -425,6 +425,17 @@ def chosen_pair(verdict: dict, s: ClosedLoopSettings) -> dict | None:
         else None
 
 
+def _headline(sim_cfg: SimConfig, s: ClosedLoopSettings, verdict: dict,
+              all_recipes: list[Recipe], policies: list[Policy]
+              ) -> tuple[SimConfig, dict[str, Recipe], dict[str, Policy]]:
+    """The world of the verdict's headline maps at the closed-loop limit, and the recipes
+    and policies by the names the verdict gives them."""
+    cfg = _world(sim_cfg, s.max_steps, s.heldout_layout_seed
+                 if verdict["headline_maps"] == "held-out" else None)
+    return (cfg, {r.labels["name"]: r for r in all_recipes},
+            {p.label: p for p in policies})
+
+
 def what_each_side_responds_to(sim_cfg: SimConfig, s: ClosedLoopSettings, verdict: dict,
                                all_recipes: list[Recipe], policies: list[Policy],
                                horizon: int) -> list[dict[str, Any]]:
@@ -436,10 +447,7 @@ def what_each_side_responds_to(sim_cfg: SimConfig, s: ClosedLoopSettings, verdic
     pair = chosen_pair(verdict, s)
     if pair is None:
         return []
-    by_name = {r.labels["name"]: r for r in all_recipes}
-    by_label = {p.label: p for p in policies}
-    cfg = _world(sim_cfg, s.max_steps, s.heldout_layout_seed
-                 if verdict["headline_maps"] == "held-out" else None)
+    cfg, by_name, by_label = _headline(sim_cfg, s, verdict, all_recipes, policies)
     out = []
     for side in ("first", "second"):
         name, label = pair[side], pair[f"{side}_policy"]
@@ -467,10 +475,7 @@ def write_example_bags(folder: Path, sim_cfg: SimConfig, s: ClosedLoopSettings,
     if pair is not None:
         chosen += [(pair["first"], pair["first_policy"]), (pair["second"],
                                                            pair["second_policy"])]
-    by_name = {r.labels["name"]: r for r in all_recipes}
-    by_label = {p.label: p for p in policies}
-    cfg = _world(sim_cfg, s.max_steps, s.heldout_layout_seed
-                 if verdict["headline_maps"] == "held-out" else None)
+    cfg, by_name, by_label = _headline(sim_cfg, s, verdict, all_recipes, policies)
     out = []
     for name, label in chosen:
         bag = write_examples(folder / slug(f"{name}__{label}"), cfg, s.eval_seed,
