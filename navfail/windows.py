@@ -143,10 +143,9 @@ def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int 
     per_step = np.concatenate(
         [np.stack([episodes.x, episodes.y, episodes.theta, episodes.v, episodes.omega],
                   axis=1), episodes.readings, *extra], axis=1).astype(np.float32)
-    last = episodes.readings[ends].astype(np.float64)
-    V = np.clip(episodes.v[ends] / v_max, 0.0, 1.0)
-    d = episodes.clearance[ends].astype(np.float64) if clearance else last.min(axis=1)
-    P = 1.0 - np.minimum(d, max_range) / max_range
+    V, U_raw, P = window_context(episodes.v[ends], episodes.readings[ends],
+                                 episodes.clearance[ends] if clearance else None, v_max,
+                                 max_range)
     return WindowSet(
         raw=per_step[rows],
         target=(ahead > 0).astype(np.int8),
@@ -154,12 +153,27 @@ def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int 
         cost=lab.cost_of(ahead, cost_ratio),
         episode=episodes.episode[ends].astype(np.int32),
         end_row=ends,
-        V=V.astype(np.float32),
-        U_raw=last.std(axis=1).astype(np.float32),
-        P=P.astype(np.float32),
+        V=V,
+        U_raw=U_raw,
+        P=P,
         configuration=episodes.configuration[ends],
         layout=episodes.layout[episodes.episode[ends]].astype(np.int32),
     )
+
+
+def window_context(v: np.ndarray, readings: np.ndarray, clearance: np.ndarray | None,
+                   v_max: float, max_range: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The context ``(V, U_raw, P)`` (float32) of windows from their last step's speed,
+    range readings and (sensing ``paper``) clearance: speed over ``v_max`` clipped to
+    [0, 1], the readings' std, and proximity ``1 - min(d, max_range) / max_range`` of the
+    clearance or, without one, the smallest reading."""
+    last = np.asarray(readings).astype(np.float64)
+    V = np.clip(v / v_max, 0.0, 1.0)
+    d = np.asarray(clearance).astype(np.float64) if clearance is not None else \
+        last.min(axis=1)
+    P = 1.0 - np.minimum(d, max_range) / max_range
+    return V.astype(np.float32), last.std(axis=1).astype(np.float32), P.astype(np.float32)
 
 
 def scale_uncertainty(u_raw: np.ndarray, u_range: tuple[float, float]) -> np.ndarray:

@@ -29,7 +29,7 @@ from navfail.experiments.closed_loop.lockstep import (
 )
 from navfail.features import FeatureExtractor
 from navfail.sim.scenarios import SimConfig
-from navfail.windows import WindowSet
+from navfail.windows import WindowSet, window_context
 
 
 @dataclass
@@ -72,18 +72,15 @@ def collect(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
                          on_tick=record)[0]
     lv = np.concatenate(levels).astype(np.int8)
     raw = np.concatenate(raws).astype(np.float32)
-    last = raw[:, -1, 5:5 + len(cfg.sensors.angles_deg)].astype(np.float64)
-    clearance = cfg.sensing == "paper"
-    d = raw[:, -1, -1].astype(np.float64) if clearance else last.min(axis=1)
-    max_range = float(cfg.sensors.max_range)
+    V, U_raw, P = window_context(raw[:, -1, 3], raw[:, -1, 5:5 + len(cfg.sensors.angles_deg)],
+                                 raw[:, -1, -1] if cfg.sensing == "paper" else None,
+                                 float(cfg.robot.v_max), float(cfg.sensors.max_range))
     ws = WindowSet(
         raw=raw, target=(lv > 0).astype(np.int8), severity=lv,
         cost=labels.cost_of(lv, cfg.labels.cost_ratio),
         episode=np.concatenate(eps).astype(np.int32),
         end_row=np.arange(len(lv), dtype=np.int64),
-        V=np.clip(raw[:, -1, 3] / float(cfg.robot.v_max), 0.0, 1.0).astype(np.float32),
-        U_raw=last.std(axis=1).astype(np.float32),
-        P=(1.0 - np.minimum(d, max_range) / max_range).astype(np.float32),
+        V=V, U_raw=U_raw, P=P,
         configuration=np.concatenate(conf).astype(np.int8),
         layout=np.concatenate(lay).astype(np.int32))
     moves = max(float((out.steps - 1).sum()), 1.0)
