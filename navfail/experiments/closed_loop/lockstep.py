@@ -273,10 +273,15 @@ class TreeMonitor(AlertSource):
         live = tick.active[self.idx]
         if x is None or not live.any():
             return prob, live & (x is not None)
-        z = ((x[self.idx[live]] - self.mean) / self.std).astype(np.float32)
-        p = np.asarray(self.estimator.predict_proba(z)[:, 1], dtype=np.float64)
-        prob[live] = np.where(np.isfinite(p), p, 1.0)
+        prob[live] = self.probabilities(x[self.idx[live]])
         return prob, live
+
+    def probabilities(self, features: np.ndarray) -> np.ndarray:
+        """Fail-safe probabilities of window features ``(n, 21)``: the fold's scaler, the
+        library's ``predict_proba``, 1.0 where it is not finite."""
+        z = ((features - self.mean) / self.std).astype(np.float32)
+        p = np.asarray(self.estimator.predict_proba(z)[:, 1], dtype=np.float64)
+        return np.where(np.isfinite(p), p, 1.0)
 
 
 @dataclass(frozen=True)

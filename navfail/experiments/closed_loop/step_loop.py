@@ -49,10 +49,8 @@ class TreeStepMonitor:
         row = self._clean(np.asarray(step, np.float32)[None, :], self.max_range)[0]
         if not self.stats.push(row.tolist()):
             return float("nan"), False, False
-        x = np.asarray(self.stats.features(), np.float32)[None, :]
-        z = ((x - self.source.mean) / self.source.std).astype(np.float32)
-        p = float(self.source.estimator.predict_proba(z)[0, 1])
-        p = p if np.isfinite(p) else 1.0
+        p = float(self.source.probabilities(np.asarray(self.stats.features(),
+                                                       np.float32)[None, :])[0])
         return p, p >= self.threshold, True
 
 
