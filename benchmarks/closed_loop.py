@@ -29,10 +29,11 @@ def run(args: argparse.Namespace) -> dict:
     out: dict = {"episodes": n, "reference_episodes": ref_n}
     print("closed_loop  (collision-inclusive data, speed x0.3 on alert; both loops best of "
           f"{args.repeats}, the same run)")
+    sources = {}
     for name, target in (("mlp", 50.0), ("xgb", 20.0)):
         trained = train_monitor(table, OmegaConf.to_container(c.models[name], resolve=True),
                                 "fixed", {}, 0, 0.5, model=name)
-        src = trained.make(0.5, f"{name} fixed")
+        src = sources[name] = trained.make(0.5, f"{name} fixed")
         step_monitor = src.monitor if name == "mlp" else TreeStepMonitor(src)
         run_lockstep(cfg, 1, 4, src, Policy())  # compile
         lock_out = run_lockstep(cfg, 1, n, src, Policy())
@@ -52,7 +53,38 @@ def run(args: argparse.Namespace) -> dict:
         out[name] = {"lockstep_steps_per_s": lock, "step_by_step_steps_per_s": step,
                      "ratio": lock / step, "same_steps": bool(same)}
     out["oracle"] = _oracle(cfg, n, args.repeats)
+    out["shared_histories"] = _shared(cfg, n, args.repeats, sources)
     return out
+
+
+def _shared(cfg, n: int, repeats: int, sources: dict) -> dict:
+    """Many conditions in one run, as the experiment drives them (no monitor, the response
+    always on, each monitor at five thresholds), fallback response: the copies of an
+    episode simulated and scored once until their commands differ, against every row."""
+    from navfail.experiments.closed_loop.lockstep import (
+        AlertSource,
+        AlwaysOn,
+        Condition,
+        Policy,
+        run_conditions,
+    )
+
+    conds = [Condition(AlertSource()), Condition(AlwaysOn())]
+    conds += [Condition(src.at(t, f"{name} {t}")) for name, src in sources.items()
+              for t in (0.3, 0.5, 0.7, 0.9, 0.97)]
+
+    def drive(share):
+        return run_conditions(cfg, 1, n, conds, Policy("fallback"), share_histories=share)
+
+    same = all((a.steps == b.steps).all() and (a.slowed == b.slowed).all()
+               for a, b in zip(drive(True), drive(False), strict=True))
+    shared_s = best_time(lambda: drive(True), repeats)
+    every_s = best_time(lambda: drive(False), repeats)
+    print(f"  {len(conds)} conditions, {n} episodes, fallback: histories shared "
+          f"{shared_s:.2f} s, every row simulated and scored {every_s:.2f} s, "
+          f"{every_s / shared_s:.2f}x; same episodes: {same}")
+    return {"conditions": len(conds), "shared_s": shared_s, "every_row_s": every_s,
+            "ratio": every_s / shared_s, "same": bool(same)}
 
 
 def _oracle(cfg, n: int, repeats: int) -> dict:

@@ -410,6 +410,48 @@ def test_outcomes_do_not_depend_on_the_driving_threads(setup, data):
     assert sum(o.slowed.sum() for o in runs[0][2:]) > 0  # the trees did respond
 
 
+@pytest.mark.parametrize("mode", ["scale", "fallback"])
+def test_shared_histories_give_the_same_bytes_as_simulating_every_row(setup, data, mode):
+    """Copies of an episode are simulated and scored once until their commands differ:
+    every tick's states and decisions, and the outcomes, are the bytes of simulating and
+    scoring every row, while far fewer rows are simulated. The probabilities agree to a
+    float32 rounding (a network's batched call rounds by its batch's size, as it does
+    when episodes end and leave its batch)."""
+    from navfail.experiments.closed_loop import train_monitor
+
+    cfg, monitor = setup
+    _, _, table = data
+    xgb = {"_target_": "navfail.models.XGBoostEstimator", "n_estimators": 20, "max_depth": 3,
+           "n_jobs": 1}
+    trees = train_monitor(table, xgb, "class_balanced", {}, 0, 0.5, model="xgb")
+    lr = LearnedMonitor(monitor, 0.9, "lr")
+    conds = [Condition(AlertSource()), Condition(AlwaysOn()), Condition(OracleMonitor(50, 3)),
+             Condition(OracleMonitor(50, 2)), Condition(lr), Condition(lr.at(0.5, "lr .5"))]
+    conds += [Condition(trees.make(t, f"xgb {t}")) for t in (0.5, 0.9)]
+
+    def run(share):
+        seen, heads, probs = [], [], []
+
+        def on_tick(tick, running):
+            v = tick.venv
+            seen.append((v.state.tobytes(), v.readings.tobytes(), tick.responding.tobytes(),
+                         running.tobytes()))
+            probs.append(tick.prob.copy())
+            heads.append(int((v.lineage[running] == np.flatnonzero(running)).sum()))
+        outs = run_conditions(cfg, 1, 30, conds, Policy(mode), on_tick=on_tick,
+                              share_histories=share)
+        return outs, seen, heads, probs
+
+    (a, seen_a, heads_a, p_a), (b, seen_b, heads_b, p_b) = run(True), run(False)
+    assert len(seen_a) == len(seen_b) and seen_a == seen_b
+    np.testing.assert_allclose(np.concatenate(p_a), np.concatenate(p_b), rtol=0, atol=1e-6)
+    for x, y in zip(a, b, strict=True):
+        for f in ("steps", "collided", "reached", "near_miss_steps", "slowed", "goal"):
+            np.testing.assert_array_equal(getattr(x, f), getattr(y, f))
+    assert sum(heads_a) < 0.8 * sum(heads_b)  # sharing did happen
+    assert all(o.slowed.sum() > 0 for o in a[1:])  # every source responded somewhere
+
+
 def test_on_policy_windows_are_labelled_by_the_nominal_controller_and_join_the_table(
         setup, data):
     """A collection round records each running episode's window every ``stride`` ticks,

@@ -447,8 +447,9 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
     The rollout is a pure function of the tick and the state, so each episode keeps its
     last one (``c_*``: start tick, steps evaluated, ended, states ``(horizon + 2, 6)``
     and levels): when the episode now stands bit for bit on a state of that rollout (it
-    drove the nominal controller since), the rollout is shifted and only its new steps
-    are simulated; otherwise it is simulated afresh. ``c_t0 = -1`` forgets a rollout.
+    drove the nominal controller since, or it is asked again at the same tick), the
+    rollout is shifted and only its new steps are simulated; otherwise it is simulated
+    afresh. ``c_t0 = -1`` forgets a rollout.
     """
     max_t = int(g[slots.G_MAX_STEPS])
     for e in nb.prange(keys.shape[0]):
@@ -458,7 +459,7 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
         cs, cl = c_states[e], c_levels[e]
         k = t[e] - c_t0[e]
         hit = False
-        if c_t0[e] >= 0 and 1 <= k < c_n[e]:
+        if c_t0[e] >= 0 and 0 <= k < c_n[e]:  # k = 0: asked again at the same tick
             s = cs[k]
             hit = (s[0] == state[e, 0] and s[1] == state[e, 1] and s[2] == state[e, 2]
                    and s[3] == state[e, 3] and s[4] == state[e, 4] and s[5] == bias[e])

@@ -37,7 +37,8 @@ class VectorNavigation:
     """
 
     def __init__(self, cfg: SimConfig, seed: int, episodes: np.ndarray | None = None,
-                 configurations: list[str] | None = None) -> None:
+                 configurations: list[str] | None = None, share_histories: bool = True
+                 ) -> None:
         check_int("seed", seed, low=0)
         self.cfg = cfg
         self.seed = int(seed)
@@ -65,6 +66,14 @@ class VectorNavigation:
                        else layout_keys(cfg.layout_seed, self.layout))
         self.clearance_channel = cfg.sensing == "paper"
         self._ahead_h: int | None = None  # the horizon of the kept rollouts (lookahead)
+        self.share_histories = bool(share_histories)
+        self._start_lineage = np.arange(self.n)
+        if self.share_histories:  # rows of one episode and configuration start alike
+            _, first, inv = np.unique(
+                np.stack([self.episodes, np.unique(conf, return_inverse=True)[1].ravel()], 1),
+                axis=0, return_index=True, return_inverse=True)
+            self._start_lineage = first[inv.ravel()].astype(np.int64)
+        self.lineage = self._start_lineage.copy()
 
     @property
     def n_channels(self) -> int:
@@ -96,15 +105,35 @@ class VectorNavigation:
         self.d_obs = np.zeros(n)
         self.clearance = np.zeros(n)
         self.cmd = np.zeros((n, 2))
+        self.lineage = self._start_lineage.copy()
         self.forget_lookahead()
         with kernels.torch_threads_kept():  # the first parallel kernel of a vector env
-            self._sense()
+            self._sense(self.active)
         return self.rows(), self.cmd.copy()
 
-    def _sense(self) -> None:
+    def _sense(self, which: np.ndarray) -> None:
         kernels.sense_batch(self.keys, self.t, self.state, self.obstacles, self.n_obs, self.g,
-                            self.angles, self.params, self.active, self.readings,
+                            self.angles, self.params, which, self.readings,
                             self.visible, self.d_obs, self.clearance, self.cmd)
+
+    def distinct(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(heads, inverse)``: the distinct histories among ``rows`` (each named by the
+        lowest row that has it, :attr:`lineage`) and, for each of ``rows``, its place in
+        ``heads``, so that ``f(heads)[inverse]`` is ``f(rows)`` for any function of the
+        history (window features, a monitor's probability)."""
+        heads, inverse = np.unique(self.lineage[np.asarray(rows)], return_inverse=True)
+        return heads, inverse.ravel()
+
+    def _split_lineages(self, v: np.ndarray, w: np.ndarray, rows: np.ndarray) -> None:
+        """Rows (of ``rows``) commanded otherwise than their lineage's lowest row start
+        lineages of their own: one per (old lineage, command), named by its lowest row."""
+        lin = self.lineage
+        vb, wb = v.view(np.int64), w.view(np.int64)  # bits: 0.0 and -0.0 differ
+        off = rows[(vb[rows] != vb[lin[rows]]) | (wb[rows] != wb[lin[rows]])]
+        if len(off):
+            _, first, inv = np.unique(np.stack([lin[off], vb[off], wb[off]], 1), axis=0,
+                                      return_index=True, return_inverse=True)
+            lin[off] = off[first][inv.ravel()]
 
     def rows(self) -> np.ndarray:
         """The current step of every episode in the monitor's channel order (float32)."""
@@ -127,11 +156,16 @@ class VectorNavigation:
                            np.zeros((self.n, horizon + 1), np.int64))
         out = np.zeros(self.n, dtype=np.int64)
         which = self.active if mask is None else self.active & np.asarray(mask, np.bool_)
+        rows = np.flatnonzero(which)
+        heads = np.zeros(self.n, np.bool_)  # one rollout per distinct history
+        heads[self.lineage[rows]] = True
         kernels.lookahead_batch(self.keys, self.t, self.state, self.bias, self.rate,
                                 self.obstacles, self.n_obs, self.g, self.angles, self.params,
-                                which, horizon,
+                                heads, horizon,
                                 np.array([lb.path_deviation_m, lb.near_miss_m, lb.collision_m]),
                                 self.cfg.sensing == "sensed", *self._ahead, out)
+        out[rows] = out[self.lineage[rows]]
+        out[~which] = -1
         return out
 
     def forget_lookahead(self) -> None:
@@ -163,9 +197,21 @@ class VectorNavigation:
         if not (np.isfinite(v[self.active]).all() and np.isfinite(w[self.active]).all()):
             raise ConfigError("v_cmd / w_cmd: commands of running episodes must be finite")
         was = self.active.copy()
+        run = np.flatnonzero(was)
+        if self.share_histories:
+            self._split_lineages(v, w, run)
+        lead = self.lineage[run] == run
+        heads, follow = run[lead], run[~lead]
+        sim = np.zeros(self.n, np.bool_)
+        sim[heads] = True
         kernels.advance_batch(self.keys, self.t, self.state, self.bias, self.rate, self.g, v, w,
-                              was)
-        self._sense()
+                              sim)
+        self._sense(sim)
+        if len(follow):  # the same inputs, the same bytes: copied, not simulated
+            src = self.lineage[follow]
+            for a in (self.t, self.state, self.bias, self.readings, self.visible, self.d_obs,
+                      self.clearance, self.cmd):
+                a[follow] = a[src]
         x, y = self.state[:, 0], self.state[:, 1]
         sx, sy, gx, gy = (self.g[i] for i in (slots.G_START_X, slots.G_START_Y, slots.G_GOAL_X,
                                               slots.G_GOAL_Y))

@@ -123,8 +123,10 @@ class Tick:
         if key not in self._features:
             live = np.flatnonzero(self.active)
             out = np.zeros((self.venv.n, len(FEATURE_NAMES)), dtype=np.float32)
-            if len(live):
-                out[live] = st.features(live if len(live) < self.venv.n else None)
+            if len(live):  # computed once per distinct history, copied to its copies
+                heads = live[self.venv.lineage[live] == live]
+                out[heads] = st.features(heads if len(heads) < self.venv.n else None)
+                out[live] = out[self.venv.lineage[live]]
             self._features[key] = out
         return self._features[key]
 
@@ -235,12 +237,12 @@ class LearnedMonitor(AlertSource):
         live = tick.active[self.idx]  # an ended episode is never scored again
         if not live.any():
             return prob, live
-        rows = self.idx[live]
-        batch = x if len(rows) == len(x) else x[rows]  # no copy if it serves every row
+        heads, inverse = tick.venv.distinct(self.idx[live])  # one score per history
+        batch = x if len(heads) == len(x) else x[heads]  # no copy if it serves every row
         with torch.no_grad():  # the monitor's own scoring core (fail-safe inside)
             t = torch.from_numpy(np.ascontiguousarray(batch))
             p = self.monitor.score_inputs(t) if self.key is not None else self.monitor(t)[0]
-        prob[live] = p.numpy()
+        prob[live] = p.numpy()[inverse]
         return prob, live
 
 
@@ -273,7 +275,8 @@ class TreeMonitor(AlertSource):
         live = tick.active[self.idx]
         if x is None or not live.any():
             return prob, live & (x is not None)
-        prob[live] = self.probabilities(x[self.idx[live]])
+        heads, inverse = tick.venv.distinct(self.idx[live])  # one score per history
+        prob[live] = self.probabilities(x[heads])[inverse]
         return prob, live
 
     def probabilities(self, features: np.ndarray) -> np.ndarray:
@@ -359,20 +362,24 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
 
 def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
                    conditions: Sequence[Condition], policy: Policy,
-                   on_tick: Callable[[Tick, np.ndarray], None] | None = None
-                   ) -> list[Outcome]:
+                   on_tick: Callable[[Tick, np.ndarray], None] | None = None,
+                   share_histories: bool = True) -> list[Outcome]:
     """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` under every
     condition at once (each its own copy of the episodes; conditions that share a source
     share its batched call); one :class:`Outcome` per condition. ``on_tick(tick,
     running)`` sees every tick after the decision and before the step, with
     ``tick.prob``, ``tick.ready`` and ``tick.responding`` set (on-policy data, example
-    episodes)."""
+    episodes). The copies of an episode share their history until their commands first
+    differ, and each distinct history is simulated and scored once
+    (:class:`~navfail.sim.vector_env.VectorNavigation`); ``share_histories=False``
+    simulates every row, for the same outcomes."""
     if not conditions:
         return []
     if policy.mode == "graded" and not all(c.source.graded for c in conditions):
         raise ConfigError("policy.mode: graded needs a monitor's probability")
     k = len(conditions)
-    venv = VectorNavigation(cfg, seed, np.tile(np.arange(n_episodes), k))
+    venv = VectorNavigation(cfg, seed, np.tile(np.arange(n_episodes), k),
+                            share_histories=share_histories)
     n = venv.n
     g_fallback = (replace(cfg, controller=SimConfig().controller).global_vector()
                   if policy.mode == "fallback" else None)
