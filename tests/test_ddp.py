@@ -48,9 +48,6 @@ def test_safety_metrics_are_summed_over_the_processes_of_a_distributed_run():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 2026-12-21: AUROC 0.935 under DDP against "
-                   "0.954 in one process after 8 epochs (each process takes half the steps "
-                   "per epoch); the tolerance of 0.01, set before the run, is not met")
 def test_ddp_cpu_fold_metrics_match_one_process(tmp_path):
     """``trainer=ddp_cpu`` (2 processes) against one process, the same MLP fold."""
     from hydra import compose, initialize_config_dir

@@ -26,6 +26,7 @@ from navfail.data.datasets import (
     WindowDataset,
     eval_loader,
     train_loader,
+    trainer_processes,
 )
 from navfail.data.splits import fold_indices
 from navfail.data.table import FeatureTable
@@ -160,7 +161,8 @@ class NavDataModule(L.LightningDataModule):
     def train_dataloader(self) -> DataLoader:
         """Fit batches of ``batch_size``, shuffled by a seeded generator (one full batch,
         in order, when ``batch_size`` is None)."""
-        return train_loader(self._served("fit"), self.batch_size, self.seed)
+        return train_loader(self._served("fit"), self.batch_size, self.seed,
+                            trainer_processes(self))
 
     def val_dataloader(self) -> DataLoader:
         return eval_loader(self._served("val"), self.batch_size, len(self.idx.fit))

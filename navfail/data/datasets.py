@@ -14,6 +14,7 @@ tensors; :func:`batch_loader` wraps it in a ``DataLoader`` over a
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -76,11 +77,24 @@ def batch_loader(ds: WindowDataset, batch_size: int, shuffle: bool = False,
 DEFAULT_BATCH_SIZE = 1024
 
 
-def train_loader(ds: WindowDataset, batch_size: int | None, seed: int = 0) -> DataLoader:
+def train_loader(ds: WindowDataset, batch_size: int | None, seed: int = 0,
+                 processes: int = 1) -> DataLoader:
     """Training batches: ``batch_size`` (``None``: all of ``ds``), shuffled by a seeded
-    generator unless one batch holds everything."""
+    generator unless one batch holds everything. A distributed fit on ``processes``
+    processes (each takes every ``processes``-th batch) gets batches of ``batch_size /
+    processes``, so that one step of all processes sees ``batch_size`` samples and an
+    epoch has as many steps as in one process."""
     bs = max(len(ds), 1) if batch_size is None else int(batch_size)
-    return batch_loader(ds, bs, shuffle=bs < len(ds), seed=seed)
+    shuffle = bs < len(ds)
+    return batch_loader(ds, max(1, -(-bs // max(int(processes), 1))), shuffle=shuffle,
+                        seed=seed)
+
+
+def trainer_processes(dm: Any) -> int:
+    """The processes of the fit a data module serves (Lightning's ``world_size``), 1 when
+    no trainer holds it."""
+    trainer = getattr(dm, "trainer", None)
+    return int(getattr(trainer, "world_size", 1) or 1) if trainer is not None else 1
 
 
 def eval_loader(ds: WindowDataset, batch_size: int | None, n_fit: int) -> DataLoader:

@@ -50,7 +50,7 @@ from navfail.checks import (
     check_number,
     check_threshold,
 )
-from navfail.data.datasets import WindowDataset, eval_loader, train_loader
+from navfail.data.datasets import WindowDataset, eval_loader, train_loader, trainer_processes
 from navfail.files import atomic_write
 from navfail.metrics import (
     CostDetectionRate,
@@ -231,7 +231,8 @@ class ArrayDataModule(L.LightningDataModule):
         return self._datasets[name]
 
     def train_dataloader(self) -> Any:
-        return train_loader(self._datasets["fit"], self.batch_size, self.seed)
+        return train_loader(self._datasets["fit"], self.batch_size, self.seed,
+                            trainer_processes(self))
 
     def val_dataloader(self) -> Any:
         return eval_loader(self._datasets["val"], self.batch_size, len(self._datasets["fit"]))
