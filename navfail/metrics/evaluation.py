@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from sklearn.metrics import accuracy_score, f1_score, precision_score, recall_score, roc_auc_score
+import torch
+from sklearn.metrics import roc_auc_score
 
 from navfail import metrics as M
+from navfail.checks import ConfigError
 from navfail.labels import CostLevels
 
 STANDARD = ("accuracy", "precision", "recall", "f1", "auroc")
@@ -32,26 +34,42 @@ def evaluate(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
     c = np.asarray(cost, dtype=np.float64)
     lv = levels or CostLevels()
     high, collision = lv.high_severity, lv.collision
-    hard = (p >= threshold).astype(np.int64)
-    both = len(np.unique(y)) == 2
+    positive = y == 1
+    if not (positive | (y == 0)).all():
+        raise ConfigError("target: must be 0 or 1")
+    alert = p >= threshold
+    tp = int(np.count_nonzero(alert & positive))
+    n_pos, n_alert = int(np.count_nonzero(positive)), int(np.count_nonzero(alert))
+    both = 0 < n_pos < len(y)
     out = {
-        "accuracy": float(accuracy_score(y, hard)),
-        "precision": float(precision_score(y, hard, zero_division=np.nan)),
-        "recall": float(recall_score(y, hard, zero_division=np.nan)),
-        "f1": float(f1_score(y, hard, zero_division=np.nan)),
+        # scikit-learn's accuracy, precision, recall and F1 (zero_division=NaN), the same
+        # bytes from the confusion counts (tests/metrics), without its input checks: they
+        # cost more than the metrics on every fold and threshold of a reproduction
+        "accuracy": float(np.count_nonzero(alert == positive) / len(y)) if len(y)
+        else float("nan"),
+        "precision": _ratio(tp, n_alert),
+        "recall": _ratio(tp, n_pos),
+        "f1": _ratio(2.0 * tp, float(n_pos) + float(n_alert)),
         "auroc": float(roc_auc_score(y, p)) if both else float("nan"),
-        "hsr": float(M.high_severity_recall(p, y, c, threshold=threshold, min_cost=high)),
-        "cdr": float(M.cost_detection_rate(p, y, c, threshold=threshold)),
-        "cw_f1": float(M.cost_weighted_f1(p, y, c, threshold=threshold)),
-        "fpr": float(M.false_positive_rate(p, y, c, threshold=threshold)),
-        "missed_cost": float(M.missed_cost(p, y, c, threshold=threshold)),
     }
+    # the safety metrics check their inputs once, then read the same tensors unchecked
+    pt, yt, ct = (torch.from_numpy(np.ascontiguousarray(a)) for a in (p, y, c))
+    out["hsr"] = float(M.high_severity_recall(pt, yt, ct, threshold=threshold, min_cost=high))
+    fast = {"threshold": threshold, "validate_args": False}
+    out["cdr"] = float(M.cost_detection_rate(pt, yt, ct, **fast))
+    out["cw_f1"] = float(M.cost_weighted_f1(pt, yt, ct, **fast))
+    out["fpr"] = float(M.false_positive_rate(pt, yt, ct, **fast))
+    out["missed_cost"] = float(M.missed_cost(pt, yt, ct, **fast))
     # always present, so folds aggregate alike: NaN recall where a fold has no collision
-    out["collision_recall"] = float(M.collision_recall(p, y, c, threshold=threshold,
-                                                       min_cost=collision))
-    out["missed_collision_cost"] = float(M.missed_cost(p, y, c, threshold=threshold,
-                                                       min_cost=collision))
+    out["collision_recall"] = float(M.collision_recall(pt, yt, ct, min_cost=collision,
+                                                       **fast))
+    out["missed_collision_cost"] = float(M.missed_cost(pt, yt, ct, min_cost=collision,
+                                                       **fast))
     return out
+
+
+def _ratio(num: float, den: float) -> float:
+    return float(num / den) if den else float("nan")
 
 
 def aggregate(per_fold: list[dict[str, float]]) -> dict[str, dict[str, float]]:

@@ -234,3 +234,31 @@ def test_episode_sums_add_up_to_the_metrics():
         F.missed_cost(p[one], y[one], c[one], threshold=0.4))
     with pytest.raises(ValueError, match="episode: length"):
         F.episode_sums(p, y, c, g[:-1])
+
+
+def test_evaluate_gives_scikit_learns_standard_metrics_bit_for_bit():
+    """accuracy, precision, recall and F1 from the confusion counts: the bytes of
+    scikit-learn's functions (zero_division=NaN), edge cases included; a target that is
+    not 0/1 is refused by name."""
+    from sklearn.metrics import accuracy_score, f1_score, precision_score, recall_score
+
+    from navfail.metrics.evaluation import evaluate
+
+    rng = np.random.default_rng(3)
+    cases = []
+    for n in (1, 2, 7, 100, 4001):
+        for share in (0.0, 0.03, 0.5, 1.0):
+            y = (rng.random(n) < share).astype(np.int64)
+            cases += [(rng.random(n), y), (np.zeros(n), y), (np.ones(n), y)]
+    for p, y in cases:
+        c = np.where(y > 0, 25.0, 0.0)
+        for t in (0.0, 0.3, 0.5, 1.0):
+            got, hard = evaluate(p, y, c, threshold=t), (p >= t).astype(np.int64)
+            want = {"accuracy": accuracy_score(y, hard),
+                    "precision": precision_score(y, hard, zero_division=np.nan),
+                    "recall": recall_score(y, hard, zero_division=np.nan),
+                    "f1": f1_score(y, hard, zero_division=np.nan)}
+            for k, v in want.items():
+                assert np.float64(got[k]).tobytes() == np.float64(v).tobytes(), (k, got[k], v)
+    with pytest.raises(ValueError, match="target: must be 0"):
+        evaluate(np.array([0.5, 0.5]), np.array([0, 2]), np.array([0.0, 1.0]))
