@@ -137,15 +137,25 @@ def _run_main(script: str) -> int:
 
 @pytest.fixture(scope="session")
 def quick(tmp_path_factory):
-    """The quick-profile reproduction, computed once per test run (in this process) and
-    shared by the tests that read it: its run folder, its store (``cache``) and its
-    standard output. Tests that change the store work on a copy."""
-    tmp = tmp_path_factory.mktemp("quick")
-    code, out, err = run_script("reproduce", ["profile=quick", f"hydra.run.dir={tmp / 'a'}"],
-                                {"NAVFAIL_CACHE_DIR": str(tmp / "cache"),
-                                 "NAVFAIL_ROOT": str(ROOT)})
-    assert code == 0, err[-3000:]
-    return {"out": tmp / "a", "cache": tmp / "cache", "stdout": out}
+    """The quick-profile reproduction, computed once per test run and shared by the tests
+    that read it, in every test process: the first process to ask computes it, in its own
+    process, while the others wait on a file lock (``filelock``) and then read it. Its run
+    folder, its store (``cache``) and its standard output. Tests that change the store
+    work on a copy."""
+    from filelock import FileLock
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    tmp = shared / "quick"
+    with FileLock(str(shared / "quick.lock")):
+        done = tmp / "stdout.txt"
+        if not done.exists():
+            code, out, err = run_script(
+                "reproduce", ["profile=quick", f"hydra.run.dir={tmp / 'a'}"],
+                {"NAVFAIL_CACHE_DIR": str(tmp / "cache"), "NAVFAIL_ROOT": str(ROOT)})
+            assert code == 0, err[-3000:]
+            done.write_text(out)
+    return {"out": tmp / "a", "cache": tmp / "cache", "stdout": done.read_text()}
 
 
 #: The test files that take longest (measured), run first: under pytest-xdist's
@@ -153,11 +163,16 @@ def quick(tmp_path_factory):
 #: and the suite waits for it alone.
 LONGEST_FIRST = ("tests/test_reproduce.py", "tests/test_logs.py", "tests/test_hostile.py",
                  "tests/test_train.py", "tests/test_monitor.py")
+#: Files that read the quick reproduction without computing it: run last, so that the
+#: process that did not compute it has other files to run meanwhile
+LAST = ("tests/test_engines.py",)
 
 
 def pytest_collection_modifyitems(items: list) -> None:
     def rank(item) -> int:
         path = item.nodeid.split("::", 1)[0]
+        if path in LAST:
+            return len(LONGEST_FIRST) + 1
         return LONGEST_FIRST.index(path) if path in LONGEST_FIRST else len(LONGEST_FIRST)
 
     items.sort(key=rank)  # stable: each file keeps its own order

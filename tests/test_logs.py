@@ -1,11 +1,10 @@
 """Episode logs (Parquet) and ROS bags: the simulator as a producer, exact round trips,
 bad logs refused by name, bag import against the simulator's channels and labels,
-training on logs and bags, replay, and a submitit sweep."""
+training on logs and bags, and replay (sweeps over a log: tests/test_engines.py)."""
 
 import csv
 import json
 import math
-import subprocess
 
 import numpy as np
 import pyarrow as pa
@@ -375,40 +374,6 @@ def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_
                                                 f"hydra.run.dir={tmp_path / 'r3'}"],
                                      capsys, monkeypatch, script_env)
     assert code == 2 and "3 range readings per tick, the monitor reads 5" in err
-
-
-def _sweep_matches_a_run_here(launcher, exported, tmp_path, script_env, python):
-    """Two training jobs through ``launcher``; the fixed-weighting job gives what the
-    same run gives here (same seed, same bytes)."""
-    sweep = tmp_path / "sweep"
-    r = subprocess.run([python, str(ROOT / "scripts/train.py"), "-m", *launcher,
-                        f"hydra.sweep.dir={sweep}", "data=logs", f"data.path={exported}",
-                        *SMALL, "fold=0", "weighting=class_balanced,fixed"],
-                       env=script_env, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
-    res = [json.loads((sweep / str(k) / "metrics.json").read_text()) for k in (0, 1)]
-    assert [x["weighting"]["scheme"] for x in res] == ["class_balanced", "fixed"]
-    here = train_in_process(["data=logs", f"data.path={exported}", *SMALL, "fold=0",
-                             "weighting=fixed", "tensorboard=false",
-                             f"paths.cache_dir={tmp_path / 'cache'}"], tmp_path / "here")
-    assert res[1]["folds"][0]["hsr"] == here["folds"][0]["hsr"]
-    assert res[1]["folds"][0]["fpr"] == here["folds"][0]["fpr"]
-
-
-def test_submitit_local_sweep(exported, tmp_path, script_env, python):
-    """hydra-submitit-launcher's local executor (the same launcher family that submits
-    to SLURM as submitit_slurm)."""
-    _sweep_matches_a_run_here(["hydra/launcher=submitit_local",
-                               "hydra.launcher.timeout_min=10"],
-                              exported, tmp_path, script_env, python)
-
-
-def test_ray_sweep(exported, tmp_path, script_env, python):
-    """Ray tasks on a local 2-CPU cluster the sweep starts (``hydra/launcher=ray``,
-    navfail's Hydra plugin)."""
-    pytest.importorskip("ray", reason="the [cluster] extra (installed by the dev install)")
-    _sweep_matches_a_run_here(["hydra/launcher=ray", "hydra.launcher.ray.init.num_cpus=2"],
-                              exported, tmp_path, script_env, python)
 
 
 def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, capsys,

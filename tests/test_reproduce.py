@@ -422,18 +422,17 @@ def test_verdicts_follow_the_numbers():
     assert got["The adaptive extensi"]["status"] == "does not hold"  # CI includes zero
 
 
-def test_parallel_analyses_then_report(quick, tmp_path, script_env, python, capsys,
+def test_parallel_analyses_then_report(quick, tmp_path, script_env, capsys,
                                        monkeypatch):
     script_env = _store_copy(quick, tmp_path, script_env)
     for f in (tmp_path / "cache" / "reproduce" / "analyses").glob("*"):
         if f.name.startswith(("robustness-", "paired-")):
             f.unlink()  # these two analyses are computed again, in parallel
-    cmd = [python, str(ROOT / "scripts" / "reproduce.py"), "-m", "profile=quick",
-           "analysis=robustness,paired", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
-           f"hydra.sweep.dir={tmp_path}/sweep"]
-    r = subprocess.run(cmd, capture_output=True, text=True, env=script_env, cwd=ROOT,
-                       timeout=900)
-    assert r.returncode == 0, r.stderr[-3000:]
+    code, _, err = script_in_process(
+        "reproduce", ["-m", "profile=quick", "analysis=robustness,paired",
+                      "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+                      f"hydra.sweep.dir={tmp_path}/sweep"], capsys, monkeypatch, script_env)
+    assert code == 0, err[-3000:]
     assert (tmp_path / "sweep" / "0" / "REPRODUCTION.md").exists()
     assert (tmp_path / "sweep" / "1" / "REPRODUCTION.md").exists()
     r = reproduce_here(["analysis=report"], tmp_path / "report", script_env, capsys,
@@ -578,33 +577,6 @@ def _stored_runs(store) -> dict:
 def _tables(run_dir, names) -> dict:
     res = json.loads((run_dir / "results.json").read_text())
     return {n: (res[n]["tables"], res[n].get("facts")) for n in names}
-
-
-@pytest.mark.parametrize("launcher", [["launcher.workers=2"],
-                                      ["launcher=ray", "launcher.num_cpus=2"]],
-                         ids=["local_2_workers", "ray_local_cluster"])
-def test_every_launcher_stores_the_same_bytes(launcher, quick, tmp_path, script_env,
-                                              capsys, monkeypatch):
-    """The quick profile's ablation (five cross-validations) and closed loop (a task of
-    its own) on two local workers, the ablation on a local 2-CPU Ray cluster: every
-    stored array and every table as the quick profile computed them here, in one
-    process."""
-    ray = launcher[0] == "launcher=ray"
-    if ray:
-        pytest.importorskip("ray", reason="the [cluster] extra (installed by the dev install)")
-    # the closed loop's task is one engine's path like any other: on local workers only,
-    # to keep the suite short
-    names = ["ablation"] if ray else ["ablation", "closed_loop"]
-    r = reproduce_here([f"analysis=[{','.join(names)}]", *launcher], tmp_path / "a",
-                       script_env, capsys, monkeypatch)
-    assert r.returncode == 0, r.stderr[-3000:]
-    engine = "a local Ray cluster" if ray else "2 worker processes"
-    assert f"({engine}, 1 thread(s) each)" in r.stdout
-    assert ray or "analysis closed_loop: " in r.stdout  # a worker computed it
-    ours = _stored_runs(tmp_path / "cache")
-    theirs = _stored_runs(quick["cache"])
-    assert len(ours) == 5 and ours == {k: theirs[k] for k in ours}
-    assert _tables(tmp_path / "a", names) == _tables(quick["out"], names)
 
 
 def test_a_rerun_computes_only_what_is_missing(quick, tmp_path, script_env, capsys,
