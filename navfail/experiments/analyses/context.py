@@ -65,5 +65,12 @@ class Context:
         return run
 
     @property
+    def planning(self) -> bool:
+        """Whether this is a planning pass (:attr:`plan`): the analysis only lists the
+        cross-validations it reads, so it may stop once it has asked for the last one
+        instead of computing its tables and figures on stand-in predictions."""
+        return self.plan is not None
+
+    @property
     def analysis(self) -> dict[str, Any]:
         return self.cfg["analyses"]

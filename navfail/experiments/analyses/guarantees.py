@@ -61,10 +61,15 @@ def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]
     t = ctx.table(data)
     alphas = [float(a) for a in cfg["alphas"]]
     records, fpr_splits = [], {}
+    # every cross-validation first: a planning pass stops there
+    pooled = {(entry["model"], w): ctx.run(data, entry["model"], w).pooled()
+              for entry in runs for w in entry["weightings"]}
+    if ctx.planning:
+        return records, fpr_splits
     for entry in runs:
         model = entry["model"]
         for w in entry["weightings"]:
-            p, idx = ctx.run(data, model, w).pooled()
+            p, idx = pooled[(model, w)]
             for loss in cfg["losses"]:
                 r = crc_split_check(p, t.cost[idx], t.target[idx], t.group[idx], alphas,
                                     n_splits=int(cfg["n_splits"]),
@@ -93,6 +98,8 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
     t = ctx.table(data)
     alphas = [float(a) for a in cfg["alphas"]]
     records, fpr_splits = crc_records(ctx, data, runs, cfg)
+    if ctx.planning:
+        return {"tables": {}, "figures": [], "facts": {}}
     facts = {"alphas": alphas, "tolerance": TOLERANCE}
     feasible = [r for r in records if r["realized_risk_mean"] is not None]
     excess = [r["realized_risk_mean"] - r["alpha"] for r in feasible]
