@@ -161,18 +161,15 @@ def quick(tmp_path_factory):
 #: The test files that take longest (measured), run first: under pytest-xdist's
 #: ``loadfile`` a long file collected last starts when the other process is nearly done,
 #: and the suite waits for it alone.
-LONGEST_FIRST = ("tests/test_reproduce.py", "tests/test_logs.py", "tests/test_hostile.py",
-                 "tests/test_train.py", "tests/test_monitor.py")
-#: Files that read the quick reproduction without computing it: run last, so that the
-#: process that did not compute it has other files to run meanwhile
-LAST = ("tests/test_engines.py",)
+#: ``test_engines.py`` reads the quick reproduction that ``test_reproduce.py`` computes
+#: first: third, it usually follows it on the same process.
+LONGEST_FIRST = ("tests/test_reproduce.py", "tests/test_logs.py", "tests/test_engines.py",
+                 "tests/test_hostile.py", "tests/test_train.py", "tests/test_monitor.py")
 
 
 def pytest_collection_modifyitems(items: list) -> None:
     def rank(item) -> int:
         path = item.nodeid.split("::", 1)[0]
-        if path in LAST:
-            return len(LONGEST_FIRST) + 1
         return LONGEST_FIRST.index(path) if path in LONGEST_FIRST else len(LONGEST_FIRST)
 
     items.sort(key=rank)  # stable: each file keeps its own order
