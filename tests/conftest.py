@@ -148,11 +148,16 @@ def quick(tmp_path_factory):
     shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
     tmp = shared / "quick"
     with FileLock(str(shared / "quick.lock")):
-        done = tmp / "stdout.txt"
+        done, failed = tmp / "stdout.txt", shared / "quick.failed"
+        if failed.exists():  # another process computed it and failed: say so, once
+            pytest.fail(f"the quick reproduction failed in another test process:\n"
+                        f"{failed.read_text()[-3000:]}")
         if not done.exists():
             code, out, err = run_script(
                 "reproduce", ["profile=quick", f"hydra.run.dir={tmp / 'a'}"],
                 {"NAVFAIL_CACHE_DIR": str(tmp / "cache"), "NAVFAIL_ROOT": str(ROOT)})
+            if code != 0:
+                failed.write_text(err)
             assert code == 0, err[-3000:]
             done.write_text(out)
     return {"out": tmp / "a", "cache": tmp / "cache", "stdout": done.read_text()}

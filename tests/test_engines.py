@@ -6,12 +6,10 @@ worker processes start (and import navfail) once."""
 from __future__ import annotations
 
 import json
-import sys
-import types
 
 import pytest
 
-from tests.conftest import CHILD_THREADS, script_in_process, train_in_process
+from tests.conftest import CHILD_THREADS, ROOT, script_in_process, train_in_process
 from tests.test_logs import SMALL
 from tests.test_reproduce import _stored_runs, _tables, reproduce_here
 
@@ -20,10 +18,10 @@ from tests.test_reproduce import _stored_runs, _tables, reproduce_here
 def ray_here(tmp_path_factory):
     """A local 2-CPU Ray cluster started in this process (``ray.init``); the launcher and
     the sweep find it running and use it. Its workers get this process's thread share
-    and a cache folder of their own."""
+    the project root and a cache folder of their own."""
     ray = pytest.importorskip("ray", reason="the [cluster] extra (installed by the dev install)")
     with pytest.MonkeyPatch.context() as mp:  # what the cluster's processes inherit
-        for k, v in {**CHILD_THREADS,
+        for k, v in {**CHILD_THREADS, "NAVFAIL_ROOT": str(ROOT),
                      "NAVFAIL_CACHE_DIR": str(tmp_path_factory.mktemp("ray_cache"))}.items():
             mp.setenv(k, v)
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
@@ -71,34 +69,6 @@ def test_every_launcher_stores_the_same_bytes(which, request, quick, tmp_path, s
     theirs = _stored_runs(quick["cache"])
     assert len(ours) == 5 and ours == {k: theirs[k] for k in ours}
     assert _tables(tmp_path / "a", names) == _tables(quick["out"], names)
-
-
-def test_the_ray_engine_starts_a_local_cluster_or_joins_one(monkeypatch):
-    """Without a running cluster the engine starts a local one of ``num_cpus`` (no
-    dashboard) and shuts it down when done; with ``address`` it joins that cluster; with
-    one running it uses it and leaves it running (a stand-in for ``ray``: the real one
-    is started by the tests above)."""
-    from navfail.experiments.launchers import LauncherSettings, RayEngine
-
-    calls = []
-    fake = types.SimpleNamespace(
-        is_initialized=lambda: running[0],
-        init=lambda **kw: calls.append(("init", kw)),
-        shutdown=lambda: calls.append(("shutdown", {})),
-        remote=lambda **kw: (lambda f: f))
-    monkeypatch.setitem(sys.modules, "ray", fake)
-    for settings, up, want in (
-            ({"name": "ray", "num_cpus": 3}, False,
-             [("init", {"num_cpus": 3, "include_dashboard": False, "log_to_driver": False,
-                        "configure_logging": False}), ("shutdown", {})]),
-            ({"name": "ray", "address": "auto"}, False,
-             [("init", {"address": "auto", "log_to_driver": False,
-                        "configure_logging": False}), ("shutdown", {})]),
-            ({"name": "ray"}, True, [])):
-        running, calls[:] = [up], []
-        with RayEngine(LauncherSettings.from_dict(settings)):
-            pass
-        assert calls == want, settings
 
 
 def _sweep_matches_a_run_here(launcher, exported, tmp_path, script_env, capsys,

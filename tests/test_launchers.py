@@ -1,8 +1,11 @@
-"""The launchers' own rules: settings, a failing task, the threads of a task. The same
-bytes under every engine: ``tests/test_reproduce.py`` (it shares the quick profile's
-store)."""
+"""The launchers' own rules: settings, a failing task, the threads of a task, the Ray
+engine's start, join and shutdown (a stand-in for Ray). The same bytes under every
+engine: ``tests/test_engines.py`` (against the quick profile's store)."""
 
 from __future__ import annotations
+
+import sys
+import types
 
 import numpy as np
 import pytest
@@ -60,3 +63,31 @@ def test_task_threads_are_set_and_restored():
         assert torch.get_num_threads() == 1 and numba.get_num_threads() == 1
         assert np.ones(4).sum() == 4
     assert (torch.get_num_threads(), numba.get_num_threads()) == before
+
+
+def test_the_ray_engine_starts_a_local_cluster_or_joins_one(monkeypatch):
+    """Without a running cluster the engine starts a local one of ``num_cpus`` (no
+    dashboard) and shuts it down when done; with ``address`` it joins that cluster; with
+    one running it uses it and leaves it running (a stand-in for ``ray``: the real one
+    is started by the tests above)."""
+    from navfail.experiments.launchers import RayEngine
+
+    calls = []
+    fake = types.SimpleNamespace(
+        is_initialized=lambda: running[0],
+        init=lambda **kw: calls.append(("init", kw)),
+        shutdown=lambda: calls.append(("shutdown", {})),
+        remote=lambda **kw: (lambda f: f))
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    for settings, up, want in (
+            ({"name": "ray", "num_cpus": 3}, False,
+             [("init", {"num_cpus": 3, "include_dashboard": False, "log_to_driver": False,
+                        "configure_logging": False}), ("shutdown", {})]),
+            ({"name": "ray", "address": "auto"}, False,
+             [("init", {"address": "auto", "log_to_driver": False,
+                        "configure_logging": False}), ("shutdown", {})]),
+            ({"name": "ray"}, True, [])):
+        running, calls[:] = [up], []
+        with RayEngine(LauncherSettings.from_dict(settings)):
+            pass
+        assert calls == want, settings

@@ -29,9 +29,11 @@ def evaluate(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
     >>> r["hsr"], r["missed_cost"], r["collision_recall"]
     (0.5, 5.0, 1.0)
     """
-    p = np.asarray(proba, dtype=np.float64)
-    y = np.asarray(target).astype(np.int64)
-    c = np.asarray(cost, dtype=np.float64)
+    p = np.asarray(proba, dtype=np.float64).reshape(-1)
+    y = np.asarray(target).astype(np.int64).reshape(-1)
+    c = np.asarray(cost, dtype=np.float64).reshape(-1)
+    if not len(p) == len(y) == len(c):
+        raise ConfigError(f"proba, target, cost: lengths differ ({len(p)}, {len(y)}, {len(c)})")
     lv = levels or CostLevels()
     high, collision = lv.high_severity, lv.collision
     positive = y == 1

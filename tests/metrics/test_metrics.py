@@ -262,3 +262,8 @@ def test_evaluate_gives_scikit_learns_standard_metrics_bit_for_bit():
                 assert np.float64(got[k]).tobytes() == np.float64(v).tobytes(), (k, got[k], v)
     with pytest.raises(ValueError, match="target: must be 0"):
         evaluate(np.array([0.5, 0.5]), np.array([0, 2]), np.array([0.0, 1.0]))
+    with pytest.raises(ValueError, match="lengths differ"):
+        evaluate(np.zeros(3), np.zeros(2, np.int64), np.zeros(3))
+    p, y = rng.random(50), np.arange(50) % 2  # a column of probabilities: a flat vector
+    c = np.where(y > 0, 25.0, 0.0)
+    assert evaluate(p[:, None], y, c) == evaluate(p, y, c)
