@@ -121,8 +121,13 @@ class VectorNavigation:
         lowest row that has it, :attr:`lineage`) and, for each of ``rows``, its place in
         ``heads``, so that ``f(heads)[inverse]`` is ``f(rows)`` for any function of the
         history (window features, a monitor's probability)."""
-        heads, inverse = np.unique(self.lineage[np.asarray(rows)], return_inverse=True)
-        return heads, inverse.ravel()
+        lin = self.lineage[np.asarray(rows)]
+        mark = np.zeros(self.n, np.bool_)  # linear in the rows, not a sort
+        mark[lin] = True
+        heads = np.flatnonzero(mark)
+        place = np.empty(self.n, np.int64)
+        place[heads] = np.arange(len(heads))
+        return heads, place[lin]
 
     def _split_lineages(self, v: np.ndarray, w: np.ndarray, rows: np.ndarray) -> None:
         """Rows (of ``rows``) commanded otherwise than their lineage's lowest row start

@@ -124,9 +124,8 @@ class Tick:
             live = np.flatnonzero(self.active)
             out = np.zeros((self.venv.n, len(FEATURE_NAMES)), dtype=np.float32)
             if len(live):  # computed once per distinct history, copied to its copies
-                heads = live[self.venv.lineage[live] == live]
-                out[heads] = st.features(heads if len(heads) < self.venv.n else None)
-                out[live] = out[self.venv.lineage[live]]
+                heads, inverse = self.venv.distinct(live)
+                out[live] = st.features(heads if len(heads) < self.venv.n else None)[inverse]
             self._features[key] = out
         return self._features[key]
 
