@@ -135,6 +135,26 @@ def _run_main(script: str) -> int:
     return 0
 
 
+@pytest.fixture(scope="module")
+def sim():
+    """40 simulated episodes of the primary configuration: ``(config, episodes)``."""
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 40})
+    return cfg, simulate(cfg, 0)
+
+
+@pytest.fixture(scope="module")
+def exported(sim, tmp_path_factory):
+    """The episodes of :func:`sim` as a Parquet episode log."""
+    from navfail.data import logs, sim_recordings
+
+    cfg, ep = sim
+    path = tmp_path_factory.mktemp("log") / "sim.parquet"
+    logs.write_log(path, sim_recordings.log_from_episodes(ep, cfg))
+    return path
+
+
 @pytest.fixture(scope="session")
 def quick(tmp_path_factory):
     """The quick-profile reproduction, computed once per test run and shared by the tests

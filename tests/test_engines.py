@@ -30,18 +30,6 @@ def ray_here(tmp_path_factory):
     ray.shutdown()
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    """40 simulated episodes as a Parquet episode log."""
-    from navfail.data import logs, sim_recordings
-    from navfail.sim import SimConfig, simulate
-
-    cfg = SimConfig.from_dict({"n_episodes": 40})
-    path = tmp_path_factory.mktemp("log") / "sim.parquet"
-    logs.write_log(path, sim_recordings.log_from_episodes(simulate(cfg, 0), cfg))
-    return path
-
-
 def _launcher(which, request):
     if which == "ray":
         request.getfixturevalue("ray_here")

@@ -15,26 +15,12 @@ import torch
 from navfail.checks import ConfigError
 from navfail.data import bags, logs, sim_recordings
 from navfail.data.simulated import build_sim_table
-from navfail.sim import SimConfig, simulate
+from navfail.sim import simulate
 from tests.conftest import ROOT, script_in_process, train_in_process
 
 TOPICS = {"odom": "/odom", "scan": "/scan", "cmd": "/cmd_vel", "clearance": "/clearance",
           "contact": "/bumper", "path": "/plan"}
 SMALL = ["data.windows.n_normal=1500", "model=lr", "model.max_epochs=5"]
-
-
-@pytest.fixture(scope="module")
-def sim():
-    cfg = SimConfig.from_dict({"n_episodes": 40})
-    return cfg, simulate(cfg, 0)
-
-
-@pytest.fixture(scope="module")
-def exported(sim, tmp_path_factory):
-    cfg, ep = sim
-    path = tmp_path_factory.mktemp("log") / "sim.parquet"
-    logs.write_log(path, sim_recordings.log_from_episodes(ep, cfg))
-    return path
 
 
 @pytest.fixture(scope="module")
