@@ -6,6 +6,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from navfail.checks import ConfigError
 from navfail.experiments.analyses.verdicts import closed_loop_verdict
 from navfail.experiments.closed_loop.lockstep import (
     AlertSource,
@@ -282,6 +283,35 @@ def test_many_conditions_at_once_drive_each_as_alone(setup):
         for field in ("steps", "collided", "reached", "near_miss_steps", "slowed"):
             assert getattr(got, field).tolist() == getattr(alone, field).tolist(), field
     assert together[0].slowed.sum() < together[1].slowed.sum() < together[4].slowed.sum()
+
+
+@pytest.mark.parametrize("mode", ["scale", "fallback"])
+def test_shorter_limits_read_off_one_long_drive_equal_their_own_drives(setup, mode):
+    """A drive's outcomes at a shorter step limit, read off the longer drive as it passes
+    it (the oracle, whose look-ahead stops at the limit, driven again), are those of a
+    drive with that limit: the paper's 500-step sensitivity row costs no second drive."""
+    from dataclasses import replace
+
+    from navfail.experiments.closed_loop.lockstep import run_conditions_at
+
+    cfg, monitor = setup
+    lr = LearnedMonitor(monitor, 0.5, "lr")
+    conds = [Condition(AlertSource()), Condition(AlwaysOn()), Condition(lr),
+             Condition(lr.at(0.9, "lr 0.9")), Condition(OracleMonitor(50, 2)),
+             Condition(OracleMonitor(50, 3))]
+    limits = (1, 2, 60, 150, 400)
+    got = run_conditions_at(cfg, 1, N, conds, Policy(mode, 0.3), limits)
+    assert sorted(got) == list(limits)
+    for limit in limits:
+        alone = run_conditions(replace(cfg, world=replace(cfg.world, max_steps=limit)), 1, N,
+                               conds, Policy(mode, 0.3))
+        for c, a, b in zip(conds, got[limit], alone, strict=True):
+            for f in ("steps", "collided", "reached", "near_miss_steps", "slowed", "goal"):
+                assert getattr(a, f).tolist() == getattr(b, f).tolist(), (limit, c.source.name,
+                                                                          f)
+    assert got[150][0].reached.sum() < got[400][0].reached.sum()  # the limit bites
+    with pytest.raises(ConfigError, match="limits"):
+        run_conditions_at(cfg, 1, N, conds, Policy(mode, 0.3), [0])
 
 
 def test_fallback_always_on_is_the_primary_controller(setup):

@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,7 @@ from navfail.experiments.closed_loop.lockstep import (
     drive_threads,
     pareto,
     run_conditions,
+    run_conditions_at,
     summarize,
 )
 from navfail.experiments.monitors import monitor_from_fold
@@ -323,16 +325,26 @@ def _baselines(s: ClosedLoopSettings, horizon: int) -> list[Recipe]:
 
 
 def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
-          policy: Policy, maps: str, max_steps: int) -> tuple[list[dict], list[Outcome]]:
-    """Every recipe under ``policy`` on one map set at one time limit, in one lockstep run;
-    a record and a (seed-averaged) per-episode outcome per recipe."""
-    cfg = _world(sim_cfg, max_steps, s.heldout_layout_seed if maps == "held-out" else None)
+          policy: Policy, maps: str, limits: Sequence[int]
+          ) -> dict[int, tuple[list[dict], list[Outcome]]]:
+    """Every recipe under ``policy`` on one map set at each time limit of ``limits``, in
+    one lockstep run to the longest (:func:`run_conditions_at`); per limit, a record and
+    a (seed-averaged) per-episode outcome per recipe."""
+    cfg = _world(sim_cfg, max(limits), s.heldout_layout_seed if maps == "held-out"
+                 else None)
     graded = policy.mode == "graded"
     todo = [r for r in all_recipes if not graded or all(x.graded for x in r.sources)]
     # each source holds its own frozen threshold; a recipe's sources are its seeds
     conds = [Condition(src) for r in todo for src in r.sources]
     with drive_threads(threads_of(s)):
-        outs = run_conditions(cfg, s.eval_seed, s.n_episodes, conds, policy)
+        by_limit = run_conditions_at(cfg, s.eval_seed, s.n_episodes, conds, policy, limits)
+    return {limit: _records(sim_cfg, s, todo, outs, policy, maps, limit)
+            for limit, outs in by_limit.items()}
+
+
+def _records(sim_cfg: SimConfig, s: ClosedLoopSettings, todo: list[Recipe],
+             outs: list[Outcome], policy: Policy, maps: str, max_steps: int
+             ) -> tuple[list[dict], list[Outcome]]:
     per, k = [], 0
     for r in todo:
         per.append(Outcome.mean(outs[k:k + len(r.sources)]))
@@ -502,21 +514,35 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
     runs = [("seen", s.max_steps)]
     if s.heldout_layout_seed is not None:
         runs.append(("held-out", s.max_steps))
-    if s.sensitivity_max_steps is not None and s.sensitivity_max_steps != s.max_steps:
-        runs.append(("seen", s.sensitivity_max_steps))
+    sensitivity = (s.sensitivity_max_steps if s.sensitivity_max_steps not in (None,
+                                                                               s.max_steps)
+                   else None)
     records: list[dict[str, Any]] = []
     episodes: dict[str, np.ndarray] = {}
-    for maps, limit in runs:
-        # the sensitivity limit runs the first response only (its question is the limit)
-        for p in policies if limit == s.max_steps else policies[:1]:
-            recs, per = drive(sim_cfg, s, all_recipes, p, maps, limit)
-            for rec, o in zip(recs, per, strict=True):
-                i = len(records)
-                rec["id"] = i
-                records.append(rec)
-                episodes[f"{i}/contact"] = np.asarray(o.collided, np.float64)
-                episodes[f"{i}/success"] = np.asarray(o.reached, np.float64)
-                print(row_text(rec), flush=True)
+
+    def add(recs: list[dict], per: list[Outcome]) -> None:
+        for rec, o in zip(recs, per, strict=True):
+            i = len(records)
+            rec["id"] = i
+            records.append(rec)
+            episodes[f"{i}/contact"] = np.asarray(o.collided, np.float64)
+            episodes[f"{i}/success"] = np.asarray(o.reached, np.float64)
+            print(row_text(rec), flush=True)
+
+    later = None
+    for maps, _ in runs:
+        for i, p in enumerate(policies):
+            # the sensitivity limit: the first response on seen maps (its question is the
+            # limit), read off the same drive
+            extra = (sensitivity,) if sensitivity is not None and maps == "seen" and i == 0 \
+                else ()
+            by_limit = drive(sim_cfg, s, all_recipes, p, maps, (s.max_steps, *extra))
+            add(*by_limit[s.max_steps])
+            if extra:
+                later = by_limit[sensitivity]
+    if later is not None:
+        runs.append(("seen", sensitivity))
+        add(*later)
     for maps, limit in runs:  # the oracle is privileged: never on the frontier
         group = [r for r in records if r["maps"] == maps and r["max_steps"] == limit]
         fair = [r for r in group if r["kind"] != "oracle"]

@@ -143,6 +143,8 @@ class AlertSource:
     threshold = 0.5
     #: whether the probability is graded (a ``graded`` response needs one)
     graded = False
+    #: whether the probabilities depend on the step limit (a look-ahead that stops there)
+    sees_limit = False
 
     @property
     def scorer(self) -> AlertSource:
@@ -186,6 +188,7 @@ class OracleMonitor(AlertSource):
     the frontier: it knows the future of the nominal controller, not of the response."""
 
     kind = "oracle"
+    sees_limit = True  # its rollout ends at the step limit
 
     def __init__(self, horizon: int = 50, min_level: int = 1) -> None:
         if min_level not in (1, 2, 3):
@@ -372,8 +375,46 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
     differ, and each distinct history is simulated and scored once
     (:class:`~navfail.sim.vector_env.VectorNavigation`); ``share_histories=False``
     simulates every row, for the same outcomes."""
+    return _drive(cfg, seed, n_episodes, conditions, policy, on_tick, share_histories)[0]
+
+
+def run_conditions_at(cfg: SimConfig, seed: int, n_episodes: int,
+                      conditions: Sequence[Condition], policy: Policy,
+                      limits: Sequence[int]) -> dict[int, list[Outcome]]:
+    """:func:`run_conditions` at each step limit of ``limits`` (``cfg``'s own is not
+    used), from one drive to the longest. A drive that stops at limit L is the first L
+    steps of a longer one (the same episodes, states and decisions), so the shorter
+    limits' outcomes are read off the long drive as it passes them; only sources whose
+    probabilities depend on the limit (``sees_limit``: the oracle, whose look-ahead
+    stops there) are driven again at each shorter limit. Equal to one
+    :func:`run_conditions` per limit (``tests/test_closed_loop.py``)."""
+    wanted = sorted({check_int("limits", x, low=1) for x in limits})
+    if not wanted:
+        raise ConfigError("limits: at least one step limit needed")
+
+    def at(limit: int) -> SimConfig:
+        return replace(cfg, world=replace(cfg.world, max_steps=limit))
+
+    last, earlier = _drive(at(wanted[-1]), seed, n_episodes, conditions, policy,
+                           snapshot_at=tuple(wanted[:-1]))
+    out = {wanted[-1]: last, **earlier}
+    again = [j for j, c in enumerate(conditions) if c.source.scorer.sees_limit]
+    for limit in wanted[:-1] if again else ():
+        redo = run_conditions(at(limit), seed, n_episodes, [conditions[j] for j in again],
+                              policy)
+        for j, o in zip(again, redo, strict=True):
+            out[limit][j] = o
+    return out
+
+
+def _drive(cfg: SimConfig, seed: int, n_episodes: int, conditions: Sequence[Condition],
+           policy: Policy, on_tick: Callable[[Tick, np.ndarray], None] | None = None,
+           share_histories: bool = True, snapshot_at: tuple[int, ...] = ()
+           ) -> tuple[list[Outcome], dict[int, list[Outcome]]]:
+    """:func:`run_conditions`, and the outcomes as a drive with each shorter step limit
+    of ``snapshot_at`` would have ended them."""
     if not conditions:
-        return []
+        return [], {limit: [] for limit in snapshot_at}
     if policy.mode == "graded" and not all(c.source.graded for c in conditions):
         raise ConfigError("policy.mode: graded needs a monitor's probability")
     k = len(conditions)
@@ -404,6 +445,18 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
     prob = np.zeros(n)
     ready = np.zeros(n, dtype=bool)
     s = policy.speed_scale
+    term_contact = bool(cfg.terminate_on_contact)
+
+    def outcomes() -> list[Outcome]:
+        """Each condition's outcome if the drive ended now (copies)."""
+        reached = venv.terminated & ~collided
+        goal = venv.terminated & ~(collided & term_contact)
+        return [Outcome(*(a[j * n_episodes:(j + 1) * n_episodes].copy()
+                          for a in (steps, collided, reached, near, slowed, goal)))
+                for j in range(k)]
+
+    taken: dict[int, list[Outcome]] = {}
+    it = 0
     while venv.active.any():
         act = venv.active.copy()
         tick.advance(rows, act)
@@ -437,11 +490,12 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
         near += sev == labels.NEAR_MISS
         collided |= sev == labels.COLLISION
         rows, cmd = venv.rows(), venv.commands()
-    reached = venv.terminated & ~collided
-    goal = venv.terminated & ~(collided & bool(cfg.terminate_on_contact))
-    return [Outcome(*(a[j * n_episodes:(j + 1) * n_episodes]
-                      for a in (steps, collided, reached, near, slowed, goal)))
-            for j in range(k)]
+        # a drive with limit L ends every running episode after this step at tick L - 2
+        for limit in [x for x in snapshot_at if max(x - 2, 0) == it and x not in taken]:
+            taken[limit] = outcomes()
+        it += 1
+    final = outcomes()
+    return final, {limit: taken.get(limit, final) for limit in snapshot_at}
 
 
 def summarize(out: Outcome, dt: float, n_boot: int = 1000, seed: int = 0,
