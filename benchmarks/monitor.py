@@ -226,17 +226,24 @@ def _bench_trees(table, raw, push: dict, calls: int) -> dict:
         sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
         windows = raw.numpy()[:, None]
         whole = _call_latency_us(lambda x, s=sess: s.run(None, {"raw": x}), windows, calls)
-        sm = StreamingMonitor(path)  # its ensemble runs on one thread
+        sm = StreamingMonitor(path)  # the compiled walk of its ensemble
+        assert sm.tree.compiled, f"{name}: the compiled walk does not read this ensemble"
         lat = _call_latency_us(sm.push, steps, calls)
+        sm.reset()
+        sm.tree.walk = None  # the baseline: the ensemble in ONNX Runtime (one thread)
+        lat_ort = _call_latency_us(sm.push, steps, calls)
         row = {"window_p50_us": float(np.percentile(whole, 50)),
                "push_p50_us": float(np.percentile(lat, 50)),
-               "push_p99_us": float(np.percentile(lat, 99))}
+               "push_p99_us": float(np.percentile(lat, 99)),
+               "push_onnxruntime_p50_us": float(np.percentile(lat_ort, 50))}
         row["push_over_mlp_push"] = row["push_p50_us"] / mlp
         out[name] = row
         print(f"  {name:<7} tree monitor (ONNX) whole window p50 {row['window_p50_us']:6.1f} us"
               f" | StreamingMonitor.push p50 {row['push_p50_us']:6.1f} us  p99 "
               f"{row['push_p99_us']:6.1f} us | push / MLP push {row['push_over_mlp_push']:.2f}x "
-              "(target <= 1.5x)")
+              f"(target <= 1.5x) | ensemble in ONNX Runtime: push p50 "
+              f"{row['push_onnxruntime_p50_us']:6.1f} us, "
+              f"{row['push_onnxruntime_p50_us'] / row['push_p50_us']:.2f}x the compiled walk's")
     return out
 
 

@@ -125,6 +125,51 @@ def test_training_writes_tree_checkpoints_that_carry_the_fold_metrics(tmp_path):
     json.dumps(record)  # plain data
 
 
+@pytest.mark.parametrize("model", ["xgb", "rf"])
+def test_the_compiled_walk_scores_the_files_ensemble_as_onnx_runtime(fold, model, tmp_path,
+                                                                      xgb_monitor):
+    """The streaming scorer's compiled walk of the file's own ensemble gives ONNX
+    Runtime's probability on 10,000 edge-case windows and on features that sit exactly on
+    split thresholds; a feature that is not a number goes to ONNX Runtime."""
+    from navfail.features import FeatureExtractor
+    from navfail.monitor.export import export_monitor
+    from navfail.monitor.inputs import clean_array
+    from navfail.monitor.meta import FoldScalers
+    from navfail.monitor.trees import TreeScorer, load_tree_monitor
+
+    if model == "xgb":
+        res, _, out = xgb_monitor
+    else:
+        res, est = _trained(fold, model, tmp_path)
+        out = export_monitor(est.best_checkpoint_, tmp_path / "rf.monitor.onnx", fmt="onnx")
+    graph, meta = load_tree_monitor(out)
+    scorer = TreeScorer(graph, FoldScalers.from_dict(meta["scalers"], "scalers"))
+    assert scorer.compiled
+    x = _edge_windows(fold.raw[res.test_idx])
+    clean = clean_array(x.reshape(-1, x.shape[2]), 5.0).reshape(x.shape)
+    with torch.no_grad():
+        feats = FeatureExtractor(**meta["feature_config"])(torch.from_numpy(clean)).numpy()
+    got = np.array([scorer(f) for f in feats.astype(np.float64)])
+    ref = np.array([scorer.library(f) for f in feats.astype(np.float64)])
+    assert np.abs(got - ref).max() <= 1e-6
+    # standardised features exactly on the ensemble's own thresholds: "<" against "<="
+    plain = FoldScalers.from_dict({**meta["scalers"], "feature_mean": [0.0] * 21,
+                                   "feature_std": [1.0] * 21}, "scalers")
+    unit = TreeScorer(graph, plain)
+    ens = unit.walk
+    inner = ens.nodes[:, 1] != np.arange(len(ens.nodes))
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        z = rng.standard_normal(21)
+        for f in range(21):
+            on = ens.thresholds[inner & (ens.nodes[:, 0] == f)]
+            if len(on) and rng.random() < 0.7:
+                z[f] = on[rng.integers(len(on))]
+        assert abs(unit(z) - unit.library(z)) <= 1e-6
+    z[3] = np.nan
+    assert np.isnan(ens(z, unit.scale)) and unit(z) == unit.library(z)
+
+
 def test_a_tree_monitor_streams(fold, tmp_path, xgb_monitor):
     """StreamingMonitor runs a tree monitor file step by step (incremental features, the
     file's own ensemble) and agrees with the whole-window graph."""

@@ -254,13 +254,17 @@ def export_tree_monitor(ckpt: str | Path, out: str | Path, threshold: float | No
 
 class TreeScorer:
     """The ensemble of a tree monitor file, on one window's features at a time: the
-    fold's scaler (the training's float32 operations), then the ensemble's own ONNX
-    subgraph in ONNX Runtime. For :class:`~navfail.monitor.streaming.StreamingMonitor`."""
+    fold's scaler (the training's float32 operations), then the file's own ensemble,
+    walked by one compiled call (:mod:`navfail.monitor.tree_walk`), or in ONNX Runtime
+    where the walk does not read it (``compiled`` False) or a feature is not a number.
+    For :class:`~navfail.monitor.streaming.StreamingMonitor`."""
 
     def __init__(self, model: Any, scalers: FoldScalers) -> None:
         import onnxruntime as ort
         from onnx.shape_inference import infer_shapes
         from onnx.utils import Extractor
+
+        from navfail.monitor.tree_walk import compile_ensemble
 
         # the ensemble reads "features_in" (the front's features, cast to its input type)
         sub = Extractor(infer_shapes(model)).extract_model(["features_in"],
@@ -273,8 +277,23 @@ class TreeScorer:
         self.dtype = np.float64 if elem == 11 else np.float32  # 11: TensorProto.DOUBLE
         self.mean = np.asarray(scalers.feature_mean, np.float32)
         self.std = np.asarray(scalers.feature_std, np.float32)
+        self.scale = np.stack([self.mean, self.std])
+        self.walk = compile_ensemble(sub, self.session)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled walk scores the ensemble."""
+        return self.walk is not None
 
     def __call__(self, features: list[float] | np.ndarray) -> float:
+        if self.walk is not None:
+            p = self.walk(np.asarray(features, np.float64), self.scale)
+            if p == p:
+                return p
+        return self.library(features)
+
+    def library(self, features: list[float] | np.ndarray) -> float:
+        """The same probability from ONNX Runtime."""
         z = (np.asarray(features, np.float32) - self.mean) / self.std
         p = self.session.run(["trees/probabilities"],
                              {"features_in": z.astype(self.dtype)[None]})[0]
