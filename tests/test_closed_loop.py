@@ -314,6 +314,28 @@ def test_shorter_limits_read_off_one_long_drive_equal_their_own_drives(setup, mo
         run_conditions_at(cfg, 1, N, conds, Policy(mode, 0.3), [0])
 
 
+def test_counterfactual_rates_split_the_time_on_by_what_each_state_needed(setup):
+    """Each running tick labelled by the nominal controller's future: the oracle of the
+    same target responds on exactly the positive ticks, the response always on on all,
+    no monitor on none; the outcomes are the drive's own."""
+    from navfail.experiments.closed_loop.anatomy import counterfactual_rates
+
+    cfg, monitor = setup
+    conds = [Condition(AlertSource()), Condition(AlwaysOn()), Condition(OracleMonitor(50, 1)),
+             Condition(LearnedMonitor(monitor, 0.5, "lr"))]
+    outs, rates = counterfactual_rates(cfg, 1, N, conds, Policy("scale", 0.3), 50)
+    alone = run_conditions(cfg, 1, N, conds, Policy("scale", 0.3))
+    for a, b in zip(outs, alone, strict=True):
+        assert a.steps.tolist() == b.steps.tolist() and a.slowed.tolist() == b.slowed.tolist()
+    none, always, oracle, lr = rates
+    assert none["in_loop_fpr"] == none["in_loop_tpr"] == 0.0 < none["positive_share"]
+    assert always["in_loop_fpr"] == always["in_loop_tpr"] == 1.0
+    assert oracle["in_loop_fpr"] == 0.0 and oracle["in_loop_tpr"] == 1.0
+    for r, o in zip(rates, outs, strict=True):  # every running tick is counted once
+        assert r["ticks"] == float((o.steps - 1).sum())
+    assert 0.0 < lr["in_loop_tpr"] <= 1.0
+
+
 def test_fallback_always_on_is_the_primary_controller(setup):
     """An alert that never goes off hands every tick to the fallback controller: the
     episodes are then exactly those of the same scenario simulated with the primary

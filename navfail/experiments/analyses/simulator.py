@@ -81,6 +81,9 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
         "threshold": cell(r["threshold"]), "slowed_fraction": cell(r["slowed_fraction"]),
         "offline_fpr": cell(r["offline_fpr"]),
         "alert_over_offline_fpr": cell(r["alert_over_offline_fpr"]),
+        "in_loop_positive_share": cell(r["in_loop_positive_share"]),
+        "in_loop_fpr": cell(r["in_loop_fpr"]),
+        "in_loop_fpr_over_offline_fpr": cell(r["in_loop_fpr_over_offline_fpr"]),
         "episodes_in_contact": cell(r["episodes_in_contact"]),
         "success_rate": cell(r["success_rate"]),
         "extra_time_p50_s": cell(r["extra_time_p50_s"]),
@@ -155,9 +158,14 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
             "Beyond the paper: on-policy retraining, round by round (each round's monitor on "
             "the evaluation episodes)", ["round"],
             ["training_windows", "on_policy_windows", "threshold", "slowed_fraction",
-             "offline_fpr", "alert_over_offline_fpr", "episodes_in_contact", "success_rate",
-             "extra_time_p50_s", "extra_time_p90_s"], round_rows,
-            (verdict.get("q3") or {}).get("text", ""))} if round_rows else {})},
+             "offline_fpr", "alert_over_offline_fpr", "in_loop_positive_share",
+             "in_loop_fpr", "in_loop_fpr_over_offline_fpr", "episodes_in_contact",
+             "success_rate", "extra_time_p50_s", "extra_time_p90_s"], round_rows,
+            (verdict.get("q3") or {}).get("text", "") + " in_loop_positive_share: the "
+            "share of the monitor's running ticks in which the nominal controller, driving "
+            "on from that state, would meet a failure within the horizon (the training "
+            "target); in_loop_fpr: the share of the other ticks in which the response was "
+            "on, the in-loop counterpart of the offline FPR.")} if round_rows else {})},
         "figures": ["closed_loop.png"],
         "facts": {"verdict": {k: v for k, v in verdict.items() if k != "groups"},
                   "groups": verdict["groups"], "n_conditions": len(records)}}

@@ -598,7 +598,13 @@ def adapt_verdict(adapt: dict, settings: Any) -> dict[str, Any]:
             f"(paired 95 % CI {ds['lo'] / len(ep['0/success']):+.3f} to "
             f"{ds['hi'] / len(ep['0/success']):+.3f}), contacts {dc['diff']:+.0f} (CI "
             f"{dc['lo']:+.0f} to {dc['hi']:+.0f}): {outcome}. Target (alert share <= 1.5x the "
-            f"offline FPR by round 3): {'met at round ' + str(met[0]) if met else 'not met'}.")
+            f"offline FPR by round 3): {'met at round ' + str(met[0]) if met else 'not met'}. "
+            "Measured beside it, by the counterfactual label of every tick: "
+            + "; ".join(f"round {r['round']}: {r['in_loop_positive_share']:.3f} of the ticks "
+                        "would meet a failure without a response, the response on in "
+                        f"{r['in_loop_fpr']:.3f} of the others "
+                        f"({r['in_loop_fpr_over_offline_fpr']:.1f}x the offline FPR) and "
+                        f"{r['in_loop_tpr']:.3f} of those" for r in rounds) + ".")
     return {"outcome": outcome, "success": ds, "contacts": dc, "target_met_round":
             met[0] if met else None, "text": text}
 

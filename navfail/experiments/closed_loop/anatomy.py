@@ -6,6 +6,11 @@ whether the nominal controller, driving on from there, would meet a near-miss or
 not is one the state did not need), whether the true clearance is opening (larger than a
 tick before), and the true clearance itself. Set side by side for a learned monitor and a
 hand rule, they say what the rule sees that the monitor misses.
+
+:func:`counterfactual_rates` labels every running tick the same way (positive when the
+nominal controller would meet any failure within the horizon: the monitors' training
+target), so a monitor's share of time on splits into the states that needed a response
+and those that did not: its false-alarm and detection rates in the loop.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from navfail import labels
 from navfail.experiments.closed_loop.lockstep import (
     AlertSource,
     Condition,
+    Outcome,
     Policy,
     Tick,
     drive_threads,
@@ -71,3 +77,32 @@ def responding_states(cfg: SimConfig, seed: int, n_episodes: int,
                     "clearance_opening": float(opening[j] / n),
                     "median_clearance_m": float(np.median(c)) if len(c) else float("nan")})
     return out
+
+
+def counterfactual_rates(cfg: SimConfig, seed: int, n_episodes: int,
+                         conditions: list[Condition], policy: Policy, horizon: int
+                         ) -> tuple[list[Outcome], list[dict[str, float]]]:
+    """:func:`~navfail.experiments.closed_loop.lockstep.run_conditions`, and per condition
+    the counterfactual labels of the states it drove through: each running tick is
+    positive when the nominal controller, driving on from that state, would meet any
+    failure within ``horizon`` steps (the oracle's lookahead). Per condition: its
+    running ticks, the share of them positive, the share of the negative ones in which
+    the response was on (``in_loop_fpr``) and of the positive ones (``in_loop_tpr``)."""
+    k = len(conditions)
+    counts = np.zeros((k, 4))  # ticks, positive, responding on negative, on positive
+
+    def record(tick: Tick, active: np.ndarray) -> None:
+        pos = tick.venv.lookahead(horizon, active) >= labels.PATH_DEVIATION
+        on = tick.responding & active
+        for j in range(k):
+            s = slice(j * n_episodes, (j + 1) * n_episodes)
+            a, p, o = active[s], pos[s], on[s]
+            counts[j] += (a.sum(), (p & a).sum(), (o & ~p).sum(), (o & p).sum())
+
+    outs = run_conditions(cfg, seed, n_episodes, conditions, policy, on_tick=record)
+    rates = []
+    for ticks, positive, false_on, true_on in counts:
+        rates.append({"ticks": float(ticks), "positive_share": positive / max(ticks, 1.0),
+                      "in_loop_fpr": false_on / max(ticks - positive, 1.0),
+                      "in_loop_tpr": true_on / max(positive, 1.0)})
+    return outs, rates

@@ -44,7 +44,6 @@ from navfail.experiments.closed_loop.lockstep import (
     TreeMonitor,
     drive_threads,
     pareto,
-    run_conditions,
     run_conditions_at,
     summarize,
 )
@@ -387,6 +386,7 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
     if not a.rounds:
         return None
     from navfail.experiments.closed_loop.adapt import add_windows, collect
+    from navfail.experiments.closed_loop.anatomy import counterfactual_rates
 
     mc = OmegaConf.to_container(cfg.models, resolve=True)[a.model]
     seed = s.train_seeds[0]
@@ -404,20 +404,27 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
         offline = trained.offline_fpr(thr)
         src = trained.make(thr, f"{a.model} {a.weighting} FPR {a.target_fpr:g} round {r}")
         with drive_threads(threads_of(s)):
-            base, out = run_conditions(evaluate_on, s.eval_seed, s.n_episodes,
-                                       [Condition(AlertSource()), Condition(src)], policy)
+            (base, out), (_, cf) = counterfactual_rates(
+                evaluate_on, s.eval_seed, s.n_episodes,
+                [Condition(AlertSource()), Condition(src)], policy, horizon)
         summ = summarize(out, sim_cfg.world.dt, n_boot=s.n_boot, seed=s.eval_seed,
                          limit_steps=s.max_steps, baseline=base)
         rec = {"round": r, "threshold": thr, "offline_fpr": offline,
                "alert_over_offline_fpr": summ["slowed_fraction"] / max(offline, 1e-9),
+               "in_loop_positive_share": cf["positive_share"],
+               "in_loop_fpr": cf["in_loop_fpr"], "in_loop_tpr": cf["in_loop_tpr"],
+               "in_loop_fpr_over_offline_fpr": cf["in_loop_fpr"] / max(offline, 1e-9),
                "training_windows": len(table),
                "on_policy_windows": int(table.info.get("on_policy_windows", 0)), **summ}
         rounds.append(rec)
         episodes[f"{r}/contact"] = np.asarray(out.collided, np.float64)
         episodes[f"{r}/success"] = np.asarray(out.reached, np.float64)
         print(f"adapt round {r}: on {summ['slowed_fraction']:.3f} of the time at offline FPR "
-              f"{offline:.3f}, contacts {summ['episodes_in_contact']:.0f}, success "
-              f"{summ['success_rate']:.3f} ({len(table):,} training windows)", flush=True)
+              f"{offline:.3f} ({cf['positive_share']:.3f} of the ticks would meet a failure "
+              f"without a response; on in {cf['in_loop_fpr']:.3f} of the others and "
+              f"{cf['in_loop_tpr']:.3f} of those), contacts "
+              f"{summ['episodes_in_contact']:.0f}, success {summ['success_rate']:.3f} "
+              f"({len(table):,} training windows)", flush=True)
         if r < a.rounds:
             with drive_threads(threads_of(s)):
                 got = collect(collect_on, seed, a.episodes, src, policy, horizon, a.stride,
