@@ -395,31 +395,33 @@ def _paired(lo: float, hi: float) -> dict:
 
 
 def test_verdicts_follow_the_numbers():
-    def abl(cb_hsr, fx_hsr, fx_fpr, ad_hsr, ad_fpr):
+    def abl(cb_hsr, fx_hsr, fx_fpr, ad_hsr, ad_fpr, lo=0.01):
+        gain = {"d_recall": {"diff": lo + 0.01, "lo": lo, "hi": lo + 0.02},
+                "target_fpr": 0.4, "calibrated": True, "severity": "high_severity",
+                "reference": {"recall": 0.9, "fpr": 0.4}, "method": {"recall": 0.9,
+                                                                     "fpr": 0.4}}
+        gain["kind"] = "ranking gain" if lo > 0 else "operating-point effect"
         return {"ablation": {"facts": {
             "class_balanced": {"hsr": cb_hsr, "missed_cost": 1900.0, "fpr": 0.14},
             "fixed": {"hsr": fx_hsr, "missed_cost": 300.0, "fpr": fx_fpr},
-            "adaptive": {"hsr": ad_hsr, "missed_cost": 80.0, "fpr": ad_fpr}}}}
+            "adaptive": {"hsr": ad_hsr, "missed_cost": 80.0, "fpr": ad_fpr}}},
+            "matched_fpr": {"facts": {"at_method_fpr": {"fixed": gain, "adaptive": gain}}}}
 
     good = {v["claim"][:20]: v["status"] for v in verdicts(abl(0.85, 0.985, 0.33, 0.998, 0.5))}
     assert set(good.values()) == {"holds"}
     bad = {v["claim"][:20]: v["status"] for v in verdicts(abl(0.85, 0.80, 0.9, 0.99, 0.98))}
     assert bad["Fixed weighting rais"] == "does not hold"
     assert bad["The adaptive extensi"] == "holds partly"  # HSR - FPR near the trivial rule
-    # the sceptic's rule: a gain the class-balanced frontier reaches is an operating point
-    frontier = {"lr/class_balanced/0.3": {"hsr": 0.90, "fpr": 0.30},
-                "lr/class_balanced/0.5": {"hsr": 0.99, "fpr": 0.50}}
-    r = abl(0.85, 0.985, 0.33, 0.998, 0.5) | {"matched_fpr": {"facts": {"frontier": frontier}}}
-    got = {v["claim"][:20]: v for v in verdicts(r)}
-    assert got["Fixed weighting rais"]["status"] == "operating-point effect"
-    assert "frontier at FPR 0.500: HSR 0.990" in got["Fixed weighting rais"]["evidence"]
-    assert got["The adaptive extensi"]["status"] == "holds"  # 0.998 > 0.99 at FPR 0.5
-    frontier["lr/class_balanced/0.5"]["hsr"] = 0.95
-    r = abl(0.85, 0.985, 0.33, 0.998, 0.6) | {"matched_fpr": {"facts": {"frontier": frontier}},
-                                              "paired": {"facts": _paired(-0.001, 0.004)}}
-    got = {v["claim"][:20]: v for v in verdicts(r)}
-    assert got["Fixed weighting rais"]["status"] == "holds"
-    assert got["The adaptive extensi"]["status"] == "does not hold"  # CI includes zero
+    # the sceptic's rule: a gain the class-balanced model reaches at the same FPR is an
+    # operating point
+    got = {v["claim"][:20]: v["status"]
+           for v in verdicts(abl(0.85, 0.985, 0.33, 0.998, 0.5, lo=-0.01))}
+    assert got["Fixed weighting rais"] == got["The adaptive extensi"] == (
+        "operating-point effect")
+    r = abl(0.85, 0.985, 0.33, 0.998, 0.6) | {"paired": {"facts": _paired(-0.001, 0.004)}}
+    got = {v["claim"][:20]: v["status"] for v in verdicts(r)}
+    assert got["Fixed weighting rais"] == "holds"
+    assert got["The adaptive extensi"] == "does not hold"  # CI includes zero
 
 
 def test_parallel_analyses_then_report(quick, tmp_path, script_env, capsys,

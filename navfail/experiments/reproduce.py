@@ -38,7 +38,7 @@ from navfail.data.logs import LabelThresholds
 from navfail.experiments import launchers
 from navfail.experiments.analyses import ANALYSES, NAMES, run_analysis, sections, verdicts
 from navfail.experiments.analyses.context import Context
-from navfail.experiments.analyses.verdicts import GAIN_RULE
+from navfail.experiments.analyses.verdicts import GAIN_RULE, RULE_CHANGES
 from navfail.experiments.launchers import LauncherSettings, task_threads
 from navfail.experiments.spec import RunSpec
 from navfail.files import copy_file, jsonable, write_json, write_text
@@ -366,14 +366,16 @@ def reproduce(cfg: DictConfig) -> Path:
             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
     judged = verdicts(results)
     write_text(out_dir / "REPRODUCTION.md",
-               render(results, judged, sections(), meta, "figures", GAIN_RULE))
+               render(results, judged, sections(), meta, "figures", GAIN_RULE,
+                      RULE_CHANGES))
     if c["publish"]:
         docs = Path(c["paths"]["root_dir"]) / "docs"
         figs = docs / "figures" / "reproduction"
         for f in (out_dir / "figures").glob("*.png"):
             copy_file(f, figs / f.name)
         write_text(docs / "REPRODUCTION.md", render(results, judged, sections(), meta,
-                                                          "figures/reproduction", GAIN_RULE))
+                                                          "figures/reproduction", GAIN_RULE,
+                                                          RULE_CHANGES))
     print(f"report: {out_dir / 'REPRODUCTION.md'}")
     return out_dir
 

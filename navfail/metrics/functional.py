@@ -289,3 +289,37 @@ def episode_sums(preds: ArrayLike, target: ArrayLike, cost: ArrayLike, episode: 
 
     return {"detected": per(high & hard), "high": per(high), "fp": per(~pos & hard),
             "negatives": per(~pos), "missed_cost": per(cc * (pos & ~hard))}
+
+
+def paired_episode_bootstrap(a: dict[str, np.ndarray], b: dict[str, np.ndarray], *,
+                             n_boot: int = 2000, seed: int = 0
+                             ) -> dict[str, dict[str, float]]:
+    """``b - a`` for HSR, FPR and missed cost (a total) with 95 % percentile intervals,
+    from two :func:`episode_sums` of the same episodes: each resample draws episodes
+    with replacement and moves both methods' windows of an episode together (a paired
+    episode bootstrap).
+
+    >>> y, c, g = [1, 1, 0, 0], [5.0, 5.0, 0, 0], [0, 1, 2, 3]
+    >>> a = episode_sums([0.9, 0.1, 0.1, 0.1], y, c, g)
+    >>> b = episode_sums([0.9, 0.9, 0.1, 0.1], y, c, g)
+    >>> d = paired_episode_bootstrap(a, b, n_boot=200)
+    >>> d["hsr"]["diff"], d["missed_cost"]["diff"], d["hsr"]["lo"] >= 0.0
+    (0.5, -5.0, True)
+    """
+    if len(a["high"]) != len(b["high"]):
+        raise ConfigError(f"episode sums: {len(a['high'])} and {len(b['high'])} episodes; "
+                          "a paired bootstrap needs the same episodes on both sides")
+    n = len(a["high"])
+    counts = np.random.default_rng(seed).multinomial(n, np.full(n, 1 / n), size=int(n_boot))
+    out = {}
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for name, num, den in (("hsr", "detected", "high"), ("fpr", "fp", "negatives")):
+            d = counts @ b[num] / (counts @ b[den]) - counts @ a[num] / (counts @ a[den])
+            point = b[num].sum() / b[den].sum() - a[num].sum() / a[den].sum()
+            out[name] = {"diff": float(point), "lo": float(np.nanpercentile(d, 2.5)),
+                         "hi": float(np.nanpercentile(d, 97.5))}
+    d = counts @ (b["missed_cost"] - a["missed_cost"])
+    out["missed_cost"] = {"diff": float((b["missed_cost"] - a["missed_cost"]).sum()),
+                          "lo": float(np.percentile(d, 2.5)),
+                          "hi": float(np.percentile(d, 97.5))}
+    return out

@@ -23,6 +23,7 @@ from navfail.experiments.analyses.common import (
     trivial_rows,
 )
 from navfail.experiments.analyses.context import Context
+from navfail.experiments.analyses.frontier import at_method_fpr, frontier_table
 from navfail.experiments.analyses.tables import (
     LIFT,
     row,
@@ -148,7 +149,18 @@ def matched_fpr(ctx: Context) -> dict[str, Any]:
                                                  LIFT])))
             frontier[f"{name}/{RULE_SCHEME}/{tgt:g}"] = {k: s[k]["mean"] for k in s}
     facts["frontier"] = frontier
+    # the continuous frontier: each weighting against class-balanced at its own FPR
+    n_boot = int(ctx.analysis["paired"]["n_boot"])
+    cb = _nested(ctx, STANDARD)
+    cont = {c: at_method_fpr(t, _nested(ctx, c), cb, n_boot=n_boot, seed=ctx.seed)
+            for c in ("fixed", "dynamic", "adaptive")}
+    facts["at_method_fpr"] = cont
     return {"tables": {
+        "at_method_fpr": frontier_table(
+            "Beyond the paper: each weighting against class-balanced training at the "
+            "weighting's own false-positive rate (LR)", ["method"],
+            [({"method": CONDITION_NAMES[c]}, v) for c, v in cont.items()],
+            "Both LRs train on 80 % of each training fold's episodes, as in Table 5."),
         "table5": table("Table 5: matched FPR, nested calibration", ["target_fpr", "method"],
                         mets, rows,
                         "Both LRs train on 80 % of each training fold's episodes; each "

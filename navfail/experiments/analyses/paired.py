@@ -26,34 +26,23 @@ from navfail.experiments.analyses.tables import (
     table,
 )
 from navfail.experiments.runs import CVRun
-from navfail.metrics.functional import episode_sums
+from navfail.metrics.functional import episode_sums, paired_episode_bootstrap
 
 
 def _pooled_episode_bootstrap(t: FeatureTable, a: CVRun, b: CVRun, n_boot: int, seed: int,
                               n_folds: int, threshold: float = 0.5
                               ) -> dict[str, dict[str, float]]:
     """95 % interval of (b - a) for HSR, FPR and missed cost per fold, resampling test
-    episodes with replacement (each episode's windows move together; the per-episode
-    sums are :func:`navfail.metrics.functional.episode_sums`)."""
+    episodes with replacement (:func:`navfail.metrics.functional.paired_episode_bootstrap`
+    over the pooled out-of-fold predictions)."""
     pa, idx = a.pooled()
     pb, idx_b = b.pooled()
     order_a, order_b = np.argsort(idx), np.argsort(idx_b)
     pa, pb, idx = pa[order_a], pb[order_b], idx[order_a]
     y, c, g = t.target[idx].astype(np.int64), t.cost[idx].astype(np.float64), t.group[idx]
     sa, sb = (episode_sums(p, y, c, g, threshold=threshold) for p in (pa, pb))
-    n_groups = len(sa["high"])
-    rng = np.random.default_rng(seed)
-    counts = rng.multinomial(n_groups, np.full(n_groups, 1 / n_groups), size=n_boot)
-    out = {}
-    for name, num, den in (("hsr", "detected", "high"), ("fpr", "fp", "negatives")):
-        d = counts @ sb[num] / (counts @ sb[den]) - counts @ sa[num] / (counts @ sa[den])
-        point = sb[num].sum() / sb[den].sum() - sa[num].sum() / sa[den].sum()
-        out[name] = {"diff": float(point), "lo": float(np.percentile(d, 2.5)),
-                     "hi": float(np.percentile(d, 97.5))}
-    miss_a, miss_b = sa["missed_cost"], sb["missed_cost"]
-    d = (counts @ miss_b - counts @ miss_a) / n_folds
-    out["missed_cost"] = {"diff": float((miss_b.sum() - miss_a.sum()) / n_folds),
-                          "lo": float(np.percentile(d, 2.5)), "hi": float(np.percentile(d, 97.5))}
+    out = paired_episode_bootstrap(sa, sb, n_boot=n_boot, seed=seed)
+    out["missed_cost"] = {k: v / n_folds for k, v in out["missed_cost"].items()}
     return out
 
 

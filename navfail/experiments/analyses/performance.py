@@ -24,6 +24,7 @@ from navfail.experiments.analyses.common import (
     trivial_rows,
 )
 from navfail.experiments.analyses.context import Context
+from navfail.experiments.analyses.frontier import at_method_fpr, frontier_table
 from navfail.experiments.analyses.tables import (
     cell,
     row,
@@ -52,9 +53,11 @@ def models(ctx: Context) -> dict[str, Any]:
             "auroc": cell(np.mean(auroc), None, np.std(auroc))}))
         return {f"{f:g}": v for f, v in per.items()}
 
+    cont, n_boot = {}, int(ctx.analysis["paired"]["n_boot"])
     for m in ctx.analysis["models"]["models"]:
+        runs = {}
         for a, scheme in APPROACH.items():
-            run = ctx.run("sim", m, scheme)
+            run = runs[a] = ctx.run("sim", m, scheme)
             s = run.summary(t)
             rows1.append(row({"model": m, "approach": a},
                              summary_cells(s, std_m, paper.TABLE1.get((m, a)))))
@@ -62,6 +65,8 @@ def models(ctx: Context) -> dict[str, Any]:
                              summary_cells(s, cs_m, paper.TABLE2.get((m, a)))))
             facts[f"{m}/{a}"] = {k: s[k]["mean"] for k in s}
             matched[f"{m}/{a}"] = matched_row({"model": m, "approach": a}, run)
+        cont[m] = at_method_fpr(t, runs["cost_sensitive"], runs["standard"], n_boot=n_boot,
+                                seed=ctx.seed, calibrated=False)
     folds = fold_test_indices(run)
 
     def rule_labels(n: str) -> dict:
@@ -95,8 +100,17 @@ def models(ctx: Context) -> dict[str, Any]:
             "false-alarm rate, the same for every row). Deployable operating points, "
             "chosen on calibration episodes, are in Table 5 and the frontier table. A rule's "
             "score is monotone in its quantity, so its row is the rule at the limit that "
-            "reaches f.", data=t)},
-        "facts": {**facts, "rules": rule_facts,
+            "reaches f.", data=t),
+        "at_method_fpr": frontier_table(
+            "Beyond the paper: cost-sensitive against class-balanced training of each model, "
+            "at the cost-sensitive model's own false-positive rate", ["model"],
+            [({"model": m}, v) for m, v in cont.items()],
+            "Here every model trains on the whole training fold (no calibration episodes), "
+            "so target_fpr is the cost-sensitive model's rate on each test fold and the "
+            "class-balanced threshold is read off the same fold's ROC curve: the rankings "
+            "compared at one rate, not deployable thresholds (the LR's calibrated "
+            "comparison is in section 6).")},
+        "facts": {**facts, "rules": rule_facts, "at_method_fpr": cont,
                   "matched_hsr": {"fprs": list(MATCHED_FPRS), "models": matched,
                                   "rules": rules}}}
 
@@ -142,6 +156,14 @@ def sensitivity(ctx: Context) -> dict[str, Any]:
         ratio_rows.append(row({"costs": name}, summary_cells(
             s, shown, paper.COST_RATIO.get(tuple(int(x) for x in r)))))
         ratio_facts.append({"ratio": name, **{k: s[k]["mean"] for k in mets}})
+    # each ratio against the class-balanced model at the ratio's own FPR
+    n_boot, cal = int(ctx.analysis["paired"]["n_boot"]), float(ctx.analysis["cal_fraction"])
+    cb = ctx.run("sim", cfg["model"], STANDARD, cal_fraction=cal)
+    cont = {name: at_method_fpr(t, ctx.run("sim", cfg["model"], "fixed", cal_fraction=cal,
+                                           cost_ratio=tuple(float(x) for x in r)),
+                                cb, n_boot=n_boot, seed=ctx.seed)
+            for name, r in zip((f["ratio"] for f in ratio_facts), cfg["cost_ratios"],
+                               strict=True)}
     base_run = ctx.run("sim", cfg["model"], STANDARD)
     base = base_run.summary(t)
     ratio_rows.append(row({"costs": "class-balanced (baseline)"},
@@ -155,6 +177,11 @@ def sensitivity(ctx: Context) -> dict[str, Any]:
                         data=t),
         "cost_ratio": table("Section 5.5: cost ratio of the weights (LR, lambda 2); metrics "
                             "always use the label costs 1:5:25", ["costs"], shown, ratio_rows,
-                            lift_note(), data=t)},
-        "facts": {"lambda": lam_facts, "cost_ratio": ratio_facts,
+                            lift_note(), data=t),
+        "cost_ratio_at_method_fpr": frontier_table(
+            "Beyond the paper: each cost ratio against class-balanced training at the "
+            "ratio's own false-positive rate (LR, lambda 2)", ["costs"],
+            [({"costs": k}, v) for k, v in cont.items()],
+            "Both LRs train on 80 % of each training fold's episodes, as in Table 5.")},
+        "facts": {"lambda": lam_facts, "cost_ratio": ratio_facts, "at_method_fpr": cont,
                   "baseline_hsr": base["hsr"]["mean"]}}

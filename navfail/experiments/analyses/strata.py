@@ -18,6 +18,7 @@ from navfail.experiments.analyses.common import (
     trivial_rows,
 )
 from navfail.experiments.analyses.context import Context
+from navfail.experiments.analyses.frontier import at_method_fpr, frontier_table
 from navfail.experiments.analyses.tables import (
     cell,
     row,
@@ -92,11 +93,31 @@ def collision(ctx: Context) -> dict[str, Any]:
     rows += trivial_rows(t, fold_test_indices(run), mets, lambda n: {"method": CONDITION_NAMES[n]})
     n25 = int((t.cost >= t.levels.collision).sum())
     facts["n_collision_windows"] = n25
-    return {"tables": {"table9": table(
-        f"Table 9: collision-inclusive evaluation ({model.upper()}, {len(t):,} windows, "
-        f"{n25:,} cost-25)", ["method"], mets, rows,
-        "Collision recall is recall on cost-25 windows; missed costs are per test fold. "
-        + lift_note(), data=t)}, "facts": facts}
+    # fixed and adaptive against class-balanced at their own FPR, on collisions and on
+    # every high-severity window
+    cal, n_boot = float(ctx.analysis["cal_fraction"]), int(ctx.analysis["paired"]["n_boot"])
+    cb = ctx.run("sim_collision", model, "class_balanced", cal_fraction=cal)
+    cont = {f"{c}/{sev}": at_method_fpr(t, ctx.run("sim_collision", model, c,
+                                                   cal_fraction=cal), cb,
+                                        n_boot=n_boot, seed=ctx.seed, severity=sev)
+            for c in ("fixed", "adaptive") for sev in ("collision", "high_severity")}
+    facts["at_method_fpr"] = cont
+    return {"tables": {
+        "table9": table(
+            f"Table 9: collision-inclusive evaluation ({model.upper()}, {len(t):,} windows, "
+            f"{n25:,} cost-25)", ["method"], mets, rows,
+            "Collision recall is recall on cost-25 windows; missed costs are per test fold. "
+            + lift_note(), data=t),
+        "at_method_fpr": frontier_table(
+            "Beyond the paper: fixed and adaptive weighting against class-balanced "
+            f"training at their own false-positive rate ({model.upper()}, "
+            "collision-inclusive data)", ["method", "recall_of"],
+            [({"method": CONDITION_NAMES[k.split("/")[0]],
+               "recall_of": "collisions" if k.endswith("/collision") else "high severity"}, v)
+             for k, v in cont.items()],
+            "All three models train on 80 % of each training fold's episodes, as in "
+            "Table 5.")},
+        "facts": facts}
 
 
 def importance(ctx: Context) -> dict[str, Any]:

@@ -20,6 +20,7 @@ from itertools import pairwise
 from typing import Any
 
 from navfail import paper
+from navfail.experiments.analyses import frontier
 
 
 def _g(results: dict, analysis: str) -> dict | None:
@@ -33,41 +34,58 @@ def _v(status: str, claim: str, evidence: str) -> dict[str, str]:
 
 #: How a claimed gain is judged, printed above the verdicts.
 GAIN_RULE = ("A claimed recall gain *holds* only if its paired 95 % interval (bootstrap over "
-             "test episodes, section 7) excludes zero, where the report has one, and it "
-             "beats the class-balanced LR's "
-             "safety frontier (its HSR with a threshold chosen on calibration episodes for the "
-             "same or a higher FPR, section 6); a gain the class-balanced model reaches by "
-             "moving its threshold is called an *operating-point effect*. A step between two "
-             "methods smaller than their spread over folds is *inside fold noise*.")
+             "test episodes, section 7) excludes zero, where the report has one, and it is a "
+             "*ranking gain* on the continuous frontier: the class-balanced model of the "
+             "same architecture, its threshold chosen on calibration episodes for the "
+             "method's own false-positive rate and both scored on the same test episodes, "
+             "has the lower recall, with a paired 95 % interval over test episodes above "
+             "zero (section 6). A gain the class-balanced model matches by moving its "
+             "threshold is called an *operating-point effect*; a claim whose comparison is "
+             "missing from these results is *not tested*. A step between two methods "
+             "smaller than their spread over folds is *inside fold noise*.")
+
+#: Every change to a verdict rule made after that rule had given a verdict: the report
+#: prints them, so a reader can see which verdicts were judged by a rule written after
+#: their numbers were known.
+RULE_CHANGES: list[dict[str, str]] = [
+    {"date": "by 2026-12-15 (in the code at commit a1143b4)",
+     "claims": "conformal risk control",
+     "change": "the false-alarm half (cost-sensitive against class-balanced training at "
+               "equal guaranteed risk) and its rule, that a mixed or class-balanced-favouring "
+               "comparison gives 'holds partly', were added after the comparison had been "
+               "run and class-balanced training had won most cells",
+     "why": "listed as found in review; the rule still stands as written then"},
+    {"date": "2026-12-24", "claims": "fixed weighting, the adaptive extension, the 1:2:5 "
+                                     "cost ratio, the collision-inclusive data, the "
+                                     "architecture claim",
+     "change": "the class-balanced frontier was read on a grid of four target FPRs (0.1, "
+               "0.2, 0.3, 0.5), at the first point at or above the method's FPR, with no "
+               "interval; a method beyond the grid's last point gave 'holds partly'. Now the "
+               "class-balanced threshold is chosen for exactly the method's FPR and the "
+               "recall difference has a paired episode-bootstrap interval (GAIN_RULE). The "
+               "collision claim had no frontier rule, and the architecture claim ranked raw "
+               "HSR gains at threshold 0.5; both are now judged at the method's own FPR",
+     "why": "the grid judged methods against points up to 0.16 FPR away and could not "
+            "judge the adaptive extension at all; the verdicts it gave were known when the "
+            "new rule was written"},
+]
 
 
-def _frontier(R: dict, hsr: float, fpr: float) -> tuple[bool | None, str]:
-    """Does (hsr, fpr) beat the class-balanced LR's frontier at the same or a higher FPR?"""
-    fr = (_g(R, "matched_fpr") or {}).get("frontier", {})
-    pts = sorted((v["fpr"], v["hsr"]) for k, v in fr.items()
-                 if k.startswith("lr/class_balanced/"))
-    if not pts:
-        return None, ""  # no frontier in these results: the rule cannot be applied
-    at = [(f, h) for f, h in pts if f >= fpr - 0.01]
-    if not at:
-        top = max((f for f, _ in pts), default=float("nan"))
-        return None, (f"its FPR {fpr:.3f} lies beyond the measured class-balanced frontier "
-                      f"(FPR <= {top:.3f})")
-    f, h = at[0]
-    return hsr > h, f"class-balanced frontier at FPR {f:.3f}: HSR {h:.3f}"
-
-
-def _apply_rule(status: str, ev: str, R: dict, hsr: float, fpr: float) -> tuple[str, str]:
+def _apply_rule(status: str, ev: str, cmp: dict | None, name: str) -> tuple[str, str]:
+    """The continuous-frontier rule (:data:`GAIN_RULE`) on ``cmp``, an
+    :func:`~navfail.experiments.analyses.frontier.at_method_fpr` comparison."""
     if status == "does not hold":
         return status, ev
-    beats, note = _frontier(R, hsr, fpr)
-    if not note:
-        return status, ev
-    if beats is False:
-        return "operating-point effect", f"{ev}; {note}"
-    if beats is None:
-        return ("holds partly" if status == "holds" else status), f"{ev}; {note}"
-    return status, f"{ev}; {note}"
+    if cmp is None:
+        return "not tested", (f"{ev}; the comparison at {name}'s own FPR is not in these "
+                              "results, so the gain rule cannot be applied")
+    ev = f"{ev}; {frontier.describe(cmp, name)}"
+    return ("operating-point effect" if cmp["kind"] == frontier.OPERATING_POINT
+            else status), ev
+
+
+def _at_fpr(R: dict, analysis: str, key: str) -> dict | None:
+    return ((_g(R, analysis) or {}).get("at_method_fpr") or {}).get(key)
 
 
 def claim_fixed(R: dict) -> dict | None:
@@ -87,7 +105,7 @@ def claim_fixed(R: dict) -> dict | None:
     status = "holds" if up and close else "holds partly" if up else "does not hold"
     if up and not close:
         ev += "; the direction holds but the gain is bought at a far higher false-alarm rate"
-    status, ev = _apply_rule(status, ev, R, fx["hsr"], fx["fpr"])
+    status, ev = _apply_rule(status, ev, _at_fpr(R, "matched_fpr", "fixed"), "fixed")
     return _v(status, f"Fixed weighting raises LR high-severity recall from {pcb['hsr']:.3f} "
               f"to {pfx['hsr']:.3f} and cuts missed consequence cost from "
               f"{pcb['missed_cost']:,.0f} to {pfx['missed_cost']:,.0f}.", ev)
@@ -120,7 +138,7 @@ def claim_adaptive(R: dict) -> dict | None:
         if pb["lo"] <= 0 <= pb["hi"]:
             status = "does not hold"
             ev += " (includes zero)"
-    status, ev = _apply_rule(status, ev, R, ad["hsr"], ad["fpr"])
+    status, ev = _apply_rule(status, ev, _at_fpr(R, "matched_fpr", "adaptive"), "adaptive")
     return _v(status, f"The adaptive extension reaches HSR {pad['hsr']:.3f} and missed cost "
               f"{pad['missed_cost']:,.0f}.", ev)
 
@@ -233,6 +251,18 @@ def claim_collision(R: dict) -> dict | None:
         status = "holds partly"
         ev += (f"; fixed -> adaptive ({rec[2] - rec[1]:+.3f}) is inside fold noise "
                f"(std over folds up to {noise:.3f})")
+    # each weighting's collision recall against class-balanced at its own FPR
+    if status != "does not hold":
+        cmps = {c: _at_fpr(R, "collision", f"{c}/collision") for c in ("fixed", "adaptive")}
+        if any(v is None for v in cmps.values()):
+            status = "not tested"
+            ev += ("; the comparisons at each weighting's own FPR are not in these results, "
+                   "so the gain rule cannot be applied")
+        else:
+            ev += "".join(f"; {frontier.describe(v, c)}" for c, v in cmps.items())
+            gains = sum(v["kind"] == frontier.RANKING_GAIN for v in cmps.values())
+            status = (status if gains == 2 else "holds partly" if gains == 1
+                      else "operating-point effect")
 
     return _v(status, "On the collision-inclusive data collision recall rises "
               f"{p9[0]['collision_recall']:.3f} -> {p9[1]['collision_recall']:.3f} (fixed) -> "
@@ -271,7 +301,7 @@ def claim_ratio(R: dict) -> dict | None:
           f"{paper.TABLE2[('lr', 'standard')]['hsr']:.3f})")
     gain = mild["hsr"] - f["baseline_hsr"]
     status = "holds" if gain >= 0.05 else "holds partly" if gain > 0 else "does not hold"
-    status, ev = _apply_rule(status, ev, R, mild["hsr"], mild["fpr"])
+    status, ev = _apply_rule(status, ev, _at_fpr(R, "sensitivity", "1:2:5"), "1:2:5")
     return _v(status, "Even the mildest cost ratio (1:2:5) lifts HSR well above the "
               "standard baseline.", ev)
 
@@ -339,8 +369,27 @@ def claim_architecture(R: dict) -> dict | None:
     ev = "HSR gain of cost-sensitive training: " + ", ".join(
         f"{m} {gains[m]:+.3f}" for m in order) + (f" (paper: lr {pg['lr']:+.3f} ... xgb "
                                                   f"{pg['xgb']:+.3f})")
+    cont = f.get("at_method_fpr") or {}
+    if not {"lr", "xgb"} <= set(cont):
+        return _v("not tested", "Cost-sensitive training helps LR most and XGBoost least.",
+                  f"{ev}; the comparisons at each cost-sensitive model's own FPR are not in "
+                  "these results, so the gain rule cannot be applied")
+    # the help of cost-sensitive training: its HSR gain at its own FPR (GAIN_RULE)
+    matched = {m: cont[m]["d_recall"] for m in cont}
+    order = sorted(matched, key=lambda m: matched[m]["diff"], reverse=True)
+    ev += ("; at each cost-sensitive model's own FPR, against the class-balanced model "
+           "read off the same test folds' ROC curves: " + ", ".join(
+               f"{m} {matched[m]['diff']:+.3f} (95 % CI {matched[m]['lo']:+.3f} to "
+               f"{matched[m]['hi']:+.3f}, FPR {cont[m]['target_fpr']:.3f})" for m in order))
     status = ("holds" if order[0] == "lr" and order[-1] == "xgb" else "holds partly"
               if order[0] == "lr" or order[-1] == "xgb" else "does not hold")
+    if not any(cont[m]["kind"] == frontier.RANKING_GAIN for m in cont):
+        status = "operating-point effect"
+        ev += ("; no model gains at matched FPR, so the order is one of operating points, "
+               "not of help")
+    elif cont["lr"]["kind"] != frontier.RANKING_GAIN and status != "does not hold":
+        status = "holds partly"
+        ev += "; the LR's own gain at matched FPR is inside its interval"
     return _v(status, "Cost-sensitive training helps LR most and XGBoost least.", ev)
 
 
