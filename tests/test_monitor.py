@@ -197,6 +197,7 @@ def test_closed_loop_script(tmp_path, script_env, capsys, monkeypatch):
     assert out["adapt"][1]["on_policy_windows"] > 0
     for r in out["adapt"]:  # the time on split by the counterfactual label of each tick
         assert 0 <= r["in_loop_fpr"] <= 1 and 0 <= r["in_loop_positive_share"] <= 1
+        assert 0 < r["no_monitor_positive_share"] <= 1
         assert "of the others" in out["verdict"]["q3"]["text"]
     assert out["verdict"]["q3"]["outcome"] in ("helps", "hurts", "neither")
     # example episodes as ROS 2 bags (MCAP), read back with rosbags

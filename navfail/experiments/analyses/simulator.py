@@ -82,6 +82,7 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
         "offline_fpr": cell(r["offline_fpr"]),
         "alert_over_offline_fpr": cell(r["alert_over_offline_fpr"]),
         "in_loop_positive_share": cell(r["in_loop_positive_share"]),
+        "no_monitor_positive_share": cell(r.get("no_monitor_positive_share")),
         "in_loop_fpr": cell(r["in_loop_fpr"]),
         "in_loop_fpr_over_offline_fpr": cell(r["in_loop_fpr_over_offline_fpr"]),
         "episodes_in_contact": cell(r["episodes_in_contact"]),
@@ -159,13 +160,16 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
             "the evaluation episodes)", ["round"],
             ["training_windows", "on_policy_windows", "threshold", "slowed_fraction",
              "offline_fpr", "alert_over_offline_fpr", "in_loop_positive_share",
-             "in_loop_fpr", "in_loop_fpr_over_offline_fpr", "episodes_in_contact",
-             "success_rate", "extra_time_p50_s", "extra_time_p90_s"], round_rows,
+             "no_monitor_positive_share", "in_loop_fpr", "in_loop_fpr_over_offline_fpr",
+             "episodes_in_contact", "success_rate", "extra_time_p50_s",
+             "extra_time_p90_s"], round_rows,
             (verdict.get("q3") or {}).get("text", "") + " in_loop_positive_share: the "
             "share of the monitor's running ticks in which the nominal controller, driving "
             "on from that state, would meet a failure within the horizon (the training "
-            "target); in_loop_fpr: the share of the other ticks in which the response was "
-            "on, the in-loop counterpart of the offline FPR.")} if round_rows else {})},
+            "target), and no_monitor_positive_share the same share without a monitor on "
+            "the same episodes; in_loop_fpr: the share of the other ticks in which the "
+            "response was on, the in-loop counterpart of the offline FPR.")}
+            if round_rows else {})},
         "figures": ["closed_loop.png"],
         "facts": {"verdict": {k: v for k, v in verdict.items() if k != "groups"},
                   "groups": verdict["groups"], "n_conditions": len(records)}}

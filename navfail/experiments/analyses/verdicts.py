@@ -650,7 +650,10 @@ def adapt_verdict(adapt: dict, settings: Any) -> dict[str, Any]:
             f"offline FPR by round 3): {'met at round ' + str(met[0]) if met else 'not met'}. "
             "Measured beside it, by the counterfactual label of every tick: "
             + "; ".join(f"round {r['round']}: {r['in_loop_positive_share']:.3f} of the ticks "
-                        "would meet a failure without a response, the response on in "
+                        "would meet a failure without a response"
+                        + (f" ({r['no_monitor_positive_share']:.3f} with no monitor)"
+                           if "no_monitor_positive_share" in r else "")
+                        + ", the response on in "
                         f"{r['in_loop_fpr']:.3f} of the others "
                         f"({r['in_loop_fpr_over_offline_fpr']:.1f}x the offline FPR) and "
                         f"{r['in_loop_tpr']:.3f} of those" for r in rounds) + ".")

@@ -404,7 +404,7 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
         offline = trained.offline_fpr(thr)
         src = trained.make(thr, f"{a.model} {a.weighting} FPR {a.target_fpr:g} round {r}")
         with drive_threads(threads_of(s)):
-            (base, out), (_, cf) = counterfactual_rates(
+            (base, out), (cf_base, cf) = counterfactual_rates(
                 evaluate_on, s.eval_seed, s.n_episodes,
                 [Condition(AlertSource()), Condition(src)], policy, horizon)
         summ = summarize(out, sim_cfg.world.dt, n_boot=s.n_boot, seed=s.eval_seed,
@@ -412,6 +412,7 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
         rec = {"round": r, "threshold": thr, "offline_fpr": offline,
                "alert_over_offline_fpr": summ["slowed_fraction"] / max(offline, 1e-9),
                "in_loop_positive_share": cf["positive_share"],
+               "no_monitor_positive_share": cf_base["positive_share"],
                "in_loop_fpr": cf["in_loop_fpr"], "in_loop_tpr": cf["in_loop_tpr"],
                "in_loop_fpr_over_offline_fpr": cf["in_loop_fpr"] / max(offline, 1e-9),
                "training_windows": len(table),
