@@ -31,6 +31,20 @@ PRIMARY_WINDOWS = {
     "subsampled_failure": 23_088,
 }
 
+def implied_failure_windows() -> dict[str, int]:
+    """Path-deviation and near-miss windows as section 3.5 implies them: its 294,000
+    candidate windows times its rounded shares (the paper prints no such counts). They
+    sum to 23,079, not the 23,088 failure windows of section 4.3, because the shares are
+    rounded; subsampling keeps every failure window, so they stand for both.
+
+    >>> implied_failure_windows()
+    {'path_deviation': 11584, 'near_miss': 11495}
+    """
+    w = PRIMARY_WINDOWS
+    return {k: round(w["candidate_windows"] * w["candidate_shares"][k])
+            for k in ("path_deviation", "near_miss")}
+
+
 #: Section 5.11: windows of the collision-inclusive dataset.
 COLLISION_WINDOWS = {"candidate_windows": 60_114,  # "60,114 windows"
                      "collision_windows": 1_341,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from navfail.metrics.evaluation import COLLISION, SAFETY, STANDARD
-from navfail.paper import dataset_reference, window_reference
+from navfail.paper import dataset_reference, implied_failure_windows, window_reference
 
 
 def _row(label: str, ours: str, paper: str = "") -> str:
@@ -84,7 +84,9 @@ def format_window_summary(w: dict, name: str, episodes: int | None = None) -> st
     lines.append(_row("  windows", f"{s['windows']:,}", num("subsampled_windows")))
     lines.append(_row("  normal", f"{s['windows'] - s['failure']:,}", num("subsampled_normal")))
     lines.append(_row("  failure", f"{s['failure']:,}", num("subsampled_failure")))
-    for k, paper_n in (("path_deviation", "11,584"), ("near_miss", "11,495"), ("collision", "")):
+    implied = implied_failure_windows()
+    for k in ("path_deviation", "near_miss", "collision"):
+        paper_n = f"{implied[k]:,} (implied)" if k in implied else ""
         lines.append(_row(f"    {k}", f"{round(s[k] * s['windows']):,}",
                          paper_n if ref else ""))
     if "near_miss_in_event_share" in w:

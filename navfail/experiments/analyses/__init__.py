@@ -81,7 +81,8 @@ REGISTRY: tuple[Analysis, ...] = (
     Analysis("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)",
              simulator.unseen_maps),
     Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
-             "(beyond the paper)", guarantees.guarantees, (V.claim_guarantee,)),
+             "(beyond the paper)", guarantees.guarantees,
+             (V.claim_guarantee, V.claim_guarantee_false_alarms)),
     Analysis("logs", "17. Your own episode logs: models, weightings and the guarantee "
              "(data.logs.path; beyond the paper)", logs.logs),
 )

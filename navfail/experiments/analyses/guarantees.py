@@ -33,8 +33,8 @@ TIDY_COLUMNS = ["model", "weighting", "alpha", "realized_risk_mean", "realized_r
                 "risk_no_alert", "splits"]
 #: Monte-Carlo tolerance of the empirical check.
 TOLERANCE = 0.002
-#: A weighting pays fewer false alarms at an alpha if its FPR is lower than every other
-#: weighting's of the same model on at least this share of the shared splits.
+#: One side (the best cost-sensitive weighting, or class-balanced training) pays fewer
+#: false alarms at an alpha if its FPR is the lower on at least this share of the splits.
 WIN_SHARE = 0.95
 METRICS = ["realized_risk_mean", "realized_risk_p90", "fpr_mean", "hsr_mean",
            "threshold_mean", "risk_no_alert", "n_calibration_episodes"]
@@ -110,7 +110,8 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
         "worst": max(feasible, key=lambda r: r["realized_risk_mean"] - r["alpha"])
         if feasible else None,
         "n_calibration_episodes": records[0]["n_calibration_episodes"] if records else 0}
-    facts["winners"] = _winners(runs, cfg["losses"], alphas, fpr_splits)
+    facts["cost_sensitive_against_class_balanced"] = _cs_against_cb(
+        runs, cfg["losses"], alphas, fpr_splits)
     tables = {}
     for loss in cfg["losses"]:
         rows = [row({"model": r["model"], "weighting": r["weighting"], "alpha": f"{r['alpha']:g}"},
@@ -148,25 +149,29 @@ def _note(loss: str, records: list[dict], largest: float) -> str:
             f"guarantee is checked as mean realised risk <= alpha + {TOLERANCE}.")
 
 
-def _winners(runs: list[dict], losses: list[str], alphas: list[float], fpr: dict
-             ) -> dict[str, Any]:
-    """Per model and alpha (loss missed_cost): the weighting with the lowest mean FPR, and
-    the share of splits on which it beats every other weighting of that model."""
+def _cs_against_cb(runs: list[dict], losses: list[str], alphas: list[float], fpr: dict
+                   ) -> dict[str, Any]:
+    """Per model and alpha (loss missed_cost): the cost-sensitive weighting with the lowest
+    mean FPR against class-balanced training, split by split: the share of splits on
+    which each side pays fewer false alarms; a side wins clearly on >= WIN_SHARE."""
     out: dict[str, Any] = {}
     for entry in runs:
         model, weightings = entry["model"], list(entry["weightings"])
-        if len(weightings) < 2 or "missed_cost" not in losses:
+        cs = [w for w in weightings if w != "class_balanced"]
+        if "class_balanced" not in weightings or not cs or "missed_cost" not in losses:
             continue
         out[model] = {}
         for j, a in enumerate(alphas):
-            f = np.stack([fpr[(model, w, "missed_cost")][:, j] for w in weightings])
-            if np.isnan(f).all():
+            cb = fpr[(model, "class_balanced", "missed_cost")][:, j]
+            f = np.stack([fpr[(model, w, "missed_cost")][:, j] for w in cs])
+            if np.isnan(f).all() or np.isnan(cb).all():
                 continue
-            best = int(np.argmin(f.mean(axis=1)))
-            others = np.delete(f, best, axis=0)
-            share = float((f[best][None, :] < others).all(axis=0).mean())
-            out[model][f"{a:g}"] = {"winner": weightings[best], "share": share,
-                                    "clear": share >= WIN_SHARE,
-                                    "fpr": {w: float(f[i].mean())
-                                            for i, w in enumerate(weightings)}}
+            k = int(np.argmin(f.mean(axis=1)))
+            cs_share, cb_share = float((f[k] < cb).mean()), float((cb < f[k]).mean())
+            out[model][f"{a:g}"] = {
+                "cost_sensitive": cs[k], "fpr_cost_sensitive": float(f[k].mean()),
+                "fpr_class_balanced": float(cb.mean()), "cost_sensitive_share": cs_share,
+                "class_balanced_share": cb_share,
+                "winner": ("cost_sensitive" if cs_share >= WIN_SHARE else "class_balanced"
+                           if cb_share >= WIN_SHARE else None)}
     return out

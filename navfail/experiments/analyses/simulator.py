@@ -257,7 +257,12 @@ def scenarios(ctx: Context) -> dict[str, Any]:
                              ["simulator", "layout_seeds"],
                              ["normal", "path_deviation", "near_miss", "collision"],
                              comp_rows, "The paper: 30,000 normal and 23,088 failure windows "
-                             "(11,584 path deviation, 11,495 near-miss, section 4.1).")},
+                             "(section 4.3), about "
+                             f"{paper.implied_failure_windows()['path_deviation']:,} path "
+                             "deviation and "
+                             f"{paper.implied_failure_windows()['near_miss']:,} near-miss "
+                             "(its 294,000 candidate windows times the shares of section "
+                             "3.5).")},
         "facts": facts}
 
 

@@ -68,6 +68,28 @@ RULE_CHANGES: list[dict[str, str]] = [
      "why": "the grid judged methods against points up to 0.16 FPR away and could not "
             "judge the adaptive extension at all; the verdicts it gave were known when the "
             "new rule was written"},
+    {"date": "2026-12-24", "claims": "conformal risk control",
+     "change": "one claim became two, each with its verdict: the guarantee, and the false "
+               "alarms at equal guaranteed risk. The false-alarm rule compared every "
+               "weighting with every other (a weighting won an alpha if its FPR was the "
+               "lowest of all on >= 95 % of the splits, so the three cost-sensitive "
+               "weightings competed with each other); it now sets the best cost-sensitive "
+               "weighting against class-balanced training, split by split",
+     "why": "the claim is about cost-sensitive against class-balanced training; class-"
+            "balanced training had won 8 cells and cost-sensitive 2 under the old rule "
+            "when this one was written"},
+    {"date": "2026-12-24", "claims": "feature importance",
+     "change": "read from the random forest under class-balanced training only; now from "
+               "every tree model under both trainings (holds partly if either feature is in "
+               "the top three for some)",
+     "why": "under cost-sensitive training min_range_current ranks first for both tree "
+            "models, which the old rule never looked at; its verdict was 'does not hold'"},
+    {"date": "2026-12-24", "claims": "UCI SCITOS G5",
+     "change": "a cost-sensitive LR whose F1, HSR and CW-F1 are each within 0.005 of the "
+               "predict-all-positive rule's is an operating-point effect (was: 'holds "
+               "partly' with the trivial rule's scores in the evidence)",
+     "why": "the rule alerting on every window is any model at threshold 0; its verdict "
+            "was 'holds partly' with scores equal to that rule's"},
 ]
 
 
@@ -306,6 +328,11 @@ def claim_ratio(R: dict) -> dict | None:
               "standard baseline.", ev)
 
 
+#: A model whose F1, HSR and CW-F1 are each this close to the predict-all-positive
+#: rule's on the same folds is no more than that rule.
+TRIVIAL_TOLERANCE = 0.005
+
+
 def claim_uci(R: dict) -> dict | None:
     f = _g(R, "uci")
     if f is None or "lr/cost_sensitive/stratified" not in f:
@@ -330,6 +357,12 @@ def claim_uci(R: dict) -> dict | None:
         ev += (f"; that trivial rule itself scores F1 {triv['f1']:.3f}, HSR {triv['hsr']:.3f}, "
                f"CW-F1 {triv['cw_f1']:.3f} on the stratified folds (paper's cost-sensitive LR: "
                f"{pc['f1']:.3f}, {pc['hsr']:.3f}, {pc['cw_f1']:.3f})")
+        same = all(abs(c[m] - triv[m]) <= TRIVIAL_TOLERANCE for m in ("f1", "hsr", "cw_f1"))
+        if same and status != "does not hold":
+            status = "operating-point effect"
+            ev += (f"; cost-sensitive LR's F1, HSR and CW-F1 are each within "
+                   f"{TRIVIAL_TOLERANCE} of that rule's, which is any model at threshold 0: "
+                   "the gain is the operating point")
     return _v(status, "On the real SCITOS G5 data cost-sensitive LR reaches perfect HSR while "
               "improving F1.", ev)
 
@@ -338,18 +371,21 @@ def claim_importance(R: dict) -> dict | None:
     f = _g(R, "importance")
     if not f:
         return None
-    key = "rf/standard" if "rf/standard" in f else next(iter(f))
-    r = f[key]["rank"]
-    imp = f[key]["importance"]
     pi = paper.FEATURE_IMPORTANCE
-    ev = (f"{key}: min_range_current rank {r['min_range_current']} "
-          f"({imp['min_range_current']:.3f}; paper {pi['min_range_current']:.3f}), sensor_noise "
-          f"rank {r['sensor_noise']} ({imp['sensor_noise']:.3f}; paper "
-          f"{pi['sensor_noise']:.3f}); our top three: "
-          f"{', '.join(f[key]['top'][:3])}")
-    top2 = {r["min_range_current"], r["sensor_noise"]} == {1, 2}
-    one = min(r["min_range_current"], r["sensor_noise"]) <= 3
-    status = "holds" if top2 else "holds partly" if one else "does not hold"
+    parts, top2, one = [], [], []
+    for key, v in f.items():  # every tree model under both trainings
+        r, imp = v["rank"], v["importance"]
+        parts.append(f"{key}: min_range_current rank {r['min_range_current']} "
+                     f"({imp['min_range_current']:.3f}), sensor_noise rank "
+                     f"{r['sensor_noise']} ({imp['sensor_noise']:.3f}), top three "
+                     f"{', '.join(v['top'][:3])}")
+        top2.append({r["min_range_current"], r["sensor_noise"]} == {1, 2})
+        one.append(min(r["min_range_current"], r["sensor_noise"]) <= 3)
+    ev = ("; ".join(parts) + f" (paper: {pi['min_range_current']:.3f} and "
+          f"{pi['sensor_noise']:.3f}, the top two). Rule: holds if the two are the top two "
+          "for every tree model and training; holds partly if one of them is in the top "
+          "three for some; does not hold otherwise")
+    status = ("holds" if all(top2) else "holds partly" if any(one) else "does not hold")
     return _v(status, "The dominant features are current minimum range "
               f"({pi['min_range_current']:.3f}) and sensor noise level "
               f"({pi['sensor_noise']:.3f}).", ev)
@@ -434,6 +470,10 @@ def claim_rules(R: dict) -> dict | None:
               f"{ev}. Rule: {RULES_RULE}")
 
 
+def _ratio(ours: float, theirs: float) -> str:
+    return f"{ours / theirs:.2f}x" if theirs > 0 else "n/a"
+
+
 def claim_strata(R: dict) -> dict | None:
     f = _g(R, "strata")
     if f is None:
@@ -451,7 +491,10 @@ def claim_strata(R: dict) -> dict | None:
     status = ("holds" if all(checks) and big else "holds partly" if any(checks)
               else "does not hold")
     if all(checks) and not big:
-        ev += "; the pattern holds, but the gains are several times smaller than the paper's"
+        ev += ("; the pattern holds, but not the size: in the bands the paper highlights "
+               "our gains are " + ", ".join(
+                   f"{k} {_ratio(d[k], pd[tuple(k.split('/'))])}" for k in
+                   ("proximity/low", "sensing/low", "velocity/high")) + " the paper's")
     return _v(status, "Adaptive gains are largest in the low-risk proximity and sensing bands "
               "and in the high-velocity band.", ev)
 
@@ -677,51 +720,60 @@ def claim_guarantee(R: dict) -> dict | None:
         return None
     g = f["guarantee"]
     claim = ("(Beyond the paper) Conformal risk control keeps the mean realised missed-cost "
-             "risk at or below alpha, for every model and weighting; and at equal "
-             "guaranteed risk, cost-sensitive training pays fewer false alarms than "
-             "class-balanced training.")
+             "risk at or below alpha, for every model and weighting.")
     if not g["cells"]:
         return _v("not tested", claim, f"every alpha is below the floor of n = "
                   f"{g['n_calibration_episodes']} calibration episodes")
     w = g["worst"]
-    silent = {}
-    for r in R["guarantees"].get("tidy", {}).get("crc", {}).get("records", []):
-        if r["loss"] == "missed_cost":  # the loss the comparison below reads
-            silent[r["model"]] = r["risk_no_alert"]
-    ev = (f"Guarantee rule: mean realised risk over the splits <= alpha + {f['tolerance']} "
-          f"in every cell. {g['cells']} cells (model x weighting x alpha x loss), n = "
+    ev = (f"Rule: mean realised risk over the splits <= alpha + {f['tolerance']} in every "
+          f"cell. {g['cells']} cells (model x weighting x alpha x loss), n = "
           f"{g['n_calibration_episodes']} calibration episodes per split"
           + (f", {g['infeasible']} cells below the floor 1/(n+1) left out" if g["infeasible"]
              else "")
           + f": largest realised risk - alpha {g['worst_excess']:+.4f} ({w['model']} "
-          f"{w['weighting']}, alpha {w['alpha']:g}, {w['loss']}) -> "
-          + ("met." if g["holds"] else "NOT met."))
-    parts, cs_wins, cb_wins, unclear = [], 0, 0, 0
-    for model, by_alpha in f["winners"].items():
+          f"{w['weighting']}, alpha {w['alpha']:g}, {w['loss']})")
+    return _v("holds" if g["holds"] else "does not hold", claim, ev)
+
+
+def claim_guarantee_false_alarms(R: dict) -> dict | None:
+    f = _g(R, "guarantees")
+    if f is None or "cost_sensitive_against_class_balanced" not in f:
+        return None
+    claim = ("(Beyond the paper) At equal guaranteed risk, cost-sensitive training pays "
+             "fewer false alarms than class-balanced training.")
+    silent = {}
+    for r in R["guarantees"].get("tidy", {}).get("crc", {}).get("records", []):
+        if r["loss"] == "missed_cost":  # the loss the comparison reads
+            silent[r["model"]] = r["risk_no_alert"]
+    parts, wins = [], {"cost_sensitive": 0, "class_balanced": 0, None: 0}
+    for model, by_alpha in f["cost_sensitive_against_class_balanced"].items():
         cells = []
         for a, v in by_alpha.items():
             if float(a) >= silent.get(model, float("inf")):
                 cells.append(f"alpha {a}: met by never alerting (risk "
                              f"{silent[model]:.3f})")
                 continue
-            best = v["winner"]
-            cells.append(f"alpha {a}: {best} (FPR {v['fpr'][best]:.3f}, lowest on "
-                         f"{v['share']:.0%} of splits{'' if v['clear'] else ', not clear'})")
-            if not v["clear"]:
-                unclear += 1
-            elif best == "class_balanced":
-                cb_wins += 1
-            else:
-                cs_wins += 1
+            wins[v["winner"]] += 1
+            who = {"cost_sensitive": v["cost_sensitive"], "class_balanced": "class-balanced",
+                   None: "no clear winner"}[v["winner"]]
+            cells.append(f"alpha {a}: {v['cost_sensitive']} FPR "
+                         f"{v['fpr_cost_sensitive']:.3f} vs class-balanced "
+                         f"{v['fpr_class_balanced']:.3f} (fewer on "
+                         f"{v['cost_sensitive_share']:.0%} / {v['class_balanced_share']:.0%} "
+                         f"of splits): {who}")
         parts.append(f"{model}: " + "; ".join(cells))
-    ev += (" False alarms at equal guaranteed risk (loss missed_cost; a weighting wins an "
-           "alpha clearly if its FPR is below every other weighting's of that model on >= 95 "
-           "% of the shared splits; alphas at or above the risk of never alerting are met by "
-           f"silence and not compared): cost-sensitive training wins {cs_wins} (model, "
-           f"alpha) cells clearly, class-balanced training {cb_wins}, {unclear} have no clear "
-           "winner. " + " | ".join(parts) + ". Verdict rule: holds if the guarantee is met "
-           "and only cost-sensitive weightings win clearly; holds partly if it is met and "
-           "the false-alarm comparison is mixed or favours class-balanced training.")
-    status = ("does not hold" if not g["holds"] else
-              "holds" if cs_wins > 0 and cb_wins == 0 else "holds partly")
+    compared = sum(wins.values())
+    ev = ("Rule (loss missed_cost): per model and alpha, the cost-sensitive weighting with "
+          "the lowest mean FPR against class-balanced training on the same splits; a side "
+          "wins clearly if it pays fewer false alarms on >= 95 % of the splits; alphas at "
+          "or above the risk of never alerting are met by silence and not compared. Holds "
+          "if cost-sensitive training wins clearly somewhere and class-balanced training "
+          "nowhere; holds partly if each wins somewhere; does not hold otherwise. "
+          f"Cost-sensitive training wins {wins['cost_sensitive']} of {compared} compared "
+          f"(model, alpha) cells clearly, class-balanced training {wins['class_balanced']}, "
+          f"{wins[None]} have no clear winner. " + " | ".join(parts))
+    if not compared:
+        return _v("not tested", claim, ev)
+    cs, cb = wins["cost_sensitive"], wins["class_balanced"]
+    status = ("holds" if cs and not cb else "holds partly" if cs and cb else "does not hold")
     return _v(status, claim, ev)

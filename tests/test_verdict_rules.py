@@ -144,3 +144,101 @@ def test_rule_changes_are_listed_in_the_report():
                  "rule", RULE_CHANGES)
     assert "### Rule changes" in out
     assert all(r["change"] in out for r in RULE_CHANGES)
+
+
+def _crc(cells: dict[str, tuple[float, float]]) -> dict:
+    """Guarantee facts where each model's (cost-sensitive, class-balanced) share of the
+    splits with the fewer false alarms is given."""
+    from navfail.experiments.analyses.guarantees import WIN_SHARE
+
+    comp = {m: {"0.01": {"cost_sensitive": "fixed", "fpr_cost_sensitive": 0.1,
+                         "fpr_class_balanced": 0.2, "cost_sensitive_share": a,
+                         "class_balanced_share": b,
+                         "winner": "cost_sensitive" if a >= WIN_SHARE else
+                         "class_balanced" if b >= WIN_SHARE else None}}
+            for m, (a, b) in cells.items()}
+    guarantee = {"cells": 4, "infeasible": 0, "holds": True, "worst_excess": -0.001,
+                 "worst": {"model": "lr", "weighting": "fixed", "alpha": 0.01,
+                           "loss": "missed_cost"}, "n_calibration_episodes": 100}
+    return {"guarantees": {"facts": {"tolerance": 0.002, "guarantee": guarantee,
+                                     "cost_sensitive_against_class_balanced": comp}}}
+
+
+def test_the_guarantee_and_its_false_alarms_are_two_verdicts():
+    def status(cells: dict) -> dict[str, str]:
+        return {v["claim"][19:41]: v["status"] for v in verdicts(_crc(cells))}
+
+    got = status({"lr": (0.97, 0.03), "xgb": (0.5, 0.5)})
+    assert got == {"Conformal risk control": "holds", "At equal guaranteed ri": "holds"}
+    assert status({"lr": (0.97, 0.03), "xgb": (0.02, 0.98)})["At equal guaranteed ri"] == (
+        "holds partly")
+    assert status({"lr": (0.5, 0.5), "xgb": (0.02, 0.98)})["At equal guaranteed ri"] == (
+        "does not hold")
+
+
+def test_the_best_cost_sensitive_weighting_is_set_against_class_balanced_split_by_split():
+    from navfail.experiments.analyses.guarantees import _cs_against_cb
+
+    cb = np.full((4, 1), 0.20)  # four splits, one alpha
+    fpr = {("lr", "class_balanced", "missed_cost"): cb,
+           ("lr", "fixed", "missed_cost"): cb - 0.05,  # mean 0.15, fewer on every split
+           ("lr", "adaptive", "missed_cost"): np.array([[0.05], [0.05], [0.05], [0.30]])}
+    runs = [{"model": "lr", "weightings": ["class_balanced", "fixed", "adaptive"]}]
+    # adaptive has the lowest mean (0.1125), so it is the one compared: it pays fewer
+    # false alarms on 3 of the 4 splits, short of a clear win
+    got = _cs_against_cb(runs, ["missed_cost"], [0.01], fpr)["lr"]["0.01"]
+    assert got["cost_sensitive"] == "adaptive" and got["cost_sensitive_share"] == 0.75
+    assert got["class_balanced_share"] == 0.25 and got["winner"] is None
+    fpr[("lr", "adaptive", "missed_cost")] = cb + 0.1
+    got = _cs_against_cb(runs, ["missed_cost"], [0.01], fpr)["lr"]["0.01"]
+    assert got["cost_sensitive"] == "fixed" and got["winner"] == "cost_sensitive"
+
+
+def test_importance_reads_every_tree_model_and_training():
+    def facts(ranks: dict[str, tuple[int, int]]) -> dict:
+        out = {}
+        for key, (a, b) in ranks.items():
+            out[key] = {"rank": {"min_range_current": a, "sensor_noise": b},
+                        "importance": {"min_range_current": 0.1, "sensor_noise": 0.05},
+                        "top": ["x", "y", "z"]}
+        return {"importance": {"facts": out}}
+
+    def status(ranks: dict) -> str:
+        return next(v["status"] for v in verdicts(facts(ranks))
+                    if v["claim"].startswith("The dominant features"))
+
+    assert status({"rf/standard": (1, 2), "xgb/cost_sensitive": (2, 1)}) == "holds"
+    # the class-balanced forest alone would say "does not hold"
+    assert status({"rf/standard": (5, 20), "rf/cost_sensitive": (1, 12)}) == "holds partly"
+    assert status({"rf/standard": (5, 20), "xgb/standard": (4, 9)}) == "does not hold"
+
+
+def test_a_uci_model_that_scores_as_alerting_on_everything_is_an_operating_point():
+    def facts(cs: dict) -> dict:
+        std = {"hsr": 0.70, "f1": 0.79, "fpr": 0.2, "cw_f1": 0.85}
+        triv = {"hsr": 1.0, "f1": 0.815, "fpr": 1.0, "cw_f1": 0.954}
+        return {"uci": {"facts": {"lr/standard/stratified": std, "lr/standard/blocked": std,
+                                  "lr/cost_sensitive/stratified": cs,
+                                  "lr/cost_sensitive/blocked": cs,
+                                  "all_positive/stratified": triv}}}
+
+    def uci(cs: dict) -> dict:
+        return next(v for v in verdicts(facts(cs)) if "SCITOS" in v["claim"])
+
+    got = uci({"hsr": 1.0, "f1": 0.817, "fpr": 0.977, "cw_f1": 0.954})
+    assert got["status"] == "operating-point effect" and "within 0.005" in got["evidence"]
+    got = uci({"hsr": 0.999, "f1": 0.90, "fpr": 0.3, "cw_f1": 0.97})  # better than trivial
+    assert got["status"] == "holds"
+
+
+def test_the_strata_sentence_is_computed_from_the_numbers():
+    from navfail import paper
+
+    d = {f"{v}/{b}": 0.0 for v in ("proximity", "velocity", "sensing") for b in ("low", "high")}
+    d |= {"proximity/low": 0.131, "velocity/high": 0.076, "sensing/low": 0.027}
+    got = next(v for v in verdicts({"strata": {"facts": {k: {"d_hsr": x}
+                                                         for k, x in d.items()}}})
+               if v["claim"].startswith("Adaptive gains"))
+    ratio = 0.076 / paper.TABLE8[("velocity", "high")]["d_hsr"]
+    assert got["status"] == "holds partly"
+    assert f"velocity/high {ratio:.2f}x" in got["evidence"] and ratio > 1
