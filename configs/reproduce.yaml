@@ -1,6 +1,7 @@
 # python scripts/reproduce.py                      the whole paper (default profile)
 # python scripts/reproduce.py analysis=ablation    one analysis
 # python scripts/reproduce.py profile=quick        every analysis on a small dataset
+# python scripts/reproduce.py layout_seeds=[0,1,2] every table over three map seeds
 # python scripts/reproduce.py analysis=logs data.logs.path=robot.parquet   your own logs
 # python scripts/reproduce.py launcher=ray launcher.address=auto   on a Ray cluster
 # python scripts/reproduce.py launcher=submitit launcher.slurm_partition=cpu   on SLURM
@@ -32,6 +33,8 @@ defaults:
 task_name: reproduce
 seed: 0
 n_folds: 5
+layout_seeds: []    # e.g. [0, 1, 2]: every map-dependent analysis on each obstacle-map seed,
+                    # merged into mean +/- std across seeds (docs/REPRODUCTION_SEEDS.md)
 analysis: all       # all | report (assemble stored results) | a name | a list of names
 force: false        # recompute the chosen analyses even if stored
 publish: false      # also write docs/REPRODUCTION.md and docs/figures/reproduction/

@@ -605,3 +605,35 @@ def test_a_rerun_computes_only_what_is_missing(quick, tmp_path, script_env, caps
     assert len(computed) == len(again)
     assert all(c.startswith("sim/lr/adaptive") for c in computed)
     assert after == {k: before[k] for k in after}
+
+
+def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, script_env,
+                                                             capsys, monkeypatch):
+    """``layout_seeds=[0,1]``: each seed's tables under seed_<s>/, the report's cells the
+    mean over seeds with their sample std, each claim judged per seed."""
+    import statistics
+
+    script_env = _store_copy(quick, tmp_path, script_env)
+    r = reproduce_here(["layout_seeds=[0,1]", "analysis=[ablation,strata]"],
+                       tmp_path / "seeds", script_env, capsys, monkeypatch)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = tmp_path / "seeds"
+    md = (out / "REPRODUCTION_SEEDS.md").read_text()
+    assert "std across layout seeds 0, 1 (ddof = 1)" in md and "Over layout seeds" in md
+    per = [json.loads((out / f"seed_{s}" / "tables" / "ablation__table4.json").read_text())
+           for s in (0, 1)]
+    merged = json.loads((out / "tables" / "ablation__table4.json").read_text())
+    # seed 0 is the quick store's own single-seed result
+    assert per[0] == json.loads((quick["out"] / "tables" / "ablation__table4.json")
+                                .read_text())
+    key = ("condition=Fixed cons.", "hsr")
+    vals = [next(t["ours"] for t in p if (t["row"], t["metric"]) == key) for p in per]
+    got = next(t for t in merged if (t["row"], t["metric"]) == key)
+    assert vals[0] != vals[1]  # the maps differ
+    assert got["ours"] == pytest.approx(statistics.fmean(vals))
+    assert got["std"] == pytest.approx(statistics.stdev(vals))
+    verdict_rows = sections(md)["Verdicts on the paper's claims"]
+    assert re.search(r"seed 0: [a-z -]+; seed 1: [a-z -]+\. Seed 0: ", verdict_rows)
+    r = reproduce_here(["layout_seeds=[1,1]"], tmp_path / "bad", script_env, capsys,
+                       monkeypatch)
+    assert r.returncode != 0 and "layout_seeds: [1, 1] repeats a seed" in r.stderr

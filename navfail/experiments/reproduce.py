@@ -35,7 +35,7 @@ from navfail.checks import (
     reject_unknown,
 )
 from navfail.data.logs import LabelThresholds
-from navfail.experiments import launchers
+from navfail.experiments import launchers, over_seeds
 from navfail.experiments.analyses import ANALYSES, NAMES, run_analysis, sections, verdicts
 from navfail.experiments.analyses.context import Context
 from navfail.experiments.analyses.verdicts import GAIN_RULE, RULE_CHANGES
@@ -99,6 +99,11 @@ def check_config(c: dict[str, Any]) -> None:
     from navfail.weighting import DEFAULTS
 
     check_int("seed", c["seed"], low=0)
+    seeds = check_list("layout_seeds", c.get("layout_seeds") or [])
+    for s in seeds:
+        check_int("layout_seeds", s, low=0)
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"layout_seeds: {seeds} repeats a seed; give each map seed once")
     check_int("n_folds", c["n_folds"], low=2)
     for flag in ("force", "publish"):
         check_bool(flag, c[flag])
@@ -314,6 +319,58 @@ def reproduce(cfg: DictConfig) -> Path:
     check_config(c)
     launcher = LauncherSettings.from_dict(c["launcher"])
     out_dir = Path(HydraConfig.get().runtime.output_dir)
+    seeds = [int(s) for s in c.get("layout_seeds") or []]
+    meta = {"command": "python scripts/reproduce.py" + "".join(
+                f" {a}" for a in sys.argv[1:] if not a.startswith("hydra.")),
+            "profile": c.get("profile_name", "default"), "seed": c["seed"],
+            "n_folds": c["n_folds"]}
+    if len(seeds) > 1:
+        per_seed, judged_per_seed = {}, {}
+        for s in seeds:
+            cs = over_seeds.with_layout_seed(c, s)
+            todo = names if s == seeds[0] else [n for n in names
+                                                 if n not in over_seeds.SEED_FREE]
+            print(f"[reproduce] layout seed {s}", flush=True)
+            per_seed[s] = _results(cs, todo, compute, launcher, out_dir,
+                                   figures=s == seeds[0])
+            write_tables(per_seed[s], out_dir / f"seed_{s}")
+            judged_per_seed[s] = verdicts(
+                {**{n: r for n, r in per_seed[seeds[0]].items()
+                    if n in over_seeds.SEED_FREE}, **per_seed[s]})
+        results = over_seeds.merge_results(per_seed)
+        judged = over_seeds.combine_verdicts(judged_per_seed)
+        meta |= {"spread": "std across layout seeds "
+                           f"{', '.join(map(str, seeds))} (ddof = 1)",
+                 "seeds_rule": over_seeds.SEEDS_RULE}
+        report_name = "REPRODUCTION_SEEDS.md"
+    else:
+        results = _results(c, names, compute, launcher, out_dir)
+        judged = verdicts(results)
+        report_name = "REPRODUCTION.md"
+    write_tables(results, out_dir)
+    write_json(out_dir / "results.json", results)
+    meta |= {"wall_s": time.perf_counter() - t0, "peak_rss_mb": peak_rss_mb(),
+             "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
+    write_text(out_dir / report_name,
+               render(results, judged, sections(), meta, "figures", GAIN_RULE,
+                      RULE_CHANGES))
+    if c["publish"]:
+        docs = Path(c["paths"]["root_dir"]) / "docs"
+        figs = docs / "figures" / "reproduction"
+        for f in (out_dir / "figures").glob("*.png"):
+            copy_file(f, figs / f.name)
+        write_text(docs / report_name, render(results, judged, sections(), meta,
+                                              "figures/reproduction", GAIN_RULE,
+                                              RULE_CHANGES))
+    print(f"report: {out_dir / report_name}")
+    return out_dir
+
+
+def _results(c: dict[str, Any], names: list[str], compute: bool,
+             launcher: LauncherSettings, out_dir: Path, figures: bool = True
+             ) -> dict[str, dict]:
+    """Each analysis of ``names``: from the store, or computed (``compute``) through the
+    launcher; its figures copied to ``out_dir/figures`` (``figures``)."""
     store = Path(c["paths"]["cache_dir"]) / "reproduce"
     results: dict[str, dict] = {}
     code = code_digest()
@@ -350,34 +407,14 @@ def reproduce(cfg: DictConfig) -> Path:
                 print(f"[reproduce] {name}: nothing {'usable ' if why else ''}stored for "
                       f"this config{f' ({why})' if why else ''}, skipped", flush=True)
                 continue
-            for fig in res.get("figures", []):
-                copy_file(fig_dir / fig, out_dir / "figures" / fig)
+            if figures:
+                for fig in res.get("figures", []):
+                    copy_file(fig_dir / fig, out_dir / "figures" / fig)
             results[name] = res
     if failed:
         raise RuntimeError(f"{len(failed)} tasks failed (what finished is stored: a re-run "
                            "computes only the rest): " + "; ".join(failed))
-    write_tables(results, out_dir)
-    write_json(out_dir / "results.json", results)
-    meta = {"command": "python scripts/reproduce.py" + "".join(
-                f" {a}" for a in sys.argv[1:] if not a.startswith("hydra.")),
-            "profile": c.get("profile_name", "default"), "seed": c["seed"],
-            "n_folds": c["n_folds"], "wall_s": time.perf_counter() - t0,
-            "peak_rss_mb": peak_rss_mb(),
-            "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
-    judged = verdicts(results)
-    write_text(out_dir / "REPRODUCTION.md",
-               render(results, judged, sections(), meta, "figures", GAIN_RULE,
-                      RULE_CHANGES))
-    if c["publish"]:
-        docs = Path(c["paths"]["root_dir"]) / "docs"
-        figs = docs / "figures" / "reproduction"
-        for f in (out_dir / "figures").glob("*.png"):
-            copy_file(f, figs / f.name)
-        write_text(docs / "REPRODUCTION.md", render(results, judged, sections(), meta,
-                                                          "figures/reproduction", GAIN_RULE,
-                                                          RULE_CHANGES))
-    print(f"report: {out_dir / 'REPRODUCTION.md'}")
-    return out_dir
+    return results
 
 
 def compute_analysis(name: str, c: dict[str, Any], store: Path, fig_dir: Path,

@@ -106,6 +106,14 @@ def _apply_rule(status: str, ev: str, cmp: dict | None, name: str) -> tuple[str,
             else status), ev
 
 
+def _kept(raw: float, cmp: dict | None) -> str:
+    """How much of a gain at threshold 0.5 remains at the method's own FPR."""
+    if cmp is None:
+        return ""
+    return (f"; of the HSR gain {raw:+.3f} at threshold 0.5, {cmp['d_recall']['diff']:+.3f} "
+            "remains against class-balanced training at the same FPR")
+
+
 def _at_fpr(R: dict, analysis: str, key: str) -> dict | None:
     return ((_g(R, analysis) or {}).get("at_method_fpr") or {}).get(key)
 
@@ -127,7 +135,9 @@ def claim_fixed(R: dict) -> dict | None:
     status = "holds" if up and close else "holds partly" if up else "does not hold"
     if up and not close:
         ev += "; the direction holds but the gain is bought at a far higher false-alarm rate"
-    status, ev = _apply_rule(status, ev, _at_fpr(R, "matched_fpr", "fixed"), "fixed")
+    cmp = _at_fpr(R, "matched_fpr", "fixed")
+    status, ev = _apply_rule(status, ev, cmp, "fixed")
+    ev += _kept(fx["hsr"] - cb["hsr"], cmp) if status != "does not hold" else ""
     return _v(status, f"Fixed weighting raises LR high-severity recall from {pcb['hsr']:.3f} "
               f"to {pfx['hsr']:.3f} and cuts missed consequence cost from "
               f"{pcb['missed_cost']:,.0f} to {pfx['missed_cost']:,.0f}.", ev)
@@ -323,7 +333,9 @@ def claim_ratio(R: dict) -> dict | None:
           f"{paper.TABLE2[('lr', 'standard')]['hsr']:.3f})")
     gain = mild["hsr"] - f["baseline_hsr"]
     status = "holds" if gain >= 0.05 else "holds partly" if gain > 0 else "does not hold"
-    status, ev = _apply_rule(status, ev, _at_fpr(R, "sensitivity", "1:2:5"), "1:2:5")
+    cmp = _at_fpr(R, "sensitivity", "1:2:5")
+    status, ev = _apply_rule(status, ev, cmp, "1:2:5")
+    ev += _kept(gain, cmp) if status != "does not hold" else ""
     return _v(status, "Even the mildest cost ratio (1:2:5) lifts HSR well above the "
               "standard baseline.", ev)
 
