@@ -2,6 +2,7 @@
 # python scripts/reproduce.py analysis=ablation    one analysis
 # python scripts/reproduce.py profile=quick        every analysis on a small dataset
 # python scripts/reproduce.py layout_seeds=[0,1,2] every table over three map seeds
+# python scripts/reproduce.py profile=confirm      the verdicts again on untouched seeds
 # python scripts/reproduce.py analysis=logs data.logs.path=robot.parquet   your own logs
 # python scripts/reproduce.py launcher=ray launcher.address=auto   on a Ray cluster
 # python scripts/reproduce.py launcher=submitit launcher.slurm_partition=cpu   on SLURM
@@ -35,6 +36,8 @@ seed: 0
 n_folds: 5
 layout_seeds: []    # e.g. [0, 1, 2]: every map-dependent analysis on each obstacle-map seed,
                     # merged into mean +/- std across seeds (docs/REPRODUCTION_SEEDS.md)
+confirm_against: null   # a published REPRODUCTION.md: say per claim whether its verdict
+                        # holds here too (profile=confirm sets it)
 analysis: all       # all | report (assemble stored results) | a name | a list of names
 force: false        # recompute the chosen analyses even if stored
 publish: false      # also write docs/REPRODUCTION.md and docs/figures/reproduction/
@@ -90,6 +93,7 @@ analyses:
       losses: [missed_cost, missed_high_severity]
       n_splits: 200
       cal_share: 0.5
+      ltt_delta: 0.1          # and Learn-then-Test beside it
   guarantees:                 # conformal risk control over random episode splits
     runs:                     # cross-validations shared with the other analyses
       - {model: lr, weightings: [class_balanced, fixed, dynamic, adaptive]}
@@ -101,3 +105,4 @@ analyses:
     losses: [missed_cost, missed_high_severity]
     n_splits: 200
     cal_share: 0.5            # share of the test episodes that calibrates on each split
+    ltt_delta: 0.1            # Learn-then-Test beside CRC: risk <= alpha w.p. >= 1 - delta

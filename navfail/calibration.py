@@ -192,7 +192,8 @@ def _crc_sorted(p: np.ndarray, share: np.ndarray, n: int,
 def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
                     episode: np.ndarray, alphas: list[float], n_splits: int = 200,
                     cal_share: float = 0.5, seed: int = 0, loss: str = "missed_cost",
-                    levels: CostLevels | None = None) -> dict[str, np.ndarray | int]:
+                    levels: CostLevels | None = None, delta: float | None = None
+                    ) -> dict[str, np.ndarray | int]:
     """The guarantee checked empirically: over ``n_splits`` random splits of the episodes
     into calibration (``cal_share``) and test, calibrate on one part with
     :func:`crc_threshold`'s rule and measure on the other.
@@ -201,9 +202,14 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     test-episode loss), ``fpr`` and ``hsr`` (test windows), NaN where ``alpha`` is below
     the floor ``1 / (n + 1)``; ``n_calibration_episodes``; and ``risk_no_alert``, the mean
     episode loss of a monitor that never alerts (an alpha above it is met by silence).
-    A random split of a fixed set of episodes makes calibration and test exchangeable by
-    construction, so the mean realised risk over splits should not exceed ``alpha``
-    beyond Monte-Carlo error.
+    With ``delta``, the same splits also calibrate :func:`ltt_threshold`'s rule:
+    ``ltt_threshold``, ``ltt_realized_risk`` and ``ltt_fpr`` (every alpha: LTT has no
+    floor, it alerts always where it cannot certify). A random split of a fixed set of
+    episodes makes calibration and test exchangeable by construction, so the mean
+    realised risk over splits should not exceed ``alpha`` beyond Monte-Carlo error (CRC),
+    and the share of splits whose realised risk exceeds ``alpha`` should stay near or
+    below ``delta`` (LTT; its bound is on the risk of the whole episode population, so a
+    finite test half can exceed it a little more often).
     """
     check_number("cal_share", cal_share, 0.0, 1.0, open_low=True, open_high=True)
     check_int("n_splits", n_splits, low=1)
@@ -222,23 +228,132 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
     al = np.asarray(alphas, dtype=np.float64)
     feasible = 1.0 / (n_cal + 1) <= al
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0, 11)))
-    out = {k: np.full((n_splits, len(al)), np.nan) for k in ("threshold", "realized_risk",
-                                                              "fpr", "hsr")}
-    for s in range(n_splits if feasible.any() else 0):
+    keys = ["threshold", "realized_risk", "fpr", "hsr"]
+    if delta is not None:
+        delta = check_number("delta", delta, 0.0, 1.0, open_low=True, open_high=True)
+        keys += ["ltt_threshold", "ltt_realized_risk", "ltt_fpr"]
+    out = {k: np.full((n_splits, len(al)), np.nan) for k in keys}
+    for s in range(n_splits if feasible.any() or delta is not None else 0):
         cal_ep = np.zeros(n_ep, dtype=bool)
         cal_ep[rng.permutation(n_ep)[:n_cal]] = True
         cal = cal_ep[inv]
-        thr, _ = _crc_sorted(p[cal], share[cal], n_cal, list(al[feasible]))
         pt, st, nt, ht = p[~cal], share[~cal], neg[~cal], high[~cal]
-        k = np.searchsorted(pt, thr, side="left")  # test windows with p < thr: missed
         cum = np.r_[0.0, np.cumsum(st)]
         cneg, chigh = np.r_[0, np.cumsum(nt)], np.r_[0, np.cumsum(ht)]
-        out["threshold"][s, feasible] = thr
-        out["realized_risk"][s, feasible] = cum[k] / (n_ep - n_cal)
-        out["fpr"][s, feasible] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
-        out["hsr"][s, feasible] = (chigh[-1] - chigh[k]) / max(int(chigh[-1]), 1)
+        if feasible.any():
+            thr, _ = _crc_sorted(p[cal], share[cal], n_cal, list(al[feasible]))
+            k = np.searchsorted(pt, thr, side="left")  # test windows with p < thr: missed
+            out["threshold"][s, feasible] = thr
+            out["realized_risk"][s, feasible] = cum[k] / (n_ep - n_cal)
+            out["fpr"][s, feasible] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
+            out["hsr"][s, feasible] = (chigh[-1] - chigh[k]) / max(int(chigh[-1]), 1)
+        if delta is not None:
+            thr, _ = _ltt_sorted(p[cal], share[cal], n_cal, list(al), delta)
+            k = np.searchsorted(pt, thr, side="left")
+            out["ltt_threshold"][s] = thr
+            out["ltt_realized_risk"][s] = cum[k] / (n_ep - n_cal)
+            out["ltt_fpr"][s] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
     return {**out, "n_calibration_episodes": n_cal,
             "risk_no_alert": float(share.sum() / n_ep)}
+
+
+# ---------------------------------------------------------------- learn then test
+
+@dataclass(frozen=True)
+class LTTThreshold:
+    """A Learn-then-Test alert threshold and what it was calibrated on."""
+
+    threshold: float
+    alpha: float
+    delta: float
+    loss: str
+    n_calibration_episodes: int
+    empirical_risk: float  # mean calibration-episode loss at the threshold
+    p_value: float  # of "risk > alpha" at the threshold, <= delta
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        return {"method": "ltt", **asdict(self)}
+
+
+def hb_pvalue(risk: np.ndarray, n: int, alpha: float) -> np.ndarray:
+    """The Hoeffding-Bentkus p-value of ``H0: risk > alpha`` for the mean ``risk`` of ``n``
+    i.i.d. losses in [0, 1] (Bates et al., 2021): the smaller of Hoeffding's
+    ``exp(-n h(min(risk, alpha), alpha))`` and Bentkus's ``e P(Binomial(n, alpha) <=
+    ceil(n risk))``, the binomial tail that bounds any [0, 1] loss's.
+
+    >>> round(float(hb_pvalue(np.array([0.0]), 100, 0.05)[0]), 6)  # Hoeffding: 0.95 ** 100
+    0.005921
+    """
+    from scipy.special import bdtr  # the binomial CDF as a ufunc (no distribution object)
+
+    r = np.asarray(risk, dtype=np.float64)
+    a = np.minimum(r, alpha)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = (np.where(a > 0, a * np.log(a / alpha), 0.0)
+             + (1 - a) * np.log((1 - a) / (1 - alpha)))
+    hoeffding = np.exp(-n * h)
+    bentkus = np.e * bdtr(np.ceil(n * r - 1e-9), n, alpha)
+    return np.minimum(np.minimum(hoeffding, bentkus), 1.0)
+
+
+def _ltt_sorted(p: np.ndarray, share: np.ndarray, n: int, alphas: list[float],
+                delta: float) -> tuple[np.ndarray, np.ndarray]:
+    """LTT thresholds for several ``alphas`` from calibration windows sorted by ``p``
+    (as :func:`_crc_sorted`): fixed-sequence testing from the most alarms (threshold 0,
+    risk 0) towards fewer; the threshold is the last candidate whose null and every
+    earlier one's is rejected at level ``delta``. The risk never falls as the threshold
+    rises, so the order is fixed before the data and the family-wise error is at most
+    ``delta``. Where even the first candidate is not rejected, the threshold is 0 (alert
+    always)."""
+    first = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
+    risks = np.r_[(np.r_[0.0, np.cumsum(share)] / n)[first], share.sum() / n]
+    cand = np.r_[p[first], 1.0]
+    thr, risk = [], []
+    for a in alphas:
+        # the p-value never falls as the risk rises, so the rejected candidates are the
+        # prefix a bisection finds (what testing them one by one would reject)
+        lo, hi = 0, len(risks)  # candidates [0, lo) rejected, [hi, end) not
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if hb_pvalue(risks[mid:mid + 1], n, a)[0] <= delta:
+                lo = mid + 1
+            else:
+                hi = mid
+        last = lo - 1
+        thr.append(cand[last] if last >= 0 else 0.0)
+        risk.append(risks[last] if last >= 0 else 0.0)
+    return np.asarray(thr), np.asarray(risk)
+
+
+def ltt_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alpha: float,
+                  delta: float = 0.1, loss: str = "missed_cost",
+                  levels: CostLevels | None = None) -> LTTThreshold:
+    """Learn-then-Test (Angelopoulos, Bates et al., 2021) of the missed consequence cost:
+    the largest threshold (fewest alarms) at which, with probability at least
+    ``1 - delta`` over the draw of the ``n`` calibration episodes, the risk of a new
+    episode is at most ``alpha`` (a high-probability guarantee, where
+    :func:`crc_threshold`'s holds in expectation). Episode losses as
+    :func:`episode_losses`; the test is :func:`hb_pvalue`.
+
+    >>> p = np.array([0.9, 0.2, 0.8, 0.1, 0.7, 0.05] * 200)
+    >>> c = np.array([25.0, 0.0, 5.0, 0.0, 1.0, 0.0] * 200)
+    >>> ep = np.repeat(np.arange(400), 3)
+    >>> r = ltt_threshold(p, c, ep, alpha=0.05, delta=0.1)
+    >>> r.threshold, r.n_calibration_episodes, r.p_value <= 0.1
+    (0.8, 400, True)
+    """
+    a = check_number("calibration.alpha", alpha, 0.0, 1.0, open_low=True, open_high=True)
+    d = check_number("calibration.delta", delta, 0.0, 1.0, open_low=True, open_high=True)
+    p = np.asarray(proba, dtype=np.float64).reshape(-1)
+    share, inv = episode_losses(cost, episode, loss, levels)
+    if len(p) != len(share) or len(p) == 0:
+        raise ConfigError(f"proba: {len(p)} values for {len(share)} calibration windows")
+    if not np.isfinite(p).all():
+        raise ConfigError("proba: calibration probabilities must be finite")
+    n = int(inv.max()) + 1
+    thr, risk = _ltt_sorted(*_sort(p, share), n, [a], d)
+    return LTTThreshold(float(thr[0]), a, d, loss, n, float(risk[0]),
+                        float(hb_pvalue(risk, n, a)[0]))
 
 
 # ---------------------------------------------------------------- from a config
@@ -269,8 +384,20 @@ class TargetFPRCalibration:
     fraction: float = field(default=0.2, metadata=_SHARE)
 
 
+@dataclass(frozen=True)
+class LTTCalibration:
+    """``calibration: ltt``: the threshold Learn-then-Test certifies with probability
+    ``1 - delta``."""
+
+    alpha: float = field(default=0.01, metadata=_SHARE)  # the missed-cost risk allowed
+    delta: float = field(default=0.1, metadata=_SHARE)  # chance the guarantee fails
+    loss: str = field(default="missed_cost", metadata=bounds(choices=CRC_LOSSES))
+    fraction: float = field(default=0.2, metadata=_SHARE)  # training episodes held out
+
+
 #: ``calibration.method`` values and the settings each takes.
-METHODS = {"none": NoCalibration, "crc": CRCCalibration, "target_fpr": TargetFPRCalibration}
+METHODS = {"none": NoCalibration, "crc": CRCCalibration, "ltt": LTTCalibration,
+           "target_fpr": TargetFPRCalibration}
 
 
 def check_calibration(cfg: dict | None) -> dict:
@@ -290,6 +417,9 @@ def calibrate(cfg: dict, proba: np.ndarray, target: np.ndarray, cost: np.ndarray
     what it was chosen on (``threshold`` plus the method's record)."""
     if cfg["method"] == "crc":
         return crc_threshold(proba, cost, episode, cfg["alpha"], cfg["loss"],
+                             levels).as_dict()
+    if cfg["method"] == "ltt":
+        return ltt_threshold(proba, cost, episode, cfg["alpha"], cfg["delta"], cfg["loss"],
                              levels).as_dict()
     if cfg["method"] == "target_fpr":
         return {"method": "target_fpr", "target_fpr": cfg["target_fpr"],

@@ -106,3 +106,51 @@ def test_target_fpr_threshold_never_exceeds_its_budget():
     for target in (0.0, 0.05, 0.3):
         t = threshold_for_fpr(p, y, target)
         assert ((p >= t) & (y == 0)).sum() / (y == 0).sum() <= target
+
+
+def test_the_hoeffding_bentkus_p_value_is_the_smaller_of_its_two_bounds_brute_force():
+    """Against the two tails written out term by term: Bentkus's e * sum_{k <= ceil(n r)}
+    C(n, k) a^k (1 - a)^(n - k), and Hoeffding's exp(-n KL(min(r, a) || a))."""
+    from math import ceil, comb, e, exp, log
+
+    from navfail.calibration import hb_pvalue
+
+    for n, a in ((50, 0.1), (200, 0.02), (37, 0.3)):
+        risks = np.array([0.0, 0.5 * a, a - 1e-3, a, 2 * a, 0.9])
+        got = hb_pvalue(risks, n, a)
+        for r, g in zip(risks, got, strict=True):
+            k = ceil(n * r - 1e-9)
+            bentkus = e * sum(comb(n, i) * a ** i * (1 - a) ** (n - i) for i in range(k + 1))
+            m = min(r, a)
+            kl = (m * log(m / a) if m > 0 else 0.0) + (1 - m) * log((1 - m) / (1 - a))
+            assert g == pytest.approx(min(bentkus, exp(-n * kl), 1.0), rel=1e-9), (n, a, r)
+    # a risk at or above alpha is never rejected
+    assert (hb_pvalue(np.array([0.1, 0.2]), 1000, 0.1) > 0.5).all()
+
+
+def test_ltt_is_fixed_sequence_testing_from_the_most_alarms():
+    from navfail.calibration import hb_pvalue, ltt_threshold
+
+    p, cost, _, ep = _synthetic(n_ep=300, seed=4)
+    n = len(np.unique(ep))
+    for alpha, delta in ((0.02, 0.1), (0.05, 0.05), (0.1, 0.2)):
+        r = ltt_threshold(p, cost, ep, alpha, delta)
+        cands = np.r_[np.unique(p), 1.0]
+        risks = np.array([_bound(p, cost, ep, t) * (n + 1) / n - 1 / n for t in cands])
+        pv = hb_pvalue(risks, n, alpha)
+        # every candidate up to the chosen one is rejected, the next one is not
+        j = int(np.flatnonzero(cands == r.threshold)[0])
+        assert (pv[: j + 1] <= delta).all() and (j + 1 == len(cands) or pv[j + 1] > delta)
+        assert r.p_value <= delta and r.empirical_risk == pytest.approx(risks[j])
+        crc = crc_threshold(p, cost, ep, alpha)
+        assert r.threshold <= crc.threshold  # the stronger guarantee alerts more
+
+
+def test_ltt_exceeds_alpha_on_at_most_about_delta_of_the_splits_and_crc_more_often():
+    p, cost, y, ep = _synthetic(n_ep=600, seed=6)
+    r = crc_split_check(p, cost, y, ep, [0.02, 0.05], n_splits=300, seed=2, delta=0.1)
+    ltt = (r["ltt_realized_risk"] > np.array([0.02, 0.05])).mean(axis=0)
+    crc = (r["realized_risk"] > np.array([0.02, 0.05])).mean(axis=0)
+    assert (ltt <= 0.1).all(), ltt
+    assert (crc > ltt).all() and (crc > 0.05).all(), crc  # CRC bounds the mean only
+    assert (r["ltt_fpr"] >= r["fpr"] - 1e-12).all()  # the price: more alarms

@@ -614,11 +614,21 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
     import statistics
 
     script_env = _store_copy(quick, tmp_path, script_env)
-    r = reproduce_here(["layout_seeds=[0,1]", "analysis=[ablation,strata]"],
+    r = reproduce_here(["layout_seeds=[0,1]", "analysis=[ablation,strata]",
+                        f"confirm_against={quick['out'] / 'REPRODUCTION.md'}"],
                        tmp_path / "seeds", script_env, capsys, monkeypatch)
     assert r.returncode == 0, r.stderr[-3000:]
     out = tmp_path / "seeds"
-    md = (out / "REPRODUCTION_SEEDS.md").read_text()
+    md = (out / "REPRODUCTION_CONFIRM.md").read_text()
+    # claim by claim against the single-seed report: its statuses, and whether they agree
+    published = dict(re.findall(r"^\| (.+?) \| \*\*(.+?)\*\* \| ",
+                                (quick["out"] / "REPRODUCTION.md").read_text(), flags=re.M))
+    conf = sections(md)["Confirmation on untouched seeds"]
+    rows = re.findall(r"^\| (.+?) \| (.+?) \| (.+?) \| (yes|no) \|$", conf, flags=re.M)
+    assert len(rows) == 3  # fixed, adaptive, strata
+    for claim, was, here, same in rows:
+        assert was == published[claim] and (same == "yes") == (was == here)
+    assert re.search(r"\[reproduce\] (same|DIFFERS): ", r.stdout)
     assert "std across layout seeds 0, 1 (ddof = 1)" in md and "Over layout seeds" in md
     per = [json.loads((out / f"seed_{s}" / "tables" / "ablation__table4.json").read_text())
            for s in (0, 1)]
@@ -637,3 +647,6 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
     r = reproduce_here(["layout_seeds=[1,1]"], tmp_path / "bad", script_env, capsys,
                        monkeypatch)
     assert r.returncode != 0 and "layout_seeds: [1, 1] repeats a seed" in r.stderr
+    r = reproduce_here([f"confirm_against={tmp_path / 'none.md'}"], tmp_path / "bad2",
+                       script_env, capsys, monkeypatch)
+    assert r.returncode != 0 and "confirm_against: " in r.stderr and "is not a file" in r.stderr

@@ -281,6 +281,16 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
                                           r".* needs at least 99"):
         train_in_process([*args, "calibration.alpha=0.01"], tmp_path / "bad")
     assert not (tmp_path / "ckpt" / "train" / "bad").exists()  # refused before any fit
+    # Learn-then-Test: no floor, a p-value at or under delta where it certifies
+    ltt = [a.replace("calibration=crc", "calibration=ltt") for a in args]
+    train_in_process([*ltt, "calibration.alpha=0.2", "calibration.delta=0.2"],
+                     tmp_path / "ltt")
+    fold = json.loads((tmp_path / "ltt" / "metrics.json").read_text())["folds"][0]
+    rec = fold["calibration"]
+    assert rec["method"] == "ltt" and rec["delta"] == 0.2 and fold["threshold"] == (
+        rec["threshold"])
+    assert rec["p_value"] <= 0.2 or rec["threshold"] == 0.0
+    assert "LTT alpha 0.2 with probability 0.8" in capsys.readouterr().out
 
 
 @pytest.mark.filterwarnings("ignore:.*LeafSpec")  # Lightning 2.x on torch 2.13, not ours

@@ -44,7 +44,12 @@ from navfail.experiments.spec import RunSpec
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.labels import check_costs
 from navfail.models.factory import estimator_factory, is_rule
-from navfail.report.reproduction import render, write_tables
+from navfail.report.reproduction import (
+    confirmation,
+    published_verdicts,
+    render,
+    write_tables,
+)
 from navfail.sim import SimConfig
 
 log = logging.getLogger(__name__)
@@ -104,6 +109,11 @@ def check_config(c: dict[str, Any]) -> None:
         check_int("layout_seeds", s, low=0)
     if len(set(seeds)) != len(seeds):
         raise ConfigError(f"layout_seeds: {seeds} repeats a seed; give each map seed once")
+    if c.get("confirm_against") is not None:
+        against = check_path("confirm_against", c["confirm_against"])
+        if not against.is_file():
+            raise ConfigError(f"confirm_against: {against} is not a file; give a published "
+                              "REPRODUCTION.md (docs/REPRODUCTION.md)")
     check_int("n_folds", c["n_folds"], low=2)
     for flag in ("force", "publish"):
         check_bool(flag, c[flag])
@@ -198,6 +208,9 @@ def _check_guarantees(g: dict[str, Any], models: list[str],
             raise ConfigError(f"{where}.losses: unknown {loss!r}; allowed: "
                              f"{', '.join(CRC_LOSSES)}")
     check_int(f"{where}.n_splits", g["n_splits"], low=1)
+    if g.get("ltt_delta") is not None:
+        check_number(f"{where}.ltt_delta", g["ltt_delta"], 0.0, 1.0, open_low=True,
+                     open_high=True)
 
 
 #: Settings and data that only their own analysis reads (kept out of the others' keys).
@@ -347,6 +360,15 @@ def reproduce(cfg: DictConfig) -> Path:
         results = _results(c, names, compute, launcher, out_dir)
         judged = verdicts(results)
         report_name = "REPRODUCTION.md"
+    if c.get("confirm_against"):
+        report_name = "REPRODUCTION_CONFIRM.md"
+        against = check_path("confirm_against", c["confirm_against"])
+        published = published_verdicts(against.read_text(encoding="utf-8"))
+        meta |= {"confirm_against": str(against),
+                 "confirmation": confirmation(published, judged)}
+        for r in meta["confirmation"]:
+            print(f"[reproduce] {'same' if r['confirmed'] == 'yes' else 'DIFFERS'}: "
+                  f"{r['published']} -> {r['here']}: {r['claim'][:70]}", flush=True)
     write_tables(results, out_dir)
     write_json(out_dir / "results.json", results)
     meta |= {"wall_s": time.perf_counter() - t0, "peak_rss_mb": peak_rss_mb(),
@@ -354,14 +376,14 @@ def reproduce(cfg: DictConfig) -> Path:
     write_text(out_dir / report_name,
                render(results, judged, sections(), meta, "figures", GAIN_RULE,
                       RULE_CHANGES))
-    if c["publish"]:
+    if c["publish"]:  # each report with its own figures: REPRODUCTION_SEEDS.md's in
+        # figures/reproduction_seeds/, and so on
         docs = Path(c["paths"]["root_dir"]) / "docs"
-        figs = docs / "figures" / "reproduction"
+        fig_rel = f"figures/{report_name.removesuffix('.md').lower()}"
         for f in (out_dir / "figures").glob("*.png"):
-            copy_file(f, figs / f.name)
-        write_text(docs / report_name, render(results, judged, sections(), meta,
-                                              "figures/reproduction", GAIN_RULE,
-                                              RULE_CHANGES))
+            copy_file(f, docs / fig_rel / f.name)
+        write_text(docs / report_name, render(results, judged, sections(), meta, fig_rel,
+                                              GAIN_RULE, RULE_CHANGES))
     print(f"report: {out_dir / report_name}")
     return out_dir
 

@@ -104,6 +104,10 @@ def _describe(record: dict) -> str:
     if record["method"] == "crc":
         return (f"CRC alpha {record['alpha']:g}, {record['n_calibration_episodes']} "
                 f"calibration episodes, bound {record['bound']:.4f}")
+    if record["method"] == "ltt":
+        return (f"LTT alpha {record['alpha']:g} with probability {1 - record['delta']:g}, "
+                f"{record['n_calibration_episodes']} calibration episodes, p-value "
+                f"{record['p_value']:.3g}")
     return (f"FPR <= {record['target_fpr']:g} on {record['n_calibration_episodes']} "
             "calibration episodes")
 

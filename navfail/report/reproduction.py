@@ -9,6 +9,7 @@ typed by hand; this module only renders them.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -101,6 +102,30 @@ def write_tables(results: dict[str, dict], out_dir: Path) -> list[Path]:
 # ---------------------------------------------------------------- the report
 
 
+def published_verdicts(md: str) -> dict[str, str]:
+    r"""Each claim's status in a rendered report's verdict table.
+
+    >>> published_verdicts("## Verdicts on the paper's claims\n\n| claim | verdict | "
+    ...                    "evidence |\n|---|---|---|\n| A holds. | **holds** | e |\n")
+    {'A holds.': 'holds'}
+    """
+    part = md.split("## Verdicts on the paper's claims", 1)
+    if len(part) < 2:
+        return {}
+    body = part[1].split("\n## ", 1)[0].split("\n### ", 1)[0]
+    return {m[1]: m[2] for m in re.finditer(r"^\| (.+?) \| \*\*(.+?)\*\* \| ", body,
+                                           flags=re.M)}
+
+
+def confirmation(published: dict[str, str], judged: list[dict[str, str]]
+                 ) -> list[dict[str, str]]:
+    """Claim by claim: the published status, this run's, and whether they agree."""
+    return [{"claim": v["claim"], "published": published.get(v["claim"], "not published"),
+             "here": v["status"],
+             "confirmed": "yes" if published.get(v["claim"]) == v["status"] else "no"}
+            for v in judged]
+
+
 def render(results: dict[str, dict], verdicts: list[dict[str, str]],
            sections: list[tuple[str, str]], meta: dict[str, Any], figure_dir: str,
            gain_rule: str = "", rule_changes: list[dict[str, str]] | None = None) -> str:
@@ -128,6 +153,16 @@ def render(results: dict[str, dict], verdicts: list[dict[str, str]],
         out += ["## Verdicts on the paper's claims", "",
                 "| claim | verdict | evidence (ours vs paper) |", "|---|---|---|"]
         out += [f"| {v['claim']} | **{v['status']}** | {v['evidence']} |" for v in vs]
+        out.append("")
+    if meta.get("confirmation"):
+        rows = meta["confirmation"]
+        same = sum(r["confirmed"] == "yes" for r in rows)
+        out += ["## Confirmation on untouched seeds", "",
+                f"Against the verdicts published in `{meta['confirm_against']}`: {same} of "
+                f"{len(rows)} claims get the same verdict here.", "",
+                "| claim | published | here | same |", "|---|---|---|---|"]
+        out += [f"| {r['claim']} | {r['published']} | {r['here']} | {r['confirmed']} |"
+                for r in rows]
         out.append("")
     if vs and rule_changes:
         out += ["### Rule changes", "", "Every change to a verdict rule made after that rule "

@@ -109,7 +109,8 @@ def format_cv_table(summary: dict) -> str:
     else:
         thr = [f["threshold"] for f in summary["folds"]]
         rule = (f"CRC alpha {cal['alpha']:g}, {cal['loss']}" if cal["method"] == "crc"
-                else f"FPR <= {cal['target_fpr']:g}")
+                else f"LTT alpha {cal['alpha']:g}, delta {cal['delta']:g}, {cal['loss']}"
+                if cal["method"] == "ltt" else f"FPR <= {cal['target_fpr']:g}")
         how = (f"thresholds from calibration episodes ({rule}): "
                f"{min(thr):.4f}-{max(thr):.4f}")
     lines = [f"{summary['model']} x {summary['weighting']['scheme']} on {summary['data']} "

@@ -82,7 +82,7 @@ REGISTRY: tuple[Analysis, ...] = (
              simulator.unseen_maps),
     Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
              "(beyond the paper)", guarantees.guarantees,
-             (V.claim_guarantee, V.claim_guarantee_false_alarms)),
+             (V.claim_guarantee, V.claim_guarantee_false_alarms, V.claim_ltt)),
     Analysis("logs", "17. Your own episode logs: models, weightings and the guarantee "
              "(data.logs.path; beyond the paper)", logs.logs),
 )

@@ -28,16 +28,19 @@ from navfail.experiments.analyses.context import Context
 from navfail.experiments.analyses.tables import cell, row, table
 
 #: Columns of ``tables/guarantees__crc.csv``.
+#: Learn-then-Test's columns beside CRC's.
+LTT_COLUMNS = ["ltt_realized_risk_mean", "ltt_exceed_share", "ltt_fpr_mean"]
 TIDY_COLUMNS = ["model", "weighting", "alpha", "realized_risk_mean", "realized_risk_p90",
                 "fpr_mean", "threshold_mean", "n_calibration_episodes", "loss", "hsr_mean",
-                "risk_no_alert", "splits"]
+                "risk_no_alert", "splits", "crc_exceed_share", *LTT_COLUMNS]
 #: Monte-Carlo tolerance of the empirical check.
 TOLERANCE = 0.002
 #: One side (the best cost-sensitive weighting, or class-balanced training) pays fewer
 #: false alarms at an alpha if its FPR is the lower on at least this share of the splits.
 WIN_SHARE = 0.95
 METRICS = ["realized_risk_mean", "realized_risk_p90", "fpr_mean", "hsr_mean",
-           "threshold_mean", "risk_no_alert", "n_calibration_episodes"]
+           "threshold_mean", "risk_no_alert", "n_calibration_episodes", "crc_exceed_share",
+           *LTT_COLUMNS]
 
 
 def guarantees(ctx: Context) -> dict[str, Any]:
@@ -71,10 +74,12 @@ def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]
         for w in entry["weightings"]:
             p, idx = pooled[(model, w)]
             for loss in cfg["losses"]:
+                delta = cfg.get("ltt_delta")
                 r = crc_split_check(p, t.cost[idx], t.target[idx], t.group[idx], alphas,
                                     n_splits=int(cfg["n_splits"]),
                                     cal_share=float(cfg["cal_share"]), seed=ctx.seed,
-                                    loss=loss, levels=t.levels)
+                                    loss=loss, levels=t.levels,
+                                    delta=None if delta is None else float(delta))
                 fpr_splits[(model, w, loss)] = r["fpr"]
                 for j, a in enumerate(alphas):
                     ok = not np.isnan(r["threshold"][0, j])
@@ -87,8 +92,21 @@ def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]
                         "hsr_mean": float(r["hsr"][:, j].mean()) if ok else None,
                         "threshold_mean": float(r["threshold"][:, j].mean()) if ok else None,
                         "n_calibration_episodes": int(r["n_calibration_episodes"]),
-                        "risk_no_alert": r["risk_no_alert"], "splits": int(cfg["n_splits"])})
+                        "risk_no_alert": r["risk_no_alert"], "splits": int(cfg["n_splits"]),
+                        "crc_exceed_share": float((risk > a).mean()) if ok else None,
+                        **_ltt_cells(r, j, a)})
     return records, fpr_splits
+
+
+def _ltt_cells(r: dict, j: int, alpha: float) -> dict[str, float | None]:
+    """Learn-then-Test's cells of one alpha: mean realised risk and FPR over the splits,
+    and the share of splits whose realised risk exceeds alpha (None without LTT)."""
+    if "ltt_realized_risk" not in r:
+        return dict.fromkeys(LTT_COLUMNS)
+    risk = r["ltt_realized_risk"][:, j]
+    return {"ltt_realized_risk_mean": float(risk.mean()),
+            "ltt_exceed_share": float((risk > alpha).mean()),
+            "ltt_fpr_mean": float(r["ltt_fpr"][:, j].mean())}
 
 
 def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any],
@@ -110,6 +128,14 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
         "worst": max(feasible, key=lambda r: r["realized_risk_mean"] - r["alpha"])
         if feasible else None,
         "n_calibration_episodes": records[0]["n_calibration_episodes"] if records else 0}
+    ltt = [r for r in records if r["ltt_exceed_share"] is not None]
+    if ltt:
+        worst = max(ltt, key=lambda r: r["ltt_exceed_share"])
+        crc = [r["crc_exceed_share"] for r in feasible]
+        facts["ltt"] = {"delta": float(cfg["ltt_delta"]), "cells": len(ltt),
+                        "worst_exceed_share": worst["ltt_exceed_share"], "worst": worst,
+                        "crc_exceed_share_max": max(crc) if crc else None,
+                        "crc_exceed_share_mean": float(np.mean(crc)) if crc else None}
     facts["cost_sensitive_against_class_balanced"] = _cs_against_cb(
         runs, cfg["losses"], alphas, fpr_splits)
     tables = {}
@@ -146,7 +172,13 @@ def _note(loss: str, records: list[dict], largest: float) -> str:
             "monitor that never alerts (an alpha at or above it is met by silence, threshold "
             "1). Cells without values: alpha "
             f"below the floor 1/(n+1) = {1 / (n + 1):.4f} of this calibration size. The "
-            f"guarantee is checked as mean realised risk <= alpha + {TOLERANCE}.")
+            f"guarantee is checked as mean realised risk <= alpha + {TOLERANCE}. "
+            "crc_exceed_share: the share of splits whose realised risk exceeds alpha (CRC "
+            "bounds the mean, so some do). ltt_*: Learn-then-Test (navfail.calibration."
+            "ltt_threshold, ltt_delta of the analysis settings) on the same splits: its "
+            "threshold certifies risk <= alpha with probability 1 - delta, so "
+            "ltt_exceed_share should stay near or below delta; it has no floor (it alerts "
+            "on every window where it cannot certify).")
 
 
 def _cs_against_cb(runs: list[dict], losses: list[str], alphas: list[float], fpr: dict

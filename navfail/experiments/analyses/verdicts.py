@@ -789,3 +789,31 @@ def claim_guarantee_false_alarms(R: dict) -> dict | None:
     cs, cb = wins["cost_sensitive"], wins["class_balanced"]
     status = ("holds" if cs and not cb else "holds partly" if cs and cb else "does not hold")
     return _v(status, claim, ev)
+
+
+#: How far over delta the share of exceeding splits may go before LTT's guarantee is
+#: called broken (the test half's realised risk is itself an estimate of the risk).
+LTT_SLACK = 0.05
+
+
+def claim_ltt(R: dict) -> dict | None:
+    f = (_g(R, "guarantees") or {}).get("ltt")
+    if not f:
+        return None
+    d, w = f["delta"], f["worst"]
+    claim = ("(Beyond the paper) Learn-then-Test keeps the realised missed-cost risk at or "
+             f"below alpha on at least 1 - delta = {1 - d:g} of the calibration draws, for "
+             "every model and weighting.")
+    crc = ("" if f["crc_exceed_share_max"] is None else
+           f"; conformal risk control, whose guarantee holds in expectation, exceeds alpha "
+           f"on {f['crc_exceed_share_mean']:.0%} of the splits on average and up to "
+           f"{f['crc_exceed_share_max']:.0%}")
+    ev = (f"Rule: in every cell (model x weighting x alpha x loss) the share of splits "
+          f"whose realised risk exceeds alpha is at most delta = {d:g}; holds partly up to "
+          f"delta + {LTT_SLACK} (the test half's risk is an estimate); does not hold "
+          f"beyond. {f['cells']} cells: the largest share {w['ltt_exceed_share']:.3f} "
+          f"({w['model']} {w['weighting']}, alpha {w['alpha']:g}, {w['loss']})" + crc)
+    worst = w["ltt_exceed_share"]
+    status = ("holds" if worst <= d else "holds partly" if worst <= d + LTT_SLACK
+              else "does not hold")
+    return _v(status, claim, ev)
