@@ -14,6 +14,7 @@ before the test fold is scored, so no test label touches the operating point.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -311,18 +312,38 @@ def _ltt_sorted(p: np.ndarray, share: np.ndarray, n: int, alphas: list[float],
     thr, risk = [], []
     for a in alphas:
         # the p-value never falls as the risk rises, so the rejected candidates are the
-        # prefix a bisection finds (what testing them one by one would reject)
-        lo, hi = 0, len(risks)  # candidates [0, lo) rejected, [hi, end) not
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if hb_pvalue(risks[mid:mid + 1], n, a)[0] <= delta:
-                lo = mid + 1
-            else:
-                hi = mid
-        last = lo - 1
+        # prefix of those at or under the critical risk (what testing them one by one
+        # would reject)
+        last = int(np.searchsorted(risks, _critical_risk(n, a, delta), side="right")) - 1
         thr.append(cand[last] if last >= 0 else 0.0)
         risk.append(risks[last] if last >= 0 else 0.0)
     return np.asarray(thr), np.asarray(risk)
+
+
+@functools.lru_cache(maxsize=256)
+def _critical_risk(n: int, alpha: float, delta: float) -> float:
+    """The largest mean risk of ``n`` losses that :func:`hb_pvalue` rejects at level
+    ``delta`` (-inf if none): Bentkus's term rejects up to ``k_B / n``, ``k_B`` the
+    largest count with ``e P(Binomial(n, alpha) <= k_B) <= delta``; Hoeffding's up to
+    the risk where ``n KL(r || alpha)`` falls to ``log(1 / delta)`` (found by bisection)."""
+    from scipy.special import bdtr
+
+    k = np.arange(n + 1, dtype=np.float64)
+    k_b = int((np.e * bdtr(k, n, alpha) <= delta).sum()) - 1  # the CDF rises with k
+    bentkus = (k_b + 1e-9) / n if k_b >= 0 else -np.inf
+    need = np.log(1.0 / delta) / n
+
+    def kl(r: float) -> float:
+        return ((r * np.log(r / alpha) if r > 0 else 0.0)
+                + (1 - r) * np.log((1 - r) / (1 - alpha)))
+
+    if kl(0.0) < need:
+        return float(bentkus)
+    lo, hi = 0.0, alpha  # kl(lo) >= need > kl(hi) = 0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if kl(mid) >= need else (lo, mid)
+    return float(max(bentkus, lo))
 
 
 def ltt_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alpha: float,

@@ -644,6 +644,15 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
     assert got["std"] == pytest.approx(statistics.stdev(vals))
     verdict_rows = sections(md)["Verdicts on the paper's claims"]
     assert re.search(r"seed 0: [a-z -]+; seed 1: [a-z -]+\. Seed 0: ", verdict_rows)
+    # every analysis of the full quick report merges, NaN cells included (a seed's
+    # undefined value is undefined in the merge)
+    from navfail.experiments.over_seeds import merge_results
+
+    full = json.loads((quick["out"] / "results.json").read_text())
+    merged = merge_results({0: full, 1: full})
+    assert set(merged) == set(full)
+    t4 = merged["ablation"]["tables"]["table4"]
+    assert t4["rows"][0]["cells"]["hsr"]["std"] == 0.0  # the same value twice
     r = reproduce_here(["layout_seeds=[1,1]"], tmp_path / "bad", script_env, capsys,
                        monkeypatch)
     assert r.returncode != 0 and "layout_seeds: [1, 1] repeats a seed" in r.stderr

@@ -15,8 +15,9 @@ first seed (:data:`SEED_FREE`).
 from __future__ import annotations
 
 import copy
-import statistics
 from typing import Any
+
+import numpy as np
 
 #: Analyses computed once, on the first seed: the real UCI data, the closed loop (its own
 #: training seeds and held-out maps), the simulator scenarios (already over layout
@@ -48,12 +49,19 @@ def with_layout_seed(c: dict[str, Any], seed: int) -> dict[str, Any]:
 
 def merge_cells(cells: list[dict[str, float | None]]) -> dict[str, float | None]:
     """One cell from the same cell of every seed: the mean of ``ours`` and its sample
-    standard deviation across seeds (None where a seed has no value)."""
+    standard deviation across seeds (None where a seed has no value; NaN, undefined,
+    where a seed's value is).
+
+    >>> merge_cells([{"ours": float("nan"), "paper": None}, {"ours": 1.0, "paper": None}])
+    {'ours': nan, 'std': nan, 'paper': None}
+    """
     vals = [c.get("ours") for c in cells]
     if any(v is None for v in vals):
         return {"ours": None, "std": None, "paper": cells[0].get("paper")}
-    return {"ours": float(statistics.fmean(vals)),
-            "std": float(statistics.stdev(vals)) if len(vals) > 1 else None,
+    v = np.asarray(vals, dtype=np.float64)
+    if not np.isfinite(v).all():
+        return {"ours": float("nan"), "std": float("nan"), "paper": cells[0].get("paper")}
+    return {"ours": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else None,
             "paper": cells[0].get("paper")}
 
 
