@@ -144,6 +144,10 @@ def test_rule_changes_are_listed_in_the_report():
                  "rule", RULE_CHANGES)
     assert "### Rule changes" in out
     assert all(r["change"] in out for r in RULE_CHANGES)
+    # a report assembled from stored results says so, instead of a run time
+    assert "This invocation computed nothing: it assembled the stored results" in out
+    fresh = render({"a": {"tables": {}, "reused": False}}, [], [("a", "A")], meta, "f")
+    assert "This invocation took 1 s" in fresh
 
 
 def _crc(cells: dict[str, tuple[float, float]]) -> dict:

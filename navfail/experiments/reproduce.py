@@ -364,7 +364,10 @@ def reproduce(cfg: DictConfig) -> Path:
         report_name = "REPRODUCTION_CONFIRM.md"
         against = check_path("confirm_against", c["confirm_against"])
         published = published_verdicts(against.read_text(encoding="utf-8"))
-        meta |= {"confirm_against": str(against),
+        root = Path(c["paths"]["root_dir"]).resolve()
+        shown = (against.resolve().relative_to(root)
+                 if against.resolve().is_relative_to(root) else against)
+        meta |= {"confirm_against": str(shown),
                  "confirmation": confirmation(published, judged)}
         for r in meta["confirmation"]:
             print(f"[reproduce] {'same' if r['confirmed'] == 'yes' else 'DIFFERS'}: "
@@ -380,6 +383,10 @@ def reproduce(cfg: DictConfig) -> Path:
         # figures/reproduction_seeds/, and so on
         docs = Path(c["paths"]["root_dir"]) / "docs"
         fig_rel = f"figures/{report_name.removesuffix('.md').lower()}"
+        if len(seeds) > 1 and not c.get("confirm_against") and seeds[0] == int(
+                c["data"]["sim"].get("layout_seed", 0)):
+            # the first seed's figures are the one-seed report's: link them, once
+            fig_rel = "figures/reproduction"
         for f in (out_dir / "figures").glob("*.png"):
             copy_file(f, docs / fig_rel / f.name)
         write_text(docs / report_name, render(results, judged, sections(), meta, fig_rel,

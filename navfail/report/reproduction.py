@@ -197,6 +197,12 @@ def render(results: dict[str, dict], verdicts: list[dict[str, str]],
             "(shared runs count in every analysis that uses them). The peak memory is the "
             "resident peak of the invocation that computed the analysis, up to its end: the "
             "first analysis at which it jumps is the one that needed the memory.",
-            "", f"This invocation took {meta['wall_s']:.0f} s with a peak resident memory "
-            f"of {meta['peak_rss_mb']:,.0f} MB on {meta['machine']}.", ""]
+            ""]
+    if any(not r.get("reused") for r in results.values()):
+        out += [f"This invocation took {meta['wall_s']:.0f} s with a peak resident memory "
+                f"of {meta['peak_rss_mb']:,.0f} MB on {meta['machine']}.", ""]
+    else:
+        out += [f"This invocation computed nothing: it assembled the stored results in "
+                f"{meta['wall_s']:.0f} s on {meta['machine']} (each analysis's own time is "
+                "in the table above).", ""]
     return "\n".join(out)
