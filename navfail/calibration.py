@@ -153,17 +153,25 @@ def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     0.9
     """
     a = check_number("calibration.alpha", alpha, 0.0, 1.0, open_low=True, open_high=True)
+    p, share, n = _calibration_losses(proba, cost, episode, loss, levels)
+    check_crc_floor(a, n)
+    thr, risk = _crc_sorted(*_sort(p, share), n, [a])
+    return CRCThreshold(float(thr[0]), a, loss, n, float(risk[0]),
+                        float(n / (n + 1) * risk[0] + 1.0 / (n + 1)))
+
+
+def _calibration_losses(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray,
+                        loss: str, levels: CostLevels | None
+                        ) -> tuple[np.ndarray, np.ndarray, int]:
+    """The checked calibration probabilities, each window's loss share
+    (:func:`episode_losses`) and the number of calibration episodes."""
     p = np.asarray(proba, dtype=np.float64).reshape(-1)
     share, inv = episode_losses(cost, episode, loss, levels)
     if len(p) != len(share) or len(p) == 0:
         raise ConfigError(f"proba: {len(p)} values for {len(share)} calibration windows")
     if not np.isfinite(p).all():
         raise ConfigError("proba: calibration probabilities must be finite")
-    n = int(inv.max()) + 1
-    check_crc_floor(a, n)
-    thr, risk = _crc_sorted(*_sort(p, share), n, [a])
-    return CRCThreshold(float(thr[0]), a, loss, n, float(risk[0]),
-                        float(n / (n + 1) * risk[0] + 1.0 / (n + 1)))
+    return p, share, int(inv.max()) + 1
 
 
 def _sort(p: np.ndarray, share: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -365,13 +373,7 @@ def ltt_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     """
     a = check_number("calibration.alpha", alpha, 0.0, 1.0, open_low=True, open_high=True)
     d = check_number("calibration.delta", delta, 0.0, 1.0, open_low=True, open_high=True)
-    p = np.asarray(proba, dtype=np.float64).reshape(-1)
-    share, inv = episode_losses(cost, episode, loss, levels)
-    if len(p) != len(share) or len(p) == 0:
-        raise ConfigError(f"proba: {len(p)} values for {len(share)} calibration windows")
-    if not np.isfinite(p).all():
-        raise ConfigError("proba: calibration probabilities must be finite")
-    n = int(inv.max()) + 1
+    p, share, n = _calibration_losses(proba, cost, episode, loss, levels)
     thr, risk = _ltt_sorted(*_sort(p, share), n, [a], d)
     return LTTThreshold(float(thr[0]), a, d, loss, n, float(risk[0]),
                         float(hb_pvalue(risk, n, a)[0]))
