@@ -91,3 +91,64 @@ def test_the_ray_engine_starts_a_local_cluster_or_joins_one(monkeypatch):
         with RayEngine(LauncherSettings.from_dict(settings)):
             pass
         assert calls == want, settings
+
+
+def test_a_worker_leaves_when_its_parent_is_gone():
+    """The watchdog each local worker starts: it calls ``leave`` once the parent id is not
+    the one it was given (here one that is not ours from the start)."""
+    import os
+    import threading
+
+    from navfail.experiments.launchers import watch_parent
+
+    left = threading.Event()
+    watch_parent(os.getppid() + 10_000_000, poll_s=0.01, leave=left.set)
+    assert left.wait(5.0)
+    stays = threading.Event()
+    watch_parent(os.getppid(), poll_s=0.01, leave=stays.set)
+    assert not stays.wait(0.2)  # its parent is alive: it keeps running
+
+
+@pytest.mark.slow  # two interpreters import navfail's stack: about 9 s
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_parent_leaves_no_local_worker_behind(tmp_path):
+    """A parent that dies mid-task (as under a kill) takes its pool's workers with it."""
+    import os
+    import subprocess
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import os, time\n"
+        "from navfail.experiments.launchers import LocalEngine, LauncherSettings\n"
+        "class Sleeps:\n"
+        "    name, key = 'sleeps', 'sleeps'\n"
+        "    def __call__(self):\n"
+        "        time.sleep(60)\n"
+        "        return self.name\n"
+        "if __name__ == '__main__':\n"
+        "    eng = LocalEngine(LauncherSettings.from_dict({'workers': 1}))\n"
+        "    eng.__enter__()\n"
+        "    eng._pool.submit(os.getpid).result()\n"  # the worker is up: say its pid
+        "    print(eng._pool.submit(os.getpid).result(), flush=True)\n"
+        "    eng._pool.submit(Sleeps())\n"
+        "    time.sleep(1.0)\n"
+        "    os._exit(0)\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    worker = int(out.stdout.split()[-1])
+
+    def running() -> bool:  # a zombie waiting for init to reap it has stopped
+        try:
+            with open(f"/proc/{worker}/stat") as f:
+                return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+        except FileNotFoundError:
+            return False
+
+    deadline = time.monotonic() + 10.0
+    while running() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if running():
+        os.kill(worker, 9)
+        raise AssertionError(f"worker {worker} outlived its parent by 10 s")

@@ -219,6 +219,21 @@ def _run_task(task: Task, threads: int) -> tuple[str, float]:
     return name, time.perf_counter() - t0
 
 
+def watch_parent(parent: int, poll_s: float = 1.0,
+                 leave: Callable[[], None] = lambda: os._exit(1)) -> None:
+    """In a worker: a daemon thread that calls ``leave`` (exit at once) when the process
+    that started it is gone (its parent id is no longer ``parent``), so a reproduction
+    killed mid-run leaves no worker computing tasks nobody will read."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        leave()
+
+    threading.Thread(target=watch, name="navfail-watch-parent", daemon=True).start()
+
+
 class Engine:
     """Tasks handed to an engine as they are found (:meth:`submit`), waited for by name
     (:meth:`wait`); use as a context manager. The base runs each task here, at once."""
@@ -297,7 +312,8 @@ class LocalEngine(Engine):
         # spawn, not fork: the parent holds torch's and OpenMP's thread pools, which a
         # forked child inherits broken
         self._pool = ProcessPoolExecutor(self.settings.n_workers(),
-                                         mp_context=multiprocessing.get_context("spawn"))
+                                         mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=watch_parent, initargs=(os.getpid(),))
         return super().__enter__()  # type: ignore[return-value]
 
     def describe(self) -> str:
