@@ -69,17 +69,16 @@ def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]
               for entry in runs for w in entry["weightings"]}
     if ctx.planning:
         return records, fpr_splits
+    delta = None if cfg.get("ltt_delta") is None else float(cfg["ltt_delta"])
     for entry in runs:
         model = entry["model"]
         for w in entry["weightings"]:
             p, idx = pooled[(model, w)]
             for loss in cfg["losses"]:
-                delta = cfg.get("ltt_delta")
                 r = crc_split_check(p, t.cost[idx], t.target[idx], t.group[idx], alphas,
                                     n_splits=int(cfg["n_splits"]),
                                     cal_share=float(cfg["cal_share"]), seed=ctx.seed,
-                                    loss=loss, levels=t.levels,
-                                    delta=None if delta is None else float(delta))
+                                    loss=loss, levels=t.levels, delta=delta)
                 fpr_splits[(model, w, loss)] = r["fpr"]
                 for j, a in enumerate(alphas):
                     ok = not np.isnan(r["threshold"][0, j])

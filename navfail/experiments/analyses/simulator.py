@@ -242,6 +242,7 @@ def scenarios(ctx: Context) -> dict[str, Any]:
                      {k: cell(facts[v]["composition"][k]) for k in
                       ("normal", "path_deviation", "near_miss", "collision")})
                  for v in variants]
+    implied = paper.implied_failure_windows()
     return {"tables": {
         "headline": table("How the headline results depend on the simulator (LR ablation "
                           "conditions and the class-balanced tree model, threshold 0.5)",
@@ -258,9 +259,8 @@ def scenarios(ctx: Context) -> dict[str, Any]:
                              ["normal", "path_deviation", "near_miss", "collision"],
                              comp_rows, "The paper: 30,000 normal and 23,088 failure windows "
                              "(section 4.3), about "
-                             f"{paper.implied_failure_windows()['path_deviation']:,} path "
-                             "deviation and "
-                             f"{paper.implied_failure_windows()['near_miss']:,} near-miss "
+                             f"{implied['path_deviation']:,} path deviation and "
+                             f"{implied['near_miss']:,} near-miss "
                              "(its 294,000 candidate windows times the shares of section "
                              "3.5).")},
         "facts": facts}
