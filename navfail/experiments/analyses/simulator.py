@@ -221,7 +221,8 @@ def scenarios(ctx: Context) -> dict[str, Any]:
                     ("auroc", "hsr", "fpr", "missed_cost")}
             vals["hsr_lift"] = [h - f for h, f in zip(vals["hsr"], vals["fpr"], strict=True)]
             many = len(by_seed) > 1
-            cells = {m: cell(float(np.mean(v)), None, float(np.std(v)) if many else None)
+            cells = {m: cell(float(np.mean(v)), None,
+                             float(np.std(v, ddof=1)) if many else None)
                      for m, v in vals.items()}
             model, w = cond.split("/")
             ref = (paper.TABLE4.get(w) if model == "lr" else None) or {}
@@ -248,10 +249,11 @@ def scenarios(ctx: Context) -> dict[str, Any]:
                           "conditions and the class-balanced tree model, threshold 0.5)",
                           ["simulator", "layout_seeds", "model", "weighting"], mets, rows,
                           "default: shared maps and the clearance channel (sensing "
-                          "'paper'), mean +/- std over the layout seeds; the other rows "
-                          "change one or two settings of the default at layout seed 0 "
-                          "(configs/reproduce.yaml, analyses.scenarios.variants). The "
-                          "paper's values are its Table 4 (LR) and Table 1 (AUROC). "
+                          "'paper'), mean +/- sample std (ddof = 1) over the layout "
+                          "seeds; the other rows change one or two settings of the default "
+                          "at layout seed 0 (configs/reproduce.yaml, "
+                          "analyses.scenarios.variants). The paper's values are its Table 4 "
+                          "(LR) and Table 1 (AUROC). "
                           + lift_note()),
         "composition": table("Sample composition (windows after majority subsampling, "
                              "by worst severity ahead; mean over layout seeds)",
