@@ -85,6 +85,11 @@ analyses:
   unseen_maps:
     models: [lr, xgb]
     weightings: [class_balanced, fixed, adaptive]
+  tuned_threshold:            # the sceptic's baseline (set before its first run)
+    weighting: fixed          # the weighted loss set against log-loss training
+    fp_cost: 1.0              # a false alarm costs as much as the cheapest failure it could
+                              # have been: a path deviation (label cost 1)
+    rule: rule_clearance      # the hand rule at the same false-positive rate
   logs:                       # only with data.logs.path (`all` skips it without one)
     models: [lr, xgb, mlp]
     weightings: [class_balanced, fixed, dynamic, adaptive]

@@ -68,6 +68,36 @@ def threshold_max_cw_f1(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
     return float(grid[int(np.nanargmax(scores))])
 
 
+def threshold_min_cost(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
+                       fp_cost: float = 1.0) -> float:
+    """A cost-tuned threshold: the one that minimises the total cost on these samples,
+    the label cost of every missed positive plus ``fp_cost`` per false alarm (scikit-
+    learn's ``TunedThresholdClassifierCV`` with a cost scorer, on calibration episodes).
+    Every distinct score is a candidate, and alerting on nothing is one; of equal costs
+    the fewest alarms win.
+
+    >>> p, y, c = [0.9, 0.6, 0.4, 0.2], [1, 0, 1, 0], [5.0, 0.0, 1.0, 0.0]
+    >>> threshold_min_cost(p, y, c, fp_cost=2.0)  # catching the 1 would cost an alarm of 2
+    0.9
+    >>> threshold_min_cost(p, y, c, fp_cost=0.5)
+    0.4
+    """
+    fp_cost = check_number("fp_cost", fp_cost, 0.0)
+    p, y = _check(proba, target)
+    c = np.asarray(cost, dtype=np.float64).reshape(-1)
+    if c.shape != p.shape:
+        raise ConfigError(f"cost: shape {c.shape} differs from proba {p.shape}")
+    order = np.argsort(-p, kind="stable")
+    ps, pos = p[order], y[order] == 1
+    caught = np.concatenate([[0.0], np.cumsum(np.where(pos, c[order], 0.0))])
+    alarms = np.concatenate([[0.0], np.cumsum(~pos)])
+    total = caught[-1] - caught + fp_cost * alarms  # alerting on the k highest scores
+    cut = np.ones(len(ps) + 1, dtype=bool)  # k only where the next score is lower
+    cut[1:-1] = ps[:-1] > ps[1:]
+    k = int(np.flatnonzero(cut)[np.argmin(total[cut])])
+    return float(np.nextafter(ps[0], np.inf)) if k == 0 else float(ps[k - 1])
+
+
 # ---------------------------------------------------------------- conformal risk control
 
 #: Losses for :func:`crc_threshold`: which missed windows count.

@@ -27,6 +27,7 @@ from navfail.experiments.analyses import (
     performance,
     simulator,
     strata,
+    tuned_threshold,
     uci,
 )
 from navfail.experiments.analyses import verdicts as V
@@ -83,7 +84,10 @@ REGISTRY: tuple[Analysis, ...] = (
     Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
              "(beyond the paper)", guarantees.guarantees,
              (V.claim_guarantee, V.claim_guarantee_false_alarms, V.claim_ltt)),
-    Analysis("logs", "17. Your own episode logs: models, weightings and the guarantee "
+    Analysis("tuned_threshold", "17. The sceptic's baseline: log-loss training with a "
+             "cost-tuned threshold (beyond the paper)", tuned_threshold.tuned_threshold,
+             (V.claim_tuned_threshold,)),
+    Analysis("logs", "18. Your own episode logs: models, weightings and the guarantee "
              "(data.logs.path; beyond the paper)", logs.logs),
 )
 NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)

@@ -817,3 +817,39 @@ def claim_ltt(R: dict) -> dict | None:
     status = ("holds" if worst <= d else "holds partly" if worst <= d + LTT_SLACK
               else "does not hold")
     return _v(status, claim, ev)
+
+
+#: The rule of :func:`claim_tuned_threshold`, fixed before its first run.
+TUNED_RULE = ("Per model, the weighted loss's threshold is chosen for the false-positive "
+              "rate that the log-loss model's cost-tuned threshold reaches on the same "
+              "calibration episodes; both are scored on the same test episodes. The "
+              "weighted loss wins a model if the HSR difference (weighted - log-loss) has "
+              "a paired 95 % episode-bootstrap interval above 0, the baseline wins it if "
+              "the interval is below 0. Holds if the weighted loss wins every model; does "
+              "not hold if it wins none; holds partly otherwise.")
+
+
+def claim_tuned_threshold(R: dict) -> dict | None:
+    f = _g(R, "tuned_threshold")
+    if not f or not f.get("models"):
+        return None
+    claim = (f"(Beyond the paper) Weighting the loss ({f['weighting']}) beats the sceptic's "
+             "baseline, log-loss training with a threshold tuned for the cost (missed label "
+             f"cost + {f['fp_cost']:g} per false alarm) on calibration episodes, at equal "
+             "false-positive rates.")
+    won, lost, parts = [], [], []
+    for m, c in f["models"].items():
+        base, w, r = (c["sides"][s] for s in ("log_loss_tuned", "weighted_at_fpr",
+                                               "rule_at_fpr"))
+        d = w["d_hsr"]
+        (won if d["lo"] > 0 else lost if d["hi"] < 0 else []).append(m)
+        parts.append(f"{m}: log-loss tuned HSR {base['hsr']:.3f} at FPR {base['fpr']:.3f}, "
+                     f"weighted {w['hsr']:.3f} at {w['fpr']:.3f} (difference {d['diff']:+.3f}, "
+                     f"95 % CI {d['lo']:+.3f} to {d['hi']:+.3f}); the rule {r['hsr']:.3f} at "
+                     f"{r['fpr']:.3f}")
+    status = ("holds" if len(won) == len(f["models"]) else "does not hold" if not won
+              else "holds partly")
+    ev = (f"Weighted wins {len(won)} of {len(f['models'])} models "
+          f"({', '.join(won) or 'none'}), the baseline {len(lost)} "
+          f"({', '.join(lost) or 'none'}). " + "; ".join(parts) + f". Rule: {TUNED_RULE}")
+    return _v(status, claim, ev)
