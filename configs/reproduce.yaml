@@ -85,6 +85,14 @@ analyses:
   unseen_maps:
     models: [lr, xgb]
     weightings: [class_balanced, fixed, adaptive]
+  deployment:                 # the guarantees as scripts/train.py deploys them, per tick
+    model: lr
+    weightings: [class_balanced, fixed]
+    seeds: [0, 1, 2, 3, 4]    # training seeds (calibration draws) x the folds
+    alphas: [0.01, 0.02, 0.05]
+    methods: [crc, ltt]
+    delta: 0.1
+    loss: missed_cost
   tuned_threshold:            # the sceptic's baseline (set before its first run)
     weighting: fixed          # the weighted loss set against log-loss training
     fp_cost: 1.0              # a false alarm costs as much as the cheapest failure it could

@@ -376,7 +376,7 @@ def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, caps
                                      capsys, monkeypatch, script_env)
     assert code == 0, err[-2000:]
     report = (tmp_path / "rep" / "REPRODUCTION.md").read_text()
-    assert "## 18. Your own episode logs" in report and "trivial: all positive" in report
+    assert "## 19. Your own episode logs" in report and "trivial: all positive" in report
     with open(tmp_path / "rep" / "tables" / "logs__models.csv") as f:
         rows = list(csv.DictReader(f))
     assert {r["row"] for r in rows} >= {f"model=lr; weighting={w}" for w in (

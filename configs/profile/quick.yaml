@@ -50,6 +50,9 @@ analyses:
   unseen_maps:
     models: [lr]
     weightings: [class_balanced]
+  deployment:
+    seeds: [0, 1]
+    alphas: [0.05]            # 32 calibration episodes certify nothing below 1/33
   guarantees:
     runs:
       - {model: lr, weightings: [class_balanced, fixed]}

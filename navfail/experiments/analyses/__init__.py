@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 
 from navfail.experiments.analyses import (
     ablation,
+    deployment,
     figures,
     guarantees,
     logs,
@@ -84,10 +85,13 @@ REGISTRY: tuple[Analysis, ...] = (
     Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
              "(beyond the paper)", guarantees.guarantees,
              (V.claim_guarantee, V.claim_guarantee_false_alarms, V.claim_ltt)),
-    Analysis("tuned_threshold", "17. The sceptic's baseline: log-loss training with a "
+    Analysis("deployment", "17. Guarantees as deployed: every fold and training seed, "
+             "every tick (beyond the paper)", deployment.deployment,
+             (V.claim_deployed_crc, V.claim_deployed_ltt), standalone=True),
+    Analysis("tuned_threshold", "18. The sceptic's baseline: log-loss training with a "
              "cost-tuned threshold (beyond the paper)", tuned_threshold.tuned_threshold,
              (V.claim_tuned_threshold,)),
-    Analysis("logs", "18. Your own episode logs: models, weightings and the guarantee "
+    Analysis("logs", "19. Your own episode logs: models, weightings and the guarantee "
              "(data.logs.path; beyond the paper)", logs.logs),
 )
 NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)

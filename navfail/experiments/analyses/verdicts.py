@@ -853,3 +853,70 @@ def claim_tuned_threshold(R: dict) -> dict | None:
           f"({', '.join(won) or 'none'}), the baseline {len(lost)} "
           f"({', '.join(lost) or 'none'}). " + "; ".join(parts) + f". Rule: {TUNED_RULE}")
     return _v(status, claim, ev)
+
+
+#: The rules of :func:`claim_deployed_crc` and :func:`claim_deployed_ltt`, fixed before
+#: their first run. Both judge the threshold calibrated as ``scripts/train.py`` does (on
+#: the calibration episodes' stride-3 windows) by the risk a monitor meets: per tick.
+DEPLOYED_CRC_RULE = ("In every cell (weighting x alpha) of the thresholds calibrated as "
+                     "scripts/train.py does, the mean per-tick risk over the deployments "
+                     "(training seeds x folds) is at most alpha: holds; at most alpha plus "
+                     "two standard errors of that mean in every cell: holds partly; "
+                     "otherwise does not hold.")
+DEPLOYED_LTT_RULE = ("In every cell (weighting x alpha) of the thresholds calibrated as "
+                     "scripts/train.py does, the share of deployments whose per-tick risk "
+                     "exceeds alpha is at most delta: holds; at most delta + LTT_SLACK "
+                     "(0.05; the share is itself an estimate over few deployments): holds "
+                     "partly; otherwise does not hold.")
+
+
+def _deployed(R: dict, method: str) -> tuple[dict, list[dict]] | None:
+    f = _g(R, "deployment")
+    if not f:
+        return None
+    recs = [r for r in f["records"] if r["method"] == method]
+    return (f, recs) if recs else None
+
+
+def _deployed_cells(recs: list[dict]) -> str:
+    return "; ".join(
+        f"{r['weighting']} alpha {r['alpha']:g}: per tick {r['risk_ticks_mean']:.4f} "
+        f"(se {r['risk_ticks_se']:.4f}, exceeding on {r['exceed_ticks']:.0%}), windows "
+        f"{r['risk_windows_mean']:.4f} (exceeding on {r['exceed_windows']:.0%})"
+        for r in recs if r["calibrated_on"] == "windows")
+
+
+def claim_deployed_crc(R: dict) -> dict | None:
+    got = _deployed(R, "crc")
+    if got is None:
+        return None
+    f, recs = got
+    claim = (f"(Beyond the paper) As deployed (scripts/train.py calibration=crc, "
+             f"{f['model']}: calibrated on held-out training episodes, scored on the test "
+             "fold), conformal risk control keeps the mean risk per tick at or below alpha.")
+    w = [r for r in recs if r["calibrated_on"] == "windows"]
+    over = [r for r in w if r["risk_ticks_mean"] > r["alpha"]]
+    far = [r for r in w if r["risk_ticks_mean"] > r["alpha"] + 2 * r["risk_ticks_se"]]
+    status = "holds" if not over else "holds partly" if not far else "does not hold"
+    n = w[0]["deployments"]
+    ev = (f"{n} deployments per cell; {len(over)} of {len(w)} cells above alpha per tick. "
+          + _deployed_cells(w) + f". Rule: {DEPLOYED_CRC_RULE}")
+    return _v(status, claim, ev)
+
+
+def claim_deployed_ltt(R: dict) -> dict | None:
+    got = _deployed(R, "ltt")
+    if got is None:
+        return None
+    f, recs = got
+    d = f["delta"]
+    claim = (f"(Beyond the paper) As deployed (scripts/train.py calibration=ltt "
+             f"calibration.delta={d:g}, {f['model']}), Learn-then-Test keeps the risk per "
+             f"tick at or below alpha on at least {1 - d:g} of the deployments.")
+    w = [r for r in recs if r["calibrated_on"] == "windows"]
+    worst = max(r["exceed_ticks"] for r in w)
+    status = ("holds" if worst <= d else "holds partly" if worst <= d + LTT_SLACK
+              else "does not hold")
+    ev = (f"{w[0]['deployments']} deployments per cell; the largest exceeding share "
+          f"{worst:.0%}. " + _deployed_cells(w) + f". Rule: {DEPLOYED_LTT_RULE}")
+    return _v(status, claim, ev)
