@@ -1,7 +1,7 @@
 # python scripts/reproduce.py                      the whole paper (default profile)
 # python scripts/reproduce.py analysis=ablation    one analysis
 # python scripts/reproduce.py profile=quick        every analysis on a small dataset
-# python scripts/reproduce.py layout_seeds=[0,1,2] every table over three map seeds
+# python scripts/reproduce.py profile=seeds        every table over map seeds 0-2 (or layout_seeds=[...])
 # python scripts/reproduce.py profile=confirm      the verdicts again on untouched seeds
 # python scripts/reproduce.py analysis=logs data.logs.path=robot.parquet   your own logs
 # python scripts/reproduce.py launcher=ray launcher.address=auto   on a Ray cluster

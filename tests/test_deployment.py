@@ -7,12 +7,7 @@ import numpy as np
 import pytest
 
 from navfail.experiments.analyses.deployment import episode_risk
-from navfail.experiments.analyses.verdicts import (
-    DEPLOYED_CRC_RULE,
-    DEPLOYED_LTT_RULE,
-    claim_deployed_crc,
-    claim_deployed_ltt,
-)
+from navfail.experiments.analyses.verdicts import claim_deployed_crc, claim_deployed_ltt
 from navfail.labels import CostLevels
 
 
@@ -37,7 +32,8 @@ def test_the_realised_risk_is_the_mean_over_episodes_of_each_ones_missed_cost_sh
 def _record(method, risk, se, exceed, alpha=0.02, on="windows"):
     return {"weighting": "fixed", "method": method, "alpha": alpha, "calibrated_on": on,
             "deployments": 25, "risk_windows_mean": risk, "risk_ticks_mean": risk,
-            "risk_ticks_se": se, "exceed_windows": exceed, "exceed_ticks": exceed}
+            "risk_ticks_se": se, "exceed_windows": exceed, "exceed_ticks": exceed,
+            "risk_no_alert_ticks": 0.011}
 
 
 def _facts(*recs):
@@ -50,7 +46,7 @@ def test_crc_as_deployed_is_judged_by_its_mean_per_tick_risk(risk, status):
     # the tick-calibrated row never decides: the rule judges train.py's path
     v = claim_deployed_crc(_facts(_record("crc", risk, 0.001, 0.3),
                                   _record("crc", 0.5, 0.001, 1.0, on="ticks")))
-    assert v["status"] == status and DEPLOYED_CRC_RULE in v["evidence"]
+    assert v["status"] == status
 
 
 @pytest.mark.parametrize(("exceed", "status"), [
@@ -58,5 +54,5 @@ def test_crc_as_deployed_is_judged_by_its_mean_per_tick_risk(risk, status):
 def test_ltt_as_deployed_is_judged_by_its_share_of_exceeding_deployments(exceed, status):
     v = claim_deployed_ltt(_facts(_record("ltt", 0.01, 0.001, exceed),
                                   _record("crc", 0.5, 0.001, 1.0)))
-    assert v["status"] == status and DEPLOYED_LTT_RULE in v["evidence"]
+    assert v["status"] == status
     assert claim_deployed_ltt({}) is None and claim_deployed_crc(_facts()) is None

@@ -20,6 +20,9 @@ from tests.conftest import ROOT, script_in_process
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
 SECTIONS = [(a.name, a.title) for a in REGISTRY]
 PAPER_SECTIONS = [title for name, title in SECTIONS if name not in ("closed_loop", "logs")]
+#: Sections beyond the paper with no paper value to print beside ours.
+NO_PAPER_VALUE = {title for name, title in SECTIONS if name in (
+    "closed_loop", "unseen_maps", "guarantees", "deployment", "tuned_threshold")}
 #: Every section a run without episode logs writes (``logs`` needs data.logs.path).
 RUN_SECTIONS = [title for name, title in SECTIONS if name != "logs"]
 
@@ -77,7 +80,7 @@ def assert_report(md: str, expect: list[str]) -> None:
             assert "![" in body, title
             continue
         assert check_cells_parse(body) > 0, title
-        if not title.startswith(("13.", "15.", "16.")):  # beyond the paper
+        if title not in NO_PAPER_VALUE:
             assert "(paper " in body, f"{title}: no paper value"
     assert "Verdicts on the paper's claims" in got
     assert "Run time and memory" in got

@@ -11,7 +11,7 @@ import pytest
 from navfail.calibration import threshold_min_cost
 from navfail.checks import ConfigError
 from navfail.experiments.analyses import tuned_threshold
-from navfail.experiments.analyses.verdicts import TUNED_RULE, claim_tuned_threshold
+from navfail.experiments.analyses.verdicts import claim_tuned_threshold
 from navfail.labels import CostLevels
 
 
@@ -123,5 +123,4 @@ def _facts(intervals):
 def test_the_verdict_follows_its_rule(intervals, status):
     v = claim_tuned_threshold(_facts(intervals))
     assert v["status"] == status
-    assert TUNED_RULE in v["evidence"]
     assert claim_tuned_threshold({}) is None

@@ -153,18 +153,14 @@ def test_rule_changes_are_listed_in_the_report():
 def _crc(cells: dict[str, tuple[float, float]]) -> dict:
     """Guarantee facts where each model's (cost-sensitive, class-balanced) share of the
     splits with the fewer false alarms is given."""
-    from navfail.experiments.analyses.guarantees import WIN_SHARE
-
     comp = {m: {"0.01": {"cost_sensitive": "fixed", "fpr_cost_sensitive": 0.1,
                          "fpr_class_balanced": 0.2, "cost_sensitive_share": a,
-                         "class_balanced_share": b,
-                         "winner": "cost_sensitive" if a >= WIN_SHARE else
-                         "class_balanced" if b >= WIN_SHARE else None}}
+                         "class_balanced_share": b}}
             for m, (a, b) in cells.items()}
-    guarantee = {"cells": 4, "infeasible": 0, "holds": True, "worst_excess": -0.001,
+    guarantee = {"cells": 4, "infeasible": 0, "worst_excess": -0.001,
                  "worst": {"model": "lr", "weighting": "fixed", "alpha": 0.01,
                            "loss": "missed_cost"}, "n_calibration_episodes": 100}
-    return {"guarantees": {"facts": {"tolerance": 0.002, "guarantee": guarantee,
+    return {"guarantees": {"facts": {"guarantee": guarantee,
                                      "cost_sensitive_against_class_balanced": comp}}}
 
 
@@ -192,10 +188,10 @@ def test_the_best_cost_sensitive_weighting_is_set_against_class_balanced_split_b
     # false alarms on 3 of the 4 splits, short of a clear win
     got = _cs_against_cb(runs, ["missed_cost"], [0.01], fpr)["lr"]["0.01"]
     assert got["cost_sensitive"] == "adaptive" and got["cost_sensitive_share"] == 0.75
-    assert got["class_balanced_share"] == 0.25 and got["winner"] is None
+    assert got["class_balanced_share"] == 0.25
     fpr[("lr", "adaptive", "missed_cost")] = cb + 0.1
     got = _cs_against_cb(runs, ["missed_cost"], [0.01], fpr)["lr"]["0.01"]
-    assert got["cost_sensitive"] == "fixed" and got["winner"] == "cost_sensitive"
+    assert got["cost_sensitive"] == "fixed" and got["cost_sensitive_share"] == 1.0
 
 
 def test_importance_reads_every_tree_model_and_training():

@@ -19,19 +19,16 @@ from typing import Any
 
 import numpy as np
 
+from navfail.experiments.analyses.claims import rule_text
+
 #: Analyses computed once, on the first seed: the real UCI data, the closed loop (its own
 #: training seeds and held-out maps), the simulator scenarios (already over layout
 #: seeds), the latency timings, the figures and the user's own logs.
 SEED_FREE = ("uci", "closed_loop", "scenarios", "latency", "figures", "logs")
 
-#: How a claim is judged over seeds, fixed before the first run over seeds.
-SEEDS_RULE = ("Over layout seeds, each claim is judged on each seed by its own rule; it "
-              "gets the status it gets on every seed, or *varies by seed* where the seeds "
-              "disagree (each seed's status is listed, and the evidence is the first "
-              "seed's). Analyses that do not depend on the maps (UCI, the closed loop, the "
-              "simulator scenarios, which span layout seeds themselves, latency and the "
-              "figures) run once, on the first seed, and every figure is the first "
-              "seed's.")
+#: How a claim is judged over seeds, fixed before the first run over seeds
+#: (``claims.yaml``).
+SEEDS_RULE = rule_text("seeds")
 
 #: The status of a claim whose seeds disagree.
 VARIES = "varies by seed"
@@ -132,6 +129,6 @@ def combine_verdicts(per_seed: dict[int, list[dict[str, str]]]) -> list[dict[str
         statuses = [b.get(v["claim"], {}).get("status", "not tested") for b in by_claim]
         status = statuses[0] if len(set(statuses)) == 1 else VARIES
         listed = "; ".join(f"seed {s}: {st}" for s, st in zip(seeds, statuses, strict=True))
-        out.append({"claim": v["claim"], "status": status,
+        out.append({**v, "status": status,
                     "evidence": f"{listed}. Seed {seeds[0]}: {v['evidence']}"})
     return out

@@ -28,6 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 from navfail.checks import (
     ConfigError,
     check_bool,
+    check_choice,
     check_int,
     check_list,
     check_number,
@@ -37,6 +38,7 @@ from navfail.checks import (
 from navfail.data.logs import LabelThresholds
 from navfail.experiments import launchers, over_seeds
 from navfail.experiments.analyses import ANALYSES, NAMES, run_analysis, sections, verdicts
+from navfail.experiments.analyses.claims import rules_shown
 from navfail.experiments.analyses.context import Context
 from navfail.experiments.analyses.verdicts import GAIN_RULE, RULE_CHANGES
 from navfail.experiments.launchers import LauncherSettings, task_threads
@@ -73,11 +75,13 @@ def select(analysis: Any) -> tuple[list[str], bool]:
 def code_digest() -> str:
     """SHA-256 of the navfail source that computes results: a change there recomputes the
     analyses (their cross-validations are still reused when the data did not change).
-    Rendering (``navfail.report``), the verdicts and this orchestration are left out: the
-    report and its verdicts are recomputed on every invocation."""
+    Rendering (``navfail.report``), the verdicts, their registry of rules
+    (``claims.py``, ``claims.yaml``) and this orchestration are left out: the report and
+    its verdicts are recomputed on every invocation."""
     h = hashlib.sha256()
     root = Path(__file__).resolve().parents[1]
-    skip = {Path(__file__).resolve(), (root / "experiments" / "analyses" / "verdicts.py")}
+    skip = {Path(__file__).resolve(), *(root / "experiments" / "analyses" / f
+                                        for f in ("verdicts.py", "claims.py"))}
     for f in sorted(root.rglob("*.py")):
         if f.resolve() in skip or f.relative_to(root).parts[0] == "report":
             continue
@@ -176,10 +180,37 @@ def check_config(c: dict[str, Any]) -> None:
     _check_guarantees({**lg["guarantees"], "runs": [{"model": m, "weightings": lg["weightings"]}
                                                     for m in lg["models"]] or None}, models,
                       "analyses.logs")
+    _check_deployment(a["deployment"], c["models"])
+    t = a["tuned_threshold"]
+    reject_unknown("analyses.tuned_threshold", t, ("weighting", "fp_cost", "rule"))
+    check_choice("analyses.tuned_threshold.weighting", t["weighting"], list(DEFAULTS))
+    check_number("analyses.tuned_threshold.fp_cost", t["fp_cost"], 0.0)
+    _names("analyses.tuned_threshold.rule", [t["rule"]], a.get("rules") or [], "hand rule")
     try:
         check_closed_loop(closed_loop_config(c))
     except ValueError as e:
         raise ConfigError(f"analyses.closed_loop.{e}") from None
+
+
+def _check_deployment(d: dict[str, Any], models: dict[str, Any]) -> None:
+    from navfail.calibration import CRC_LOSSES
+    from navfail.weighting import DEFAULTS
+
+    where = "analyses.deployment"
+    reject_unknown(where, d, ("model", "weightings", "seeds", "alphas", "methods", "delta",
+                              "loss"))
+    # the deployment scores every tick's 21 features: the models that read them
+    feature_models = [m for m, cfg in models.items()
+                      if estimator_factory(cfg)().input_kind == "features"
+                      and not is_rule(cfg)]
+    check_choice(f"{where}.model", d["model"], feature_models)
+    _names(f"{where}.weightings", d["weightings"], list(DEFAULTS), "weighting")
+    for s in check_list(f"{where}.seeds", d["seeds"], min_len=2):
+        check_int(f"{where}.seeds", s, low=0)
+    _numbers(f"{where}.alphas", d["alphas"], 1e-9, 1.0 - 1e-9)
+    _names(f"{where}.methods", d["methods"], ["crc", "ltt"], "method")
+    check_number(f"{where}.delta", d["delta"], 0.0, 1.0, open_low=True, open_high=True)
+    check_choice(f"{where}.loss", d["loss"], list(CRC_LOSSES))
 
 
 def _check_guarantees(g: dict[str, Any], models: list[str],
@@ -214,7 +245,8 @@ def _check_guarantees(g: dict[str, Any], models: list[str],
 
 
 #: Settings and data that only their own analysis reads (kept out of the others' keys).
-OWN = {"closed_loop": ("closed_loop", None), "logs": ("logs", "logs")}
+OWN = {"closed_loop": ("closed_loop", None), "logs": ("logs", "logs"),
+       "deployment": ("deployment", None), "tuned_threshold": ("tuned_threshold", None)}
 
 
 def analysis_key(cfg: dict[str, Any], name: str, code: str = "") -> str:
@@ -372,13 +404,15 @@ def reproduce(cfg: DictConfig) -> Path:
         for r in meta["confirmation"]:
             print(f"[reproduce] {'same' if r['confirmed'] == 'yes' else 'DIFFERS'}: "
                   f"{r['published']} -> {r['here']}: {r['claim'][:70]}", flush=True)
+    rules = rules_shown(["gain", *(["seeds"] if len(seeds) > 1 else []),
+                         *(v["name"] for v in judged)])
     write_tables(results, out_dir)
     write_json(out_dir / "results.json", results)
     meta |= {"wall_s": time.perf_counter() - t0, "peak_rss_mb": peak_rss_mb(),
              "machine": f"{platform.machine()} with {_cpus()} CPU cores"}
     write_text(out_dir / report_name,
                render(results, judged, sections(), meta, "figures", GAIN_RULE,
-                      RULE_CHANGES))
+                      RULE_CHANGES, rules))
     if c["publish"]:  # each report with its own figures: REPRODUCTION_SEEDS.md's in
         # figures/reproduction_seeds/, and so on
         docs = Path(c["paths"]["root_dir"]) / "docs"
@@ -390,7 +424,7 @@ def reproduce(cfg: DictConfig) -> Path:
         for f in (out_dir / "figures").glob("*.png"):
             copy_file(f, docs / fig_rel / f.name)
         write_text(docs / report_name, render(results, judged, sections(), meta, fig_rel,
-                                              GAIN_RULE, RULE_CHANGES))
+                                              GAIN_RULE, RULE_CHANGES, rules))
     print(f"report: {out_dir / report_name}")
     return out_dir
 

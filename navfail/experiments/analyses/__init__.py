@@ -104,7 +104,8 @@ def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
     >>> verdicts({})
     []
     """
-    return [v for a in REGISTRY for claim in a.claims if (v := claim(results)) is not None]
+    return [{**v, "name": claim.__name__.removeprefix("claim_")} for a in REGISTRY
+            for claim in a.claims if (v := claim(results)) is not None]
 
 
 def sections() -> list[tuple[str, str]]:

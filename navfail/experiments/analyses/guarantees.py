@@ -33,11 +33,6 @@ LTT_COLUMNS = ["ltt_realized_risk_mean", "ltt_exceed_share", "ltt_fpr_mean"]
 TIDY_COLUMNS = ["model", "weighting", "alpha", "realized_risk_mean", "realized_risk_p90",
                 "fpr_mean", "threshold_mean", "n_calibration_episodes", "loss", "hsr_mean",
                 "risk_no_alert", "splits", "crc_exceed_share", *LTT_COLUMNS]
-#: Monte-Carlo tolerance of the empirical check.
-TOLERANCE = 0.002
-#: One side (the best cost-sensitive weighting, or class-balanced training) pays fewer
-#: false alarms at an alpha if its FPR is the lower on at least this share of the splits.
-WIN_SHARE = 0.95
 METRICS = ["realized_risk_mean", "realized_risk_p90", "fpr_mean", "hsr_mean",
            "threshold_mean", "risk_no_alert", "n_calibration_episodes", "crc_exceed_share",
            *LTT_COLUMNS]
@@ -117,12 +112,11 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
     records, fpr_splits = crc_records(ctx, data, runs, cfg)
     if ctx.planning:
         return {"tables": {}, "figures": [], "facts": {}}
-    facts = {"alphas": alphas, "tolerance": TOLERANCE}
+    facts: dict[str, Any] = {"alphas": alphas}
     feasible = [r for r in records if r["realized_risk_mean"] is not None]
     excess = [r["realized_risk_mean"] - r["alpha"] for r in feasible]
     facts["guarantee"] = {
         "cells": len(feasible), "infeasible": len(records) - len(feasible),
-        "holds": bool(feasible) and max(excess) <= TOLERANCE,
         "worst_excess": float(max(excess)) if feasible else None,
         "worst": max(feasible, key=lambda r: r["realized_risk_mean"] - r["alpha"])
         if feasible else None,
@@ -170,8 +164,7 @@ def _note(loss: str, records: list[dict], largest: float) -> str:
             "splits); fpr and hsr on the test half's windows; risk_no_alert: the risk of a "
             "monitor that never alerts (an alpha at or above it is met by silence, threshold "
             "1). Cells without values: alpha "
-            f"below the floor 1/(n+1) = {1 / (n + 1):.4f} of this calibration size. The "
-            f"guarantee is checked as mean realised risk <= alpha + {TOLERANCE}. "
+            f"below the floor 1/(n+1) = {1 / (n + 1):.4f} of this calibration size. "
             "crc_exceed_share: the share of splits whose realised risk exceeds alpha (CRC "
             "bounds the mean, so some do). ltt_*: Learn-then-Test (navfail.calibration."
             "ltt_threshold, ltt_delta of the analysis settings) on the same splits: its "
@@ -184,7 +177,7 @@ def _cs_against_cb(runs: list[dict], losses: list[str], alphas: list[float], fpr
                    ) -> dict[str, Any]:
     """Per model and alpha (loss missed_cost): the cost-sensitive weighting with the lowest
     mean FPR against class-balanced training, split by split: the share of splits on
-    which each side pays fewer false alarms; a side wins clearly on >= WIN_SHARE."""
+    which each side pays fewer false alarms (the verdict's rule reads the shares)."""
     out: dict[str, Any] = {}
     for entry in runs:
         model, weightings = entry["model"], list(entry["weightings"])
@@ -202,7 +195,5 @@ def _cs_against_cb(runs: list[dict], losses: list[str], alphas: list[float], fpr
             out[model][f"{a:g}"] = {
                 "cost_sensitive": cs[k], "fpr_cost_sensitive": float(f[k].mean()),
                 "fpr_class_balanced": float(cb.mean()), "cost_sensitive_share": cs_share,
-                "class_balanced_share": cb_share,
-                "winner": ("cost_sensitive" if cs_share >= WIN_SHARE else "class_balanced"
-                           if cb_share >= WIN_SHARE else None)}
+                "class_balanced_share": cb_share}
     return out

@@ -21,6 +21,7 @@ from typing import Any
 
 from navfail import paper
 from navfail.experiments.analyses import frontier
+from navfail.experiments.analyses.claims import rule_parts, rule_text, tolerance
 
 
 def _g(results: dict, analysis: str) -> dict | None:
@@ -32,17 +33,8 @@ def _v(status: str, claim: str, evidence: str) -> dict[str, str]:
     return {"status": status, "claim": claim, "evidence": evidence}
 
 
-#: How a claimed gain is judged, printed above the verdicts.
-GAIN_RULE = ("A claimed recall gain *holds* only if its paired 95 % interval (bootstrap over "
-             "test episodes, section 7) excludes zero, where the report has one, and it is a "
-             "*ranking gain* on the continuous frontier: the class-balanced model of the "
-             "same architecture, its threshold chosen on calibration episodes for the "
-             "method's own false-positive rate and both scored on the same test episodes, "
-             "has the lower recall, with a paired 95 % interval over test episodes above "
-             "zero (section 6). A gain the class-balanced model matches by moving its "
-             "threshold is called an *operating-point effect*; a claim whose comparison is "
-             "missing from these results is *not tested*. A step between two methods "
-             "smaller than their spread over folds is *inside fold noise*.")
+#: How a claimed gain is judged, printed above the verdicts (``claims.yaml``).
+GAIN_RULE = rule_text("gain")
 
 #: Every change to a verdict rule made after that rule had given a verdict: the report
 #: prints them, so a reader can see which verdicts were judged by a rule written after
@@ -125,7 +117,7 @@ def claim_fixed(R: dict) -> dict | None:
     cb, fx = f["class_balanced"], f["fixed"]
     up = fx["hsr"] > cb["hsr"] and fx["missed_cost"] < cb["missed_cost"]
     pcb, pfx = paper.TABLE4["class_balanced"], paper.TABLE4["fixed"]
-    close = abs(fx["fpr"] - pfx["fpr"]) <= 0.1
+    close = abs(fx["fpr"] - pfx["fpr"]) <= tolerance("fixed", "fpr_gap")
     ev = (f"LR HSR {cb['hsr']:.3f} -> {fx['hsr']:.3f} (paper {pcb['hsr']:.3f} -> "
           f"{pfx['hsr']:.3f}), missed cost {cb['missed_cost']:,.0f} -> "
           f"{fx['missed_cost']:,.0f} (paper {pcb['missed_cost']:,.0f} -> "
@@ -154,11 +146,12 @@ def claim_adaptive(R: dict) -> dict | None:
           f"{ad['missed_cost']:,.0f} (paper {pad['missed_cost']:,.0f}), FPR {ad['fpr']:.3f} "
           f"(paper {pad['fpr']:.3f}); fixed HSR {fx['hsr']:.3f}, missed "
           f"{fx['missed_cost']:,.0f}; adaptive HSR - FPR {ad['hsr'] - ad['fpr']:+.3f}")
-    near_trivial = ad["hsr"] - ad["fpr"] < 0.05
+    near_trivial = ad["hsr"] - ad["fpr"] < tolerance("adaptive", "trivial_lift")
     if near_trivial:
         ev += " (close to the trivial rule that alerts on the same share at random)"
     status = ("does not hold" if not up else "holds partly" if near_trivial or
-              abs(ad["hsr"] - pad["hsr"]) > 0.02 else "holds")
+              abs(ad["hsr"] - pad["hsr"]) > tolerance("adaptive", "paper_gap")
+              else "holds")
     dyn = f.get("dynamic")
     if dyn is not None and up and dyn["hsr"] >= ad["hsr"] and dyn["fpr"] <= ad["fpr"]:
         status = "holds partly"
@@ -193,9 +186,10 @@ def claim_matched(R: dict) -> dict | None:
     p5 = paper.TABLE5
     ev = "; ".join(parts) + (f" (paper {p5['adaptive']['hsr']:.3f} vs {p5['fixed']['hsr']:.3f} "
                              f"at {p5['fixed']['fpr']:.3f})")
-    if all(0 <= d <= 0.01 for d in ds):
+    modest = tolerance("matched", "modest")
+    if all(0 <= d <= modest for d in ds):
         status = "holds"
-    elif all(-0.01 <= d <= 0.01 for d in ds):
+    elif all(-modest <= d <= modest for d in ds):
         status = "holds partly"
         ev += "; the gain is a conservative operating point, but at matched FPR adaptive is "
         ev += "no better (or slightly worse)"
@@ -242,14 +236,15 @@ def claim_coef(R: dict) -> dict | None:
     s = f["scales"]
     hs = [x["hsr"] for x in s]
     fp = [x["fpr"] for x in s]
-    mono = all(b >= a - 1e-3 for a, b in pairwise(fp))
+    mono = all(b >= a - tolerance("coef", "fpr_step_slack") for a, b in pairwise(fp))
     span = max(hs) - min(hs)
     p7 = [paper.TABLE7[k] for k in sorted(paper.TABLE7)]
     ev = (f"HSR {min(hs):.3f}-{max(hs):.3f} over scales {s[0]['scale']:g}x-{s[-1]['scale']:g}x "
           f"(paper {min(r['hsr'] for r in p7):.3f}-{max(r['hsr'] for r in p7):.3f}); FPR "
           f"{fp[0]:.3f} -> {fp[-1]:.3f} ({'monotone' if mono else 'not monotone'}; paper "
           f"{p7[0]['fpr']:.3f} -> {p7[-1]['fpr']:.3f})")
-    status = ("holds" if span <= 0.01 and mono else "holds partly" if span <= 0.03
+    status = ("holds" if span <= tolerance("coef", "stable_span") and mono
+              else "holds partly" if span <= tolerance("coef", "partial_span")
               else "does not hold")
     return _v(status, "Results are stable across a threefold span of context coefficients.", ev)
 
@@ -309,8 +304,9 @@ def claim_lambda(R: dict) -> dict | None:
         return None
     lam = f["lambda"]
     hs, f1 = [x["hsr"] for x in lam], [x["f1"] for x in lam]
-    up = all(b >= a - 2e-3 for a, b in pairwise(hs))
-    down = all(b <= a + 2e-3 for a, b in pairwise(f1))
+    slack = tolerance("lambda", "step_slack")
+    up = all(b >= a - slack for a, b in pairwise(hs))
+    down = all(b <= a + slack for a, b in pairwise(f1))
     (l0, a), (l1, z) = min(paper.LAMBDA_SWEEP.items()), max(paper.LAMBDA_SWEEP.items())
     ev = (f"lambda {lam[0]['lambda']:g} -> {lam[-1]['lambda']:g}: HSR {hs[0]:.3f} -> "
           f"{hs[-1]:.3f} (paper {a['hsr']:.3f} -> {z['hsr']:.3f}), F1 {f1[0]:.3f} -> "
@@ -332,17 +328,13 @@ def claim_ratio(R: dict) -> dict | None:
           f" at FPR {mild['fpr']:.3f}, against class-balanced {f['baseline_hsr']:.3f} (paper "
           f"{paper.TABLE2[('lr', 'standard')]['hsr']:.3f})")
     gain = mild["hsr"] - f["baseline_hsr"]
-    status = "holds" if gain >= 0.05 else "holds partly" if gain > 0 else "does not hold"
+    status = ("holds" if gain >= tolerance("ratio", "min_gain") else "holds partly"
+              if gain > 0 else "does not hold")
     cmp = _at_fpr(R, "sensitivity", "1:2:5")
     status, ev = _apply_rule(status, ev, cmp, "1:2:5")
     ev += _kept(gain, cmp) if status != "does not hold" else ""
     return _v(status, "Even the mildest cost ratio (1:2:5) lifts HSR well above the "
               "standard baseline.", ev)
-
-
-#: A model whose F1, HSR and CW-F1 are each this close to the predict-all-positive
-#: rule's on the same folds is no more than that rule.
-TRIVIAL_TOLERANCE = 0.005
 
 
 def claim_uci(R: dict) -> dict | None:
@@ -357,8 +349,9 @@ def claim_uci(R: dict) -> dict | None:
           f"{pc['f1']:.3f}), FPR {s['fpr']:.3f} -> "
           f"{c['fpr']:.3f}; blocked folds: HSR {f['lr/standard/blocked']['hsr']:.3f} -> "
           f"{b['hsr']:.3f}, F1 {f['lr/standard/blocked']['f1']:.3f} -> {b['f1']:.3f}")
-    perfect, better = c["hsr"] >= 0.99, c["f1"] > s["f1"]
-    near_trivial = c["hsr"] - c["fpr"] < 0.05
+    perfect, better = c["hsr"] >= tolerance("uci", "perfect_hsr"), c["f1"] > s["f1"]
+    near_trivial = c["hsr"] - c["fpr"] < tolerance("uci", "trivial_lift")
+    trivial_tol = tolerance("uci", "trivial_tolerance")
     status = ("holds" if perfect and better and not near_trivial
               else "holds partly" if c["hsr"] > s["hsr"] else "does not hold")
     if near_trivial:
@@ -369,11 +362,11 @@ def claim_uci(R: dict) -> dict | None:
         ev += (f"; that trivial rule itself scores F1 {triv['f1']:.3f}, HSR {triv['hsr']:.3f}, "
                f"CW-F1 {triv['cw_f1']:.3f} on the stratified folds (paper's cost-sensitive LR: "
                f"{pc['f1']:.3f}, {pc['hsr']:.3f}, {pc['cw_f1']:.3f})")
-        same = all(abs(c[m] - triv[m]) <= TRIVIAL_TOLERANCE for m in ("f1", "hsr", "cw_f1"))
+        same = all(abs(c[m] - triv[m]) <= trivial_tol for m in ("f1", "hsr", "cw_f1"))
         if same and status != "does not hold":
             status = "operating-point effect"
             ev += (f"; cost-sensitive LR's F1, HSR and CW-F1 are each within "
-                   f"{TRIVIAL_TOLERANCE} of that rule's, which is any model at threshold 0: "
+                   f"{trivial_tol} of that rule's, which is any model at threshold 0: "
                    "the gain is the operating point")
     return _v(status, "On the real SCITOS G5 data cost-sensitive LR reaches perfect HSR while "
               "improving F1.", ev)
@@ -394,9 +387,7 @@ def claim_importance(R: dict) -> dict | None:
         top2.append({r["min_range_current"], r["sensor_noise"]} == {1, 2})
         one.append(min(r["min_range_current"], r["sensor_noise"]) <= 3)
     ev = ("; ".join(parts) + f" (paper: {pi['min_range_current']:.3f} and "
-          f"{pi['sensor_noise']:.3f}, the top two). Rule: holds if the two are the top two "
-          "for every tree model and training; holds partly if one of them is in the top "
-          "three for some; does not hold otherwise")
+          f"{pi['sensor_noise']:.3f}, the top two)")
     status = ("holds" if all(top2) else "holds partly" if any(one) else "does not hold")
     return _v(status, "The dominant features are current minimum range "
               f"({pi['min_range_current']:.3f}) and sensor noise level "
@@ -441,16 +432,8 @@ def claim_architecture(R: dict) -> dict | None:
     return _v(status, "Cost-sensitive training helps LR most and XGBoost least.", ev)
 
 
-#: How a learned model is judged against the hand rules offline (fixed before the first
-#: comparison was run).
-RULES_RULE = ("At each false-positive rate of the matched-FPR table, the learned row with "
-              "the highest mean HSR is set against the rule row with the highest mean HSR, "
-              "both read off the same test folds' ROC curves; the learned model beats the "
-              "rules there if its HSR is higher on every fold (a one-sided sign test: p = "
-              "1/2^k over k folds, 1/32 over the default 5). *Holds* at every rate, *holds "
-              "partly* at some, *does not "
-              "hold* at none. The best learned row is chosen on the same folds, which "
-              "favours it.")
+#: How a learned model is judged against the hand rules offline (``claims.yaml``).
+RULES_RULE = rule_text("rules")
 
 
 def claim_rules(R: dict) -> dict | None:
@@ -479,7 +462,7 @@ def claim_rules(R: dict) -> dict | None:
     status = ("holds" if all(wins) else "holds partly" if any(wins) else "does not hold")
     return _v(status, "Beyond the paper: offline, a learned model catches more high-severity "
               "windows than the best hand rule at the same false-alarm rate.",
-              f"{ev}. Rule: {RULES_RULE}")
+              ev)
 
 
 def _ratio(ours: float, theirs: float) -> str:
@@ -498,8 +481,8 @@ def claim_strata(R: dict) -> dict | None:
         f"{var} {pd[(var, 'low')]:+.3f} / {pd[(var, 'high')]:+.3f}"
         for var in ("proximity", "velocity", "sensing")) + ")"
     # the paper's gains in the bands it highlights: proximity low, sensing low, velocity high
-    big = (d["proximity/low"] >= 0.1 and d["sensing/low"] >= 0.06
-           and d["velocity/high"] >= 0.03)
+    big = all(d[k] >= tolerance("strata", k.replace("/", "_"))
+              for k in ("proximity/low", "sensing/low", "velocity/high"))
     status = ("holds" if all(checks) and big else "holds partly" if any(checks)
               else "does not hold")
     if all(checks) and not big:
@@ -519,21 +502,26 @@ def claim_floors(R: dict) -> dict | None:
     cb, fx = f["lr/class_balanced"], f.get("lr/fixed")
     tree = next((v for k, v in f.items() if k.endswith("/class_balanced")
                  and not k.startswith("lr/")), None)
-    checks = [("LR class-balanced AUROC >= 0.92", cb["auroc"] >= 0.92, f"{cb['auroc']:.3f}"),
-              ("LR class-balanced HSR >= 0.80 at FPR <= 0.18",
-               cb["hsr"] >= 0.80 and cb["fpr"] <= 0.18,
+    T = {k: tolerance("floors", k) for k in ("lr_auroc", "lr_hsr", "lr_fpr", "fixed_hsr",
+                                              "fixed_fpr", "tree_auroc")}
+    checks = [(f"LR class-balanced AUROC >= {T['lr_auroc']:.2f}", cb["auroc"] >= T["lr_auroc"],
+               f"{cb['auroc']:.3f}"),
+              (f"LR class-balanced HSR >= {T['lr_hsr']:.2f} at FPR <= {T['lr_fpr']:.2f}",
+               cb["hsr"] >= T["lr_hsr"] and cb["fpr"] <= T["lr_fpr"],
                f"HSR {cb['hsr']:.3f} at FPR {cb['fpr']:.3f}")]
     if fx is not None:
-        checks.append(("LR fixed HSR >= 0.97 at FPR <= 0.45",
-                       fx["hsr"] >= 0.97 and fx["fpr"] <= 0.45,
+        checks.append((f"LR fixed HSR >= {T['fixed_hsr']:.2f} at FPR <= {T['fixed_fpr']:.2f}",
+                       fx["hsr"] >= T["fixed_hsr"] and fx["fpr"] <= T["fixed_fpr"],
                        f"HSR {fx['hsr']:.3f} at FPR {fx['fpr']:.3f}"))
     if tree is not None:
-        checks.append(("tree model (class-balanced) AUROC >= 0.98", tree["auroc"] >= 0.98,
-                       f"{tree['auroc']:.3f}"))
+        checks.append((f"tree model (class-balanced) AUROC >= {T['tree_auroc']:.2f}",
+                       tree["auroc"] >= T["tree_auroc"], f"{tree['auroc']:.3f}"))
     met = sum(ok for _, ok, _ in checks)
     ev = "; ".join(f"{name}: {val} ({'met' if ok else 'not met'})" for name, ok, val in checks)
-    ev += (". The maps and the controller were set by rules on label statistics only "
-           "(docs/simulator.md); section 14 shows what each simulator setting changes.")
+    ev += (". The number of maps and the controller's gains were set by rules on label "
+           "statistics only; sharing maps at all was chosen to approach the paper's tree "
+           "AUROC (docs/simulator.md, 'Why maps are shared at all'); section 14 shows "
+           "what each simulator setting changes.")
     status = ("holds" if met == len(checks) else "holds partly" if met else "does not hold")
     return _v(status, "(Beyond the paper) The default scenario reaches the simulator floors "
               "of the shared-maps scenario (means over layout seeds).", ev)
@@ -543,35 +531,9 @@ def claim_floors(R: dict) -> dict | None:
 
 
 #: The closed loop's verdict rules, fixed before the first run of the experiment that they
-#: judge and printed before its first episode (``scripts/closed_loop.py``).
-CLOSED_LOOP_RULES = (
-    "Families. Learned: every network and tree-ensemble monitor, one condition per recipe "
-    "(model, weighting, operating point, response) averaged episode by episode over its "
-    "training seeds. Hand rules: every clearance and time-to-collision rule at every "
-    "operating point, and the two trivial rules, no monitor and the response always on. "
-    "The oracle is privileged: shown, never a competitor.",
-    "Choice and judgement. The even-numbered episodes choose, at each success-rate floor, "
-    "each family's best condition: the fewest episodes in contact among those whose "
-    "success rate (the goal without contact) on those episodes is at least the floor "
-    "(ties: the higher success rate). The odd-numbered episodes judge the chosen pair, so "
-    "neither side is judged on the episodes that chose it.",
-    "Q1, learned against rules: at a floor, the learned monitor beats the rules if its "
-    "contact episodes minus the rule's, on the judging episodes, have a paired 95 % "
-    "bootstrap interval (episodes resampled together) entirely below 0; the rules beat it "
-    "if the interval is entirely above 0; otherwise neither.",
-    "Q2, cost-sensitive against class-balanced training: the same comparison between the "
-    "best fixed-weighted and the best class-balanced learned monitor.",
-    "Q3, on-policy retraining (adapt.rounds > 0): the last round's monitor against round "
-    "0's on the same evaluation episodes; it helps if its success rate minus round 0's "
-    "has a paired 95 % bootstrap interval above 0 and its contact episodes minus round "
-    "0's an interval not above 0; it hurts if the success interval is below 0 or the "
-    "contact interval above 0; otherwise neither. Its target: by round 3 at the latest, "
-    "the share of time the monitor is on in the loop is at most 1.5 times its offline "
-    "FPR at the same threshold.",
-    "Headline: on held-out maps at the closed-loop time limit, holds if the learned monitor "
-    "beats the rules at one or more floors and they beat it at none; holds partly if each "
-    "side wins somewhere; does not hold if it wins nowhere.",
-)
+#: judge and printed before its first episode (``scripts/closed_loop.py``;
+#: ``claims.yaml``).
+CLOSED_LOOP_RULES = tuple(rule_parts("closed_loop"))
 
 
 def _best(cands: list[dict], episodes: dict, pick, floor: float) -> dict | None:
@@ -691,8 +653,10 @@ def adapt_verdict(adapt: dict, settings: Any) -> dict[str, Any]:
     helps = ds["lo"] > 0 and dc["hi"] <= 0
     hurts = ds["hi"] < 0 or dc["lo"] > 0
     outcome = "helps" if helps else "hurts" if hurts else "neither"
-    met = [r["round"] for r in rounds if r["round"] <= 3 and r["alert_over_offline_fpr"]
-           <= 1.5]
+    last_round = tolerance("closed_loop", "target_round")
+    ratio = tolerance("closed_loop", "target_ratio")
+    met = [r["round"] for r in rounds if r["round"] <= last_round
+           and r["alert_over_offline_fpr"] <= ratio]
     per = "; ".join(f"round {r['round']}: on {r['slowed_fraction']:.3f} of the time at "
                     f"offline FPR {r['offline_fpr']:.3f} ({r['alert_over_offline_fpr']:.1f}x), "
                     f"{r['episodes_in_contact']:.0f} contacts, success {r['success_rate']:.3f}, "
@@ -701,8 +665,9 @@ def adapt_verdict(adapt: dict, settings: Any) -> dict[str, Any]:
             f"{last} against round 0: success {ds['diff'] / len(ep['0/success']):+.3f} "
             f"(paired 95 % CI {ds['lo'] / len(ep['0/success']):+.3f} to "
             f"{ds['hi'] / len(ep['0/success']):+.3f}), contacts {dc['diff']:+.0f} (CI "
-            f"{dc['lo']:+.0f} to {dc['hi']:+.0f}): {outcome}. Target (alert share <= 1.5x the "
-            f"offline FPR by round 3): {'met at round ' + str(met[0]) if met else 'not met'}. "
+            f"{dc['lo']:+.0f} to {dc['hi']:+.0f}): {outcome}. Target (alert share <= "
+            f"{ratio:g}x the offline FPR by round {last_round}): "
+            f"{'met at round ' + str(met[0]) if met else 'not met'}. "
             "Measured beside it, by the counterfactual label of every tick: "
             + "; ".join(f"round {r['round']}: {r['in_loop_positive_share']:.3f} of the ticks "
                         "would meet a failure without a response"
@@ -737,14 +702,14 @@ def claim_guarantee(R: dict) -> dict | None:
         return _v("not tested", claim, f"every alpha is below the floor of n = "
                   f"{g['n_calibration_episodes']} calibration episodes")
     w = g["worst"]
-    ev = (f"Rule: mean realised risk over the splits <= alpha + {f['tolerance']} in every "
-          f"cell. {g['cells']} cells (model x weighting x alpha x loss), n = "
+    ev = (f"{g['cells']} cells (model x weighting x alpha x loss), n = "
           f"{g['n_calibration_episodes']} calibration episodes per split"
           + (f", {g['infeasible']} cells below the floor 1/(n+1) left out" if g["infeasible"]
              else "")
           + f": largest realised risk - alpha {g['worst_excess']:+.4f} ({w['model']} "
           f"{w['weighting']}, alpha {w['alpha']:g}, {w['loss']})")
-    return _v("holds" if g["holds"] else "does not hold", claim, ev)
+    ok = g["worst_excess"] <= tolerance("guarantee", "tolerance")
+    return _v("holds" if ok else "does not hold", claim, ev)
 
 
 def claim_guarantee_false_alarms(R: dict) -> dict | None:
@@ -753,6 +718,7 @@ def claim_guarantee_false_alarms(R: dict) -> dict | None:
         return None
     claim = ("(Beyond the paper) At equal guaranteed risk, cost-sensitive training pays "
              "fewer false alarms than class-balanced training.")
+    share = tolerance("guarantee_false_alarms", "win_share")
     silent = {}
     for r in R["guarantees"].get("tidy", {}).get("crc", {}).get("records", []):
         if r["loss"] == "missed_cost":  # the loss the comparison reads
@@ -765,9 +731,11 @@ def claim_guarantee_false_alarms(R: dict) -> dict | None:
                 cells.append(f"alpha {a}: met by never alerting (risk "
                              f"{silent[model]:.3f})")
                 continue
-            wins[v["winner"]] += 1
+            winner = ("cost_sensitive" if v["cost_sensitive_share"] >= share else
+                      "class_balanced" if v["class_balanced_share"] >= share else None)
+            wins[winner] += 1
             who = {"cost_sensitive": v["cost_sensitive"], "class_balanced": "class-balanced",
-                   None: "no clear winner"}[v["winner"]]
+                   None: "no clear winner"}[winner]
             cells.append(f"alpha {a}: {v['cost_sensitive']} FPR "
                          f"{v['fpr_cost_sensitive']:.3f} vs class-balanced "
                          f"{v['fpr_class_balanced']:.3f} (fewer on "
@@ -775,13 +743,7 @@ def claim_guarantee_false_alarms(R: dict) -> dict | None:
                          f"of splits): {who}")
         parts.append(f"{model}: " + "; ".join(cells))
     compared = sum(wins.values())
-    ev = ("Rule (loss missed_cost): per model and alpha, the cost-sensitive weighting with "
-          "the lowest mean FPR against class-balanced training on the same splits; a side "
-          "wins clearly if it pays fewer false alarms on >= 95 % of the splits; alphas at "
-          "or above the risk of never alerting are met by silence and not compared. Holds "
-          "if cost-sensitive training wins clearly somewhere and class-balanced training "
-          "nowhere; holds partly if each wins somewhere; does not hold otherwise. "
-          f"Cost-sensitive training wins {wins['cost_sensitive']} of {compared} compared "
+    ev = (f"Cost-sensitive training wins {wins['cost_sensitive']} of {compared} compared "
           f"(model, alpha) cells clearly, class-balanced training {wins['class_balanced']}, "
           f"{wins[None]} have no clear winner. " + " | ".join(parts))
     if not compared:
@@ -791,9 +753,10 @@ def claim_guarantee_false_alarms(R: dict) -> dict | None:
     return _v(status, claim, ev)
 
 
-#: How far over delta the share of exceeding splits may go before LTT's guarantee is
-#: called broken (the test half's realised risk is itself an estimate of the risk).
-LTT_SLACK = 0.05
+def _exceeding(worst: float, delta: float, name: str) -> str:
+    slack = tolerance(name, "slack")
+    return ("holds" if worst <= delta else "holds partly" if worst <= delta + slack
+            else "does not hold")
 
 
 def claim_ltt(R: dict) -> dict | None:
@@ -808,25 +771,14 @@ def claim_ltt(R: dict) -> dict | None:
            f"; conformal risk control, whose guarantee holds in expectation, exceeds alpha "
            f"on {f['crc_exceed_share_mean']:.0%} of the splits on average and up to "
            f"{f['crc_exceed_share_max']:.0%}")
-    ev = (f"Rule: in every cell (model x weighting x alpha x loss) the share of splits "
-          f"whose realised risk exceeds alpha is at most delta = {d:g}; holds partly up to "
-          f"delta + {LTT_SLACK} (the test half's risk is an estimate); does not hold "
-          f"beyond. {f['cells']} cells: the largest share {w['ltt_exceed_share']:.3f} "
-          f"({w['model']} {w['weighting']}, alpha {w['alpha']:g}, {w['loss']})" + crc)
-    worst = w["ltt_exceed_share"]
-    status = ("holds" if worst <= d else "holds partly" if worst <= d + LTT_SLACK
-              else "does not hold")
-    return _v(status, claim, ev)
+    ev = (f"delta = {d:g}; {f['cells']} cells: the largest share of exceeding splits "
+          f"{w['ltt_exceed_share']:.3f} ({w['model']} {w['weighting']}, alpha "
+          f"{w['alpha']:g}, {w['loss']})" + crc)
+    return _v(_exceeding(w["ltt_exceed_share"], d, "ltt"), claim, ev)
 
 
-#: The rule of :func:`claim_tuned_threshold`, fixed before its first run.
-TUNED_RULE = ("Per model, the weighted loss's threshold is chosen for the false-positive "
-              "rate that the log-loss model's cost-tuned threshold reaches on the same "
-              "calibration episodes; both are scored on the same test episodes. The "
-              "weighted loss wins a model if the HSR difference (weighted - log-loss) has "
-              "a paired 95 % episode-bootstrap interval above 0, the baseline wins it if "
-              "the interval is below 0. Holds if the weighted loss wins every model; does "
-              "not hold if it wins none; holds partly otherwise.")
+#: The rule of :func:`claim_tuned_threshold` (``claims.yaml``).
+TUNED_RULE = rule_text("tuned_threshold")
 
 
 def claim_tuned_threshold(R: dict) -> dict | None:
@@ -842,7 +794,10 @@ def claim_tuned_threshold(R: dict) -> dict | None:
         base, w, r = (c["sides"][s] for s in ("log_loss_tuned", "weighted_at_fpr",
                                                "rule_at_fpr"))
         d = w["d_hsr"]
-        (won if d["lo"] > 0 else lost if d["hi"] < 0 else []).append(m)
+        if d["lo"] > 0:
+            won.append(m)
+        elif d["hi"] < 0:
+            lost.append(m)
         parts.append(f"{m}: log-loss tuned HSR {base['hsr']:.3f} at FPR {base['fpr']:.3f}, "
                      f"weighted {w['hsr']:.3f} at {w['fpr']:.3f} (difference {d['diff']:+.3f}, "
                      f"95 % CI {d['lo']:+.3f} to {d['hi']:+.3f}); the rule {r['hsr']:.3f} at "
@@ -851,23 +806,15 @@ def claim_tuned_threshold(R: dict) -> dict | None:
               else "holds partly")
     ev = (f"Weighted wins {len(won)} of {len(f['models'])} models "
           f"({', '.join(won) or 'none'}), the baseline {len(lost)} "
-          f"({', '.join(lost) or 'none'}). " + "; ".join(parts) + f". Rule: {TUNED_RULE}")
+          f"({', '.join(lost) or 'none'}). " + "; ".join(parts))
     return _v(status, claim, ev)
 
 
-#: The rules of :func:`claim_deployed_crc` and :func:`claim_deployed_ltt`, fixed before
-#: their first run. Both judge the threshold calibrated as ``scripts/train.py`` does (on
+#: The rules of :func:`claim_deployed_crc` and :func:`claim_deployed_ltt`
+#: (``claims.yaml``). Both judge the threshold calibrated as ``scripts/train.py`` does (on
 #: the calibration episodes' stride-3 windows) by the risk a monitor meets: per tick.
-DEPLOYED_CRC_RULE = ("In every cell (weighting x alpha) of the thresholds calibrated as "
-                     "scripts/train.py does, the mean per-tick risk over the deployments "
-                     "(training seeds x folds) is at most alpha: holds; at most alpha plus "
-                     "two standard errors of that mean in every cell: holds partly; "
-                     "otherwise does not hold.")
-DEPLOYED_LTT_RULE = ("In every cell (weighting x alpha) of the thresholds calibrated as "
-                     "scripts/train.py does, the share of deployments whose per-tick risk "
-                     "exceeds alpha is at most delta: holds; at most delta + LTT_SLACK "
-                     "(0.05; the share is itself an estimate over few deployments): holds "
-                     "partly; otherwise does not hold.")
+DEPLOYED_CRC_RULE = rule_text("deployed_crc")
+DEPLOYED_LTT_RULE = rule_text("deployed_ltt")
 
 
 def _deployed(R: dict, method: str) -> tuple[dict, list[dict]] | None:
@@ -883,6 +830,9 @@ def _deployed_cells(recs: list[dict]) -> str:
         f"{r['weighting']} alpha {r['alpha']:g}: per tick {r['risk_ticks_mean']:.4f} "
         f"(se {r['risk_ticks_se']:.4f}, exceeding on {r['exceed_ticks']:.0%}), windows "
         f"{r['risk_windows_mean']:.4f} (exceeding on {r['exceed_windows']:.0%})"
+        + (" (met by never alerting: that per-tick risk is "
+           f"{r['risk_no_alert_ticks']:.4f})" if r["alpha"] >= r["risk_no_alert_ticks"]
+           else "")
         for r in recs if r["calibrated_on"] == "windows")
 
 
@@ -894,13 +844,13 @@ def claim_deployed_crc(R: dict) -> dict | None:
     claim = (f"(Beyond the paper) As deployed (scripts/train.py calibration=crc, "
              f"{f['model']}: calibrated on held-out training episodes, scored on the test "
              "fold), conformal risk control keeps the mean risk per tick at or below alpha.")
+    k = tolerance("deployed_crc", "se_multiple")
     w = [r for r in recs if r["calibrated_on"] == "windows"]
     over = [r for r in w if r["risk_ticks_mean"] > r["alpha"]]
-    far = [r for r in w if r["risk_ticks_mean"] > r["alpha"] + 2 * r["risk_ticks_se"]]
+    far = [r for r in w if r["risk_ticks_mean"] > r["alpha"] + k * r["risk_ticks_se"]]
     status = "holds" if not over else "holds partly" if not far else "does not hold"
-    n = w[0]["deployments"]
-    ev = (f"{n} deployments per cell; {len(over)} of {len(w)} cells above alpha per tick. "
-          + _deployed_cells(w) + f". Rule: {DEPLOYED_CRC_RULE}")
+    ev = (f"{w[0]['deployments']} deployments per cell; {len(over)} of {len(w)} cells above "
+          "alpha per tick. " + _deployed_cells(w))
     return _v(status, claim, ev)
 
 
@@ -915,8 +865,6 @@ def claim_deployed_ltt(R: dict) -> dict | None:
              f"tick at or below alpha on at least {1 - d:g} of the deployments.")
     w = [r for r in recs if r["calibrated_on"] == "windows"]
     worst = max(r["exceed_ticks"] for r in w)
-    status = ("holds" if worst <= d else "holds partly" if worst <= d + LTT_SLACK
-              else "does not hold")
     ev = (f"{w[0]['deployments']} deployments per cell; the largest exceeding share "
-          f"{worst:.0%}. " + _deployed_cells(w) + f". Rule: {DEPLOYED_LTT_RULE}")
-    return _v(status, claim, ev)
+          f"{worst:.0%}. " + _deployed_cells(w))
+    return _v(_exceeding(worst, d, "deployed_ltt"), claim, ev)
