@@ -18,7 +18,7 @@ from navfail.files import write_csv, write_json
 COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
           "near_miss_steps", "rank", "folds_same_sign_as_paper", "normal", "path_deviation",
           "near_miss", "collision", "episodes_in_contact", "contacts_ci_lo", "contacts_ci_hi",
-          "n_calibration_episodes")
+          "n_calibration_episodes", "deployments")
 
 
 def fmt(metric: str, x: float | None) -> str:
@@ -31,6 +31,8 @@ def fmt(metric: str, x: float | None) -> str:
         return f"{x:.2g}" if x >= 1e-4 else f"{x:.1e}"
     if metric.startswith("ms_"):
         return f"{x:.5f}"
+    if metric.startswith("risk_"):  # per-tick risks are a few thousandths
+        return f"{x:.4f}"
     if metric.endswith("_s") or metric.endswith("_s_per_fold"):
         return f"{x:.2f}"
     return f"{x:.3f}"
