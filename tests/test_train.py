@@ -252,6 +252,35 @@ def test_summary_counts_every_episode_with_contact():
     assert s["collision_timesteps"] >= s["episodes_in_contact"]
 
 
+def _same_threshold_as_the_deployment_analysis(args, m, threshold):
+    """The reproduction's deployment analysis (section 17) takes train.py's path by the
+    same two calls, run_fold on the run's spec then calibrate: it gets the very
+    threshold train.py recorded."""
+    import os
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from navfail.calibration import calibrate, check_calibration
+    from navfail.data.load import load_table
+    from navfail.experiments.spec import RunSpec
+
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        cfg = compose("train", overrides=[*args, "calibration.alpha=0.1"])
+    data = OmegaConf.to_container(cfg.data, resolve=True)
+    t = load_table(data, int(cfg.seed), cfg.paths.cache_dir)
+    sp = m["spec"]
+    spec = RunSpec(**{**sp, "params": tuple(tuple(p) for p in sp["params"]),
+                      "cost_ratio": None if sp["cost_ratio"] is None
+                      else tuple(sp["cost_ratio"])})
+    res = spec.run_fold(t, 0, spec.estimator_factory())
+    ci = res.extra["cal_idx"]
+    got = calibrate(check_calibration(OmegaConf.to_container(cfg.calibration)),
+                    res.extra["cal_proba"], t.target[ci], t.cost[ci], t.group[ci], t.levels)
+    assert got["threshold"] == pytest.approx(threshold, abs=1e-6)
+
+
 def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
     """calibration=crc: each fold's threshold comes from its calibration episodes, is
     recorded in metrics.json and the checkpoint, and travels into the exported monitor;
@@ -267,6 +296,7 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
     train_in_process([*args, "calibration.alpha=0.1"], tmp_path / "run")
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     fold = m["folds"][0]
+    _same_threshold_as_the_deployment_analysis(args, m, fold["threshold"])
     rec = fold["calibration"]
     assert rec["method"] == "crc" and rec["alpha"] == 0.1 and rec["loss"] == "missed_cost"
     assert rec["n_calibration_episodes"] == 16  # half of the 32 training episodes
