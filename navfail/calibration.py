@@ -84,6 +84,8 @@ def threshold_min_cost(proba: np.ndarray, target: np.ndarray, cost: np.ndarray,
     """
     fp_cost = check_number("fp_cost", fp_cost, 0.0)
     p, y = _check(proba, target)
+    if not np.isfinite(p).all():
+        raise ConfigError("proba: holds NaN or infinite scores; a threshold needs finite ones")
     c = np.asarray(cost, dtype=np.float64).reshape(-1)
     if c.shape != p.shape:
         raise ConfigError(f"cost: shape {c.shape} differs from proba {p.shape}")

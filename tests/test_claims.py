@@ -100,6 +100,12 @@ def test_the_history_names_the_commit_where_each_rule_last_changed(tmp_path):
     plain.mkdir()
     (plain / "claims.yaml").write_text(yaml.safe_dump(reg(0.1)))
     assert claims.rule_history(plain / "claims.yaml") == {}
+    (tmp_path / "untracked.yaml").write_text(yaml.safe_dump(reg(0.1)))  # in the repo
+    assert claims.rule_history(tmp_path / "untracked.yaml") == {}
+    shallow = tmp_path.parent / f"{tmp_path.name}-shallow"
+    subprocess.run(["git", "clone", "-q", "--depth", "1", f"file://{tmp_path}",
+                    str(shallow)], check=True)
+    assert claims.rule_history(shallow / "claims.yaml") == {}
 
 
 def test_the_report_prints_each_rule_with_its_last_change():

@@ -92,7 +92,9 @@ def test_a_better_ranking_wins_at_the_baselines_rate_and_a_shifted_copy_does_not
 
 
 def test_no_fold_is_judged_at_a_threshold_its_own_labels_chose():
-    """Flipping the labels of fold 0 changes the thresholds of the other folds only."""
+    """Flipping the labels of fold 0 changes the thresholds of the other folds, never
+    fold 0's own (the scores stay fixed here: a model retrained on the flipped labels
+    would move them, the indirect path the module docstring names)."""
     t, r, folds, rng = _data(n_episodes=100)
     base = _sigmoid(r + rng.normal(size=len(r)))
     runs = [_run(base, folds)] * 3
@@ -102,8 +104,11 @@ def test_no_fold_is_judged_at_a_threshold_its_own_labels_chose():
     flipped.target[folds[0]] = 1 - flipped.target[folds[0]]
     flipped.cost = np.where(flipped.target == 1, np.maximum(t.cost, 5.0), 0.0)
     b = tuned_threshold.compare(flipped, *runs, fp_cost=1.0, n_boot=10, seed=0)
-    assert a["sides"]["log_loss_tuned"]["threshold_mean"] != \
-        b["sides"]["log_loss_tuned"]["threshold_mean"]
+    for side in tuned_threshold.SIDES:
+        ta, tb = a["sides"][side]["thresholds"], b["sides"][side]["thresholds"]
+        assert ta[0] == tb[0], side
+    moved = a["sides"]["log_loss_tuned"]["thresholds"][1:]
+    assert moved != b["sides"]["log_loss_tuned"]["thresholds"][1:]
 
 
 def _facts(intervals):

@@ -183,7 +183,8 @@ def check_config(c: dict[str, Any]) -> None:
     _check_deployment(a["deployment"], c["models"])
     t = a["tuned_threshold"]
     reject_unknown("analyses.tuned_threshold", t, ("weighting", "fp_cost", "rule"))
-    check_choice("analyses.tuned_threshold.weighting", t["weighting"], list(DEFAULTS))
+    check_choice("analyses.tuned_threshold.weighting", t["weighting"],
+                 [w for w in DEFAULTS if w != "none"])  # none is the baseline itself
     check_number("analyses.tuned_threshold.fp_cost", t["fp_cost"], 0.0)
     _names("analyses.tuned_threshold.rule", [t["rule"]], a.get("rules") or [], "hand rule")
     try:
@@ -209,6 +210,10 @@ def _check_deployment(d: dict[str, Any], models: dict[str, Any]) -> None:
         check_int(f"{where}.seeds", s, low=0)
     _numbers(f"{where}.alphas", d["alphas"], 1e-9, 1.0 - 1e-9)
     _names(f"{where}.methods", d["methods"], ["crc", "ltt"], "method")
+    for key in ("weightings", "seeds", "alphas", "methods"):
+        if len(set(d[key])) != len(d[key]):  # a repeat would count its deployments twice
+            raise ConfigError(f"{where}.{key}: {list(d[key])} repeats an entry; give each "
+                              "once")
     check_number(f"{where}.delta", d["delta"], 0.0, 1.0, open_low=True, open_high=True)
     check_choice(f"{where}.loss", d["loss"], list(CRC_LOSSES))
 

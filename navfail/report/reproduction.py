@@ -173,7 +173,8 @@ def render(results: dict[str, dict], verdicts: list[dict[str, str]],
         out += ["### Rules", "", "Each verdict's rule, from one file "
                 "(`navfail/experiments/analyses/claims.yaml`, which the verdict code reads "
                 "its tolerances from), with the commit where the rule, its statement or its "
-                "tolerances last changed. "
+                "tolerances last changed in that file; a change to a verdict's logic in the "
+                "code is listed under Rule changes. "
                 + ("" if dated else "No git history was available to this run, so no "
                    "commit is given. ")
                 + "The rules were written into that file on 2026-12-24 from the verdict "

@@ -94,20 +94,26 @@ def rule_history(path: Path = PATH) -> dict[str, dict[str, str]]:
     """For every claim and shared rule of the registry at ``path``: the commit where its
     entry (statement, rule or tolerances) last changed, ``{"commit": <short hash>,
     "date": <YYYY-MM-DD>}``; ``{"commit": "uncommitted"}`` where the working tree's
-    entry differs from the last commit's. Empty without git history (an installed
-    package), so the report says so instead."""
+    entry differs from the last commit's. Empty without the file's full git history (an
+    installed package, an untracked copy, a shallow clone), so the report says so
+    instead. It follows the registry only: a change to a verdict's logic in
+    ``verdicts.py`` is listed in ``RULE_CHANGES``."""
     try:
         root = Path(_git(path.parent, "rev-parse", "--show-toplevel").strip())
         rel = path.resolve().relative_to(root.resolve()).as_posix()
+        if _git(root, "rev-parse", "--is-shallow-repository").strip() == "true":
+            return {}  # the oldest commit there would be the clone's boundary
         log = [line.split() for line in
                _git(root, "log", "--format=%h %cs", "--", rel).splitlines()]
         versions = [(h, d, _entries(yaml.safe_load(_git(root, "show", f"{h}:{rel}")) or {}))
                     for h, d in log]
     except (OSError, subprocess.CalledProcessError, ValueError, yaml.YAMLError):
         return {}
+    if not versions:  # not tracked where it lies
+        return {}
     out = {}
     for name, now in _entries(yaml.safe_load(path.read_text(encoding="utf-8"))).items():
-        if not versions or versions[0][2].get(name) != now:
+        if versions[0][2].get(name) != now:
             out[name] = {"commit": "uncommitted"}
             continue
         i = 0

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from navfail.calibration import calibrate, check_calibration, episode_losses
+from navfail.calibration import calibrate, check_calibration, check_crc_floor, episode_losses
 from navfail.checks import ConfigError
 from navfail.data.table import FeatureTable
 from navfail.experiments.analyses.context import Context
@@ -71,10 +71,18 @@ def deployment(ctx: Context) -> dict[str, Any]:
                                         **({"delta": float(a["delta"])} if m == "ltt"
                                            else {})})
             for m in methods for al in alphas}
+    specs = {(w, int(seed)): ctx.spec("sim", model, w, cal_fraction=frac).replace(
+        seed=int(seed)) for w in a["weightings"] for seed in a["seeds"]}
+    if "crc" in methods:  # every fold's calibration size, before the first fit
+        for (w, seed), spec in specs.items():
+            for k in range(spec.n_folds):
+                n = len(np.unique(t.group[spec.fold_indices(t, k).calibration]))
+                check_crc_floor(min(alphas), n, f" (analyses.deployment: {w}, seed {seed}, "
+                                f"fold {k})", "; raise analyses.cal_fraction")
     got: dict[tuple, dict[str, list[float]]] = {}
     for w in a["weightings"]:
         for seed in a["seeds"]:
-            spec = ctx.spec("sim", model, w, cal_fraction=frac).replace(seed=int(seed))
+            spec = specs[(w, int(seed))]
             factory = spec.estimator_factory()
             for k in range(spec.n_folds):
                 res = spec.run_fold(t, k, factory)
@@ -134,9 +142,11 @@ def deployment(ctx: Context) -> dict[str, Any]:
         f"episodes. risk_windows: the realised risk ({a['loss']}) on the test fold's "
         f"stride-3 windows; risk_ticks: on every tick of its episodes ({n_ticks:,} ticks in "
         f"all), as a monitor scoring each tick meets them; risk_ticks_se: the standard "
-        f"error of that mean over deployments. exceed_*: the share of deployments whose "
-        f"risk exceeds alpha (CRC bounds the mean by alpha, Learn-then-Test the exceeding "
-        f"share by delta = {float(a['delta']):g}). risk_no_alert_ticks: the per-tick risk of "
-        f"never alerting (an alpha above it is met by silence). fpr/hsr_ticks: per tick.", data=t)},
+        f"error of that mean over deployments, as if they were independent (they share "
+        f"test folds and training episodes, so it understates the spread). exceed_*: the "
+        f"share of deployments whose risk exceeds alpha (CRC bounds the mean by alpha, "
+        f"Learn-then-Test the exceeding share by delta = {float(a['delta']):g}). "
+        f"risk_no_alert_ticks: the per-tick risk of never alerting (an alpha above it is "
+        f"met by silence). fpr/hsr_ticks: per tick.", data=t)},
         "facts": {"model": model, "delta": float(a["delta"]), "records": records,
                   "ticks": n_ticks}}

@@ -5,8 +5,11 @@ Weighting the loss is not the only way to make a classifier cost-sensitive:
 scikit-learn's maintainers recommend training on the plain log-loss and tuning the
 decision threshold for the cost instead (``TunedThresholdClassifierCV`` with a cost
 scorer). Here that is done on calibration episodes. Fold by fold, the calibration set
-is every other fold's test episodes, scored by models that never trained on them, so
-no label of the fold judged touches any threshold it is judged at:
+is every other fold's test episodes, scored by models that never trained on them: the
+thresholds of fold k read no label of fold k directly, though the models that scored
+the calibration episodes trained on fold k among others, and a threshold tuned on their
+scores is applied to fold k's own model (so "the same FPR" holds exactly on the
+calibration episodes and approximately on the test fold, which the table shows):
 
 - *log-loss + tuned threshold*: unweighted training (``weighting=none``), the threshold
   minimising the missed label cost plus ``fp_cost`` per false alarm on the calibration
@@ -59,6 +62,7 @@ def compare(t: FeatureTable, base: CVRun, weighted: CVRun, rule: CVRun, *, fp_co
             raise ValueError("the baseline, weighted and rule runs: different test folds")
     y_all, c_all = t.target.astype(np.int64), t.cost.astype(np.float64)
     hard: dict[str, list[np.ndarray]] = {s: [] for s in SIDES}
+    # each fold's thresholds, per side
     thresholds: dict[str, list[float]] = {s: [] for s in SIDES}
     idx = []
     for k in range(len(base.folds)):
@@ -97,6 +101,7 @@ def compare(t: FeatureTable, base: CVRun, weighted: CVRun, rule: CVRun, *, fp_co
             "fpr": float(v["fp"].sum() / v["negatives"].sum()),
             "cost_per_episode": float(total["missed_cost"].sum() / n_ep),
             "threshold_mean": float(np.mean(thresholds[s])),
+            "thresholds": [float(x) for x in thresholds[s]],
             "d_hsr": d["hsr"],
             "d_cost_per_episode": {k: x / n_ep for k, x in d["missed_cost"].items()}}
     return out
@@ -130,7 +135,9 @@ def tuned_threshold(ctx: Context) -> dict[str, Any]:
                 "d_cost_per_episode": cell(dc["diff"]), "d_cost_lo": cell(dc["lo"]),
                 "d_cost_hi": cell(dc["hi"])}))
     note = (f"Per model and fold, the calibration episodes are the other folds' test "
-            f"episodes (scored by models that never trained on them). log_loss_tuned: "
+            f"episodes (scored by models that never trained on them; those models trained "
+            f"on the judged fold among others, so its labels reach its thresholds "
+            f"indirectly). log_loss_tuned: "
             f"unweighted training, threshold minimising the missed label cost plus "
             f"{fp_cost:g} per false alarm on the calibration episodes; weighted_at_fpr: "
             f"the {a['weighting']} weighting with the threshold reaching the baseline's "
