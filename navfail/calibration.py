@@ -146,6 +146,20 @@ def episode_losses(cost: np.ndarray, episode: np.ndarray, loss: str = "missed_co
     return c / (max_cost * counts[inv]), inv
 
 
+def realized_risk(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray,
+                  threshold: float, loss: str = "missed_cost",
+                  levels: CostLevels | None = None) -> float:
+    """The realised risk at ``threshold``: the mean over episodes of each episode's loss
+    (:func:`episode_losses`), what CRC and Learn-then-Test bound.
+
+    >>> realized_risk([0.9, 0.1, 0.2, 0.8], [25.0, 5.0, 0.0, 0.0], [0, 0, 1, 1], 0.5)
+    0.05
+    """
+    share, inv = episode_losses(cost, episode, loss, levels)
+    p = np.asarray(proba, dtype=np.float64).reshape(-1)
+    return float((share * (p < threshold)).sum() / (inv.max() + 1))
+
+
 def check_crc_floor(alpha: float, n: int, where: str = "", hint: str = "") -> None:
     """Refuse an ``alpha`` below ``1 / (n + 1)``, the least risk ``n`` calibration episodes
     can certify, naming the calibration size it would need."""

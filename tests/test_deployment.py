@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from navfail.experiments.analyses.deployment import episode_risk
+from navfail.calibration import realized_risk as episode_risk
 from navfail.experiments.analyses.verdicts import claim_deployed_crc, claim_deployed_ltt
 from navfail.labels import CostLevels
 

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from navfail.calibration import calibrate, check_calibration, check_crc_floor, episode_losses
+from navfail.calibration import calibrate, check_calibration, check_crc_floor, realized_risk
 from navfail.checks import ConfigError
 from navfail.data.table import FeatureTable
 from navfail.experiments.analyses.context import Context
@@ -37,14 +37,6 @@ CALIBRATED_ON = ("windows", "ticks")
 METRICS = ["deployments", "risk_windows_mean", "risk_ticks_mean", "risk_ticks_se",
            "exceed_windows", "exceed_ticks", "risk_no_alert_ticks", "fpr_ticks_mean",
            "hsr_ticks_mean", "threshold_mean"]
-
-
-def episode_risk(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, threshold: float,
-                 loss: str, levels: Any) -> float:
-    """The realised risk at ``threshold``: the mean over episodes of each episode's missed
-    cost per window, as a share of the largest cost (:func:`episode_losses`)."""
-    share, inv = episode_losses(cost, episode, loss, levels)
-    return float((share * (proba < threshold)).sum() / (inv.max() + 1))
 
 
 def _tick_scores(est: Any, dm: Any, ticks: FeatureTable, mask: np.ndarray) -> np.ndarray:
@@ -104,14 +96,14 @@ def deployment(ctx: Context) -> dict[str, Any]:
                         d = got.setdefault((w, m, al, on), {n: [] for n in (
                             "risk_windows", "risk_ticks", "fpr_ticks", "hsr_ticks",
                             "threshold", "risk_no_alert_ticks")})
-                        d["risk_windows"].append(episode_risk(
+                        d["risk_windows"].append(realized_risk(
                             res.proba, res.cost, t.group[ti], th, cfg["loss"], t.levels))
-                        d["risk_ticks"].append(episode_risk(pt, ct, gt, th, cfg["loss"],
+                        d["risk_ticks"].append(realized_risk(pt, ct, gt, th, cfg["loss"],
                                                             ticks.levels))
                         d["fpr_ticks"].append(float((pt[yt == 0] >= th).mean()))
                         d["hsr_ticks"].append(float((pt[high] >= th).mean()))
                         d["threshold"].append(th)
-                        d["risk_no_alert_ticks"].append(episode_risk(
+                        d["risk_no_alert_ticks"].append(realized_risk(
                             pt, ct, gt, np.inf, cfg["loss"], ticks.levels))
     records, rows = [], []
     for (w, m, al, on), d in got.items():

@@ -35,7 +35,8 @@ RANKING_GAIN = "ranking gain"
 OPERATING_POINT = "operating-point effect"
 
 
-def _fpr(proba: np.ndarray, y: np.ndarray, threshold: float) -> float:
+def fpr_at(proba: np.ndarray, y: np.ndarray, threshold: float) -> float:
+    """The false-positive rate of alerting at ``proba >= threshold`` on these samples."""
     neg = y == 0
     return float((proba[neg] >= threshold).mean()) if neg.any() else float("nan")
 
@@ -62,10 +63,10 @@ def at_method_fpr(t: FeatureTable, method: CVRun, reference: CVRun, *, n_boot: i
             ci = fm["cal_idx"]
             if not np.array_equal(ci, fr["cal_idx"]):
                 raise ValueError("method and reference: different calibration episodes")
-            tgt = _fpr(fm["cal_proba"], t.target[ci], threshold)
+            tgt = fpr_at(fm["cal_proba"], t.target[ci], threshold)
             thr = threshold_for_fpr(fr["cal_proba"], t.target[ci], tgt)
         else:
-            tgt = _fpr(fm["proba"], t.target[ti], threshold)
+            tgt = fpr_at(fm["proba"], t.target[ti], threshold)
             thr = threshold_for_fpr(fr["proba"], t.target[ti], tgt)
         targets.append(tgt)
         idx.append(ti)

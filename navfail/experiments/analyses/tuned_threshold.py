@@ -33,6 +33,7 @@ from navfail.calibration import threshold_for_fpr, threshold_min_cost
 from navfail.data.table import FeatureTable
 from navfail.experiments.analyses.common import RULE_SCHEME, rule_label
 from navfail.experiments.analyses.context import Context
+from navfail.experiments.analyses.frontier import fpr_at
 from navfail.experiments.analyses.tables import cell, row, table
 from navfail.experiments.runs import CVRun
 from navfail.metrics.functional import episode_sums, paired_episode_bootstrap
@@ -44,10 +45,6 @@ SIDES = ("log_loss_tuned", "weighted_at_fpr", "weighted_tuned", "weighted_at_0.5
          "rule_at_fpr")
 METRICS = ["hsr", "fpr", "cost_per_episode", "threshold_mean", "d_hsr", "d_hsr_lo",
            "d_hsr_hi", "d_cost_per_episode", "d_cost_lo", "d_cost_hi"]
-
-
-def _fpr(proba: np.ndarray, y: np.ndarray, threshold: float) -> float:
-    return float((proba[y == 0] >= threshold).mean())
 
 
 def compare(t: FeatureTable, base: CVRun, weighted: CVRun, rule: CVRun, *, fp_cost: float,
@@ -73,7 +70,7 @@ def compare(t: FeatureTable, base: CVRun, weighted: CVRun, rule: CVRun, *, fp_co
         test = {n: r.folds[k]["proba"] for n, r in runs.items()}
         yc, cc = y_all[ci], c_all[ci]
         thr = {"log_loss_tuned": threshold_min_cost(cal["base"], yc, cc, fp_cost)}
-        target = _fpr(cal["base"], yc, thr["log_loss_tuned"])
+        target = fpr_at(cal["base"], yc, thr["log_loss_tuned"])
         thr["weighted_at_fpr"] = threshold_for_fpr(cal["weighted"], yc, target)
         thr["weighted_tuned"] = threshold_min_cost(cal["weighted"], yc, cc, fp_cost)
         thr["weighted_at_0.5"] = 0.5
@@ -90,12 +87,15 @@ def compare(t: FeatureTable, base: CVRun, weighted: CVRun, rule: CVRun, *, fp_co
             for s, v in hard.items()}
     n_ep = len(sums["log_loss_tuned"]["high"])
     out: dict[str, Any] = {"fp_cost": fp_cost, "episodes": n_ep, "sides": {}}
+    # the cost the thresholds were tuned for, as totals the bootstrap can resample
+    totals = {s: {**v, "missed_cost": v["missed_cost"] + fp_cost * v["fp"]}
+              for s, v in sums.items()}
+    zero = {"diff": 0.0, "lo": 0.0, "hi": 0.0}
     for s, v in sums.items():
-        # the cost the threshold was tuned for, as a total the bootstrap can resample
-        total = {**v, "missed_cost": v["missed_cost"] + fp_cost * v["fp"]}
-        d = paired_episode_bootstrap(
-            {**sums["log_loss_tuned"], "missed_cost": sums["log_loss_tuned"]["missed_cost"]
-             + fp_cost * sums["log_loss_tuned"]["fp"]}, total, n_boot=n_boot, seed=seed)
+        total = totals[s]
+        d = ({"hsr": zero, "missed_cost": zero} if s == "log_loss_tuned" else
+             paired_episode_bootstrap(totals["log_loss_tuned"], total, n_boot=n_boot,
+                                      seed=seed))
         out["sides"][s] = {
             "hsr": float(v["detected"].sum() / v["high"].sum()),
             "fpr": float(v["fp"].sum() / v["negatives"].sum()),
