@@ -5,7 +5,9 @@ changed.
 The verdicts (:mod:`navfail.experiments.analyses.verdicts`) read every number of their
 rules through :func:`tolerance`, and the report prints each rule (:func:`rule_text`)
 with :func:`rule_history`'s commit. Like the verdicts, the registry is left out of the
-code digest: changing a rule re-judges the stored results, it recomputes nothing.
+code digest: changing a rule re-judges the stored results, it recomputes nothing. The
+exception is the closed loop, whose verdict is judged inside its analysis and stored
+with it: after changing its rule, recompute it (``analysis=closed_loop force=true``).
 
 >>> tolerance("uci", "trivial_tolerance")
 0.005
