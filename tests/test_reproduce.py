@@ -614,6 +614,7 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
                                                              capsys, monkeypatch):
     """``layout_seeds=[0,1]``: each seed's tables under seed_<s>/, the report's cells the
     mean over seeds with their sample std, each claim judged per seed."""
+    import shutil
     import statistics
 
     script_env = _store_copy(quick, tmp_path, script_env)
@@ -656,6 +657,28 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
     assert set(merged) == set(full)
     t4 = merged["ablation"]["tables"]["table4"]
     assert t4["rows"][0]["cells"]["hsr"]["std"] == 0.0  # the same value twice
+    # on two workers, every seed's tasks on one engine: the same stored bytes and tables
+    # as the run in this process
+    serial_runs = _stored_runs(tmp_path / "cache")
+    shutil.copytree(quick["cache"], tmp_path / "par_cache")
+    par_env = dict(script_env, NAVFAIL_CACHE_DIR=str(tmp_path / "par_cache"))
+    r = reproduce_here(["layout_seeds=[0,1]", "analysis=[ablation,strata]",
+                        "launcher.workers=2"], tmp_path / "par", par_env, capsys, monkeypatch)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "tasks on local (2 worker processes" in r.stdout
+    assert _stored_runs(tmp_path / "par_cache") == serial_runs
+    assert _tables(tmp_path / "par", ["ablation", "strata"]) == _tables(
+        out, ["ablation", "strata"])
+    for s in (0, 1):
+        for t in ("ablation__table4.json", "strata__table8.json"):
+            assert (tmp_path / "par" / f"seed_{s}" / "tables" / t).read_bytes() == (
+                out / f"seed_{s}" / "tables" / t).read_bytes()
+    # a one-seed list runs on that seed: seed 1's tables, everything from the store
+    r = reproduce_here(["layout_seeds=[1]", "analysis=ablation"], tmp_path / "one",
+                       script_env, capsys, monkeypatch)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (tmp_path / "one" / "tables" / "ablation__table4.json").read_bytes() == (
+        out / "seed_1" / "tables" / "ablation__table4.json").read_bytes()
     r = reproduce_here(["layout_seeds=[1,1]"], tmp_path / "bad", script_env, capsys,
                        monkeypatch)
     assert r.returncode != 0 and "layout_seeds: [1, 1] repeats a seed" in r.stderr

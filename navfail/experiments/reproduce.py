@@ -19,6 +19,8 @@ import platform
 import resource
 import sys
 import time
+from dataclasses import dataclass
+from dataclasses import field as _field
 from pathlib import Path
 from typing import Any
 
@@ -376,25 +378,35 @@ def reproduce(cfg: DictConfig) -> Path:
             "n_folds": c["n_folds"]}
     if len(seeds) > 1:
         per_seed, judged_per_seed = {}, {}
-        for s in seeds:
-            cs = over_seeds.with_layout_seed(c, s)
-            todo = names if s == seeds[0] else [n for n in names
-                                                 if n not in over_seeds.SEED_FREE]
-            print(f"[reproduce] layout seed {s}", flush=True)
-            per_seed[s] = _results(cs, todo, compute, launcher, out_dir,
-                                   figures=s == seeds[0])
-            write_tables(per_seed[s], out_dir / f"seed_{s}")
-            judged_per_seed[s] = verdicts(
-                {**{n: r for n, r in per_seed[seeds[0]].items()
-                    if n in over_seeds.SEED_FREE}, **per_seed[s]})
+        configs = {s: over_seeds.with_layout_seed(c, s) for s in seeds}
+        todo = {s: names if s == seeds[0] else [n for n in names
+                                                if n not in over_seeds.SEED_FREE]
+                for s in seeds}
+        # one engine for every seed, each seed's tasks handed over before any analysis is
+        # computed: the workers go on with the next seed's tasks while this process
+        # computes a seed's analyses, instead of waiting at the end of each seed
+        with launchers.engine(launcher) as tasks:
+            plans = {}
+            for s in seeds:
+                print(f"[reproduce] layout seed {s}: planning", flush=True)
+                plans[s] = _plan(configs[s], todo[s], compute, tasks)
+            for s in seeds:
+                print(f"[reproduce] layout seed {s}", flush=True)
+                per_seed[s] = _collect(plans[s], tasks, launcher, out_dir,
+                                       figures=s == seeds[0])
+                write_tables(per_seed[s], out_dir / f"seed_{s}")
+                judged_per_seed[s] = verdicts(
+                    {**{n: r for n, r in per_seed[seeds[0]].items()
+                        if n in over_seeds.SEED_FREE}, **per_seed[s]})
         results = over_seeds.merge_results(per_seed)
         judged = over_seeds.combine_verdicts(judged_per_seed)
         meta |= {"spread": "std across layout seeds "
                            f"{', '.join(map(str, seeds))} (ddof = 1)",
                  "seeds_rule": over_seeds.SEEDS_RULE}
         report_name = "REPRODUCTION_SEEDS.md"
-    else:
-        results = _results(c, names, compute, launcher, out_dir)
+    else:  # one seed: the data configs' own, or the one layout_seeds names
+        results = _results(over_seeds.with_layout_seed(c, seeds[0]) if seeds else c,
+                           names, compute, launcher, out_dir)
         judged = verdicts(results)
         report_name = "REPRODUCTION.md"
     if c.get("confirm_against"):
@@ -434,51 +446,81 @@ def reproduce(cfg: DictConfig) -> Path:
     return out_dir
 
 
+@dataclass
+class _Plan:
+    """One config's analyses: where each is stored, what the store holds, what is to be
+    computed, and the tasks each waits for."""
+
+    c: dict[str, Any]
+    names: list[str]
+    compute: bool
+    store: Path
+    where: dict[str, tuple[Path, Path]]
+    stored: dict[str, tuple[dict | None, str | None]]
+    todo: list[str]
+    needs: dict[str, list[str]] = _field(default_factory=dict)
+
+
 def _results(c: dict[str, Any], names: list[str], compute: bool,
              launcher: LauncherSettings, out_dir: Path, figures: bool = True
              ) -> dict[str, dict]:
     """Each analysis of ``names``: from the store, or computed (``compute``) through the
     launcher; its figures copied to ``out_dir/figures`` (``figures``)."""
+    with launchers.engine(launcher) as tasks:
+        return _collect(_plan(c, names, compute, tasks), tasks, launcher, out_dir,
+                        figures)
+
+
+def _plan(c: dict[str, Any], names: list[str], compute: bool,
+          tasks: launchers.Engine) -> _Plan:
+    """Read what the store holds for ``names`` and hand ``tasks`` what the rest need."""
     store = Path(c["paths"]["cache_dir"]) / "reproduce"
-    results: dict[str, dict] = {}
     code = code_digest()
     where = {name: (store / "analyses" / f"{name}-{key}.json",
                     store / "figures" / f"{name}-{key}")
              for name in names for key in [analysis_key(c, name, code)]}
     stored = {name: (None, None) if c["force"] else _load_result(*where[name])
               for name in names}
-    todo = [n for n in names if compute and stored[n][0] is None]
+    plan = _Plan(c, names, compute, store, where, stored,
+                 [n for n in names if compute and stored[n][0] is None])
+    # the analyses that are one task each first: the closed loop is the longest task
+    for n in sorted(plan.todo, key=lambda n: not ANALYSES[n].standalone):
+        plan.needs[n] = submit_tasks(n, c, store, where[n], tasks)
+    return plan
+
+
+def _collect(plan: _Plan, tasks: launchers.Engine, launcher: LauncherSettings,
+             out_dir: Path, figures: bool = True) -> dict[str, dict]:
+    """Wait for each planned analysis's tasks and compute it (or take it from the store);
+    its figures copied to ``out_dir/figures`` (``figures``)."""
+    results: dict[str, dict] = {}
     failed: list[str] = []
-    with launchers.engine(launcher) as tasks:
-        # the analyses that are one task each first: the closed loop is the longest task
-        order = sorted(todo, key=lambda n: not ANALYSES[n].standalone)
-        needs = {n: submit_tasks(n, c, store, where[n], tasks) for n in order}
-        for name in names:
-            path, fig_dir = where[name]
-            res, why = stored[name]
-            if name in todo:
-                if errors := tasks.wait(needs[name]):
-                    failed += errors
-                    continue
-                if needs[name] and ANALYSES[name].standalone:  # a worker computed it
-                    res, why = _load_result(path, fig_dir)
-            if res is not None:
-                res["reused"] = name not in todo
-            elif compute:
-                print(f"[reproduce] {name} ...", flush=True)
-                with task_threads(launcher.threads_per_task):  # as a worker runs it
-                    res = compute_analysis(name, c, store, fig_dir, path)
-                print(f"[reproduce] {name} done in {res['seconds']:.1f} s (peak memory so "
-                      f"far {res['peak_rss_mb']:,.0f} MB)", flush=True)
-                res["reused"] = False
-            else:
-                print(f"[reproduce] {name}: nothing {'usable ' if why else ''}stored for "
-                      f"this config{f' ({why})' if why else ''}, skipped", flush=True)
+    for name in plan.names:
+        path, fig_dir = plan.where[name]
+        res, why = plan.stored[name]
+        if name in plan.todo:
+            if errors := tasks.wait(plan.needs[name]):
+                failed += errors
                 continue
-            if figures:
-                for fig in res.get("figures", []):
-                    copy_file(fig_dir / fig, out_dir / "figures" / fig)
-            results[name] = res
+            if plan.needs[name] and ANALYSES[name].standalone:  # a worker computed it
+                res, why = _load_result(path, fig_dir)
+        if res is not None:
+            res["reused"] = name not in plan.todo
+        elif plan.compute:
+            print(f"[reproduce] {name} ...", flush=True)
+            with task_threads(launcher.threads_per_task):  # as a worker runs it
+                res = compute_analysis(name, plan.c, plan.store, fig_dir, path)
+            print(f"[reproduce] {name} done in {res['seconds']:.1f} s (peak memory so "
+                  f"far {res['peak_rss_mb']:,.0f} MB)", flush=True)
+            res["reused"] = False
+        else:
+            print(f"[reproduce] {name}: nothing {'usable ' if why else ''}stored for "
+                  f"this config{f' ({why})' if why else ''}, skipped", flush=True)
+            continue
+        if figures:
+            for fig in res.get("figures", []):
+                copy_file(fig_dir / fig, out_dir / "figures" / fig)
+        results[name] = res
     if failed:
         raise RuntimeError(f"{len(failed)} tasks failed (what finished is stored: a re-run "
                            "computes only the rest): " + "; ".join(failed))
