@@ -201,7 +201,7 @@ def crc_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     a = check_number("calibration.alpha", alpha, 0.0, 1.0, open_low=True, open_high=True)
     p, share, n = _calibration_losses(proba, cost, episode, loss, levels)
     check_crc_floor(a, n)
-    thr, risk = _crc_sorted(*_sort(p, share), n, [a])
+    thr, risk = _crc_sorted(*_risk_curve(*_sort(p, share), n), n, [a])
     return CRCThreshold(float(thr[0]), a, loss, n, float(risk[0]),
                         float(n / (n + 1) * risk[0] + 1.0 / (n + 1)))
 
@@ -225,23 +225,57 @@ def _sort(p: np.ndarray, share: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p[o], share[o]
 
 
-def _crc_sorted(p: np.ndarray, share: np.ndarray, n: int,
-                alphas: list[float]) -> tuple[np.ndarray, np.ndarray]:
-    """CRC thresholds for several ``alphas`` from calibration windows sorted by ``p``
-    (``share``: each window's loss share, already divided by its episode's size).
+def _risk_curve(p: np.ndarray, share: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The candidate thresholds and the empirical risk ``R_n`` at each, from calibration
+    windows sorted by ``p`` (``share``: each window's loss share, already divided by its
+    episode's size).
 
     Candidates are the distinct probabilities: at ``t = p_j`` the missed windows are
     those with ``p < p_j`` (the exclusive prefix up to ``p_j``'s first occurrence);
     above every probability all are missed, and the candidate is 1.0.
     """
     first = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
-    risk_at = (np.r_[0.0, np.cumsum(share)] / n)[first]  # R_n at each distinct p
-    cand = np.r_[p[first], 1.0]
-    risks = np.r_[risk_at, share.sum() / n]
+    cum = np.r_[0.0, np.cumsum(share)]
+    return np.r_[p[first], 1.0], np.r_[(cum / n)[first], share.sum() / n]
+
+
+def _crc_sorted(cand: np.ndarray, risks: np.ndarray, n: int,
+                alphas: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """CRC thresholds for several ``alphas`` from :func:`_risk_curve`'s candidates and
+    risks of ``n`` calibration episodes."""
     ok = n / (n + 1) * risks[None, :] + 1.0 / (n + 1) <= np.asarray(alphas)[:, None] + 1e-12
     # R_n never falls as t rises, so the feasible candidates are a prefix
     last = ok.sum(axis=1) - 1
     return cand[last], risks[last]
+
+
+class _Windows:
+    """Windows sorted by probability: their loss shares and which are negatives and high
+    severity, with the counts of each before every position."""
+
+    def __init__(self, p: np.ndarray, share: np.ndarray, neg: np.ndarray,
+                 high: np.ndarray) -> None:
+        self.p, self.share = p, share
+        self.neg_before = np.r_[0, np.cumsum(neg)]
+        self.high_before = np.r_[0, np.cumsum(high)]
+
+    def test_scores(self, thr: np.ndarray, cal: np.ndarray, part: _Windows,
+                    n_test_episodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Realised risk, FPR and HSR at thresholds ``thr`` on the test windows: those of
+        these windows not in ``cal``, whose own windows are ``part``. The test windows
+        missed at a threshold are the test windows among the first
+        ``searchsorted(p, thr)``, so their counts are the whole's minus the part's."""
+        k_all = np.searchsorted(self.p, thr, side="left")
+        k_cal = np.searchsorted(part.p, thr, side="left")
+        upto = int(k_all.max(initial=0))
+        cum = np.r_[0.0, np.cumsum(self.share[np.flatnonzero(~cal[:upto])])]
+        neg = self.neg_before[-1] - part.neg_before[-1]
+        high = self.high_before[-1] - part.high_before[-1]
+        neg_missed = self.neg_before[k_all] - part.neg_before[k_cal]
+        high_missed = self.high_before[k_all] - part.high_before[k_cal]
+        return (cum[k_all - k_cal] / n_test_episodes,
+                (neg - neg_missed) / max(int(neg), 1),
+                (high - high_missed) / max(int(high), 1))
 
 
 def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
@@ -288,26 +322,24 @@ def crc_split_check(proba: np.ndarray, cost: np.ndarray, target: np.ndarray,
         delta = check_number("delta", delta, 0.0, 1.0, open_low=True, open_high=True)
         keys += ["ltt_threshold", "ltt_realized_risk", "ltt_fpr"]
     out = {k: np.full((n_splits, len(al)), np.nan) for k in keys}
+    whole = _Windows(p, share, neg, high)
     for s in range(n_splits if feasible.any() or delta is not None else 0):
         cal_ep = np.zeros(n_ep, dtype=bool)
         cal_ep[rng.permutation(n_ep)[:n_cal]] = True
         cal = cal_ep[inv]
-        pt, st, nt, ht = p[~cal], share[~cal], neg[~cal], high[~cal]
-        cum = np.r_[0.0, np.cumsum(st)]
-        cneg, chigh = np.r_[0, np.cumsum(nt)], np.r_[0, np.cumsum(ht)]
+        at = np.flatnonzero(cal)  # by index: a boolean mask of scattered windows is slower
+        part = _Windows(p[at], share[at], neg[at], high[at])
+        cand, risks = _risk_curve(part.p, part.share, n_cal)
         if feasible.any():
-            thr, _ = _crc_sorted(p[cal], share[cal], n_cal, list(al[feasible]))
-            k = np.searchsorted(pt, thr, side="left")  # test windows with p < thr: missed
+            thr, _ = _crc_sorted(cand, risks, n_cal, list(al[feasible]))
             out["threshold"][s, feasible] = thr
-            out["realized_risk"][s, feasible] = cum[k] / (n_ep - n_cal)
-            out["fpr"][s, feasible] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
-            out["hsr"][s, feasible] = (chigh[-1] - chigh[k]) / max(int(chigh[-1]), 1)
+            (out["realized_risk"][s, feasible], out["fpr"][s, feasible],
+             out["hsr"][s, feasible]) = whole.test_scores(thr, cal, part, n_ep - n_cal)
         if delta is not None:
-            thr, _ = _ltt_sorted(p[cal], share[cal], n_cal, list(al), delta)
-            k = np.searchsorted(pt, thr, side="left")
+            thr, _ = _ltt_sorted(cand, risks, n_cal, list(al), delta)
             out["ltt_threshold"][s] = thr
-            out["ltt_realized_risk"][s] = cum[k] / (n_ep - n_cal)
-            out["ltt_fpr"][s] = (cneg[-1] - cneg[k]) / max(int(cneg[-1]), 1)
+            out["ltt_realized_risk"][s], out["ltt_fpr"][s], _ = whole.test_scores(
+                thr, cal, part, n_ep - n_cal)
     return {**out, "n_calibration_episodes": n_cal,
             "risk_no_alert": float(share.sum() / n_ep)}
 
@@ -351,18 +383,15 @@ def hb_pvalue(risk: np.ndarray, n: int, alpha: float) -> np.ndarray:
     return np.minimum(np.minimum(hoeffding, bentkus), 1.0)
 
 
-def _ltt_sorted(p: np.ndarray, share: np.ndarray, n: int, alphas: list[float],
+def _ltt_sorted(cand: np.ndarray, risks: np.ndarray, n: int, alphas: list[float],
                 delta: float) -> tuple[np.ndarray, np.ndarray]:
-    """LTT thresholds for several ``alphas`` from calibration windows sorted by ``p``
-    (as :func:`_crc_sorted`): fixed-sequence testing from the most alarms (threshold 0,
-    risk 0) towards fewer; the threshold is the last candidate whose null and every
-    earlier one's is rejected at level ``delta``. The risk never falls as the threshold
-    rises, so the order is fixed before the data and the family-wise error is at most
-    ``delta``. Where even the first candidate is not rejected, the threshold is 0 (alert
-    always)."""
-    first = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
-    risks = np.r_[(np.r_[0.0, np.cumsum(share)] / n)[first], share.sum() / n]
-    cand = np.r_[p[first], 1.0]
+    """LTT thresholds for several ``alphas`` from :func:`_risk_curve`'s candidates and
+    risks of ``n`` calibration episodes: fixed-sequence testing from the most alarms
+    (threshold 0, risk 0) towards fewer; the threshold is the last candidate whose null
+    and every earlier one's is rejected at level ``delta``. The risk never falls as the
+    threshold rises, so the order is fixed before the data and the family-wise error is
+    at most ``delta``. Where even the first candidate is not rejected, the threshold is 0
+    (alert always)."""
     thr, risk = [], []
     for a in alphas:
         # the p-value never falls as the risk rises, so the rejected candidates are the
@@ -420,7 +449,7 @@ def ltt_threshold(proba: np.ndarray, cost: np.ndarray, episode: np.ndarray, alph
     a = check_number("calibration.alpha", alpha, 0.0, 1.0, open_low=True, open_high=True)
     d = check_number("calibration.delta", delta, 0.0, 1.0, open_low=True, open_high=True)
     p, share, n = _calibration_losses(proba, cost, episode, loss, levels)
-    thr, risk = _ltt_sorted(*_sort(p, share), n, [a], d)
+    thr, risk = _ltt_sorted(*_risk_curve(*_sort(p, share), n), n, [a], d)
     return LTTThreshold(float(thr[0]), a, d, loss, n, float(risk[0]),
                         float(hb_pvalue(risk, n, a)[0]))
 
