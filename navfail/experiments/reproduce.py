@@ -388,8 +388,10 @@ def reproduce(cfg: DictConfig) -> Path:
         with launchers.engine(launcher) as tasks:
             plans = {}
             for s in seeds:
-                print(f"[reproduce] layout seed {s}: planning", flush=True)
+                t_plan = time.perf_counter()
                 plans[s] = _plan(configs[s], todo[s], compute, tasks)
+                print(f"[reproduce] layout seed {s}: planned in "
+                      f"{time.perf_counter() - t_plan:.1f} s", flush=True)
             for s in seeds:
                 print(f"[reproduce] layout seed {s}", flush=True)
                 per_seed[s] = _collect(plans[s], tasks, launcher, out_dir,
