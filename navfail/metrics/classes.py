@@ -19,6 +19,8 @@ from typing import Any
 import torch
 from torch import Tensor
 from torchmetrics import Metric
+from torchmetrics.classification import BinaryAUROC
+from torchmetrics.utilities import dim_zero_cat
 
 from navfail.metrics import functional
 
@@ -153,3 +155,24 @@ class FalsePositiveRate(_SafetyMetric):
 
     def compute(self) -> Tensor:
         return functional.fpr_compute(self.fp, self.negatives)
+
+
+class AUROC(BinaryAUROC):
+    """torchmetrics' exact binary AUROC, NaN (undefined) where the samples hold one class
+    only: torchmetrics warns there and scores the missing class's rate as 0, a number
+    that means nothing.
+
+    >>> m = AUROC()
+    >>> m.update(torch.tensor([0.9, 0.2]), torch.tensor([0, 0]))
+    >>> m.compute().isnan().item()
+    True
+    >>> m.update(torch.tensor([0.8]), torch.tensor([1]))
+    >>> float(m.compute())
+    0.5
+    """
+
+    def compute(self) -> Tensor:
+        target = dim_zero_cat(self.target)
+        if target.numel() == 0 or bool((target == target[0]).all()):
+            return torch.tensor(float("nan"))
+        return super().compute()

@@ -39,7 +39,6 @@ from scipy.special import expit
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 from torch import Tensor
-from torchmetrics.classification import BinaryAUROC
 
 from navfail.checks import (
     ConfigError,
@@ -58,6 +57,7 @@ from navfail.metrics import (
     FalsePositiveRate,
     HighSeverityRecall,
 )
+from navfail.metrics.classes import AUROC
 from navfail.metrics.functional import HIGH_SEVERITY_COST
 from navfail.models.base import NavfailClassifier
 from navfail.models.networks import ARCHS, build_net
@@ -88,7 +88,7 @@ class LitClassifier(L.LightningModule):
             "cdr": CostDetectionRate(threshold=threshold),
             "cw_f1": CostWeightedF1(threshold=threshold),
             "fpr": FalsePositiveRate(threshold=threshold),
-            "auroc": BinaryAUROC()}) for stage in ("val", "test")})
+            "auroc": AUROC()}) for stage in ("val", "test")})
         self._lbfgs_iters = 0
 
     def forward(self, x: Tensor) -> Tensor:
