@@ -19,6 +19,7 @@ All are deterministic functions of their inputs and seed.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from dataclasses import dataclass
 
@@ -40,14 +41,36 @@ def _check_splits(n_splits: int, n_units: int, unit: str) -> None:
                          f"got {n_units}")
 
 
+#: The folds of the group arrays split lately, by their content: an analysis asks for the
+#: folds of the same table once per fold of every run it reads (hundreds of times per
+#: reproduction, 12 ms each on the primary table; the content's hash takes 0.2 ms). The
+#: folds are read-only.
+_FOLDS: dict[tuple, list[Split]] = {}
+_KEEP_FOLDS = 32
+
+
 def group_kfold(groups: np.ndarray, n_splits: int = 5, unit: str = "episodes"
                 ) -> list[Split]:
-    """Group-level folds (episodes, or layouts for unseen maps): ``[(train, test), ...]``."""
-    groups = np.asarray(groups)
-    _check_splits(n_splits, len(np.unique(groups)), unit)
-    gkf = GroupKFold(n_splits=n_splits)
-    return [(np.sort(tr), np.sort(te))
-            for tr, te in gkf.split(np.zeros(len(groups)), groups=groups)]
+    """Group-level folds (episodes, or layouts for unseen maps): ``[(train, test), ...]``
+    (read-only arrays, computed once per content of ``groups`` and fold count)."""
+    groups = np.ascontiguousarray(groups)
+    key = (groups.dtype.str, groups.shape, int(n_splits), unit,
+           None if groups.dtype.hasobject else
+           hashlib.blake2b(groups.view(np.uint8), digest_size=16).digest())
+    if key[-1] is None or key not in _FOLDS:
+        _check_splits(n_splits, len(np.unique(groups)), unit)
+        gkf = GroupKFold(n_splits=n_splits)
+        folds = [(np.sort(tr), np.sort(te))
+                 for tr, te in gkf.split(np.zeros(len(groups)), groups=groups)]
+        for tr, te in folds:
+            tr.setflags(write=False)
+            te.setflags(write=False)
+        if key[-1] is None:  # objects have no bytes to hash: not kept
+            return folds
+        while len(_FOLDS) >= _KEEP_FOLDS:
+            _FOLDS.pop(next(iter(_FOLDS)))
+        _FOLDS[key] = folds
+    return list(_FOLDS[key])
 
 
 def split_by_group(idx: np.ndarray, groups: np.ndarray, fraction: float, seed: int,

@@ -485,8 +485,10 @@ def _plan(c: dict[str, Any], names: list[str], compute: bool,
               for name in names}
     plan = _Plan(c, names, compute, store, where, stored,
                  [n for n in names if compute and stored[n][0] is None])
-    # the analyses that are one task each first: the closed loop is the longest task
-    for n in sorted(plan.todo, key=lambda n: not ANALYSES[n].standalone):
+    # the analyses that are one task each first (the closed loop is the longest task),
+    # then those whose own cross-validations are long, then the rest in report order
+    for n in sorted(plan.todo, key=lambda n: (not ANALYSES[n].standalone,
+                                              not ANALYSES[n].long_tasks)):
         plan.needs[n] = submit_tasks(n, c, store, where[n], tasks)
     return plan
 

@@ -42,13 +42,18 @@ class Analysis(NamedTuple):
     claims it judges, each with its rule (:mod:`~navfail.experiments.analyses.verdicts`:
     a function of the results returning the verdict, or None when untested). A
     ``standalone`` analysis reads no cross-validation from the store: a launcher runs it
-    as one task beside the cross-validations (:mod:`navfail.experiments.launchers`)."""
+    as one task beside the cross-validations (:mod:`navfail.experiments.launchers`). A
+    ``long_tasks`` analysis fits models that take minutes in cross-validations no other
+    analysis reads: it is planned right after the standalone ones, so that its tasks start
+    early and the short tasks of the other analyses fill the end of the run (the engines
+    start tasks in the order they are handed over)."""
 
     name: str
     title: str
     run: Callable[[Context], dict[str, Any]]
     claims: tuple[Claim, ...] = ()
     standalone: bool = False
+    long_tasks: bool = False
 
 
 REGISTRY: tuple[Analysis, ...] = (
@@ -90,7 +95,7 @@ REGISTRY: tuple[Analysis, ...] = (
              (V.claim_deployed_crc, V.claim_deployed_ltt), standalone=True),
     Analysis("tuned_threshold", "18. The sceptic's baseline: log-loss training with a "
              "cost-tuned threshold (beyond the paper)", tuned_threshold.tuned_threshold,
-             (V.claim_tuned_threshold,)),
+             (V.claim_tuned_threshold,), long_tasks=True),
     Analysis("logs", "19. Your own episode logs: models, weightings and the guarantee "
              "(data.logs.path; beyond the paper)", logs.logs),
 )
