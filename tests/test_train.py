@@ -79,9 +79,12 @@ def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python, capsys,
     assert ck["hyper_parameters"]["arch"] == "mlp"
     # resume the interrupted fit from the last checkpoint
     last = ckpt.parent / "last.ckpt"
-    r2 = _train_here(["model=mlp", "weighting=adaptive", "fold=0", "model.max_epochs=5",
-                      "model.patience=0", f"ckpt_path={last}"], tmp_path, script_env, capsys,
-                     monkeypatch, "resume")
+    # the resumed fit writes into the interrupted fit's folder on purpose: Lightning's
+    # warning about a non-empty checkpoint folder is expected here, and asserted
+    with pytest.warns(UserWarning, match="exists and is not empty"):
+        r2 = _train_here(["model=mlp", "weighting=adaptive", "fold=0",
+                          "model.max_epochs=5", "model.patience=0", f"ckpt_path={last}"],
+                         tmp_path, script_env, capsys, monkeypatch, "resume")
     assert r2.returncode == 0, r2.stderr[-3000:]
     # the resumed fit carries on in the same folder, from epoch 3 to 5
     resumed = torch.load(last, map_location="cpu", weights_only=True)
