@@ -44,9 +44,10 @@ def _check_splits(n_splits: int, n_units: int, unit: str) -> None:
 #: The folds of the group arrays split lately, by their content: an analysis asks for the
 #: folds of the same table once per fold of every run it reads (hundreds of times per
 #: reproduction, 12 ms each on the primary table; the content's hash takes 0.2 ms). The
-#: folds are read-only.
+#: folds are read-only; the least recently used are dropped beyond 8 (the primary
+#: table's five folds hold 12 MB of indices).
 _FOLDS: dict[tuple, list[Split]] = {}
-_KEEP_FOLDS = 32
+_KEEP_FOLDS = 8
 
 
 def group_kfold(groups: np.ndarray, n_splits: int = 5, unit: str = "episodes"
@@ -70,6 +71,7 @@ def group_kfold(groups: np.ndarray, n_splits: int = 5, unit: str = "episodes"
         while len(_FOLDS) >= _KEEP_FOLDS:
             _FOLDS.pop(next(iter(_FOLDS)))
         _FOLDS[key] = folds
+    _FOLDS[key] = _FOLDS.pop(key)  # now the most recently used
     return list(_FOLDS[key])
 
 
