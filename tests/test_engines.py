@@ -6,6 +6,7 @@ worker processes start (and import navfail) once."""
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -57,6 +58,9 @@ def test_every_launcher_stores_the_same_bytes(which, request, quick, tmp_path, s
     theirs = _stored_runs(quick["cache"])
     assert len(ours) == 5 and ours == {k: theirs[k] for k in ours}
     assert _tables(tmp_path / "a", names) == _tables(quick["out"], names)
+    # the workers' log records reach the run's log file, as when this process fits
+    fitted = re.findall(r"\] - (\S+) fold 0: fit", (tmp_path / "a" / "reproduce.log").read_text())
+    assert len(fitted) == 5 and all(f.startswith("sim/") for f in fitted), fitted
 
 
 def _sweep_matches_a_run_here(launcher, exported, tmp_path, script_env, capsys,

@@ -33,6 +33,7 @@ navfail.checks.ConfigError: launcher.name: unknown 'dask'; allowed: local, ray, 
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import logging
 import os
@@ -211,12 +212,49 @@ def _table(data: str, seed: int, cache_dir: str | None) -> Any:
     return table
 
 
-def _run_task(task: Task, threads: int) -> tuple[str, float]:
-    """Run ``task`` with ``threads`` threads; its name and seconds."""
+def _run_task(task: Task, threads: int, log_level: int | None = None
+              ) -> tuple[str, float, list[logging.LogRecord]]:
+    """Run ``task`` with ``threads`` threads: its name, its seconds and, in a worker
+    (``log_level`` given: the parent's level for navfail's loggers), the records navfail's
+    loggers emitted at that level or above, for the parent to hand to its own handlers
+    (the run's log file, the console) as if it had computed the task itself."""
     t0 = time.perf_counter()
-    with task_threads(threads):
+    with task_threads(threads), _kept_records(log_level) as records:
         name = task()
-    return name, time.perf_counter() - t0
+    return name, time.perf_counter() - t0, records
+
+
+class _KeepRecords(logging.Handler):
+    """Keeps every record it is handed, made picklable as ``logging.handlers.QueueHandler``
+    makes them: the message, with any traceback, formatted into text."""
+
+    def __init__(self, level: int) -> None:
+        super().__init__(level)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        kept = copy.copy(record)
+        kept.msg = kept.message = self.format(record)
+        kept.args, kept.exc_info, kept.exc_text, kept.stack_info = None, None, None, None
+        self.records.append(kept)
+
+
+@contextlib.contextmanager
+def _kept_records(level: int | None) -> Iterator[list[logging.LogRecord]]:
+    """The records of navfail's loggers at ``level`` or above while the body runs (none
+    kept for ``None``: the task runs in the parent, whose handlers see them already)."""
+    if level is None:
+        yield []
+        return
+    logger = logging.getLogger("navfail")
+    keep, before = _KeepRecords(level), logger.level
+    logger.addHandler(keep)
+    logger.setLevel(level)
+    try:
+        yield keep.records
+    finally:
+        logger.removeHandler(keep)
+        logger.setLevel(before)
 
 
 def watch_parent(parent: int, poll_s: float = 1.0,
@@ -246,6 +284,8 @@ class Engine:
         self._names: dict[str, str] = {}
         self._collected: dict[str, str | None] = {}  # key -> None (done) or why it failed
         self._t0 = time.perf_counter()
+        #: the level a worker keeps navfail's log records at, to hand them back here
+        self.log_level = logging.getLogger("navfail").getEffectiveLevel()
 
     def __enter__(self) -> Engine:
         return self
@@ -272,7 +312,9 @@ class Engine:
         for k in keys:
             if k not in self._collected:
                 try:
-                    name, sec = self._result(self._jobs[k])
+                    name, sec, records = self._result(self._jobs[k])
+                    for record in records:  # a worker's log, into this process's handlers
+                        logging.getLogger(record.name).handle(record)
                     self._collected[k] = None
                     self.report(f"[reproduce]   {len(self._collected)}/{len(self._jobs)} "
                                 f"{name}: {sec:.1f} s")
@@ -288,7 +330,7 @@ class Engine:
         except Exception as e:
             return e
 
-    def _result(self, job: Any) -> tuple[str, float]:
+    def _result(self, job: Any) -> tuple[str, float, list[logging.LogRecord]]:
         if isinstance(job, Exception):
             raise job
         return job
@@ -320,9 +362,10 @@ class LocalEngine(Engine):
         return f"{self.settings.n_workers()} worker processes"
 
     def _start(self, task: Task) -> Any:
-        return self._pool.submit(_run_task, task, self.settings.threads_per_task)
+        return self._pool.submit(_run_task, task, self.settings.threads_per_task,
+                                 self.log_level)
 
-    def _result(self, job: Any) -> tuple[str, float]:
+    def _result(self, job: Any) -> tuple[str, float, list[logging.LogRecord]]:
         return job.result()
 
     def close(self) -> None:
@@ -357,9 +400,9 @@ class RayEngine(Engine):
         return f"cluster {a}" if a else "a local Ray cluster"
 
     def _start(self, task: Task) -> Any:
-        return self._remote.remote(task, self.settings.threads_per_task)
+        return self._remote.remote(task, self.settings.threads_per_task, self.log_level)
 
-    def _result(self, job: Any) -> tuple[str, float]:
+    def _result(self, job: Any) -> tuple[str, float, list[logging.LogRecord]]:
         return self._ray.get(job)
 
     def close(self) -> None:
@@ -390,9 +433,10 @@ class SubmititEngine(Engine):
         return f"submitit {self.settings.cluster}"
 
     def _start(self, task: Task) -> Any:
-        return self._ex.submit(_run_task, task, self.settings.threads_per_task)
+        return self._ex.submit(_run_task, task, self.settings.threads_per_task,
+                               self.log_level)
 
-    def _result(self, job: Any) -> tuple[str, float]:
+    def _result(self, job: Any) -> tuple[str, float, list[logging.LogRecord]]:
         return job.result()
 
 
