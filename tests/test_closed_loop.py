@@ -1,6 +1,8 @@
 """The lockstep closed loop: same trajectories as step by step, many conditions at once,
 policies, rules, trees, the oracle, the summaries and the verdict's rules."""
 
+import math
+
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
@@ -427,8 +429,13 @@ def test_what_a_condition_responds_to(setup):
 
     cfg, _ = setup
     got = responding_states(cfg, 1, N, [OracleMonitor(50, 2), OracleMonitor(50, 3),
-                                        AlwaysOn()], Policy("fallback"), 50)
+                                        AlwaysOn(), AlertSource()], Policy("fallback"), 50)
+    *got, never = got
     near, collision, always = got
+    # no monitor responds at no tick: its shares are undefined, not 0
+    assert never["responding_ticks"] == 0
+    assert all(math.isnan(never[k]) for k in ("no_near_miss_ahead", "no_collision_ahead",
+                                              "clearance_opening", "median_clearance_m"))
     assert near["responding_ticks"] > 0 and near["no_near_miss_ahead"] == 0.0
     assert collision["no_collision_ahead"] == 0.0
     assert always["no_near_miss_ahead"] > 0.5

@@ -240,6 +240,10 @@ def test_files_that_are_not_monitors_are_named(tmp_path):
             load_script(path)
         with pytest.raises(ConfigError, match=msg):
             StreamingMonitor(path)
+    # a torch.export program scores whole windows: refused by name, with what to stream
+    with pytest.raises(ConfigError, match=r"monitor: .*monitor\.pt2 is a torch\.export "
+                                          r"program.*format=torchscript"):
+        StreamingMonitor(tmp_path / "monitor.pt2")
 
 
 def test_uci_gap_must_cover_window_and_horizon():

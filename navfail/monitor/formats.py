@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import copy
 import json
+import logging
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import torch
 from torch import Tensor, nn
@@ -78,6 +80,34 @@ def load_program(path: str | Path) -> tuple[Callable, dict]:
     return ep.module(), json.loads(extra["navfail.json"])
 
 
+#: Loggers of torch's ONNX exporter that report every pass at INFO (about 60 lines of
+#: initializer deduplication per monitor): kept to warnings while navfail exports
+_EXPORTER_LOGGERS = ("onnx_ir", "onnxscript")
+
+
+def onnx_model(module: nn.Module, example: Tensor, output_names: list[str],
+               opset: int = 18) -> Any:
+    """``module`` as an ONNX model (``ModelProto``) on raw windows ``raw``, batch size
+    dynamic, by torch's exporter (``dynamo=True``)."""
+    quiet = [logging.getLogger(n) for n in _EXPORTER_LOGGERS]
+    before = [q.level for q in quiet]
+    # torch 2.13's own ONNX exporter trips pytree's LeafSpec deprecation internally
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)`",
+                                category=FutureWarning)
+        for q in quiet:
+            q.setLevel(max(q.getEffectiveLevel(), logging.WARNING))
+        try:
+            prog = torch.onnx.export(module, (example,), dynamo=True, input_names=["raw"],
+                                     output_names=output_names,
+                                     dynamic_shapes={"raw": {0: torch.export.Dim("batch")}},
+                                     opset_version=opset, verbose=False)
+        finally:
+            for q, level in zip(quiet, before, strict=True):
+                q.setLevel(level)
+    return prog.model_proto
+
+
 def export_onnx(monitor: Monitor, out: str | Path, overwrite: bool = True) -> Path:
     """Save the monitor as an ONNX model (opset 18), batch size dynamic."""
     try:
@@ -88,15 +118,7 @@ def export_onnx(monitor: Monitor, out: str | Path, overwrite: bool = True) -> Pa
                          "pip install 'navfail[onnx]'") from None
 
     portable = PortableMonitor(monitor).eval()
-    # torch 2.13's own ONNX exporter trips pytree's LeafSpec deprecation internally
-    with torch.no_grad(), warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)`",
-                                category=FutureWarning)
-        prog = torch.onnx.export(portable, (_example(monitor),), dynamo=True,
-                                 input_names=["raw"], output_names=["probability", "alert"],
-                                 dynamic_shapes={"raw": {0: torch.export.Dim("batch")}},
-                                 opset_version=18, verbose=False)
-    model = prog.model_proto
+    model = onnx_model(portable, _example(monitor), ["probability", "alert"])
     entry = model.metadata_props.add()
     entry.key, entry.value = "navfail.json", monitor.metadata
     return atomic_write_bytes(Path(out), lambda buf: onnx.save(model, buf), overwrite=overwrite)

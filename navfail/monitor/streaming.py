@@ -63,6 +63,10 @@ class StreamingMonitor:
         if isinstance(monitor, str | Path) and str(monitor).endswith(".onnx"):
             self._init_tree(monitor)
             return
+        if isinstance(monitor, str | Path) and str(monitor).endswith(".pt2"):
+            raise ConfigError(f"monitor: {monitor} is a torch.export program, which scores "
+                              "whole windows (torch.export.load); stream its TorchScript "
+                              "file (scripts/export.py format=torchscript)")
         self.module = (load_script(monitor) if isinstance(monitor, str | Path)
                        else check_monitor(monitor))
         m = self.module

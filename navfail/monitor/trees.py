@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import copy
 import json
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -61,24 +60,22 @@ def ensemble_onnx(model: Any, n_features: int) -> Any:
     ``RandomForestClassifier``) as an ONNX graph ``features (B, n) -> probabilities
     (B, 2)``."""
     _need_onnx()
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", category=DeprecationWarning)
-        if type(model).__module__.startswith("xgboost"):
-            from onnxmltools import convert_xgboost
-            from onnxmltools.convert.common.data_types import FloatTensorType
+    if type(model).__module__.startswith("xgboost"):
+        from onnxmltools import convert_xgboost
+        from onnxmltools.convert.common.data_types import FloatTensorType
 
-            m = convert_xgboost(model, initial_types=[("features",
-                                                       FloatTensorType([None, n_features]))],
-                                target_opset=15)  # the converter's newest
-        else:  # scikit-learn compares float32 features with float64 thresholds: so does
-            # the graph (a float32 threshold would move some splits by one rounding)
-            from skl2onnx import convert_sklearn
-            from skl2onnx.common.data_types import DoubleTensorType
+        m = convert_xgboost(model, initial_types=[("features",
+                                                   FloatTensorType([None, n_features]))],
+                            target_opset=15)  # the converter's newest
+    else:  # scikit-learn compares float32 features with float64 thresholds: so does
+        # the graph (a float32 threshold would move some splits by one rounding)
+        from skl2onnx import convert_sklearn
+        from skl2onnx.common.data_types import DoubleTensorType
 
-            m = convert_sklearn(model, initial_types=[("features",
-                                                       DoubleTensorType([None, n_features]))],
-                                target_opset={"": OPSET, "ai.onnx.ml": 3},
-                                options={id(model): {"zipmap": False}})
+        m = convert_sklearn(model, initial_types=[("features",
+                                                   DoubleTensorType([None, n_features]))],
+                            target_opset={"": OPSET, "ai.onnx.ml": 3},
+                            options={id(model): {"zipmap": False}})
     # the ensemble is ai.onnx.ml operators only: state the default opset of the monitor
     domains = {op.domain for op in m.opset_import}
     for op in m.opset_import:
@@ -170,15 +167,10 @@ class TreeFront(nn.Module):
 
 
 def _front_onnx(front: TreeFront, window: int, n_channels: int) -> Any:
+    from navfail.monitor.formats import onnx_model
+
     example = torch.full((2, window, n_channels), 1.0)
-    with torch.no_grad(), warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)`",
-                                category=FutureWarning)
-        prog = torch.onnx.export(front.eval(), (example,), dynamo=True, input_names=["raw"],
-                                 output_names=["features", "broken"],
-                                 dynamic_shapes={"raw": {0: torch.export.Dim("batch")}},
-                                 opset_version=OPSET, verbose=False)
-    return prog.model_proto
+    return onnx_model(front.eval(), example, ["features", "broken"], OPSET)
 
 
 def compose(front: Any, trees: Any, threshold: float, metadata: str) -> Any:

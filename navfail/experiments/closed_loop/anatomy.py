@@ -69,7 +69,7 @@ def responding_states(cfg: SimConfig, seed: int, n_episodes: int,
                        on_tick=record)
     out = []
     for j, src in enumerate(sources):
-        n = max(ticks[j], 1.0)
+        n = ticks[j] if ticks[j] else float("nan")  # no responding tick: no share
         c = np.concatenate(clearances[j]) if clearances[j] else np.zeros(0)
         out.append({"name": src.name, "responding_ticks": int(ticks[j]),
                     "no_near_miss_ahead": float(needless[j, 0] / n),

@@ -565,6 +565,10 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
     responds_to = what_each_side_responds_to(sim_cfg, s, verdict, all_recipes, policies,
                                              horizon)
     for r in responds_to:
+        if not r["responding_ticks"]:
+            print(f"responds to ({r['side']}, {r['condition']}, {r['policy']}): at no tick",
+                  flush=True)
+            continue
         print(f"responds to ({r['side']}, {r['condition']}, {r['policy']}): "
               f"{r['responding_ticks']} ticks, no near-miss ahead in "
               f"{r['no_near_miss_ahead']:.3f}, no collision ahead in "
