@@ -55,24 +55,27 @@ def group_kfold(groups: np.ndarray, n_splits: int = 5, unit: str = "episodes"
     """Group-level folds (episodes, or layouts for unseen maps): ``[(train, test), ...]``
     (read-only arrays, computed once per content of ``groups`` and fold count)."""
     groups = np.ascontiguousarray(groups)
+    if groups.dtype.hasobject:  # objects have no bytes to hash: split, not kept
+        return _group_folds(groups, n_splits, unit)
     key = (groups.dtype.str, groups.shape, int(n_splits), unit,
-           None if groups.dtype.hasobject else
            hashlib.blake2b(groups.view(np.uint8), digest_size=16).digest())
-    if key[-1] is None or key not in _FOLDS:
-        _check_splits(n_splits, len(np.unique(groups)), unit)
-        gkf = GroupKFold(n_splits=n_splits)
-        folds = [(np.sort(tr), np.sort(te))
-                 for tr, te in gkf.split(np.zeros(len(groups)), groups=groups)]
-        for tr, te in folds:
-            tr.setflags(write=False)
-            te.setflags(write=False)
-        if key[-1] is None:  # objects have no bytes to hash: not kept
-            return folds
+    folds = _FOLDS.pop(key, None)
+    if folds is None:
+        folds = _group_folds(groups, n_splits, unit)
         while len(_FOLDS) >= _KEEP_FOLDS:
             _FOLDS.pop(next(iter(_FOLDS)))
-        _FOLDS[key] = folds
-    _FOLDS[key] = _FOLDS.pop(key)  # now the most recently used
-    return list(_FOLDS[key])
+    _FOLDS[key] = folds  # the most recently used last
+    return list(folds)
+
+
+def _group_folds(groups: np.ndarray, n_splits: int, unit: str) -> list[Split]:
+    _check_splits(n_splits, len(np.unique(groups)), unit)
+    folds = [(np.sort(tr), np.sort(te)) for tr, te in
+             GroupKFold(n_splits=n_splits).split(np.zeros(len(groups)), groups=groups)]
+    for tr, te in folds:
+        tr.setflags(write=False)
+        te.setflags(write=False)
+    return folds
 
 
 def split_by_group(idx: np.ndarray, groups: np.ndarray, fraction: float, seed: int,

@@ -33,13 +33,14 @@ navfail.checks.ConfigError: launcher.name: unknown 'dask'; allowed: local, ray, 
 from __future__ import annotations
 
 import contextlib
-import copy
 import json
 import logging
 import os
+import queue
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from logging.handlers import QueueHandler
 from pathlib import Path
 from typing import Any
 
@@ -224,37 +225,29 @@ def _run_task(task: Task, threads: int, log_level: int | None = None
     return name, time.perf_counter() - t0, records
 
 
-class _KeepRecords(logging.Handler):
-    """Keeps every record it is handed, made picklable as ``logging.handlers.QueueHandler``
-    makes them: the message, with any traceback, formatted into text."""
-
-    def __init__(self, level: int) -> None:
-        super().__init__(level)
-        self.records: list[logging.LogRecord] = []
-
-    def emit(self, record: logging.LogRecord) -> None:
-        kept = copy.copy(record)
-        kept.msg = kept.message = self.format(record)
-        kept.args, kept.exc_info, kept.exc_text, kept.stack_info = None, None, None, None
-        self.records.append(kept)
-
-
 @contextlib.contextmanager
 def _kept_records(level: int | None) -> Iterator[list[logging.LogRecord]]:
-    """The records of navfail's loggers at ``level`` or above while the body runs (none
-    kept for ``None``: the task runs in the parent, whose handlers see them already)."""
+    """The records of navfail's loggers at ``level`` or above while the body runs, made
+    picklable by ``logging.handlers.QueueHandler`` (the message, with any traceback,
+    formatted into text); none kept for ``None``: the task runs in the parent, whose
+    handlers see them already."""
+    records: list[logging.LogRecord] = []
     if level is None:
-        yield []
+        yield records
         return
-    logger = logging.getLogger("navfail")
-    keep, before = _KeepRecords(level), logger.level
+    kept: queue.SimpleQueue = queue.SimpleQueue()
+    keep, logger = QueueHandler(kept), logging.getLogger("navfail")
+    keep.setLevel(level)
+    before = logger.level
     logger.addHandler(keep)
     logger.setLevel(level)
     try:
-        yield keep.records
+        yield records
     finally:
         logger.removeHandler(keep)
         logger.setLevel(before)
+        while not kept.empty():
+            records.append(kept.get())
 
 
 def watch_parent(parent: int, poll_s: float = 1.0,
