@@ -8,6 +8,7 @@
     python -m benchmarks import       # a folder of bags, one per worker vs serial
     python -m benchmarks fit          # one fold of each model: 1 thread vs all, forest sizes
     python -m benchmarks calibration  # the conformal split check vs its boolean-mask form
+    python -m benchmarks folds        # group folds kept by content vs split again
     python -m benchmarks all          # (make bench)
 
 Run from the checkout's root. Results are also written as JSON to
@@ -20,12 +21,22 @@ import argparse
 import sys
 from pathlib import Path
 
-from benchmarks import bag_import, calibration, closed_loop, features, fit, monitor, sim, train
+from benchmarks import (
+    bag_import,
+    calibration,
+    closed_loop,
+    features,
+    fit,
+    folds,
+    monitor,
+    sim,
+    train,
+)
 from benchmarks.common import ROOT
 
 BENCHES = {"sim": sim.run, "features": features.run, "train": train.run,
            "monitor": monitor.run, "closed_loop": closed_loop.run, "import": bag_import.run,
-           "fit": fit.run, "calibration": calibration.run}
+           "fit": fit.run, "calibration": calibration.run, "folds": folds.run}
 
 
 def _positive(text: str) -> int:

@@ -43,9 +43,9 @@ def _check_splits(n_splits: int, n_units: int, unit: str) -> None:
 
 #: The folds of the group arrays split lately, by their content: an analysis asks for the
 #: folds of the same table once per fold of every run it reads (hundreds of times per
-#: reproduction, 12 ms each on the primary table; the content's hash takes 0.2 ms). The
+#: reproduction; ``python -m benchmarks folds`` times a repeat against a new split). The
 #: folds are read-only; the least recently used are dropped beyond 8 (the primary
-#: table's five folds hold 12 MB of indices).
+#: table's five folds hold 2.2 MB of indices).
 _FOLDS: dict[tuple, list[Split]] = {}
 _KEEP_FOLDS = 8
 
