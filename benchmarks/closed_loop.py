@@ -15,10 +15,10 @@ def run(args: argparse.Namespace) -> dict:
     from omegaconf import OmegaConf
 
     from navfail.data.load import load_table
-    from navfail.experiments.closed_loop import train_monitor
-    from navfail.experiments.closed_loop.lockstep import Policy, run_lockstep
-    from navfail.experiments.closed_loop.step_loop import TreeStepMonitor, run_condition
     from navfail.sim import SimConfig
+    from study.closed_loop import train_monitor
+    from study.closed_loop.lockstep import Policy, run_lockstep
+    from tests.oracles.closed_loop_step import TreeStepMonitor, run_condition
 
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
         c = compose("closed_loop", overrides=["data.n_episodes=600", "models.mlp.max_epochs=2"])
@@ -61,7 +61,7 @@ def _shared(cfg, n: int, repeats: int, sources: dict) -> dict:
     """Many conditions in one run, as the experiment drives them (no monitor, the response
     always on, each monitor at five thresholds), fallback response: the copies of an
     episode simulated and scored once until their commands differ, against every row."""
-    from navfail.experiments.closed_loop.lockstep import (
+    from study.closed_loop.lockstep import (
         AlertSource,
         AlwaysOn,
         Condition,
@@ -90,7 +90,7 @@ def _shared(cfg, n: int, repeats: int, sources: dict) -> dict:
 def _oracle(cfg, n: int, repeats: int) -> dict:
     """The two oracles (near-miss and collision level) under the fallback response with
     the episodes' rollouts kept, against every rollout simulated afresh each tick."""
-    from navfail.experiments.closed_loop.lockstep import (
+    from study.closed_loop.lockstep import (
         Condition,
         OracleMonitor,
         Policy,

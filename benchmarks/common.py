@@ -28,12 +28,12 @@ def model_estimator(name: str, **over):
 
 
 def run_spec(name: str, table, scheme: str, **over):
-    """The :class:`~navfail.experiments.spec.RunSpec` of ``configs/model/<name>.yaml``
+    """The :class:`~navfail.training.spec.RunSpec` of ``configs/model/<name>.yaml``
     (with overrides) under ``scheme`` on ``table``."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from navfail.experiments.spec import RunSpec
+    from navfail.training.spec import RunSpec
 
     with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
         cfg = {**OmegaConf.to_container(compose(name), resolve=True), **over}

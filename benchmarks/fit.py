@@ -13,7 +13,7 @@ from benchmarks.common import ROOT, run_spec
 def run(args: argparse.Namespace) -> dict:
     from navfail.cli import data_config
     from navfail.data.load import load_table
-    from navfail.experiments.launchers import cpu_count, task_threads
+    from study.launchers import cpu_count, task_threads
 
     table = load_table(data_config("sim"), 0, ROOT / ".cache")
     cores = cpu_count()
@@ -50,9 +50,9 @@ def _plain_loop(table, epochs: int) -> dict:
 
     from navfail.data.datamodules import NavDataModule
     from navfail.data.datasets import train_loader
-    from navfail.experiments.launchers import task_threads
     from navfail.models.networks import build_net
     from navfail.weighting import sample_weights
+    from study.launchers import task_threads
 
     dm = NavDataModule(table, 0, val_fraction=0.0, weight_fn=lambda c, ctx, y: sample_weights(
         "class_balanced", c, ctx, y))

@@ -15,9 +15,9 @@ def run(args: argparse.Namespace) -> dict:
     import torch
 
     from navfail.data.simulated import build_sim_table, load_episodes
-    from navfail.experiments.monitors import monitor_from_fold
     from navfail.monitor.module import script
     from navfail.sim import SimConfig
+    from navfail.training.monitors import monitor_from_fold
 
     cfg = SimConfig.from_dict({"n_episodes": 200})
     ep, _ = load_episodes(cfg, 0, ROOT / ".cache")
@@ -203,9 +203,9 @@ def _bench_trees(table, raw, push: dict, calls: int) -> dict:
 
     import onnxruntime as ort
 
-    from navfail.experiments.monitors import fold_record
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.streaming import StreamingMonitor
+    from navfail.training.export import export_monitor
+    from navfail.training.monitors import save_tree_checkpoint
 
     steps = _stream_steps(table)
     mlp = push["mlp"]["incremental"]["p50_us"]
@@ -214,13 +214,8 @@ def _bench_trees(table, raw, push: dict, calls: int) -> dict:
     for name in ("xgb", "rf"):
         spec = run_spec(name, table, "fixed", n_jobs=1)
 
-        def kwargs(dm, spec=spec, name=name):
-            meta, scalers = fold_record(spec, dm)
-            return {"navfail_meta": meta.to_dict() | {"scalers": scalers.to_dict()},
-                    "checkpoint_dir": str(tmp / name)}
-
-        est = spec.run_fold(table, 0, fit_kwargs=kwargs).extra["estimator"]
-        path = export_monitor(est.best_checkpoint_, tmp / f"{name}.monitor.onnx", fmt="onnx")
+        ckpt = save_tree_checkpoint(spec, spec.run_fold(table, 0), tmp / name)
+        path = export_monitor(ckpt, tmp / f"{name}.monitor.onnx", fmt="onnx")
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = opts.inter_op_num_threads = 1
         sess = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])

@@ -18,23 +18,11 @@ import numba as nb
 import numpy as np
 
 from navfail import labels as lab
+from navfail.channels import channel_names, channel_units  # noqa: F401  (read here)
 from navfail.checks import ConfigError, bounds, from_mapping
 
-
-def channel_names(n_sensors: int = 5, clearance: bool = False) -> tuple[str, ...]:
-    """Raw per-step channels a window keeps, in order: pose, velocities, readings, and
-    the clearance channel where the sensing mode has one (``paper``)."""
-    return ("x", "y", "theta", "v", "omega", *(f"r{i}" for i in range(n_sensors)),
-            *(("clearance",) if clearance else ()))
-
-
-def channel_units(n_sensors: int = 5, clearance: bool = False) -> tuple[str, ...]:
-    return ("m", "m", "rad", "m/s", "rad/s", *("m",) * n_sensors,
-            *(("m",) if clearance else ()))
-
-
 #: Channels with the paper's five sensors.
-CHANNELS = channel_names(5)
+CHANNELS = channel_names()
 
 
 @dataclass(frozen=True)

@@ -3,11 +3,17 @@
     python scripts/calibrate_sim.py controller   # the controller grid and its pick
     python scripts/calibrate_sim.py layouts      # the number of shared maps
 
-The rules are :mod:`navfail.experiments.sim_calibration`.
+The rules are :mod:`study.sim_calibration`.
 """
 
+import sys
+from pathlib import Path
+
+# the study ships in the repository beside the package and is not installed
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from navfail.cli import set_project_root
-from navfail.experiments.sim_calibration import main
+from study.sim_calibration import main
 
 set_project_root(__file__)
 

@@ -4,8 +4,14 @@
     python scripts/closed_loop.py policies=[stop_rotate] n_episodes=100
 """
 
+import sys
+from pathlib import Path
+
+# the study ships in the repository beside the package and is not installed
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from navfail.cli import set_project_root
-from navfail.jobs.closed_loop import main
+from study.closed_loop.job import main
 
 set_project_root(__file__)
 

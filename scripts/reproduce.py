@@ -8,8 +8,14 @@
     python scripts/reproduce.py publish=true           # also write docs/REPRODUCTION.md
 """
 
+import sys
+from pathlib import Path
+
+# the study ships in the repository beside the package and is not installed
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from navfail.cli import set_project_root
-from navfail.jobs.reproduce import main
+from study.reproduce import main
 
 set_project_root(__file__)
 

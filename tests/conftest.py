@@ -7,6 +7,13 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The jobs whose configs are the study's (``study/configs/``); the others' are ``configs/``.
+STUDY_JOBS = ("reproduce", "closed_loop")
+
+
+def config_dir(job: str) -> Path:
+    """The folder of ``job``'s primary config."""
+    return ROOT / "study" / "configs" if job in STUDY_JOBS else ROOT / "configs"
 
 #: numba's thread count for the scripts the tests start in a second interpreter.
 CHILD_THREADS: dict[str, str] = {}
@@ -67,7 +74,7 @@ def train_in_process(overrides: list[str], out: Path) -> dict:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import open_dict
 
-    from navfail.experiments.train import train
+    from navfail.training.train import train
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
     if not any(o.startswith("paths.checkpoint_dir=") for o in overrides):

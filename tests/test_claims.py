@@ -12,8 +12,8 @@ import pytest
 import yaml
 
 from navfail.checks import ConfigError
-from navfail.experiments.analyses import REGISTRY, claims
-from navfail.report.reproduction import render
+from study.analyses import REGISTRY, claims
+from study.report.reproduction import render
 
 VERDICTS = Path(claims.__file__).with_name("verdicts.py")
 
@@ -35,7 +35,7 @@ def test_every_rule_reads_as_text_and_every_tolerance_is_read_by_the_verdicts():
 
 
 def test_a_changed_tolerance_changes_the_verdict(monkeypatch):
-    from navfail.experiments.analyses.verdicts import claim_uci
+    from study.analyses.verdicts import claim_uci
 
     row = {"f1": 0.5, "hsr": 0.99, "cw_f1": 0.6, "fpr": 0.96}
     facts = {"uci": {"facts": {

@@ -9,8 +9,9 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from navfail.checks import ConfigError
-from navfail.experiments.analyses.verdicts import closed_loop_verdict
-from navfail.experiments.closed_loop.lockstep import (
+from navfail.sim import SimConfig
+from navfail.sim.env import NavigationEnv
+from study.closed_loop.lockstep import (
     AlertSource,
     AlwaysOn,
     Condition,
@@ -23,10 +24,9 @@ from navfail.experiments.closed_loop.lockstep import (
     run_lockstep,
     summarize,
 )
-from navfail.experiments.closed_loop.step_loop import run_episode
-from navfail.sim import SimConfig
-from navfail.sim.env import NavigationEnv
-from tests.conftest import ROOT
+from study.closed_loop.verdict import closed_loop_verdict
+from tests.conftest import ROOT, config_dir
+from tests.oracles.closed_loop_step import run_episode
 
 N = 8
 
@@ -36,7 +36,7 @@ def data(tmp_path_factory):
     """The collision-inclusive config, its simulator config and a small training table."""
     from navfail.data.load import load_table
 
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+    with initialize_config_dir(str(config_dir("closed_loop")), version_base="1.3"):
         c = compose("closed_loop", overrides=["data.n_episodes=60",
                                               "data.windows.n_normal=1500",
                                               "models.lr.max_epochs=5"])
@@ -47,7 +47,7 @@ def data(tmp_path_factory):
 @pytest.fixture(scope="module")
 def setup(data):
     """The simulator config and a small LR monitor trained on it."""
-    from navfail.experiments.closed_loop import train_monitor
+    from study.closed_loop import train_monitor
 
     c, cfg, table = data
     trained = train_monitor(table, OmegaConf.to_container(c.models.lr), "fixed", {}, 0, 0.5)
@@ -294,7 +294,7 @@ def test_shorter_limits_read_off_one_long_drive_equal_their_own_drives(setup, mo
     drive with that limit: the paper's 500-step sensitivity row costs no second drive."""
     from dataclasses import replace
 
-    from navfail.experiments.closed_loop.lockstep import run_conditions_at
+    from study.closed_loop.lockstep import run_conditions_at
 
     cfg, monitor = setup
     lr = LearnedMonitor(monitor, 0.5, "lr")
@@ -320,7 +320,7 @@ def test_counterfactual_rates_split_the_time_on_by_what_each_state_needed(setup)
     """Each running tick labelled by the nominal controller's future: the oracle of the
     same target responds on exactly the positive ticks, the response always on on all,
     no monitor on none; the outcomes are the drive's own."""
-    from navfail.experiments.closed_loop.anatomy import counterfactual_rates
+    from study.closed_loop.anatomy import counterfactual_rates
 
     cfg, monitor = setup
     conds = [Condition(AlertSource()), Condition(AlwaysOn()), Condition(OracleMonitor(50, 1)),
@@ -370,11 +370,10 @@ def test_closed_loop_settings_are_declared_on_their_fields():
     from omegaconf import OmegaConf
 
     from navfail.checks import ConfigError
-    from navfail.experiments.closed_loop import check_config
-    from navfail.experiments.closed_loop.experiment import ClosedLoopSettings
-    from tests.conftest import ROOT
+    from study.closed_loop import check_config
+    from study.closed_loop.experiment import ClosedLoopSettings
 
-    base = OmegaConf.load(ROOT / "configs" / "closed_loop.yaml")
+    base = OmegaConf.load(config_dir("closed_loop") / "closed_loop.yaml")
     keys = {f for f in ClosedLoopSettings.__dataclass_fields__}
     assert keys <= set(base), keys - set(base)  # every declared setting is in the config
     from navfail.cli import data_config
@@ -403,8 +402,8 @@ def test_closed_loop_settings_are_declared_on_their_fields():
 def test_a_tree_monitor_in_lockstep_drives_as_step_by_step(data):
     """XGBoost scored through its library per tick for every episode drives the episodes
     its one-call-per-step reference drives."""
-    from navfail.experiments.closed_loop import train_monitor
-    from navfail.experiments.closed_loop.step_loop import TreeStepMonitor
+    from study.closed_loop import train_monitor
+    from tests.oracles.closed_loop_step import TreeStepMonitor
 
     _, cfg, table = data
     xgb = {"_target_": "navfail.models.XGBoostEstimator", "n_estimators": 10, "max_depth": 4,
@@ -425,7 +424,7 @@ def test_what_a_condition_responds_to(setup):
     """The oracle responds exactly where a failure of its level lies ahead of the nominal
     controller, so none of its responses is needless at that level; the response always
     on has needless ones, and every share is a share."""
-    from navfail.experiments.closed_loop.anatomy import responding_states
+    from study.closed_loop.anatomy import responding_states
 
     cfg, _ = setup
     got = responding_states(cfg, 1, N, [OracleMonitor(50, 2), OracleMonitor(50, 3),
@@ -449,8 +448,8 @@ def test_what_a_condition_responds_to(setup):
 
 def test_outcomes_do_not_depend_on_the_driving_threads(setup, data):
     """One thread or two for the kernels and XGBoost's prediction: the same episodes."""
-    from navfail.experiments.closed_loop import train_monitor
-    from navfail.experiments.closed_loop.lockstep import drive_threads
+    from study.closed_loop import train_monitor
+    from study.closed_loop.lockstep import drive_threads
 
     cfg, monitor = setup
     _, _, table = data
@@ -476,7 +475,7 @@ def test_shared_histories_give_the_same_bytes_as_simulating_every_row(setup, dat
     scoring every row, while far fewer rows are simulated. The probabilities agree to a
     float32 rounding (a network's batched call rounds by its batch's size, as it does
     when episodes end and leave its batch)."""
-    from navfail.experiments.closed_loop import train_monitor
+    from study.closed_loop import train_monitor
 
     cfg, monitor = setup
     _, _, table = data
@@ -516,7 +515,7 @@ def test_on_policy_windows_are_labelled_by_the_nominal_controller_and_join_the_t
     """A collection round records each running episode's window every ``stride`` ticks,
     labels it with the nominal controller's worst severity within the horizon (the
     oracle's machinery), and adds it to the training table as new episodes."""
-    from navfail.experiments.closed_loop.adapt import add_windows, collect
+    from study.closed_loop.adapt import add_windows, collect
 
     cfg, monitor = setup
     _, _, table = data

@@ -55,7 +55,7 @@ def test_ddp_cpu_fold_metrics_match_one_process(tmp_path):
 
     from navfail.cli import configs_dir, data_config
     from navfail.data.load import load_table
-    from navfail.experiments.spec import RunSpec
+    from navfail.training.spec import RunSpec
 
     d = data_config("sim") | {"n_episodes": 300}
     table = load_table(d, 0, tmp_path)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from navfail.calibration import realized_risk as episode_risk
-from navfail.experiments.analyses.verdicts import claim_deployed_crc, claim_deployed_ltt
 from navfail.labels import CostLevels
+from study.analyses.verdicts import claim_deployed_crc, claim_deployed_ltt
 
 
 def test_the_realised_risk_is_the_mean_over_episodes_of_each_ones_missed_cost_share():

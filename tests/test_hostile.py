@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 
 from navfail.checks import ConfigError
 from navfail.data import sim_recordings
-from tests.conftest import ROOT, script_in_process
+from tests.conftest import ROOT, config_dir, script_in_process
 
 JOBS = ("train", "closed_loop", "reproduce", "simulate", "import_bag", "replay")
 
@@ -32,7 +32,7 @@ def _list_settings() -> list[tuple[str, str]]:
 
     out = []
     for job in JOBS:
-        with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+        with initialize_config_dir(str(config_dir(job)), version_base="1.3"):
             cfg = compose(job)
         c = OmegaConf.to_container(cfg, resolve=False)
         c.pop("hydra", None)
@@ -68,7 +68,7 @@ def test_a_string_where_a_list_belongs_is_refused_by_name(job, tmp_path, capsys)
 
     required = {"import_bag": ["bags=x", "out=x.parquet"], "replay": ["monitor=x", "log=x"]}
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+    with initialize_config_dir(str(config_dir(job)), version_base="1.3"):
         base = compose(job, overrides=[f"paths.cache_dir={tmp_path / 'cache'}",
                                        *required.get(job, [])], return_hydra_config=True)
     with open_dict(base):
@@ -124,8 +124,8 @@ def trained(tmp_path_factory):
     """A small LR monitor of the beams only (so it reads bags too), trained in this process
     and exported: its checkpoint, its TorchScript file and the log it came from."""
     from navfail.data import logs
-    from navfail.monitor.export import export_monitor
     from navfail.sim import SimConfig, simulate
+    from navfail.training.export import export_monitor
     from tests.conftest import train_in_process
 
     tmp = tmp_path_factory.mktemp("hostile")
@@ -320,7 +320,7 @@ def test_weights_that_do_not_fit_their_architecture_name_both(trained, tmp_path,
     import torch
 
     from navfail.checks import ConfigError
-    from navfail.monitor.export import export_monitor
+    from navfail.training.export import export_monitor
 
     ck = torch.load(trained["ckpt"], weights_only=True)
     ck["hyper_parameters"]["arch"] = "mlp"  # an LR's weights, labelled as an MLP
@@ -396,7 +396,7 @@ def test_settings_handed_to_torch_and_lightning_are_named(arg, message, tmp_path
                                                          monkeypatch):
     """Was: raw tracebacks from torch (``Invalid learning rate``) and Lightning, after the
     data were built."""
-    from navfail.experiments import train as train_job
+    from navfail.training import train as train_job
 
     def built(*a, **k):
         raise AssertionError("data built before the settings were checked")
@@ -576,9 +576,9 @@ def test_a_monitor_file_replaced_under_a_running_monitor_changes_nothing_until_r
 
     from navfail.checks import ConfigError
     from navfail.data import logs
-    from navfail.experiments.replay import monitor_rows
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.streaming import StreamingMonitor
+    from navfail.replay import monitor_rows
+    from navfail.training.export import export_monitor
 
     path = tmp_path / "live.pt"
     shutil.copy(trained["monitor"], path)
@@ -633,10 +633,10 @@ def test_soak_an_hour_of_ticks_through_streaming_push(tmp_path):
 
     import numpy as np
 
-    from navfail.experiments.replay import monitor_rows
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.streaming import StreamingMonitor
+    from navfail.replay import monitor_rows
     from navfail.sim import SimConfig, simulate
+    from navfail.training.export import export_monitor
     from tests.conftest import train_in_process
 
     cfg = SimConfig.from_dict({"n_episodes": 160})
@@ -870,9 +870,9 @@ def test_checkpoints_and_monitors_a_hostile_review_found(trained, tmp_path):
 
     from navfail.checks import ConfigError
     from navfail.models.checkpoints import read_checkpoint
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.module import load_script
     from navfail.monitor.streaming import StreamingMonitor
+    from navfail.training.export import export_monitor
 
     ck = torch.load(trained["ckpt"], weights_only=True)
     ck["state_dict"] = {k: torch.full_like(v, float("nan")) if v.is_floating_point() else v

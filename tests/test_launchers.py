@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from navfail.checks import ConfigError
-from navfail.experiments.launchers import LauncherSettings, run_tasks, task_threads
+from study.launchers import LauncherSettings, run_tasks, task_threads
 
 
 class _Fails:
@@ -70,7 +70,7 @@ def test_the_ray_engine_starts_a_local_cluster_or_joins_one(monkeypatch):
     dashboard) and shuts it down when done; with ``address`` it joins that cluster; with
     one running it uses it and leaves it running (a stand-in for ``ray``: the real one
     is started by the tests above)."""
-    from navfail.experiments.launchers import RayEngine
+    from study.launchers import RayEngine
 
     calls = []
     fake = types.SimpleNamespace(
@@ -99,7 +99,7 @@ def test_a_worker_leaves_when_its_parent_is_gone():
     import os
     import threading
 
-    from navfail.experiments.launchers import watch_parent
+    from study.launchers import watch_parent
 
     left = threading.Event()
     watch_parent(os.getppid() + 10_000_000, poll_s=0.01, leave=left.set)
@@ -120,7 +120,7 @@ def test_a_killed_parent_leaves_no_local_worker_behind(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(
         "import os, time\n"
-        "from navfail.experiments.launchers import LocalEngine, LauncherSettings\n"
+        "from study.launchers import LocalEngine, LauncherSettings\n"
         "class Sleeps:\n"
         "    name, key = 'sleeps', 'sleeps'\n"
         "    def __call__(self):\n"

@@ -263,7 +263,7 @@ def test_training_on_the_imported_bag_matches_the_simulated_episodes(exported, i
 
 @pytest.fixture(scope="module")
 def log_monitor(exported, tmp_path_factory):
-    from navfail.monitor.export import export_monitor
+    from navfail.training.export import export_monitor
 
     out = tmp_path_factory.mktemp("mon")
     # beams only (no clearance reading), so it runs on bag logs too
@@ -274,9 +274,9 @@ def log_monitor(exported, tmp_path_factory):
 
 
 def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
-    from navfail.experiments.replay import monitor_rows, replay_log
     from navfail.monitor.meta import MonitorMeta
     from navfail.monitor.module import load_script
+    from navfail.replay import monitor_rows, replay_log
 
     monitor = load_script(log_monitor)
     log = logs.read_log(exported).subset(list(range(5)))
@@ -367,7 +367,7 @@ def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, caps
     """``analysis=logs``: the models x weightings table with the trivial rows and the
     guarantee check on the log's episodes; without a path it is refused by name (and
     ``all`` skips it); a rewritten file under the same path gets a new store key."""
-    from navfail.experiments.reproduce import analysis_key
+    from study.reproduce import analysis_key
 
     base = [python, str(ROOT / "scripts/reproduce.py"), "profile=quick", "analysis=logs",
             "analyses.logs.models=[lr]", "analyses.logs.guarantees.n_splits=20",

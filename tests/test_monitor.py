@@ -142,7 +142,7 @@ def test_streaming_equals_batch(trained):
 
 
 def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
-    from navfail.monitor.export import export_monitor
+    from navfail.training.export import export_monitor
 
     fake = tmp_path / "rf.ckpt"
     torch.save({"hyper_parameters": {"arch": "rf"}, "state_dict": {}}, fake)
@@ -156,8 +156,8 @@ def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
 def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(trained):
 
     from navfail.cli import data_config
-    from navfail.experiments.closed_loop.step_loop import run_condition
     from navfail.sim import SimConfig, simulate
+    from tests.oracles.closed_loop_step import run_condition
 
     base = data_config("sim_collision", ROOT / "configs")
     base.pop("windows")
@@ -241,7 +241,7 @@ def test_push_checks_each_step_as_it_arrives(trained, test_fold):
 @pytest.fixture(scope="module")
 def portable(trained):
     """The trained monitor exported as ONNX and as a torch.export program."""
-    from navfail.monitor.export import export_monitor
+    from navfail.training.export import export_monitor
 
     tmp = trained["tmp"]
     return {"onnx": export_monitor(trained["ckpt"], tmp / "m.onnx", fmt="onnx"),
@@ -468,7 +468,7 @@ def test_streaming_push_refuses_bad_steps_and_keeps_its_buffer(trained):
 def test_export_never_destroys_a_file(trained, tmp_path):
     import hashlib
 
-    from navfail.monitor.export import export_monitor
+    from navfail.training.export import export_monitor
 
     ckpt = trained["ckpt"]
     before = hashlib.sha256(open(ckpt, "rb").read()).hexdigest()
@@ -507,10 +507,10 @@ def entry_points(trained, portable):
     unscripted module, ONNX, ``torch.export``, the streaming monitor, and the lockstep
     loop's batch statistics scored as it scores them."""
     from navfail.monitor import formats
-    from navfail.monitor.export import build_monitor, load_checkpoint
     from navfail.monitor.incremental import BatchWindowStatistics, extractor_settings
     from navfail.monitor.inputs import fail_safe_array
     from navfail.monitor.streaming import StreamingMonitor
+    from navfail.training.export import build_monitor, load_checkpoint
 
     ts = load_script(trained["monitor"])
     py = build_monitor(load_checkpoint(trained["ckpt"]))
@@ -595,7 +595,7 @@ def test_a_checkpoint_without_the_whole_monitor_record_is_refused_by_field(train
     """Export, streaming and replay read the monitor record with no defaults: a record
     missing a field (an older navfail's checkpoint) is refused, naming the field."""
     from navfail.checks import ConfigError
-    from navfail.monitor.export import export_monitor
+    from navfail.training.export import export_monitor
 
     ck = torch.load(trained["ckpt"], map_location="cpu", weights_only=True)
     del ck["navfail"]["horizon"]

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from navfail.checks import ConfigError
-from tests.conftest import ROOT
+from tests.conftest import ROOT, config_dir
 
 # ---------------------------------------------------------------- files and caches
 
@@ -67,7 +67,7 @@ def test_a_cache_that_cannot_be_written_costs_the_cache_not_the_result(tmp_path,
 def test_stored_result_of_the_wrong_shape_is_discarded(tmp_path):
     import hashlib
 
-    from navfail.experiments import reproduce as R
+    from study import reproduce as R
 
     path = tmp_path / "models-x.json"
     bad = {"no": "tables"}
@@ -114,7 +114,7 @@ def _compose(name, overrides):
     from hydra import compose, initialize_config_dir
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+    with initialize_config_dir(str(config_dir(name)), version_base="1.3"):
         return compose(name, overrides=overrides)
 
 
@@ -124,14 +124,14 @@ def _compose(name, overrides):
     ("model.max_epochs=-5", "model.max_epochs: must be an integer >= 1, got -5"),
 ])
 def test_train_settings_fail_with_navfail_errors(override, msg):
-    from navfail.experiments.train import train
+    from navfail.training.train import train
 
     with pytest.raises(ConfigError, match=msg.replace("[", r"\[").replace("(", r"\(")):
         train(_compose("train", [override]))
 
 
 def test_closed_loop_and_bench_arguments():
-    from navfail.experiments.closed_loop import check_config
+    from study.closed_loop import check_config
 
     with pytest.raises(ConfigError, match="n_episodes: must be an integer >= 1, got 'few'"):
         check_config(_compose("closed_loop", ["n_episodes=few"]))

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
-from navfail.experiments import runs, spec
-from navfail.experiments.analyses import REGISTRY, verdicts
-from navfail.experiments.reproduce import analysis_key, select
-from navfail.report.reproduction import fmt_cell
-from tests.conftest import ROOT, script_in_process
+from navfail.training import runs, spec
+from study.analyses import REGISTRY, verdicts
+from study.report.reproduction import fmt_cell
+from study.reproduce import analysis_key, select
+from tests.conftest import ROOT, config_dir, script_in_process
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
 SECTIONS = [(a.name, a.title) for a in REGISTRY]
@@ -182,10 +182,10 @@ def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path):
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from navfail.experiments.reproduce import check_config
+    from study.reproduce import check_config
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+    with initialize_config_dir(str(config_dir("reproduce")), version_base="1.3"):
         cfg = compose("reproduce", overrides=["profile=quick", arg, f"paths.output_dir={tmp_path}"])
     c = OmegaConf.to_container(cfg, resolve=True)
     with pytest.raises(ValueError, match=re.escape(message)):
@@ -287,8 +287,8 @@ def test_high_severity_follows_the_tables_cost_levels():
 
 def test_cv_predictions_are_cached(tmp_path, monkeypatch):
     from navfail.data.load import load_table
-    from navfail.experiments import crossval
-    from navfail.experiments.spec import RunSpec
+    from navfail.training import crossval
+    from navfail.training.spec import RunSpec
 
     table = load_table({"kind": "uci"}, 0, None)
     cfg = {"_target_": "navfail.models.LightningEstimator", "arch": "lr", "C": 1.0,
@@ -316,7 +316,7 @@ def test_cv_predictions_are_cached(tmp_path, monkeypatch):
 def test_every_field_of_the_run_spec_changes_its_key():
     import dataclasses
 
-    from navfail.experiments.spec import RunSpec
+    from navfail.training.spec import RunSpec
 
     base = RunSpec(data="sim", model="lr", model_cfg='{"arch": "lr"}', scheme="fixed",
                    params=(("lam", 2.0),), cost_ratio=None)
@@ -334,7 +334,7 @@ def test_every_field_of_the_run_spec_changes_its_key():
 
 def test_run_spec_resolves_protocol_gap_and_validation_once():
     from navfail.data.load import load_table
-    from navfail.experiments.spec import RunSpec
+    from navfail.training.spec import RunSpec
 
     lr = {"_target_": "navfail.models.LightningEstimator", "arch": "lr", "patience": 0,
           "use_validation": False}
@@ -366,7 +366,7 @@ def test_run_spec_holds_a_config_given_in_parts_and_refuses_what_json_cannot():
     from omegaconf import OmegaConf
 
     from navfail.data.load import load_table
-    from navfail.experiments.spec import RunSpec
+    from navfail.training.spec import RunSpec
 
     with initialize_config_dir(str(ROOT / "configs" / "model"), version_base="1.3"):
         composed = compose("mlp")
@@ -461,8 +461,8 @@ def test_same_seed_same_tables_in_a_fresh_store(quick, tmp_path, script_env, cap
 
 def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
     """A derived data config must not leak into the config other analyses are keyed by."""
-    from navfail.experiments.analyses.context import Context
-    from navfail.experiments.analyses.simulator import _variant
+    from study.analyses.context import Context
+    from study.analyses.simulator import _variant
 
     cfg = {"seed": 0, "n_folds": 3, "data": {"sim": {"n_episodes": 10, "layouts": "shared"}},
            "paths": {"cache_dir": str(tmp_path)}, "analyses": {}}
@@ -474,7 +474,7 @@ def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
 
 
 def test_verdicts_read_the_papers_numbers_from_paper_py():
-    """No paper value is typed into a verdict: each comes from navfail.paper."""
+    """No paper value is typed into a verdict: each comes from study.paper."""
     src = (ROOT / "navfail" / "experiments" / "analyses" / "verdicts.py").read_text()
     typed = re.findall(r"paper[:'s]* [-+]?\d[\d,.]*|\(\d\.\d{3}\)", src)
     assert not typed, typed
@@ -484,7 +484,7 @@ def _forge(path, res):
     """Store ``res`` at ``path`` with a valid content hash (a hostile or buggy writer)."""
     import hashlib
 
-    from navfail.experiments.reproduce import _canonical
+    from study.reproduce import _canonical
 
     path.write_text(json.dumps({"sha256": hashlib.sha256(_canonical(res).encode())
                                 .hexdigest(), "result": res}))
@@ -536,7 +536,7 @@ def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_
     # the signal lands while robustness computes, by construction: its analysis is held
     # (after a line saying so) until the signal ends the process
     held = ("import runpy, sys, time\n"
-            "import navfail.experiments.reproduce as R\n"
+            "import study.reproduce as R\n"
             "real = R.run_analysis\n"
             "def run(name, ctx):\n"
             "    if name == 'robustness':\n"
@@ -561,7 +561,7 @@ def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_
     assert "report:" not in rest
     done = {f.name for f in store.glob("*.json")} - before
     assert [n.split("-")[0] for n in done] == ["paired"]
-    from navfail.experiments.reproduce import _load_result
+    from study.reproduce import _load_result
 
     for f in store.glob("*.json"):
         assert _load_result(f)[0] is not None, f  # every stored result is whole
@@ -650,7 +650,7 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
     assert re.search(r"seed 0: [a-z -]+; seed 1: [a-z -]+\. Seed 0: ", verdict_rows)
     # every analysis of the full quick report merges, NaN cells included (a seed's
     # undefined value is undefined in the merge)
-    from navfail.experiments.over_seeds import merge_results
+    from study.over_seeds import merge_results
 
     full = json.loads((quick["out"] / "results.json").read_text())
     merged = merge_results({0: full, 1: full})

@@ -7,9 +7,9 @@ import torch
 from sklearn.metrics import roc_auc_score
 
 from navfail.checks import ConfigError
-from navfail.experiments.spec import RunSpec
 from navfail.features import FEATURE_NAMES
 from navfail.models.rules import RuleEstimator
+from navfail.training.spec import RunSpec
 from tests.conftest import ROOT, train_in_process
 
 RULE_CONFIGS = ("rule_clearance", "rule_ttc", "rule_deviation", "rule_any")
@@ -93,10 +93,10 @@ def test_a_rule_that_reads_a_missing_feature_names_it():
 
 
 def test_a_rule_trains_exports_to_every_format_and_streams(tmp_path, table):
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.formats import load_program, onnx_session
     from navfail.monitor.module import load_script
     from navfail.monitor.streaming import StreamingMonitor
+    from navfail.training.export import export_monitor
 
     got = train_in_process(["data.n_episodes=40", "data.windows.n_normal=800",
                             "model=rule_any", "weighting=class_balanced", "fold=0",

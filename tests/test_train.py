@@ -164,7 +164,7 @@ def test_bad_input_fails_before_training(args, message, tmp_path):
     from hydra import compose, initialize_config_dir
 
     from navfail.checks import ConfigError
-    from navfail.experiments.train import train
+    from navfail.training.train import train
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
@@ -266,7 +266,7 @@ def _same_threshold_as_the_deployment_analysis(args, m, threshold):
 
     from navfail.calibration import calibrate, check_calibration
     from navfail.data.load import load_table
-    from navfail.experiments.spec import RunSpec
+    from navfail.training.spec import RunSpec
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
@@ -290,8 +290,8 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
     an alpha the calibration size cannot certify fails before training (in-process; the
     scripts around it are tested above)."""
     from navfail.checks import ConfigError
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.module import load_script
+    from navfail.training.export import export_monitor
 
     args = [*TINY, "model=lr", "weighting=fixed", "fold=0", "model.max_epochs=3",
             "calibration=crc", "calibration.fraction=0.5", "tensorboard=false",

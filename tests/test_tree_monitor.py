@@ -21,8 +21,9 @@ def fold():
 
 
 def _trained(table, model, tmp):
-    from navfail.experiments.monitors import fold_record
-    from navfail.experiments.spec import RunSpec
+    """A fold of ``model`` fitted and its tree checkpoint written: (result, checkpoint)."""
+    from navfail.training.monitors import save_tree_checkpoint
+    from navfail.training.spec import RunSpec
 
     cfg = {"xgb": {"_target_": "navfail.models.XGBoostEstimator", "n_estimators": 60,
                    "max_depth": 6, "n_jobs": 1},
@@ -30,25 +31,18 @@ def _trained(table, model, tmp):
                   "max_depth": 10, "n_jobs": 1}}[model]
     spec = RunSpec.build(data="sim", table=table, model=model, model_cfg=cfg,
                          scheme="fixed", params={"lam": 2.0})
-
-    def kwargs(dm):
-        meta, scalers = fold_record(spec, dm)
-        return {"navfail_meta": meta.to_dict() | {"scalers": scalers.to_dict()},
-                "checkpoint_dir": str(tmp / model)}
-
-    res = spec.run_fold(table, 0, fit_kwargs=kwargs)
-    return res, res.extra["estimator"]
+    res = spec.run_fold(table, 0)
+    return res, save_tree_checkpoint(spec, res, tmp / model)
 
 
 @pytest.fixture(scope="module")
 def xgb_monitor(fold, tmp_path_factory):
     """An XGBoost fold trained, checkpointed and exported once for the tests below."""
-    from navfail.monitor.export import export_monitor
+    from navfail.training.export import export_monitor
 
     tmp = tmp_path_factory.mktemp("trees")
-    res, est = _trained(fold, "xgb", tmp)
-    return res, est, export_monitor(est.best_checkpoint_, tmp / "xgb.monitor.onnx",
-                                    fmt="onnx")
+    res, ckpt = _trained(fold, "xgb", tmp)
+    return res, ckpt, export_monitor(ckpt, tmp / "xgb.monitor.onnx", fmt="onnx")
 
 
 @pytest.mark.parametrize("model", ["xgb", "rf"])
@@ -56,17 +50,17 @@ def test_a_tree_monitor_matches_its_library_on_ten_thousand_edge_windows(fold, m
                                                                          tmp_path,
                                                                          xgb_monitor):
     from navfail.features import FeatureExtractor
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.formats import onnx_session
     from navfail.monitor.inputs import clean_array
+    from navfail.training.export import export_monitor
 
     if model == "xgb":
-        res, est, out = xgb_monitor
+        res, ckpt, out = xgb_monitor
     else:
-        res, est = _trained(fold, model, tmp_path)
-        out = export_monitor(est.best_checkpoint_, tmp_path / f"{model}.monitor.onnx",
-                             fmt="onnx")
-    assert est.best_checkpoint_.endswith(".trees.onnx")
+        res, ckpt = _trained(fold, model, tmp_path)
+        out = export_monitor(ckpt, tmp_path / f"{model}.monitor.onnx", fmt="onnx")
+    est = res.extra["estimator"]
+    assert ckpt.endswith(".trees.onnx")
     sess, meta = onnx_session(out)
     assert meta["arch"] == model and meta["window"] == 10
     x = _edge_windows(fold.raw[res.test_idx])
@@ -87,11 +81,11 @@ def test_a_tree_monitor_matches_its_library_on_ten_thousand_edge_windows(fold, m
 
 
 def test_a_tree_monitor_fails_safe_and_refuses_other_formats(fold, tmp_path, xgb_monitor):
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.formats import onnx_session
+    from navfail.training.export import export_monitor
 
-    res, est, _ = xgb_monitor
-    out = export_monitor(est.best_checkpoint_, tmp_path / "m.monitor.onnx", fmt="onnx",
+    res, ckpt, _ = xgb_monitor
+    out = export_monitor(ckpt, tmp_path / "m.monitor.onnx", fmt="onnx",
                          threshold=0.7)
     sess, meta = onnx_session(out)
     assert meta["threshold"] == 0.7 and meta["calibration"]["method"] == "set at export"
@@ -102,7 +96,7 @@ def test_a_tree_monitor_fails_safe_and_refuses_other_formats(fold, tmp_path, xgb
     assert p[0] == 1.0 and p[1] == 1.0 and alert[0] and alert[1]
     assert 0.0 <= p[2] < 1.0
     with pytest.raises(ConfigError, match="exports as onnx only"):
-        export_monitor(est.best_checkpoint_, tmp_path / "m.pt", fmt="torchscript")
+        export_monitor(ckpt, tmp_path / "m.pt", fmt="torchscript")
     stray = tmp_path / "x.trees.onnx"
     stray.write_bytes(b"not onnx")
     with pytest.raises(ConfigError, match="not a readable ONNX tree checkpoint"):
@@ -132,16 +126,16 @@ def test_the_compiled_walk_scores_the_files_ensemble_as_onnx_runtime(fold, model
     Runtime's probability on 10,000 edge-case windows and on features that sit exactly on
     split thresholds; a feature that is not a number goes to ONNX Runtime."""
     from navfail.features import FeatureExtractor
-    from navfail.monitor.export import export_monitor
     from navfail.monitor.inputs import clean_array
     from navfail.monitor.meta import FoldScalers
     from navfail.monitor.trees import TreeScorer, load_tree_monitor
+    from navfail.training.export import export_monitor
 
     if model == "xgb":
         res, _, out = xgb_monitor
     else:
-        res, est = _trained(fold, model, tmp_path)
-        out = export_monitor(est.best_checkpoint_, tmp_path / "rf.monitor.onnx", fmt="onnx")
+        res, ckpt = _trained(fold, model, tmp_path)
+        out = export_monitor(ckpt, tmp_path / "rf.monitor.onnx", fmt="onnx")
     graph, meta = load_tree_monitor(out)
     scorer = TreeScorer(graph, FoldScalers.from_dict(meta["scalers"], "scalers"))
     assert scorer.compiled

@@ -10,9 +10,9 @@ import pytest
 
 from navfail.calibration import threshold_min_cost
 from navfail.checks import ConfigError
-from navfail.experiments.analyses import tuned_threshold
-from navfail.experiments.analyses.verdicts import claim_tuned_threshold
 from navfail.labels import CostLevels
+from study.analyses import tuned_threshold
+from study.analyses.verdicts import claim_tuned_threshold
 
 
 def _total_cost(p, y, c, thr, fp_cost):

@@ -8,10 +8,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from navfail.experiments.analyses import frontier, verdicts
-from navfail.experiments.analyses.verdicts import RULE_CHANGES
 from navfail.labels import CostLevels
 from navfail.metrics.functional import episode_sums, paired_episode_bootstrap
+from study.analyses import frontier, verdicts
+from study.analyses.verdicts import RULE_CHANGES
 
 
 def _data(seed: int = 0, n_episodes: int = 200, per: int = 30):
@@ -136,7 +136,7 @@ def test_verdicts_judge_gains_on_the_continuous_frontier_or_say_not_tested():
 
 
 def test_rule_changes_are_listed_in_the_report():
-    from navfail.report.reproduction import render
+    from study.report.reproduction import render
 
     meta = {"command": "c", "profile": "p", "seed": 0, "n_folds": 5, "wall_s": 1.0,
             "peak_rss_mb": 1.0, "machine": "m"}
@@ -177,7 +177,7 @@ def test_the_guarantee_and_its_false_alarms_are_two_verdicts():
 
 
 def test_the_best_cost_sensitive_weighting_is_set_against_class_balanced_split_by_split():
-    from navfail.experiments.analyses.guarantees import _cs_against_cb
+    from study.analyses.guarantees import _cs_against_cb
 
     cb = np.full((4, 1), 0.20)  # four splits, one alpha
     fpr = {("lr", "class_balanced", "missed_cost"): cb,
@@ -232,7 +232,7 @@ def test_a_uci_model_that_scores_as_alerting_on_everything_is_an_operating_point
 
 
 def test_the_strata_sentence_is_computed_from_the_numbers():
-    from navfail import paper
+    from study import paper
 
     d = {f"{v}/{b}": 0.0 for v in ("proximity", "velocity", "sensing") for b in ("low", "high")}
     d |= {"proximity/low": 0.131, "velocity/high": 0.076, "sensing/low": 0.027}

@@ -30,7 +30,7 @@ def load_table(data: dict[str, Any], seed: int, cache_dir: str | Path | None
                ) -> FeatureTable:
     """Simulated (cached), UCI or episode-log feature table for a resolved ``data``
     config mapping; ``table.info`` carries the split settings (``val_fraction``, and
-    ``gap`` for UCI) that :class:`~navfail.experiments.spec.RunSpec` resolves."""
+    ``gap`` for UCI) that :class:`~navfail.training.spec.RunSpec` resolves."""
     data = dict(data)
     val = check_number("data.val_fraction", data.pop("val_fraction", DEFAULT_VAL_FRACTION),
                        0.0, 1.0, open_high=True)
@@ -66,7 +66,7 @@ def _load(data: dict[str, Any], seed: int, cache_dir: str | Path | None) -> Feat
         verify = check_bool("data.verify", data.get("verify", True))
         table = build_uci_table(data.get("path"), window=window, horizon=horizon,
                                 verify=verify, protocol=str(data.get("protocol", "stratified")))
-        table.info["gap"] = gap  # the blocked folds' (navfail.experiments.spec.RunSpec)
+        table.info["gap"] = gap  # the blocked folds' (navfail.training.spec.RunSpec)
         return table
     if kind == "logs":
         return _log_table(data, seed)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig
@@ -20,8 +21,10 @@ from omegaconf import DictConfig
 Job = Callable[[DictConfig], Any]
 
 
-def hydra_job(config_name: str) -> Callable[[Job], Callable[..., Any]]:
-    """Make ``fn(cfg)`` the Hydra entry point of ``configs/<config_name>.yaml``."""
+def hydra_job(config_name: str, config_dir: Callable[[], Path] | None = None
+              ) -> Callable[[Job], Callable[..., Any]]:
+    """Make ``fn(cfg)`` the Hydra entry point of ``<config_dir>/<config_name>.yaml``
+    (``config_dir``: a function giving the folder; the checkout's ``configs/`` without)."""
     def wrap(fn: Job) -> Callable[..., Any]:
         from navfail.cli import configs_dir, run_validated
 
@@ -35,7 +38,8 @@ def hydra_job(config_name: str) -> Callable[[Job], Callable[..., Any]]:
                 return task(cfg)
             import hydra
 
-            return hydra.main(version_base="1.3", config_path=str(configs_dir()),
+            folder = (config_dir or configs_dir)()
+            return hydra.main(version_base="1.3", config_path=str(folder),
                               config_name=config_name)(task)()
 
         return main

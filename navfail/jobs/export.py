@@ -13,7 +13,7 @@ from navfail.jobs import hydra_job
 @hydra_job("export")
 def main(cfg: DictConfig) -> str:
     from navfail.files import write_json
-    from navfail.monitor.export import SUFFIX, export_monitor
+    from navfail.training.export import SUFFIX, export_monitor
 
     if not cfg.ckpt:
         raise ConfigError("ckpt: give the checkpoint to export, e.g. "

@@ -13,7 +13,7 @@ from navfail.jobs import hydra_job
 @hydra_job("replay")
 def main(cfg: DictConfig) -> dict:
     from navfail.data import bags, logs
-    from navfail.experiments.replay import replay_to_folder
+    from navfail.replay import replay_to_folder
 
     if not cfg.monitor or not cfg.log:
         raise ConfigError("monitor, log: give the exported monitor and the log, e.g. "

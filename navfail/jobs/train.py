@@ -9,6 +9,6 @@ from navfail.jobs import hydra_job
 
 @hydra_job("train")
 def main(cfg: DictConfig) -> dict:
-    from navfail.experiments.train import train
+    from navfail.training.train import train
 
     return train(cfg)

@@ -63,7 +63,7 @@ class RuleEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
     """
 
     input_kind = "features"
-    #: :func:`navfail.experiments.crossval.run_fold` passes the feature names and scaler
+    #: :func:`navfail.training.crossval.run_fold` passes the feature names and scaler
     reads_feature_scaler = True
 
     def __init__(self, rule: str = "clearance", arch: str = "rule", distance_m: float = 0.8,

@@ -7,8 +7,6 @@ every setting, the library settings passed through by keyword included.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,23 +39,6 @@ def _refuse_seed_twice(extra: dict[str, Any]) -> None:
     if "random_state" in extra:
         raise ConfigError("model.random_state: set from the run's seed; give seed=<n> "
                           "instead")
-
-
-def _save_checkpoint(est: Any, n_features: int, navfail_meta: dict | None,
-                     checkpoint_dir: str | None) -> None:
-    """Write the fitted ensemble as a tree checkpoint (``best.trees.onnx``) when training
-    asks for one; ``best_checkpoint_`` is its path (None without)."""
-    est.best_checkpoint_ = None
-    if not checkpoint_dir or navfail_meta is None:
-        return
-    from navfail.monitor.trees import SUFFIX, missing_onnx, write_tree_checkpoint
-
-    if (why := missing_onnx()) is not None:  # said, never skipped in silence
-        print(f"tree checkpoint not written: {why}", file=sys.stderr)
-        return
-    path = Path(checkpoint_dir) / f"best{SUFFIX}"
-    est.best_checkpoint_ = str(write_tree_checkpoint(path, est.model_, n_features,
-                                                     navfail_meta))
 
 
 def _is_count(v: Any) -> bool:
@@ -97,8 +78,7 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
                               "sklearn.ensemble.RandomForestClassifier's parameters)")
         return self
 
-    def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None, *,
-            navfail_meta: dict | None = None, checkpoint_dir: str | None = None,
+    def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None,
             **_: Any) -> RandomForestEstimator:
         self.validate()
         extra = dict(self.extra)
@@ -111,7 +91,6 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
                  random_state=self.seed) | extra))
         self.model_.fit(X, y, sample_weight=sample_weight)
         self.classes_ = self.model_.classes_
-        _save_checkpoint(self, X.shape[1], navfail_meta, checkpoint_dir)
         return self
 
     def positive_proba(self, X: np.ndarray) -> np.ndarray:
@@ -163,8 +142,7 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
                               "xgboost.XGBClassifier's parameters)")
         return self
 
-    def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None, *,
-            navfail_meta: dict | None = None, checkpoint_dir: str | None = None,
+    def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None,
             **_: Any) -> XGBoostEstimator:
         from xgboost import XGBClassifier
 
@@ -182,7 +160,6 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
         self.model_ = XGBClassifier(**params)
         self.model_.fit(X, y, sample_weight=sample_weight)
         self.classes_ = self.model_.classes_
-        _save_checkpoint(self, X.shape[1], navfail_meta, checkpoint_dir)
         return self
 
     def positive_proba(self, X: np.ndarray) -> np.ndarray:

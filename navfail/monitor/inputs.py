@@ -1,8 +1,6 @@
 """The monitor's input rules and fail-safe, written once for every way of scoring.
 
-A timestep has the channels ``x, y, theta, v, omega`` (pose in m and rad, velocity in
-m/s and rad/s), then the range readings (m) and, where the monitor reads one, the
-clearance (m). The rules:
+The channels and their contract are :mod:`navfail.channels`'. The rules:
 
 - pose and velocity must be finite and within :data:`MOTION_LIMIT` in magnitude (no
   robot is a million metres from its start or turns a million rad/s; beyond that the
@@ -39,14 +37,13 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from navfail.channels import (
+    MOTION_CHANNELS,
+    MOTION_LIMIT,
+    N_MOTION,
+    clean_ranges,
+)
 from navfail.checks import ConfigError
-
-#: Largest magnitude accepted for pose (m, rad) and velocity (m/s, rad/s) readings.
-MOTION_LIMIT = 1e6
-#: The pose and velocity channels, first in every timestep.
-MOTION_CHANNELS = ("x", "y", "theta", "v", "omega")
-#: How many leading channels are pose and velocity; the rest are distances.
-N_MOTION = 5
 
 
 def range_error() -> str:
@@ -117,12 +114,6 @@ def fail_safe(p: float) -> float:
 def fail_safe_array(p: np.ndarray) -> np.ndarray:
     """:func:`fail_safe_tensor` for a NumPy array."""
     return np.where(np.isnan(p), 1.0, p)
-
-
-def clean_ranges(r: np.ndarray, max_range: float) -> np.ndarray:
-    """The rule for distances alone: no echo (NaN, +inf) and beyond the maximum range
-    read as the maximum range."""
-    return np.minimum(np.nan_to_num(r, nan=max_range, posinf=max_range), max_range)
 
 
 def clean_array(rows: np.ndarray, max_range: float, name: str = "rows") -> np.ndarray:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from navfail.metrics.evaluation import COLLISION, SAFETY, STANDARD
-from navfail.paper import dataset_reference, implied_failure_windows, window_reference
+from navfail.paper_dataset import dataset_reference, implied_failure_windows, window_reference
 
 
 def _row(label: str, ours: str, paper: str = "") -> str:

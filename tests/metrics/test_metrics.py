@@ -186,7 +186,7 @@ def test_metrics_and_monitor_import_without_the_simulator_or_lightning():
     # and the monitor runtime (export, streaming) needs neither the simulator nor Lightning
     code = ("import sys, navfail.metrics as m; "
             "assert 'numba' not in sys.modules and 'navfail.sim' not in sys.modules; "
-            "import navfail.monitor.export, navfail.monitor.streaming; "
+            "import navfail.training.export, navfail.monitor.streaming; "
             "assert 'lightning' not in sys.modules and 'navfail.sim' not in sys.modules; "
             "print(float(m.missed_cost([0], [1], [5.0])))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

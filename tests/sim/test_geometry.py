@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from navfail.sim import kernels, reference
+from navfail.sim import kernels
+from tests.oracles import sim_reference as reference
 
 
 @pytest.mark.parametrize(

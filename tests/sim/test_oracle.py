@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from navfail.sim import SimConfig, reference, simulate
+from navfail.sim import SimConfig, simulate
 from navfail.sim.slots import RECORD_NAMES
+from tests.oracles import sim_reference as reference
 
 COLLISION = {
     "n_episodes": 16, "terminate_on_contact": True,

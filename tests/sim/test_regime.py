@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from navfail.data.simulated import summarize
-from navfail.paper import COLLISION_DATASET, PRIMARY_DATASET
 from navfail.sim import SimConfig, simulate
+from study.paper import COLLISION_DATASET, PRIMARY_DATASET
 
 
 def test_primary_dataset_matches_paper_regime():
@@ -38,10 +38,10 @@ def test_collision_dataset_matches_paper_regime():
 
 
 def test_calibration_script_measures_and_judges_by_its_written_rules():
-    """The calibration rules' pieces (navfail.experiments.sim_calibration) on a small
+    """The calibration rules' pieces (study.sim_calibration) on a small
     dataset: the label statistics they read, the written bounds and the loss they rank
     settings by (the full grids take minutes)."""
-    from navfail.experiments import sim_calibration as mod
+    from study import sim_calibration as mod
 
     m = mod.measure({"n_episodes": 200, "controller.k_rep": 2.5})
     assert set(m) == {"timesteps", "pd", "nm", "col", "event_steps", "in_event",

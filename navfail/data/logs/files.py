@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from navfail.channels import MOTION_LIMIT
 from navfail.checks import ConfigError, brief, check_number, check_output_path, check_path
 from navfail.data.logs.schema import (
     FORMAT,
@@ -24,7 +25,6 @@ from navfail.data.logs.schema import (
     validate,
 )
 from navfail.files import atomic_write
-from navfail.monitor.inputs import MOTION_LIMIT
 
 
 def check_log_target(path: str | Path, overwrite: bool = True, field: str = "out") -> Path:

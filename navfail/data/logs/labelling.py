@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from navfail import labels
+from navfail.channels import clean_ranges
 from navfail.data.logs.schema import EpisodeLog, LabelThresholds
-from navfail.monitor.inputs import clean_ranges
 
 
 def _line_distance(x: np.ndarray, y: np.ndarray, a: tuple, b: tuple) -> np.ndarray:

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from navfail.channels import MOTION_LIMIT
 from navfail.checks import ConfigError
-from navfail.monitor.inputs import MOTION_LIMIT
 from navfail.sim.scenarios import Labels
 
 #: The file-metadata key and the schema this module reads and writes.

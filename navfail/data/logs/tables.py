@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from navfail.channels import clean_ranges
 from navfail.checks import ConfigError
 from navfail.data.logs.frames import in_frame
 from navfail.data.logs.labelling import label_distances, label_log
 from navfail.data.logs.schema import EpisodeLog, LabelThresholds, LogError
-from navfail.monitor.inputs import clean_ranges
 
 
 def monitor_channels(log: EpisodeLog, clearance_channel: bool | None = None) -> bool:

@@ -1,0 +1,127 @@
+"""The paper's analyses (sections 5.1-5.11, 6.4) and ours beyond it: one registry.
+
+Each analysis is a function of a :class:`~study.analyses.context.Context`
+returning a result dict: ``tables`` (name -> table, see
+:mod:`study.analyses.tables`), optional ``figures`` (file names written into
+``ctx.fig_dir``) and ``facts`` (plain numbers the verdicts read). Cross-validations go
+through :func:`navfail.training.runs.cv_predictions` and are shared between analyses
+through its store. :data:`REGISTRY` lists every analysis in report order with its title;
+the runner (:mod:`study.reproduce`) and the report read it.
+
+>>> [a.name for a in REGISTRY][:3]
+['models', 'latency', 'sensitivity']
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+from study.analyses import (
+    ablation,
+    deployment,
+    figures,
+    guarantees,
+    logs,
+    paired,
+    performance,
+    simulator,
+    strata,
+    tuned_threshold,
+    uci,
+)
+from study.analyses import verdicts as V
+from study.analyses.context import Context
+
+Claim = Callable[[dict[str, dict]], "dict[str, str] | None"]
+
+
+class Analysis(NamedTuple):
+    """One analysis: its name (``analysis=<name>``), report title and function, and the
+    claims it judges, each with its rule (:mod:`~study.analyses.verdicts`:
+    a function of the results returning the verdict, or None when untested). A
+    ``standalone`` analysis reads no cross-validation from the store: a launcher runs it
+    as one task beside the cross-validations (:mod:`study.launchers`). A
+    ``long_tasks`` analysis fits models that take minutes in cross-validations no other
+    analysis reads: it is planned right after the standalone ones, so that its tasks start
+    early and the short tasks of the other analyses fill the end of the run (the engines
+    start tasks in the order they are handed over)."""
+
+    name: str
+    title: str
+    run: Callable[[Context], dict[str, Any]]
+    claims: tuple[Claim, ...] = ()
+    standalone: bool = False
+    long_tasks: bool = False
+
+
+REGISTRY: tuple[Analysis, ...] = (
+    Analysis("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, "
+             "sections 5.1-5.2)", performance.models, (V.claim_architecture, V.claim_rules)),
+    Analysis("latency", "2. Inference latency (section 5.4)", performance.latency),
+    Analysis("sensitivity", "3. Sensitivity to lambda and to the cost ratio (section 5.5)",
+             performance.sensitivity, (V.claim_lambda, V.claim_ratio)),
+    Analysis("uci", "4. UCI SCITOS G5 wall-following robot (Table 3, section 5.6)", uci.uci,
+             (V.claim_uci,)),
+    Analysis("ablation", "5. Five-condition ablation (Table 4, section 5.7)",
+             ablation.ablation, (V.claim_fixed, V.claim_adaptive)),
+    Analysis("matched_fpr", "6. Matched-FPR comparison and the frontier (Table 5, sections "
+             "4.4, 5.7)", ablation.matched_fpr, (V.claim_matched,)),
+    Analysis("paired", "7. Paired fold-level differences and their uncertainty (Table 6, "
+             "section 5.8)", paired.paired, (V.claim_folds,)),
+    Analysis("robustness", "8. Coefficient robustness (Table 7, section 5.9)",
+             paired.robustness, (V.claim_coef,)),
+    Analysis("strata", "9. Risk-stratified terciles (Table 8, section 5.10)", strata.strata,
+             (V.claim_strata,)),
+    Analysis("collision", "10. Collision-inclusive evaluation (Table 9, section 5.11)",
+             strata.collision, (V.claim_collision,)),
+    Analysis("importance", "11. Feature importance (section 6.4)", strata.importance,
+             (V.claim_importance,)),
+    Analysis("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda "
+             "curve)", figures.figures),
+    Analysis("closed_loop", "13. Closed-loop frontier: monitors, rules and an oracle "
+             "(beyond the paper)", simulator.closed_loop, (V.claim_closed_loop,),
+             standalone=True),
+    Analysis("scenarios", "14. How the conclusions depend on the simulator (beyond the "
+             "paper)", simulator.scenarios, (V.claim_floors,)),
+    Analysis("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)",
+             simulator.unseen_maps),
+    Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
+             "(beyond the paper)", guarantees.guarantees,
+             (V.claim_guarantee, V.claim_guarantee_false_alarms, V.claim_ltt)),
+    Analysis("deployment", "17. Guarantees as deployed: every fold and training seed, "
+             "every tick (beyond the paper)", deployment.deployment,
+             (V.claim_deployed_crc, V.claim_deployed_ltt), standalone=True),
+    Analysis("tuned_threshold", "18. The sceptic's baseline: log-loss training with a "
+             "cost-tuned threshold (beyond the paper)", tuned_threshold.tuned_threshold,
+             (V.claim_tuned_threshold,), long_tasks=True),
+    Analysis("logs", "19. Your own episode logs: models, weightings and the guarantee "
+             "(data.logs.path; beyond the paper)", logs.logs),
+)
+NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)
+ANALYSES: dict[str, Analysis] = {a.name: a for a in REGISTRY}
+
+
+def verdicts(results: dict[str, dict]) -> list[dict[str, str]]:
+    """One verdict per claim whose analyses are in ``results``, in report order.
+
+    >>> verdicts({})
+    []
+    """
+    return [{**v, "name": claim.__name__.removeprefix("claim_")} for a in REGISTRY
+            for claim in a.claims if (v := claim(results)) is not None]
+
+
+def sections() -> list[tuple[str, str]]:
+    """``(name, title)`` of every analysis in report order, for the renderer."""
+    return [(a.name, a.title) for a in REGISTRY]
+
+
+def run_analysis(name: str, ctx: Context) -> dict[str, Any]:
+    """Run one analysis, timing it."""
+    t0 = time.perf_counter()
+    out = ANALYSES[name].run(ctx)
+    out["seconds"] = time.perf_counter() - t0
+    out["cv_seconds"] = sum(ctx.cv_seconds.values())
+    return out

@@ -1,0 +1,76 @@
+"""The analysis context: the resolved reproduction config, the loaded tables and the
+shared cross-validation store (every run a :class:`~navfail.training.spec.RunSpec`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from navfail.data.load import load_table
+from navfail.data.table import FeatureTable
+from navfail.training.runs import CVRun, cv_predictions, run_path, stand_in
+from navfail.training.spec import RunSpec
+
+
+class Context:
+    """Resolved reproduction config, loaded tables and the run cache."""
+
+    def __init__(self, cfg: dict[str, Any], store: Path, fig_dir: Path,
+                 plan: list | None = None) -> None:
+        self.cfg = cfg
+        self.seed = int(cfg["seed"])
+        self.n_folds = int(cfg["n_folds"])
+        self.store = Path(store)
+        self.fig_dir = Path(fig_dir)
+        self._tables: dict[str, FeatureTable] = {}
+        #: data configs an analysis derives (simulator variants), kept out of ``cfg`` so
+        #: they never enter another analysis's store key
+        self.derived_data: dict[str, dict[str, Any]] = {}
+        #: fit + predict seconds of every cross-validation used, as first computed
+        self.cv_seconds: dict[RunSpec, float] = {}
+        #: planning: each cross-validation the analysis needs that the store lacks is
+        #: appended here as ``(spec, data config)`` and answered with a stand-in
+        self.plan = plan
+
+    def data_config(self, data: str) -> dict[str, Any]:
+        """The data config of ``data``: a derived one (a simulator variant) or the run's."""
+        return self.derived_data.get(data) or self.cfg["data"][data]
+
+    def table(self, data: str) -> FeatureTable:
+        if data not in self._tables:
+            self._tables[data] = load_table(self.data_config(data), self.seed,
+                                            self.cfg["paths"]["cache_dir"])
+        return self._tables[data]
+
+    def spec(self, data: str, model: str, scheme: str, params: dict | None = None,
+             **kw: Any) -> RunSpec:
+        """The run of ``model`` under ``scheme`` on ``data``; weighting defaults from
+        ``configs/weighting/<scheme>.yaml``, as ``scripts/train.py`` reads them."""
+        base = self.cfg["weightings"][scheme].get("params") or {}
+        return RunSpec.build(data=data, table=self.table(data), model=model,
+                             model_cfg=self.cfg["models"][model], scheme=scheme,
+                             params=dict(base) | dict(params or {}), n_folds=self.n_folds,
+                             seed=self.seed, **kw)
+
+    def run(self, data: str, model: str, scheme: str, params: dict | None = None,
+            **kw: Any) -> CVRun:
+        spec = self.spec(data, model, scheme, params, **kw)
+        if self.plan is not None and not run_path(spec, self.table(data),
+                                                  self.store / "runs").exists():
+            self.plan.append((spec, self.data_config(data)))
+            return stand_in(spec, self.table(data))
+        run = cv_predictions(spec, self.table(data), store=self.store / "runs")
+        self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
+        return run
+
+    @property
+    def planning(self) -> bool:
+        """Whether this is a planning pass (:attr:`plan`): the analysis only lists the
+        cross-validations it reads, so it may stop once it has asked for the last one
+        instead of computing its tables and figures on stand-in predictions."""
+        return self.plan is not None
+
+    @property
+    def analysis(self) -> dict[str, Any]:
+        return self.cfg["analyses"]

@@ -1,0 +1,5 @@
+"""``python -m study.closed_loop ...``"""
+
+from study.closed_loop.job import main
+
+main()
