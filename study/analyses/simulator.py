@@ -28,12 +28,13 @@ from study.analyses.tables import (
 
 
 def closed_loop_config(cfg: dict[str, Any]) -> DictConfig:
-    """The ``scripts/closed_loop.py`` config the reproduction's closed loop runs: the
-    settings of ``configs/closed_loop.yaml`` with ``analyses.closed_loop`` on top, and the
-    reproduction's models."""
+    """The ``python -m study.closed_loop`` config the reproduction's closed loop runs: the
+    settings of ``study/configs/closed_loop.yaml`` with ``analyses.closed_loop`` on top,
+    and the reproduction's models."""
     base = OmegaConf.to_container(OmegaConf.load(
-        Path(cfg["paths"]["root_dir"]) / "configs" / "closed_loop.yaml"), resolve=False)
-    for k in ("defaults", "task_name"):
+        Path(cfg["paths"]["root_dir"]) / "study" / "configs" / "closed_loop.yaml"),
+        resolve=False)
+    for k in ("defaults", "task_name", "hydra"):
         base.pop(k, None)
     cl = dict(cfg["analyses"]["closed_loop"])
     return OmegaConf.create({**base, "data": cfg["data"]["sim_collision"],
