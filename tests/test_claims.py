@@ -12,10 +12,13 @@ import pytest
 import yaml
 
 from navfail.checks import ConfigError
-from study.analyses import REGISTRY, claims
+from study import claims
+from study.analyses import REGISTRY
 from study.report.reproduction import render
 
-VERDICTS = Path(claims.__file__).with_name("verdicts.py")
+#: The code that reads the tolerances: the analyses' verdicts and the closed loop's.
+VERDICTS = (Path(claims.__file__).parent / "analyses" / "verdicts.py",
+            Path(claims.__file__).parent / "closed_loop" / "verdict.py")
 
 
 def test_every_judged_claim_has_one_entry_and_every_entry_a_claim():
@@ -24,7 +27,8 @@ def test_every_judged_claim_has_one_entry_and_every_entry_a_claim():
 
 
 def test_every_rule_reads_as_text_and_every_tolerance_is_read_by_the_verdicts():
-    literals = {n.value.replace("/", "_") for n in ast.walk(ast.parse(VERDICTS.read_text()))
+    literals = {n.value.replace("/", "_") for f in VERDICTS
+                for n in ast.walk(ast.parse(f.read_text()))
                 if isinstance(n, ast.Constant) and isinstance(n.value, str)}
     reg = claims.registry()
     for name in [*reg["rules"], *reg["claims"]]:

@@ -1,5 +1,7 @@
 """The real Hydra configs compose and build what they describe."""
 
+import os
+
 import numpy as np
 import pytest
 import yaml
@@ -8,7 +10,7 @@ from omegaconf import OmegaConf
 
 from navfail.data.load import load_table
 from navfail.weighting import SCHEMES, weight_fn_from_config
-from tests.conftest import ROOT
+from tests.conftest import ROOT, config_dir
 
 
 def _compose(*overrides):
@@ -58,7 +60,8 @@ def test_every_job_config_composes_and_builds_what_it_names(name):
     from navfail.models.factory import estimator_factory
     from navfail.sim import SimConfig
 
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))  # the study's configs search configs/
+    with initialize_config_dir(str(config_dir(name)), version_base="1.3"):
         cfg = OmegaConf.to_container(compose(name), resolve=False)
     models = (cfg.get("models") or {}) | ({"model": cfg["model"]} if "model" in cfg else {})
     named = cfg.get("weightings") or {}

@@ -475,7 +475,7 @@ def test_simulator_variants_stay_out_of_the_shared_config(tmp_path):
 
 def test_verdicts_read_the_papers_numbers_from_paper_py():
     """No paper value is typed into a verdict: each comes from study.paper."""
-    src = (ROOT / "navfail" / "experiments" / "analyses" / "verdicts.py").read_text()
+    src = (ROOT / "study" / "analyses" / "verdicts.py").read_text()
     typed = re.findall(r"paper[:'s]* [-+]?\d[\d,.]*|\(\d\.\d{3}\)", src)
     assert not typed, typed
 
