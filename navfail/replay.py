@@ -24,7 +24,7 @@ from navfail.checks import ConfigError, check_path
 from navfail.data.bags import BagImport, bag_paths, import_bag_log
 from navfail.data.logs import (
     EpisodeLog,
-    LabelThresholds,
+    Labels,
     Mission,
     check_same_layout,
     in_frame,
@@ -104,7 +104,7 @@ def monitor_rows(meta: MonitorMeta, log: EpisodeLog, k: int) -> np.ndarray:
 
 
 def replay_log(monitor: StreamingMonitor | torch.jit.ScriptModule | torch.nn.Module,
-               log: EpisodeLog, thresholds: LabelThresholds | None = None) -> Replay:
+               log: EpisodeLog, thresholds: Labels | None = None) -> Replay:
     """Every tick of ``log`` through ``monitor`` (reset at each episode start); a
     :class:`StreamingMonitor` given is reused (a replay of many parts makes one)."""
     stream = monitor if isinstance(monitor, StreamingMonitor) else StreamingMonitor(monitor)
@@ -113,7 +113,7 @@ def replay_log(monitor: StreamingMonitor | torch.jit.ScriptModule | torch.nn.Mod
     horizon = meta.horizon
     # the labels are always derived again under the given rule (a stored `severity` column
     # is the producer's, for inspection), as training does
-    sev = label_log(log, thresholds or LabelThresholds())
+    sev = label_log(log, thresholds or Labels())
     n = log.n_ticks
     prob = np.full(n, np.nan)
     alert = np.zeros(n, dtype=bool)
@@ -203,7 +203,7 @@ class ReplaySummary:
 
 
 def log_parts(path: str | Path, bag_settings: BagImport,
-              thresholds: LabelThresholds) -> tuple[int, Iterator[EpisodeLog]]:
+              thresholds: Labels) -> tuple[int, Iterator[EpisodeLog]]:
     """``(number of parts, the parts)`` of what ``path`` names, read one at a time: each
     Parquet file of a log (or a folder of them), or each bag of a bag (or a folder of
     bags), so a replay holds one part in memory, never the fleet."""
@@ -249,7 +249,7 @@ def _write_alerts(bag, rep: Replay) -> None:
 
 
 def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_settings: BagImport,
-                     thresholds: LabelThresholds, out: Path, max_figures: int = 20) -> dict:
+                     thresholds: Labels, out: Path, max_figures: int = 20) -> dict:
     """Replay every episode under ``log_path`` through the monitor, one part (bag or log
     file) at a time, writing ``alerts.csv`` (atomically, as it goes), ``replay.json`` and
     a figure for each of the first ``max_figures`` episodes into ``out``; returns what

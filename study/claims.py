@@ -30,9 +30,22 @@ from navfail.checks import ConfigError
 PATH = Path(__file__).with_name("claims.yaml")
 
 
+#: The top-level keys of ``claims.yaml``.
+SECTIONS = ("rules", "claims", "rule_changes")
+#: What each entry of ``rule_changes`` says.
+CHANGE_FIELDS = ("date", "claims", "change", "why")
+
+
 def _check(data: Any, where: str) -> dict[str, Any]:
-    if not isinstance(data, dict) or set(data) != {"rules", "claims"}:
-        raise ConfigError(f"{where}: must hold exactly 'rules' and 'claims'")
+    """The registry checked whole when it is loaded, each fault named by its field: the
+    sections, every claim's statement, rule and numeric tolerances, every ``{name}`` a
+    rule reads being one of its tolerances, and the rule changes' fields."""
+    if not isinstance(data, dict) or set(data) != set(SECTIONS):
+        raise ConfigError(f"{where}: must hold exactly {', '.join(map(repr, SECTIONS))}, "
+                          f"got {sorted(data) if isinstance(data, dict) else type(data).__name__}")
+    for section in ("rules", "claims"):
+        if not isinstance(data[section], dict):
+            raise ConfigError(f"{where}: {section} must be a mapping of names to entries")
     for name, e in data["claims"].items():
         missing = {"claim", "rule", "tolerances"} - set(e or {})
         if missing:
@@ -44,6 +57,28 @@ def _check(data: Any, where: str) -> dict[str, Any]:
     for name, e in data["rules"].items():
         if "rule" not in (e or {}):
             raise ConfigError(f"{where}: rules.{name} lacks rule")
+    for section in ("rules", "claims"):
+        for name, e in data[section].items():
+            tol = e.get("tolerances") or {}
+            for part in e["rule"] if isinstance(e["rule"], list) else [e["rule"]]:
+                try:
+                    str(part).format(**tol)
+                except KeyError as k:
+                    raise ConfigError(
+                        f"{where}: {section}.{name}.rule reads the tolerance {k.args[0]!r}, "
+                        f"which {section}.{name}.tolerances does not hold (it holds "
+                        f"{', '.join(tol) or 'none'})") from None
+                except (IndexError, ValueError) as err:
+                    raise ConfigError(f"{where}: {section}.{name}.rule is not a rule text "
+                                      f"with {{name}} tolerances: {err}") from None
+    changes = data["rule_changes"]
+    if not isinstance(changes, list):
+        raise ConfigError(f"{where}: rule_changes must be a list")
+    for i, c in enumerate(changes):
+        if not isinstance(c, dict) or set(c) != set(CHANGE_FIELDS) or not all(
+                isinstance(v, str) and v for v in c.values()):
+            raise ConfigError(f"{where}: rule_changes[{i}] must say exactly "
+                              f"{', '.join(CHANGE_FIELDS)}, each as text")
     return data
 
 
@@ -53,12 +88,18 @@ def registry() -> dict[str, Any]:
     return _check(yaml.safe_load(PATH.read_text(encoding="utf-8")), str(PATH))
 
 
+def rule_changes() -> list[dict[str, str]]:
+    """Every change to a verdict rule made after that rule had given a verdict, as
+    ``claims.yaml`` lists them (date, claims, change, why)."""
+    return list(registry()["rule_changes"])
+
+
 def entry(name: str) -> dict[str, Any]:
     """A claim's entry (``claim``, ``rule``, ``tolerances``), or a shared rule's."""
     r = registry()
     got = r["claims"].get(name) or r["rules"].get(name)
     if got is None:
-        raise KeyError(f"claims.yaml: no claim or rule {name!r}; known: "
+        raise ConfigError(f"claims.yaml: no claim or rule {name!r}; known: "
                        f"{', '.join([*r['claims'], *r['rules']])}")
     return got
 
@@ -67,7 +108,7 @@ def tolerance(name: str, key: str) -> float:
     """The tolerance ``key`` of claim ``name``'s rule."""
     tol = entry(name).get("tolerances") or {}
     if key not in tol:
-        raise KeyError(f"claims.yaml: claims.{name}.tolerances has no {key!r}; it has "
+        raise ConfigError(f"claims.yaml: claims.{name}.tolerances has no {key!r}; it has "
                        f"{', '.join(tol) or 'none'}")
     return tol[key]
 
@@ -100,7 +141,7 @@ def rule_history(path: Path = PATH) -> dict[str, dict[str, str]]:
     entry differs from the last commit's. Empty without the file's full git history (an
     installed package, an untracked copy, a shallow clone), so the report says so
     instead. It follows the registry only: a change to a verdict's logic in
-    ``verdicts.py`` is listed in ``RULE_CHANGES``."""
+    ``verdicts.py`` is listed under ``rule_changes``."""
     try:
         root = Path(_git(path.parent, "rev-parse", "--show-toplevel").strip())
         rel = path.resolve().relative_to(root.resolve()).as_posix()

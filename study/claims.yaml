@@ -3,8 +3,9 @@
 # the rule reads ({name} in the rule is the tolerance's value). The verdict code reads
 # its numbers from here and nowhere else; the report prints each rule with the commit
 # where it last changed (study.claims.rule_history). A change to a
-# rule after it has given a verdict is also listed in RULE_CHANGES (verdicts.py).
-# Rules that judge several claims are under `rules:`.
+# rule after it has given a verdict is also listed under `rule_changes:` (the report
+# prints them, so a reader sees which verdicts were judged by a rule written after their
+# numbers were known). Rules that judge several claims are under `rules:`.
 
 rules:
   gain:
@@ -231,3 +232,55 @@ claims:
       above 0, the baseline wins it if the interval is below 0. Holds if the weighted
       loss wins every model; does not hold if it wins none; holds partly otherwise.
     tolerances: {}
+
+rule_changes:
+- date: by 2026-12-15 (in the code at commit a1143b4)
+  claims: conformal risk control
+  change: >-
+    the false-alarm half (cost-sensitive against class-balanced training at equal guaranteed
+    risk) and its rule, that a mixed or class-balanced-favouring comparison gives 'holds partly',
+    were added after the comparison had been run and class-balanced training had won most
+    cells
+  why: listed as found in review; the rule still stands as written then
+- date: '2026-12-24'
+  claims: >-
+    fixed weighting, the adaptive extension, the 1:2:5 cost ratio, the collision-inclusive
+    data, the architecture claim
+  change: >-
+    the class-balanced frontier was read on a grid of four target FPRs (0.1, 0.2, 0.3, 0.5),
+    at the first point at or above the method's FPR, with no interval; a method beyond the
+    grid's last point gave 'holds partly'. Now the class-balanced threshold is chosen for
+    exactly the method's FPR and the recall difference has a paired episode-bootstrap interval
+    (GAIN_RULE). The collision claim had no frontier rule, and the architecture claim ranked
+    raw HSR gains at threshold 0.5; both are now judged at the method's own FPR
+  why: >-
+    the grid judged methods against points up to 0.16 FPR away and could not judge the adaptive
+    extension at all; the verdicts it gave were known when the new rule was written
+- date: '2026-12-24'
+  claims: conformal risk control
+  change: >-
+    one claim became two, each with its verdict: the guarantee, and the false alarms at equal
+    guaranteed risk. The false-alarm rule compared every weighting with every other (a weighting
+    won an alpha if its FPR was the lowest of all on >= 95 % of the splits, so the three cost-sensitive
+    weightings competed with each other); it now sets the best cost-sensitive weighting against
+    class-balanced training, split by split
+  why: >-
+    the claim is about cost-sensitive against class-balanced training; class-balanced training
+    had won 8 cells and cost-sensitive 2 under the old rule when this one was written
+- date: '2026-12-24'
+  claims: feature importance
+  change: >-
+    read from the random forest under class-balanced training only; now from every tree model
+    under both trainings (holds partly if either feature is in the top three for some)
+  why: >-
+    under cost-sensitive training min_range_current ranks first for both tree models, which
+    the old rule never looked at; its verdict was 'does not hold'
+- date: '2026-12-24'
+  claims: UCI SCITOS G5
+  change: >-
+    a cost-sensitive LR whose F1, HSR and CW-F1 are each within 0.005 of the predict-all-positive
+    rule's is an operating-point effect (was: 'holds partly' with the trivial rule's scores
+    in the evidence)
+  why: >-
+    the rule alerting on every window is any model at threshold 0; its verdict was 'holds
+    partly' with scores equal to that rule's

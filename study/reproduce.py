@@ -38,7 +38,7 @@ from navfail.checks import (
     check_path,
     reject_unknown,
 )
-from navfail.data.logs import LabelThresholds
+from navfail.data.logs import Labels
 from navfail.files import copy_file, jsonable, write_json, write_text
 from navfail.jobs import hydra_job
 from navfail.labels import check_costs
@@ -46,10 +46,10 @@ from navfail.models.factory import estimator_factory, is_rule
 from navfail.sim import SimConfig
 from navfail.training.spec import RunSpec
 from study import configs_dir, launchers, over_seeds
-from study.analyses import ANALYSES, NAMES, run_analysis, sections, verdicts
+from study.analyses import ANALYSES, NAMES, REGISTRY, run_analysis, sections, verdicts
 from study.analyses.context import Context
 from study.analyses.verdicts import GAIN_RULE, RULE_CHANGES
-from study.claims import rules_shown
+from study.claims import registry, rules_shown
 from study.launchers import LauncherSettings, task_threads
 from study.report.reproduction import (
     confirmation,
@@ -105,12 +105,30 @@ def _names(name: str, values: Any, allowed: list[str], what: str = "model") -> N
             raise ConfigError(f"{name}: unknown {what} {m!r}; allowed: {', '.join(allowed)}")
 
 
+def check_registry() -> None:
+    """``claims.yaml`` against the verdicts the analyses judge, before any work: a claim
+    renamed or removed on one side only is named (the file itself is checked whole when
+    it loads)."""
+    judged = {c.__name__.removeprefix("claim_") for a in REGISTRY for c in a.claims}
+    listed = set(registry()["claims"])
+    if judged - listed:
+        raise ConfigError(f"claims.yaml: no entry for the judged claim(s) "
+                          f"{', '.join(sorted(judged - listed))} (a claim renamed or removed "
+                          f"by hand?); entries it has that no verdict judges: "
+                          f"{', '.join(sorted(listed - judged)) or 'none'}")
+    if listed - judged:
+        raise ConfigError(f"claims.yaml: claims.{sorted(listed - judged)[0]} is judged by no "
+                          "verdict (claim_<name> in study/analyses/verdicts.py); remove it or "
+                          "name it as its verdict is named")
+
+
 def check_config(c: dict[str, Any]) -> None:
     """Validate the reproduction settings before any work, naming the field."""
     from navfail.weighting import DEFAULTS
     from study.analyses.simulator import closed_loop_config
     from study.closed_loop import check_config as check_closed_loop
 
+    check_registry()
     check_int("seed", c["seed"], low=0)
     seeds = check_list("layout_seeds", c.get("layout_seeds") or [])
     for s in seeds:
@@ -135,7 +153,7 @@ def check_config(c: dict[str, Any]) -> None:
         if isinstance(d, dict) and d.get("kind", "sim") == "sim" and name != "logs":
             SimConfig.from_dict(d, prefix=f"data.{name}")
     if c["data"].get("logs"):
-        LabelThresholds.from_dict(c["data"]["logs"].get("labels"), "data.logs.labels")
+        Labels.from_dict(c["data"]["logs"].get("labels"), "data.logs.labels")
     a = c["analyses"]
     # the settings blocks of the analyses (and the figure block, "frontier"), and the
     # shared calibration share: a key beyond them is never read (a typo, usually)

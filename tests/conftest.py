@@ -11,6 +11,12 @@ ROOT = Path(__file__).resolve().parents[1]
 STUDY_JOBS = ("reproduce", "closed_loop")
 
 
+# the study is not installed: a second interpreter a test starts finds it in the checkout,
+# as `python -m study.reproduce` from the checkout does
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+
+
 def config_dir(job: str) -> Path:
     """The folder of ``job``'s primary config."""
     return ROOT / "study" / "configs" if job in STUDY_JOBS else ROOT / "configs"

@@ -56,20 +56,37 @@ def test_a_changed_tolerance_changes_the_verdict(monkeypatch):
     assert claim_uci(facts)["status"] == "operating-point effect"
 
 
+RC = {"rule_changes": []}
+
+
 @pytest.mark.parametrize(("data", "message"), [
-    ({"claims": {}}, "exactly 'rules' and 'claims'"),
-    ({"rules": {}, "claims": {"x": {"claim": "c", "rule": "r"}}}, "claims.x lacks tolerances"),
-    ({"rules": {}, "claims": {"x": {"claim": "c", "rule": "r", "tolerances": {"t": "big"}}}},
-     "claims.x.tolerances.t must be a number"),
-    ({"rules": {"g": {}}, "claims": {}}, "rules.g lacks rule"),
+    ({"claims": {}}, "exactly 'rules', 'claims', 'rule_changes'"),
+    ({"rules": {}, "claims": {"x": {"claim": "c", "rule": "r"}}, **RC},
+     "claims.x lacks tolerances"),
+    ({"rules": {}, "claims": {"x": {"claim": "c", "rule": "r", "tolerances": {"t": "big"}}},
+      **RC}, "claims.x.tolerances.t must be a number"),
+    ({"rules": {"g": {}}, "claims": {}, **RC}, "rules.g lacks rule"),
+    # a tolerance its rule names, deleted by hand: named when the registry loads
+    ({"rules": {}, "claims": {"x": {"claim": "c", "rule": "within {slack}",
+                                    "tolerances": {}}}, **RC},
+     "claims.x.rule reads the tolerance 'slack', which claims.x.tolerances does not hold"),
+    ({"rules": {}, "claims": {}, "rule_changes": [{"date": "d", "claims": "c"}]},
+     r"rule_changes\[0\] must say exactly date, claims, change, why"),
 ])
 def test_a_malformed_registry_is_a_clear_error(data, message):
     with pytest.raises(ConfigError, match=message):
         claims._check(data, "claims.yaml")
-    with pytest.raises(KeyError, match="no claim or rule 'nope'"):
+    with pytest.raises(ConfigError, match="no claim or rule 'nope'"):
         claims.entry("nope")
-    with pytest.raises(KeyError, match="has no 'nope'"):
+    with pytest.raises(ConfigError, match="has no 'nope'"):
         claims.tolerance("uci", "nope")
+
+
+def test_the_rule_changes_are_data_beside_the_rules():
+    from study.analyses.verdicts import RULE_CHANGES
+
+    assert RULE_CHANGES == claims.registry()["rule_changes"] and len(RULE_CHANGES) >= 5
+    assert all(set(c) == set(claims.CHANGE_FIELDS) for c in RULE_CHANGES)
 
 
 def _commit(repo: Path, data: dict, message: str) -> str:
@@ -123,3 +140,18 @@ def test_the_report_prints_each_rule_with_its_last_change():
     assert "trivial_tolerance = 0.005" in text and claims.rule_text("uci") in text
     rows = [{**r, "last_changed": None} for r in rows]
     assert "No git history was available" in render({}, v, [], meta, "figures", "g", [], rows)
+
+
+def test_a_claim_renamed_by_hand_is_named_before_any_work(monkeypatch):
+    """A claim renamed in ``claims.yaml`` (or its verdict renamed in the code) is one
+    error at the reproduction's settings check, naming both sides; no KeyError later."""
+    from study.reproduce import check_registry
+
+    check_registry()  # the shipped registry matches the verdicts
+    reg = claims.registry()
+    renamed = {**reg, "claims": {("uci_renamed" if k == "uci" else k): v
+                                 for k, v in reg["claims"].items()}}
+    monkeypatch.setattr("study.reproduce.registry", lambda: renamed)
+    with pytest.raises(ConfigError, match="no entry for the judged claim.s. uci .*"
+                                          "entries it has that no verdict judges: uci_renamed"):
+        check_registry()

@@ -51,7 +51,7 @@ def test_simulated_log_round_trip_gives_the_same_table(sim, exported):
     cfg, ep = sim
     log = logs.read_log(exported)
     assert log.n_episodes == ep.n_episodes and log.n_ticks == ep.n_steps
-    assert (log.columns["severity"] == logs.label_log(log, logs.LabelThresholds())).all()
+    assert (log.columns["severity"] == logs.label_log(log, logs.Labels())).all()
     _compare_tables(build_sim_table(ep, cfg, n_normal=3000, seed=0),
                     logs.build_log_table(log, n_normal=3000, seed=0))
 
@@ -78,8 +78,8 @@ def test_episodes_with_their_own_missions_share_the_monitor_frame(sim):
         missions.append(logs.Mission(*((c * p[0] - s * p[1] + tx, s * p[0] + c * p[1] + ty)
                                        for p in (m.start, m.goal))))
     moved.missions = missions
-    assert (logs.label_log(moved, logs.LabelThresholds())
-            == logs.label_log(log, logs.LabelThresholds())).mean() >= 0.999
+    assert (logs.label_log(moved, logs.Labels())
+            == logs.label_log(log, logs.Labels())).mean() >= 0.999
     a = logs.build_log_table(log, n_normal=2000, seed=0)
     b = logs.build_log_table(moved, n_normal=2000, seed=0)
     assert np.allclose(a.features, b.features, rtol=1e-3, atol=2e-3)
@@ -295,9 +295,9 @@ def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
     # the labels follow the given rule, not a stored severity column
     log.columns["severity"][:] = 0
     again = replay_log(monitor, log)
-    assert np.array_equal(again.severity, logs.label_log(log, logs.LabelThresholds()))
+    assert np.array_equal(again.severity, logs.label_log(log, logs.Labels()))
     assert again.severity.any()
-    wide = replay_log(monitor, log, logs.LabelThresholds(near_miss_m=1.5))
+    wide = replay_log(monitor, log, logs.Labels(near_miss_m=1.5))
     assert (wide.severity >= 2).sum() > (again.severity >= 2).sum()
     other = logs.read_log(exported).subset([0])
     other.readings = other.readings[:, :4]

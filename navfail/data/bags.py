@@ -47,7 +47,7 @@ from navfail.checks import (
     from_mapping,
     reject_unknown,
 )
-from navfail.data.logs import EpisodeLog, LabelThresholds, LogError, Mission, label_log, validate
+from navfail.data.logs import EpisodeLog, Labels, LogError, Mission, label_log, validate
 
 TOPICS = ("odom", "scan", "cmd", "path", "goal", "contact", "clearance", "episode")
 REQUIRED_TOPICS = ("odom", "scan")
@@ -123,7 +123,7 @@ def _is_bag(p: Path) -> bool:
 
 
 def import_bags(path: str | Path, settings: BagImport,
-                thresholds: LabelThresholds | None = None, workers: int = 1) -> EpisodeLog:
+                thresholds: Labels | None = None, workers: int = 1) -> EpisodeLog:
     """Every bag under ``path`` as one episode log; episode ids are ``<bag name>`` or
     ``<bag name>/<k>`` where a bag splits into several. The per-tick ``severity``
     column is the project's label of each tick (:func:`navfail.data.logs.label_log`).
@@ -151,14 +151,14 @@ def import_bags(path: str | Path, settings: BagImport,
 
 
 def import_bag_log(bag: Path, settings: BagImport,
-                   thresholds: LabelThresholds | None = None) -> EpisodeLog | None:
+                   thresholds: Labels | None = None) -> EpisodeLog | None:
     """One bag as an episode log, or None if it holds no episode (one bag at a time: a
     fleet's folder replays in the memory of one bag)."""
     return _log_of(_import_one(bag, settings), settings, thresholds)
 
 
 def _log_of(parts: list[dict[str, Any]], settings: BagImport,
-            thresholds: LabelThresholds | None) -> EpisodeLog | None:
+            thresholds: Labels | None) -> EpisodeLog | None:
     if not parts:
         return None
     keys = [set(p) for p in parts]
@@ -180,7 +180,7 @@ def _log_of(parts: list[dict[str, Any]], settings: BagImport,
         missions=[p["mission"] for p in parts], source="rosbag import",
         files=[p["file"] for p in parts])
     validate(log)
-    log.columns["severity"] = label_log(log, thresholds or LabelThresholds()).astype(np.int8)
+    log.columns["severity"] = label_log(log, thresholds or Labels()).astype(np.int8)
     return log
 
 

@@ -96,6 +96,6 @@ def _log_table(data: dict[str, Any], seed: int) -> FeatureTable:
     return logs.build_log_table(
         log, window=wcfg.window, stride=wcfg.stride, horizon=wcfg.horizon,
         n_normal=wcfg.n_normal, seed=seed,
-        thresholds=logs.LabelThresholds.from_dict(data.get("labels")),
+        thresholds=logs.Labels.from_dict(data.get("labels")),
         clearance_channel=cc, v_max=v_max, protocol=protocol)
 

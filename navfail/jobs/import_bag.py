@@ -13,7 +13,7 @@ from navfail.jobs import hydra_job
 @hydra_job("import_bag")
 def main(cfg: DictConfig) -> str:
     from navfail.data.bags import BagImport, import_bags, severity_counts
-    from navfail.data.logs import LabelThresholds, check_log_target, write_log
+    from navfail.data.logs import Labels, check_log_target, write_log
     from navfail.files import write_json
 
     if not cfg.bags or not cfg.out:
@@ -24,7 +24,7 @@ def main(cfg: DictConfig) -> str:
     workers = check_int("workers", cfg.workers, low=0) or _cores()
     out = check_log_target(check_path("out", cfg.out), overwrite)
     settings = BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
-    th = LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels, resolve=True), "labels")
+    th = Labels.from_dict(OmegaConf.to_container(cfg.labels, resolve=True), "labels")
     log = import_bags(cfg.bags, settings, th, workers=workers)
     path = write_log(out, log, overwrite=overwrite)
     counts = severity_counts(log)

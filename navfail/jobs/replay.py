@@ -21,7 +21,7 @@ def main(cfg: DictConfig) -> dict:
     check_path("monitor", cfg.monitor)
     check_path("log", cfg.log)
     check_int("max_figures", cfg.max_figures, low=0)
-    th = logs.LabelThresholds.from_dict(OmegaConf.to_container(cfg.labels), "labels")
+    th = logs.Labels.from_dict(OmegaConf.to_container(cfg.labels), "labels")
     settings = bags.BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
     out = Path(cfg.paths.output_dir)
     result = replay_to_folder(cfg.monitor, cfg.log, settings, th, out, cfg.max_figures)

@@ -45,13 +45,6 @@ def check_targets(cfg: Any, where: str = "model") -> None:
             check_targets(v, f"{where}[{i}]")
 
 
-def reject_moved(model_cfg: dict[str, Any]) -> None:
-    """Refuse a model setting that moved elsewhere, saying where."""
-    if "val_fraction" in model_cfg:
-        raise ConfigError("model.val_fraction: the validation share is a data setting now; "
-                          "set data.val_fraction (configs/data/*.yaml) instead")
-
-
 def is_lightning(model_cfg: dict[str, Any]) -> bool:
     """Whether the config builds a Lightning model (lr, mlp, conv1d: exportable)."""
     return model_cfg.get("_target_") == LIGHTNING_TARGET
@@ -85,7 +78,6 @@ def estimator_factory(model_cfg: dict[str, Any], seed: int = 0, threshold: float
     Lightning ``Trainer`` arguments (progress bar off by default), ``scheme`` the
     settings the weighting scheme implies (:func:`for_scheme`)."""
     check_targets(model_cfg)
-    reject_moved(model_cfg)
     cfg = for_scheme(model_cfg, scheme)
     extra: dict[str, Any] = {"seed": seed}
     if is_lightning(cfg):

@@ -32,7 +32,7 @@ from navfail.data.load import DEFAULT_VAL_FRACTION
 from navfail.data.splits import PROTOCOLS, FoldIndices, fold_indices
 from navfail.data.table import FeatureTable
 from navfail.labels import CostLevels
-from navfail.models.factory import estimator_factory, is_lightning, reject_moved
+from navfail.models.factory import estimator_factory, is_lightning
 from navfail.training import crossval
 from navfail.weighting import weight_fn_from_config
 
@@ -79,7 +79,6 @@ class RunSpec:
         gap = table.info.get("gap", span) if gap is None else gap
         check_int("gap", gap, low=span)
         cfg = _plain(model_cfg)
-        reject_moved(cfg)
         val = (float(table.info.get("val_fraction", DEFAULT_VAL_FRACTION))
                if uses_validation(cfg) else 0.0)
         ratio = None if cost_ratio is None else tuple(float(r) for r in cost_ratio)
@@ -113,7 +112,6 @@ class RunSpec:
         if cfg.get("protocol") is not None:
             check_choice("protocol", cfg["protocol"], PROTOCOLS)
         model_cfg = _plain(cfg["model"])
-        reject_moved(model_cfg)
         return estimator_factory(model_cfg, cfg["seed"], cfg["threshold"], trainer,
                                  scheme=weighting["scheme"])
 

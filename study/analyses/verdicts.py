@@ -20,7 +20,7 @@ from itertools import pairwise
 
 from study import paper
 from study.analyses import frontier
-from study.claims import rule_text, tolerance
+from study.claims import rule_changes, rule_text, tolerance
 
 
 def _g(results: dict, analysis: str) -> dict | None:
@@ -35,53 +35,9 @@ def _v(status: str, claim: str, evidence: str) -> dict[str, str]:
 #: How a claimed gain is judged, printed above the verdicts (``claims.yaml``).
 GAIN_RULE = rule_text("gain")
 
-#: Every change to a verdict rule made after that rule had given a verdict: the report
-#: prints them, so a reader can see which verdicts were judged by a rule written after
-#: their numbers were known.
-RULE_CHANGES: list[dict[str, str]] = [
-    {"date": "by 2026-12-15 (in the code at commit a1143b4)",
-     "claims": "conformal risk control",
-     "change": "the false-alarm half (cost-sensitive against class-balanced training at "
-               "equal guaranteed risk) and its rule, that a mixed or class-balanced-favouring "
-               "comparison gives 'holds partly', were added after the comparison had been "
-               "run and class-balanced training had won most cells",
-     "why": "listed as found in review; the rule still stands as written then"},
-    {"date": "2026-12-24", "claims": "fixed weighting, the adaptive extension, the 1:2:5 "
-                                     "cost ratio, the collision-inclusive data, the "
-                                     "architecture claim",
-     "change": "the class-balanced frontier was read on a grid of four target FPRs (0.1, "
-               "0.2, 0.3, 0.5), at the first point at or above the method's FPR, with no "
-               "interval; a method beyond the grid's last point gave 'holds partly'. Now the "
-               "class-balanced threshold is chosen for exactly the method's FPR and the "
-               "recall difference has a paired episode-bootstrap interval (GAIN_RULE). The "
-               "collision claim had no frontier rule, and the architecture claim ranked raw "
-               "HSR gains at threshold 0.5; both are now judged at the method's own FPR",
-     "why": "the grid judged methods against points up to 0.16 FPR away and could not "
-            "judge the adaptive extension at all; the verdicts it gave were known when the "
-            "new rule was written"},
-    {"date": "2026-12-24", "claims": "conformal risk control",
-     "change": "one claim became two, each with its verdict: the guarantee, and the false "
-               "alarms at equal guaranteed risk. The false-alarm rule compared every "
-               "weighting with every other (a weighting won an alpha if its FPR was the "
-               "lowest of all on >= 95 % of the splits, so the three cost-sensitive "
-               "weightings competed with each other); it now sets the best cost-sensitive "
-               "weighting against class-balanced training, split by split",
-     "why": "the claim is about cost-sensitive against class-balanced training; class-"
-            "balanced training had won 8 cells and cost-sensitive 2 under the old rule "
-            "when this one was written"},
-    {"date": "2026-12-24", "claims": "feature importance",
-     "change": "read from the random forest under class-balanced training only; now from "
-               "every tree model under both trainings (holds partly if either feature is in "
-               "the top three for some)",
-     "why": "under cost-sensitive training min_range_current ranks first for both tree "
-            "models, which the old rule never looked at; its verdict was 'does not hold'"},
-    {"date": "2026-12-24", "claims": "UCI SCITOS G5",
-     "change": "a cost-sensitive LR whose F1, HSR and CW-F1 are each within 0.005 of the "
-               "predict-all-positive rule's is an operating-point effect (was: 'holds "
-               "partly' with the trivial rule's scores in the evidence)",
-     "why": "the rule alerting on every window is any model at threshold 0; its verdict "
-            "was 'holds partly' with scores equal to that rule's"},
-]
+#: Every change to a verdict rule made after that rule had given a verdict (the
+#: ``rule_changes`` of ``claims.yaml``): the report prints them.
+RULE_CHANGES: list[dict[str, str]] = rule_changes()
 
 
 def _apply_rule(status: str, ev: str, cmp: dict | None, name: str) -> tuple[str, str]:

@@ -33,7 +33,7 @@ simulator; else the distance to the polyline), near-miss and collision from
 >>> log = log_from_episodes(simulate(cfg, 0), cfg)
 >>> log.n_episodes, log.beam_angles_deg
 (2, (-90.0, -45.0, 0.0, 45.0, 90.0))
->>> bool((label_log(log, LabelThresholds()) == log.columns["severity"]).all())
+>>> bool((label_log(log, Labels()) == log.columns["severity"]).all())
 True
 
 The package's modules: :mod:`~navfail.data.logs.schema` (the format and its checks),
@@ -60,7 +60,7 @@ from navfail.data.logs.schema import (
     SCHEMA_VERSION,
     TICK_TOLERANCE,
     EpisodeLog,
-    LabelThresholds,
+    Labels,
     LogError,
     Mission,
     validate,
@@ -68,7 +68,7 @@ from navfail.data.logs.schema import (
 from navfail.data.logs.tables import as_episodes, build_log_table, extractor_for, monitor_channels
 
 __all__ = ["FORMAT", "META_KEY", "OPTIONAL_FLOAT", "POSE", "REQUIRED", "SCHEMA_VERSION",
-           "TICK_TOLERANCE", "EpisodeLog", "LabelThresholds", "LogError", "Mission",
+           "TICK_TOLERANCE", "EpisodeLog", "Labels", "LogError", "Mission",
            "as_episodes", "build_log_table", "check_log_target", "check_same_layout",
            "extractor_for", "in_frame", "label_distances", "label_log", "log_files",
            "mission_transform", "monitor_channels", "polyline_distance", "read_log",

@@ -8,7 +8,7 @@ import numpy as np
 
 from navfail import labels
 from navfail.channels import clean_ranges
-from navfail.data.logs.schema import EpisodeLog, LabelThresholds
+from navfail.data.logs.schema import EpisodeLog, Labels
 
 
 def _line_distance(x: np.ndarray, y: np.ndarray, a: tuple, b: tuple) -> np.ndarray:
@@ -48,7 +48,7 @@ def label_distances(log: EpisodeLog) -> tuple[np.ndarray, np.ndarray]:
     return near, dev
 
 
-def label_log(log: EpisodeLog, th: LabelThresholds) -> np.ndarray:
+def label_log(log: EpisodeLog, th: Labels) -> np.ndarray:
     """Severity level of every tick under the log's label rule (module docstring)."""
     near, dev = label_distances(log)
     out = labels.severity(near, dev, path_deviation_m=th.path_deviation_m,

@@ -9,7 +9,7 @@ import numpy as np
 
 from navfail.channels import MOTION_LIMIT
 from navfail.checks import ConfigError
-from navfail.sim.scenarios import Labels
+from navfail.sim.scenarios import Labels  # noqa: F401  (a log's label rule: the simulator's)
 
 #: The file-metadata key and the schema this module reads and writes.
 META_KEY = b"navfail"
@@ -35,12 +35,6 @@ class Mission:
     start: tuple[float, float]
     goal: tuple[float, float]
     path: np.ndarray | None = None  # (k, 2) polyline, metres
-
-
-#: The label rule's distances (m) and costs: the simulator's own
-#: :class:`navfail.sim.scenarios.Labels` (``LabelThresholds.from_dict`` validates a
-#: ``labels`` config block the same way).
-LabelThresholds = Labels
 
 
 @dataclass

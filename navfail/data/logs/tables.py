@@ -8,7 +8,7 @@ from navfail.channels import clean_ranges
 from navfail.checks import ConfigError
 from navfail.data.logs.frames import in_frame
 from navfail.data.logs.labelling import label_distances, label_log
-from navfail.data.logs.schema import EpisodeLog, LabelThresholds, LogError
+from navfail.data.logs.schema import EpisodeLog, Labels, LogError
 
 
 def monitor_channels(log: EpisodeLog, clearance_channel: bool | None = None) -> bool:
@@ -69,7 +69,7 @@ def extractor_for(log: EpisodeLog, window: int, clearance_channel: bool):
 
 def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horizon: int = 50,
                     n_normal: int | None = 30_000, seed: int = 0,
-                    thresholds: LabelThresholds | None = None,
+                    thresholds: Labels | None = None,
                     clearance_channel: bool | None = None, v_max: float | None = None,
                     protocol: str = "group_kfold"):
     """Labels -> windows -> subsample -> features: the simulator's pipeline on a log.
@@ -80,7 +80,7 @@ def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horiz
     from navfail.data.table import table_from_windows
     from navfail.windows import make_windows
 
-    th = thresholds or LabelThresholds()
+    th = thresholds or Labels()
     short = np.flatnonzero(log.lengths < window + horizon)
     if len(short):
         k = int(short[0])
