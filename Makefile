@@ -1,4 +1,6 @@
-# The two commands (see README):  make run   |   make test
+# The two commands (see README):  make run   |   make test-all (the complete suite, .ci/run)
+# make test is the fast suite: the checks marked slow (the reproduction end to end, the
+# engine matrix, the full-size datasets) are left to make test-all.
 # Both create the virtual environment on first use.
 PYTHON ?= python3
 VENV ?= .venv
@@ -7,7 +9,7 @@ PY := $(VENV)/bin/python
 PIP_ARGS ?=
 ARGS ?=
 
-.PHONY: run simulate test bench venv clean
+.PHONY: run simulate test test-all bench venv clean
 
 $(VENV)/.installed: pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -29,6 +31,10 @@ TEST_PROCS ?= auto
 test: $(VENV)/.installed
 	$(PY) -m ruff check .
 	$(PY) -m pytest -n $(TEST_PROCS) --maxprocesses 4 --dist loadfile $(ARGS)
+
+test-all: $(VENV)/.installed
+	$(PY) -m ruff check .
+	$(PY) -m pytest -n $(TEST_PROCS) --maxprocesses 4 --dist loadfile -m "" $(ARGS)
 
 bench: $(VENV)/.installed
 	$(PY) -m benchmarks $(or $(ARGS),all)

@@ -198,11 +198,11 @@ def quick(tmp_path_factory):
 
 #: The test files that take longest (measured), run first: under pytest-xdist's
 #: ``loadfile`` a long file collected last starts when the other process is nearly done,
-#: and the suite waits for it alone.
-#: ``test_engines.py`` reads the quick reproduction that ``test_reproduce.py`` computes
-#: first: third, it usually follows it on the same process.
-LONGEST_FIRST = ("tests/test_reproduce.py", "tests/test_logs.py", "tests/test_engines.py",
-                 "tests/test_hostile.py", "tests/test_train.py", "tests/test_monitor.py")
+#: and the suite waits for it alone. ``study/tests/test_engines.py`` reads the quick
+#: reproduction that ``study/tests/test_reproduce.py`` computes first: it follows it.
+LONGEST_FIRST = ("study/tests/test_reproduce.py", "tests/test_logs.py",
+                 "study/tests/test_engines.py", "tests/test_hostile.py",
+                 "tests/test_train.py", "tests/test_monitor.py")
 
 
 def pytest_collection_modifyitems(items: list) -> None:

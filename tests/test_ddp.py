@@ -26,6 +26,7 @@ def _rank(rank: int, port: int, p, y, c, out) -> None:
         dist.destroy_process_group()
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_safety_metrics_are_summed_over_the_processes_of_a_distributed_run():
     g = torch.Generator().manual_seed(0)
     n = 2000

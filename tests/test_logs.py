@@ -1,6 +1,6 @@
 """Episode logs (Parquet) and ROS bags: the simulator as a producer, exact round trips,
 bad logs refused by name, bag import against the simulator's channels and labels,
-training on logs and bags, and replay (sweeps over a log: tests/test_engines.py)."""
+training on logs and bags, and replay (sweeps over a log: study/tests/test_engines.py)."""
 
 import csv
 import json
@@ -362,6 +362,7 @@ def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_
     assert code == 2 and "3 range readings per tick, the monitor reads 5" in err
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, capsys,
                                     monkeypatch):
     """``analysis=logs``: the models x weightings table with the trivial rows and the

@@ -339,7 +339,7 @@ def drive_threads(n: int) -> Iterator[None]:
     prediction on ``n`` threads, while torch (training, the networks' scoring) keeps its
     own count. Each episode's row is computed by one thread in every kernel and
     XGBoost predicts each row on one thread, so the outcomes do not depend on ``n``
-    (``tests/test_closed_loop.py``); the forest's vote sum does, so it is left at its
+    (``study/tests/test_closed_loop.py``); the forest's vote sum does, so it is left at its
     own ``n_jobs``."""
     import numba
     from threadpoolctl import threadpool_limits
@@ -387,7 +387,7 @@ def run_conditions_at(cfg: SimConfig, seed: int, n_episodes: int,
     limits' outcomes are read off the long drive as it passes them; only sources whose
     probabilities depend on the limit (``sees_limit``: the oracle, whose look-ahead
     stops there) are driven again at each shorter limit. Equal to one
-    :func:`run_conditions` per limit (``tests/test_closed_loop.py``)."""
+    :func:`run_conditions` per limit (``study/tests/test_closed_loop.py``)."""
     wanted = sorted({check_int("limits", x, low=1) for x in limits})
     if not wanted:
         raise ConfigError("limits: at least one step limit needed")

@@ -1,6 +1,6 @@
 """The launchers' own rules: settings, a failing task, the threads of a task, the Ray
 engine's start, join and shutdown (a stand-in for Ray). The same bytes under every
-engine: ``tests/test_engines.py`` (against the quick profile's store)."""
+engine: ``study/tests/test_engines.py`` (against the quick profile's store)."""
 
 from __future__ import annotations
 

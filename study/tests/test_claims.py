@@ -152,6 +152,6 @@ def test_a_claim_renamed_by_hand_is_named_before_any_work(monkeypatch):
     renamed = {**reg, "claims": {("uci_renamed" if k == "uci" else k): v
                                  for k, v in reg["claims"].items()}}
     monkeypatch.setattr("study.reproduce.registry", lambda: renamed)
-    with pytest.raises(ConfigError, match="no entry for the judged claim.s. uci .*"
-                                          "entries it has that no verdict judges: uci_renamed"):
+    with pytest.raises(ConfigError, match=r"no entry for the judged claim.s. uci .*"
+                                          r"entries it has that no verdict judges: uci_renamed"):
         check_registry()

@@ -10,9 +10,12 @@ import re
 
 import pytest
 
+from study.tests.test_reproduce import _stored_runs, _tables, reproduce_here
 from tests.conftest import CHILD_THREADS, ROOT, script_in_process, train_in_process
 from tests.test_logs import SMALL
-from tests.test_reproduce import _stored_runs, _tables, reproduce_here
+
+#: the engine matrix: in .ci/run (make test-all), not make test
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")

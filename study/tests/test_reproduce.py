@@ -94,6 +94,7 @@ def _store_copy(quick, tmp_path, script_env):
     return script_env  # its NAVFAIL_CACHE_DIR is tmp_path / "cache"
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, capsys,
                                              monkeypatch):
     script_env = dict(script_env, NAVFAIL_CACHE_DIR=str(quick["cache"]))
@@ -134,6 +135,7 @@ def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, capsys
         "Verdicts on the paper's claims", SECTIONS[6][1], "Run time and memory"]
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_env, capsys,
                                                        monkeypatch):
     script_env = _store_copy(quick, tmp_path, script_env)
@@ -349,10 +351,10 @@ def test_run_spec_resolves_protocol_gap_and_validation_once():
     with pytest.raises(ValueError, match="protocol: unknown 'random'"):
         RunSpec.build(data="uci", table=t, model="lr", model_cfg=lr, scheme="fixed",
                       protocol="random")
-    with pytest.raises(ValueError, match=r"model\.val_fraction: the validation share is a "
-                                         "data setting"):
-        RunSpec.build(data="uci", table=t, model="mlp", model_cfg=mlp | {"val_fraction": 0.1},
-                      scheme="fixed")
+    from navfail.models.factory import estimator_factory
+
+    with pytest.raises(ValueError, match=r"model\.val_fraction: unknown setting"):
+        estimator_factory(mlp | {"val_fraction": 0.1})  # the validation share is data's
     with pytest.raises(ValueError, match=r"data.val_fraction: must be a finite number in"):
         load_table({"kind": "uci", "val_fraction": 1.0}, 0, None)
 
@@ -427,6 +429,7 @@ def test_verdicts_follow_the_numbers():
     assert got["The adaptive extensi"] == "does not hold"  # CI includes zero
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_parallel_analyses_then_report(quick, tmp_path, script_env, capsys,
                                        monkeypatch):
     script_env = _store_copy(quick, tmp_path, script_env)
@@ -449,6 +452,7 @@ def test_parallel_analyses_then_report(quick, tmp_path, script_env, capsys,
     assert got == ["Verdicts on the paper's claims", *RUN_SECTIONS, "Run time and memory"]
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_same_seed_same_tables_in_a_fresh_store(quick, tmp_path, script_env, capsys,
                                                 monkeypatch):
     r = reproduce_here(["analysis=[ablation,strata]"], tmp_path / "b", script_env, capsys,
@@ -499,6 +503,7 @@ WRONG_SHAPES = [
 ]
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_stored_result_of_the_wrong_shape_is_named_when_report_skips_it(
         quick, tmp_path, script_env, capsys, monkeypatch):
     """Was: a stored result with a valid hash but the wrong shape ended in a traceback
@@ -520,6 +525,7 @@ def test_stored_result_of_the_wrong_shape_is_named_when_report_skips_it(
         assert len(list(analyses.glob("paired-*.json"))) == len(stored) - 1
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_sigterm_mid_reproduction_keeps_complete_results_and_the_rerun_computes_the_rest(
         quick, tmp_path, script_env, python, capsys, monkeypatch):
     """SIGTERM while an analysis computes: a non-zero exit, only complete results in the
@@ -584,6 +590,7 @@ def _tables(run_dir, names) -> dict:
     return {n: (res[n]["tables"], res[n].get("facts")) for n in names}
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_a_rerun_computes_only_what_is_missing(quick, tmp_path, script_env, capsys,
                                                monkeypatch):
     """A cross-validation lost with its worker (its file gone) is the only one a re-run
@@ -610,6 +617,7 @@ def test_a_rerun_computes_only_what_is_missing(quick, tmp_path, script_env, caps
     assert after == {k: before[k] for k in after}
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, script_env,
                                                              capsys, monkeypatch):
     """``layout_seeds=[0,1]``: each seed's tables under seed_<s>/, the report's cells the
