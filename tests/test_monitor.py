@@ -171,6 +171,7 @@ def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(train
     assert none["slowed_fraction"] == 0.0
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_closed_loop_script(tmp_path, script_env, capsys, monkeypatch):
     code, stdout, err = script_in_process("closed_loop", [
         "monitors=[lr]", "rules=[rule_clearance]", "train_seeds=[0]", "models.lr.max_epochs=3",

@@ -92,6 +92,7 @@ def test_a_rule_that_reads_a_missing_feature_names_it():
         RuleEstimator("ttc").fit(X, feature_names=UCI_FEATURE_NAMES)
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_a_rule_trains_exports_to_every_format_and_streams(tmp_path, table):
     from navfail.monitor.formats import load_program, onnx_session
     from navfail.monitor.module import load_script

@@ -120,6 +120,7 @@ def test_resuming_a_checkpoint_of_other_data_is_refused(tmp_path):
         train_in_process([*TINY, *common, f"ckpt_path={ckpt}"], tmp_path / "sim")
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_sigterm_exits_non_zero_and_says_how_to_resume(tmp_path, script_env, python):
     import signal
     import time

@@ -446,6 +446,7 @@ def test_what_a_condition_responds_to(setup):
         assert r["median_clearance_m"] > 0
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_outcomes_do_not_depend_on_the_driving_threads(setup, data):
     """One thread or two for the kernels and XGBoost's prediction: the same episodes."""
     from study.closed_loop import train_monitor

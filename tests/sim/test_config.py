@@ -73,6 +73,7 @@ def test_script_rejects_bad_override_before_work(override, field, tmp_path, caps
     assert not (tmp_path / "run" / "summary.json").exists()
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_script_writes_summary(tmp_path, script_env, python, capsys, monkeypatch):
     r = _run(["data.n_episodes=30", "seed=3", f"hydra.run.dir={tmp_path}/run"],
              script_env, python)
