@@ -7,5 +7,6 @@
 # (each process shuffles and sums in its own order).
 defaults:
   - default
+  - _self_
 strategy: ddp_spawn
 devices: 2
