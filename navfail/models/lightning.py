@@ -26,7 +26,7 @@ import math
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import lightning as L
 import numpy as np
@@ -292,6 +292,16 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         self.use_validation = use_validation
         self.trainer = trainer
 
+    expected_failed_checks: ClassVar[dict[str, str]] = {
+        "check_sample_weight_equivalence_on_dense_data":
+            "mini-batch training averages the weighted loss over each batch: a weight of 2 "
+            "is one term of twice the size, a repeated row two terms, possibly in other "
+            "batches, so the fits agree in expectation, not step for step"}
+
+    @property
+    def _allow_nd(self) -> bool:  # the 1D-conv reads raw windows (N, w, C)
+        return self.arch == "conv1d"
+
     @property
     def input_kind(self) -> str:
         """What the network reads: standardised raw windows (1D-conv) or the features."""
@@ -364,13 +374,18 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         """Train on arrays; ``eval_set = (X_val, y_val, w_val, cost_val)`` enables early
         stopping. The arrays are served as :meth:`fit_datamodule` serves a data module's
         partitions (same batch size, shuffling and validation batches)."""
-        X = np.asarray(X, dtype=np.float32)
+        self.validate()
+        X, y, sample_weight = self._fit_inputs(X, y, sample_weight)
+        X = X.astype(np.float32, copy=False)
         val = self._dataset(*eval_set) if eval_set is not None and len(eval_set[0]) else None
         dm = ArrayDataModule(self._dataset(X, y, sample_weight, cost), val,
                              self.batch_size, self.seed)
         n_features = X.shape[-1] if self.input_kind == "features" else 21
         n_channels = X.shape[-1] if self.input_kind == "raw" else 10
-        return self._fit(dm, n_features, n_channels, **kwargs)
+        classes = self.classes_
+        out = self._fit(dm, n_features, n_channels, **kwargs)
+        self.classes_ = classes  # the labels as given (LabelEncoder semantics)
+        return out
 
     def fit_datamodule(self, dm: L.LightningDataModule, **kwargs: Any) -> LightningEstimator:
         """Train with ``trainer.fit(module, datamodule=dm)`` on a
@@ -378,8 +393,13 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         stopping when it holds validation episodes out)."""
         dm.setup("fit")
         t = dm.table
-        return self._fit(dm, t.features.shape[1], t.raw.shape[2],
-                         high_severity_cost=t.levels.high_severity, **kwargs)
+        out = self._fit(dm, t.features.shape[1], t.raw.shape[2],
+                        high_severity_cost=t.levels.high_severity, **kwargs)
+        # what scoring checks a later X against: the features' width, or the window's
+        # length of raw windows (N, w, C)
+        self.n_features_in_ = t.raw.shape[1] if self.input_kind == "raw" else \
+            t.features.shape[1]
+        return out
 
     def _fit(self, dm: L.LightningDataModule, n_features: int, n_channels: int, *,
              logger: Any = False, callbacks: list | None = None,
@@ -413,7 +433,10 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
             cbs.append(ckpt_cb)
             # a SIGTERM (a scheduler's pre-emption) saves the state reached, to resume from
             cbs.append(SaveOnSigterm(Path(checkpoint_dir) / "interrupted.ckpt"))
+        # no progress bar unless the trainer settings ask for one (a scikit-learn user's
+        # fit prints nothing; scripts/train.py sets it from the terminal)
         kw = dict(max_epochs=self.max_epochs, logger=logger, callbacks=cbs,
+                  enable_progress_bar=False,
                   enable_checkpointing=ckpt_cb is not None, enable_model_summary=False,
                   num_sanity_val_steps=0, deterministic=True, accelerator="cpu",
                   devices=1, log_every_n_steps=1, limit_val_batches=1.0 if has_val else 0)
@@ -446,11 +469,23 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         self.classes_ = np.array([0, 1])
         return self
 
-    def decision_function(self, X: np.ndarray | Tensor, chunk: int = 65_536) -> np.ndarray:
-        """Logits of ``X`` (an array or a float32 tensor; chunked, no gradients)."""
-        check_is_fitted(self)
-        if not isinstance(X, Tensor):
-            X = torch.from_numpy(np.asarray(X, dtype=np.float32))
+    def predict_proba(self, X: Any) -> np.ndarray:
+        """Two columns of probabilities; a float32 tensor (the training loop's test
+        partition) is checked as an array is, without a copy."""
+        if isinstance(X, Tensor):
+            X = X.numpy()
+        return super().predict_proba(X)
+
+    def decision_function(self, X: np.ndarray | Tensor) -> np.ndarray:
+        """Logits of ``X``: an array (checked as at fit) or a float32 tensor (the
+        training loop's own partitions, read as they are)."""
+        if isinstance(X, Tensor):
+            check_is_fitted(self)
+            return self._logits(X)
+        X = self._predict_input(X)
+        return self._logits(torch.from_numpy(np.ascontiguousarray(X, dtype=np.float32)))
+
+    def _logits(self, X: Tensor, chunk: int = 65_536) -> np.ndarray:
         out = []
         with torch.inference_mode():
             for a in range(0, len(X), chunk):
@@ -458,7 +493,10 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         return np.concatenate(out) if out else np.zeros(0)
 
     def positive_proba(self, X: np.ndarray | Tensor) -> np.ndarray:
-        return expit(self.decision_function(X))
+        """Failure probabilities of checked ``X`` (:meth:`predict_proba` checks it)."""
+        if not isinstance(X, Tensor):
+            X = torch.from_numpy(np.ascontiguousarray(X, dtype=np.float32))
+        return expit(self._logits(X))
 
 
 def sklearn_equivalent_l2(n_train: int, C: float = 1.0) -> float:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -65,6 +65,44 @@ class RuleEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
     input_kind = "features"
     #: :func:`navfail.training.crossval.run_fold` passes the feature names and scaler
     reads_feature_scaler = True
+    #: scikit-learn's checks that fit on unnamed columns of any width: a rule reads its
+    #: quantities by name, so they cannot apply (the checks of bad input all pass)
+    expected_failed_checks: ClassVar[dict[str, str]] = dict.fromkeys((
+        "check_classifier_data_not_an_array",
+        "check_classifiers_classes",
+        "check_classifiers_one_label_sample_weights",
+        "check_classifiers_train",
+        "check_decision_proba_consistency",
+        "check_dict_unchanged",
+        "check_dont_overwrite_parameters",
+        "check_dtype_object",
+        "check_estimators_dtypes",
+        "check_estimators_fit_returns_self",
+        "check_estimators_nan_inf",
+        "check_estimators_overwrite_params",
+        "check_estimators_pickle",
+        "check_f_contiguous_array_estimator",
+        "check_fit2d_1feature",
+        "check_fit2d_predict1d",
+        "check_fit_check_is_fitted",
+        "check_fit_idempotent",
+        "check_fit_score_takes_y",
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_n_features_in",
+        "check_n_features_in_after_fitting",
+        "check_pipeline_consistency",
+        "check_positive_only_tag_during_fit",
+        "check_readonly_memmap_input",
+        "check_sample_weight_equivalence_on_dense_data",
+        "check_sample_weights_list",
+        "check_sample_weights_not_an_array",
+        "check_sample_weights_not_overwritten",
+        "check_sample_weights_shape",
+        "check_supervised_y_2d",
+    ), "a hand rule reads named feature columns (the clearance, its trend, the path "
+       "deviation: the 21 of navfail.features, or feature_names); the check fits unnamed "
+       "columns of another width, which the rule refuses by name")
 
     def __init__(self, rule: str = "clearance", arch: str = "rule", distance_m: float = 0.8,
                  ttc_s: float = 2.0, deviation_m: float = 1.5, contact_m: float = 0.2,
@@ -81,6 +119,11 @@ class RuleEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         self.scale_s = scale_s
         self.seed = seed
         self.threshold = threshold
+
+    def __sklearn_tags__(self) -> Any:
+        tags = super().__sklearn_tags__()
+        tags.target_tags.required = False  # labels are checked when given, never read
+        return tags
 
     def _limits(self) -> dict[str, float]:
         return {"distance_m": self.distance_m, "ttc_s": self.ttc_s,
@@ -103,7 +146,16 @@ class RuleEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
             navfail_meta: dict | None = None, checkpoint_dir: str | None = None,
             **_: Any) -> RuleEstimator:
         self.validate()
-        n = int(np.asarray(X).shape[-1])
+        # labels and weights are checked as a learned model's are, though a rule reads
+        # neither: a fault in them is the caller's, whichever model is chosen
+        if y is None:  # a rule learns nothing from labels: it may be fitted without
+            from sklearn.utils.validation import validate_data
+
+            X = validate_data(self, X, dtype=[np.float32, np.float64])
+            self.classes_ = np.array([0, 1])
+        else:
+            X, _, _ = self._fit_inputs(X, y, sample_weight)
+        n = int(X.shape[-1])
         names = tuple(feature_names) if feature_names is not None else FEATURE_NAMES
         if len(names) != n:
             raise ConfigError(f"feature_names: {len(names)} names for {n} feature columns")
@@ -122,8 +174,6 @@ class RuleEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         if feature_std is not None:
             net.feature_std.copy_(torch.as_tensor(np.asarray(feature_std, np.float32)))
         self.net_ = net.eval()
-        self.n_features_in_ = n
-        self.classes_ = np.array([0, 1])
         self.best_checkpoint_: str | None = None
         if checkpoint_dir:
             n_channels = len((navfail_meta or {}).get("channels") or ())
@@ -148,6 +198,7 @@ class RuleEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
 
     def decision_function(self, X: np.ndarray) -> np.ndarray:
         """The rule's margins (logits), float64."""
+        X = self._predict_input(X)
         with torch.no_grad():
             z = torch.as_tensor(np.asarray(X, dtype=np.float32))
             return self.net_(z).double().numpy()

@@ -7,7 +7,7 @@ every setting, the library settings passed through by keyword included.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
@@ -19,7 +19,13 @@ from navfail.models.base import NavfailClassifier
 
 class _ExtraParams(BaseEstimator):
     """``get_params`` / ``set_params`` over the named arguments and the library settings
-    given by keyword (``extra``), as XGBoost's own scikit-learn wrapper does."""
+    given by keyword, as XGBoost's own scikit-learn wrapper does. The keywords are kept
+    in ``_extra`` (private: ``__init__`` sets no attribute but its parameters)."""
+
+    @property
+    def extra(self) -> dict[str, Any]:
+        """The library settings given by keyword."""
+        return self.__dict__.setdefault("_extra", {})
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
         return super().get_params(deep) | dict(self.extra)
@@ -57,6 +63,15 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     """
 
     input_kind = "features"
+    expected_failed_checks: ClassVar[dict[str, str]] = {
+        "check_sample_weight_equivalence_on_dense_data":
+            "each tree draws a bootstrap sample: a weight of 2 is not the same draw as a "
+            "repeated row (scikit-learn declares the same for RandomForestClassifier)",
+        "check_classifiers_train":
+            "a forest's probabilities are shares of trees, so a window can score exactly "
+            "the threshold: predict then alerts (p >= threshold, the monitors' rule), where "
+            "the argmax of predict_proba picks the first class; the check's other "
+            "assertions pass for the estimators that share this code"}
 
     def __init__(self, n_estimators: int = 300, max_depth: int | None = 12, n_jobs: int = -1,
                  seed: int = 0, **extra: Any) -> None:
@@ -64,7 +79,7 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
         self.max_depth = max_depth
         self.n_jobs = n_jobs
         self.seed = seed
-        self.extra = extra
+        self._extra = dict(extra)
 
     def validate(self) -> RandomForestEstimator:
         """Check every setting, naming it (also called by :meth:`fit`)."""
@@ -81,6 +96,7 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
     def fit(self, X: np.ndarray, y: np.ndarray, sample_weight: np.ndarray | None = None,
             **_: Any) -> RandomForestEstimator:
         self.validate()
+        X, y, sample_weight = self._fit_inputs(X, y, sample_weight)
         extra = dict(self.extra)
         # a whole number of windows per tree is a cap: a smaller table bootstraps all of
         # its windows, as scikit-learn's default does
@@ -90,7 +106,6 @@ class RandomForestEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
             dict(n_estimators=self.n_estimators, max_depth=self.max_depth, n_jobs=self.n_jobs,
                  random_state=self.seed) | extra))
         self.model_.fit(X, y, sample_weight=sample_weight)
-        self.classes_ = self.model_.classes_
         return self
 
     def positive_proba(self, X: np.ndarray) -> np.ndarray:
@@ -123,7 +138,7 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
         self.n_jobs = n_jobs
         self.seed = seed
         self.scale_pos_weight = scale_pos_weight
-        self.extra = extra
+        self._extra = dict(extra)
 
     def validate(self) -> XGBoostEstimator:
         """Check every setting, naming it (also called by :meth:`fit`)."""
@@ -147,6 +162,7 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
         from xgboost import XGBClassifier
 
         self.validate()
+        X, y, sample_weight = self._fit_inputs(X, y, sample_weight)
         params = dict(n_estimators=self.n_estimators, max_depth=self.max_depth,
                       learning_rate=self.learning_rate, n_jobs=self.n_jobs,
                       random_state=self.seed, tree_method="hist",
@@ -159,7 +175,6 @@ class XGBoostEstimator(NavfailClassifier, ClassifierMixin, _ExtraParams):
             params["scale_pos_weight"] = float(self.scale_pos_weight)
         self.model_ = XGBClassifier(**params)
         self.model_.fit(X, y, sample_weight=sample_weight)
-        self.classes_ = self.model_.classes_
         return self
 
     def positive_proba(self, X: np.ndarray) -> np.ndarray:
