@@ -140,6 +140,16 @@ def check_config(c: dict[str, Any]) -> None:
         if not against.is_file():
             raise ConfigError(f"confirm_against: {against} is not a file; give a published "
                               "REPRODUCTION.md (docs/REPRODUCTION.md)")
+        try:
+            published = published_verdicts(against.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError) as e:
+            raise ConfigError(f"confirm_against: {against} cannot be read as a report "
+                              f"({type(e).__name__})") from None
+        if not published:
+            raise ConfigError(f"confirm_against: {against} is not a published report: it "
+                              "has no verdict table (\"## Verdicts on the paper's claims\" "
+                              "with a **status** per claim); give a REPRODUCTION.md that "
+                              "python -m study.reproduce wrote (docs/REPRODUCTION.md)")
     check_int("n_folds", c["n_folds"], low=2)
     for flag in ("force", "publish"):
         check_bool(flag, c[flag])

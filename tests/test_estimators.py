@@ -87,3 +87,26 @@ def test_a_forest_draws_at_most_max_samples_windows_per_tree():
     small = RandomForestEstimator(**kw, max_samples=50).fit(X, y)
     assert small.model_.max_samples == 50
     assert not np.array_equal(whole.predict_proba(X), small.predict_proba(X))
+
+
+@pytest.mark.parametrize("make", ESTIMATORS, ids=["lr", "mlp", "rf", "xgb"])
+def test_fit_refuses_what_it_cannot_learn_from_by_name(make, table):
+    """Features that are not numbers, one class, a width other than the fit's at
+    prediction, all-zero weights: each a ValueError naming it, never a model that
+    predicts NaN or an IndexError later."""
+    X, y = table.features[:400].copy(), table.target[:400]
+    X[3, 2] = np.nan
+    with pytest.raises(ValueError, match="Input X contains NaN"):
+        make().fit(X, y)
+    with pytest.raises(ValueError, match=r"Only binary classification is supported.*1 class"):
+        make().fit(table.features[:50], np.zeros(50, dtype=int))
+    with pytest.raises(ValueError, match=r"weight.*zero|zero.*weight"):
+        make().fit(table.features[:400], y, sample_weight=np.zeros(400))
+    m = make().fit(table.features[:400], y)
+    assert m.n_features_in_ == table.features.shape[1]
+    with pytest.raises(ValueError, match="features"):
+        m.predict_proba(table.features[:5, :20])
+    bad = table.features[:5].copy()
+    bad[0, 0] = np.inf
+    with pytest.raises(ValueError, match="infinity"):
+        m.predict_proba(bad)

@@ -188,3 +188,38 @@ def test_a_tree_monitor_streams(fold, tmp_path, xgb_monitor):
     assert np.median(gap) < 1e-6 and (gap > 1e-4).mean() <= 0.01, (gap > 1e-4).sum()
     with pytest.raises(ConfigError, match="no such file"):
         StreamingMonitor(tmp_path / "none.onnx")
+
+
+def test_a_checkpoint_whose_ensemble_reads_other_features_than_its_record_is_refused(
+        fold, tmp_path, xgb_monitor):
+    """An ensemble of 20 features under a record of 21 (or a scaler of another width) is
+    refused at export and at load, naming the parts that disagree: such a monitor would
+    score every clean window wrongly and alert without a word."""
+    from xgboost import XGBClassifier
+
+    from navfail.monitor.streaming import StreamingMonitor
+    from navfail.monitor.trees import read_tree_checkpoint, write_tree_checkpoint
+    from navfail.training.export import export_monitor
+
+    res, ckpt, out = xgb_monitor
+    _, record = read_tree_checkpoint(ckpt)
+    narrow = XGBClassifier(n_estimators=5, max_depth=3).fit(fold.features[:, :20],
+                                                             fold.target)
+    bad = write_tree_checkpoint(tmp_path / "bad.trees.onnx", narrow, 20, record)
+    with pytest.raises(ConfigError, match=r"disagree on the number of features \(the "
+                                          r"record's feature_names 21, .*the ensemble's "
+                                          r"input 20\)"):
+        export_monitor(bad, tmp_path / "bad.monitor.onnx", fmt="onnx")
+    assert not (tmp_path / "bad.monitor.onnx").exists()
+    # a monitor file whose scaler was cut by hand: refused when it is loaded
+    import onnx
+
+    m = onnx.load(str(out))
+    for e in m.metadata_props:
+        if e.key == "navfail.json":
+            info = json.loads(e.value)
+            info["scalers"]["feature_mean"] = info["scalers"]["feature_mean"][:20]
+            e.value = json.dumps(info)
+    onnx.save(m, str(tmp_path / "cut.monitor.onnx"))
+    with pytest.raises(ConfigError, match="the scaler's feature_mean 20"):
+        StreamingMonitor(tmp_path / "cut.monitor.onnx")

@@ -211,6 +211,32 @@ def compose(front: Any, trees: Any, threshold: float, metadata: str) -> Any:
     return merged
 
 
+def _input_width(graph: Any) -> int | None:
+    """The feature count an ensemble graph reads (its input's second dimension)."""
+    dims = graph.graph.input[0].type.tensor_type.shape.dim
+    return int(dims[1].dim_value) if len(dims) == 2 and dims[1].dim_value > 0 else None
+
+
+def check_widths(width: int | None, meta: MonitorMeta, scalers: FoldScalers,
+                 where: str) -> None:
+    """The ensemble's input width, the record's feature names, the scaler and the
+    feature extractor its configuration builds must agree: a monitor whose trees read
+    other features than it computes would score every window wrongly, without a word."""
+    sizes = {"the record's feature_names": len(meta.feature_names),
+             "the scaler's feature_mean": len(scalers.feature_mean),
+             "the scaler's feature_std": len(scalers.feature_std)}
+    if meta.feature_config is not None:
+        sizes["the extractor of feature_config"] = len(
+            FeatureExtractor(**meta.feature_config).place_part)
+    if width is not None:
+        sizes["the ensemble's input"] = width
+    if len(set(sizes.values())) > 1:
+        raise ConfigError(f"{where}: its parts disagree on the number of features ("
+                          + ", ".join(f"{k} {v}" for k, v in sizes.items())
+                          + "): the checkpoint and its record do not belong together; "
+                          "train and export it again")
+
+
 def is_tree_checkpoint(path: str | Path) -> bool:
     return str(path).endswith(SUFFIX)
 
@@ -231,6 +257,7 @@ def export_tree_monitor(ckpt: str | Path, out: str | Path, threshold: float | No
         meta = meta.replace(threshold=float(threshold),
                             calibration={"method": "set at export",
                                          "threshold": float(threshold)})
+    check_widths(_input_width(trees), meta, scalers, f"ckpt: {ckpt}")
     fx = FeatureExtractor(**meta.feature_config)
     n_channels = len(meta.channels)
     front = TreeFront(fx, torch.tensor(scalers.feature_mean), torch.tensor(scalers.feature_std),
@@ -265,6 +292,10 @@ class TreeScorer:
         opts.intra_op_num_threads = opts.inter_op_num_threads = 1
         self.session = ort.InferenceSession(sub.SerializeToString(), opts,
                                             providers=["CPUExecutionProvider"])
+        if (width := _input_width(sub)) is not None and width != len(scalers.feature_mean):
+            raise ConfigError(f"monitor: its ensemble reads {width} features, its scaler "
+                              f"has {len(scalers.feature_mean)}: the file's parts do not "
+                              "belong together; export it again")
         elem = sub.graph.input[0].type.tensor_type.elem_type
         self.dtype = np.float64 if elem == 11 else np.float32  # 11: TensorProto.DOUBLE
         self.mean = np.asarray(scalers.feature_mean, np.float32)
@@ -305,4 +336,6 @@ def load_tree_monitor(path: str | Path) -> tuple[Any, dict]:
         raise ConfigError(f"monitor: {p} is a neural ONNX monitor ({info.get('arch')!r}); "
                           "stream its TorchScript file (scripts/export.py format="
                           "torchscript), or run the ONNX file on whole windows")
+    check_widths(None, MonitorMeta.from_dict(info, f"monitor: {p}"),
+                 FoldScalers.from_dict(info.get("scalers"), f"monitor: {p}"), f"monitor: {p}")
     return model, info

@@ -25,6 +25,7 @@ from navfail.models.checkpoints import read_checkpoint
 from navfail.models.networks import MONITOR_ARCHS, build_net
 from navfail.monitor.meta import FoldScalers, MonitorMeta, monitor_info
 from navfail.monitor.module import Monitor, save_script, script
+from navfail.monitor.trees import check_widths
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -71,6 +72,14 @@ def build_monitor(ck: dict[str, Any], threshold: float | None = None,
     if hp["arch"] != meta.arch:
         raise ConfigError(f"ckpt: {where}: its model is a {hp['arch']!r} network, its "
                           f"monitor record says {meta.arch!r}")
+    if meta.feature_config is not None:  # a UCI fold is refused by make_monitor below
+        check_widths(None if hp["arch"] == "conv1d" else int(hp["n_features"]), meta,
+                     scalers, f"ckpt: {where}")
+        if hp["arch"] == "conv1d" and meta.channels is not None and \
+                int(hp["n_channels"]) != len(meta.channels):
+            raise ConfigError(f"ckpt: {where}: its network reads {hp['n_channels']} "
+                              f"channels, its record names {len(meta.channels)}: the "
+                              "checkpoint and its record do not belong together")
     return make_monitor(net, meta, scalers, threshold, where)
 
 

@@ -6,6 +6,7 @@ import csv
 import json
 import re
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -175,6 +176,9 @@ def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_e
      "analyses.closed_loop.policies: unknown 'brake'"),
     ("+analyses.closed_loop.weighting_params.fixd.lam=1",
      "analyses.closed_loop.weighting_params.fixd: unknown setting"),
+    # any file is not a published report: refused before any work, saying why
+    (f"confirm_against={Path(__file__).resolve().parents[2] / 'README.md'}",
+     "is not a published report: it has no verdict table"),
 ])
 def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path):
     """In-process: the checks ``scripts/reproduce.py`` runs before any work (its exit code
