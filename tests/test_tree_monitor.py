@@ -201,7 +201,7 @@ def test_a_checkpoint_whose_ensemble_reads_other_features_than_its_record_is_ref
     from navfail.monitor.trees import read_tree_checkpoint, write_tree_checkpoint
     from navfail.training.export import export_monitor
 
-    res, ckpt, out = xgb_monitor
+    _, ckpt, out = xgb_monitor
     _, record = read_tree_checkpoint(ckpt)
     narrow = XGBClassifier(n_estimators=5, max_depth=3).fit(fold.features[:, :20],
                                                              fold.target)
