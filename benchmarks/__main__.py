@@ -51,6 +51,7 @@ def _positive(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from navfail.checks import ConfigError, check_output_path
     from navfail.files import write_json
 
     p = argparse.ArgumentParser(description=__doc__,
@@ -70,6 +71,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out-dir", type=Path, default=ROOT / "logs" / "bench")
     args = p.parse_args(argv)
     names = list(BENCHES) if args.which == "all" else [args.which]
+    for name in names:  # every output checked before any work: no figure measured in vain
+        try:
+            check_output_path("--out-dir", args.out_dir / f"{name}.json")
+        except ConfigError as e:
+            p.error(str(e))
     for name in names:
         write_json(args.out_dir / f"{name}.json", BENCHES[name](args))
     return 0

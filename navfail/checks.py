@@ -220,6 +220,33 @@ def check_output_path(name: str, path: Any) -> Path:
     return p
 
 
+def check_output_dir(name: str, path: Any) -> Path:
+    """``path`` as a folder that can be made or written, checked before any work: it is
+    no file, every folder above it that exists is a folder, and the nearest existing one
+    is writable.
+
+    >>> import tempfile
+    >>> a_file = tempfile.NamedTemporaryFile()
+    >>> try:
+    ...     check_output_dir("hydra.run.dir", f"{a_file.name}/out")
+    ... except ConfigError as e:
+    ...     print(str(e).replace(a_file.name, "<a file>"))
+    hydra.run.dir: cannot make the folder <a file>/out: <a file> is a file, not a folder
+    """
+    p = check_path(name, path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f"{name}: {p} is a file; give a folder")
+    parent = p
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(f"{name}: cannot make the folder {p}: {parent} is a file, not a "
+                          "folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"{name}: cannot write in {p}: the folder {parent} is not writable")
+    return p
+
+
 def reject_unknown(name: str, given: Mapping[str, Any], allowed: Iterable[str]) -> None:
     """Refuse keys of ``given`` that are not in ``allowed``, naming the first."""
     allowed = list(allowed)

@@ -18,6 +18,7 @@ from navfail.checks import (
     check_choice,
     check_int,
     check_number,
+    check_output_dir,
     reject_unknown,
 )
 
@@ -139,6 +140,43 @@ def check_launcher(launcher: Any) -> None:
             check_number(f"{at}ray.remote.num_cpus", remote["num_cpus"], 0.0, open_low=True)
         if remote.get("num_gpus") is not None:
             check_number(f"{at}ray.remote.num_gpus", remote["num_gpus"], 0.0)
+        check_ray_address(f"{at}ray.init.address", init.get("address"))
+
+
+def check_ray_address(field: str, address: Any, timeout_s: float = 3.0) -> None:
+    """Refuse, in seconds and naming ``field``, a Ray address nothing answers at: ``auto``
+    with no cluster on this machine, or a ``host:port`` (``ray://host:port``) that does
+    not accept a connection (Ray itself retries for about 30 s, then names neither).
+    Empty or None: a local cluster is started, nothing to check."""
+    if address in (None, ""):
+        return
+    if not isinstance(address, str):
+        raise ConfigError(f"{field}: must be 'auto', host:port or ray://host:port, got "
+                          f"{address!r}")
+    if address == "auto":
+        try:
+            from ray._private.services import canonicalize_bootstrap_address_or_die
+        except ImportError:  # another Ray: its own message, later
+            return
+        try:
+            canonicalize_bootstrap_address_or_die("auto")
+        except ConnectionError:
+            raise ConfigError(f"{field}: 'auto' finds no running Ray cluster on this machine "
+                              "(start one with `ray start --head`, give its address, or "
+                              "leave the address empty for a local cluster)") from None
+        return
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        raise ConfigError(f"{field}: {address!r} is not 'auto', host:port or "
+                          "ray://host:port")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as e:
+        raise ConfigError(f"{field}: nothing answers at {address} ({e.strerror or e}); "
+                          "is the Ray cluster running there?") from None
 
 
 def check_new_top_level_keys(overrides: list[str], config: DictConfig) -> None:
@@ -174,6 +212,9 @@ class SettingsCheck(Callback):
     @staticmethod
     def _check(config: DictConfig, launcher: bool) -> None:
         try:
+            # the run's folder first: Hydra makes it before any navfail code runs
+            key = "sweep" if launcher else "run"
+            check_output_dir(f"hydra.{key}.dir", str(config.hydra[key].dir))
             check_new_top_level_keys(list(config.hydra.overrides.task), config)
             if launcher:
                 check_launcher(config.hydra.launcher)

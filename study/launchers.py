@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from navfail.checks import ConfigError, bounds, from_mapping
+from navfail.cli import check_ray_address
 from navfail.training.spec import RunSpec
 
 log = logging.getLogger(__name__)
@@ -76,7 +77,10 @@ class LauncherSettings:
 
     @classmethod
     def from_dict(cls, d: Any) -> LauncherSettings:
-        return from_mapping(cls, d, "launcher")
+        s = from_mapping(cls, d, "launcher")
+        if s.name == "ray":  # an address nothing answers at: named now, not after 30 s
+            check_ray_address("launcher.address", s.address)
+        return s
 
     @property
     def parallel(self) -> bool:

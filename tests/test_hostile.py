@@ -210,6 +210,13 @@ def test_odometry_stamps_that_run_backwards_are_refused(sim, tmp_path):
     with pytest.raises(logs.LogError, match=r"topic '/odom' \(topics.odom\): header stamps "
                        r"run backwards by 4\.9\d\d s at message"):
         bags.import_bags(jumped, settings)
+    # time running backwards over 5 s in steps of 0.05 s: each step is within the
+    # tolerance, the stream is not
+    slow = _rewrite_bag(bag, tmp_path / "slow",
+                        lambda t: -2.0 * (t - t0 - 20.0) if t0 + 20.0 <= t < t0 + 25.0 else 0.0)
+    with pytest.raises(logs.LogError, match=r"topic '/odom' \(topics.odom\): header stamps "
+                       r"run backwards by [1-9]\.\d\d\d s at message"):
+        bags.import_bags(slow, settings)
     # stamps reordered by less than the tolerance are publishers' jitter: sorted, kept
     # (every other 20 Hz message 70 ms late: each falls 20 ms behind the one before it)
     jitter = _rewrite_bag(bag, tmp_path / "jitter", lambda t: 0.07 * (round(t * 20) % 2))
@@ -940,3 +947,54 @@ def test_a_second_run_of_the_same_name_keeps_the_first_runs_checkpoints(tmp_path
     second = second["folds"][0]["checkpoint"]
     assert second != first and "/run-2/" in second
     assert open(first, "rb").read() == before
+
+
+def test_a_ray_address_nothing_answers_at_is_named_in_seconds(monkeypatch):
+    """An unreachable Ray address, for the reproduction's engine and for a sweep's
+    launcher: one line naming the setting and the address, without Ray's 30 s of
+    retries; ``auto`` with no cluster on this machine likewise."""
+    import time
+
+    from navfail.cli import check_ray_address
+    from study.launchers import LauncherSettings
+
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"launcher.address: nothing answers at "
+                                          r"ray://127.0.0.1:1 \("):
+        LauncherSettings.from_dict({"name": "ray", "address": "ray://127.0.0.1:1"})
+    assert time.perf_counter() - t0 < 10
+    with pytest.raises(ConfigError, match="is not 'auto', host:port or ray://host:port"):
+        check_ray_address("launcher.address", "ray://nowhere")
+    import ray._private.services as services
+
+    def no_cluster(address):
+        raise ConnectionError("Could not find any running Ray instance.")
+
+    monkeypatch.setattr(services, "canonicalize_bootstrap_address_or_die", no_cluster)
+    with pytest.raises(ConfigError, match=r"hydra\.launcher\.ray\.init\.address: 'auto' finds no "
+                                          "running Ray cluster"):
+        check_ray_address("hydra.launcher.ray.init.address", "auto")
+
+
+def test_a_sweep_on_an_unreachable_ray_cluster_is_one_line(tmp_path, capsys, monkeypatch):
+    code, _, err = script_in_process(
+        "train", ["-m", "hydra/launcher=ray", "hydra.launcher.ray.init.address=ray://127.0.0.1:1",
+                  f"hydra.sweep.dir={tmp_path}/sweep", "model=lr", "weighting=none,fixed"],
+        capsys, monkeypatch)
+    assert code == 2, err
+    assert "hydra.launcher.ray.init.address: nothing answers at ray://127.0.0.1:1" in err
+    assert "Traceback" not in err and not (tmp_path / "sweep" / "0").exists()
+
+
+@pytest.mark.parametrize("job", ["train", "export", "replay", "simulate", "import_bag",
+                                 "reproduce", "closed_loop"])
+def test_a_run_folder_under_a_file_is_one_line_before_any_work(job, tmp_path, capsys,
+                                                                monkeypatch):
+    """``hydra.run.dir=<file>/out``: Hydra would make the folder before any navfail code
+    runs and end in its NotADirectoryError traceback; every job refuses it in one line."""
+    (tmp_path / "a_file").write_text("x")
+    code, _, err = script_in_process(job, [f"hydra.run.dir={tmp_path / 'a_file' / 'out'}"],
+                                     capsys, monkeypatch)
+    assert code == 2, err[-2000:]
+    assert "hydra.run.dir: cannot make the folder" in err and "is a file" in err
+    assert "Traceback" not in err

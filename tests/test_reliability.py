@@ -145,6 +145,17 @@ def test_closed_loop_and_bench_arguments():
         assert "Traceback" not in r.stderr
 
 
+def test_a_bench_output_under_a_file_is_refused_before_any_work(tmp_path):
+    """``--out-dir`` under a file: one line naming it, before the benchmark runs (the
+    benchmark would otherwise measure for a minute and die writing)."""
+    from benchmarks.__main__ import main
+
+    (tmp_path / "a_file").write_text("x")
+    with pytest.raises(SystemExit) as e:
+        main(["all", "--out-dir", str(tmp_path / "a_file" / "bench")])
+    assert e.value.code == 2
+
+
 # ---------------------------------------------------------------- data that cannot work
 
 

@@ -221,21 +221,26 @@ def _import_one(bag: Path, s: BagImport) -> list[dict[str, Any]]:
 
 
 def _check_time_order(bag: Path, key: str, topic: str, msgs: list, tolerance: float) -> None:
-    """Refuse a topic whose header stamps, in recording order, fall back by more than
-    ``tolerance``: a clock jump or a replayed stretch, which sorting by stamp would weave
-    into the earlier data (small falls are publishers' reordering, sorted)."""
+    """Refuse a topic whose header stamps, in recording order, fall behind the latest
+    stamp before them by more than ``tolerance``: a clock jump or a replayed stretch,
+    which sorting by stamp would weave into the earlier data (small falls are publishers'
+    reordering, sorted). The whole stream is judged, not each step: a long run of small
+    backward steps adds up."""
     if len(msgs) < 2:
         return
     t = np.array([m[0] for m in msgs])
-    d = np.diff(t)
-    i = int(np.argmin(d))
-    if d[i] < -tolerance:
+    latest = np.maximum.accumulate(t)
+    behind = latest - t
+    i = int(np.argmax(behind))
+    if behind[i] > tolerance:
+        j = int(np.argmax(t[:i] >= latest[i]))  # the message it falls behind
         raise LogError(f"{bag}: topic {topic!r} (topics.{key}): header stamps run backwards "
-                       f"by {-d[i]:.3f} s at message {i + 1} of {len(t)} (stamp "
-                       f"{t[i]:.3f} -> {t[i + 1]:.3f} s); a clock jump or a replayed stretch, "
-                       "which sorting by time would weave into the earlier data. Fix the "
-                       "stamps or split the bag there; max_stamp_backstep_s (now "
-                       f"{tolerance:g} s) is the reordering accepted")
+                       f"by {behind[i]:.3f} s at message {i + 1} of {len(t)} (stamp "
+                       f"{t[i]:.3f} s, after {latest[i]:.3f} s at message {j + 1}); a clock "
+                       "jump or a replayed stretch, which sorting by time would weave into "
+                       "the earlier data. Fix the stamps or split the bag there; "
+                       f"max_stamp_backstep_s (now {tolerance:g} s) is the reordering "
+                       "accepted")
 
 
 def _stamp(msg: Any, t_bag: int) -> float:
