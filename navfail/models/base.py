@@ -47,10 +47,11 @@ class NavfailClassifier:
     method, each with its reason.
 
     >>> from navfail.models import RandomForestEstimator
-    >>> m = RandomForestEstimator(n_estimators=5).fit([[0.0], [1.0], [0.1], [0.9]],
-    ...                                               ["ok", "fail", "ok", "fail"])
-    >>> m.classes_.tolist(), m.predict([[0.95]]).tolist()
-    (['fail', 'ok'], ['ok'])
+    >>> X = [[0.0], [1.0], [0.1], [0.9], [0.2], [0.8]]
+    >>> y = ["clear", "failure", "clear", "failure", "clear", "failure"]
+    >>> m = RandomForestEstimator(n_estimators=25).fit(X, y)
+    >>> m.classes_.tolist(), m.predict([[0.95], [0.05]]).tolist()
+    (['clear', 'failure'], ['failure', 'clear'])
     """
 
     #: Whether ``X`` may be raw windows ``(N, w, C)`` (the 1D-conv) besides features.

@@ -14,7 +14,9 @@ potential-field controller's command is :meth:`NavigationEnv.controller_command`
 
 **Observation space.** ``Box((9,), float32)``: the five noisy range readings (m, no echo
 at the maximum range), then ``v``, ``omega``, the distance to the goal (m) and its
-bearing relative to the heading (rad).
+bearing relative to the heading (rad). Every bound is finite but the distance's upper
+one: without walls (the default world) nothing keeps the robot inside the arena, so no
+finite bound holds for every episode.
 
 **Reward.** Progress towards the goal this step (m).
 
@@ -28,7 +30,11 @@ are those of episode ``k`` of the env's seed (``k`` counts resets, or
 ``options={"episode": k}``), as the batch simulator's episode ``k``.
 
 **Episode end.** Terminated at the goal (within the goal tolerance) or, with
-``terminate_on_contact``, at contact; truncated at the config's ``max_steps``.
+``terminate_on_contact``, at contact; truncated at the config's ``max_steps`` (the
+episode's ``max_steps`` states, the reset's included: ``max_steps - 1`` steps), which is
+``env.spec.max_episode_steps`` under ``gymnasium.make``. With a config of another limit,
+give ``gymnasium.make`` that limit too (``max_episode_steps=cfg.world.max_steps - 1``):
+its time limit wraps the env from outside, so the env cannot see a shorter one.
 
 **Arguments.** ``cfg`` (a :class:`~navfail.sim.SimConfig`), ``configuration`` (one of
 its operating configurations), ``seed`` and ``render_mode`` (``None`` or
@@ -315,4 +321,5 @@ class Autopilot(_gym.Wrapper if _gym is not None else _PlainWrapper):
 #: module that registers it). Keyword arguments go to :class:`NavigationEnv`.
 ENV_ID = "navfail/Navigation-v0"
 if _gym is not None and ENV_ID not in _gym.registry:
-    _gym.register(id=ENV_ID, entry_point="navfail.sim.env:NavigationEnv")
+    _gym.register(id=ENV_ID, entry_point="navfail.sim.env:NavigationEnv",
+                  max_episode_steps=SimConfig().world.max_steps - 1)

@@ -68,6 +68,15 @@ def test_gymnasium_checker_and_registration():
     np.testing.assert_array_equal(obs, ref)
     obs2, *_ = env.step(env.unwrapped.controller_command())
     assert obs2.shape == ref.shape
+    # the registered time limit is the env's own: the same step truncates under both
+    assert env.spec.max_episode_steps == SimConfig().world.max_steps - 1
+    env.reset(seed=0)
+    n, truncated, terminated = 0, False, False
+    while not (truncated or terminated):
+        *_, terminated, truncated, _ = env.step(np.zeros(2, np.float32))  # standing still
+        n += 1
+    assert truncated and not terminated and n == env.spec.max_episode_steps
+    assert env.unwrapped.t == n  # the env's own limit, not only the wrapper's
 
 
 def test_autopilot_render_and_a_make_with_no_prior_import(tmp_path):
