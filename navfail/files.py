@@ -150,6 +150,30 @@ def write_csv(path: str | Path, rows: list[dict], fieldnames: list[str] | tuple[
     return atomic_write(path, write)
 
 
-def write_json(path: str | Path, obj: Any) -> Path:
-    """Write ``obj`` as indented JSON atomically (temporary file, then rename)."""
-    return write_text(path, json.dumps(obj, indent=2, default=jsonable) + "\n")
+def strict_json(obj: Any) -> Any:
+    """``obj`` with every number that is not finite (NaN, +-inf: a metric undefined on
+    a fold) as ``None``, so that the JSON navfail writes is strict JSON, which every
+    parser reads (``null``; Python's ``json`` would write bare ``NaN``).
+
+    >>> strict_json({"auroc": float("nan"), "hsr": [0.5, float("inf")]})
+    {'auroc': None, 'hsr': [0.5, None]}
+    """
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict_json(obj.tolist())
+    return obj
+
+
+def write_json(path: str | Path, obj: Any, strict: bool = True) -> Path:
+    """Write ``obj`` as indented JSON atomically (temporary file, then rename): strict
+    JSON, a number that is not finite written as ``null`` (:func:`strict_json`), unless
+    ``strict=False`` (a store read back only by Python, which keeps NaN as NaN)."""
+    if not strict:
+        return write_text(path, json.dumps(obj, indent=2, default=jsonable) + "\n")
+    return write_text(path, json.dumps(strict_json(obj), indent=2, default=jsonable,
+                                       allow_nan=False) + "\n")

@@ -329,7 +329,7 @@ def store_result(path: Path, res: dict[str, Any]) -> Path:
     """Write an analysis result with the SHA-256 of its canonical JSON."""
     # the hash reads the key-sorted form; the stored result keeps its order (the report's)
     digest = hashlib.sha256(_canonical(res).encode()).hexdigest()
-    return write_json(path, {"sha256": digest, "result": res})
+    return write_json(path, {"sha256": digest, "result": res}, strict=False)  # NaN kept
 
 
 def check_result_shape(res: Any, fig_dir: Path | None = None) -> None:

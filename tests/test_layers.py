@@ -21,6 +21,7 @@ FORBIDDEN = {
     "navfail.checks": ("navfail.",),
     "navfail.files": ("navfail.",),
     "navfail.channels": ("navfail.",),
+    "navfail.mission": ("navfail.",),
     # the monitor runtime is deployable alone: it drives no simulator, trains nothing and
     # reads no model code (a checkpoint becomes a monitor in navfail.training.export)
     "navfail.monitor": ("navfail.sim", "navfail.training", "navfail.report",

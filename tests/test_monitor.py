@@ -141,6 +141,46 @@ def test_streaming_equals_batch(trained):
         sm.push([1.0, 2.0])
 
 
+def test_a_mission_in_another_frame_scores_as_the_training_mission(trained):
+    """The same drive in odometry that starts at (0, 0), and in a frame turned by 30 deg
+    and shifted by (-6, +4) m: given its mission, the monitor scores it as the drive in
+    the training frame (to float32 rounding); without it, the probabilities move."""
+    import math
+
+    from navfail.monitor.streaming import StreamingMonitor
+    from navfail.sim import SimConfig, simulate
+
+    cfg = SimConfig.from_dict({"n_episodes": 2})
+    ep = simulate(cfg, 9)
+    s = ep.episode_slice(0)
+    steps = np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1),
+                            ep.readings, ep.clearance[:, None]], 1)[s].astype(np.float64)
+    ref = StreamingMonitor(trained["monitor"])
+    (sx, sy), (gx, gy) = ref.training_mission
+    want = np.array([ref.push(st).probability for st in steps])[9:]
+    a, (tx, ty) = math.radians(30.0), (-6.0, 4.0)
+    c, si = math.cos(a), math.sin(a)
+
+    def move(x, y):
+        return c * (x - sx) - si * (y - sy) + tx, si * (x - sx) + c * (y - sy) + ty
+
+    moved = steps.copy()
+    moved[:, 0], moved[:, 1] = move(steps[:, 0], steps[:, 1])
+    moved[:, 2] = np.arctan2(np.sin(steps[:, 2] + a), np.cos(steps[:, 2] + a))
+    sm = StreamingMonitor(trained["monitor"], mission=(move(sx, sy), move(gx, gy)))
+    got = np.array([sm.push(st).probability for st in moved])[9:]
+    assert np.abs(got - want).max() <= 1e-4
+    naive = StreamingMonitor(trained["monitor"])
+    wrong = np.array([naive.push(st).probability for st in moved])[9:]
+    assert np.abs(wrong - want).max() > 1e-2  # the frame matters: the mission fixes it
+    sm.set_mission(((0.0, 0.0), (18.0 * c, 18.0 * si)))  # the next goal: a new window
+    assert sm.steps_needed() == sm.window
+    with pytest.raises(ValueError, match=r"mission: the goal .* must differ from the start"):
+        sm.set_mission(((1.0, 1.0), (1.0, 1.0)))
+    with pytest.raises(ValueError, match=r"mission: .*give \(\(start_x, start_y\)"):
+        sm.set_mission((1.0, 2.0))
+
+
 def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
     from navfail.training.export import export_monitor
 

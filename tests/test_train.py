@@ -39,7 +39,10 @@ def test_every_model_trains_and_reports(model, tmp_path, capsys):
         assert k in m["aggregate"], k
     assert np.isfinite(m["aggregate"]["hsr"]["mean"])  # the test maps hold high-severity windows
     out = capsys.readouterr().out
-    assert "hsr" in out and "fold 2/5" in out
+    # one vocabulary: fold 1 is fold 1 on the console, in fold_1/ and in "fold": 1; one
+    # fold shows its values, no spread of zero
+    assert "hsr" in out and "fold 1 (of 0-4)" in out and "fold 1 of folds 0-4" in out
+    assert "+/-" not in out
 
 
 def _train_here(args, tmp_path, env, capsys, monkeypatch, name):
@@ -378,3 +381,30 @@ def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     est = LightningEstimator("mlp", max_epochs=3, patience=0, seed=0, trainer=quiet)
     est.fit_datamodule(NavDataModule(table, 0, val_fraction=0.0, weighting="adaptive"))
     np.testing.assert_allclose(est.predict_proba(x)[:, 1], mine, rtol=0, atol=1e-6)
+
+
+def test_a_guarantee_that_buys_silence_is_said_and_never_exported(tmp_path, capsys,
+                                                                   monkeypatch):
+    """CRC at an alpha above the risk of never alerting sets threshold 1: training says so
+    per fold and prints no export hint; export refuses the monitor (it could never alert:
+    it fails open) unless allow_silent=true. metrics.json is strict JSON."""
+    got = train_in_process([*TINY, "model=lr", "weighting=fixed", "calibration=crc",
+                            "calibration.alpha=0.5", "tensorboard=false",
+                            f"paths.cache_dir={tmp_path}/cache"], tmp_path / "run")
+    out = capsys.readouterr().out
+    assert all(f["threshold"] >= 1.0 for f in got["folds"])
+    assert "is at or above the risk of never alerting" in out
+    assert "export with" not in out and "none is exported without allow_silent=true" in out
+    json.loads((tmp_path / "run" / "metrics.json").read_text(),
+               parse_constant=lambda c: pytest.fail(f"bare {c} in metrics.json"))
+    ckpt = got["folds"][0]["checkpoint"]
+    code, _, err = script_in_process("export", [f"ckpt={ckpt}", f"out={tmp_path}/m.pt",
+                                                f"hydra.run.dir={tmp_path}/e"],
+                                     capsys, monkeypatch)
+    assert code == 2 and "would never alert (it fails open)" in err, err
+    assert not (tmp_path / "m.pt").exists()
+    code, _, err = script_in_process("export", [f"ckpt={ckpt}", f"out={tmp_path}/m.pt",
+                                                "allow_silent=true",
+                                                f"hydra.run.dir={tmp_path}/e2"],
+                                     capsys, monkeypatch)
+    assert code == 0 and (tmp_path / "m.pt").is_file(), err

@@ -223,3 +223,26 @@ def test_a_checkpoint_whose_ensemble_reads_other_features_than_its_record_is_ref
     onnx.save(m, str(tmp_path / "cut.monitor.onnx"))
     with pytest.raises(ConfigError, match="the scaler's feature_mean 20"):
         StreamingMonitor(tmp_path / "cut.monitor.onnx")
+
+
+def test_a_tree_checkpoint_exports_without_naming_its_format_and_is_no_monitor(
+        tmp_path, xgb_monitor, capsys, monkeypatch):
+    """A tree checkpoint has one format: ``scripts/export.py ckpt=best.trees.onnx`` picks
+    ONNX and writes ``best.monitor.onnx``; streaming the checkpoint itself names the
+    export command that makes its monitor."""
+    import shutil
+
+    from navfail.monitor.streaming import StreamingMonitor
+    from tests.conftest import script_in_process
+
+    _, ckpt, _ = xgb_monitor
+    here = tmp_path / "best.trees.onnx"
+    shutil.copyfile(ckpt, here)
+    code, out, err = script_in_process("export", [f"ckpt={here}",
+                                                  f"hydra.run.dir={tmp_path / 'run'}"],
+                                       capsys, monkeypatch)
+    assert code == 0, err
+    assert (tmp_path / "best.monitor.onnx").is_file()
+    with pytest.raises(ConfigError, match=r"is a tree checkpoint, not a monitor; make its "
+                                          r"monitor with scripts/export.py ckpt="):
+        StreamingMonitor(here)

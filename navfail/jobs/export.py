@@ -13,7 +13,7 @@ from navfail.jobs import hydra_job
 @hydra_job("export")
 def main(cfg: DictConfig) -> str:
     from navfail.files import write_json
-    from navfail.training.export import SUFFIX, export_monitor
+    from navfail.training.export import SUFFIX, default_format, export_monitor
 
     if not cfg.ckpt:
         raise ConfigError("ckpt: give the checkpoint to export, e.g. "
@@ -23,14 +23,25 @@ def main(cfg: DictConfig) -> str:
         check_path("out", cfg.out)
     if cfg.threshold is not None:
         check_threshold(cfg.threshold)
-    check_choice("format", cfg.format, SUFFIX)
+    fmt = default_format(cfg.ckpt) if cfg.format is None else cfg.format
+    check_choice("format", fmt, SUFFIX)
     check_bool("overwrite", cfg.overwrite)
-    out = Path(cfg.out) if cfg.out else Path(cfg.ckpt).with_suffix(SUFFIX[cfg.format])
-    want = SUFFIX[cfg.format].rsplit(".", 1)[-1]
+    check_bool("allow_silent", cfg.allow_silent)
+    out = Path(cfg.out) if cfg.out else _beside(Path(cfg.ckpt), SUFFIX[fmt])
+    want = SUFFIX[fmt].rsplit(".", 1)[-1]
     if out.suffix != f".{want}":
-        raise ConfigError(f"out: a {cfg.format} monitor file ends in .{want}, got {out}")
-    path = export_monitor(cfg.ckpt, out, cfg.threshold, cfg.format, overwrite=cfg.overwrite)
+        raise ConfigError(f"out: a {fmt} monitor file ends in .{want}, got {out}")
+    path = export_monitor(cfg.ckpt, out, cfg.threshold, fmt, overwrite=cfg.overwrite,
+                          allow_silent=cfg.allow_silent)
     write_json(Path(cfg.paths.output_dir) / "export.json",
-               {"ckpt": str(cfg.ckpt), "monitor": str(path), "format": cfg.format})
+               {"ckpt": str(cfg.ckpt), "monitor": str(path), "format": fmt})
     print(f"monitor written to {path}")
     return str(path)
+
+
+def _beside(ckpt: Path, suffix: str) -> Path:
+    """``<run>/fold_0/best.ckpt`` -> ``best.monitor.pt``; ``best.trees.onnx`` ->
+    ``best.monitor.onnx`` (the checkpoint's whole suffix replaced)."""
+    name = ckpt.name.removesuffix(".trees.onnx") if ckpt.name.endswith(".trees.onnx") \
+        else ckpt.stem
+    return ckpt.with_name(name + suffix)

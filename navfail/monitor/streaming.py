@@ -32,6 +32,7 @@ import numpy as np
 import torch
 
 from navfail.checks import ConfigError, brief
+from navfail.mission import MissionFrame
 from navfail.monitor.incremental import WindowStatistics, extractor_settings, window_settings
 from navfail.monitor.inputs import clean_step, fail_safe
 from navfail.monitor.meta import MonitorMeta
@@ -58,10 +59,17 @@ class StreamingMonitor:
     monitor's batch answer on the same window up to float32 rounding.
     """
 
-    def __init__(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
+    def __init__(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module,
+                 mission: tuple[Sequence[float], Sequence[float]] | None = None) -> None:
         self.tree = None
+        self.frame: MissionFrame | None = None
+        if isinstance(monitor, str | Path) and str(monitor).endswith(".trees.onnx"):
+            raise ConfigError(f"monitor: {monitor} is a tree checkpoint, not a monitor; make "
+                              f"its monitor with scripts/export.py ckpt={monitor} (it writes "
+                              "<name>.monitor.onnx) and stream that")
         if isinstance(monitor, str | Path) and str(monitor).endswith(".onnx"):
             self._init_tree(monitor)
+            self.set_mission(mission)
             return
         if isinstance(monitor, str | Path) and str(monitor).endswith(".pt2"):
             raise ConfigError(f"monitor: {monitor} is a torch.export program, which scores "
@@ -90,6 +98,37 @@ class StreamingMonitor:
         # a raw-window network reads the last w clean steps: a ring, oldest first
         self.ring = np.zeros((self.window, self.n_channels))
         self.filled = 0
+        self.set_mission(mission)
+
+    @property
+    def training_mission(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """The ``(start, goal)`` the monitor's features were trained in (metres)."""
+        fc = self.meta.feature_config or {}
+        if "start" not in fc or "goal" not in fc:
+            return None
+        return tuple(map(float, fc["start"])), tuple(map(float, fc["goal"]))
+
+    def set_mission(self, mission: tuple[Sequence[float], Sequence[float]] | None) -> None:
+        """Where the robot starts and where it goes, ``((x0, y0), (xg, yg))`` in the frame
+        of the poses it pushes (its odometry or map frame): each pose is moved into the
+        training mission's frame (:class:`navfail.mission.MissionFrame`). A new mission
+        starts a new window (:meth:`reset`). ``None``: the poses are in the training
+        frame already (:attr:`training_mission`), as the simulator's are."""
+        if mission is None:
+            self.frame = None
+        else:
+            ref = self.training_mission
+            if ref is None:
+                raise ConfigError("mission: this monitor's record names no training mission "
+                                  "(feature_config start and goal); push poses in its frame")
+            try:
+                start, goal = mission
+                self.frame = MissionFrame(start, goal, *ref)
+            except (TypeError, ValueError) as e:
+                raise ConfigError(f"mission: {e if isinstance(e, ValueError) else ''}"
+                                  " give ((start_x, start_y), (goal_x, goal_y)) in metres"
+                                  ) from None
+        self.reset()
 
     def _init_tree(self, path: str | Path) -> None:
         """A tree monitor (``*.monitor.onnx`` of XGBoost or a forest): incremental features,
@@ -168,7 +207,10 @@ class StreamingMonitor:
         if len(row) != self.n_channels:
             raise ConfigError(f"step: expected {self.n_channels} values ({self.channels}), "
                               f"got {len(row)}")
-        return clean_step(row, self.max_range, "step", self.channels)
+        row = clean_step(row, self.max_range, "step", self.channels)
+        if self.frame is not None:  # the robot's mission frame -> the training one
+            row[0], row[1], row[2] = self.frame.pose(row[0], row[1], row[2])
+        return row
 
     def reload(self, monitor: str | Path | torch.jit.ScriptModule | torch.nn.Module) -> None:
         """Swap in another monitor (a retrained one, say) without a gap in the alerts: the
@@ -180,6 +222,9 @@ class StreamingMonitor:
         The monitor a ``StreamingMonitor`` runs is the one read when it was made or last
         reloaded: replacing or deleting its file changes nothing until ``reload``."""
         fresh = StreamingMonitor(monitor)
+        if self.frame is not None:  # the same mission, in the new monitor's training frame
+            fresh.frame = MissionFrame(self.frame.start, self.frame.goal,
+                                       *(fresh.training_mission or ((0, 0), (1, 0))))
         for name in ("channels", "window", "max_range"):
             if getattr(fresh, name) != getattr(self, name):
                 raise ConfigError(f"reload: the new monitor's {name} {getattr(fresh, name)!r} "

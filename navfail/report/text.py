@@ -113,8 +113,12 @@ def format_cv_table(summary: dict) -> str:
                 if cal["method"] == "ltt" else f"FPR <= {cal['target_fpr']:g}")
         how = (f"thresholds from calibration episodes ({rule}): "
                f"{min(thr):.4f}-{max(thr):.4f}")
+    folds = [f["fold"] for f in summary["folds"]]
+    which = (f"fold {folds[0]} of folds 0-{summary['n_folds'] - 1}"
+             if len(folds) == 1 and "n_folds" in summary else f"{len(folds)} fold(s)")
     lines = [f"{summary['model']} x {summary['weighting']['scheme']} on {summary['data']} "
-             f"({summary['protocol']}, {len(summary['folds'])} fold(s), {how})"]
+             f"({summary['protocol']}, {which}, {how})"]
+    one = len(folds) == 1  # one fold: its value, no spread to show
     w = (summary.get("table_info") or {}).get("windows")
     if w:
         n = w["windows"]
@@ -129,9 +133,11 @@ def format_cv_table(summary: dict) -> str:
             continue  # collision rows only for data that has collisions
         a = agg[k]
         if k.startswith("missed"):
-            lines.append(f"  {k:<24}{a['mean']:>12,.1f} +/- {a['std']:<10,.1f}(per fold)")
+            lines.append(f"  {k:<24}{a['mean']:>12,.1f}" + (
+                "" if one else f" +/- {a['std']:<10,.1f}(per fold)"))
         else:
             note = "" if a["folds_defined"] == len(summary["folds"]) else \
                 f"  (defined in {a['folds_defined']} folds)"
-            lines.append(f"  {k:<24}{a['mean']:>12.3f} +/- {a['std']:.3f}{note}")
+            lines.append(f"  {k:<24}{a['mean']:>12.3f}" + (
+                "" if one else f" +/- {a['std']:.3f}") + note)
     return "\n".join(lines)

@@ -108,13 +108,39 @@ def make_monitor(net: torch.nn.Module, meta: MonitorMeta, scalers: FoldScalers,
 SUFFIX = {"torchscript": ".monitor.pt", "onnx": ".monitor.onnx", "export": ".monitor.pt2"}
 
 
+def default_format(ckpt: str | Path) -> str:
+    """The format a checkpoint exports to when none is named: ONNX for a tree ensemble
+    (its only format), TorchScript for a network or a rule."""
+    from navfail.monitor.trees import is_tree_checkpoint
+
+    return "onnx" if is_tree_checkpoint(ckpt) else "torchscript"
+
+
+def check_can_alert(threshold: float, where: str, allow_silent: bool = False) -> None:
+    """Refuse a monitor that can never alert: at a threshold of 1 or above no probability
+    of a scored window reaches it (only the fail-safe's 1.0 of refused input does), so
+    the monitor fails open. A calibration whose alpha is at or above the risk of never
+    alerting chooses such a threshold; ``allow_silent=True`` exports it all the same."""
+    if threshold >= 1.0 and not allow_silent:
+        raise ConfigError(
+            f"threshold: {where}'s threshold is {threshold:g}: no window's probability "
+            "reaches it, so this monitor would never alert (it fails open). Its "
+            "calibration's alpha is at or above the risk of never alerting: train with a "
+            "lower calibration.alpha (or calibration=target_fpr), give threshold=<t> "
+            "here, or pass allow_silent=true to export it anyway")
+
+
 def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = None,
-                   fmt: str = "torchscript", overwrite: bool = False) -> Path:
+                   fmt: str | None = None, overwrite: bool = False,
+                   allow_silent: bool = False) -> Path:
     """Save the checkpoint's monitor atomically to ``out`` as TorchScript (``.pt``), ONNX
     (``.onnx``) or a ``torch.export`` program (``.pt2``); see :mod:`navfail.monitor.formats`.
+    ``fmt`` None: :func:`default_format`. A monitor that can never alert is refused
+    unless ``allow_silent`` (:func:`check_can_alert`).
 
     ``out`` may not be the checkpoint itself, and an existing ``out`` is replaced only
     with ``overwrite=True`` (then atomically)."""
+    fmt = default_format(ckpt) if fmt is None else fmt
     if fmt not in SUFFIX:
         raise ConfigError(f"format: unknown {fmt!r}; allowed: {', '.join(SUFFIX)}")
     out = Path(out)
@@ -129,8 +155,14 @@ def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = 
         if fmt != "onnx":
             raise ConfigError(f"format: a tree checkpoint ({ckpt}) exports as onnx only (one "
                               f"graph of the features and the ensemble); got {fmt!r}")
+        from navfail.monitor.trees import read_tree_checkpoint
+
+        check_can_alert(float(threshold if threshold is not None else
+                              read_tree_checkpoint(ckpt)[1].get("threshold", 0.5)),
+                        str(ckpt), allow_silent)
         return export_tree_monitor(ckpt, out, threshold, overwrite)
     monitor = build_monitor(load_checkpoint(ckpt), threshold, str(ckpt))
+    check_can_alert(float(monitor.threshold), str(ckpt), allow_silent)
     if fmt != "torchscript":
         from navfail.monitor import formats
 

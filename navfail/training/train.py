@@ -18,7 +18,12 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from navfail.calibration import calibrate, check_calibration, check_crc_floor
+from navfail.calibration import (
+    calibrate,
+    check_calibration,
+    check_crc_floor,
+    realized_risk,
+)
 from navfail.checks import ConfigError, Interrupted, check_bool, check_int
 from navfail.data.load import load_table
 from navfail.files import atomic_write_bytes, write_json
@@ -211,7 +216,20 @@ def train(cfg: DictConfig) -> dict:
             res.metrics = evaluate(res.proba, res.target, res.cost, threshold, table.levels) | {
                 "latency_ms_per_sample": res.metrics["latency_ms_per_sample"]}
         m = res.metrics
-        print(f"fold {k + 1}/{cfg.n_folds}: fit {res.fit_seconds:.1f} s, HSR {m['hsr']:.3f}, "
+        if record is not None and threshold >= 1.0:  # said once per fold, before its line
+            if "alpha" in record:
+                never = realized_risk(res.extra["cal_proba"], table.cost[ci],
+                                      table.group[ci], 2.0, record.get("loss", "missed_cost"),
+                                      table.levels)
+                why = (f"calibration.alpha {record['alpha']:g} is at or above the risk of "
+                       f"never alerting ({never:.4f} on the calibration episodes)")
+            else:
+                why = f"calibration.target_fpr {record.get('target_fpr')} allows no alarm"
+            print(f"fold {k}: {why}: the threshold is 1 and this fold's monitor never "
+                  "alerts; lower calibration.alpha, or use calibration=target_fpr",
+                  flush=True)
+        print(f"fold {k} (of 0-{cfg.n_folds - 1}): fit {res.fit_seconds:.1f} s, "
+              f"HSR {m['hsr']:.3f}, "
               f"CDR {m['cdr']:.3f}, FPR {m['fpr']:.3f}, missed cost {m['missed_cost']:.0f}"
               + (f", threshold {threshold:.4f} ({_describe(record)})" if record else ""),
               flush=True)
@@ -229,6 +247,7 @@ def train(cfg: DictConfig) -> dict:
     per_fold = [{k: v for k, v in r.items() if isinstance(v, float)} for r in results]
     summary = {"model": model_name, "weighting": weighting, "data": data.get("name"),
                "protocol": protocol, "seed": cfg.seed, "threshold": cfg.threshold,
+               "n_folds": cfg.n_folds,
                "calibration": cal, "spec": asdict(spec),
                "run_key": spec.key(table_digest(table)), "folds": results,
                "aggregate": aggregate(per_fold),
@@ -237,11 +256,20 @@ def train(cfg: DictConfig) -> dict:
     print(format_cv_table(summary))
     write_json(out_dir / "metrics.json", summary)
     print(f"run folder: {out_dir}")
-    saved = [r["checkpoint"] for r in results if r["checkpoint"]]
+    saved = [r for r in results if r["checkpoint"]]
     if saved:  # Lightning models, rules and tree ensembles
-        print(f"checkpoints: {Path(saved[0]).parent.parent} (fold_<k>/{Path(saved[0]).name}; "
-              f"export with scripts/export.py ckpt={saved[0]}"
-              + (" format=onnx)" if saved[0].endswith(".onnx") else ")"))
+        where = f"checkpoints: {Path(saved[0]['checkpoint']).parent.parent} (fold_<k>/" \
+                f"{Path(saved[0]['checkpoint']).name})"
+        exportable = table.info.get("feature_config") is not None
+        loud = [r for r in saved if r["threshold"] < 1.0]
+        if not exportable:  # the UCI recording: no channels, so no monitor to export
+            print(f"{where}; not exportable: trained on {data.get('name')} data, which has no "
+                  "monitor channels (only simulated data or episode logs export)")
+        elif not loud:
+            print(f"{where}; no fold's monitor can alert (threshold >= 1), so none is "
+                  "exported without allow_silent=true")
+        else:
+            print(f"{where}; export with scripts/export.py ckpt={loud[0]['checkpoint']}")
     return summary
 
 

@@ -65,16 +65,15 @@ def _cl_row(r: dict) -> dict:
 def closed_loop(ctx: Context) -> dict[str, Any]:
     """Beyond the paper: learned monitors against the hand rules in the loop, on seen and
     held-out maps; the report shows the baselines, the Pareto sets and the verdict."""
-    import json
 
-    from study.closed_loop import closed_loop_experiment
+    from study.closed_loop.experiment import run_closed_loop
 
     cfg = closed_loop_config(ctx.cfg)
     out = ctx.fig_dir / "closed_loop"
     out.mkdir(parents=True, exist_ok=True)
-    records = closed_loop_experiment(cfg, out)
+    stored = run_closed_loop(cfg, out)  # as computed (closed_loop.json writes NaN as null)
+    records = stored["records"]
     copy_file(out / "closed_loop.png", ctx.fig_dir / "closed_loop.png")
-    stored = json.loads((out / "closed_loop.json").read_text())
     verdict = stored["verdict"]
     round_rows = [row({"round": r["round"]}, {
         "training_windows": cell(r["training_windows"]),

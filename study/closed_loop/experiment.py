@@ -505,7 +505,7 @@ def write_example_bags(folder: Path, sim_cfg: SimConfig, s: ClosedLoopSettings,
     return out
 
 
-def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
+def run_closed_loop(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     """Every condition under every policy, on the same unseen episodes, on seen and
     held-out maps; writes closed_loop.{json,csv,md,png} and the per-episode outcomes."""
     sim_cfg, params = check_config(cfg)
@@ -575,12 +575,13 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
               f"{r['no_collision_ahead']:.3f}, clearance opening in "
               f"{r['clearance_opening']:.3f}, median clearance "
               f"{r['median_clearance_m']:.2f} m", flush=True)
-    write_json(out_dir / "closed_loop.json", {
+    stored = {
         "records": records, "monitors": monitors, "verdict": verdict,
         "adapt": None if adapt is None else adapt["rounds"], "examples": examples,
         "responds_to": responds_to,
         "settings": dataclasses.asdict(s), "train_seconds": t_train,
-        "wall_time_s": time.perf_counter() - t0})
+        "wall_time_s": time.perf_counter() - t0}
+    write_json(out_dir / "closed_loop.json", stored)  # strict JSON: NaN as null
     np.savez_compressed(out_dir / "closed_loop_episodes.npz", **{
         k.replace("/", "__"): v for k, v in episodes.items()})
     write_csv(out_dir / "closed_loop.csv", records, COLUMNS)
@@ -589,4 +590,9 @@ def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any
                                                            or r["kind"] in ("none", "always")])
                + "\n\n" + verdict["text"] + "\n")
     frontier_figure(main, out_dir / "closed_loop.png")
-    return records
+    return stored
+
+
+def closed_loop_experiment(cfg: DictConfig, out_dir: Path) -> list[dict[str, Any]]:
+    """:func:`run_closed_loop`'s records (one per condition, map set and time limit)."""
+    return run_closed_loop(cfg, out_dir)["records"]
