@@ -238,7 +238,7 @@ def test_a_tree_checkpoint_exports_without_naming_its_format_and_is_no_monitor(
     _, ckpt, _ = xgb_monitor
     here = tmp_path / "best.trees.onnx"
     shutil.copyfile(ckpt, here)
-    code, out, err = script_in_process("export", [f"ckpt={here}",
+    code, _, err = script_in_process("export", [f"ckpt={here}",
                                                   f"hydra.run.dir={tmp_path / 'run'}"],
                                        capsys, monkeypatch)
     assert code == 0, err
