@@ -408,3 +408,23 @@ def test_a_guarantee_that_buys_silence_is_said_and_never_exported(tmp_path, caps
                                                 f"hydra.run.dir={tmp_path}/e2"],
                                      capsys, monkeypatch)
     assert code == 0 and (tmp_path / "m.pt").is_file(), err
+
+
+def test_the_run_folder_keeps_what_the_console_showed(tmp_path, script_env, capsys,
+                                                      monkeypatch):
+    """``train.log`` holds what was printed (the folds and the final table), and
+    ``summary.md`` the table; no job leaves its log file empty."""
+    code, out, err = script_in_process(
+        "train", [*TINY, "model=lr", "n_folds=2", "tensorboard=false",
+                  f"hydra.run.dir={tmp_path}/run", f"paths.checkpoint_dir={tmp_path}/ckpt"],
+        capsys, monkeypatch, script_env)
+    assert code == 0, err
+    log = (tmp_path / "run" / "train.log").read_text()
+    assert "fold 1 (of 0-1)" in log and "missed_cost" in log and "run folder:" in log
+    summary = (tmp_path / "run" / "summary.md").read_text()
+    assert "hsr" in summary and "+/-" in summary
+    code, _, err = script_in_process("simulate", ["data.n_episodes=5",
+                                                  f"hydra.run.dir={tmp_path}/sim"],
+                                     capsys, monkeypatch, script_env)
+    assert code == 0, err
+    assert (tmp_path / "sim" / "simulate.log").stat().st_size > 0

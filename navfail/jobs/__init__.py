@@ -11,8 +11,10 @@ runs on it directly, as a Hydra main does; a job that reads Hydra's runtime sett
 
 from __future__ import annotations
 
+import contextlib
 import functools
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +32,8 @@ def hydra_job(config_name: str, config_dir: Callable[[], Path] | None = None
 
         @functools.wraps(fn)
         def task(cfg: DictConfig) -> Any:
-            return run_validated(lambda: fn(cfg))
+            with console_to_log():
+                return run_validated(lambda: fn(cfg))
 
         @functools.wraps(fn)
         def main(cfg: DictConfig | None = None) -> Any:
@@ -45,3 +48,44 @@ def hydra_job(config_name: str, config_dir: Callable[[], Path] | None = None
         return main
 
     return wrap
+
+
+class _Tee:
+    """A stream that writes to the console and to the run's log file."""
+
+    def __init__(self, console: Any, log: Any) -> None:
+        self.console, self.log = console, log
+
+    def write(self, text: str) -> int:
+        self.log.write(text)
+        return self.console.write(text)
+
+    def flush(self) -> None:
+        self.log.flush()
+        self.console.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.console, name)
+
+
+@contextlib.contextmanager
+def console_to_log() -> Iterator[None]:
+    """What the job prints, on stdout and stderr, also goes to ``<run folder>/<job>.log``,
+    the file Hydra's logging writes (one record of the run beside its outputs). Outside a
+    Hydra run (a job called with a config) nothing is copied."""
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
+        hc = HydraConfig.get()
+        path = Path(hc.runtime.output_dir) / f"{hc.job.name}.log"
+    except ValueError:  # no Hydra run
+        yield
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", buffering=1) as log:
+        out, err = sys.stdout, sys.stderr
+        sys.stdout, sys.stderr = _Tee(out, log), _Tee(err, log)
+        try:
+            yield
+        finally:
+            sys.stdout, sys.stderr = out, err

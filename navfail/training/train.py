@@ -26,7 +26,7 @@ from navfail.calibration import (
 )
 from navfail.checks import ConfigError, Interrupted, check_bool, check_int
 from navfail.data.load import load_table
-from navfail.files import atomic_write_bytes, write_json
+from navfail.files import atomic_write_bytes, write_json, write_text
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.models.checkpoints import read_checkpoint
 from navfail.models.factory import TREE_TARGETS, exports_monitor, is_lightning
@@ -253,8 +253,10 @@ def train(cfg: DictConfig) -> dict:
                "aggregate": aggregate(per_fold),
                "wall_time_s": time.perf_counter() - t_start,
                "n_samples": len(table), "table_info": table.info}
-    print(format_cv_table(summary))
+    table_text = format_cv_table(summary)
+    print(table_text)
     write_json(out_dir / "metrics.json", summary)
+    write_text(out_dir / "summary.md", f"```\n{table_text}\n```\n")  # the console's table
     print(f"run folder: {out_dir}")
     saved = [r for r in results if r["checkpoint"]]
     if saved:  # Lightning models, rules and tree ensembles
