@@ -320,6 +320,13 @@ def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_
     assert code == 0, err
     assert "2 episode(s)" in stdout and out.exists()
     assert "severity" in pq.read_schema(out).names
+    # the label source in one line: every topic the labels read is named
+    assert f"near-miss and collision from the clearance topic {TOPICS['clearance']}" in stdout
+    code, stdout, _ = script_in_process("import_bag", [f"bags={bag}", f"out={tmp_path}/b.parquet",
+                                                       "bag.topics.odom=/odom"],
+                                        capsys, monkeypatch, script_env)
+    assert code == 0 and "from the ranges (no clearance topic)" in stdout
+    assert "goal from the last pose (no goal or path topic)" in stdout
     code, _, err = script_in_process("replay", [f"monitor={log_monitor}", f"log={out}",
                                                 f"hydra.run.dir={tmp_path / 'replay'}"],
                                      capsys, monkeypatch, script_env)

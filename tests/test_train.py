@@ -414,7 +414,7 @@ def test_the_run_folder_keeps_what_the_console_showed(tmp_path, script_env, caps
                                                       monkeypatch):
     """``train.log`` holds what was printed (the folds and the final table), and
     ``summary.md`` the table; no job leaves its log file empty."""
-    code, out, err = script_in_process(
+    code, _, err = script_in_process(
         "train", [*TINY, "model=lr", "n_folds=2", "tensorboard=false",
                   f"hydra.run.dir={tmp_path}/run", f"paths.checkpoint_dir={tmp_path}/ckpt"],
         capsys, monkeypatch, script_env)

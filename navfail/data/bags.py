@@ -122,6 +122,29 @@ def _is_bag(p: Path) -> bool:
     return p.is_file() and p.suffix in (".bag", ".db3", ".mcap")
 
 
+def label_source(settings: BagImport) -> str:
+    """One line saying what the labels of a bag import read, from its topic settings: a
+    topic left out changes the labels without an error (the ranges stand in for the
+    clearance, the start-goal line for the planned path, the last pose for the goal).
+
+    >>> print(label_source(BagImport()).replace("; ", ";\\n"))
+    labels: near-miss and collision from the ranges (no clearance topic), no contact topic;
+    path deviation from the start-goal line (no path topic);
+    goal from the last pose (no goal or path topic)
+    """
+    t = {k: v for k, v in settings.topics.items() if v}
+    near = (f"the clearance topic {t['clearance']}" if "clearance" in t
+            else "the ranges (no clearance topic)")
+    contact = (f"contact from {t['contact']}" if "contact" in t else "no contact topic")
+    path = (f"the planned path {t['path']}" if "path" in t
+            else "the start-goal line (no path topic)")
+    goal = (f"the goal topic {t['goal']}" if "goal" in t else
+            f"the path's end ({t['path']})" if "path" in t else
+            "the last pose (no goal or path topic)")
+    return (f"labels: near-miss and collision from {near}, {contact}; path deviation from "
+            f"{path}; goal from {goal}")
+
+
 def import_bags(path: str | Path, settings: BagImport,
                 thresholds: Labels | None = None, workers: int = 1) -> EpisodeLog:
     """Every bag under ``path`` as one episode log; episode ids are ``<bag name>`` or

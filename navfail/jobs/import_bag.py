@@ -12,7 +12,7 @@ from navfail.jobs import hydra_job
 
 @hydra_job("import_bag")
 def main(cfg: DictConfig) -> str:
-    from navfail.data.bags import BagImport, import_bags, severity_counts
+    from navfail.data.bags import BagImport, import_bags, label_source, severity_counts
     from navfail.data.logs import Labels, check_log_target, write_log
     from navfail.files import write_json
 
@@ -25,6 +25,7 @@ def main(cfg: DictConfig) -> str:
     out = check_log_target(check_path("out", cfg.out), overwrite)
     settings = BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
     th = Labels.from_dict(OmegaConf.to_container(cfg.labels, resolve=True), "labels")
+    print(label_source(settings), flush=True)
     log = import_bags(cfg.bags, settings, th, workers=workers)
     path = write_log(out, log, overwrite=overwrite)
     counts = severity_counts(log)
