@@ -59,6 +59,9 @@ from study.report.reproduction import (
 )
 
 log = logging.getLogger(__name__)
+#: What the quick profile's report and console say first.
+QUICK_BANNER = ("quick profile: for trying the pipeline, not for conclusions (a few hundred "
+                "episodes, 3 folds, few trees and epochs)")
 
 #: bump when an analysis's output changes meaning, so stored results are recomputed
 RESULTS_VERSION = 2  # 2: results stored with their content hash
@@ -402,10 +405,12 @@ def reproduce(cfg: DictConfig) -> Path:
     launcher = LauncherSettings.from_dict(c["launcher"])
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     seeds = [int(s) for s in c.get("layout_seeds") or []]
-    meta = {"command": "python scripts/reproduce.py" + "".join(
+    meta = {"command": "python -m study.reproduce" + "".join(
                 f" {a}" for a in sys.argv[1:] if not a.startswith("hydra.")),
             "profile": c.get("profile_name", "default"), "seed": c["seed"],
             "n_folds": c["n_folds"]}
+    if meta["profile"] == "quick":
+        meta["banner"] = QUICK_BANNER
     if len(seeds) > 1:
         per_seed, judged_per_seed = {}, {}
         configs = {s: over_seeds.with_layout_seed(c, s) for s in seeds}
@@ -474,6 +479,12 @@ def reproduce(cfg: DictConfig) -> Path:
             copy_file(f, docs / fig_rel / f.name)
         write_text(docs / report_name, render(results, judged, sections(), meta, fig_rel,
                                               GAIN_RULE, RULE_CHANGES, rules))
+    profile = meta.get("profile", "default")
+    for v in judged:  # the verdicts, each with the profile it was judged on
+        print(f"[reproduce] {v['status']} ({profile} profile): {v['claim'][:80]}",
+              flush=True)
+    if profile == "quick":
+        print(f"[reproduce] {QUICK_BANNER}", flush=True)
     print(f"report: {out_dir / report_name}")
     return out_dir
 

@@ -102,6 +102,14 @@ def test_quick_profile_end_to_end_and_resume(quick, tmp_path, script_env, capsys
     out = quick["out"]
     md = (out / "REPRODUCTION.md").read_text()
     assert_report(md, RUN_SECTIONS)
+    # the quick profile says at the top that it is not for conclusions, and each verdict
+    # printed names the profile it was judged on
+    assert md.splitlines()[2].startswith("> **quick profile: for trying the pipeline, not "
+                                         "for conclusions")
+    assert "Judged on the `quick` profile" in md
+    assert re.search(r"\[reproduce\] (holds|does not hold|holds partly|not tested|"
+                     r"operating-point effect|varies by seed) \(quick profile\): ",
+                     quick["stdout"])
     for fig in ("figure1", "figure2", "frontier", "lambda", "closed_loop", "guarantees"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
     # conformal risk control: the tidy table, and the guarantee on the quick data
