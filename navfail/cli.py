@@ -221,3 +221,47 @@ class SettingsCheck(Callback):
         except ConfigError as e:
             print(f"error: {bounded(str(e))}", file=sys.stderr)
             sys.exit(2)
+
+
+#: The columns of a sweep's table: what each run was, then its mean metrics.
+SWEEP_METRICS = ("hsr", "cdr", "cw_f1", "fpr", "auroc", "missed_cost")
+
+
+class SweepSummary(Callback):
+    """Hydra callback: a sweep of ``scripts/train.py`` (``-m``) ends with one table over
+    its runs, printed and written to the sweep folder as ``sweep_summary.md`` and
+    ``.csv`` (each run's mean over its folds, from its ``metrics.json``). Jobs that write
+    no ``metrics.json`` add nothing."""
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        import json
+
+        from navfail.files import write_csv, write_text
+
+        sweep = Path(str(config.hydra.sweep.dir))
+        rows = []
+        for job in sorted((p for p in sweep.iterdir() if p.is_dir() and p.name.isdigit()),
+                          key=lambda p: int(p.name)) if sweep.is_dir() else []:
+            f = job / "metrics.json"
+            if not f.is_file():
+                continue
+            m = json.loads(f.read_text())
+            agg = m.get("aggregate") or {}
+            rows.append({"job": int(job.name), "model": m.get("model"),
+                         "weighting": (m.get("weighting") or {}).get("scheme"),
+                         "data": m.get("data"), "folds": len(m.get("folds") or []),
+                         **{k: (agg.get(k) or {}).get("mean") for k in SWEEP_METRICS}})
+        if not rows:
+            return
+        head = ["job", "model", "weighting", "data", "folds", *SWEEP_METRICS]
+
+        def fmt(v: Any) -> str:
+            return "-" if v is None else f"{v:.3f}" if isinstance(v, float) else str(v)
+
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(fmt(r[k]) for k in head) + " |" for r in rows]
+        table = "\n".join(lines)
+        write_text(sweep / "sweep_summary.md", f"Means over each run's folds.\n\n{table}\n")
+        write_csv(sweep / "sweep_summary.csv", rows, head)
+        print(f"sweep of {len(rows)} runs (means over folds; {sweep / 'sweep_summary.md'}):")
+        print(table)

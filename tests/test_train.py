@@ -1,5 +1,6 @@
 """End to end: scripts/train.py on a few dozen episodes, every model, real configs."""
 
+import csv
 import json
 import subprocess
 from pathlib import Path
@@ -194,7 +195,7 @@ def test_script_exit_codes_and_one_line_errors(args, code, message, tmp_path, sc
 
 def test_multirun_sweeps(tmp_path, script_env, capsys, monkeypatch):
     # Hydra's basic launcher runs the jobs one after the other, here in this process
-    code, _, err = script_in_process(
+    code, out, err = script_in_process(
         "train", ["-m", *TINY, "model=lr", "weighting=class_balanced,fixed", "fold=0",
                   "tensorboard=false", f"hydra.sweep.dir={tmp_path}/sweep",
                   f"paths.checkpoint_dir={tmp_path}/ckpt"], capsys, monkeypatch, script_env)
@@ -202,6 +203,13 @@ def test_multirun_sweeps(tmp_path, script_env, capsys, monkeypatch):
     runs = sorted((tmp_path / "sweep").glob("*/metrics.json"))
     assert [json.loads(p.read_text())["weighting"]["scheme"] for p in runs] == [
         "class_balanced", "fixed"]
+    # the sweep ends with one table over its runs, printed and in the sweep folder
+    hsr = [json.loads(p.read_text())["aggregate"]["hsr"]["mean"] for p in runs]
+    assert "sweep of 2 runs" in out
+    table = (tmp_path / "sweep" / "sweep_summary.md").read_text()
+    assert f"| 1 | lr | fixed | sim | 1 | {hsr[1]:.3f} |" in table
+    with open(tmp_path / "sweep" / "sweep_summary.csv") as f:
+        assert [r["weighting"] for r in csv.DictReader(f)] == ["class_balanced", "fixed"]
     # each job keeps its own checkpoint folder (sweep name + job number); LR has one too
     ckpts = [json.loads(p.read_text())["folds"][0]["checkpoint"] for p in runs]
     assert all(ckpts) and len({Path(c).parent for c in ckpts}) == 2

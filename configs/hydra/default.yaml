@@ -10,3 +10,6 @@ callbacks:
   # the plugin would refuse mid-sweep
   settings_check:
     _target_: navfail.cli.SettingsCheck
+  # a sweep of scripts/train.py ends with one table over its runs (sweep_summary.md/.csv)
+  sweep_summary:
+    _target_: navfail.cli.SweepSummary
