@@ -650,3 +650,13 @@ def test_a_checkpoint_without_the_whole_monitor_record_is_refused_by_field(train
     with pytest.raises(ConfigError, match="no fold scalers"):
         export_monitor(old, tmp_path / "m.pt")
     assert not (tmp_path / "m.pt").exists()
+
+
+def test_an_onnx_export_is_quiet_where_nothing_is_wrong(trained, tmp_path, capfd):
+    """torch's exporter warns once per torchvision operator when torchvision is not
+    installed (a monitor uses none); navfail's export keeps them out of the console."""
+    from navfail.training.export import export_monitor
+
+    export_monitor(trained["ckpt"], tmp_path / "m.monitor.onnx", fmt="onnx")
+    out, err = capfd.readouterr()
+    assert "torchvision" not in out + err, err[-2000:]

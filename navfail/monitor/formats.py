@@ -83,6 +83,9 @@ def load_program(path: str | Path) -> tuple[Callable, dict]:
 #: Loggers of torch's ONNX exporter that report every pass at INFO (about 60 lines of
 #: initializer deduplication per monitor): kept to warnings while navfail exports
 _EXPORTER_LOGGERS = ("onnx_ir", "onnxscript")
+#: The exporter's registry warns once per torchvision operator when torchvision is not
+#: installed (it registers their ONNX forms); a monitor uses none of them: kept to errors
+_REGISTRY_LOGGER = "torch.onnx._internal.exporter._registration"
 
 
 def onnx_model(module: nn.Module, example: Tensor, output_names: list[str],
@@ -91,12 +94,15 @@ def onnx_model(module: nn.Module, example: Tensor, output_names: list[str],
     dynamic, by torch's exporter (``dynamo=True``)."""
     quiet = [logging.getLogger(n) for n in _EXPORTER_LOGGERS]
     before = [q.level for q in quiet]
+    registry = logging.getLogger(_REGISTRY_LOGGER)
+    registry_level = registry.level
     # torch 2.13's own ONNX exporter trips pytree's LeafSpec deprecation internally
     with torch.no_grad(), warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=r"`isinstance\(treespec, LeafSpec\)`",
                                 category=FutureWarning)
         for q in quiet:
             q.setLevel(max(q.getEffectiveLevel(), logging.WARNING))
+        registry.setLevel(logging.ERROR)
         try:
             prog = torch.onnx.export(module, (example,), dynamo=True, input_names=["raw"],
                                      output_names=output_names,
@@ -105,6 +111,7 @@ def onnx_model(module: nn.Module, example: Tensor, output_names: list[str],
         finally:
             for q, level in zip(quiet, before, strict=True):
                 q.setLevel(level)
+            registry.setLevel(registry_level)
     return prog.model_proto
 
 
