@@ -652,11 +652,15 @@ def test_a_checkpoint_without_the_whole_monitor_record_is_refused_by_field(train
     assert not (tmp_path / "m.pt").exists()
 
 
-def test_an_onnx_export_is_quiet_where_nothing_is_wrong(trained, tmp_path, capfd):
-    """torch's exporter warns once per torchvision operator when torchvision is not
-    installed (a monitor uses none); navfail's export keeps them out of the console."""
-    from navfail.training.export import export_monitor
-
-    export_monitor(trained["ckpt"], tmp_path / "m.monitor.onnx", fmt="onnx")
-    out, err = capfd.readouterr()
-    assert "torchvision" not in out + err, err[-2000:]
+@pytest.mark.slow  # in .ci/run (make test-all), not make test: a second interpreter
+def test_an_onnx_export_is_quiet_where_nothing_is_wrong(trained, tmp_path):
+    """torch's exporter warns once per process per torchvision operator when torchvision
+    is not installed (a monitor uses none); navfail's export keeps them out of the
+    console (a fresh interpreter: the warnings come once per process)."""
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "export.py"),
+                        f"ckpt={trained['ckpt']}", f"out={tmp_path / 'm.monitor.onnx'}",
+                        "format=onnx", f"hydra.run.dir={tmp_path}/run"],
+                       capture_output=True, text=True, env=trained["env"], cwd=ROOT,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "torchvision" not in r.stdout + r.stderr, r.stderr[-2000:]
