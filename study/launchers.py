@@ -229,6 +229,18 @@ def _run_task(task: Task, threads: int, log_level: int | None = None
     return name, time.perf_counter() - t0, records
 
 
+def _to_log_files(record: logging.LogRecord) -> None:
+    """Hand a worker's record to this process's file handlers (the run's log) only: the
+    console shows one line per task, in the order the tasks are collected, not every
+    fold line of every worker with its own time stamp."""
+    logger: logging.Logger | None = logging.getLogger(record.name)
+    while logger is not None:
+        for h in logger.handlers:
+            if isinstance(h, logging.FileHandler) and record.levelno >= h.level:
+                h.handle(record)
+        logger = logger.parent if logger.propagate else None
+
+
 @contextlib.contextmanager
 def _kept_records(level: int | None) -> Iterator[list[logging.LogRecord]]:
     """The records of navfail's loggers at ``level`` or above while the body runs, made
@@ -310,8 +322,8 @@ class Engine:
             if k not in self._collected:
                 try:
                     name, sec, records = self._result(self._jobs[k])
-                    for record in records:  # a worker's log, into this process's handlers
-                        logging.getLogger(record.name).handle(record)
+                    for record in records:  # a worker's log, into the run's log file
+                        _to_log_files(record)
                     self._collected[k] = None
                     self.report(f"[reproduce]   {len(self._collected)}/{len(self._jobs)} "
                                 f"{name}: {sec:.1f} s")

@@ -234,6 +234,12 @@ def test_closed_loop_script(tmp_path, script_env, capsys, monkeypatch):
     assert [r["kind"] for r in out["records"][:7]] == ["none", "always", "oracle", "learned",
                                                       "learned", "rule", "rule"]
     assert "rules fixed before the run" in out["verdict"]["text"]
+    # it ends with the verdict it reached, and its Markdown says it as a table
+    assert stdout.strip().splitlines()[-1].startswith(
+        f"Verdict: **{out['verdict']['status']}** on ")
+    md = (tmp_path / "run" / "closed_loop.md").read_text()
+    assert "## Verdict" in md and "| success floor |" in md
+    assert max(len(line) for line in md.splitlines()) < 1000
     assert [r["round"] for r in out["adapt"]] == [0, 1]  # on-policy retraining, one round
     assert out["adapt"][1]["on_policy_windows"] > 0
     for r in out["adapt"]:  # the time on split by the counterfactual label of each tick

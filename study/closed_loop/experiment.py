@@ -56,7 +56,7 @@ from study.closed_loop.lockstep import (
     summarize,
 )
 from study.closed_loop.verdict import CLOSED_LOOP_RULES, closed_loop_verdict
-from study.report.closed_loop import frontier_figure, markdown_table, row_text
+from study.report.closed_loop import frontier_figure, markdown_table, row_text, verdict_table
 
 COLUMNS = ("name", "kind", "model", "weighting", "point", "threshold", "target_fpr",
            "offline_fpr", "policy", "maps", "max_steps", "episodes", "episodes_in_contact",
@@ -588,7 +588,8 @@ def run_closed_loop(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     main = [r for r in records if r["max_steps"] == s.max_steps]
     write_text(out_dir / "closed_loop.md", markdown_table([r for r in main if r["pareto"]
                                                            or r["kind"] in ("none", "always")])
-               + "\n\n" + verdict["text"] + "\n")
+               + "\n\n## Verdict\n\n" + verdict_table(verdict) + "\n\n## Rules\n\n"
+               + "\n".join(f"- {r}" for r in CLOSED_LOOP_RULES) + "\n")
     frontier_figure(main, out_dir / "closed_loop.png")
     return stored
 

@@ -33,6 +33,36 @@ def markdown_table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def verdict_table(verdict: dict) -> str:
+    """The closed loop's verdict as Markdown: one row per map set, time limit and
+    success-rate floor (the pair compared on the judging episodes and who wins), then
+    the verdict in one sentence."""
+    lines = ["| maps | limit | success floor | best learned | best rule | contacts learned "
+             "| contacts rule | difference (95 % CI) | winner |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    who = {"first": "learned", "second": "rules", "neither": "neither"}
+    for g in verdict.get("groups", []):
+        for f in g["floors"]:
+            q = f["q1"]
+            if q is None:
+                lines.append(f"| {g['maps']} | {g['max_steps']} | {f['floor']:g} | - | - | - "
+                             "| - | no comparison | - |")
+                continue
+            lines.append(f"| {g['maps']} | {g['max_steps']} | {f['floor']:g} | "
+                         f"{q['first']} ({q['first_policy']}) | {q['second']} "
+                         f"({q['second_policy']}) | {q['first_contacts']:.1f} | "
+                         f"{q['second_contacts']:.1f} | {q['diff']:+.1f} ({q['lo']:+.1f} to "
+                         f"{q['hi']:+.1f}) | {who[q['winner']]} |")
+    return "\n".join(lines) + "\n\n" + verdict_sentence(verdict)
+
+
+def verdict_sentence(verdict: dict) -> str:
+    """The headline in one sentence: its status and the floors each side wins."""
+    return (f"Verdict: **{verdict['status']}** on {verdict['headline_maps']} maps: the "
+            f"learned monitor wins at {verdict['learned_wins']} success-rate floor(s), the "
+            f"rules at {verdict['rule_wins']}.")
+
+
 def frontier_figure(records: list[dict], path: Path) -> None:
     """Contacts against goal rate and against time to goal, every condition, Pareto set
     highlighted."""
