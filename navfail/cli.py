@@ -179,6 +179,55 @@ def check_ray_address(field: str, address: Any, timeout_s: float = 3.0) -> None:
                           "is the Ray cluster running there?") from None
 
 
+def unknown_override(config_dir: Path, config_name: str, argv: list[str]) -> str | None:
+    """The first ``key=value`` override whose top-level key the job's config does not
+    have, with the settings it may have meant (``n_episodes=300`` for train: did you mean
+    ``data.n_episodes``?), as one line; None when every key is known. Hydra's own message
+    names neither the job's settings nor a near one."""
+    import difflib
+
+    import yaml
+
+    primary = yaml.safe_load((config_dir / f"{config_name}.yaml").read_text()) or {}
+    known = set(primary) - {"defaults"}
+    for d in primary.get("defaults") or []:
+        if isinstance(d, dict):
+            for k in d:
+                known.add(k.removeprefix("override ").lstrip("/").split("@")[-1]
+                          .split("/")[0].split(".")[0])
+        elif isinstance(d, str):
+            known.add(d.split("@")[-1].split("/")[0])
+    bad = None
+    for a in argv:
+        if a.startswith(("-", "+", "~")) or "=" not in a:
+            continue
+        key = a.split("=", 1)[0]
+        if "/" in key or key.startswith("hydra.") or key.split(".")[0] in known:
+            continue
+        bad = key
+        break
+    if bad is None:
+        return None
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(str(config_dir), version_base="1.3"):
+        cfg = OmegaConf.to_container(compose(config_name), resolve=False)
+
+    def paths(d: Any, pre: str = "") -> list[str]:
+        out = []
+        for k, v in (d.items() if isinstance(d, dict) else ()):
+            out.append(pre + str(k))
+            out += paths(v, f"{pre}{k}.")
+        return out
+
+    every = paths(cfg)
+    leaf = bad.split(".")[-1]
+    near = [p for p in every if p.endswith("." + bad) or p.split(".")[-1] == leaf]
+    near += difflib.get_close_matches(bad, [p for p in every if p not in near], n=2)
+    hint = f"; did you mean {' or '.join(near[:3])}?" if near else ""
+    return f"{bad}: unknown setting of {config_name}{hint}"
+
+
 def check_new_top_level_keys(overrides: list[str], config: DictConfig) -> None:
     """Refuse ``+name=value`` that adds a top-level setting the job does not have: the job
     would never read it (a typo of a real setting, usually). Nested additions

@@ -998,3 +998,18 @@ def test_a_run_folder_under_a_file_is_one_line_before_any_work(job, tmp_path, ca
     assert code == 2, err[-2000:]
     assert "hydra.run.dir: cannot make the folder" in err and "is a file" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("job, arg, message", [
+    ("train", "n_episodes=300", "n_episodes: unknown setting of train; did you mean "
+                                "data.n_episodes?"),
+    ("train", "modle=lr", "modle: unknown setting of train; did you mean model?"),
+    ("reproduce", "n_episodes=3", "did you mean data.sim.n_episodes"),
+])
+def test_a_setting_the_job_lacks_names_the_one_meant(job, arg, message, capsys,
+                                                     monkeypatch):
+    """One spelling for one idea: a size given at the wrong level (``n_episodes=`` for
+    ``data.n_episodes=``) or a typo is one line naming the settings it may have meant."""
+    code, _, err = script_in_process(job, [arg], capsys, monkeypatch)
+    assert code == 2 and message in err, err[-1000:]
+    assert "Traceback" not in err

@@ -41,7 +41,12 @@ def hydra_job(config_name: str, config_dir: Callable[[], Path] | None = None
                 return task(cfg)
             import hydra
 
+            from navfail.cli import unknown_override
+
             folder = (config_dir or configs_dir)()
+            if (why := unknown_override(folder, config_name, sys.argv[1:])) is not None:
+                print(f"error: {why}", file=sys.stderr)
+                sys.exit(2)
             return hydra.main(version_base="1.3", config_path=str(folder),
                               config_name=config_name)(task)()
 
