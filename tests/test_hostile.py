@@ -783,7 +783,7 @@ def test_replay_of_200_bags_runs_in_the_memory_of_one(trained, tmp_path):
     ("train", ["+foo=1"], "foo: unknown setting; allowed: calibration, ckpt_path"),
     ("train", ["tensorboard=maybe"], "tensorboard: must be true or false, got 'maybe'"),
     ("train", ["save_checkpoints=2"], "save_checkpoints: must be true or false, got 2"),
-    ("export", ["+foo=1"], "foo: unknown setting; allowed: ckpt, format, out"),
+    ("export", ["+foo=1"], "foo: unknown setting; allowed: allow_silent, ckpt, format, out"),
     ("closed_loop", ["+weighting_params.fixed.lam=-5"],
      "weighting_params.fixed.lam: must be a finite number >= 0, got -5"),
 ])

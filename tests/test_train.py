@@ -317,7 +317,11 @@ def test_conformal_calibration_sets_exports_and_refuses(tmp_path, capsys):
     assert rec["n_calibration_episodes"] == 16  # half of the 32 training episodes
     assert rec["bound"] <= 0.1 and fold["threshold"] == rec["threshold"]
     assert "CRC alpha 0.1" in capsys.readouterr().out
-    mon = load_script(export_monitor(fold["checkpoint"], tmp_path / "m.pt"))
+    if fold["threshold"] >= 1.0:  # a guarantee met by never alerting: not without a word
+        with pytest.raises(ConfigError, match="would never alert"):
+            export_monitor(fold["checkpoint"], tmp_path / "m.pt")
+    mon = load_script(export_monitor(fold["checkpoint"], tmp_path / "m.pt",
+                                     allow_silent=True))
     meta = json.loads(mon.metadata)
     assert mon.threshold == meta["threshold"] == fold["threshold"]
     assert meta["calibration"]["alpha"] == 0.1
