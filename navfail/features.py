@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from navfail.channels import FRONT_SENSOR, MAX_RANGE, N_BEAMS
 from navfail.checks import ConfigError
 
 FEATURE_NAMES = (
@@ -104,7 +105,8 @@ class FeatureExtractor(nn.Module):
 
     def __init__(self, start: tuple[float, float] = (1.0, 1.0),
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
-                 max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
+                 max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
+                 n_sensors: int = N_BEAMS,
                  window: int = 10, clearance: bool = False) -> None:
         super().__init__()
         self.sx, self.sy = float(start[0]), float(start[1])
@@ -356,7 +358,8 @@ def add_range_feature_noise(features: np.ndarray, sigma: float, seed: int) -> np
 
 
 def features_one_window(window: np.ndarray, start=(1.0, 1.0), goal=(19.0, 19.0),
-                        dt: float = 0.1, max_range: float = 5.0, front_sensor: int = 2,
+                        dt: float = 0.1, max_range: float = MAX_RANGE,
+                        front_sensor: int = FRONT_SENSOR,
                         clearance: bool = False) -> np.ndarray:
     """The 21 features of one window with a plain per-window NumPy loop.
 

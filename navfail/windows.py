@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from navfail import labels as lab
-from navfail.channels import channel_names, channel_units  # noqa: F401  (read here)
+from navfail.channels import MAX_RANGE, channel_names, channel_units  # noqa: F401  (read here)
 from navfail.checks import ConfigError, bounds, from_mapping
 
 #: Channels with the paper's five sensors.
@@ -100,7 +100,7 @@ def window_ends(offsets: np.ndarray, window: int, stride: int) -> np.ndarray:
 
 def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int = 3,
                  horizon: int = 50, cost_ratio: tuple[float, float, float] = lab.DEFAULT_COSTS,
-                 v_max: float = 1.5, max_range: float = 5.0, clearance: bool = False
+                 v_max: float = 1.5, max_range: float = MAX_RANGE, clearance: bool = False
                  ) -> WindowSet:
     """Cut an :class:`~navfail.sim.Episodes` record into labelled windows.
 

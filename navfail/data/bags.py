@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
+from navfail.channels import BEAM_ANGLES_DEG, MAX_RANGE
 from navfail.checks import (
     ConfigError,
     bounds,
@@ -67,8 +68,8 @@ class BagImport:
         "odom": "/odom", "scan": "/scan"})
     #: 1 ms at least: a tick rate of 1 kHz, ten times any navigation stack's
     dt: float = field(default=0.1, metadata=bounds(1e-3))
-    max_range: float = field(default=5.0, metadata=bounds(0.0, open_low=True))
-    beam_angles_deg: tuple[float, ...] = field(default=(-90.0, -45.0, 0.0, 45.0, 90.0),
+    max_range: float = field(default=MAX_RANGE, metadata=bounds(0.0, open_low=True))
+    beam_angles_deg: tuple[float, ...] = field(default=BEAM_ANGLES_DEG,
                                                metadata=bounds(-360.0, 360.0, min_len=1))
     beam_half_width_deg: float = field(default=22.5,
                                        metadata=bounds(0.0, 180.0, open_low=True))

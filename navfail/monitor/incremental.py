@@ -37,6 +37,7 @@ from collections import deque
 import numpy as np
 from torch import nn
 
+from navfail.channels import FRONT_SENSOR, MAX_RANGE, N_BEAMS
 from navfail.checks import ConfigError
 from navfail.features import _MAD_TO_SIGMA
 from navfail.monitor.inputs import clean_array
@@ -50,7 +51,8 @@ class WindowStatistics:
 
     def __init__(self, start: tuple[float, float] = (1.0, 1.0),
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
-                 max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
+                 max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
+                 n_sensors: int = N_BEAMS,
                  window: int = 10, clearance: bool = False) -> None:
         if int(window) < 3:
             raise ConfigError(f"window: must be >= 3 steps, got {window}")
@@ -238,7 +240,8 @@ class BatchWindowStatistics:
 
     def __init__(self, n: int, start: tuple[float, float] = (1.0, 1.0),
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
-                 max_range: float = 5.0, front_sensor: int = 2, n_sensors: int = 5,
+                 max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
+                 n_sensors: int = N_BEAMS,
                  window: int = 10, clearance: bool = False) -> None:
         one = WindowStatistics(start, goal, dt, max_range, front_sensor, n_sensors, window,
                                clearance)  # the same checks and constants

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from navfail import labels
+from navfail.channels import BEAM_ANGLES_DEG, MAX_RANGE
 from navfail.checks import (
     ConfigError,
     bounds,
@@ -72,9 +73,9 @@ class Robot:
 class Sensors:
     """Range sensors: bearings relative to the heading, and their maximum range."""
 
-    angles_deg: tuple[float, ...] = field(default=(-90.0, -45.0, 0.0, 45.0, 90.0),
+    angles_deg: tuple[float, ...] = field(default=BEAM_ANGLES_DEG,
                                           metadata=bounds(min_len=1))
-    max_range: float = field(default=5.0, metadata=bounds(0.0, open_low=True))
+    max_range: float = field(default=MAX_RANGE, metadata=bounds(0.0, open_low=True))
     clearance_sigma: float = field(default=0.1, metadata=bounds(0.0))
 
 
