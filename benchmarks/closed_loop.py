@@ -16,11 +16,12 @@ def run(args: argparse.Namespace) -> dict:
 
     from navfail.data.load import load_table
     from navfail.sim import SimConfig
+    from study import configs_dir
     from study.closed_loop import train_monitor
     from study.closed_loop.lockstep import Policy, run_lockstep
     from tests.oracles.closed_loop_step import TreeStepMonitor, run_condition
 
-    with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):
+    with initialize_config_dir(str(configs_dir()), version_base="1.3"):
         c = compose("closed_loop", overrides=["data.n_episodes=600", "models.mlp.max_epochs=2"])
     data = OmegaConf.to_container(c.data, resolve=True)
     cfg = SimConfig.from_dict(data)

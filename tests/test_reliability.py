@@ -289,3 +289,18 @@ def test_corrupt_cache_in_a_read_only_folder_is_left_unused(tmp_path, monkeypatc
         ep, hit = load_episodes(cfg, 0, tmp_path)
     assert not hit and np.array_equal(ep.x, simulate(cfg, 0).x)
     assert path.read_bytes() == b"PK\x03\x04 truncated"
+
+
+@pytest.mark.slow  # in .ci/run (make test-all), not make test: trains a monitor
+def test_the_closed_loop_benchmark_runs_on_the_study_configs(tmp_path):
+    """The closed-loop benchmark reads the study's closed-loop config (study/configs/):
+    it runs end to end at a small size and writes its figures."""
+    import json
+
+    from benchmarks.__main__ import main
+
+    assert main(["closed_loop", "--closed-loop-episodes", "10",
+                 "--reference-closed-loop-episodes", "2", "--repeats", "1",
+                 "--out-dir", str(tmp_path)]) == 0
+    got = json.loads((tmp_path / "closed_loop.json").read_text())
+    assert got["episodes"] == 10 and got["reference_episodes"] == 2

@@ -26,6 +26,10 @@ the probabilities against the full recomputation over long streams).
 True
 >>> round(ws.features()[9], 6)  # min_range_mean
 2.0
+
+Speed twin of the scripted extractor on the whole window, kept for what it buys
+streaming: ``python -m benchmarks monitor`` (``StreamingMonitor.push`` 4.7-8.5x faster
+than the module's whole-window ``push``).
 """
 
 from __future__ import annotations

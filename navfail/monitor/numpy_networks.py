@@ -4,6 +4,10 @@ At batch 1 a TorchScript call costs mostly interpreter overhead; a few NumPy pro
 of the network's own weights cost a few microseconds. :func:`numpy_network` builds
 them for the ``lr``, ``mlp`` and ``conv1d`` networks (matched by their ``kind``), with
 the monitor's input scaler folded in.
+
+Speed twin of the TorchScript networks at batch 1, kept for what it buys streaming:
+``python -m benchmarks monitor`` (with the incremental features, ``StreamingMonitor.push``
+is 4.7-8.5x faster than the module's whole-window ``push``).
 """
 
 from __future__ import annotations

@@ -1,5 +1,9 @@
 """A tree monitor's own ensemble walked by one compiled call, one window at a time.
 
+Speed twin of the ensemble in ONNX Runtime, kept for what it buys streaming:
+``python -m benchmarks monitor`` (``StreamingMonitor.push`` 1.6x faster for XGBoost, 1.9x
+for the forest).
+
 A streaming tree monitor scores one feature vector per tick. ONNX Runtime's call on
 one row costs about as much as the rest of the tick, and its ensemble's memory
 evicts the caches the rest of the tick runs in (``python -m benchmarks monitor``

@@ -6,6 +6,10 @@ Each stream's last ``w`` clean rows sit in a ring ``(n, w, C)`` (float32, slot
 asked for, oldest first, and computes the features exactly as
 :func:`navfail.features.features_one_window` defines them, in float64, one stream per
 parallel iteration (so the result does not depend on the number of threads).
+
+Speed twin of :class:`~navfail.monitor.incremental.WindowStatistics` for many streams,
+kept for the lockstep closed loop: ``python -m benchmarks closed_loop`` (the MLP monitor
+98.6x the one-episode loop's monitored steps per second).
 """
 
 from __future__ import annotations
