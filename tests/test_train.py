@@ -54,6 +54,7 @@ def _train_here(args, tmp_path, env, capsys, monkeypatch, name):
     return subprocess.CompletedProcess([], code, out, err)
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_tensorboard_checkpoint_and_resume(tmp_path, script_env, python, capsys, monkeypatch):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -395,6 +396,7 @@ def test_a_plain_trainer_on_the_data_module_gets_what_train_gets():
     np.testing.assert_allclose(est.predict_proba(x)[:, 1], mine, rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_a_guarantee_that_buys_silence_is_said_and_never_exported(tmp_path, capsys,
                                                                    monkeypatch):
     """CRC at an alpha above the risk of never alerting sets threshold 1: training says so
@@ -422,6 +424,7 @@ def test_a_guarantee_that_buys_silence_is_said_and_never_exported(tmp_path, caps
     assert code == 0 and (tmp_path / "m.pt").is_file(), err
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_the_run_folder_keeps_what_the_console_showed(tmp_path, script_env, capsys,
                                                       monkeypatch):
     """``train.log`` holds what was printed (the folds and the final table), and

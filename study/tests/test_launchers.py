@@ -79,6 +79,8 @@ def test_the_ray_engine_starts_a_local_cluster_or_joins_one(monkeypatch):
         shutdown=lambda: calls.append(("shutdown", {})),
         remote=lambda **kw: (lambda f: f))
     monkeypatch.setitem(sys.modules, "ray", fake)
+    # the address is the fake's: nothing to reach (test_hostile checks the reachability)
+    monkeypatch.setattr("study.launchers.check_ray_address", lambda field, address: None)
     for settings, up, want in (
             ({"name": "ray", "num_cpus": 3}, False,
              [("init", {"num_cpus": 3, "include_dashboard": False, "log_to_driver": False,
