@@ -200,10 +200,9 @@ def quick(tmp_path_factory):
 #: ``loadfile`` a long file collected last starts when the other process is nearly done,
 #: and the suite waits for it alone. ``study/tests/test_engines.py`` reads the quick
 #: reproduction that ``study/tests/test_reproduce.py`` computes first: it follows it.
-LONGEST_FIRST = ("study/tests/test_reproduce.py", "tests/test_hostile.py", "tests/test_logs.py",
-                 "study/tests/test_engines.py", "tests/test_monitor.py",
-                 "tests/test_tree_monitor.py", "study/tests/test_closed_loop.py",
-                 "tests/test_estimator_checks.py", "tests/test_train.py")
+LONGEST_FIRST = ("study/tests/test_reproduce.py", "tests/test_logs.py",
+                 "study/tests/test_engines.py", "tests/test_hostile.py",
+                 "tests/test_train.py", "tests/test_monitor.py")
 
 
 def pytest_collection_modifyitems(items: list) -> None:
