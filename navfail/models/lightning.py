@@ -294,9 +294,10 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
 
     expected_failed_checks: ClassVar[dict[str, str]] = {
         "check_sample_weight_equivalence_on_dense_data":
-            "mini-batch training averages the weighted loss over each batch: a weight of 2 "
-            "is one term of twice the size, a repeated row two terms, possibly in other "
-            "batches, so the fits agree in expectation, not step for step"}
+            "the loss is the mean of the weighted terms over a batch's rows, with an l2 "
+            "penalty scaled by the number of rows (LR) and mini-batches that split a "
+            "repeated row (MLP): a weight of 2 and a repeated row reach the same optimum "
+            "only to the optimiser's tolerance, not to the check's"}
 
     @property
     def _allow_nd(self) -> bool:  # the 1D-conv reads raw windows (N, w, C)
