@@ -117,15 +117,19 @@ def test_input_validation(trained, test_fold):
     assert torch.equal(m(a)[0], m(c)[0]) and torch.equal(m(b)[0], m(c)[0])
 
 
-def test_streaming_equals_batch(trained):
-    from navfail.monitor.streaming import StreamingMonitor
+def _one_episode_steps() -> np.ndarray:
+    """Episode 0 of two simulated with seed 9, one row of every monitor channel a tick."""
     from navfail.sim import SimConfig, simulate
 
-    cfg = SimConfig.from_dict({"n_episodes": 2})
-    ep = simulate(cfg, 9)
-    s = ep.episode_slice(0)
-    steps = np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1),
-                            ep.readings, ep.clearance[:, None]], 1)[s].astype(np.float32)
+    ep = simulate(SimConfig.from_dict({"n_episodes": 2}), 9)
+    return np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1),
+                           ep.readings, ep.clearance[:, None]], 1)[ep.episode_slice(0)]
+
+
+def test_streaming_equals_batch(trained):
+    from navfail.monitor.streaming import StreamingMonitor
+
+    steps = _one_episode_steps().astype(np.float32)
     sm = StreamingMonitor(trained["monitor"])
     outs = [sm.push(st) for st in steps[:60]]
     assert [o.ready for o in outs[:10]] == [False] * 9 + [True]
@@ -148,13 +152,8 @@ def test_a_mission_in_another_frame_scores_as_the_training_mission(trained):
     import math
 
     from navfail.monitor.streaming import StreamingMonitor
-    from navfail.sim import SimConfig, simulate
 
-    cfg = SimConfig.from_dict({"n_episodes": 2})
-    ep = simulate(cfg, 9)
-    s = ep.episode_slice(0)
-    steps = np.concatenate([np.stack([ep.x, ep.y, ep.theta, ep.v, ep.omega], 1),
-                            ep.readings, ep.clearance[:, None]], 1)[s].astype(np.float64)
+    steps = _one_episode_steps().astype(np.float64)
     ref = StreamingMonitor(trained["monitor"])
     (sx, sy), (gx, gy) = ref.training_mission
     want = np.array([ref.push(st).probability for st in steps])[9:]

@@ -392,6 +392,7 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         """Train with ``trainer.fit(module, datamodule=dm)`` on a
         :class:`~navfail.data.datamodules.NavDataModule` (its loaders as they are; early
         stopping when it holds validation episodes out)."""
+        self.validate()
         dm.setup("fit")
         t = dm.table
         out = self._fit(dm, t.features.shape[1], t.raw.shape[2],
@@ -407,7 +408,7 @@ class LightningEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
              checkpoint_dir: str | None = None, ckpt_path: str | None = None,
              navfail_meta: dict | None = None,
              high_severity_cost: float = HIGH_SEVERITY_COST, **_: Any) -> LightningEstimator:
-        self.validate()
+        # the settings are validated by fit / fit_datamodule, before any data is read
         self.best_checkpoint_: str | None = None
         L.seed_everything(self.seed, workers=True, verbose=False)
         n_fit = len(dm.dataset("fit"))

@@ -143,3 +143,17 @@ def monitor_info(meta: MonitorMeta) -> dict[str, Any]:
                       "capped at the maximum range; NaN or +inf: nothing within range")
         if "clearance" in meta.channels else None,
     }
+
+
+def check_can_alert(threshold: float, where: str, allow_silent: bool = False) -> None:
+    """Refuse a monitor that can never alert: at a threshold of 1 or above no probability
+    of a scored window reaches it (only the fail-safe's 1.0 of refused input does), so
+    the monitor fails open. A calibration whose alpha is at or above the risk of never
+    alerting chooses such a threshold; ``allow_silent=True`` exports it all the same."""
+    if threshold >= 1.0 and not allow_silent:
+        raise ConfigError(
+            f"threshold: {where}'s threshold is {threshold:g}: no window's probability "
+            "reaches it, so this monitor would never alert (it fails open). Its "
+            "calibration's alpha is at or above the risk of never alerting: train with a "
+            "lower calibration.alpha (or calibration=target_fpr), give threshold=<t> "
+            "here, or pass allow_silent=true to export it anyway")

@@ -28,7 +28,7 @@ from navfail.checks import ConfigError
 from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes
 from navfail.monitor.inputs import flag_tensor
-from navfail.monitor.meta import FoldScalers, MonitorMeta, monitor_info
+from navfail.monitor.meta import FoldScalers, MonitorMeta, check_can_alert, monitor_info
 
 #: The tree models a monitor can hold.
 TREE_ARCHS = ("xgb", "rf")
@@ -242,9 +242,10 @@ def is_tree_checkpoint(path: str | Path) -> bool:
 
 
 def export_tree_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = None,
-                        overwrite: bool = False) -> Path:
+                        overwrite: bool = False, allow_silent: bool = False) -> Path:
     """The tree checkpoint ``ckpt`` as an ONNX monitor at ``out`` (atomically); a
-    ``threshold`` given here replaces the record's."""
+    ``threshold`` given here replaces the record's. A monitor that can never alert is
+    refused unless ``allow_silent`` (:func:`~navfail.monitor.meta.check_can_alert`)."""
     import onnx
 
     trees, record = read_tree_checkpoint(ckpt)
@@ -258,6 +259,7 @@ def export_tree_monitor(ckpt: str | Path, out: str | Path, threshold: float | No
                             calibration={"method": "set at export",
                                          "threshold": float(threshold)})
     check_widths(_input_width(trees), meta, scalers, f"ckpt: {ckpt}")
+    check_can_alert(float(meta.threshold), str(ckpt), allow_silent)
     fx = FeatureExtractor(**meta.feature_config)
     n_channels = len(meta.channels)
     front = TreeFront(fx, torch.tensor(scalers.feature_mean), torch.tensor(scalers.feature_std),

@@ -23,7 +23,7 @@ from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes
 from navfail.models.checkpoints import read_checkpoint
 from navfail.models.networks import MONITOR_ARCHS, build_net
-from navfail.monitor.meta import FoldScalers, MonitorMeta, monitor_info
+from navfail.monitor.meta import FoldScalers, MonitorMeta, check_can_alert, monitor_info
 from navfail.monitor.module import Monitor, save_script, script
 from navfail.monitor.trees import check_widths
 
@@ -116,20 +116,6 @@ def default_format(ckpt: str | Path) -> str:
     return "onnx" if is_tree_checkpoint(ckpt) else "torchscript"
 
 
-def check_can_alert(threshold: float, where: str, allow_silent: bool = False) -> None:
-    """Refuse a monitor that can never alert: at a threshold of 1 or above no probability
-    of a scored window reaches it (only the fail-safe's 1.0 of refused input does), so
-    the monitor fails open. A calibration whose alpha is at or above the risk of never
-    alerting chooses such a threshold; ``allow_silent=True`` exports it all the same."""
-    if threshold >= 1.0 and not allow_silent:
-        raise ConfigError(
-            f"threshold: {where}'s threshold is {threshold:g}: no window's probability "
-            "reaches it, so this monitor would never alert (it fails open). Its "
-            "calibration's alpha is at or above the risk of never alerting: train with a "
-            "lower calibration.alpha (or calibration=target_fpr), give threshold=<t> "
-            "here, or pass allow_silent=true to export it anyway")
-
-
 def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = None,
                    fmt: str | None = None, overwrite: bool = False,
                    allow_silent: bool = False) -> Path:
@@ -155,12 +141,7 @@ def export_monitor(ckpt: str | Path, out: str | Path, threshold: float | None = 
         if fmt != "onnx":
             raise ConfigError(f"format: a tree checkpoint ({ckpt}) exports as onnx only (one "
                               f"graph of the features and the ensemble); got {fmt!r}")
-        from navfail.monitor.trees import read_tree_checkpoint
-
-        check_can_alert(float(threshold if threshold is not None else
-                              read_tree_checkpoint(ckpt)[1].get("threshold", 0.5)),
-                        str(ckpt), allow_silent)
-        return export_tree_monitor(ckpt, out, threshold, overwrite)
+        return export_tree_monitor(ckpt, out, threshold, overwrite, allow_silent)
     monitor = build_monitor(load_checkpoint(ckpt), threshold, str(ckpt))
     check_can_alert(float(monitor.threshold), str(ckpt), allow_silent)
     if fmt != "torchscript":
