@@ -12,6 +12,12 @@ defaults:
   - _self_
 
 task_name: train
+# run folders say what ran: <time>_<model>_<weighting> (a sweep's: <job number>_<model>_<weighting>)
+hydra:
+  run:
+    dir: ${paths.log_dir}/${task_name}/runs/${now:%Y-%m-%d_%H-%M-%S-%f}_${hydra:runtime.choices.model}_${hydra:runtime.choices.weighting}
+  sweep:
+    subdir: ${hydra.job.num}_${hydra:runtime.choices.model}_${hydra:runtime.choices.weighting}
 seed: 0
 fold: null          # null: all folds; an integer in [0, n_folds) runs one
 n_folds: 5

@@ -228,6 +228,26 @@ def unknown_override(config_dir: Path, config_name: str, argv: list[str]) -> str
     return f"{bad}: unknown setting of {config_name}{hint}"
 
 
+def job_config_groups() -> str:
+    """The config groups this job chooses from, one ``group: option, ...`` line each: the
+    groups of its own defaults list (``hydra.runtime.choices``), not every group under the
+    config folder (``train.py --help`` would list ``bag``, which only import and replay
+    read). Hydra's help template calls it as ``${navfail_groups:}``."""
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+
+    choices = HydraConfig.get().runtime.choices
+    loader = GlobalHydra.instance().config_loader()
+    groups = sorted(g for g in choices if "/" not in g and "@" not in g and g != "hydra")
+    # a group of another root on the search path lists only its chosen option
+    return "\n".join(f"{g}: {', '.join(sorted(loader.get_group_options(g)) or [choices[g]])}"
+                     for g in groups)
+
+
+if not OmegaConf.has_resolver("navfail_groups"):
+    OmegaConf.register_new_resolver("navfail_groups", lambda: job_config_groups())
+
+
 def check_new_top_level_keys(overrides: list[str], config: DictConfig) -> None:
     """Refuse ``+name=value`` that adds a top-level setting the job does not have: the job
     would never read it (a typo of a real setting, usually). Nested additions
@@ -289,14 +309,18 @@ class SweepSummary(Callback):
 
         sweep = Path(str(config.hydra.sweep.dir))
         rows = []
-        for job in sorted((p for p in sweep.iterdir() if p.is_dir() and p.name.isdigit()),
-                          key=lambda p: int(p.name)) if sweep.is_dir() else []:
+        def number(p: Path) -> int | None:  # a job folder: <number>[_<model>_<weighting>]
+            head = p.name.split("_")[0]
+            return int(head) if p.is_dir() and head.isdigit() else None
+
+        jobs = [p for p in sweep.iterdir() if number(p) is not None] if sweep.is_dir() else []
+        for job in sorted(jobs, key=number):
             f = job / "metrics.json"
             if not f.is_file():
                 continue
             m = json.loads(f.read_text())
             agg = m.get("aggregate") or {}
-            rows.append({"job": int(job.name), "model": m.get("model"),
+            rows.append({"job": number(job), "model": m.get("model"),
                          "weighting": (m.get("weighting") or {}).get("scheme"),
                          "data": m.get("data"), "folds": len(m.get("folds") or []),
                          **{k: (agg.get(k) or {}).get("mean") for k in SWEEP_METRICS}})

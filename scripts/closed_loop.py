@@ -1,7 +1,7 @@
 """Closed-loop frontier of monitors, rules and an oracle in the collision-inclusive simulator.
 
     python scripts/closed_loop.py
-    python scripts/closed_loop.py policies=[stop_rotate] n_episodes=100
+    python scripts/closed_loop.py policies=[stop_rotate] eval_episodes=100
 """
 
 import sys

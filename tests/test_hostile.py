@@ -1016,3 +1016,17 @@ def test_a_setting_the_job_lacks_names_the_one_meant(job, arg, message, capsys,
     code, _, err = script_in_process(job, [arg], capsys, monkeypatch)
     assert code == 2 and message in err, err[-1000:]
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("job, shown, hidden", [
+    ("train", ["data", "model", "weighting", "calibration", "trainer"], ["bag", "labels"]),
+    ("replay", ["bag", "labels"], ["model", "weighting"]),
+    ("import_bag", ["bag", "labels"], ["model", "trainer"]),
+])
+def test_help_lists_only_the_groups_the_job_reads(job, shown, hidden, capsys, monkeypatch):
+    """``--help`` offers each job its own config groups: ``train.py --help`` must not
+    offer ``bag=``, which train refuses."""
+    code, out, _ = script_in_process(job, ["--help"], capsys, monkeypatch)
+    groups = out.split("== Configuration groups ==")[1].split("== Config ==")[0]
+    listed = {line.split(":")[0] for line in groups.splitlines() if ": " in line}
+    assert code == 0 and set(shown) <= listed and not set(hidden) & listed, groups

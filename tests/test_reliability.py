@@ -133,8 +133,8 @@ def test_train_settings_fail_with_navfail_errors(override, msg):
 def test_closed_loop_and_bench_arguments():
     from study.closed_loop import check_config
 
-    with pytest.raises(ConfigError, match="n_episodes: must be an integer >= 1, got 'few'"):
-        check_config(_compose("closed_loop", ["n_episodes=few"]))
+    with pytest.raises(ConfigError, match="eval_episodes: must be an integer >= 1, got 'few'"):
+        check_config(_compose("closed_loop", ["eval_episodes=few"]))
     import subprocess
     import sys
 

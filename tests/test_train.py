@@ -214,7 +214,8 @@ def test_multirun_sweeps(tmp_path, script_env, capsys, monkeypatch):
     # each job keeps its own checkpoint folder (sweep name + job number); LR has one too
     ckpts = [json.loads(p.read_text())["folds"][0]["checkpoint"] for p in runs]
     assert all(ckpts) and len({Path(c).parent for c in ckpts}) == 2
-    assert all(Path(c).parent.parent.name.endswith(("_0", "_1")) for c in ckpts)
+    assert [Path(c).parent.parent.name.split("_", 1)[1] for c in ckpts] == [
+        "0_lr_class_balanced", "1_lr_fixed"]
 
 
 def test_lightning_lr_matches_sklearn(tmp_path):
@@ -443,3 +444,13 @@ def test_the_run_folder_keeps_what_the_console_showed(tmp_path, script_env, caps
                                      capsys, monkeypatch, script_env)
     assert code == 0, err
     assert (tmp_path / "sim" / "simulate.log").stat().st_size > 0
+
+
+def test_run_folders_say_model_and_weighting(tmp_path, script_env, capsys, monkeypatch):
+    """A run folder (and its TensorBoard runs) names what ran, not only a time."""
+    code, _, err = script_in_process(
+        "train", [*TINY, "model=lr", "weighting=fixed", "fold=0", f"paths.log_dir={tmp_path}",
+                  f"paths.checkpoint_dir={tmp_path}/ckpt"], capsys, monkeypatch, script_env)
+    assert code == 0, err[-2000:]
+    (run,) = (tmp_path / "train" / "runs").iterdir()
+    assert run.name.endswith("_lr_fixed") and (run / "tensorboard" / "fold_0").is_dir()

@@ -13,3 +13,18 @@ callbacks:
   # a sweep of scripts/train.py ends with one table over its runs (sweep_summary.md/.csv)
   sweep_summary:
     _target_: navfail.cli.SweepSummary
+help:
+  # the groups of this job only (navfail.cli.job_config_groups), not every folder of configs/
+  template: |
+    ${hydra.help.header}
+    == Configuration groups ==
+    Compose your configuration from those groups (group=option)
+
+    ${navfail_groups:}
+
+    == Config ==
+    Override anything in the config (foo.bar=value)
+
+    $CONFIG
+
+    ${hydra.help.footer}

@@ -156,9 +156,9 @@ def train(cfg: DictConfig) -> dict:
                             f" (fold {k})", "; raise calibration.fraction or the number of "
                             "episodes")
     out_dir = Path(HydraConfig.get().runtime.output_dir)
-    # a multirun job folder is <sweep time>/<job number>: keep both in the name
-    run_name = f"{out_dir.parent.name}_{out_dir.name}" if out_dir.name.isdigit() \
-        else out_dir.name
+    # a multirun job folder is <sweep time>/<job number>_<model>_<weighting>: keep both
+    run_name = f"{out_dir.parent.name}_{out_dir.name}" \
+        if out_dir.name.split("_")[0].isdigit() else out_dir.name
     ckpt_root = Path(cfg.paths.checkpoint_dir) / cfg.task_name / run_name
     if cfg.ckpt_path is None and cfg.save_checkpoints:
         # another run with the same run-folder name (hydra.run.dir=.../run twice) left its

@@ -113,7 +113,7 @@ def closed_loop(ctx: Context) -> dict[str, Any]:
     monitors = ", ".join(s.monitors)
     return {"tables": {
         "closed_loop": table(
-            f"Beyond the paper: the closed loop, baselines and Pareto sets ({s.n_episodes} "
+            f"Beyond the paper: the closed loop, baselines and Pareto sets ({s.eval_episodes} "
             f"unseen episodes of the collision-inclusive simulator per map set, "
             f"{len(records)} conditions)", ["maps", "limit", "condition", "kind", "policy"],
             CL_METRICS, [_cl_row(r) for r in shown],

@@ -124,7 +124,7 @@ class ClosedLoopSettings:
     eval_seed: int = field(default=1, metadata=bounds(0))
     heldout_layout_seed: int | None = field(default=1000,
                                             metadata=bounds(0, optional=True))
-    n_episodes: int = field(default=300, metadata=bounds(1))
+    eval_episodes: int = field(default=300, metadata=bounds(1))
     max_steps: int = field(default=1000, metadata=bounds(1))
     sensitivity_max_steps: int | None = field(default=500, metadata=bounds(1, optional=True))
     threshold: float = field(default=0.5, metadata=bounds(0.0, 1.0))
@@ -189,9 +189,9 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
         raise ConfigError("debounce: the graded response runs only with [1, 1] (it has no "
                           "alert state to debounce), so no policy is left; add [1, 1] or "
                           "another response")
-    if s.n_episodes > sim_cfg.n_episodes:
-        raise ConfigError(f"n_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
-                          f"got {s.n_episodes}")
+    if s.eval_episodes > sim_cfg.n_episodes:
+        raise ConfigError(f"eval_episodes: must be in [1, data.n_episodes={sim_cfg.n_episodes}], "
+                          f"got {s.eval_episodes}")
     if s.eval_seed in s.train_seeds:
         raise ConfigError(f"eval_seed: must differ from every training seed "
                           f"{list(s.train_seeds)}, so monitors drive unseen episodes")
@@ -336,7 +336,7 @@ def drive(sim_cfg: SimConfig, s: ClosedLoopSettings, all_recipes: list[Recipe],
     # each source holds its own frozen threshold; a recipe's sources are its seeds
     conds = [Condition(src) for r in todo for src in r.sources]
     with drive_threads(threads_of(s)):
-        by_limit = run_conditions_at(cfg, s.eval_seed, s.n_episodes, conds, policy, limits)
+        by_limit = run_conditions_at(cfg, s.eval_seed, s.eval_episodes, conds, policy, limits)
     return {limit: _records(sim_cfg, s, todo, outs, policy, maps, limit)
             for limit, outs in by_limit.items()}
 
@@ -405,7 +405,7 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
         src = trained.make(thr, f"{a.model} {a.weighting} FPR {a.target_fpr:g} round {r}")
         with drive_threads(threads_of(s)):
             (base, out), (cf_base, cf) = counterfactual_rates(
-                evaluate_on, s.eval_seed, s.n_episodes,
+                evaluate_on, s.eval_seed, s.eval_episodes,
                 [Condition(AlertSource()), Condition(src)], policy, horizon)
         summ = summarize(out, sim_cfg.world.dt, n_boot=s.n_boot, seed=s.eval_seed,
                          limit_steps=s.max_steps, baseline=base)
@@ -472,7 +472,7 @@ def what_each_side_responds_to(sim_cfg: SimConfig, s: ClosedLoopSettings, verdic
     for side in ("first", "second"):
         name, label = pair[side], pair[f"{side}_policy"]
         rec = by_name[name]
-        got = responding_states(cfg, s.eval_seed, s.n_episodes, [rec.sources[0]],
+        got = responding_states(cfg, s.eval_seed, s.eval_episodes, [rec.sources[0]],
                                 by_label[label], horizon, threads_of(s))[0]
         out.append({"side": "learned" if side == "first" else "rule", "condition": name,
                     "kind": rec.labels["kind"], "policy": label,
@@ -499,7 +499,7 @@ def write_example_bags(folder: Path, sim_cfg: SimConfig, s: ClosedLoopSettings,
     out = []
     for name, label in chosen:
         bag = write_examples(folder / slug(f"{name}__{label}"), cfg, s.eval_seed,
-                             min(s.example_episodes, s.n_episodes),
+                             min(s.example_episodes, s.eval_episodes),
                              by_name[name].sources[0], by_label[label])
         out.append(str(bag))
     return out

@@ -24,7 +24,7 @@ rules: [rule_clearance, rule_ttc]   # hand rules, run through the same monitor p
 train_seeds: [0, 2, 3]          # each: the training data's seed and the model's
 eval_seed: 1                    # the episodes every condition drives (no monitor saw them)
 heldout_layout_seed: 1000       # maps no monitor trained on (null: seen maps only)
-n_episodes: 300                 # of the evaluation dataset
+eval_episodes: 300              # episodes of the evaluation dataset (eval_seed)
 max_steps: 1000                 # closed-loop time limit (100 s, over twice the nominal
                                 # ~44 s to goal); training keeps data.world.max_steps
 sensitivity_max_steps: 500      # also on seen maps at this limit, a labelled row (null: no)

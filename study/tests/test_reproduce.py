@@ -234,10 +234,10 @@ def test_select_orders_and_validates():
 
 def test_analysis_key_tracks_what_matters():
     cfg = {"data": {"sim": {"n": 1}}, "models": {}, "seed": 0, "n_folds": 5,
-           "analyses": {"paired": {"n_boot": 10}, "closed_loop": {"n_episodes": 3}}}
+           "analyses": {"paired": {"n_boot": 10}, "closed_loop": {"eval_episodes": 3}}}
     k = analysis_key(cfg, "paired")
     other = json.loads(json.dumps(cfg))
-    other["analyses"]["closed_loop"]["n_episodes"] = 4
+    other["analyses"]["closed_loop"]["eval_episodes"] = 4
     assert analysis_key(other, "paired") == k
     assert analysis_key(other, "closed_loop") != analysis_key(cfg, "closed_loop")
     other["analyses"]["paired"]["n_boot"] = 11

@@ -26,7 +26,7 @@ analyses:
   paired:
     n_boot: 200
   closed_loop:
-    n_episodes: 12
+    eval_episodes: 12
     monitors: [lr, xgb]
     train_seeds: [0]
     max_steps: 600              # shorter limits: the quick loop's ticks are its cost
