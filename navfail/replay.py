@@ -12,16 +12,24 @@ the monitor's training target (a failure at the tick or within its horizon ahead
 from __future__ import annotations
 
 import csv
+import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
 from navfail import labels
 from navfail.checks import ConfigError, check_path
-from navfail.data.bags import BagImport, bag_paths, import_bag_log
+from navfail.data.bags import (
+    BagImport,
+    bag_paths,
+    import_bag_log,
+    import_differences,
+    label_source,
+)
 from navfail.data.logs import (
     EpisodeLog,
     Labels,
@@ -202,11 +210,13 @@ class ReplaySummary:
                 "per_episode": {k: _shares(c) for k, c in self.per_episode.items()}}
 
 
-def log_parts(path: str | Path, bag_settings: BagImport,
-              thresholds: Labels) -> tuple[int, Iterator[EpisodeLog]]:
+def log_parts(path: str | Path, bag_settings: BagImport, thresholds: Labels,
+              recorded: dict[str, Any] | None = None) -> tuple[int, Iterator[EpisodeLog]]:
     """``(number of parts, the parts)`` of what ``path`` names, read one at a time: each
     Parquet file of a log (or a folder of them), or each bag of a bag (or a folder of
-    bags), so a replay holds one part in memory, never the fleet."""
+    bags), so a replay holds one part in memory, never the fleet. Bags print their label
+    source, and a warning where ``bag_settings`` differ from ``recorded`` (the training
+    log's import settings, from the monitor's record)."""
     p = check_path("log", path)
     if p.suffix == ".parquet" or (p.is_dir() and any(p.glob("*.parquet"))):
         files = log_files(p, "log")
@@ -221,6 +231,12 @@ def log_parts(path: str | Path, bag_settings: BagImport,
 
         return len(files), parquet()
     found = bag_paths(p, "log")
+    # bags are labelled here, by these settings: say by which, and where they differ
+    # from the import the monitor's training log came from
+    print(label_source(bag_settings), flush=True)
+    if recorded is not None and (diff := import_differences(bag_settings, recorded)):
+        print(f"warning: these bag settings differ from the training log's import, so "
+              f"labels and channels may differ: {diff}", file=sys.stderr, flush=True)
 
     def each_bag() -> Iterator[EpisodeLog]:
         empty = []
@@ -262,7 +278,8 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
     # a TorchScript monitor, or a tree monitor's ONNX file
     monitor = StreamingMonitor(monitor_path)
     threshold = monitor.threshold
-    n_parts, parts = log_parts(log_path, bag_settings, thresholds)
+    n_parts, parts = log_parts(log_path, bag_settings, thresholds,
+                               monitor.meta.bag_import)
     summ = ReplaySummary(monitor.window)
     kept: list[tuple] = []  # the figures' data, drawn once the replay has succeeded
     out.mkdir(parents=True, exist_ok=True)

@@ -398,3 +398,27 @@ def test_reproduce_analysis_on_logs(exported, tmp_path, script_env, python, caps
     (tmp_path / "a.parquet").write_bytes(exported.read_bytes() + b"\0")
     assert analysis_key(cfg, "logs") != k1
     assert analysis_key(cfg, "models") == other1  # the logs never enter other analyses
+
+
+def test_a_bag_replay_names_settings_that_differ_from_the_training_import(imported, capsys):
+    """The import's settings travel with the log (and so into a monitor's record); a bag
+    replayed with other topics says which, instead of labelling by other sources in
+    silence."""
+    from navfail.data.logs.tables import build_log_table
+    from navfail.replay import log_parts
+
+    log, out = imported
+    settings = bags.BagImport.from_dict({"topics": TOPICS})
+    back = logs.read_log(out)
+    assert back.bag_import == log.bag_import == settings.to_record()
+    assert build_log_table(back, n_normal=200).info["bag_import"] == \
+        settings.to_record()
+    bag = out.parent / "run"
+    log_parts(bag, settings, logs.Labels(), back.bag_import)
+    err = capsys.readouterr().err
+    assert "warning" not in err
+    log_parts(bag, bags.BagImport(), logs.Labels(), back.bag_import)
+    out_, err = capsys.readouterr()
+    assert "labels: near-miss and collision from the ranges (no clearance topic)" in out_
+    assert "bag.topics.clearance: none here, '/clearance' at the training log's import" in err
+    assert "bag.topics.contact: none here, '/bumper'" in err

@@ -97,6 +97,36 @@ class BagImport:
                               f"{out.split_gap_s}")
         return out
 
+    def to_record(self) -> dict[str, Any]:
+        """Plain types, as an imported log's metadata records the import (``bag_import``)."""
+        d = dataclasses.asdict(self)
+        return d | {"beam_angles_deg": list(self.beam_angles_deg)}
+
+
+def import_differences(settings: BagImport, recorded: dict[str, Any] | None) -> str | None:
+    """One line naming each bag setting where ``settings`` differ from those the training
+    log was imported with (``recorded``: a monitor's ``bag_import``); None where they
+    agree or nothing was recorded. A replay with other topics labels by other sources.
+
+    >>> print(import_differences(BagImport(), BagImport(topics={"odom": "/odom",
+    ...       "scan": "/scan", "clearance": "/clearance"}).to_record()))
+    bag.topics.clearance: none here, '/clearance' at the training log's import
+    """
+    if not recorded:
+        return None
+    now = settings.to_record()
+    diffs = []
+    topics = sorted(set(now["topics"]) | set(recorded.get("topics") or {}))
+    for t in topics:
+        a, b = now["topics"].get(t), (recorded.get("topics") or {}).get(t)
+        if a != b:
+            diffs.append(f"bag.topics.{t}: {repr(a) if a else 'none'} here, "
+                         f"{repr(b) if b else 'none'} at the training log's import")
+    for k, v in now.items():
+        if k != "topics" and k in recorded and recorded[k] != v:
+            diffs.append(f"bag.{k}: {v!r} here, {recorded[k]!r} at the training log's import")
+    return "; ".join(diffs) or None
+
 
 def bag_paths(path: str | Path, field: str = "bags") -> list[Path]:
     """The bags under ``path``: itself if it is a bag (a rosbag2 folder with
@@ -202,7 +232,7 @@ def _log_of(parts: list[dict[str, Any]], settings: BagImport,
         readings=np.concatenate([p["readings"] for p in parts]), dt=settings.dt,
         beam_angles_deg=settings.beam_angles_deg, max_range=settings.max_range,
         missions=[p["mission"] for p in parts], source="rosbag import",
-        files=[p["file"] for p in parts])
+        files=[p["file"] for p in parts], bag_import=settings.to_record())
     validate(log)
     log.columns["severity"] = label_log(log, thresholds or Labels()).astype(np.int8)
     return log

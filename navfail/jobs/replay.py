@@ -24,9 +24,6 @@ def main(cfg: DictConfig) -> dict:
     th = logs.Labels.from_dict(OmegaConf.to_container(cfg.labels), "labels")
     settings = bags.BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
     out = Path(cfg.paths.output_dir)
-    if not str(cfg.log).endswith(".parquet"):  # bags: labelled here, by these settings
-        print(bags.label_source(settings) + " (the import's topic settings must match "
-              "those the training log was imported with)", flush=True)
     result = replay_to_folder(cfg.monitor, cfg.log, settings, th, out, cfg.max_figures)
     o = result["overall"]
     print(f"{result['episodes']} episode(s), {o['ticks']} ticks, {o['scored']} scored; "

@@ -37,6 +37,10 @@ def _tuple(v: Any) -> tuple | None:
     return None if v is None else tuple(v)
 
 
+#: Record fields a monitor written before they existed may lack (read as None).
+OPTIONAL_FIELDS = ("bag_import",)
+
+
 @dataclass(frozen=True)
 class MonitorMeta:
     """The monitor's description (every field required; ``None`` where it does not
@@ -65,6 +69,8 @@ class MonitorMeta:
     beam_angles_deg: tuple[float, ...] | None
     metrics: dict[str, float] | None  # the fold's test metrics
     calibration: dict[str, Any] | None  # how the threshold was chosen
+    #: the bag import's settings of the training log (None: not from bags, or older)
+    bag_import: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("channels", "channel_units", "feature_names", "beam_angles_deg"):
@@ -83,12 +89,12 @@ class MonitorMeta:
             raise ConfigError(f"{where}: the monitor record must be a mapping, got "
                               f"{type(d).__name__}")
         names = [f.name for f in dataclasses.fields(cls)]
-        missing = [n for n in names if n not in d]
+        missing = [n for n in names if n not in d and n not in OPTIONAL_FIELDS]
         if missing:
             raise ConfigError(f"{where}: the monitor record lacks {brief(sorted(missing))}; "
                               "it was written by an older navfail: train the fold (and "
                               "export it) again")
-        return cls(**{n: d[n] for n in names})
+        return cls(**{n: d[n] for n in names if n in d})
 
     def replace(self, **changes: Any) -> MonitorMeta:
         """A copy with ``changes`` (e.g. the test metrics, a calibrated threshold)."""

@@ -38,7 +38,8 @@ def fold_record(spec: RunSpec, dm: NavDataModule) -> tuple[MonitorMeta, FoldScal
         data_fingerprint=info.get("data_fingerprint"), fold=dm.fold, seed=spec.seed,
         n_folds=spec.n_folds, protocol=spec.protocol, threshold=spec.threshold,
         sensing=info.get("sensing"), layouts=info.get("layouts"),
-        beam_angles_deg=info.get("beam_angles_deg"), metrics=None, calibration=None)
+        beam_angles_deg=info.get("beam_angles_deg"), metrics=None, calibration=None,
+        bag_import=info.get("bag_import"))
     scalers = FoldScalers(
         feature_mean=dm.feature_scaler.mean.tolist(),
         feature_std=dm.feature_scaler.std.tolist(),

@@ -106,7 +106,10 @@ def read_log(path: str | Path, field: str = "data.path") -> EpisodeLog:
                    columns=cols, readings=np.concatenate([lg.readings for lg in logs]),
                    missions=[m for lg in logs for m in lg.missions],
                    files=[f for lg in logs for f in lg.files],
-                   v_max=first.v_max, source=", ".join(sorted({lg.source for lg in logs})))
+                   v_max=first.v_max, source=", ".join(sorted({lg.source for lg in logs})),
+                   # one import's settings for all, or none: files imported differently
+                   bag_import=first.bag_import
+                   if all(lg.bag_import == first.bag_import for lg in logs) else None)
 
 
 def check_same_layout(log: EpisodeLog, first: EpisodeLog) -> None:
@@ -245,7 +248,9 @@ def _read_one(path: Path) -> EpisodeLog:
                      beam_angles_deg=tuple(float(a) for a in meta["beam_angles_deg"]),
                      max_range=float(max_range), missions=missions,
                      v_max=float(v_max) if v_max is not None else None,
-                     source=str(meta.get("source", "")), files=[name] * len(ids))
+                     source=str(meta.get("source", "")), files=[name] * len(ids),
+                     bag_import=meta["bag_import"]
+                     if isinstance(meta.get("bag_import"), dict) else None)
     validate(log, name)
     return log
 

@@ -56,6 +56,8 @@ class EpisodeLog:
     v_max: float | None = None
     source: str = ""
     files: list[str] = field(default_factory=list)  # each episode's file
+    #: the bag import's settings (topics, beams, dt ...) where the log came from bags
+    bag_import: dict[str, Any] | None = None
 
     @property
     def n_episodes(self) -> int:
@@ -92,9 +94,10 @@ class EpisodeLog:
             if m.path is not None:
                 e["path"] = np.asarray(m.path, dtype=float).tolist()
             eps[str(eid)] = e
-        return {"format": FORMAT, "version": SCHEMA_VERSION, "dt": self.dt,
-                "beam_angles_deg": list(self.beam_angles_deg), "max_range": self.max_range,
-                "v_max": self.v_max, "source": self.source, "episodes": eps}
+        out = {"format": FORMAT, "version": SCHEMA_VERSION, "dt": self.dt,
+               "beam_angles_deg": list(self.beam_angles_deg), "max_range": self.max_range,
+               "v_max": self.v_max, "source": self.source, "episodes": eps}
+        return out | ({"bag_import": self.bag_import} if self.bag_import else {})
 
 
 def validate(log: EpisodeLog, name: str = "log") -> None:

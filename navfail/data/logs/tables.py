@@ -100,6 +100,7 @@ def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horiz
         levels=th.levels,
         info={"protocol": protocol, "sensing": "paper" if use_reading else "sensed",
               "source": log.source, "files": sorted(set(log.files)),
+              "bag_import": log.bag_import,
               "episodes": log.n_episodes, "ticks": log.n_ticks,
               "window": window, "stride": stride, "horizon": horizon,
               "beam_angles_deg": list(log.beam_angles_deg)})
