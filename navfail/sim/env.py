@@ -141,8 +141,8 @@ class NavigationEnv(_Base):
         lkey = (self._key if self.cfg.layouts == "per_episode"
                 else layout_keys(self.cfg.layout_seed, np.array([self.layout]))[0])
         n_max = int(self._p[slots.P_N_OBSTACLES])
-        self.obstacles = np.zeros((max(n_max, 1), 3))
-        self._n_obs = kernels.place_obstacles(lkey, self._g, n_max, self.obstacles)
+        self._world = np.zeros((self.cfg.obstacle_rows(n_max), slots.O_SIZE))
+        _, self._n_obs = kernels.build_world(self._key, lkey, self._g, n_max, self._world)
         g = self._g
         self.x, self.y = g[slots.G_START_X], g[slots.G_START_Y]
         self.theta = float(np.arctan2(g[slots.G_GOAL_Y] - self.y, g[slots.G_GOAL_X] - self.x))
@@ -166,13 +166,21 @@ class NavigationEnv(_Base):
 
     def _sense(self) -> None:
         self._visible = kernels.sense(self._key, self.t, self.x, self.y, self.theta,
-                                      self.obstacles, self._n_obs, self._g, self._angles,
+                                      self._world, self._n_obs, self._g, self._angles,
                                       self._p[slots.P_SIGMA], self._p[slots.P_DROPOUT],
                                       self._readings)
-        self._d_obs = kernels.min_surface_distance(self.x, self.y, self.obstacles, self._n_obs,
+        self._d_obs = kernels.min_surface_distance(self.x, self.y, self._world, self._n_obs,
                                                    self._g)
-        self._clearance = kernels.noisy_clearance(self._key, self.t, self._d_obs, self._g,
-                                                  self._p[slots.P_SIGMA])
+        self._clearance = kernels.noisy_clearance(
+            self._key, self.t, kernels.sensed_clearance(self.x, self.y, self._world,
+                                                        self._n_obs, self._g, self._d_obs),
+            self._g, self._p[slots.P_SIGMA])
+
+    @property
+    def obstacles(self) -> np.ndarray:
+        """The obstacle circles now, ``(rows, 3)``: centre and radius (moving discs where
+        they are at this tick)."""
+        return self._world[:, :3]
 
     @property
     def readings(self) -> np.ndarray:
@@ -255,7 +263,7 @@ class NavigationEnv(_Base):
             return None
         if self._key is None:
             raise ConfigError("render: call reset() first to start an episode")
-        return draw_arena(self._g[slots.G_ARENA], self.obstacles[:self._n_obs],
+        return draw_arena(self._g[slots.G_ARENA], self._world[:self._n_obs, :3],
                           (self._g[slots.G_START_X], self._g[slots.G_START_Y]),
                           (self._g[slots.G_GOAL_X], self._g[slots.G_GOAL_Y]),
                           (self.x, self.y, self.theta))

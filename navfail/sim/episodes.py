@@ -39,7 +39,8 @@ class Episodes:
     configuration: np.ndarray  # int8 (T,) index into configuration_names
     sigma: np.ndarray  # float32 (T,) the configuration's sensor-noise sigma
     offsets: np.ndarray  # int64 (n_episodes + 1,)
-    obstacles: np.ndarray  # float32 (n_episodes, max_obstacles, 3): cx, cy, r
+    obstacles: np.ndarray  # float32 (n_episodes, max_obstacles, 3): cx, cy, r (moving
+    # discs where they were at the episode's last tick)
     n_obstacles: np.ndarray  # int16 (n_episodes,)
     layout: np.ndarray  # int32 (n_episodes,) obstacle-map id of each episode
     configuration_names: tuple[str, ...] = ()
@@ -94,7 +95,7 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     n = len(ids)
     t_max = cfg.world.max_steps
     _check_memory(n, t_max, slots.R_SIZE + len(angles))
-    max_obs = int(max(1, params[:, slots.P_N_OBSTACLES].max())) if n else 1
+    max_obs = cfg.obstacle_rows(int(params[:, slots.P_N_OBSTACLES].max()) if n else 0)
     keys = episode_keys(seed, ids)
     layout = cfg.assign_layouts(seed)[ids]
     lkeys = keys if cfg.layouts == "per_episode" else layout_keys(cfg.layout_seed, layout)
@@ -102,16 +103,17 @@ def simulate(cfg: SimConfig, seed: int, episode_ids: np.ndarray | None = None,
     # (_compact), so the buffers need no zeroing
     rec = np.empty((n, t_max, slots.R_SIZE))
     readings = np.empty((n, t_max, len(angles)))
-    obstacles = np.zeros((n, max_obs, 3))
+    obstacles = np.zeros((n, max_obs, slots.O_SIZE))
     lengths = np.zeros(n, dtype=np.int64)
+    placed = np.zeros(n, dtype=np.int64)
     n_obs = np.zeros(n, dtype=np.int64)
     with kernels.torch_threads_kept():
         kernels.run_batch(keys, lkeys, g, angles, params, obstacles, rec, readings, lengths,
-                          n_obs)
-    short = np.nonzero(n_obs < params[:, slots.P_N_OBSTACLES].astype(np.int64))[0]
+                          placed, n_obs)
+    short = np.nonzero(placed < params[:, slots.P_N_OBSTACLES].astype(np.int64))[0]
     if len(short):
         e = int(short[0])
-        raise ConfigError(f"data.world.n_obstacles: only {int(n_obs[e])} of "
+        raise ConfigError(f"data.world.n_obstacles: only {int(placed[e])} of "
                          f"{int(params[e, slots.P_N_OBSTACLES])} obstacles fit clear of start "
                          "and goal "
                          f"(episode {int(ids[e])}); lower n_obstacles, keepout or radius_max")
@@ -156,7 +158,7 @@ def _compact(rec: np.ndarray, readings: np.ndarray, lengths: np.ndarray, n_obs: 
         configuration=conf.astype(np.int8)[ep],
         sigma=params[:, slots.P_SIGMA].astype(np.float32)[ep],
         offsets=offsets,
-        obstacles=obstacles.astype(np.float32),
+        obstacles=np.ascontiguousarray(obstacles[:, :, :3]).astype(np.float32),
         n_obstacles=n_obs.astype(np.int16),
         layout=np.asarray(layout, dtype=np.int32),
         configuration_names=tuple(names),

@@ -17,11 +17,14 @@ import numpy as np
 from navfail.sim import slots
 from navfail.sim.rng import (
     STREAM_CLEARANCE,
+    STREAM_CROSSERS,
     STREAM_DRIFT,
     STREAM_DROPOUT,
     STREAM_EPISODE,
     STREAM_OBSTACLES,
+    STREAM_GLASS,
     STREAM_SENSOR_NOISE,
+    STREAM_TRAPS,
     normal,
     uniform,
 )
@@ -98,29 +101,106 @@ def ray_walls(px: float, py: float, ux: float, uy: float, size: float) -> float:
 
 
 @nb.njit(cache=True)
-def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: int,
-                g: np.ndarray, angles: np.ndarray, out: np.ndarray) -> None:
-    """Noise-free range of each sensor ray, capped at the maximum range.
+def cast(x: float, y: float, ux: float, uy: float, obstacles: np.ndarray, n_obs: int,
+         g: np.ndarray) -> float:
+    """Noise-free range along the unit ray (x, y, u), uncapped.
 
     Walls stop a ray only when the world has walls (``G_WALLS``); otherwise the
     arena's edge bounds the pose but is not an obstacle, for rays and labels alike.
+    A glass obstacle (hazard F2) returns only near normal incidence (the angle between
+    the ray and the surface normal within ``G_GLASS_COS``); otherwise the ray passes.
     """
-    walls = g[slots.G_WALLS] > 0.0
+    rmax = g[slots.G_MAX_RANGE]
+    d = ray_walls(x, y, ux, uy, g[slots.G_ARENA]) if g[slots.G_WALLS] > 0.0 else np.inf
+    for j in range(n_obs):
+        # an obstacle whose surface lies beyond the maximum range (with a margin far
+        # above rounding) cannot shorten a capped reading: no ray is cast at it
+        fx, fy = x - obstacles[j, 0], y - obstacles[j, 1]
+        reach = obstacles[j, 2] + rmax + 1e-6
+        if fx * fx + fy * fy <= reach * reach:
+            hit = ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1], obstacles[j, 2])
+            if obstacles[j, slots.O_KIND] == slots.K_GLASS and 0.0 < hit < np.inf:
+                nx = (fx + ux * hit) / obstacles[j, 2]  # the surface normal at the hit
+                ny = (fy + uy * hit) / obstacles[j, 2]
+                if -(nx * ux + ny * uy) < g[slots.G_GLASS_COS]:
+                    hit = np.inf
+            d = min(d, hit)
+    return d
+
+
+@nb.njit(cache=True)
+def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: int,
+                g: np.ndarray, angles: np.ndarray, out: np.ndarray) -> None:
+    """Noise-free range of each sensor ray, capped at the maximum range."""
     rmax = g[slots.G_MAX_RANGE]
     for i in range(angles.shape[0]):
         a = theta + angles[i]
-        ux = np.cos(a)
-        uy = np.sin(a)
-        d = ray_walls(x, y, ux, uy, g[slots.G_ARENA]) if walls else np.inf
-        for j in range(n_obs):
-            # an obstacle whose surface lies beyond the maximum range (with a margin far
-            # above rounding) cannot shorten a capped reading: no ray is cast at it
-            fx, fy = x - obstacles[j, 0], y - obstacles[j, 1]
-            reach = obstacles[j, 2] + rmax + 1e-6
-            if fx * fx + fy * fy <= reach * reach:
-                d = min(d, ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1],
-                                      obstacles[j, 2]))
-        out[i] = min(d, rmax)
+        out[i] = min(cast(x, y, np.cos(a), np.sin(a), obstacles, n_obs, g), rmax)
+
+
+@nb.njit(cache=True)
+def sensed_clearance(x: float, y: float, obstacles: np.ndarray, n_obs: int, g: np.ndarray,
+                     d_true: float) -> float:
+    """What the clearance channel measures: the true clearance ``d_true``, or, where the
+    world has glass (hazard F2), the nearest return of a virtual 360-degree scan of
+    ``G_CLEARANCE_RAYS`` rays under the same glass rule as the beams."""
+    if g[slots.G_GLASS_SHARE] <= 0.0:
+        return d_true
+    m = int(g[slots.G_CLEARANCE_RAYS])
+    best = np.inf
+    for i in range(m):
+        a = 2.0 * np.pi * i / m
+        best = min(best, cast(x, y, np.cos(a), np.sin(a), obstacles, n_obs, g))
+    return best
+
+
+@nb.njit(cache=True)
+def reflect(x: float, lo: float, hi: float) -> float:
+    """``x`` folded into [lo, hi] by reflection at both ends (a bouncing coordinate)."""
+    span = hi - lo
+    if span <= 0.0:
+        return lo
+    y = (x - lo) % (2.0 * span)
+    if y > span:
+        y = 2.0 * span - y
+    return lo + y
+
+
+@nb.njit(cache=True)
+def move_crossers(key: int, t: int, g: np.ndarray, obstacles: np.ndarray, n_obs: int) -> None:
+    """Put each moving disc (hazard F1) where it is at tick ``t``: a straight line across
+    the start-goal line at constant speed, reflecting at the arena's edges. A pure
+    function of (episode key, t) on its own stream, so rollouts from any tick are exact.
+
+    Disc k crosses the start-goal line at a fraction 0.25-0.75 of its length, heading
+    within 30 degrees of perpendicular, near the time a cruising robot would get there
+    (0.6-1.4 x), with its speed and radius from the configured ranges."""
+    if g[slots.G_CROSSERS_MAX] <= 0.0:
+        return
+    sx, sy = g[slots.G_START_X], g[slots.G_START_Y]
+    lx, ly = g[slots.G_GOAL_X] - sx, g[slots.G_GOAL_Y] - sy
+    length = np.hypot(lx, ly)
+    heading = np.arctan2(ly, lx)
+    cruise = max(g[slots.G_V_MAX] * g[slots.G_CRUISE], 1e-9)
+    size = g[slots.G_ARENA]
+    for j in range(n_obs):
+        kind = obstacles[j, slots.O_KIND]
+        if kind < slots.K_CROSSER:
+            continue
+        b = 1 + 8 * int(kind - slots.K_CROSSER)
+        f = 0.25 + 0.5 * uniform(key, STREAM_CROSSERS, b)
+        side = 1.0 if uniform(key, STREAM_CROSSERS, b + 1) < 0.5 else -1.0
+        ang = heading + side * 0.5 * np.pi + (uniform(key, STREAM_CROSSERS, b + 2) - 0.5) \
+            * (np.pi / 3.0)
+        v = g[slots.G_CROSSER_V_MIN] + uniform(key, STREAM_CROSSERS, b + 3) * (
+            g[slots.G_CROSSER_V_MAX] - g[slots.G_CROSSER_V_MIN])
+        r = g[slots.G_CROSSER_R_MIN] + uniform(key, STREAM_CROSSERS, b + 4) * (
+            g[slots.G_CROSSER_R_MAX] - g[slots.G_CROSSER_R_MIN])
+        tc = f * length / cruise * (0.6 + 0.8 * uniform(key, STREAM_CROSSERS, b + 5))
+        s = t * g[slots.G_DT] - tc
+        obstacles[j, 0] = reflect(sx + f * lx + np.cos(ang) * v * s, r, size - r)
+        obstacles[j, 1] = reflect(sy + f * ly + np.sin(ang) * v * s, r, size - r)
+        obstacles[j, 2] = r
 
 
 @nb.njit(cache=True)
@@ -129,8 +209,10 @@ def sense(key: int, t: int, x: float, y: float, theta: float, obstacles: np.ndar
           out: np.ndarray) -> float:
     """Noisy readings: true range + N(0, sigma^2), clipped to [0, max]; dropout -> max.
 
-    Returns the smallest noise-free range (what the beams could see at best).
+    Returns the smallest noise-free range (what the beams could see at best). Moving
+    discs (hazard F1) are first put where they are at tick ``t``.
     """
+    move_crossers(key, t, g, obstacles, n_obs)
     true_ranges(x, y, theta, obstacles, n_obs, g, angles, out)
     n = angles.shape[0]
     rmax = g[slots.G_MAX_RANGE]
@@ -200,6 +282,73 @@ def place_obstacles(key: int, g: np.ndarray, n_obs: int, out: np.ndarray) -> int
             out[placed, 2] = r
             placed += 1
     return placed
+
+
+@nb.njit(cache=True)
+def place_traps(layout_key: int, g: np.ndarray, out: np.ndarray, n: int) -> int:
+    """Hazard F4: ``TRAPS_PER_MAP`` templates on the start-goal line (at 30-45 % and
+    60-75 % of its length) after row ``n``; returns the rows in use. Each is a gap pair
+    (two circles of radius 0.6-1.0 m, their surfaces ``G_GAP_MIN``-``G_GAP_MAX`` apart
+    across the line) or a U-shaped pocket opening towards the start (11 circles of
+    0.3 m: arms 2.4 m apart and 1.5 m deep), where a potential field stalls."""
+    sx, sy = g[slots.G_START_X], g[slots.G_START_Y]
+    lx, ly = g[slots.G_GOAL_X] - sx, g[slots.G_GOAL_Y] - sy
+    length = np.hypot(lx, ly)
+    dx, dy = lx / length, ly / length
+    nx, ny = -dy, dx
+    for m in range(slots.TRAPS_PER_MAP):
+        b = 8 * m
+        f = 0.3 + 0.3 * m + 0.15 * uniform(layout_key, STREAM_TRAPS, b)
+        cx, cy = sx + f * lx, sy + f * ly
+        if uniform(layout_key, STREAM_TRAPS, b + 1) < 0.5:  # a gap pair
+            r = 0.6 + 0.4 * uniform(layout_key, STREAM_TRAPS, b + 2)
+            gap = g[slots.G_GAP_MIN] + uniform(layout_key, STREAM_TRAPS, b + 3) * (
+                g[slots.G_GAP_MAX] - g[slots.G_GAP_MIN])
+            for s in (-1.0, 1.0):
+                out[n, 0] = cx + s * nx * (r + 0.5 * gap)
+                out[n, 1] = cy + s * ny * (r + 0.5 * gap)
+                out[n, 2] = r
+                out[n, slots.O_KIND] = slots.K_SOLID
+                n += 1
+        else:  # a U pocket: two arms along the line, closed on the goal's side
+            for a in range(4):
+                for s in (-1.0, 1.0):
+                    out[n, 0] = cx + s * nx * 1.2 + dx * 0.5 * a
+                    out[n, 1] = cy + s * ny * 1.2 + dy * 0.5 * a
+                    out[n, 2] = 0.3
+                    out[n, slots.O_KIND] = slots.K_SOLID
+                    n += 1
+            for w in (-0.6, 0.0, 0.6):
+                out[n, 0] = cx + dx * 1.5 + nx * w
+                out[n, 1] = cy + dy * 1.5 + ny * w
+                out[n, 2] = 0.3
+                out[n, slots.O_KIND] = slots.K_SOLID
+                n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def build_world(key: int, layout_key: int, g: np.ndarray, n_random: int,
+                out: np.ndarray) -> tuple[int, int]:
+    """The obstacle rows of an episode: ``n_random`` circles of the map
+    (:func:`place_obstacles`), the glass among them (F2), the trap templates (F4) and
+    the episode's moving discs at tick 0 (F1). Returns (random circles placed, rows)."""
+    placed = place_obstacles(layout_key, g, n_random, out)
+    for j in range(placed):
+        glass = (g[slots.G_GLASS_SHARE] > 0.0
+                 and uniform(layout_key, STREAM_GLASS, j) < g[slots.G_GLASS_SHARE])
+        out[j, slots.O_KIND] = slots.K_GLASS if glass else slots.K_SOLID
+    n = placed
+    if g[slots.G_TRAPS] > 0.0:
+        n = place_traps(layout_key, g, out, n)
+    if g[slots.G_CROSSERS_MAX] > 0.0:
+        lo, hi = int(g[slots.G_CROSSERS_MIN]), int(g[slots.G_CROSSERS_MAX])
+        k = min(lo + int(uniform(key, STREAM_CROSSERS, 0) * (hi - lo + 1)), hi)
+        for i in range(k):
+            out[n + i, slots.O_KIND] = slots.K_CROSSER + i
+        n += k
+        move_crossers(key, 0, g, out, n)
+    return placed, n
 
 
 @nb.njit(cache=True)
@@ -285,12 +434,13 @@ def drift_step(key: int, t: int, bias: float, rate: float, g: np.ndarray) -> flo
 @nb.njit(cache=True)
 def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p: np.ndarray,
                 obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray) -> tuple:
-    """Simulate one episode into ``rec[t, :]`` and ``readings[t, :]``; returns (length, n_obs).
+    """Simulate one episode into ``rec[t, :]`` and ``readings[t, :]``; returns (length,
+    random circles placed, obstacle rows).
 
-    The obstacles come from ``layout_key`` (the episode's own key for a new map
+    The map comes from ``layout_key`` (the episode's own key for a new map
     every episode, a shared layout's key otherwise); everything else from ``key``.
     """
-    n_obs = place_obstacles(layout_key, g, int(p[slots.P_N_OBSTACLES]), obstacles)
+    placed, n_obs = build_world(key, layout_key, g, int(p[slots.P_N_OBSTACLES]), obstacles)
     x = g[slots.G_START_X]
     y = g[slots.G_START_Y]
     theta = np.arctan2(g[slots.G_GOAL_Y] - y, g[slots.G_GOAL_X] - x)
@@ -318,7 +468,8 @@ def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p:
         r[slots.R_MIN_DIST] = d_obs
         r[slots.R_PATH_DEV] = path_deviation(x, y, g)
         r[slots.R_DIST_GOAL] = d_goal
-        r[slots.R_CLEARANCE] = noisy_clearance(key, t, d_obs, g, p[slots.P_SIGMA])
+        r[slots.R_CLEARANCE] = noisy_clearance(
+            key, t, sensed_clearance(x, y, obstacles, n_obs, g, d_obs), g, p[slots.P_SIGMA])
         r[slots.R_VISIBLE] = visible
         if d_goal < g[slots.G_GOAL_TOL] or (
             g[slots.G_TERMINATE_ON_CONTACT] > 0.0 and d_obs < g[slots.G_CONTACT_DIST]
@@ -327,18 +478,19 @@ def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p:
             break
         bias = drift_step(key, t, bias, rate, g)
         x, y, theta, v, w = integrate(x, y, theta, v, w, v_cmd, w_cmd + bias, g)
-    return length, n_obs
+    return length, placed, n_obs
 
 
 @nb.njit(cache=True, parallel=True)
 def run_batch(keys: np.ndarray, layout_keys: np.ndarray, g: np.ndarray, angles: np.ndarray,
               params: np.ndarray, obstacles: np.ndarray, rec: np.ndarray, readings: np.ndarray,
-              lengths: np.ndarray, n_obs: np.ndarray) -> None:
+              lengths: np.ndarray, placed: np.ndarray, n_obs: np.ndarray) -> None:
     """Run ``len(keys)`` episodes in parallel into preallocated buffers."""
     for e in nb.prange(keys.shape[0]):
-        length, n = run_episode(keys[e], layout_keys[e], g, angles, params[e], obstacles[e],
-                                rec[e], readings[e])
+        length, k, n = run_episode(keys[e], layout_keys[e], g, angles, params[e],
+                                   obstacles[e], rec[e], readings[e])
         lengths[e] = length
+        placed[e] = k
         n_obs[e] = n
 
 
@@ -361,7 +513,9 @@ def sense_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, obstacles: n
         visible[e] = sense(keys[e], t[e], x, y, th, obstacles[e], n_obs[e], g, angles,
                            p[slots.P_SIGMA], p[slots.P_DROPOUT], readings[e])
         d_obs[e] = min_surface_distance(x, y, obstacles[e], n_obs[e], g)
-        clearance[e] = noisy_clearance(keys[e], t[e], d_obs[e], g, p[slots.P_SIGMA])
+        clearance[e] = noisy_clearance(
+            keys[e], t[e], sensed_clearance(x, y, obstacles[e], n_obs[e], g, d_obs[e]), g,
+            p[slots.P_SIGMA])
         v_cmd, w_cmd = controller(readings[e], x, y, th, g, angles, p[slots.P_REP_SCALE],
                                   p[slots.P_SPEED_SCALE])
         cmd[e, 0] = v_cmd

@@ -24,6 +24,9 @@ STREAM_DRIFT = 3
 STREAM_OBSTACLES = 4
 STREAM_EPISODE = 5
 STREAM_CLEARANCE = 6
+STREAM_CROSSERS = 7  # hazard F1: the moving discs of an episode (episode key)
+STREAM_GLASS = 8  # hazard F2: which obstacles of a map are glass (layout key)
+STREAM_TRAPS = 9  # hazard F4: the trap templates of a map (layout key)
 
 _GOLDEN = 0x9E3779B97F4A7C15
 _M1 = 0xBF58476D1CE4E5B9

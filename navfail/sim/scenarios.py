@@ -110,6 +110,48 @@ class Scenario:
 
 
 @dataclass(frozen=True)
+class Hazards:
+    """Hazard families a clearance rule cannot see, each off by default (off: today's
+    world, bit for bit). Ranges and their sources: ``docs/simulator.md``, "Hazard
+    families".
+
+    - F1 ``crossers``: ``[min, max]`` moving discs per episode crossing the start-goal
+      line (pedestrians: ``crosser_radius`` m, ``crosser_speed`` m/s);
+    - F2 ``glass_share``: the share of a map's obstacles that are glass, returning a
+      range only within ``glass_max_incidence_deg`` of normal incidence; the clearance
+      channel then comes from a virtual scan of ``clearance_rays`` rays under that rule;
+    - F4 ``traps``: gap pairs (surfaces ``trap_gap`` m apart) and U-shaped pockets on
+      the start-goal line.
+    """
+
+    crossers: tuple[int, int] = (0, 0)
+    crosser_radius: tuple[float, float] = (0.25, 0.35)
+    crosser_speed: tuple[float, float] = (0.8, 1.4)
+    glass_share: float = field(default=0.0, metadata=bounds(0.0, 1.0))
+    glass_max_incidence_deg: float = field(default=15.0, metadata=bounds(0.0, 90.0))
+    clearance_rays: int = field(default=72, metadata=bounds(4))
+    traps: bool = False
+    trap_gap: tuple[float, float] = (0.5, 1.0)
+
+    @property
+    def off(self) -> bool:
+        return self == Hazards()
+
+    def check(self, prefix: str) -> None:
+        """Each range ``[low, high]`` ordered and within its bounds."""
+        check_fields(self, prefix)
+        for name, low, whole in (("crossers", 0, True), ("crosser_radius", 0.0, False),
+                                 ("crosser_speed", 0.0, False), ("trap_gap", 0.0, False)):
+            v = getattr(self, name)
+            ok = (len(v) == 2 and all(isinstance(x, int) if whole else math.isfinite(x)
+                                      for x in v) and low <= v[0] <= v[1])
+            if not ok or (not whole and v[0] <= 0):
+                kind = "integers" if whole else "numbers > 0"
+                raise ConfigError(f"{prefix}.{name}: must be [low, high], {kind} with "
+                                  f"low <= high, got {list(v)}")
+
+
+@dataclass(frozen=True)
 class Labels:
     """Severity thresholds (metres) and the cost of each level (section 3.1)."""
 
@@ -190,6 +232,7 @@ class SimConfig:
     mix: dict[str, float] = field(default_factory=_default_mix)
     labels: Labels = field(default_factory=Labels)
     terminate_on_contact: bool = False
+    hazards: Hazards = field(default_factory=Hazards)
 
     def __post_init__(self) -> None:
         # built directly (SimConfig(n_episodes=-1)) or by from_dict: checked either way,
@@ -210,7 +253,8 @@ class SimConfig:
             if name in d:
                 kw[name] = d[name]
         for name, typ in (("world", World), ("robot", Robot), ("sensors", Sensors),
-                          ("controller", Controller), ("labels", Labels)):
+                          ("controller", Controller), ("labels", Labels),
+                          ("hazards", Hazards)):
             if name in d and d[name] is not None:
                 kw[name] = from_mapping(typ, d[name], f"{prefix}.{name}")
         if "scenarios" in d and d["scenarios"] is not None:
@@ -271,6 +315,7 @@ class SimConfig:
             raise ConfigError(f"{prefix}.mix: shares must sum to 1, got {total:.6g} "
                              f"({', '.join(f'{k}={v}' for k, v in self.mix.items())})")
         self.labels.check(f"{prefix}.labels")
+        self.hazards.check(f"{prefix}.hazards")
 
     # ----------------------------------------------------------------- derived
     def assign_layouts(self, seed: int) -> np.ndarray:
@@ -296,8 +341,12 @@ class SimConfig:
         return tuple(k for k, v in self.mix.items() if v > 0)
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready mapping (the inverse of :meth:`from_dict`)."""
-        return json.loads(json.dumps(dataclasses.asdict(self)))
+        """A JSON-ready mapping (the inverse of :meth:`from_dict`); hazards appear only
+        where one is on, so today's world keeps its fingerprints and caches."""
+        d = json.loads(json.dumps(dataclasses.asdict(self)))
+        if self.hazards.off:
+            del d["hazards"]
+        return d
 
     def fingerprint(self, seed: int) -> str:
         """Hash of everything that determines the simulated bytes (for the cache key)."""
@@ -339,7 +388,23 @@ class SimConfig:
         g[slots.G_K_TAN] = c.k_tangential
         g[slots.G_WALLS] = float(w.walls)
         g[slots.G_CLEARANCE_SIGMA] = s.clearance_sigma
+        h = self.hazards
+        g[slots.G_CROSSERS_MIN], g[slots.G_CROSSERS_MAX] = h.crossers
+        g[slots.G_CROSSER_R_MIN], g[slots.G_CROSSER_R_MAX] = h.crosser_radius
+        g[slots.G_CROSSER_V_MIN], g[slots.G_CROSSER_V_MAX] = h.crosser_speed
+        g[slots.G_GLASS_SHARE] = h.glass_share
+        g[slots.G_GLASS_COS] = np.cos(np.deg2rad(h.glass_max_incidence_deg))
+        g[slots.G_CLEARANCE_RAYS] = h.clearance_rays
+        g[slots.G_TRAPS] = float(h.traps)
+        g[slots.G_GAP_MIN], g[slots.G_GAP_MAX] = h.trap_gap
         return g
+
+    def obstacle_rows(self, n_random: int) -> int:
+        """Obstacle rows an episode with ``n_random`` map circles needs: those, the trap
+        templates and the moving discs."""
+        h = self.hazards
+        traps = slots.TRAPS_PER_MAP * slots.TRAP_CIRCLES if h.traps else 0
+        return max(1, n_random + traps + h.crossers[1])
 
     def sensor_angles(self) -> np.ndarray:
         """Sensor bearings in radians."""

@@ -39,7 +39,33 @@ G_FRONT_HALF_ANGLE = 28
 G_K_TAN = 29
 G_WALLS = 30  # 1: walls are obstacles for the rays and for the clearance
 G_CLEARANCE_SIGMA = 31
-G_SIZE = 32
+# hazard families (navfail.sim.scenarios.Hazards; all 0: off, today's world)
+G_CROSSERS_MIN = 32  # F1 moving discs per episode
+G_CROSSERS_MAX = 33
+G_CROSSER_R_MIN = 34
+G_CROSSER_R_MAX = 35
+G_CROSSER_V_MIN = 36
+G_CROSSER_V_MAX = 37
+G_GLASS_SHARE = 38  # F2 share of a map's obstacles that are glass
+G_GLASS_COS = 39  # cosine of the largest incidence angle glass still returns
+G_CLEARANCE_RAYS = 40  # rays of the virtual scan the clearance comes from (glass on)
+G_TRAPS = 41  # F4 trap templates on the start-goal line
+G_GAP_MIN = 42
+G_GAP_MAX = 43
+G_SIZE = 44
+
+# Columns of an obstacle row: centre, radius and kind.
+O_X = 0
+O_Y = 1
+O_R = 2
+O_KIND = 3  # K_SOLID, K_GLASS, or K_CROSSER + k for the episode's k-th moving disc
+O_SIZE = 4
+K_SOLID = 0.0
+K_GLASS = 1.0
+K_CROSSER = 2.0
+#: Circles of one trap template at most (a U pocket), and templates per map.
+TRAP_CIRCLES = 11
+TRAPS_PER_MAP = 2
 
 # Per-episode parameter rows ``p[e]``.
 P_SIGMA = 0

@@ -84,13 +84,14 @@ class VectorNavigation:
         """Start every episode; returns the monitor rows ``(n, C)`` and the controller's
         commands ``(n, 2)`` at step 0."""
         n, g = self.n, self.g
-        n_max = int(max(1, self.params[:, slots.P_N_OBSTACLES].max()))
-        self.obstacles = np.zeros((n, n_max, 3))
+        n_max = self.cfg.obstacle_rows(int(self.params[:, slots.P_N_OBSTACLES].max()))
+        self.obstacles = np.zeros((n, n_max, slots.O_SIZE))
         self.n_obs = np.zeros(n, dtype=np.int64)
         self.rate = np.zeros(n)
         for e in range(n):
-            self.n_obs[e] = kernels.place_obstacles(
-                self._lkeys[e], g, int(self.params[e, slots.P_N_OBSTACLES]), self.obstacles[e])
+            _, self.n_obs[e] = kernels.build_world(
+                self.keys[e], self._lkeys[e], g, int(self.params[e, slots.P_N_OBSTACLES]),
+                self.obstacles[e])
             self.rate[e] = kernels.drift_rate(self.keys[e], g, self.params[e])
         self.state = np.zeros((n, 5))
         self.state[:, 0], self.state[:, 1] = g[slots.G_START_X], g[slots.G_START_Y]
