@@ -21,8 +21,8 @@ from navfail.sim.rng import (
     STREAM_DRIFT,
     STREAM_DROPOUT,
     STREAM_EPISODE,
-    STREAM_OBSTACLES,
     STREAM_GLASS,
+    STREAM_OBSTACLES,
     STREAM_SENSOR_NOISE,
     STREAM_TRAPS,
     normal,
@@ -102,21 +102,20 @@ def ray_walls(px: float, py: float, ux: float, uy: float, size: float) -> float:
 
 @nb.njit(cache=True)
 def cast(x: float, y: float, ux: float, uy: float, obstacles: np.ndarray, n_obs: int,
-         g: np.ndarray) -> float:
-    """Noise-free range along the unit ray (x, y, u), uncapped.
+         g: np.ndarray, reach_max: float) -> float:
+    """Noise-free range along the unit ray (x, y, u), exact up to ``reach_max`` (a ray is
+    not cast at an obstacle whose surface lies further: beyond the sensor's maximum range
+    it cannot shorten a capped reading; ``inf``: every obstacle).
 
     Walls stop a ray only when the world has walls (``G_WALLS``); otherwise the
     arena's edge bounds the pose but is not an obstacle, for rays and labels alike.
     A glass obstacle (hazard F2) returns only near normal incidence (the angle between
     the ray and the surface normal within ``G_GLASS_COS``); otherwise the ray passes.
     """
-    rmax = g[slots.G_MAX_RANGE]
     d = ray_walls(x, y, ux, uy, g[slots.G_ARENA]) if g[slots.G_WALLS] > 0.0 else np.inf
     for j in range(n_obs):
-        # an obstacle whose surface lies beyond the maximum range (with a margin far
-        # above rounding) cannot shorten a capped reading: no ray is cast at it
         fx, fy = x - obstacles[j, 0], y - obstacles[j, 1]
-        reach = obstacles[j, 2] + rmax + 1e-6
+        reach = obstacles[j, 2] + reach_max + 1e-6  # a margin far above rounding
         if fx * fx + fy * fy <= reach * reach:
             hit = ray_circle(x, y, ux, uy, obstacles[j, 0], obstacles[j, 1], obstacles[j, 2])
             if obstacles[j, slots.O_KIND] == slots.K_GLASS and 0.0 < hit < np.inf:
@@ -135,7 +134,7 @@ def true_ranges(x: float, y: float, theta: float, obstacles: np.ndarray, n_obs: 
     rmax = g[slots.G_MAX_RANGE]
     for i in range(angles.shape[0]):
         a = theta + angles[i]
-        out[i] = min(cast(x, y, np.cos(a), np.sin(a), obstacles, n_obs, g), rmax)
+        out[i] = min(cast(x, y, np.cos(a), np.sin(a), obstacles, n_obs, g, rmax), rmax)
 
 
 @nb.njit(cache=True)
@@ -150,7 +149,7 @@ def sensed_clearance(x: float, y: float, obstacles: np.ndarray, n_obs: int, g: n
     best = np.inf
     for i in range(m):
         a = 2.0 * np.pi * i / m
-        best = min(best, cast(x, y, np.cos(a), np.sin(a), obstacles, n_obs, g))
+        best = min(best, cast(x, y, np.cos(a), np.sin(a), obstacles, n_obs, g, np.inf))
     return best
 
 

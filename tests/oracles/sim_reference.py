@@ -13,11 +13,14 @@ import numpy as np
 
 from navfail.sim.rng import (
     STREAM_CLEARANCE,
+    STREAM_CROSSERS,
     STREAM_DRIFT,
     STREAM_DROPOUT,
     STREAM_EPISODE,
+    STREAM_GLASS,
     STREAM_OBSTACLES,
     STREAM_SENSOR_NOISE,
+    STREAM_TRAPS,
     episode_keys,
     layout_keys,
     normal_np,
@@ -32,8 +35,11 @@ def wrap(a: float) -> float:
 
 
 def ray_distances(p: np.ndarray, dirs: np.ndarray, obstacles: np.ndarray, size: float,
-                  max_range: float, walls_on: bool = True) -> np.ndarray:
-    """Range along each unit direction ``dirs[i]`` from ``p`` to circles (and walls)."""
+                  max_range: float, walls_on: bool = True, glass: np.ndarray | None = None,
+                  glass_cos: float = 1.0) -> np.ndarray:
+    """Range along each unit direction ``dirs[i]`` from ``p`` to circles (and walls);
+    a ``glass`` circle returns only where the ray meets its surface within the angle of
+    ``glass_cos`` from the normal."""
     with np.errstate(divide="ignore", invalid="ignore"):
         tw = np.where(dirs > 0, (size - p) / dirs, np.where(dirs < 0, -p / dirs, np.inf))
     walls = np.maximum(tw.min(axis=1), 0.0) if walls_on else np.full(len(dirs), np.inf)
@@ -45,6 +51,13 @@ def ray_distances(p: np.ndarray, dirs: np.ndarray, obstacles: np.ndarray, size: 
         with np.errstate(invalid="ignore"):
             t = -b - np.sqrt(disc)
         hit = np.where((disc >= 0) & (t >= 0), t, np.inf)
+        if glass is not None and glass.any():
+            with np.errstate(invalid="ignore"):
+                # cosine of incidence: the normal at p + t u is (f + t u) / r
+                cos_in = -((f[None, :, :] + hit[:, :, None] * dirs[:, None, :])
+                           * dirs[:, None, :]).sum(2) / obstacles[None, :, 2]
+            hit = np.where(glass[None, :] & np.isfinite(hit) & (cos_in < glass_cos),
+                           np.inf, hit)
         hit = np.where(c[None, :] <= 0, 0.0, hit)
         walls = np.minimum(walls, hit.min(axis=1))
     return np.minimum(walls, max_range)
@@ -75,6 +88,51 @@ def place_obstacles(key: np.uint64, cfg: SimConfig, n: int) -> np.ndarray:
     return np.array(out, dtype=np.float64).reshape(-1, 3)
 
 
+def trap_circles(lkey: np.uint64, cfg: SimConfig) -> np.ndarray:
+    """Hazard F4: two templates on the start-goal line, each a gap pair or a U pocket."""
+    start, goal = np.array(cfg.world.start), np.array(cfg.world.goal)
+    along = goal - start
+    d = along / np.linalg.norm(along)
+    n = np.array([-d[1], d[0]])
+    out = []
+    for m in range(2):
+        u = uniform_np(lkey, STREAM_TRAPS, 8 * m + np.arange(4))
+        c = start + (0.3 + 0.3 * m + 0.15 * u[0]) * along
+        if u[1] < 0.5:
+            r = 0.6 + 0.4 * u[2]
+            lo, hi = cfg.hazards.trap_gap
+            half = r + 0.5 * (lo + u[3] * (hi - lo))
+            out += [(*(c - n * half), r), (*(c + n * half), r)]
+        else:
+            arms = [c + s * 1.2 * n + 0.5 * a * d for a in range(4) for s in (-1, 1)]
+            bottom = [c + 1.5 * d + w * n for w in (-0.6, 0.0, 0.6)]
+            out += [(*q, 0.3) for q in arms + bottom]
+    return np.array(out).reshape(-1, 3)
+
+
+def crosser_positions(key: np.uint64, cfg: SimConfig, k: int, t: int) -> np.ndarray:
+    """Hazard F1: the ``k`` moving discs at tick ``t``, ``(k, 3)``: each on a straight
+    line across the start-goal line, reflected at the arena's edges."""
+    h, w = cfg.hazards, cfg.world
+    start, goal = np.array(w.start), np.array(w.goal)
+    along = goal - start
+    out = np.zeros((k, 3))
+    for i in range(k):
+        u = uniform_np(key, STREAM_CROSSERS, 1 + 8 * i + np.arange(6))
+        side = 1.0 if u[1] < 0.5 else -1.0
+        ang = np.arctan2(along[1], along[0]) + side * np.pi / 2 + (u[2] - 0.5) * np.pi / 3
+        speed = h.crosser_speed[0] + u[3] * (h.crosser_speed[1] - h.crosser_speed[0])
+        r = h.crosser_radius[0] + u[4] * (h.crosser_radius[1] - h.crosser_radius[0])
+        cruise = cfg.robot.v_max * cfg.controller.cruise
+        tc = (0.25 + 0.5 * u[0]) * np.linalg.norm(along) / cruise * (0.6 + 0.8 * u[5])
+        p = start + (0.25 + 0.5 * u[0]) * along + speed * (t * w.dt - tc) * np.array(
+            [np.cos(ang), np.sin(ang)])
+        span = w.arena_size - 2 * r
+        q = np.mod(p - r, 2 * span)
+        out[i] = (*(r + np.where(q > span, 2 * span - q, q)), r)
+    return out
+
+
 def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
     """Simulate episode ``episode`` of dataset (cfg, seed) step by step in NumPy."""
     key = episode_keys(seed, np.array([episode]))[0]
@@ -84,6 +142,18 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
     lkey = key if cfg.layouts == "per_episode" else layout_keys(
         cfg.layout_seed, cfg.assign_layouts(seed)[[episode]])[0]
     obstacles = place_obstacles(lkey, cfg, w.n_obstacles + scen.extra_obstacles)
+    hz = cfg.hazards
+    glass = uniform_np(lkey, STREAM_GLASS, np.arange(len(obstacles))) < hz.glass_share
+    if hz.traps:
+        obstacles = np.concatenate([obstacles, trap_circles(lkey, cfg)])
+    lo, hi = hz.crossers
+    n_cross = min(lo + int(uniform_np(key, STREAM_CROSSERS, np.array([0]))[0] * (hi - lo + 1)),
+                  hi) if hi > 0 else 0
+    glass = np.concatenate([glass, np.zeros(len(obstacles) - len(glass) + n_cross, bool)])
+    fixed = obstacles
+    glass_cos = np.cos(np.deg2rad(hz.glass_max_incidence_deg))
+    scan = 2 * np.pi * np.arange(hz.clearance_rays) / hz.clearance_rays
+    scan_dirs = np.stack([np.cos(scan), np.sin(scan)], axis=1)
     angles = np.deg2rad(np.asarray(sn.angles_deg, dtype=np.float64))
     ns = len(angles)
     start, goal = np.array(w.start), np.array(w.goal)
@@ -100,9 +170,11 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
         "visible_distance")}
     readings = []
     for t in range(w.max_steps):
+        obstacles = np.concatenate([fixed, crosser_positions(key, cfg, n_cross, t)])
         bearings = theta + angles
         dirs = np.stack([np.cos(bearings), np.sin(bearings)], axis=1)
-        r = ray_distances(pos, dirs, obstacles, w.arena_size, sn.max_range, w.walls)
+        r = ray_distances(pos, dirs, obstacles, w.arena_size, sn.max_range, w.walls, glass,
+                          glass_cos)
         visible = float(r.min()) if len(r) else sn.max_range
         idx = np.arange(t * ns, (t + 1) * ns)
         r = np.clip(r + scen.sigma * normal_np(key, STREAM_SENSOR_NOISE, idx), 0.0, sn.max_range)
@@ -114,7 +186,12 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
         if w.walls:
             d_obs = min(d_obs, float(np.min(np.minimum(pos, w.arena_size - pos))))
         c_sigma = max(sn.clearance_sigma, scen.sigma)
-        clearance = float(np.clip(d_obs + c_sigma * normal_np(key, STREAM_CLEARANCE,
+        if hz.glass_share > 0:  # the clearance of a virtual scan under the glass rule
+            sensed = float(ray_distances(pos, scan_dirs, obstacles, w.arena_size, np.inf,
+                                         w.walls, glass, glass_cos).min())
+        else:
+            sensed = d_obs
+        clearance = float(np.clip(sensed + c_sigma * normal_np(key, STREAM_CLEARANCE,
                                                               np.array([t]))[0],
                                   0.0, sn.max_range))
         to_goal = goal - pos
