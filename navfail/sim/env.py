@@ -148,6 +148,10 @@ class NavigationEnv(_Base):
         self.theta = float(np.arctan2(g[slots.G_GOAL_Y] - self.y, g[slots.G_GOAL_X] - self.x))
         self.v = self.omega = self._bias = 0.0
         self._rate = kernels.drift_rate(self._key, g, self._p)
+        self._delay, self._traction = kernels.episode_dynamics(self._key, g)
+        self._queue = np.zeros(2 * slots.MAX_DELAY)  # hazard F3: commands in flight
+        self._scale = kernels.odometry_scale(self._key, g)
+        self._odo = np.array([self.x, self.y, 0.0])  # control C2: odometry
         self.t = 0
         self._readings = np.zeros(len(self._angles))
         self._sense()
@@ -196,8 +200,16 @@ class NavigationEnv(_Base):
         """The current step in the monitor's channel order: x, y, theta, v, omega, ranges,
         and the clearance channel when the dataset's sensing is ``paper``."""
         extra = [self._clearance] if self.cfg.sensing == "paper" else []
-        return np.concatenate([[self.x, self.y, self.theta, self.v, self.omega],
-                               self._readings, extra]).astype(np.float32)
+        return np.concatenate([self.pose, [self.v, self.omega], self._readings,
+                               extra]).astype(np.float32)
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """The pose channels: the true pose, or odometry where it errs (control C2)."""
+        if not kernels.odometry_on(self._g):
+            return self.x, self.y, self.theta
+        return (float(self._odo[0]), float(self._odo[1]),
+                float(kernels.wrap_angle(self.theta + self._odo[2])))
 
     def controller_command(self) -> tuple[float, float]:
         """What the built-in potential-field controller would command now."""
@@ -243,8 +255,14 @@ class NavigationEnv(_Base):
         v_cmd, w_cmd = float(a[0]), float(a[1])
         d_before, _ = self._goal()
         self._bias = kernels.drift_step(self._key, self.t, self._bias, self._rate, self._g)
+        va, wa = kernels.delay_command(self._queue, self._delay, v_cmd, w_cmd)
+        x0, y0 = self.x, self.y
         self.x, self.y, self.theta, self.v, self.omega = kernels.integrate(
-            self.x, self.y, self.theta, self.v, self.omega, v_cmd, w_cmd + self._bias, self._g)
+            self.x, self.y, self.theta, self.v, self.omega, va, wa + self._bias, self._g,
+            self._traction)
+        if kernels.odometry_on(self._g):
+            kernels.odometry_step(self._key, self.t, self._odo, self.x - x0, self.y - y0,
+                                  self._scale, self._g)
         self.t += 1
         self._sense()
         d_after, _ = self._goal()

@@ -20,9 +20,11 @@ from navfail.sim.rng import (
     STREAM_CROSSERS,
     STREAM_DRIFT,
     STREAM_DROPOUT,
+    STREAM_DYNAMICS,
     STREAM_EPISODE,
     STREAM_GLASS,
     STREAM_OBSTACLES,
+    STREAM_ODOMETRY,
     STREAM_SENSOR_NOISE,
     STREAM_TRAPS,
     normal,
@@ -396,11 +398,12 @@ def controller(readings: np.ndarray, x: float, y: float, theta: float, g: np.nda
 
 @nb.njit(cache=True)
 def integrate(x: float, y: float, theta: float, v: float, w: float, v_target: float,
-              w_target: float, g: np.ndarray) -> tuple:
-    """Acceleration-limited unicycle step; returns the new (x, y, theta, v, omega)."""
+              w_target: float, g: np.ndarray, traction: float) -> tuple:
+    """Acceleration-limited unicycle step, the limits scaled by ``traction`` (hazard F3;
+    1 on a dry floor); returns the new (x, y, theta, v, omega)."""
     dt = g[slots.G_DT]
-    dv = g[slots.G_A_MAX] * dt
-    dw = g[slots.G_ALPHA_MAX] * dt
+    dv = g[slots.G_A_MAX] * traction * dt
+    dw = g[slots.G_ALPHA_MAX] * traction * dt
     v_target = min(max(v_target, 0.0), g[slots.G_V_MAX])
     w_target = min(max(w_target, -g[slots.G_OMEGA_MAX]), g[slots.G_OMEGA_MAX])
     v = v + min(max(v_target - v, -dv), dv)
@@ -410,6 +413,61 @@ def integrate(x: float, y: float, theta: float, v: float, w: float, v_target: fl
     y = min(max(y + v * np.sin(theta) * dt, 0.0), size)
     theta = wrap_angle(theta + w * dt)
     return x, y, theta, v, w
+
+
+@nb.njit(cache=True)
+def episode_dynamics(key: int, g: np.ndarray) -> tuple[int, float]:
+    """Hazard F3: the episode's command delay (ticks, a FIFO between the commands and the
+    wheels) and its traction factor; (0, 1.0) when off."""
+    lo, hi = int(g[slots.G_DELAY_MIN]), int(g[slots.G_DELAY_MAX])
+    d = lo
+    if hi > lo:
+        d = min(lo + int(uniform(key, STREAM_DYNAMICS, 0) * (hi - lo + 1)), hi)
+    t_lo, t_hi = g[slots.G_TRACTION_MIN], g[slots.G_TRACTION_MAX]
+    traction = t_lo
+    if t_hi > t_lo:
+        traction = t_lo + uniform(key, STREAM_DYNAMICS, 1) * (t_hi - t_lo)
+    return d, traction
+
+
+@nb.njit(cache=True)
+def delay_command(q: np.ndarray, d: int, v: float, w: float) -> tuple[float, float]:
+    """Queue the command (v, w) behind the ``d`` in flight (``q``: pairs, oldest first)
+    and return the one that reaches the wheels now; without delay, (v, w) itself."""
+    if d == 0:
+        return v, w
+    va, wa = q[0], q[1]
+    for i in range(d - 1):
+        q[2 * i] = q[2 * i + 2]
+        q[2 * i + 1] = q[2 * i + 3]
+    q[2 * d - 2] = v
+    q[2 * d - 1] = w
+    return va, wa
+
+
+@nb.njit(cache=True)
+def odometry_on(g: np.ndarray) -> bool:
+    return g[slots.G_ODO_HEADING] > 0.0 or g[slots.G_ODO_SCALE] > 0.0
+
+
+@nb.njit(cache=True)
+def odometry_scale(key: int, g: np.ndarray) -> float:
+    """Control C2: the episode's odometry scale error, of size ``G_ODO_SCALE``, signed."""
+    s = g[slots.G_ODO_SCALE]
+    return s if uniform(key, STREAM_ODOMETRY, 0) < 0.5 else -s
+
+
+@nb.njit(cache=True)
+def odometry_step(key: int, t: int, odo: np.ndarray, dx: float, dy: float, scale: float,
+                  g: np.ndarray) -> None:
+    """Control C2: dead reckoning ``odo = (x, y, heading error)`` after a true displacement
+    (dx, dy): the heading error takes a random-walk step, and the displacement enters
+    rotated by it and scaled by ``1 + scale``. Physics and labels keep the truth."""
+    odo[2] += g[slots.G_ODO_HEADING] * np.sqrt(g[slots.G_DT]) * normal(key, STREAM_ODOMETRY,
+                                                                       1 + t)
+    c, s = np.cos(odo[2]), np.sin(odo[2])
+    odo[0] += (1.0 + scale) * (c * dx - s * dy)
+    odo[1] += (1.0 + scale) * (s * dx + c * dy)
 
 
 @nb.njit(cache=True)
@@ -447,6 +505,11 @@ def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p:
     w = 0.0
     bias = 0.0
     rate = drift_rate(key, g, p)
+    delay, traction = episode_dynamics(key, g)
+    queue = np.zeros(2 * slots.MAX_DELAY)
+    odo_on = odometry_on(g)
+    scale = odometry_scale(key, g)
+    odo = np.array([x, y, 0.0])
     max_steps = int(g[slots.G_MAX_STEPS])
     length = max_steps
     for t in range(max_steps):
@@ -457,9 +520,14 @@ def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p:
         v_cmd, w_cmd = controller(readings[t], x, y, theta, g, angles,
                                   p[slots.P_REP_SCALE], p[slots.P_SPEED_SCALE])
         r = rec[t]
-        r[slots.R_X] = x
-        r[slots.R_Y] = y
-        r[slots.R_THETA] = theta
+        if odo_on:  # control C2: the pose channels are odometry
+            r[slots.R_X] = odo[0]
+            r[slots.R_Y] = odo[1]
+            r[slots.R_THETA] = wrap_angle(theta + odo[2])
+        else:
+            r[slots.R_X] = x
+            r[slots.R_Y] = y
+            r[slots.R_THETA] = theta
         r[slots.R_V] = v
         r[slots.R_OMEGA] = w
         r[slots.R_V_CMD] = v_cmd
@@ -476,7 +544,11 @@ def run_episode(key: int, layout_key: int, g: np.ndarray, angles: np.ndarray, p:
             length = t + 1
             break
         bias = drift_step(key, t, bias, rate, g)
-        x, y, theta, v, w = integrate(x, y, theta, v, w, v_cmd, w_cmd + bias, g)
+        va, wa = delay_command(queue, delay, v_cmd, w_cmd)
+        x1, y1, theta, v, w = integrate(x, y, theta, v, w, va, wa + bias, g, traction)
+        if odo_on:
+            odometry_step(key, t, odo, x1 - x, y1 - y, scale, g)
+        x, y = x1, y1
     return length, placed, n_obs
 
 
@@ -538,14 +610,21 @@ def command_batch(state: np.ndarray, readings: np.ndarray, g: np.ndarray, angles
 @nb.njit(cache=True, parallel=True)
 def advance_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.ndarray,
                   rate: np.ndarray, g: np.ndarray, v_cmd: np.ndarray, w_cmd: np.ndarray,
-                  active: np.ndarray) -> None:
-    """Drift, integrate and count one step of every active episode (as the environment)."""
+                  active: np.ndarray, queue: np.ndarray, delay: np.ndarray,
+                  traction: np.ndarray, odo: np.ndarray, scale: np.ndarray) -> None:
+    """Drift, delay, integrate and count one step of every active episode (as the
+    environment); ``odo`` follows where odometry errs (control C2)."""
+    odo_on = odometry_on(g)
     for e in nb.prange(keys.shape[0]):
         if not active[e]:
             continue
         bias[e] = drift_step(keys[e], t[e], bias[e], rate[e], g)
+        va, wa = delay_command(queue[e], delay[e], v_cmd[e], w_cmd[e])
         x, y, th, v, w = integrate(state[e, 0], state[e, 1], state[e, 2], state[e, 3],
-                                   state[e, 4], v_cmd[e], w_cmd[e] + bias[e], g)
+                                   state[e, 4], va, wa + bias[e], g, traction[e])
+        if odo_on:
+            odometry_step(keys[e], t[e], odo[e], x - state[e, 0], y - state[e, 1], scale[e],
+                          g)
         state[e, 0] = x
         state[e, 1] = y
         state[e, 2] = th
@@ -557,11 +636,12 @@ def advance_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.n
 @nb.njit(cache=True)
 def lookahead_step(key: int, tt: int, s: np.ndarray, obstacles: np.ndarray, n_obs: int,
                    g: np.ndarray, angles: np.ndarray, p: np.ndarray, rate: float,
-                   thresholds: np.ndarray, sensed: bool, r: np.ndarray, nxt: np.ndarray
-                   ) -> tuple[int, bool]:
-    """One step of the nominal controller from ``s = (x, y, theta, v, omega, bias)`` at
-    tick ``tt``: its severity level and whether it is at the goal; unless it is, the next
-    state goes to ``nxt``. ``thresholds``: path deviation, near-miss and collision metres."""
+                   delay: int, traction: float, thresholds: np.ndarray, sensed: bool,
+                   r: np.ndarray, nxt: np.ndarray) -> tuple[int, bool]:
+    """One step of the nominal controller from ``s`` (x, y, theta, v, omega, bias, then
+    the commands in flight) at tick ``tt``: its severity level and whether it is at the
+    goal; unless it is, the next state goes to ``nxt``. ``thresholds``: path deviation,
+    near-miss and collision metres."""
     x, y, th, v, w, b = s[0], s[1], s[2], s[3], s[4], s[5]
     vis = sense(key, tt, x, y, th, obstacles, n_obs, g, angles, p[slots.P_SIGMA],
                 p[slots.P_DROPOUT], r)
@@ -579,15 +659,20 @@ def lookahead_step(key: int, tt: int, s: np.ndarray, obstacles: np.ndarray, n_ob
     v_cmd, w_cmd = controller(r, x, y, th, g, angles, p[slots.P_REP_SCALE],
                               p[slots.P_SPEED_SCALE])
     b = drift_step(key, tt, b, rate, g)
-    x, y, th, v, w = integrate(x, y, th, v, w, v_cmd, w_cmd + b, g)
+    for i in range(6, slots.S_SIZE):
+        nxt[i] = s[i]
+    va, wa = delay_command(nxt[6:], delay, v_cmd, w_cmd)
+    x, y, th, v, w = integrate(x, y, th, v, w, va, wa + b, g, traction)
     nxt[0], nxt[1], nxt[2], nxt[3], nxt[4], nxt[5] = x, y, th, v, w, b
     return level, False
 
 
 @nb.njit(cache=True, parallel=True)
 def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np.ndarray,
-                    rate: np.ndarray, obstacles: np.ndarray, n_obs: np.ndarray, g: np.ndarray,
-                    angles: np.ndarray, params: np.ndarray, active: np.ndarray, horizon: int,
+                    rate: np.ndarray, queue: np.ndarray, delay: np.ndarray,
+                    traction: np.ndarray, obstacles: np.ndarray, n_obs: np.ndarray,
+                    g: np.ndarray, angles: np.ndarray, params: np.ndarray,
+                    active: np.ndarray, horizon: int,
                     thresholds: np.ndarray, sensed: bool, c_t0: np.ndarray, c_n: np.ndarray,
                     c_done: np.ndarray, c_states: np.ndarray, c_levels: np.ndarray,
                     out: np.ndarray) -> None:
@@ -599,7 +684,8 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
 
     The rollout is a pure function of the tick and the state, so each episode keeps its
     last one (``c_*``: start tick, steps evaluated, ended, states ``(horizon + 2, 6)``
-    and levels): when the episode now stands bit for bit on a state of that rollout (it
+    and levels, ``(horizon + 2, S_SIZE)``): when the episode now stands bit for bit on a
+    state of that rollout, the commands in flight included (it
     drove the nominal controller since, or it is asked again at the same tick), the
     rollout is shifted and only its new steps are simulated; otherwise it is simulated
     afresh. ``c_t0 = -1`` forgets a rollout.
@@ -616,6 +702,8 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
             s = cs[k]
             hit = (s[0] == state[e, 0] and s[1] == state[e, 1] and s[2] == state[e, 2]
                    and s[3] == state[e, 3] and s[4] == state[e, 4] and s[5] == bias[e])
+            for i in range(2 * slots.MAX_DELAY):
+                hit = hit and s[6 + i] == queue[e, i]
         if hit:
             m = c_n[e] - k
             for j in range(m + 1):
@@ -629,6 +717,8 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
             for i in range(5):
                 cs[0, i] = state[e, i]
             cs[0, 5] = bias[e]
+            for i in range(2 * slots.MAX_DELAY):
+                cs[0, 6 + i] = queue[e, i]
         c_t0[e] = t[e]
         r = np.empty(angles.shape[0])
         while not c_done[e] and c_n[e] < horizon + 1:
@@ -638,8 +728,8 @@ def lookahead_batch(keys: np.ndarray, t: np.ndarray, state: np.ndarray, bias: np
                 c_done[e] = True
                 break
             level, at_goal = lookahead_step(keys[e], tt, cs[j], obstacles[e], n_obs[e], g,
-                                            angles, params[e], rate[e], thresholds, sensed,
-                                            r, cs[j + 1])
+                                            angles, params[e], rate[e], delay[e],
+                                            traction[e], thresholds, sensed, r, cs[j + 1])
             cl[j] = level
             c_n[e] = j + 1
             if at_goal:

@@ -27,6 +27,8 @@ STREAM_CLEARANCE = 6
 STREAM_CROSSERS = 7  # hazard F1: the moving discs of an episode (episode key)
 STREAM_GLASS = 8  # hazard F2: which obstacles of a map are glass (layout key)
 STREAM_TRAPS = 9  # hazard F4: the trap templates of a map (layout key)
+STREAM_DYNAMICS = 10  # hazard F3: an episode's command delay and traction (episode key)
+STREAM_ODOMETRY = 11  # control C2: an episode's odometry errors (episode key)
 
 _GOLDEN = 0x9E3779B97F4A7C15
 _M1 = 0xBF58476D1CE4E5B9

@@ -120,8 +120,14 @@ class Hazards:
     - F2 ``glass_share``: the share of a map's obstacles that are glass, returning a
       range only within ``glass_max_incidence_deg`` of normal incidence; the clearance
       channel then comes from a virtual scan of ``clearance_rays`` rays under that rule;
+    - F3 ``latency_s``: ``[min, max]`` command delay per episode (a FIFO between the
+      commands and the wheels, in whole ticks), and ``traction``: ``[min, max]`` factor
+      on the acceleration limits (wheel slip; 1 is a dry floor);
     - F4 ``traps``: gap pairs (surfaces ``trap_gap`` m apart) and U-shaped pockets on
-      the start-goal line.
+      the start-goal line;
+    - C2 odometry drift, a control: the pose channels become dead reckoning with a
+      heading random walk of ``odometry_heading_noise`` rad/sqrt(s) and a scale error of
+      ``odometry_scale`` (its sign per episode); physics and labels keep the truth.
     """
 
     crossers: tuple[int, int] = (0, 0)
@@ -130,8 +136,12 @@ class Hazards:
     glass_share: float = field(default=0.0, metadata=bounds(0.0, 1.0))
     glass_max_incidence_deg: float = field(default=15.0, metadata=bounds(0.0, 90.0))
     clearance_rays: int = field(default=72, metadata=bounds(4))
+    latency_s: tuple[float, float] = (0.0, 0.0)
+    traction: tuple[float, float] = (1.0, 1.0)
     traps: bool = False
     trap_gap: tuple[float, float] = (0.5, 1.0)
+    odometry_heading_noise: float = field(default=0.0, metadata=bounds(0.0))
+    odometry_scale: float = field(default=0.0, metadata=bounds(0.0, 0.5))
 
     @property
     def off(self) -> bool:
@@ -140,15 +150,22 @@ class Hazards:
     def check(self, prefix: str) -> None:
         """Each range ``[low, high]`` ordered and within its bounds."""
         check_fields(self, prefix)
-        for name, low, whole in (("crossers", 0, True), ("crosser_radius", 0.0, False),
-                                 ("crosser_speed", 0.0, False), ("trap_gap", 0.0, False)):
+        for name, whole, positive in (("crossers", True, False),
+                                      ("crosser_radius", False, True),
+                                      ("crosser_speed", False, True),
+                                      ("trap_gap", False, True), ("latency_s", False, False),
+                                      ("traction", False, True)):
             v = getattr(self, name)
             ok = (len(v) == 2 and all(isinstance(x, int) if whole else math.isfinite(x)
-                                      for x in v) and low <= v[0] <= v[1])
-            if not ok or (not whole and v[0] <= 0):
-                kind = "integers" if whole else "numbers > 0"
+                                      for x in v) and 0 <= v[0] <= v[1])
+            if not ok or (positive and v[0] <= 0):
+                kind = ("integers >= 0" if whole else "numbers > 0" if positive
+                        else "numbers >= 0")
                 raise ConfigError(f"{prefix}.{name}: must be [low, high], {kind} with "
                                   f"low <= high, got {list(v)}")
+        if self.traction[1] > 1.0:
+            raise ConfigError(f"{prefix}.traction: a factor on the acceleration limits in "
+                              f"(0, 1] (1: a dry floor), got {list(self.traction)}")
 
 
 @dataclass(frozen=True)
@@ -316,6 +333,11 @@ class SimConfig:
                              f"({', '.join(f'{k}={v}' for k, v in self.mix.items())})")
         self.labels.check(f"{prefix}.labels")
         self.hazards.check(f"{prefix}.hazards")
+        ticks = self.hazards.latency_s[1] / w.dt
+        if round(ticks) > slots.MAX_DELAY:
+            raise ConfigError(f"{prefix}.hazards.latency_s: at most {slots.MAX_DELAY} ticks "
+                              f"of {w.dt} s ({slots.MAX_DELAY * w.dt:g} s), got "
+                              f"{list(self.hazards.latency_s)}")
 
     # ----------------------------------------------------------------- derived
     def assign_layouts(self, seed: int) -> np.ndarray:
@@ -397,6 +419,10 @@ class SimConfig:
         g[slots.G_CLEARANCE_RAYS] = h.clearance_rays
         g[slots.G_TRAPS] = float(h.traps)
         g[slots.G_GAP_MIN], g[slots.G_GAP_MAX] = h.trap_gap
+        g[slots.G_DELAY_MIN], g[slots.G_DELAY_MAX] = (round(s / w.dt) for s in h.latency_s)
+        g[slots.G_TRACTION_MIN], g[slots.G_TRACTION_MAX] = h.traction
+        g[slots.G_ODO_HEADING] = h.odometry_heading_noise
+        g[slots.G_ODO_SCALE] = h.odometry_scale
         return g
 
     def obstacle_rows(self, n_random: int) -> int:

@@ -52,7 +52,18 @@ G_CLEARANCE_RAYS = 40  # rays of the virtual scan the clearance comes from (glas
 G_TRAPS = 41  # F4 trap templates on the start-goal line
 G_GAP_MIN = 42
 G_GAP_MAX = 43
-G_SIZE = 44
+G_DELAY_MIN = 44  # F3 command delay, ticks
+G_DELAY_MAX = 45
+G_TRACTION_MIN = 46  # F3 traction: a factor on the acceleration limits (1: off)
+G_TRACTION_MAX = 47
+G_ODO_HEADING = 48  # C2 odometry: heading random walk, rad / sqrt(s)
+G_ODO_SCALE = 49  # C2 odometry: the size of the scale error (its sign per episode)
+G_SIZE = 50
+
+#: Commands in flight at most (F3), and the state a rollout carries: pose, velocities,
+#: drift bias, then the pending commands (v, omega), oldest first.
+MAX_DELAY = 8
+S_SIZE = 6 + 2 * MAX_DELAY
 
 # Columns of an obstacle row: centre, radius and kind.
 O_X = 0

@@ -88,7 +88,12 @@ class VectorNavigation:
         self.obstacles = np.zeros((n, n_max, slots.O_SIZE))
         self.n_obs = np.zeros(n, dtype=np.int64)
         self.rate = np.zeros(n)
+        self.delay = np.zeros(n, dtype=np.int64)  # hazard F3: commands in flight
+        self.traction = np.ones(n)
+        self.scale = np.zeros(n)  # control C2: the odometry's scale error
         for e in range(n):
+            self.delay[e], self.traction[e] = kernels.episode_dynamics(self.keys[e], g)
+            self.scale[e] = kernels.odometry_scale(self.keys[e], g)
             _, self.n_obs[e] = kernels.build_world(
                 self.keys[e], self._lkeys[e], g, int(self.params[e, slots.P_N_OBSTACLES]),
                 self.obstacles[e])
@@ -98,6 +103,9 @@ class VectorNavigation:
         self.state[:, 2] = np.arctan2(g[slots.G_GOAL_Y] - g[slots.G_START_Y],
                                       g[slots.G_GOAL_X] - g[slots.G_START_X])
         self.bias = np.zeros(n)
+        self.queue = np.zeros((n, 2 * slots.MAX_DELAY))
+        self.odo = np.zeros((n, 3))  # odometry: x, y, heading error
+        self.odo[:, :2] = self.state[:, :2]
         self.t = np.zeros(n, dtype=np.int64)
         self.active = np.ones(n, dtype=np.bool_)
         self.terminated = np.zeros(n, dtype=np.bool_)  # ended by goal or contact
@@ -144,7 +152,15 @@ class VectorNavigation:
     def rows(self) -> np.ndarray:
         """The current step of every episode in the monitor's channel order (float32)."""
         extra = [self.clearance[:, None]] if self.clearance_channel else []
-        return np.concatenate([self.state, self.readings, *extra], axis=1).astype(np.float32)
+        return np.concatenate([self.pose(), self.state[:, 3:], self.readings, *extra],
+                              axis=1).astype(np.float32)
+
+    def pose(self) -> np.ndarray:
+        """The pose channels ``(n, 3)``: the true pose, or odometry where it errs (C2)."""
+        if not kernels.odometry_on(self.g):
+            return self.state[:, :3]
+        th = (self.state[:, 2] + self.odo[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        return np.column_stack([self.odo[:, :2], th])
 
     def lookahead(self, horizon: int, mask: np.ndarray | None = None) -> np.ndarray:
         """Worst severity each running episode (of ``mask``, by default all) would meet in
@@ -158,7 +174,8 @@ class VectorNavigation:
         if self._ahead_h != horizon:  # none kept yet, or rollouts of another length
             self._ahead_h = horizon
             self._ahead = (np.full(self.n, -1, np.int64), np.zeros(self.n, np.int64),
-                           np.zeros(self.n, np.bool_), np.zeros((self.n, horizon + 2, 6)),
+                           np.zeros(self.n, np.bool_),
+                           np.zeros((self.n, horizon + 2, slots.S_SIZE)),
                            np.zeros((self.n, horizon + 1), np.int64))
         out = np.zeros(self.n, dtype=np.int64)
         which = self.active if mask is None else self.active & np.asarray(mask, np.bool_)
@@ -166,8 +183,8 @@ class VectorNavigation:
         heads = np.zeros(self.n, np.bool_)  # one rollout per distinct history
         heads[self.lineage[rows]] = True
         kernels.lookahead_batch(self.keys, self.t, self.state, self.bias, self.rate,
-                                self.obstacles, self.n_obs, self.g, self.angles, self.params,
-                                heads, horizon,
+                                self.queue, self.delay, self.traction, self.obstacles,
+                                self.n_obs, self.g, self.angles, self.params, heads, horizon,
                                 np.array([lb.path_deviation_m, lb.near_miss_m, lb.collision_m]),
                                 self.cfg.sensing == "sensed", *self._ahead, out)
         out[rows] = out[self.lineage[rows]]
@@ -211,12 +228,12 @@ class VectorNavigation:
         sim = np.zeros(self.n, np.bool_)
         sim[heads] = True
         kernels.advance_batch(self.keys, self.t, self.state, self.bias, self.rate, self.g, v, w,
-                              sim)
+                              sim, self.queue, self.delay, self.traction, self.odo, self.scale)
         self._sense(sim)
         if len(follow):  # the same inputs, the same bytes: copied, not simulated
             src = self.lineage[follow]
-            for a in (self.t, self.state, self.bias, self.readings, self.visible, self.d_obs,
-                      self.clearance, self.cmd):
+            for a in (self.t, self.state, self.bias, self.queue, self.odo, self.readings,
+                      self.visible, self.d_obs, self.clearance, self.cmd):
                 a[follow] = a[src]
         x, y = self.state[:, 0], self.state[:, 1]
         sx, sy, gx, gy = (self.g[i] for i in (slots.G_START_X, slots.G_START_Y, slots.G_GOAL_X,

@@ -16,9 +16,11 @@ from navfail.sim.rng import (
     STREAM_CROSSERS,
     STREAM_DRIFT,
     STREAM_DROPOUT,
+    STREAM_DYNAMICS,
     STREAM_EPISODE,
     STREAM_GLASS,
     STREAM_OBSTACLES,
+    STREAM_ODOMETRY,
     STREAM_SENSOR_NOISE,
     STREAM_TRAPS,
     episode_keys,
@@ -164,6 +166,18 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
     u_ep = uniform_np(key, STREAM_EPISODE, np.arange(2))
     rate = scen.drift_rate * (0.5 + u_ep[0]) * (-1.0 if u_ep[1] < 0.5 else 1.0)
     front_half = np.deg2rad(ct.front_half_angle_deg)
+    # hazard F3: a FIFO of commands between the controller and the wheels, and traction
+    u_dyn = uniform_np(key, STREAM_DYNAMICS, np.arange(2))
+    d_lo, d_hi = (round(s / w.dt) for s in hz.latency_s)
+    delay = min(d_lo + int(u_dyn[0] * (d_hi - d_lo + 1)), d_hi) if d_hi > d_lo else d_lo
+    t_lo, t_hi = hz.traction
+    traction = t_lo + u_dyn[1] * (t_hi - t_lo) if t_hi > t_lo else t_lo
+    in_flight: list[tuple[float, float]] = [(0.0, 0.0)] * delay
+    # control C2: the pose channels are dead reckoning with its own errors
+    odometry = hz.odometry_heading_noise > 0 or hz.odometry_scale > 0
+    scale = hz.odometry_scale * (1.0 if uniform_np(key, STREAM_ODOMETRY, np.array([0]))[0]
+                                 < 0.5 else -1.0)
+    odo, heading_error = pos.copy(), 0.0
     rec: dict[str, list[float]] = {k: [] for k in (
         "x", "y", "theta", "v", "omega", "v_cmd", "omega_cmd",
         "min_distance", "path_deviation", "distance_to_goal", "clearance",
@@ -215,7 +229,9 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
         v_cmd = min(rb.v_max * ct.cruise * scen.speed_scale * max(np.cos(err), 0.0) * slow,
                     rb.v_max)
         dev = abs(line[0] * (pos[1] - start[1]) - line[1] * (pos[0] - start[0]))
-        for k, val in (("x", pos[0]), ("y", pos[1]), ("theta", theta), ("v", v),
+        shown = (odo[0], odo[1], wrap(theta + heading_error)) if odometry else (
+            pos[0], pos[1], theta)
+        for k, val in (("x", shown[0]), ("y", shown[1]), ("theta", shown[2]), ("v", v),
                        ("omega", omega), ("v_cmd", v_cmd), ("omega_cmd", w_cmd),
                        ("min_distance", d_obs), ("path_deviation", dev),
                        ("distance_to_goal", d_goal), ("clearance", clearance),
@@ -227,12 +243,23 @@ def run_episode(cfg: SimConfig, seed: int, episode: int) -> ReferenceEpisode:
         if rate != 0.0:
             bias += rate * w.dt + ct.drift_noise * np.sqrt(w.dt) * normal_np(
                 key, STREAM_DRIFT, np.array([t]))[0]
-        v_t = np.clip(v_cmd, 0.0, rb.v_max)
-        w_t = np.clip(w_cmd + bias, -rb.omega_max, rb.omega_max)
-        v += np.clip(v_t - v, -rb.a_max * w.dt, rb.a_max * w.dt)
-        omega += np.clip(w_t - omega, -rb.alpha_max * w.dt, rb.alpha_max * w.dt)
+        in_flight.append((v_cmd, w_cmd))
+        v_a, w_a = in_flight.pop(0)
+        v_t = np.clip(v_a, 0.0, rb.v_max)
+        w_t = np.clip(w_a + bias, -rb.omega_max, rb.omega_max)
+        dv, dw = rb.a_max * traction * w.dt, rb.alpha_max * traction * w.dt
+        v += np.clip(v_t - v, -dv, dv)
+        omega += np.clip(w_t - omega, -dw, dw)
+        before = pos
         pos = np.clip(pos + v * w.dt * np.array([np.cos(theta), np.sin(theta)]),
                       0.0, w.arena_size)
         theta = wrap(theta + omega * w.dt)
+        if odometry:
+            heading_error += hz.odometry_heading_noise * np.sqrt(w.dt) * normal_np(
+                key, STREAM_ODOMETRY, np.array([1 + t]))[0]
+            c, s = np.cos(heading_error), np.sin(heading_error)
+            step = pos - before
+            odo = odo + (1 + scale) * np.array([c * step[0] - s * step[1],
+                                                s * step[0] + c * step[1]])
     return ReferenceEpisode({k: np.array(v) for k, v in rec.items()}, np.array(readings),
                             obstacles)

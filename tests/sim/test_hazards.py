@@ -1,5 +1,6 @@
-"""Hazard families F1 (moving discs), F2 (glass), F4 (traps): off is today's world; on,
-the compiled simulator, the oracle, the Gymnasium env and the lockstep env agree."""
+"""Hazard families F1 (moving discs), F2 (glass), F3 (latency and slip), F4 (traps) and
+the control C2 (odometry drift): off is today's world; on, the compiled simulator, the
+oracle, the Gymnasium env and the lockstep env agree."""
 
 import numpy as np
 import pytest
@@ -24,8 +25,11 @@ COLLISION = {
 FAMILIES = {
     "F1": {"crossers": [2, 4]},
     "F2": {"glass_share": 0.25},
+    "F3": {"latency_s": [0.0, 0.4], "traction": [0.4, 1.0]},
     "F4": {"traps": True},
-    "all": {"crossers": [1, 2], "glass_share": 0.5, "traps": True},
+    "C2": {"odometry_heading_noise": 0.02, "odometry_scale": 0.02},
+    "all": {"crossers": [1, 2], "glass_share": 0.5, "traps": True, "latency_s": [0.1, 0.3],
+            "traction": [0.5, 0.9], "odometry_heading_noise": 0.05, "odometry_scale": 0.05},
 }
 
 
@@ -42,13 +46,11 @@ def test_off_is_todays_world():
         "crossers": [0, 0], "glass_share": 0.0, "traps": False}})
     assert plain.fingerprint(0) == empty.fingerprint(0) == spelled.fingerprint(0)
     assert "hazards" not in plain.to_dict()
-    hz = np.delete(plain.global_vector()[slots.G_CROSSERS_MIN:],
-                   [slots.G_CROSSER_R_MIN - slots.G_CROSSERS_MIN + i for i in range(4)]
-                   + [slots.G_GLASS_COS - slots.G_CROSSERS_MIN,
-                      slots.G_CLEARANCE_RAYS - slots.G_CROSSERS_MIN,
-                      slots.G_GAP_MIN - slots.G_CROSSERS_MIN,
-                      slots.G_GAP_MAX - slots.G_CROSSERS_MIN])
-    assert not hz.any()  # no discs, no glass, no traps (ranges only describe them)
+    g = plain.global_vector()
+    switches = [slots.G_CROSSERS_MAX, slots.G_GLASS_SHARE, slots.G_TRAPS, slots.G_DELAY_MAX,
+                slots.G_ODO_HEADING, slots.G_ODO_SCALE]
+    assert not g[switches].any()
+    assert (g[[slots.G_TRACTION_MIN, slots.G_TRACTION_MAX]] == 1).all()
     on = _cfg({"traps": True})
     assert on.to_dict()["hazards"]["traps"] and on.fingerprint(0) != plain.fingerprint(0)
     a, b = simulate(plain, 0), simulate(SimConfig.from_dict(plain.to_dict()), 0)
@@ -87,30 +89,32 @@ def test_env_and_lockstep_replay_the_batch_episodes(family):
         s = ep.episode_slice(k)
         env = NavigationEnv(cfg, configuration=names[ep.configuration[s.start]], seed=3)
         env.reset(options={"episode": k})
-        xs, clear, done = [env.x], [env.clearance], False
+        rows, done = [env.state_vector()], False
         while not done:
             _, _, term, trunc, _ = env.step(env.controller_command())
-            xs.append(env.x)
-            clear.append(env.clearance)
+            rows.append(env.state_vector())
             done = term or trunc
         n = s.stop - s.start
-        np.testing.assert_array_equal(xs[:n], ep.x[s])
-        np.testing.assert_array_equal(clear[:n], ep.clearance[s])
+        want = np.column_stack([ep.x[s], ep.y[s], ep.theta[s], ep.v[s], ep.omega[s],
+                                ep.readings[s], ep.clearance[s]]).astype(np.float32)
+        np.testing.assert_array_equal(np.array(rows)[:n], want)
     kept, fresh = VectorNavigation(cfg, 3), VectorNavigation(cfg, 3)
     kept.reset()
     fresh.reset()
     xs = [[] for _ in range(cfg.n_episodes)]
     while kept.active.any():
         for e in np.flatnonzero(kept.active):
-            xs[e].append(kept.state[e, 0])
+            xs[e].append(kept.rows()[e])
         fresh.forget_lookahead()
         np.testing.assert_array_equal(kept.lookahead(20), fresh.lookahead(20))
         kept.step(kept.cmd[:, 0], kept.cmd[:, 1])
         fresh.step(fresh.cmd[:, 0], fresh.cmd[:, 1])
     for k in range(cfg.n_episodes):  # the tick that ends an episode is the batch's last
-        want = ep.x[ep.episode_slice(k)]
+        s = ep.episode_slice(k)
+        want = np.column_stack([ep.x[s], ep.y[s], ep.theta[s], ep.v[s], ep.omega[s],
+                                ep.readings[s], ep.clearance[s]]).astype(np.float32)
         assert len(want) - 1 <= len(xs[k]) <= len(want)
-        np.testing.assert_array_equal(xs[k], want[:len(xs[k])])
+        np.testing.assert_array_equal(np.array(xs[k]), want[:len(xs[k])])
 
 
 def test_glass_returns_only_near_normal_incidence():
@@ -173,3 +177,27 @@ def test_traps_sit_on_the_start_goal_line():
 def test_bad_hazards_are_named(hazards, message):
     with pytest.raises(ConfigError, match=message.replace("[", r"\[")):
         SimConfig.from_dict({"hazards": hazards})
+
+
+def test_latency_delays_commands_and_slip_slows_the_response():
+    """F3: with a 0.4 s delay the wheels see the first command 4 ticks later; with
+    traction 0.4 the robot reaches cruise speed 2.5 times later."""
+    fast = _cfg({}, n=1)
+    slow = _cfg({"latency_s": [0.4, 0.4], "traction": [0.4, 0.4]}, n=1)
+    a, b = simulate(fast, 0, dtype=np.float64), simulate(slow, 0, dtype=np.float64)
+    assert (b.v[:5] == 0).all() and a.v[1] > 0
+    assert a.v_cmd[0] == b.v_cmd[0]  # the same first command, applied later
+    ticks = [int(np.argmax(ep.v >= 0.5)) for ep in (a, b)]
+    assert ticks[1] - 4 == pytest.approx(2.5 * ticks[0], abs=1.5)
+
+
+def test_odometry_drifts_while_physics_keeps_the_truth():
+    """C2: the pose channels drift away from the truth (odometry), while the true
+    distances (labels) are those of the same drive without odometry errors."""
+    truth = simulate(_cfg({}, n=2), 1, dtype=np.float64)
+    drift = simulate(_cfg({"odometry_heading_noise": 0.02, "odometry_scale": 0.02}, n=2), 1,
+                     dtype=np.float64)
+    np.testing.assert_array_equal(truth.min_distance, drift.min_distance)
+    np.testing.assert_array_equal(truth.path_deviation, drift.path_deviation)
+    err = np.hypot(truth.x - drift.x, truth.y - drift.y)
+    assert err[0] == 0 and err.max() > 0.05
