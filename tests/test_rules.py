@@ -12,7 +12,8 @@ from navfail.models.rules import RuleEstimator
 from navfail.training.spec import RunSpec
 from tests.conftest import ROOT, train_in_process
 
-RULE_CONFIGS = ("rule_clearance", "rule_ttc", "rule_deviation", "rule_any")
+RULE_CONFIGS = ("rule_clearance", "rule_clearance_window", "rule_ttc", "rule_deviation",
+                "rule_any")
 
 
 def _model_cfg(name: str, **over) -> dict:
@@ -50,6 +51,18 @@ def test_a_rule_alerts_exactly_past_its_limit_and_ranks_by_its_quantity(table):
     # the score is monotone in the clearance: the same AUROC as the clearance itself
     assert res.metrics["auroc"] == pytest.approx(roc_auc_score(res.target, -clearance),
                                                  abs=1e-4)
+
+
+def test_the_window_rule_reads_the_windows_smallest_clearance(table):
+    """rule_clearance_window alerts exactly where the window's smallest clearance is
+    below its limit: memory the current-clearance rule lacks."""
+    res = _fold(table, "rule_clearance_window", distance_m=1.1)
+    smallest = _feature(table, res.test_idx, "min_range_min")
+    far = np.abs(smallest - 1.1) > 1e-4
+    assert np.array_equal((res.proba >= 0.5)[far], (smallest < 1.1)[far])
+    now = _fold(table, "rule_clearance", distance_m=1.1)
+    assert ((res.proba >= 0.5) >= (now.proba >= 0.5)).all()  # never later than the rule
+    assert ((res.proba >= 0.5) > (now.proba >= 0.5)).any()
 
 
 def test_time_to_collision_and_any_follow_their_definitions(table):

@@ -16,7 +16,7 @@ ARCHS = ("lr", "mlp", "conv1d")
 MONITOR_ARCHS = (*ARCHS, "rule")
 #: The hand rules: alert while the clearance is below a distance, while the time to
 #: collision is below a time, while the path deviation is above a distance, or on any.
-RULES = ("clearance", "ttc", "deviation", "any")
+RULES = ("clearance", "clearance_window", "ttc", "deviation", "any")
 
 
 class LogisticNet(nn.Module):
@@ -89,6 +89,8 @@ class RuleNet(nn.Module):
     - ``clearance``: alert while the clearance (feature ``clearance_column``: the
       clearance channel, or the smallest range reading where the data has none) is
       below ``distance_m``;
+    - ``clearance_window``: the same on the window's smallest clearance (memory, as a
+      costmap keeps an obstacle it no longer sees);
     - ``ttc``: alert while the time to collision, ``(clearance - contact_m) / closing
       speed`` (closing speed: minus the clearance's trend over the window, feature
       ``trend_column``, in m/s), capped at ``ttc_cap_s``, is below ``ttc_s``;
@@ -109,7 +111,7 @@ class RuleNet(nn.Module):
             raise ConfigError(f"model.rule: unknown {rule!r}; allowed: {', '.join(RULES)}")
         self.kind = "rule"
         self.rule = rule
-        self.use_clearance = rule in ("clearance", "any")
+        self.use_clearance = rule in ("clearance", "clearance_window", "any")
         self.use_ttc = rule in ("ttc", "any")
         self.use_deviation = rule in ("deviation", "any")
         for name, col, used in (("clearance_column", clearance_column,

@@ -1,6 +1,7 @@
 """Hand rules as models: the baseline every learned monitor must beat.
 
 ``model=rule_clearance`` (alert while the clearance is below ``distance_m``),
+``model=rule_clearance_window`` (while the window's smallest clearance is),
 ``model=rule_ttc`` (while the time to collision is below ``ttc_s``, in the spirit of
 Nav2's Collision Monitor), ``model=rule_deviation`` (while the path deviation is above
 ``deviation_m``) and ``model=rule_any`` (any of them). A rule has nothing to fit: its
@@ -38,6 +39,7 @@ from navfail.models.networks import RULES, RuleNet
 #: last step (simulated data and episode logs; the UCI ring's smallest reading), its
 #: trend over the window (m/s) and the path deviation.
 CLEARANCE_FEATURES = ("min_range_current", "ring_min")
+WINDOW_CLEARANCE_FEATURES = ("min_range_min",)
 TREND_FEATURES = ("min_range_trend",)
 DEVIATION_FEATURES = ("path_deviation",)
 
@@ -163,6 +165,9 @@ class RuleEstimator(NavfailClassifier, ClassifierMixin, BaseEstimator):
         cols = {"clearance_column": -1, "trend_column": -1, "deviation_column": -1}
         if r in ("clearance", "ttc", "any"):
             cols["clearance_column"] = _column(names, CLEARANCE_FEATURES, r, "clearance")
+        if r == "clearance_window":
+            cols["clearance_column"] = _column(names, WINDOW_CLEARANCE_FEATURES, r,
+                                               "window's smallest clearance")
         if r in ("ttc", "any"):
             cols["trend_column"] = _column(names, TREND_FEATURES, r, "clearance's trend")
         if r in ("deviation", "any"):

@@ -58,6 +58,7 @@ def rule_label(ctx: Context, name: str) -> str:
 
     r = estimator_factory(ctx.cfg["models"][name])()  # its settings, defaults resolved
     limits = {"clearance": f"clearance < {r.distance_m:g} m",
+              "clearance_window": f"the window's smallest clearance < {r.distance_m:g} m",
               "ttc": f"time to collision < {r.ttc_s:g} s",
               "deviation": f"path deviation > {r.deviation_m:g} m"}
     return "rule: " + (" or ".join(limits.values()) if r.rule == "any" else limits[r.rule])

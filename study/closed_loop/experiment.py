@@ -257,7 +257,7 @@ def rule_points(model_cfg: dict, s: ClosedLoopSettings) -> list[tuple[str, float
     probability is ``sigmoid(margin)``, so the threshold of limit L is the probability at
     L (alert exactly past L)."""
     rule = estimator_factory(model_cfg)()  # its settings, defaults resolved
-    if rule.rule == "clearance":
+    if rule.rule in ("clearance", "clearance_window"):
         return [(f"d={d:g} m", _sigmoid((rule.distance_m - d) / rule.scale_m))
                 for d in s.rule_distances]
     if rule.rule == "ttc":
