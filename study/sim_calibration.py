@@ -1,4 +1,5 @@
-"""The two written rules that set the simulator's defaults (docs/simulator.md, "Calibration").
+"""The written rules that set the simulator's defaults (docs/simulator.md, "Calibration")
+and the hazard families' intensities ("Hazard families").
 
 Both read only label statistics of simulated data (timesteps, label shares,
 near-miss event lengths, the in-event share of near-miss windows), never a
@@ -6,6 +7,7 @@ model's result.
 
     python scripts/calibrate_sim.py controller   # the controller grid and its pick
     python scripts/calibrate_sim.py layouts      # the number of shared maps
+    python scripts/calibrate_sim.py families     # each hazard family's intensity
 
 ``controller`` sweeps physical controller parameters on per-episode maps (the
 map population) and picks, among the settings inside the written bounds, the
@@ -13,6 +15,12 @@ one with the smallest
 ``|in_event - 0.5| / 0.05 + |ln(pd / 2.89%)| / ln 1.5 + |ln(nm / 2.06%)| / ln 1.5``.
 ``layouts`` takes the smallest K in (5, 10, 25, 50, 100, 200, 500) for which
 every one of layout seeds 0, 1, 2 stays inside the bounds.
+``families`` walks each family's ladder (:data:`FAMILY_LADDERS`, from the physical
+range the issue names down to milder settings) and takes the first rung where, with no
+monitor, 5-25 % of the episodes end in contact and 60-95 % succeed (400 episodes of
+seed 7 of the collision-inclusive world on its training maps, the closed loop's limit of
+1,000 steps); a family none of whose rungs passes keeps its last rung, reported as
+outside.
 """
 
 from __future__ import annotations
@@ -106,8 +114,65 @@ def layouts() -> None:
             return
 
 
+#: Each family's rungs, first to last (``hazards`` blocks of the collision-inclusive world).
+FAMILY_LADDERS: dict[str, list[dict]] = {
+    "C1": [{}],
+    "C2": [{"odometry_heading_noise": 0.02, "odometry_scale": 0.02}],
+    "F1": [{"crossers": [2, 4]}, {"crossers": [1, 3]}, {"crossers": [1, 2]},
+           {"crossers": [1, 1]}],
+    "F2": [{"glass_share": 0.25}, {"glass_share": 0.15}, {"glass_share": 0.10},
+           {"glass_share": 0.05}],
+    "F3": [{"latency_s": [0.0, 0.4], "traction": [0.4, 1.0]},
+           {"latency_s": [0.0, 0.3], "traction": [0.6, 1.0]},
+           {"latency_s": [0.0, 0.2], "traction": [0.8, 1.0]}],
+    "F4": [{"traps": 2, "trap_gap": [0.5, 1.0]}, {"traps": 1, "trap_gap": [0.5, 1.0]},
+           {"traps": 1, "trap_gap": [0.8, 1.2]}],
+}
+#: The label-statistics window every family must land in (no monitor).
+FAMILY_CONTACT = (0.05, 0.25)
+FAMILY_SUCCESS = (0.60, 0.95)
+
+
+def family_rates(hazards: dict, n: int = 400, seed: int = 7) -> dict[str, float]:
+    """No-monitor contact and success shares of ``n`` episodes of the collision-inclusive
+    world with ``hazards`` at the closed loop's limit (1,000 steps)."""
+    import numpy as np
+
+    d = data_config("sim_collision")
+    for k in ("windows", "cache", "kind"):
+        d.pop(k, None)
+    d |= {"n_episodes": n, "hazards": hazards,
+          "world": {**(d.get("world") or {}), "max_steps": 1000}}
+    cfg = SimConfig.from_dict(d)
+    ep = simulate(cfg, seed)
+    contact = np.array([(ep.min_distance[ep.episode_slice(k)] < cfg.labels.collision_m).any()
+                        for k in range(n)])
+    goal = np.array([ep.distance_to_goal[ep.episode_slice(k)][-1] < cfg.world.goal_tolerance
+                     for k in range(n)])
+    return {"contact": float(contact.mean()), "success": float((goal & ~contact).mean())}
+
+
+def families() -> dict[str, dict]:
+    """Each family's first rung inside the window (or its last rung); printed."""
+    picks = {}
+    for name, ladder in FAMILY_LADDERS.items():
+        for i, rung in enumerate(ladder):
+            m = family_rates(rung)
+            ok = (FAMILY_CONTACT[0] <= m["contact"] <= FAMILY_CONTACT[1]
+                  and FAMILY_SUCCESS[0] <= m["success"] <= FAMILY_SUCCESS[1])
+            print(f"{name} rung {i} {'in ' if ok else 'out'} contact {m['contact']:.3f} "
+                  f"success {m['success']:.3f} {rung}", flush=True)
+            if ok or i == len(ladder) - 1:
+                picks[name] = {"hazards": rung, "inside": ok, **m}
+                break
+    print("pick: " + "; ".join(f"{k} {v['hazards']}{'' if v['inside'] else ' (outside)'}"
+                               for k, v in picks.items()))
+    return picks
+
+
 def main(argv: list[str] | None = None) -> None:
-    """``python scripts/calibrate_sim.py controller | layouts``."""
+    """``python scripts/calibrate_sim.py controller | layouts | families``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("rule", choices=["controller", "layouts"])
-    {"controller": controller, "layouts": layouts}[ap.parse_args(argv).rule]()
+    ap.add_argument("rule", choices=["controller", "layouts", "families"])
+    {"controller": controller, "layouts": layouts,
+     "families": families}[ap.parse_args(argv).rule]()

@@ -44,7 +44,8 @@ def hydra_job(config_name: str, config_dir: Callable[[], Path] | None = None
             from navfail.cli import unknown_override
 
             folder = (config_dir or configs_dir)()
-            if (why := unknown_override(folder, config_name, sys.argv[1:])) is not None:
+            name = chosen_config_name(sys.argv[1:], config_name)
+            if (why := unknown_override(folder, name, sys.argv[1:])) is not None:
                 print(f"error: {why}", file=sys.stderr)
                 sys.exit(2)
             return hydra.main(version_base="1.3", config_path=str(folder),
@@ -53,6 +54,21 @@ def hydra_job(config_name: str, config_dir: Callable[[], Path] | None = None
         return main
 
     return wrap
+
+
+def chosen_config_name(argv: list[str], default: str) -> str:
+    """The primary config a command line chose (``--config-name NAME``, ``-cn NAME`` or
+    ``--config-name=NAME``), else ``default``.
+
+    >>> chosen_config_name(["--config-name", "closed_loop_families", "x=1"], "closed_loop")
+    'closed_loop_families'
+    """
+    for i, a in enumerate(argv):
+        if a.startswith("--config-name="):
+            return a.split("=", 1)[1]
+        if a in ("--config-name", "-cn") and i + 1 < len(argv):
+            return argv[i + 1]
+    return default
 
 
 class _Tee:

@@ -124,3 +124,36 @@ def write_state(bag: McapBag, seconds: float, row: np.ndarray, angles: np.ndarra
         scan_time=0.0, range_min=0.0, range_max=float(max_range),
         ranges=np.asarray(row[5:5 + n], dtype=np.float32),
         intensities=np.zeros(0, dtype=np.float32)))
+
+
+OBSTACLE_TOPICS = {"/navfail/obstacles": "visualization_msgs/msg/MarkerArray"}
+#: Marker colours (r, g, b, a) by obstacle kind: solid, glass, moving disc.
+_KIND_COLOURS = {0: (0.5, 0.5, 0.5, 1.0), 1: (0.3, 0.8, 1.0, 0.35), 2: (1.0, 0.55, 0.0, 1.0)}
+
+
+def write_obstacles(bag: McapBag, seconds: float, rows: np.ndarray) -> None:
+    """The obstacles ``rows`` (centre x, y, radius, kind: 0 solid, 1 glass, >= 2 a moving
+    disc) as cylinders on ``/navfail/obstacles``: grey, glass translucent blue, moving
+    discs orange (``navfail.sim.slots``' obstacle columns)."""
+    T = bag.types
+    header = bag.header(seconds, "map")
+    markers = []
+    for i, (x, y, r, kind) in enumerate(np.asarray(rows, np.float64)):
+        c = _KIND_COLOURS[min(int(kind), 2)]
+        markers.append(T["visualization_msgs/msg/Marker"](
+            header=header, ns="obstacles", id=i, type=3, action=0,  # CYLINDER, ADD
+            pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.25),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)),
+            scale=T["geometry_msgs/msg/Vector3"](x=2 * float(r), y=2 * float(r), z=0.5),
+            color=T["std_msgs/msg/ColorRGBA"](r=c[0], g=c[1], b=c[2], a=c[3]),
+            lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+            frame_locked=False, points=[], colors=[], texture_resource="",
+            texture=T["sensor_msgs/msg/CompressedImage"](
+                header=header, format="", data=np.zeros(0, np.uint8)),
+            uv_coordinates=[], text="", mesh_resource="",
+            mesh_file=T["visualization_msgs/msg/MeshFile"](filename="",
+                                                           data=np.zeros(0, np.uint8)),
+            mesh_use_embedded_materials=False))
+    bag.write("/navfail/obstacles", seconds, T["visualization_msgs/msg/MarkerArray"](
+        markers=markers))

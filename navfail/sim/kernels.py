@@ -287,8 +287,9 @@ def place_obstacles(key: int, g: np.ndarray, n_obs: int, out: np.ndarray) -> int
 
 @nb.njit(cache=True)
 def place_traps(layout_key: int, g: np.ndarray, out: np.ndarray, n: int) -> int:
-    """Hazard F4: ``TRAPS_PER_MAP`` templates on the start-goal line (at 30-45 % and
-    60-75 % of its length) after row ``n``; returns the rows in use. Each is a gap pair
+    """Hazard F4: ``G_TRAPS`` templates (at most ``TRAPS_PER_MAP``) on the start-goal
+    line (at 30-45 % and 60-75 % of its length) after row ``n``; returns the rows in
+    use. Each is a gap pair
     (two circles of radius 0.6-1.0 m, their surfaces ``G_GAP_MIN``-``G_GAP_MAX`` apart
     across the line) or a U-shaped pocket opening towards the start (11 circles of
     0.3 m: arms 2.4 m apart and 1.5 m deep), where a potential field stalls."""
@@ -297,7 +298,7 @@ def place_traps(layout_key: int, g: np.ndarray, out: np.ndarray, n: int) -> int:
     length = np.hypot(lx, ly)
     dx, dy = lx / length, ly / length
     nx, ny = -dy, dx
-    for m in range(slots.TRAPS_PER_MAP):
+    for m in range(min(int(g[slots.G_TRAPS]), slots.TRAPS_PER_MAP)):
         b = 8 * m
         f = 0.3 + 0.3 * m + 0.15 * uniform(layout_key, STREAM_TRAPS, b)
         cx, cy = sx + f * lx, sy + f * ly

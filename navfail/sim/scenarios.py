@@ -123,8 +123,8 @@ class Hazards:
     - F3 ``latency_s``: ``[min, max]`` command delay per episode (a FIFO between the
       commands and the wheels, in whole ticks), and ``traction``: ``[min, max]`` factor
       on the acceleration limits (wheel slip; 1 is a dry floor);
-    - F4 ``traps``: gap pairs (surfaces ``trap_gap`` m apart) and U-shaped pockets on
-      the start-goal line;
+    - F4 ``traps``: 0, 1 or 2 templates per map on the start-goal line, each a gap pair
+      (surfaces ``trap_gap`` m apart) or a U-shaped pocket;
     - C2 odometry drift, a control: the pose channels become dead reckoning with a
       heading random walk of ``odometry_heading_noise`` rad/sqrt(s) and a scale error of
       ``odometry_scale`` (its sign per episode); physics and labels keep the truth.
@@ -138,7 +138,7 @@ class Hazards:
     clearance_rays: int = field(default=72, metadata=bounds(4))
     latency_s: tuple[float, float] = (0.0, 0.0)
     traction: tuple[float, float] = (1.0, 1.0)
-    traps: bool = False
+    traps: int = field(default=0, metadata=bounds(0, slots.TRAPS_PER_MAP))
     trap_gap: tuple[float, float] = (0.5, 1.0)
     odometry_heading_noise: float = field(default=0.0, metadata=bounds(0.0))
     odometry_scale: float = field(default=0.0, metadata=bounds(0.0, 0.5))
@@ -429,7 +429,7 @@ class SimConfig:
         """Obstacle rows an episode with ``n_random`` map circles needs: those, the trap
         templates and the moving discs."""
         h = self.hazards
-        traps = slots.TRAPS_PER_MAP * slots.TRAP_CIRCLES if h.traps else 0
+        traps = h.traps * slots.TRAP_CIRCLES
         return max(1, n_random + traps + h.crossers[1])
 
     def sensor_angles(self) -> np.ndarray:

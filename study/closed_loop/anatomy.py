@@ -80,20 +80,23 @@ def responding_states(cfg: SimConfig, seed: int, n_episodes: int,
 
 
 def counterfactual_rates(cfg: SimConfig, seed: int, n_episodes: int,
-                         conditions: list[Condition], policy: Policy, horizon: int
+                         conditions: list[Condition], policy: Policy, horizon: int,
+                         min_level: int = labels.PATH_DEVIATION, alerts: bool = False
                          ) -> tuple[list[Outcome], list[dict[str, float]]]:
     """:func:`~study.closed_loop.lockstep.run_conditions`, and per condition
     the counterfactual labels of the states it drove through: each running tick is
-    positive when the nominal controller, driving on from that state, would meet any
-    failure within ``horizon`` steps (the oracle's lookahead). Per condition: its
-    running ticks, the share of them positive, the share of the negative ones in which
-    the response was on (``in_loop_fpr``) and of the positive ones (``in_loop_tpr``)."""
+    positive when the nominal controller, driving on from that state, would meet a
+    failure of level ``min_level`` or worse (1: any) within ``horizon`` steps (the
+    oracle's lookahead). Per condition: its running ticks, the share of them positive,
+    the share of the negative ones in which the response was on (``in_loop_fpr``) and
+    of the positive ones (``in_loop_tpr``); ``alerts``: the alert, not the response,
+    counts (for a shadow: a monitor recording beside a response of speed x1)."""
     k = len(conditions)
     counts = np.zeros((k, 4))  # ticks, positive, responding on negative, on positive
 
     def record(tick: Tick, active: np.ndarray) -> None:
-        pos = tick.venv.lookahead(horizon, active) >= labels.PATH_DEVIATION
-        on = tick.responding & active
+        pos = tick.venv.lookahead(horizon, active) >= min_level
+        on = (tick.alerting if alerts else tick.responding) & active
         for j in range(k):
             s = slice(j * n_episodes, (j + 1) * n_episodes)
             a, p, o = active[s], pos[s], on[s]

@@ -1,5 +1,6 @@
 """``python -m study.closed_loop``: the closed-loop frontier of monitors, rules and an
-oracle."""
+oracle; ``--config-name closed_loop_families``: the hazard families
+(:mod:`study.closed_loop.families`)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from study import configs_dir
 
 @hydra_job("closed_loop", configs_dir)
 def main(cfg: DictConfig) -> list:
+    if cfg.task_name == "closed_loop_families":
+        return families(cfg)
     from study.closed_loop.experiment import run_closed_loop
     from study.report.closed_loop import markdown_table, verdict_sentence, verdict_table
 
@@ -24,3 +27,16 @@ def main(cfg: DictConfig) -> list:
     print(verdict_table(stored["verdict"]).rsplit("\n\n", 1)[0])
     print(verdict_sentence(stored["verdict"]))  # the last line: what the loop concluded
     return rows
+
+
+def families(cfg: DictConfig) -> list:
+    """The hazard families: the experiment, then its verdict from the stored records."""
+    from study.closed_loop.families import run_families
+    from study.closed_loop.families_verdict import judge, verdict_lines
+
+    out = Path(cfg.paths.output_dir)
+    stored = run_families(cfg, out)
+    verdict = judge(stored, dict(__import__("numpy").load(out / "families_episodes.npz")))
+    print("\n".join(verdict_lines(verdict)))
+    print(f"records (families.json, families_episodes.npz) and examples in {out}")
+    return verdict["rows"]

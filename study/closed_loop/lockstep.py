@@ -312,6 +312,7 @@ class Outcome:
     slowed: np.ndarray  # ticks responding (slowed, stopped or on the fallback controller;
     # graded: the summed share of the full slow-down)
     goal: np.ndarray | None = None  # the goal, contact or not (None: as ``reached``)
+    path_m: np.ndarray | None = None  # the distance driven (m, the true pose)
 
     def mission_time(self, dt: float, limit_steps: int) -> np.ndarray:
         """Seconds to the goal for a success; the time limit for any other episode (a
@@ -326,7 +327,8 @@ class Outcome:
             return np.mean([np.asarray(getattr(o, name), np.float64) for o in outs], axis=0)
 
         return Outcome(m("steps"), m("collided"), m("reached"), m("near_miss_steps"),
-                       m("slowed"), m("goal_or_reached"))
+                       m("slowed"), m("goal_or_reached"),
+                       m("path_m") if all(o.path_m is not None for o in outs) else None)
 
     @property
     def goal_or_reached(self) -> np.ndarray:
@@ -439,6 +441,7 @@ def _drive(cfg: SimConfig, seed: int, n_episodes: int, conditions: Sequence[Cond
     near = np.zeros(n, dtype=np.int64)
     slowed = np.zeros(n)
     collided = np.zeros(n, dtype=bool)
+    path = np.zeros(n)
     alert = np.zeros(n, dtype=bool)
     up = np.zeros(n, dtype=np.int64)
     down = np.zeros(n, dtype=np.int64)
@@ -452,7 +455,7 @@ def _drive(cfg: SimConfig, seed: int, n_episodes: int, conditions: Sequence[Cond
         reached = venv.terminated & ~collided
         goal = venv.terminated & ~(collided & term_contact)
         return [Outcome(*(a[j * n_episodes:(j + 1) * n_episodes].copy()
-                          for a in (steps, collided, reached, near, slowed, goal)))
+                          for a in (steps, collided, reached, near, slowed, goal, path)))
                 for j in range(k)]
 
     taken: dict[int, list[Outcome]] = {}
@@ -484,8 +487,12 @@ def _drive(cfg: SimConfig, seed: int, n_episodes: int, conditions: Sequence[Cond
         if on_tick is not None:  # the state before the step, and this tick's decision
             tick.prob, tick.ready = prob, ready
             tick.responding = factor < 1.0 if g_fallback is None else on
+            # the alert itself (a response of speed x1 responds to nothing: a shadow)
+            tick.alerting = tick.responding if policy.mode == "graded" else alert & act
             on_tick(tick, act)
+        before = venv.state[:, :2].copy()
         sev, _ = venv.step(cmd[:, 0] * factor, cmd[:, 1])
+        path[act] += np.hypot(*(venv.state[act, :2] - before[act]).T)
         steps[act] += 1
         near += sev == labels.NEAR_MISS
         collided |= sev == labels.COLLISION

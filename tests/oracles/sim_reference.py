@@ -97,7 +97,7 @@ def trap_circles(lkey: np.uint64, cfg: SimConfig) -> np.ndarray:
     d = along / np.linalg.norm(along)
     n = np.array([-d[1], d[0]])
     out = []
-    for m in range(2):
+    for m in range(cfg.hazards.traps):
         u = uniform_np(lkey, STREAM_TRAPS, 8 * m + np.arange(4))
         c = start + (0.3 + 0.3 * m + 0.15 * u[0]) * along
         if u[1] < 0.5:

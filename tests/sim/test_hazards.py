@@ -26,9 +26,9 @@ FAMILIES = {
     "F1": {"crossers": [2, 4]},
     "F2": {"glass_share": 0.25},
     "F3": {"latency_s": [0.0, 0.4], "traction": [0.4, 1.0]},
-    "F4": {"traps": True},
+    "F4": {"traps": 2},
     "C2": {"odometry_heading_noise": 0.02, "odometry_scale": 0.02},
-    "all": {"crossers": [1, 2], "glass_share": 0.5, "traps": True, "latency_s": [0.1, 0.3],
+    "all": {"crossers": [1, 2], "glass_share": 0.5, "traps": 2, "latency_s": [0.1, 0.3],
             "traction": [0.5, 0.9], "odometry_heading_noise": 0.05, "odometry_scale": 0.05},
 }
 
@@ -43,7 +43,7 @@ def test_off_is_todays_world():
     plain = SimConfig.from_dict({"n_episodes": 5})
     empty = SimConfig.from_dict({"n_episodes": 5, "hazards": {}})
     spelled = SimConfig.from_dict({"n_episodes": 5, "hazards": {
-        "crossers": [0, 0], "glass_share": 0.0, "traps": False}})
+        "crossers": [0, 0], "glass_share": 0.0, "traps": 0}})
     assert plain.fingerprint(0) == empty.fingerprint(0) == spelled.fingerprint(0)
     assert "hazards" not in plain.to_dict()
     g = plain.global_vector()
@@ -51,7 +51,7 @@ def test_off_is_todays_world():
                 slots.G_ODO_HEADING, slots.G_ODO_SCALE]
     assert not g[switches].any()
     assert (g[[slots.G_TRACTION_MIN, slots.G_TRACTION_MAX]] == 1).all()
-    on = _cfg({"traps": True})
+    on = _cfg({"traps": 2})
     assert on.to_dict()["hazards"]["traps"] and on.fingerprint(0) != plain.fingerprint(0)
     a, b = simulate(plain, 0), simulate(SimConfig.from_dict(plain.to_dict()), 0)
     assert all(np.array_equal(x, y)
@@ -153,7 +153,7 @@ def test_moving_discs_are_a_pure_function_of_the_tick():
 
 
 def test_traps_sit_on_the_start_goal_line():
-    cfg = _cfg({"traps": True, "trap_gap": [0.5, 1.0]}, n=40)
+    cfg = _cfg({"traps": 2, "trap_gap": [0.5, 1.0]}, n=40)
     g = cfg.global_vector()
     for lk in range(40):
         rows = np.zeros((cfg.obstacle_rows(0), slots.O_SIZE))
@@ -168,11 +168,22 @@ def test_traps_sit_on_the_start_goal_line():
                 assert 0.5 - 1e-9 <= gap <= 1.0 + 1e-9
 
 
+def test_one_trap_is_the_first_of_two():
+    two, one = _cfg({"traps": 2}), _cfg({"traps": 1})
+    a, b = (np.zeros((c.obstacle_rows(0), slots.O_SIZE)) for c in (two, one))
+    kernels.build_world(np.uint64(1), np.uint64(3), two.global_vector(), 0, a)
+    _, n1 = kernels.build_world(np.uint64(1), np.uint64(3), one.global_vector(), 0, b)
+    assert n1 in (2, 11) and np.array_equal(a[:n1], b[:n1])
+
+
 @pytest.mark.parametrize(("hazards", "message"), [
     ({"crossers": [3, 1]}, "data.hazards.crossers: must be [low, high]"),
     ({"crosser_speed": [0.0, 1.0]}, "data.hazards.crosser_speed: must be [low, high]"),
     ({"glass_share": 1.5}, "data.hazards.glass_share"),
     ({"gap": 1}, "data.hazards.gap: unknown setting; allowed: clearance_rays"),
+    ({"traps": 3}, "data.hazards.traps"),
+    ({"latency_s": [0.0, 2.0]}, "data.hazards.latency_s: at most 8 ticks"),
+    ({"traction": [0.5, 1.5]}, "data.hazards.traction"),
 ])
 def test_bad_hazards_are_named(hazards, message):
     with pytest.raises(ConfigError, match=message.replace("[", r"\[")):
