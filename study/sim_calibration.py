@@ -119,14 +119,20 @@ FAMILY_LADDERS: dict[str, list[dict]] = {
     "C1": [{}],
     "C2": [{"odometry_heading_noise": 0.02, "odometry_scale": 0.02}],
     "F1": [{"crossers": [2, 4]}, {"crossers": [1, 3]}, {"crossers": [1, 2]},
-           {"crossers": [1, 1]}],
+           {"crossers": [1, 1]},
+           # added after the first run, where no rung above landed inside (docs/simulator.md)
+           {"crossers": [1, 1], "crosser_speed": [0.5, 0.8]},
+           {"crossers": [1, 1], "crosser_speed": [0.5, 0.8], "crosser_radius": [0.2, 0.25]}],
     "F2": [{"glass_share": 0.25}, {"glass_share": 0.15}, {"glass_share": 0.10},
            {"glass_share": 0.05}],
     "F3": [{"latency_s": [0.0, 0.4], "traction": [0.4, 1.0]},
            {"latency_s": [0.0, 0.3], "traction": [0.6, 1.0]},
            {"latency_s": [0.0, 0.2], "traction": [0.8, 1.0]}],
     "F4": [{"traps": 2, "trap_gap": [0.5, 1.0]}, {"traps": 1, "trap_gap": [0.5, 1.0]},
-           {"traps": 1, "trap_gap": [0.8, 1.2]}],
+           {"traps": 1, "trap_gap": [0.8, 1.2]},
+           # added after the first run, where no rung above landed inside (docs/simulator.md)
+           {"traps": 1, "trap_gap": [0.5, 1.0], "trap_pockets": False},
+           {"traps": 1, "trap_gap": [0.8, 1.2], "trap_pockets": False}],
 }
 #: The label-statistics window every family must land in (no monitor).
 FAMILY_CONTACT = (0.05, 0.25)

@@ -302,7 +302,8 @@ def place_traps(layout_key: int, g: np.ndarray, out: np.ndarray, n: int) -> int:
         b = 8 * m
         f = 0.3 + 0.3 * m + 0.15 * uniform(layout_key, STREAM_TRAPS, b)
         cx, cy = sx + f * lx, sy + f * ly
-        if uniform(layout_key, STREAM_TRAPS, b + 1) < 0.5:  # a gap pair
+        pair = uniform(layout_key, STREAM_TRAPS, b + 1) < 0.5
+        if pair or g[slots.G_TRAP_POCKETS] <= 0.0:  # a gap pair
             r = 0.6 + 0.4 * uniform(layout_key, STREAM_TRAPS, b + 2)
             gap = g[slots.G_GAP_MIN] + uniform(layout_key, STREAM_TRAPS, b + 3) * (
                 g[slots.G_GAP_MAX] - g[slots.G_GAP_MIN])

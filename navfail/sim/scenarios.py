@@ -124,7 +124,8 @@ class Hazards:
       commands and the wheels, in whole ticks), and ``traction``: ``[min, max]`` factor
       on the acceleration limits (wheel slip; 1 is a dry floor);
     - F4 ``traps``: 0, 1 or 2 templates per map on the start-goal line, each a gap pair
-      (surfaces ``trap_gap`` m apart) or a U-shaped pocket;
+      (surfaces ``trap_gap`` m apart) or a U-shaped pocket (``trap_pockets``; false:
+      gap pairs only);
     - C2 odometry drift, a control: the pose channels become dead reckoning with a
       heading random walk of ``odometry_heading_noise`` rad/sqrt(s) and a scale error of
       ``odometry_scale`` (its sign per episode); physics and labels keep the truth.
@@ -139,6 +140,7 @@ class Hazards:
     latency_s: tuple[float, float] = (0.0, 0.0)
     traction: tuple[float, float] = (1.0, 1.0)
     traps: int = field(default=0, metadata=bounds(0, slots.TRAPS_PER_MAP))
+    trap_pockets: bool = True
     trap_gap: tuple[float, float] = (0.5, 1.0)
     odometry_heading_noise: float = field(default=0.0, metadata=bounds(0.0))
     odometry_scale: float = field(default=0.0, metadata=bounds(0.0, 0.5))
@@ -418,6 +420,7 @@ class SimConfig:
         g[slots.G_GLASS_COS] = np.cos(np.deg2rad(h.glass_max_incidence_deg))
         g[slots.G_CLEARANCE_RAYS] = h.clearance_rays
         g[slots.G_TRAPS] = float(h.traps)
+        g[slots.G_TRAP_POCKETS] = float(h.trap_pockets)
         g[slots.G_GAP_MIN], g[slots.G_GAP_MAX] = h.trap_gap
         g[slots.G_DELAY_MIN], g[slots.G_DELAY_MAX] = (round(s / w.dt) for s in h.latency_s)
         g[slots.G_TRACTION_MIN], g[slots.G_TRACTION_MAX] = h.traction

@@ -58,7 +58,8 @@ G_TRACTION_MIN = 46  # F3 traction: a factor on the acceleration limits (1: off)
 G_TRACTION_MAX = 47
 G_ODO_HEADING = 48  # C2 odometry: heading random walk, rad / sqrt(s)
 G_ODO_SCALE = 49  # C2 odometry: the size of the scale error (its sign per episode)
-G_SIZE = 50
+G_TRAP_POCKETS = 50  # F4: 1 templates may be U pockets, 0 gap pairs only
+G_SIZE = 51
 
 #: Commands in flight at most (F3), and the state a rollout carries: pose, velocities,
 #: drift bias, then the pending commands (v, omega), oldest first.

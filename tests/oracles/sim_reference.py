@@ -100,7 +100,7 @@ def trap_circles(lkey: np.uint64, cfg: SimConfig) -> np.ndarray:
     for m in range(cfg.hazards.traps):
         u = uniform_np(lkey, STREAM_TRAPS, 8 * m + np.arange(4))
         c = start + (0.3 + 0.3 * m + 0.15 * u[0]) * along
-        if u[1] < 0.5:
+        if u[1] < 0.5 or not cfg.hazards.trap_pockets:
             r = 0.6 + 0.4 * u[2]
             lo, hi = cfg.hazards.trap_gap
             half = r + 0.5 * (lo + u[3] * (hi - lo))

@@ -27,6 +27,7 @@ FAMILIES = {
     "F2": {"glass_share": 0.25},
     "F3": {"latency_s": [0.0, 0.4], "traction": [0.4, 1.0]},
     "F4": {"traps": 2},
+    "F4 pairs": {"traps": 2, "trap_pockets": False},
     "C2": {"odometry_heading_noise": 0.02, "odometry_scale": 0.02},
     "all": {"crossers": [1, 2], "glass_share": 0.5, "traps": 2, "latency_s": [0.1, 0.3],
             "traction": [0.5, 0.9], "odometry_heading_noise": 0.05, "odometry_scale": 0.05},
