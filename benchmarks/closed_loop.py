@@ -53,9 +53,38 @@ def run(args: argparse.Namespace) -> dict:
               f"episodes: {bool(same)}")
         out[name] = {"lockstep_steps_per_s": lock, "step_by_step_steps_per_s": step,
                      "ratio": lock / step, "same_steps": bool(same)}
+    out["family_world"] = _family_world(cfg, n, ref_n, args.repeats, sources["mlp"])
     out["oracle"] = _oracle(cfg, n, args.repeats)
     out["shared_histories"] = _shared(cfg, n, args.repeats, sources)
     return out
+
+
+def _family_world(cfg, n: int, ref_n: int, repeats: int, src) -> dict:
+    """The MLP monitor in a hazard world (a moving disc, 5 % glass, latency and slip: the
+    families experiment's F1-F3 at once), lockstep against step by step."""
+    import dataclasses
+
+    from navfail.sim.scenarios import Hazards
+    from study.closed_loop.lockstep import Policy, run_lockstep
+    from tests.oracles.closed_loop_step import run_condition
+
+    world = dataclasses.replace(cfg, hazards=Hazards(
+        crossers=(1, 1), crosser_speed=(0.5, 0.8), crosser_radius=(0.2, 0.25),
+        glass_share=0.05, latency_s=(0.0, 0.4), traction=(0.4, 1.0)))
+    run_lockstep(world, 1, 4, src, Policy())  # compile
+    lock_out = run_lockstep(world, 1, n, src, Policy())
+    lock_s = best_time(lambda: run_lockstep(world, 1, n, src, Policy()), repeats)
+    lock = float((lock_out.steps - 1).sum()) / lock_s
+    ref = run_condition(world, 1, ref_n, src.monitor, "scale", 0.3)
+    ref_s = best_time(lambda: run_condition(world, 1, ref_n, src.monitor, "scale", 0.3),
+                      repeats)
+    step = (ref["timesteps"] - ref_n) / ref_s
+    same = (lock_out.steps[:ref_n] - 1).sum() == ref["timesteps"] - ref_n
+    print(f"  mlp, hazard world (F1-F3 at once): lockstep {lock:>10,.0f} monitored steps/s; "
+          f"step by step {step:>9,.0f}; ratio {lock / step:.1f}x; same steps on the shared "
+          f"episodes: {bool(same)}")
+    return {"lockstep_steps_per_s": lock, "step_by_step_steps_per_s": step,
+            "ratio": lock / step, "same_steps": bool(same)}
 
 
 def _shared(cfg, n: int, repeats: int, sources: dict) -> dict:

@@ -233,6 +233,58 @@ claims:
       loss wins every model; does not hold if it wins none; holds partly otherwise.
     tolerances: {}
 
+  closed_loop_families:
+    claim: In at least one hazard family a clearance rule cannot see (moving discs, glass, latency and slip, traps), a learned monitor reaches the goal without contact more often than the best hand rule, with no more contacts, while in the odometry-drift control it does not (beyond the paper).
+    rule:
+      - >-
+        Families: C1 the collision-inclusive world as it is, C2 odometry drift (a control:
+        the rules read no pose), F1 moving discs, F2 glass, F3 command latency and wheel
+        slip, F4 traps, at the intensities of the written calibration rule. Arms: no
+        monitor, the response always on and the collision oracle (privileged: shown, never
+        judged); the hand rules rule_clearance, rule_ttc, rule_clearance_window,
+        rule_ttc_beams and rule_progress; XGBoost and the MLP under fixed weighting, each on
+        training seeds 0, 2 and 3 with two on-policy rounds, trained on the pooled tables
+        of every family. Inputs: the 21 window features (no command channels and no
+        long-history features: they are not built; rule_progress alone reads a 5-s
+        history). The response is the fallback controller.
+      - >-
+        Operating points, frozen before the evaluation: on 400 calibration episodes (their
+        own seed and maps), each rule's limit with the highest success (goal without
+        contact); the best rule is the rule with the highest; each learned arm's
+        false-alarm budget with the highest success among those whose calibration contact
+        rate is no higher than the best rule's. The primary pair, per family, is the
+        learned arm with the highest calibration success against the best rule. N = 1500
+        evaluation episodes per family on maps no monitor trained on, every one judging;
+        a learned arm's outcome in an episode is the majority over its three seeds.
+      - >-
+        Headroom gate, on 400 pilot episodes before any learned monitor runs: the oracle's
+        success minus the best rule's (at its best limit) must be at least {headroom_pp}
+        pp; a judged family that fails it is reported as "no headroom" and not tested.
+      - >-
+        Gatekeeping per family, in order: (1) contacts non-inferior: the upper bound of the
+        paired 95 % Wald interval of the learned minus the rule contact rate is at most
+        +{contact_margin_pp} pp; (2) success superiority by an exact McNemar test, Holm's
+        correction over F1-F4 (those past the gate) at family-wise alpha {alpha}; (3)
+        mission time (time-outs and contacts at the limit), a paired bootstrap interval,
+        reported. Outcomes: "learned wins" if (1) and (2) favour the learned arm; "rule
+        wins" if (2) favours the rule or the contact interval lies above 0; "equivalent"
+        (a powered null) if (1) holds and the success interval lies within
+        +-{equivalence_pp} pp; otherwise "inconclusive". Controls are judged by the same
+        words at unadjusted alpha. Power: of the McNemar test for {power_delta_pp} pp at
+        alpha / 4, from the pilot's discordance between the oracle and the best rule.
+      - >-
+        Expected direction: learned wins in F1-F4; C1 equivalent or a rule win; C2 not a
+        learned win. In-loop false alarms of the primary learned arm (first seed) on
+        counterfactually safe ticks (no near-miss or worse ahead of the nominal controller
+        within the horizon) against its shadow FPR on the no-monitor drive: the target is
+        at most {fpr_ratio} times, reported per family.
+      - >-
+        Headline: holds if a learned monitor wins in at least one of F1-F4 and C2 is not a
+        learned win; does not hold otherwise (the report says whether every judged family
+        is a powered null).
+    tolerances: {contact_margin_pp: 1.0, equivalence_pp: 2.0, headroom_pp: 3.0, alpha: 0.05,
+                 power_delta_pp: 2.0, fpr_ratio: 1.5}
+
 rule_changes:
 - date: by 2026-12-15 (in the code at commit a1143b4)
   claims: conformal risk control

@@ -67,10 +67,16 @@ QUICK_BANNER = ("quick profile: for trying the pipeline, not for conclusions (a 
 RESULTS_VERSION = 2  # 2: results stored with their content hash
 
 
-def select(analysis: Any) -> tuple[list[str], bool]:
-    """``(names, compute)`` for the ``analysis`` setting; ``report`` computes nothing."""
+def select(analysis: Any, optional: Any = ()) -> tuple[list[str], bool]:
+    """``(names, compute)`` for the ``analysis`` setting; ``report`` computes nothing;
+    ``all`` and ``report`` leave out the ``optional`` analyses (run them by name)."""
+    skip = set(check_list("optional_analyses", list(optional or [])))
+    bad = sorted(skip - set(NAMES))
+    if bad:
+        raise ConfigError(f"optional_analyses: unknown {bad[0]!r}; allowed: "
+                          f"{', '.join(NAMES)}")
     if analysis in ("all", "report"):
-        return list(NAMES), analysis == "all"
+        return [n for n in NAMES if n not in skip], analysis == "all"
     names = [analysis] if isinstance(analysis, str) else check_list("analysis", analysis)
     bad = [n for n in names if n not in NAMES]
     if bad or not names:
@@ -128,8 +134,10 @@ def check_registry() -> None:
 def check_config(c: dict[str, Any]) -> None:
     """Validate the reproduction settings before any work, naming the field."""
     from navfail.weighting import DEFAULTS
+    from study.analyses.families import families_config
     from study.analyses.simulator import closed_loop_config
     from study.closed_loop import check_config as check_closed_loop
+    from study.closed_loop.families import check_config as check_families
 
     check_registry()
     check_int("seed", c["seed"], low=0)
@@ -226,6 +234,10 @@ def check_config(c: dict[str, Any]) -> None:
         check_closed_loop(closed_loop_config(c))
     except ValueError as e:
         raise ConfigError(f"analyses.closed_loop.{e}") from None
+    try:
+        check_families(families_config(c))
+    except ValueError as e:
+        raise ConfigError(f"analyses.families.{e}") from None
 
 
 def _check_deployment(d: dict[str, Any], models: dict[str, Any]) -> None:
@@ -395,7 +407,7 @@ def reproduce(cfg: DictConfig) -> Path:
     """Run the configured analyses and write the report; returns the run folder."""
     t0 = time.perf_counter()
     c = OmegaConf.to_container(cfg, resolve=True)
-    names, compute = select(c["analysis"])
+    names, compute = select(c["analysis"], c.get("optional_analyses"))
     if "logs" in names and not c["data"]["logs"].get("path"):
         if c["analysis"] not in ("all", "report"):
             raise ConfigError("data.logs.path: analysis logs reads your episode logs; give "

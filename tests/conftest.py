@@ -18,7 +18,9 @@ os.environ["PYTHONPATH"] = os.pathsep.join(
 
 
 def config_dir(job: str) -> Path:
-    """The folder of ``job``'s primary config."""
+    """The folder of ``job``'s primary config (the study's configs find the product's
+    groups through ``NAVFAIL_ROOT``, set here as the scripts set it)."""
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
     return ROOT / "study" / "configs" if job in STUDY_JOBS else ROOT / "configs"
 
 #: numba's thread count for the scripts the tests start in a second interpreter.

@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 from study.analyses import (
     ablation,
     deployment,
+    families,
     figures,
     guarantees,
     logs,
@@ -98,6 +99,9 @@ REGISTRY: tuple[Analysis, ...] = (
              (V.claim_tuned_threshold,), long_tasks=True),
     Analysis("logs", "19. Your own episode logs: models, weightings and the guarantee "
              "(data.logs.path; beyond the paper)", logs.logs),
+    Analysis("families", "20. Where a learned monitor pays: hazard families a rule "
+             "cannot see (beyond the paper)", families.families,
+             (V.claim_closed_loop_families,), standalone=True),
 )
 NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)
 ANALYSES: dict[str, Analysis] = {a.name: a for a in REGISTRY}

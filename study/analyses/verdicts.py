@@ -492,6 +492,16 @@ def claim_closed_loop(R: dict) -> dict | None:
               "hand rule at the same success-rate floor.", v["text"])
 
 
+def claim_closed_loop_families(R: dict) -> dict | None:
+    f = _g(R, "families")
+    if f is None or "verdict" not in f:
+        return None
+    v = f["verdict"]
+    return _v(v["status"], "(Beyond the paper) In at least one hazard family a clearance "
+              "rule cannot see, a learned monitor succeeds more often than the best hand "
+              "rule with no more contacts, and not in the odometry-drift control.", v["text"])
+
+
 def claim_guarantee(R: dict) -> dict | None:
     f = _g(R, "guarantees")
     if f is None:

@@ -33,27 +33,38 @@ def _sigmoid(z: np.ndarray) -> np.ndarray:
 
 
 class _RawRule(AlertSource):
-    """A rule of the last ``window`` raw rows of every episode."""
+    """A rule of the last ``window`` raw rows of every episode, kept in a ring of its own
+    (the channels it reads, written in place: no copy of the window per tick)."""
 
     kind = "rule"
     graded = True
     window = 10
+    channels: slice = slice(0, 2)
 
     def reset(self, venv, idx, tick):
         super().reset(venv, idx, tick)
-        tick.register_raw(self.window)
         self.dt = float(venv.cfg.world.dt)
         self.goal = np.array(venv.cfg.world.goal, dtype=np.float64)
+        width = len(range(venv.n_channels)[self.channels])
+        self.ring = np.zeros((len(idx), self.window, width))
+        self.seen = 0
 
     def observe(self, tick: Tick):
         n = len(self.idx)
-        x = tick.raw(self.window)
+        self.ring[:, self.seen % self.window] = tick.rows[self.idx, self.channels]
+        self.seen += 1
         live = tick.active[self.idx]
-        if x is None or not live.any():
-            return np.zeros(n), live & (x is not None)
+        if self.seen < self.window or not live.any():
+            return np.zeros(n), live & (self.seen >= self.window)
         prob = np.zeros(n)
-        heads, inverse = tick.venv.distinct(self.idx[live])  # one score per history
-        prob[live] = self.score(np.asarray(x[heads], np.float64))[inverse]
+        rows = np.flatnonzero(live)
+        heads, inverse = tick.venv.distinct(self.idx[rows])  # one score per history
+        # a row of this rule's ring for each history (its rows of one history are equal;
+        # a history's head may be another condition's row)
+        where = np.full(tick.venv.n, -1, np.int64)
+        where[tick.venv.lineage[self.idx[rows]]] = rows
+        order = (self.seen + np.arange(self.window)) % self.window  # oldest first
+        prob[rows] = self.score(self.ring[where[heads]][:, order])[inverse]
         return prob, live
 
     def score(self, rows: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
@@ -69,14 +80,15 @@ class BeamTTCRule(_RawRule):
     >>> import numpy as np
     >>> r = BeamTTCRule(ttc_s=2.0)
     >>> r.dt, r.window = 0.1, 3
-    >>> rows = np.zeros((1, 3, 11))
-    >>> rows[0, :, 5:10] = 5.0
-    >>> rows[0, :, 7] = [1.4, 1.2, 1.0]            # the front beam closes at 2 m/s
+    >>> rows = np.zeros((1, 3, 5))                   # the beams' ranges over the window
+    >>> rows[0, :, :] = 5.0
+    >>> rows[0, :, 2] = [1.4, 1.2, 1.0]              # the front beam closes at 2 m/s
     >>> round(float(r.ttc(rows)[0]), 6)              # (1.0 - 0.2) / 2.0
     0.4
     """
 
     name = "rule_ttc_beams"
+    channels = slice(5, 5 + N_BEAMS)
 
     def __init__(self, ttc_s: float = 2.0, contact_m: float = 0.2, ttc_cap_s: float = 10.0,
                  scale_s: float = 1.0, max_range: float = 5.0, window: int = 10) -> None:
@@ -86,7 +98,7 @@ class BeamTTCRule(_RawRule):
             int(window)
 
     def ttc(self, rows: np.ndarray) -> np.ndarray:
-        beams = rows[:, :, 5:5 + N_BEAMS]  # (n, w, beams)
+        beams = rows  # (n, w, beams)
         w = beams.shape[1]
         tc = (np.arange(w) - 0.5 * (w - 1)) * self.dt
         slope = np.tensordot(tc / (tc * tc).sum(), beams, axes=([0], [1]))  # (n, beams)
@@ -113,7 +125,7 @@ class ProgressRule(_RawRule):
     >>> import numpy as np
     >>> r = ProgressRule(progress_m=1.0, window=3)
     >>> r.goal = np.array([10.0, 0.0])
-    >>> rows = np.zeros((2, 3, 11))
+    >>> rows = np.zeros((2, 3, 2))                   # the poses (x, y) over the window
     >>> rows[0, :, 0] = [0.0, 1.0, 2.0]              # 2 m closer
     >>> rows[1, :, 0] = [0.0, 0.2, 0.1]              # stalled
     >>> r.progress(rows).round(3).tolist()
@@ -121,14 +133,15 @@ class ProgressRule(_RawRule):
     """
 
     name = "rule_progress"
+    channels = slice(0, 2)
 
     def __init__(self, progress_m: float = 1.0, scale_m: float = 0.5, window: int = 50) -> None:
         self.progress_m, self.scale_m, self.window = float(progress_m), float(scale_m), \
             int(window)
 
     def progress(self, rows: np.ndarray) -> np.ndarray:
-        first = np.hypot(*(self.goal[:, None] - rows[:, 0, :2].T))
-        last = np.hypot(*(self.goal[:, None] - rows[:, -1, :2].T))
+        first = np.hypot(*(self.goal[:, None] - rows[:, 0].T))
+        last = np.hypot(*(self.goal[:, None] - rows[:, -1].T))
         return first - last
 
     def score(self, rows: np.ndarray) -> np.ndarray:

@@ -445,6 +445,7 @@ def run_families(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
                                      learned_arms(), policy)
     timings["wall_s"] = time.perf_counter() - t0
     stored = {"families": results, "offline": offline, "settings": dataclasses.asdict(s),
+              "dt": dt,
               "timings": timings, "examples": examples}
     write_json(out_dir / "families.json", stored)
     np.savez_compressed(out_dir / "families_episodes.npz", **episodes)

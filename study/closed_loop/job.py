@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 from omegaconf import DictConfig
 
 from navfail.jobs import hydra_job
@@ -36,7 +37,8 @@ def families(cfg: DictConfig) -> list:
 
     out = Path(cfg.paths.output_dir)
     stored = run_families(cfg, out)
-    verdict = judge(stored, dict(__import__("numpy").load(out / "families_episodes.npz")))
+    with np.load(out / "families_episodes.npz") as z:
+        verdict = judge(stored, dict(z))
     print("\n".join(verdict_lines(verdict)))
     print(f"records (families.json, families_episodes.npz) and examples in {out}")
     return verdict["rows"]

@@ -20,6 +20,7 @@ defaults:
   - model@models.rule_ttc: rule_ttc
   - model@models.rule_deviation: rule_deviation
   - model@models.rule_any: rule_any
+  - model@models.rule_clearance_window: rule_clearance_window   # the families' rule with memory
   - weighting@weightings.none: none            # weighting defaults: the same files as train
   - weighting@weightings.class_balanced: class_balanced
   - weighting@weightings.fixed: fixed
@@ -44,6 +45,7 @@ layout_seeds: []    # e.g. [0, 1, 2]: every map-dependent analysis on each obsta
 confirm_against: null   # a published REPRODUCTION.md: say per claim whether its verdict
                         # holds here too (profile=confirm sets it)
 analysis: all       # all | report (assemble stored results) | a name | a list of names
+optional_analyses: [families]   # left out of `all` (their own budget): run by name
 force: false        # recompute the chosen analyses even if stored
 publish: false      # also write docs/REPRODUCTION.md and docs/figures/reproduction/
 
@@ -73,6 +75,7 @@ analyses:
     policies: [scale, fallback]   # slowing down, and changing the path; the calibrated
     thresholds: []                # budgets only: the reproduction's loop near five minutes
     adapt: {rounds: 3}            # on-policy retraining of the fixed LR at FPR 0.05
+  families: {}                 # overrides of closed_loop_families.yaml (analysis=families)
   scenarios:
     layout_seeds: [0, 1, 2]   # headline figures as mean +/- std over these map draws
     weightings: [class_balanced, fixed, dynamic, adaptive]

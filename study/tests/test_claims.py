@@ -18,7 +18,8 @@ from study.report.reproduction import render
 
 #: The code that reads the tolerances: the analyses' verdicts and the closed loop's.
 VERDICTS = (Path(claims.__file__).parent / "analyses" / "verdicts.py",
-            Path(claims.__file__).parent / "closed_loop" / "verdict.py")
+            Path(claims.__file__).parent / "closed_loop" / "verdict.py",
+            Path(claims.__file__).parent / "closed_loop" / "families_verdict.py")
 
 
 def test_every_judged_claim_has_one_entry_and_every_entry_a_claim():

@@ -532,3 +532,36 @@ def test_on_policy_windows_are_labelled_by_the_nominal_controller_and_join_the_t
     assert set(grown.group[len(table):]).isdisjoint(set(table.group))
     assert grown.info["on_policy_windows"] == len(ws)
     assert np.array_equal(grown.features[:len(table)], table.features)
+
+
+def test_fair_rules_score_their_own_rings_as_the_raw_window(data):
+    """rule_ttc_beams and rule_progress keep rings of their own channels; sharing
+    histories with other conditions, they score what the raw window says."""
+    from study.closed_loop.fair_rules import BeamTTCRule, ProgressRule
+    from study.closed_loop.lockstep import AlertSource, Condition, Policy, run_conditions
+
+    _, cfg, _ = data
+    seen = []
+    ttc, prog = BeamTTCRule(ttc_s=3.0), ProgressRule(progress_m=2.0)
+
+    def record(tick, active):
+        x = tick.raw(50)
+        if x is None:
+            return
+        live = np.flatnonzero(active)
+        for rule, width in ((ttc, 10), (prog, 50)):
+            rows = x[:, -width:, rule.channels].astype(np.float64)
+            want = rule.score(rows)
+            got = tick.prob[rule.idx]
+            mask = np.isin(rule.idx, live) & tick.ready[rule.idx]
+            seen.append(np.abs(got[mask] - want[rule.idx][mask]).max(initial=0.0))
+
+    class Keep(AlertSource):  # keeps a 50-tick raw window for the check
+        def reset(self, venv, idx, tick):
+            super().reset(venv, idx, tick)
+            tick.register_raw(50)
+
+    conds = [Condition(Keep()), Condition(ttc.at(ttc.threshold_for(2.0), "t")),
+             Condition(prog.at(prog.threshold_for(1.0), "p"))]
+    run_conditions(cfg, 1, 6, conds, Policy("fallback"), on_tick=record)
+    assert seen and max(seen) < 1e-9

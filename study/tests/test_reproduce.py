@@ -20,10 +20,13 @@ from tests.conftest import ROOT, config_dir, script_in_process
 
 NUMBER = re.compile(r"^[+-]?\d[\d,]*(\.\d+)?(e[+-]?\d+)?$")
 SECTIONS = [(a.name, a.title) for a in REGISTRY]
-PAPER_SECTIONS = [title for name, title in SECTIONS if name not in ("closed_loop", "logs")]
+#: The default profile's report: every section but the logs' (no logs given) and the
+#: optional analyses it leaves out of ``all`` (the families, run by name)
+PAPER_SECTIONS = [title for name, title in SECTIONS if name not in ("closed_loop", "logs",
+                                                                    "families")]
 #: Sections beyond the paper with no paper value to print beside ours.
 NO_PAPER_VALUE = {title for name, title in SECTIONS if name in (
-    "closed_loop", "unseen_maps", "guarantees", "deployment", "tuned_threshold")}
+    "closed_loop", "unseen_maps", "guarantees", "deployment", "tuned_threshold", "families")}
 #: Every section a run without episode logs writes (``logs`` needs data.logs.path).
 RUN_SECTIONS = [title for name, title in SECTIONS if name != "logs"]
 
@@ -226,6 +229,10 @@ def test_committed_report_has_every_section():
 
 def test_select_orders_and_validates():
     assert select("all") == ([n for n, _ in SECTIONS], True)
+    assert select("all", ["families"]) == ([n for n, _ in SECTIONS if n != "families"], True)
+    assert select("families", ["families"]) == (["families"], True)  # by name, it runs
+    with pytest.raises(ValueError, match="optional_analyses: unknown 'x'"):
+        select("all", ["x"])
     assert select("report")[1] is False
     assert select(["paired", "models"]) == (["models", "paired"], True)
     with pytest.raises(ValueError, match="analysis: unknown 'x'"):

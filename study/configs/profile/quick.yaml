@@ -2,6 +2,7 @@
 # Every analysis end to end in about a minute: a few hundred episodes, few trees,
 # short training. For tests and a first look, not for conclusions.
 profile_name: quick
+optional_analyses: []   # the quick profile runs every analysis, the families too
 n_folds: 3
 data:
   sim:
@@ -25,6 +26,23 @@ analyses:
     scales: [0.5, 1.0, 1.5]
   paired:
     n_boot: 200
+  families:                   # every family on a few dozen episodes, seeds of its own
+    train_seeds: [10]
+    train_episodes: 40
+    rounds: 1
+    round_episodes: 10
+    pilot_seed: 15
+    pilot_episodes: 20
+    pilot_layout_seed: 13000
+    calibration_seed: 14
+    calibration_episodes: 20
+    calibration_layout_seed: 12000
+    eval_seed: 11
+    eval_episodes: 30
+    eval_layout_seed: 11000
+    max_steps: 600
+    data: {windows: {n_normal: 2000}}
+    example_episodes: 1
   closed_loop:
     eval_episodes: 12
     monitors: [lr, xgb]
