@@ -78,7 +78,7 @@ def families(ctx: Context) -> dict[str, Any]:
              for f, res in stored["families"].items()]
     s = stored["settings"]
     return {"tables": {
-        "families__verdict": table(
+        "verdict": table(
             f"Where a learned monitor pays: the primary pair per hazard family "
             f"({s['eval_episodes']:,} evaluation episodes each, maps no monitor trained on)",
             ["family", "learned", "rule", "outcome"], VERDICT_METRICS, vrows,
@@ -88,11 +88,11 @@ def families(ctx: Context) -> dict[str, Any]:
             "power for 2 pp from the pilot's discordance; gate_gain: the oracle's success "
             "minus the best rule's on the pilot; offline_hsr: the learned arm's test HSR "
             "(threshold 0.5) beside its in-loop false-alarm rate and its shadow's."),
-        "families__arms": table(
+        "arms": table(
             "Every arm of every family on the evaluation episodes (learned arms: means over "
             "their training seeds)", ["family", "arm", "kind", "point"], ARM_METRICS, arows,
             "on_share: the share of time responding; steps and path length per episode."),
-        "families__gate": table(
+        "gate": table(
             "The headroom gate: the pilot episodes, before any learned monitor ran",
             ["family", "best_rule"], ["no_monitor_success", "no_monitor_contact",
                                       "oracle_success", "best_rule_success", "gain",
@@ -113,11 +113,15 @@ def figure(stored: dict[str, Any], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fams = list(stored["families"])
-    fig, axes = plt.subplots(1, len(fams), figsize=(3.2 * len(fams), 3.2), sharey=True)
-    axes = np.atleast_1d(axes)
+    cols = min(3, len(fams))
+    rows = -(-len(fams) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    axes = axes.ravel()
+    for ax in axes[len(fams):]:
+        ax.set_visible(False)
     colours = {"none": "black", "always": "grey", "oracle": "gold", "rule": "tab:blue",
                "learned": "tab:red"}
-    for ax, f in zip(axes, fams, strict=True):
+    for ax, f in zip(axes[:len(fams)], fams, strict=True):
         for r in stored["families"][f]["records"]:
             ax.scatter(r["mean_on_share"], r["success_rate"], c=colours[r["kind"]], s=22,
                        marker="*" if r["kind"] == "oracle" else "o")
@@ -125,7 +129,7 @@ def figure(stored: dict[str, Any], path: Path) -> None:
                         (r["mean_on_share"], r["success_rate"]), fontsize=6)
         ax.set_title(f)
         ax.set_xlabel("share of time responding")
-    axes[0].set_ylabel("success (goal without contact)")
+        ax.set_ylabel("success (goal without contact)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -155,3 +155,19 @@ def test_every_family_runs_end_to_end(tmp_path):
             kinds |= {round(m.color.r, 2) for m in msg.markers}
         assert 1.0 in kinds  # the moving disc, orange
     assert OmegaConf.to_container(cfg.hazards)["F1"]["crossers"] == [1, 1]
+
+
+def test_the_script_runs_the_families_config_and_names_its_settings(capsys, monkeypatch):
+    """``scripts/closed_loop.py --config-name closed_loop_families``: a setting the
+    families config lacks is named against that config, before any work."""
+    from tests.conftest import script_in_process
+
+    code, _, err = script_in_process(
+        "closed_loop", ["--config-name", "closed_loop_families", "eval_episode=3"], capsys,
+        monkeypatch)
+    assert code == 2 and "eval_episode: unknown setting of closed_loop_families; did you " \
+        "mean" in err and "eval_episodes" in err, err[-800:]
+    code, out, _ = script_in_process(
+        "closed_loop", ["--config-name", "closed_loop_families", "--cfg", "job"], capsys,
+        monkeypatch)
+    assert code == 0 and "task_name: closed_loop_families" in out
