@@ -70,7 +70,7 @@ RESULTS_VERSION = 2  # 2: results stored with their content hash
 def select(analysis: Any, optional: Any = ()) -> tuple[list[str], bool]:
     """``(names, compute)`` for the ``analysis`` setting; ``report`` computes nothing;
     ``all`` and ``report`` leave out the ``optional`` analyses (run them by name)."""
-    skip = set(check_list("optional_analyses", list(optional or [])))
+    skip = set(check_list("optional_analyses", optional if optional is not None else []))
     bad = sorted(skip - set(NAMES))
     if bad:
         raise ConfigError(f"optional_analyses: unknown {bad[0]!r}; allowed: "
