@@ -173,14 +173,32 @@ def weight_fn_from_config(cfg: dict[str, Any]) -> Any:
 class SchemeWeights:
     """``(cost, context, target) -> weights`` of one scheme and its parameters; a plain
     object rather than a closure, so that a data module holding it can be sent to other
-    processes (Lightning's spawned DDP pickles it). ``remap`` maps the label costs to
-    the costs the scheme sees (a cost-ratio sweep)."""
+    processes (Lightning's spawned DDP pickles it). ``level_costs`` (a cost-ratio sweep):
+    the cost the scheme sees for each severity level 0-3, read straight off each
+    sample's level (``severity``), not back from its label cost.
+
+    >>> w = SchemeWeights("fixed", (("lam", 1.0),), level_costs=(0.0, 1.0, 2.0, 5.0))
+    >>> v = w(np.array([0.0, 25.0]), None, np.array([0, 1]), severity=np.array([0, 3]))
+    >>> float(v[1] / v[0])  # 1 + 5 against 1: the level's sweep cost, not the label's 25
+    6.0
+    """
 
     scheme: str
     params: tuple[tuple[str, float], ...] = ()
-    remap: Any = None
+    level_costs: tuple[float, ...] | None = None
+
+    @property
+    def reads_severity(self) -> bool:
+        """Whether the data module must pass each sample's severity level."""
+        return self.level_costs is not None
 
     def __call__(self, cost: np.ndarray, context: np.ndarray | None,
-                 target: np.ndarray) -> np.ndarray:
-        c = cost if self.remap is None else self.remap(cost)
+                 target: np.ndarray, severity: np.ndarray | None = None) -> np.ndarray:
+        if self.level_costs is None:
+            c = cost
+        elif severity is None:
+            raise ConfigError("severity: a cost-ratio sweep reads each sample's severity "
+                              "level; pass severity=")
+        else:
+            c = np.asarray(self.level_costs, dtype=np.float64)[np.asarray(severity)]
         return sample_weights(self.scheme, c, context, target, **dict(self.params))

@@ -117,7 +117,10 @@ class NavDataModule(L.LightningDataModule):
         w = np.ones(len(idx))
         if name in ("fit", "val") and self.weight_fn is not None and len(idx):
             try:
-                w = self.weight_fn(t.cost[idx], ctx, t.target[idx])
+                # a cost-ratio sweep reads the severity levels themselves
+                levels = ({"severity": t.severity[idx]}
+                          if getattr(self.weight_fn, "reads_severity", False) else {})
+                w = self.weight_fn(t.cost[idx], ctx, t.target[idx], **levels)
             except ValueError:
                 if name == "fit":
                     raise

@@ -31,16 +31,16 @@ class FoldResult:
 
 
 def run_fold(spec: Any, table: FeatureTable, fold: int, make_estimator: Callable[[], Estimator],
-             cost_for_weights: Callable[[np.ndarray], np.ndarray] | None = None,
+             level_costs: tuple[float, ...] | None = None,
              fit_kwargs: Callable[[NavDataModule], dict] | None = None) -> FoldResult:
     """Train on one fold's fit partition under ``spec`` (a
     :class:`~navfail.training.spec.RunSpec`: scheme and parameters, folds, protocol,
     gap, validation and calibration shares, threshold, seed), evaluate on its test fold.
 
     The calibration share of the training episodes is predicted into
-    ``extra["cal_proba"]``, never trained on; ``cost_for_weights`` maps the label costs
-    to the costs the weighting scheme sees (a cost-ratio sweep), while metrics keep the
-    label costs. Call it as ``spec.run_fold(table, fold)``.
+    ``extra["cal_proba"]``, never trained on; ``level_costs`` are the costs the
+    weighting scheme sees for severity levels 0-3 (a cost-ratio sweep, read off each
+    window's level), while metrics keep the label costs. Call it as ``spec.run_fold(table, fold)``.
     """
     scheme, params, threshold = spec.scheme, dict(spec.params), spec.threshold
     est = make_estimator()
@@ -50,7 +50,7 @@ def run_fold(spec: Any, table: FeatureTable, fold: int, make_estimator: Callable
                        batch_size=getattr(est, "batch_size", DEFAULT_BATCH_SIZE),
                        keys=(est.input_kind, "target", "weight", "cost"),
                        weight_fn=SchemeWeights(scheme, tuple(sorted(params.items())),
-                                                cost_for_weights))
+                                                level_costs))
     dm.setup()
     key = est.input_kind
     fit, test = dm.dataset("fit").tensors, dm.dataset("test").tensors

@@ -24,7 +24,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from navfail.checks import ConfigError, check_choice, check_int, check_number, check_threshold
@@ -148,7 +147,7 @@ class RunSpec:
                  fit_kwargs: Callable[[Any], dict] | None = None) -> crossval.FoldResult:
         """Train on ``fold``'s fit partition and predict its test (and calibration) set."""
         return crossval.run_fold(self, table, fold, make_estimator or self.estimator_factory(),
-                                 cost_remap(self.cost_ratio, table.levels), fit_kwargs)
+                                 sweep_costs(self.cost_ratio, table.levels), fit_kwargs)
 
 
 def uses_validation(model_cfg: Mapping[str, Any]) -> bool:
@@ -157,29 +156,20 @@ def uses_validation(model_cfg: Mapping[str, Any]) -> bool:
     return is_lightning(dict(model_cfg)) and bool(model_cfg.get("use_validation", True))
 
 
-def cost_remap(ratio: tuple[float, float, float] | None, levels: CostLevels
-               ) -> Callable[[np.ndarray], np.ndarray] | None:
-    """Map a table's label costs (its ``levels``) to the costs ``ratio`` gives the same
-    severity levels, for a cost-ratio sweep; a cost that is none of the levels' is
-    refused (:meth:`~navfail.labels.CostLevels.level_of`)."""
+def sweep_costs(ratio: tuple[float, float, float] | None, levels: CostLevels
+                ) -> tuple[float, float, float, float] | None:
+    """The costs the weights see for severity levels 0-3 under a cost-ratio sweep
+    (``ratio``), or None where the table's own ``levels`` already give them.
+
+    >>> sweep_costs((1, 2, 5), CostLevels())
+    (0.0, 1.0, 2.0, 5.0)
+    >>> sweep_costs((1, 5, 25), CostLevels()) is None
+    True
+    """
     if ratio is None:
         return None
     target = CostLevels(tuple(ratio))
-    if target == levels:
-        return None
-    return CostRemap((0.0, *target.costs), levels)
-
-
-@dataclass(frozen=True)
-class CostRemap:
-    """Label costs (``levels``) to the costs ``lut`` gives the same severity levels (a
-    plain object, so that it travels to other processes)."""
-
-    lut: tuple[float, ...]
-    levels: CostLevels
-
-    def __call__(self, c: np.ndarray) -> np.ndarray:
-        return np.asarray(self.lut)[self.levels.level_of(c)]
+    return None if target == levels else (0.0, *target.costs)
 
 
 def _plain(model_cfg: Mapping[str, Any]) -> dict[str, Any]:

@@ -276,19 +276,23 @@ def test_threshold_helpers_reject_bad_input():
     assert 0.2 < t <= 0.4  # catches every positive, no negative
 
 
-def test_cost_remap_maps_levels_and_refuses_unknown_costs():
-    from navfail.checks import ConfigError
+def test_a_cost_ratio_sweep_reads_the_severity_levels():
+    """The weights of a cost-ratio sweep come straight from each window's severity level
+    (no trip back from its label cost): the costs of the table's own scale do not
+    matter, and a sweep at the table's own ratio changes nothing."""
     from navfail.labels import CostLevels
+    from navfail.weighting import SchemeWeights
 
     paper = CostLevels()
-    f = spec.cost_remap((1, 2, 5), paper)
-    np.testing.assert_array_equal(f(np.array([0, 1, 5, 25], dtype=np.float32)), [0, 1, 2, 5])
-    assert spec.cost_remap((1, 5, 25), paper) is None and spec.cost_remap(None, paper) is None
-    # the table's own levels are the source: costs 1:3:9 map by level, not by value
-    g = spec.cost_remap((1, 5, 25), CostLevels((1, 3, 9)))
-    np.testing.assert_array_equal(g(np.array([0, 9, 3, 1])), [0, 25, 5, 1])
-    with pytest.raises(ConfigError, match=r"cost: \[7.0\] are not costs of these levels"):
-        f(np.array([0.0, 7.0]))  # once mapped silently to 0
+    assert spec.sweep_costs((1, 2, 5), paper) == (0.0, 1.0, 2.0, 5.0)
+    assert spec.sweep_costs((1, 5, 25), paper) is None and spec.sweep_costs(None, paper) is None
+    lut = spec.sweep_costs((1, 5, 25), CostLevels((1, 3, 9)))  # a 1:3:9 table, by level
+    w = SchemeWeights("fixed", (("lam", 1.0),), lut)
+    sev = np.array([0, 3, 2, 1])
+    got = w(np.array([0.0, 9.0, 3.0, 1.0]), None, (sev > 0).astype(int), severity=sev)
+    np.testing.assert_array_equal(got / got[0], [1, 26, 6, 2])
+    with pytest.raises(ValueError, match="severity: a cost-ratio sweep reads"):
+        w(np.array([0.0]), None, np.array([0]))
 
 
 def test_high_severity_follows_the_tables_cost_levels():
