@@ -986,7 +986,7 @@ def test_a_sweep_on_an_unreachable_ray_cluster_is_one_line(tmp_path, capsys, mon
         capsys, monkeypatch)
     assert code == 2, err
     assert "hydra.launcher.ray.init.address: nothing answers at ray://127.0.0.1:1" in err
-    assert "Traceback" not in err and not (tmp_path / "sweep" / "0").exists()
+    assert "Traceback" not in err and not list((tmp_path / "sweep").glob("0*"))
 
 
 @pytest.mark.parametrize("job", ["train", "export", "replay", "simulate", "import_bag",

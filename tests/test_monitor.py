@@ -214,7 +214,7 @@ def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(train
 def test_closed_loop_script(tmp_path, script_env, capsys, monkeypatch):
     code, stdout, err = script_in_process("closed_loop", [
         "monitors=[lr]", "rules=[rule_clearance]", "train_seeds=[0]", "models.lr.max_epochs=3",
-        "data.n_episodes=30", "data.windows.n_normal=600", "n_episodes=4",
+        "data.n_episodes=30", "data.windows.n_normal=600", "eval_episodes=4",
         "weightings=[fixed]", "policies=[scale]", "debounce=[[1,1]]", "rule_distances=[0.8]",
         "oracle_levels=[3]", "target_fprs=[0.1]", "sensitivity_max_steps=null", "n_boot=100",
         "adapt.rounds=1", "adapt.episodes=4", "adapt.policy=scale", "adapt.stride=5",

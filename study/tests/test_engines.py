@@ -76,7 +76,9 @@ def _sweep_matches_a_run_here(launcher, exported, tmp_path, script_env, capsys,
                   f"data.path={exported}", *SMALL, "fold=0",
                   "weighting=class_balanced,fixed"], capsys, monkeypatch, script_env)
     assert code == 0, err[-2000:]
-    res = [json.loads((sweep / str(k) / "metrics.json").read_text()) for k in (0, 1)]
+    # each job's folder: <job number>_<model>_<weighting>
+    res = [json.loads(next(sweep.glob(f"{k}_*")).joinpath("metrics.json").read_text())
+           for k in (0, 1)]
     assert [x["weighting"]["scheme"] for x in res] == ["class_balanced", "fixed"]
     here = train_in_process(["data=logs", f"data.path={exported}", *SMALL, "fold=0",
                              "weighting=fixed", "tensorboard=false",
