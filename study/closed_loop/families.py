@@ -132,7 +132,12 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, Hazards], dict]:
     for f in s.families:
         if f not in given:
             raise ConfigError(f"hazards.{f}: the family's hazards are missing (C1: {{}})")
-        hazards[f] = SimConfig.from_dict({"hazards": given[f]}, f"hazards.{f}").hazards
+        try:  # the family's block checked as the world checks it, named as it is set
+            hazards[f] = SimConfig.from_dict({"hazards": given[f] or {},
+                                              "world": dataclasses.asdict(base.world)},
+                                             "@").hazards
+        except ConfigError as e:
+            raise ConfigError(str(e).replace("@.hazards", f"hazards.{f}")) from None
     seeds = {"train_seeds": set(s.train_seeds), "pilot_seed": {s.pilot_seed},
              "calibration_seed": {s.calibration_seed}, "eval_seed": {s.eval_seed}}
     names = list(seeds)

@@ -99,7 +99,8 @@ def _cfg(*over):
     (["rules=[rule_nearest]"], "rules: unknown rule 'rule_nearest'"),
     (["learned=[rule_ttc]"], "learned: 'rule_ttc' is not a learned model"),
     (["+hazards.F5={}"], "hazards.F5: unknown setting"),
-    (["hazards.F1.crossers=[3,1]"], "hazards.F1.hazards.crossers: must be [low, high]"),
+    (["hazards.F1.crossers=[3,1]"], "hazards.F1.crossers: must be [low, high]"),
+    (["hazards.F3.latency_s=[0,2]"], "hazards.F3.latency_s: at most 8 ticks"),
 ])
 def test_bad_settings_are_named_before_any_work(over, message):
     from study.closed_loop.families import check_config
