@@ -11,17 +11,8 @@ from navfail.sim.env import NavigationEnv
 from navfail.sim.slots import RECORD_NAMES
 from navfail.sim.vector_env import VectorNavigation
 from tests.oracles import sim_reference as reference
+from tests.sim.test_oracle import COLLISION
 
-#: The collision-inclusive world (configs/data/sim_collision.yaml) in small.
-COLLISION = {
-    "terminate_on_contact": True,
-    "controller": {"bounded": True, "repulsion_cap": 0.5, "k_tangential": 0.5,
-                   "stop_dist": 0.0, "slow_dist": 0.5},
-    "scenarios": {"nominal": {"drift_rate": 0.02},
-                  "degraded": {"repulsion_scale": 0.5, "speed_scale": 1.6,
-                               "extra_obstacles": 6}},
-    "mix": {"nominal": 0.5, "degraded": 0.5},
-}
 FAMILIES = {
     "F1": {"crossers": [2, 4]},
     "F2": {"glass_share": 0.25},
