@@ -194,6 +194,13 @@ def check_path(name: str, v: Any) -> Path:
     raise ConfigError(f"{name}: must be a file or folder path, got {brief(v)}")
 
 
+def _nearest_existing(p: Path) -> Path:
+    """``p``, or the nearest folder above it that exists (the root at worst)."""
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
 def check_output_path(name: str, path: Any) -> Path:
     """``path`` as a place a file can be written, checked before any work: every folder
     above it that exists is a folder (not a file in the way) and the nearest one is
@@ -210,9 +217,7 @@ def check_output_path(name: str, path: Any) -> Path:
     p = check_path(name, path)
     if p.is_dir():
         raise ConfigError(f"{name}: {p} is a folder; give a file name")
-    parent = p.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
+    parent = _nearest_existing(p.parent)
     if not parent.is_dir():
         raise ConfigError(f"{name}: cannot write {p}: {parent} is a file, not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
@@ -236,9 +241,7 @@ def check_output_dir(name: str, path: Any) -> Path:
     p = check_path(name, path)
     if p.exists() and not p.is_dir():
         raise ConfigError(f"{name}: {p} is a file; give a folder")
-    parent = p
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
+    parent = _nearest_existing(p)
     if not parent.is_dir():
         raise ConfigError(f"{name}: cannot make the folder {p}: {parent} is a file, not a "
                           "folder")

@@ -10,12 +10,13 @@ same table from the UCI recording.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from navfail.checks import ConfigError
 from navfail.features import FEATURE_NAMES, FeatureExtractor, extract_features
 from navfail.labels import CostLevels
 from navfail.windows import (
@@ -58,6 +59,32 @@ class FeatureTable:
             if kw[k] is not None:
                 kw[k] = kw[k][idx]
         return FeatureTable(**kw)
+
+
+def concatenate_tables(tables: Sequence[FeatureTable], info: dict[str, Any]
+                       ) -> FeatureTable:
+    """``tables`` as one, in order: each table's episode groups and time order renumbered
+    past the earlier tables'; layout ids kept where every table has them; the first
+    table's feature names and cost levels, and ``info``. Tables of other features,
+    windows or cost levels are refused."""
+    first = tables[0]
+    for t in tables[1:]:
+        if (t.feature_names != first.feature_names or t.raw.shape[1:] != first.raw.shape[1:]
+                or t.levels != first.levels):
+            raise ConfigError("tables: to join them they must share features, windows and "
+                              "cost levels")
+    cols = {k: [getattr(t, k) for t in tables] for k in ("features", "raw", "target", "cost",
+                                                          "severity", "V", "U_raw", "P")}
+    groups, orders, g0, o0 = [], [], 0, 0
+    for t in tables:
+        groups.append(t.group + g0)
+        orders.append(t.order + o0)
+        g0, o0 = int(groups[-1].max()) + 1, int(orders[-1].max()) + 1
+    layout = (np.concatenate([t.layout for t in tables])
+              if all(t.layout is not None for t in tables) else None)
+    return dataclasses.replace(first, **{k: np.concatenate(v) for k, v in cols.items()},
+                               group=np.concatenate(groups), order=np.concatenate(orders),
+                               layout=layout, info=info)
 
 
 def table_from_windows(ws: WindowSet, fx: FeatureExtractor, *, n_normal: int | None,

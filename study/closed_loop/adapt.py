@@ -14,12 +14,12 @@ on-policy ones included).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from navfail import labels
-from navfail.data.table import FeatureTable, table_from_windows
+from navfail.data.table import FeatureTable, concatenate_tables, table_from_windows
 from navfail.features import FeatureExtractor
 from navfail.sim.scenarios import SimConfig
 from navfail.windows import WindowSet, window_context
@@ -93,19 +93,6 @@ def add_windows(table: FeatureTable, ws: WindowSet) -> FeatureTable:
     fx = FeatureExtractor(**table.info["feature_config"])
     new = table_from_windows(ws, fx, n_normal=None, seed=0, info={}, levels=table.levels,
                              layout=table.layout is not None)
-    offset = int(table.group.max()) + 1
-    order = int(table.order.max()) + 1
     info = {**table.info, "on_policy_windows": int(table.info.get("on_policy_windows", 0))
             + len(new)}
-    return replace(
-        table, features=np.concatenate([table.features, new.features]),
-        raw=np.concatenate([table.raw, new.raw]),
-        target=np.concatenate([table.target, new.target]),
-        cost=np.concatenate([table.cost, new.cost]),
-        severity=np.concatenate([table.severity, new.severity]),
-        V=np.concatenate([table.V, new.V]), U_raw=np.concatenate([table.U_raw, new.U_raw]),
-        P=np.concatenate([table.P, new.P]),
-        group=np.concatenate([table.group, new.group + offset]),
-        order=np.concatenate([table.order, new.order + order]),
-        layout=None if table.layout is None else np.concatenate([table.layout, new.layout]),
-        info=info)
+    return concatenate_tables([table, new], info)

@@ -44,7 +44,7 @@ from navfail import labels
 from navfail.calibration import threshold_for_fpr
 from navfail.checks import ConfigError, bounds, from_mapping, reject_unknown
 from navfail.data.load import load_table
-from navfail.data.table import FeatureTable
+from navfail.data.table import FeatureTable, concatenate_tables
 from navfail.files import write_json
 from navfail.models.factory import estimator_factory, is_rule
 from navfail.sim import SimConfig
@@ -180,25 +180,10 @@ def world(base: SimConfig, hazards: Hazards, max_steps: int, layout_seed: int | 
 
 
 def pool_tables(tables: Sequence[FeatureTable]) -> FeatureTable:
-    """One training table of several families' tables (episode groups renumbered past
-    each other; the first table's extractor, levels and settings)."""
-    first = tables[0]
-    parts: dict[str, list] = {k: [] for k in ("features", "raw", "target", "cost",
-                                              "severity", "V", "U_raw", "P", "group",
-                                              "order")}
-    g0 = o0 = 0
-    for t in tables:
-        if t.feature_names != first.feature_names or t.raw.shape[1:] != first.raw.shape[1:]:
-            raise ConfigError("hazards: the families' tables must share features and "
-                              "windows")
-        for k in parts:
-            parts[k].append(getattr(t, k))
-        parts["group"][-1] = t.group + g0
-        parts["order"][-1] = t.order + o0
-        g0 = int(parts["group"][-1].max()) + 1
-        o0 = int(parts["order"][-1].max()) + 1
-    return dataclasses.replace(first, **{k: np.concatenate(v) for k, v in parts.items()},
-                               layout=None, info={**first.info, "pooled": len(tables)})
+    """One training table of several families' tables. No layout ids: the families share
+    map seeds, but not maps (F4 adds its traps), so an id would name different maps."""
+    return dataclasses.replace(concatenate_tables(
+        tables, {**tables[0].info, "pooled": len(tables)}), layout=None)
 
 
 @dataclass

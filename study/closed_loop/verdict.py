@@ -12,6 +12,8 @@ from study.closed_loop.lockstep import paired_difference
 #: judge and printed before its first episode (``scripts/closed_loop.py``;
 #: ``claims.yaml``).
 CLOSED_LOOP_RULES = tuple(rule_parts("closed_loop"))
+#: How a comparison's winner reads (its ``first`` side is the learned one).
+WINNER_WORDS = {"first": "learned", "second": "rules", "neither": "neither"}
 
 
 def _best(cands: list[dict], episodes: dict, pick, floor: float) -> dict | None:
@@ -94,7 +96,7 @@ def closed_loop_verdict(records: list[dict], episodes: dict[str, Any], settings:
                 parts.append(f"success >= {f['floor']:g}: no comparison (a family keeps no "
                              "condition at this floor)")
                 continue
-            who = {"first": "learned", "second": "rules", "neither": "neither"}[q["winner"]]
+            who = WINNER_WORDS[q["winner"]]
             parts.append(f"success >= {f['floor']:g}: {q['first']} ({q['first_policy']}) "
                          f"{q['first_contacts']:.1f} contacts vs {q['second']} "
                          f"({q['second_policy']}) {q['second_contacts']:.1f}, difference "

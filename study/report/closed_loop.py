@@ -40,7 +40,9 @@ def verdict_table(verdict: dict) -> str:
     lines = ["| maps | limit | success floor | best learned | best rule | contacts learned "
              "| contacts rule | difference (95 % CI) | winner |",
              "|---|---|---|---|---|---|---|---|---|"]
-    who = {"first": "learned", "second": "rules", "neither": "neither"}
+    # imported here: the closed_loop package imports this module when it loads
+    from study.closed_loop.verdict import WINNER_WORDS as who
+
     for g in verdict.get("groups", []):
         for f in g["floors"]:
             q = f["q1"]
