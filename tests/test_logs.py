@@ -422,3 +422,17 @@ def test_a_bag_replay_names_settings_that_differ_from_the_training_import(import
     assert "labels: near-miss and collision from the ranges (no clearance topic)" in out_
     assert "bag.topics.clearance: none here, '/clearance' at the training log's import" in err
     assert "bag.topics.contact: none here, '/bumper'" in err
+
+
+def test_a_malformed_import_record_is_named(imported, tmp_path):
+    import pyarrow.parquet as pq
+
+    _, out = imported
+    table = pq.read_table(out)
+    meta = json.loads(table.schema.metadata[logs.META_KEY])
+    meta["bag_import"] = "topics"
+    path = tmp_path / "odd.parquet"
+    pq.write_table(table.replace_schema_metadata({logs.META_KEY: json.dumps(meta)}), path)
+    with pytest.raises(logs.LogError, match=r"odd\.parquet: metadata bag_import must be a "
+                       r"mapping"):
+        logs.read_log(path)

@@ -32,7 +32,7 @@ from navfail.calibration import threshold_for_fpr
 from navfail.checks import ConfigError, bounds, from_mapping, reject_unknown
 from navfail.data.load import load_table
 from navfail.features import FeatureExtractor
-from navfail.files import write_csv, write_json, write_text
+from navfail.files import atomic_write_bytes, write_csv, write_json, write_text
 from navfail.models.factory import TREE_TARGETS, estimator_factory, exports_monitor, is_rule
 from navfail.monitor.incremental import window_settings
 from navfail.monitor.module import script
@@ -582,8 +582,8 @@ def run_closed_loop(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
         "settings": dataclasses.asdict(s), "train_seconds": t_train,
         "wall_time_s": time.perf_counter() - t0}
     write_json(out_dir / "closed_loop.json", stored)  # strict JSON: NaN as null
-    np.savez_compressed(out_dir / "closed_loop_episodes.npz", **{
-        k.replace("/", "__"): v for k, v in episodes.items()})
+    atomic_write_bytes(out_dir / "closed_loop_episodes.npz", lambda buf: np.savez_compressed(
+        buf, **{k.replace("/", "__"): v for k, v in episodes.items()}))
     write_csv(out_dir / "closed_loop.csv", records, COLUMNS)
     main = [r for r in records if r["max_steps"] == s.max_steps]
     write_text(out_dir / "closed_loop.md", markdown_table([r for r in main if r["pareto"]

@@ -45,7 +45,7 @@ from navfail.calibration import threshold_for_fpr
 from navfail.checks import ConfigError, bounds, from_mapping, reject_unknown
 from navfail.data.load import load_table
 from navfail.data.table import FeatureTable, concatenate_tables
-from navfail.files import write_json
+from navfail.files import atomic_write_bytes, write_json
 from navfail.models.factory import estimator_factory, is_rule
 from navfail.sim import SimConfig
 from navfail.sim.scenarios import Hazards
@@ -437,8 +437,10 @@ def run_families(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     stored = {"families": results, "offline": offline, "settings": dataclasses.asdict(s),
               "dt": dt,
               "timings": timings, "examples": examples}
+    # the episodes first, atomically: families.json, written last, says the run is whole
+    atomic_write_bytes(out_dir / "families_episodes.npz",
+                       lambda buf: np.savez_compressed(buf, **episodes))
     write_json(out_dir / "families.json", stored)
-    np.savez_compressed(out_dir / "families_episodes.npz", **episodes)
     return stored
 
 

@@ -249,8 +249,7 @@ def _read_one(path: Path) -> EpisodeLog:
                      max_range=float(max_range), missions=missions,
                      v_max=float(v_max) if v_max is not None else None,
                      source=str(meta.get("source", "")), files=[name] * len(ids),
-                     bag_import=meta["bag_import"]
-                     if isinstance(meta.get("bag_import"), dict) else None)
+                     bag_import=_bag_import(meta, name))
     validate(log, name)
     return log
 
@@ -296,3 +295,12 @@ def _mission(name: str, eid: Any, em: dict, meta: dict, columns: dict, start_row
         raise LogError(f"{name}: episode {eid!r}: start and goal are both {start}; give the "
                        "episode's goal in the metadata (episodes.<id>.goal)")
     return Mission(start, goal, path)
+
+
+def _bag_import(meta: dict, name: str) -> dict | None:
+    """The metadata's record of the bag import a log came from (optional), or None."""
+    got = meta.get("bag_import")
+    if got is not None and not isinstance(got, dict):
+        raise LogError(f"{name}: metadata bag_import must be a mapping of the import's "
+                       f"settings (scripts/import_bag.py writes it), got {type(got).__name__}")
+    return got
