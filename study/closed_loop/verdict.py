@@ -7,13 +7,12 @@ from typing import Any
 
 from study.claims import rule_parts, tolerance
 from study.closed_loop.lockstep import paired_difference
+from study.report.closed_loop import WINNER_WORDS
 
 #: The closed loop's verdict rules, fixed before the first run of the experiment that they
 #: judge and printed before its first episode (``scripts/closed_loop.py``;
 #: ``claims.yaml``).
 CLOSED_LOOP_RULES = tuple(rule_parts("closed_loop"))
-#: How a comparison's winner reads (its ``first`` side is the learned one).
-WINNER_WORDS = {"first": "learned", "second": "rules", "neither": "neither"}
 
 
 def _best(cands: list[dict], episodes: dict, pick, floor: float) -> dict | None:

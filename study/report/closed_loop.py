@@ -33,6 +33,10 @@ def markdown_table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
+#: How a comparison's winner reads (its ``first`` side is the learned one).
+WINNER_WORDS = {"first": "learned", "second": "rules", "neither": "neither"}
+
+
 def verdict_table(verdict: dict) -> str:
     """The closed loop's verdict as Markdown: one row per map set, time limit and
     success-rate floor (the pair compared on the judging episodes and who wins), then
@@ -40,9 +44,7 @@ def verdict_table(verdict: dict) -> str:
     lines = ["| maps | limit | success floor | best learned | best rule | contacts learned "
              "| contacts rule | difference (95 % CI) | winner |",
              "|---|---|---|---|---|---|---|---|---|"]
-    # imported here: the closed_loop package imports this module when it loads
-    from study.closed_loop.verdict import WINNER_WORDS as who
-
+    who = WINNER_WORDS
     for g in verdict.get("groups", []):
         for f in g["floors"]:
             q = f["q1"]
