@@ -44,9 +44,17 @@ from navfail.jobs import hydra_job
 from navfail.labels import check_costs
 from navfail.models.factory import estimator_factory, is_rule
 from navfail.sim import SimConfig
-from navfail.training.spec import RunSpec
+from navfail.training.runs import run_path
 from study import configs_dir, launchers, over_seeds
-from study.analyses import ANALYSES, NAMES, REGISTRY, run_analysis, sections, verdicts
+from study.analyses import (
+    ANALYSES,
+    NAMES,
+    REGISTRY,
+    declared_runs,
+    run_analysis,
+    sections,
+    verdicts,
+)
 from study.analyses.context import Context
 from study.analyses.verdicts import GAIN_RULE, RULE_CHANGES
 from study.claims import registry, rules_shown
@@ -601,36 +609,23 @@ def submit_tasks(name: str, c: dict[str, Any], store: Path, where: tuple[Path, P
                  tasks: launchers.Engine) -> list[str]:
     """Hand the engine ``tasks`` what analysis ``name`` needs computed; the keys to wait
     for. An analysis that reads no cross-validation (the closed loop) is one task when the
-    engine runs tasks beside each other; any other analysis is run on stand-in predictions
-    (:func:`navfail.training.runs.stand_in`) to find each cross-validation it reads
-    that the store lacks, each handed over as soon as it is found, so that the workers
-    fit while the rest is planned. An engine without workers of its own
-    (``launcher.workers=1``) gets nothing: planning would only run every analysis twice."""
-    import tempfile
-
+    engine runs tasks beside each other; any other analysis declares the
+    cross-validations it reads (:func:`~study.analyses.declared_runs`), and each one the
+    store lacks is one task. An engine without workers of its own
+    (``launcher.workers=1``) gets nothing: the analysis fits what it reads itself."""
     path, fig_dir = where
-    if not tasks.settings.parallel:  # one process: each analysis fits what it reads itself
+    if not tasks.settings.parallel:
         return []
     if ANALYSES[name].standalone:
         return [tasks.submit(launchers.AnalysisTask(name, json.dumps(c, default=str),
                                                     str(store), str(fig_dir), str(path),
                                                     compute_analysis))]
-    keys: list[str] = []
-
-    class Plan(list):
-        def append(self, run: tuple[RunSpec, dict[str, Any]]) -> None:
-            spec, data = run
-            keys.append(tasks.submit(launchers.CVTask(
-                spec, json.dumps(data, sort_keys=True), int(c["seed"]),
-                c["paths"]["cache_dir"], str(store / "runs"))))
-
-    with tempfile.TemporaryDirectory() as scratch:  # the stand-ins' figures
-        try:
-            ANALYSES[name].run(Context(c, store, Path(scratch), plan=Plan()))
-        except Exception as e:  # planning only: the analysis itself runs later
-            log.info("planning %s stopped early (%s: %s); it computes the rest itself",
-                     name, type(e).__name__, e)
-    return keys
+    ctx = Context(c, store, fig_dir)
+    return [tasks.submit(launchers.CVTask(
+        spec, json.dumps(ctx.data_config(spec.data), sort_keys=True), int(c["seed"]),
+        c["paths"]["cache_dir"], str(store / "runs")))
+        for spec in declared_runs(name, ctx)
+        if not run_path(spec, ctx.table(spec.data), store / "runs").exists()]
 
 
 def peak_rss_mb() -> float:

@@ -68,21 +68,6 @@ def run_path(spec: RunSpec, table: FeatureTable, store: str | Path) -> Path:
     return Path(store) / f"{spec.data}-{spec.model}-{spec.scheme}-{key}.npz"
 
 
-def stand_in(spec: RunSpec, table: FeatureTable) -> CVRun:
-    """The shape of ``spec``'s run with made-up predictions (its real folds, a perfect
-    score: ``0.25 + 0.5 * target``): what an analysis reads while the launcher only
-    lists the cross-validations it needs (:mod:`study.launchers`)."""
-    folds = []
-    for k in range(spec.n_folds):
-        idx = spec.fold_indices(table, k)
-        folds.append({"test_idx": idx.test, "proba": 0.25 + 0.5 * table.target[idx.test],
-                      "cal_idx": idx.calibration,
-                      "cal_proba": 0.25 + 0.5 * table.target[idx.calibration],
-                      "importance": np.zeros(table.features.shape[1])})
-    return CVRun(spec, folds, [{"fit": 0.0, "predict": 0.0, "n_test": len(f["test_idx"])}
-                               for f in folds])
-
-
 def cv_predictions(spec: RunSpec, table: FeatureTable, *,
                    store: str | Path | None = None) -> CVRun:
     """Run (or load) the cross-validation ``spec`` on ``table``."""

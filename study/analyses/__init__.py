@@ -14,10 +14,12 @@ the runner (:mod:`study.reproduce`) and the report read it.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+from navfail.training.spec import RunSpec
 from study.analyses import (
     ablation,
     deployment,
@@ -35,6 +37,7 @@ from study.analyses import (
 from study.analyses import verdicts as V
 from study.analyses.context import Context
 
+log = logging.getLogger(__name__)
 Claim = Callable[[dict[str, dict]], "dict[str, str] | None"]
 
 
@@ -55,50 +58,71 @@ class Analysis(NamedTuple):
     claims: tuple[Claim, ...] = ()
     standalone: bool = False
     long_tasks: bool = False
+    #: the cross-validations it reads, declared before it runs (none when None): the
+    #: reproduction computes the missing ones on its engine first, and the analysis may
+    #: read no other
+    runs: Callable[[Context], list[RunSpec]] | None = None
 
 
 REGISTRY: tuple[Analysis, ...] = (
     Analysis("models", "1. Standard and cost-sensitive performance (Tables 1 and 2, "
-             "sections 5.1-5.2)", performance.models, (V.claim_architecture, V.claim_rules)),
-    Analysis("latency", "2. Inference latency (section 5.4)", performance.latency),
+             "sections 5.1-5.2)", performance.models, (V.claim_architecture, V.claim_rules),
+             runs=performance.models_runs),
+    Analysis("latency", "2. Inference latency (section 5.4)", performance.latency,
+             runs=performance.latency_runs),
     Analysis("sensitivity", "3. Sensitivity to lambda and to the cost ratio (section 5.5)",
-             performance.sensitivity, (V.claim_lambda, V.claim_ratio)),
+             performance.sensitivity, (V.claim_lambda, V.claim_ratio),
+             runs=performance.sensitivity_runs),
     Analysis("uci", "4. UCI SCITOS G5 wall-following robot (Table 3, section 5.6)", uci.uci,
-             (V.claim_uci,)),
+             (V.claim_uci,),
+             runs=uci.uci_runs),
     Analysis("ablation", "5. Five-condition ablation (Table 4, section 5.7)",
-             ablation.ablation, (V.claim_fixed, V.claim_adaptive)),
+             ablation.ablation, (V.claim_fixed, V.claim_adaptive),
+             runs=ablation.ablation_runs),
     Analysis("matched_fpr", "6. Matched-FPR comparison and the frontier (Table 5, sections "
-             "4.4, 5.7)", ablation.matched_fpr, (V.claim_matched,)),
+             "4.4, 5.7)", ablation.matched_fpr, (V.claim_matched,),
+             runs=ablation.matched_fpr_runs),
     Analysis("paired", "7. Paired fold-level differences and their uncertainty (Table 6, "
-             "section 5.8)", paired.paired, (V.claim_folds,)),
+             "section 5.8)", paired.paired, (V.claim_folds,),
+             runs=paired.paired_runs),
     Analysis("robustness", "8. Coefficient robustness (Table 7, section 5.9)",
-             paired.robustness, (V.claim_coef,)),
+             paired.robustness, (V.claim_coef,),
+             runs=paired.robustness_runs),
     Analysis("strata", "9. Risk-stratified terciles (Table 8, section 5.10)", strata.strata,
-             (V.claim_strata,)),
+             (V.claim_strata,),
+             runs=strata.strata_runs),
     Analysis("collision", "10. Collision-inclusive evaluation (Table 9, section 5.11)",
-             strata.collision, (V.claim_collision,)),
+             strata.collision, (V.claim_collision,),
+             runs=strata.collision_runs),
     Analysis("importance", "11. Feature importance (section 6.4)", strata.importance,
-             (V.claim_importance,)),
+             (V.claim_importance,),
+             runs=strata.importance_runs),
     Analysis("figures", "12. Figures (Figure 1, Figure 2, the safety frontier, the lambda "
-             "curve)", figures.figures),
+             "curve)", figures.figures,
+             runs=figures.figures_runs),
     Analysis("closed_loop", "13. Closed-loop frontier: monitors, rules and an oracle "
              "(beyond the paper)", simulator.closed_loop, (V.claim_closed_loop,),
              standalone=True),
     Analysis("scenarios", "14. How the conclusions depend on the simulator (beyond the "
-             "paper)", simulator.scenarios, (V.claim_floors,)),
+             "paper)", simulator.scenarios, (V.claim_floors,),
+             runs=simulator.scenarios_runs),
     Analysis("unseen_maps", "15. Unseen maps: folds grouped by layout (beyond the paper)",
-             simulator.unseen_maps),
+             simulator.unseen_maps,
+             runs=simulator.unseen_maps_runs),
     Analysis("guarantees", "16. Guaranteed safety: conformal control of the missed cost "
              "(beyond the paper)", guarantees.guarantees,
-             (V.claim_guarantee, V.claim_guarantee_false_alarms, V.claim_ltt)),
+             (V.claim_guarantee, V.claim_guarantee_false_alarms, V.claim_ltt),
+             runs=guarantees.guarantees_runs),
     Analysis("deployment", "17. Guarantees as deployed: every fold and training seed, "
              "every tick (beyond the paper)", deployment.deployment,
              (V.claim_deployed_crc, V.claim_deployed_ltt), standalone=True),
     Analysis("tuned_threshold", "18. The sceptic's baseline: log-loss training with a "
              "cost-tuned threshold (beyond the paper)", tuned_threshold.tuned_threshold,
-             (V.claim_tuned_threshold,), long_tasks=True),
+             (V.claim_tuned_threshold,), long_tasks=True,
+             runs=tuned_threshold.tuned_threshold_runs),
     Analysis("logs", "19. Your own episode logs: models, weightings and the guarantee "
-             "(data.logs.path; beyond the paper)", logs.logs),
+             "(data.logs.path; beyond the paper)", logs.logs,
+             runs=logs.logs_runs),
     Analysis("families", "20. Where a learned monitor pays: hazard families a rule "
              "cannot see (beyond the paper)", families.families,
              (V.claim_closed_loop_families,), standalone=True),
@@ -122,10 +146,22 @@ def sections() -> list[tuple[str, str]]:
     return [(a.name, a.title) for a in REGISTRY]
 
 
+def declared_runs(name: str, ctx: Context) -> list[RunSpec]:
+    """The cross-validations analysis ``name`` reads, each once, in the order declared."""
+    runs = ANALYSES[name].runs
+    return list(dict.fromkeys(runs(ctx))) if runs else []
+
+
 def run_analysis(name: str, ctx: Context) -> dict[str, Any]:
-    """Run one analysis, timing it."""
+    """Run one analysis, timing it. It may read only the cross-validations it declares;
+    one it declares and never reads is named in the log (a launcher fitted it for
+    nothing)."""
+    ctx.declared = frozenset(declared_runs(name, ctx))
     t0 = time.perf_counter()
     out = ANALYSES[name].run(ctx)
+    if unread := ctx.declared - set(ctx.read):
+        log.warning("%s declares %d cross-validations it never reads: %s", name,
+                    len(unread), sorted(map(str, unread)))
     out["seconds"] = time.perf_counter() - t0
     out["cv_seconds"] = sum(ctx.cv_seconds.values())
     return out

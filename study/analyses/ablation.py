@@ -12,6 +12,7 @@ from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
 from navfail.data.table import FeatureTable
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.training.runs import CVRun
+from navfail.training.spec import RunSpec
 from study import paper
 from study.analyses.common import (
     CONDITION_NAMES,
@@ -34,6 +35,12 @@ from study.analyses.tables import (
 )
 
 
+def nested_spec(ctx: Context, scheme: str, model: str = "lr") -> RunSpec:
+    """``model`` under ``scheme`` on 80 % of each training fold's episodes (the rest
+    calibrate)."""
+    return ctx.spec("sim", model, scheme, cal_fraction=float(ctx.analysis["cal_fraction"]))
+
+
 def _nested(ctx: Context, scheme: str, model: str = "lr") -> CVRun:
     return ctx.run("sim", model, scheme, cal_fraction=float(ctx.analysis["cal_fraction"]))
 
@@ -48,6 +55,13 @@ def threshold_moving_metrics(ctx: Context, t: FeatureTable) -> list[dict[str, fl
         out.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr,
                             t.levels) | {"threshold": thr})
     return out
+
+
+def ablation_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`ablation` reads: the LR under each condition (threshold-moving: the
+    class-balanced LR on 80 % of the training episodes)."""
+    return [nested_spec(ctx, STANDARD) if c == "threshold_moving" else ctx.spec("sim", "lr", c)
+            for c in CONDITIONS]
 
 
 def ablation(ctx: Context) -> dict[str, Any]:
@@ -82,6 +96,15 @@ def _at_calibrated_fprs(run: CVRun, t: FeatureTable, targets: list[float]
         ti = f["test_idx"]
         out.append(evaluate(f["proba"], t.target[ti], t.cost[ti], thr, t.levels))
     return out
+
+
+def matched_fpr_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`matched_fpr` reads, every run on 80 % of the training episodes: the
+    fixed and adaptive LR, each rule, and each frontier model under four weightings."""
+    return [nested_spec(ctx, "fixed"), nested_spec(ctx, "adaptive"),
+            *(nested_spec(ctx, RULE_SCHEME, n) for n in rule_names(ctx)),
+            *(nested_spec(ctx, c, m) for m in ctx.analysis["frontier"]["models"]
+              for c in ("class_balanced", "fixed", "dynamic", "adaptive"))]
 
 
 def matched_fpr(ctx: Context) -> dict[str, Any]:

@@ -5,6 +5,7 @@ conditions, the trivial rows, the hand-rule rows and the HSR-lift note.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -12,6 +13,7 @@ from navfail.calibration import threshold_for_fpr
 from navfail.data.table import FeatureTable
 from navfail.metrics.evaluation import aggregate, evaluate
 from navfail.training.runs import CVRun
+from navfail.training.spec import RunSpec
 from study.analyses.context import Context
 from study.analyses.tables import (
     row,
@@ -62,6 +64,11 @@ def rule_label(ctx: Context, name: str) -> str:
               "ttc": f"time to collision < {r.ttc_s:g} s",
               "deviation": f"path deviation > {r.deviation_m:g} m"}
     return "rule: " + (" or ".join(limits.values()) if r.rule == "any" else limits[r.rule])
+
+
+def rule_specs(ctx: Context, data: str, **kw: Any) -> list[RunSpec]:
+    """Every hand rule's cross-validation on ``data`` (what :func:`rule_rows` reads)."""
+    return [ctx.spec(data, name, RULE_SCHEME, **kw) for name in rule_names(ctx)]
 
 
 def rule_rows(ctx: Context, data: str, metrics: list[str], labels: Callable[[str], dict]

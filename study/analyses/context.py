@@ -9,15 +9,14 @@ from typing import Any
 
 from navfail.data.load import load_table
 from navfail.data.table import FeatureTable
-from navfail.training.runs import CVRun, cv_predictions, run_path, stand_in
+from navfail.training.runs import CVRun, cv_predictions
 from navfail.training.spec import RunSpec
 
 
 class Context:
     """Resolved reproduction config, loaded tables and the run cache."""
 
-    def __init__(self, cfg: dict[str, Any], store: Path, fig_dir: Path,
-                 plan: list | None = None) -> None:
+    def __init__(self, cfg: dict[str, Any], store: Path, fig_dir: Path) -> None:
         self.cfg = cfg
         self.seed = int(cfg["seed"])
         self.n_folds = int(cfg["n_folds"])
@@ -29,9 +28,11 @@ class Context:
         self.derived_data: dict[str, dict[str, Any]] = {}
         #: fit + predict seconds of every cross-validation used, as first computed
         self.cv_seconds: dict[RunSpec, float] = {}
-        #: planning: each cross-validation the analysis needs that the store lacks is
-        #: appended here as ``(spec, data config)`` and answered with a stand-in
-        self.plan = plan
+        #: the cross-validations the running analysis declared (``Analysis.runs``): it
+        #: may read no other; None outside :func:`~study.analyses.run_analysis`
+        self.declared: frozenset[RunSpec] | None = None
+        #: the cross-validations read so far, in order
+        self.read: list[RunSpec] = []
 
     def data_config(self, data: str) -> dict[str, Any]:
         """The data config of ``data``: a derived one (a simulator variant) or the run's."""
@@ -55,21 +56,15 @@ class Context:
 
     def run(self, data: str, model: str, scheme: str, params: dict | None = None,
             **kw: Any) -> CVRun:
+        """The cross-validation :meth:`spec` names, from the store or computed now."""
         spec = self.spec(data, model, scheme, params, **kw)
-        if self.plan is not None and not run_path(spec, self.table(data),
-                                                  self.store / "runs").exists():
-            self.plan.append((spec, self.data_config(data)))
-            return stand_in(spec, self.table(data))
+        if self.declared is not None and spec not in self.declared:
+            raise RuntimeError(f"the analysis reads a cross-validation it does not declare "
+                               f"in its runs(): {spec}")
+        self.read.append(spec)
         run = cv_predictions(spec, self.table(data), store=self.store / "runs")
         self.cv_seconds[spec] = sum(s["fit"] + s["predict"] for s in run.seconds)
         return run
-
-    @property
-    def planning(self) -> bool:
-        """Whether this is a planning pass (:attr:`plan`): the analysis only lists the
-        cross-validations it reads, so it may stop once it has asked for the last one
-        instead of computing its tables and figures on stand-in predictions."""
-        return self.plan is not None
 
     @property
     def analysis(self) -> dict[str, Any]:

@@ -6,17 +6,36 @@ from __future__ import annotations
 from typing import Any
 
 from navfail.metrics.evaluation import aggregate
+from navfail.training.spec import RunSpec
 from study import paper
-from study.analyses.ablation import threshold_moving_metrics
+from study.analyses.ablation import nested_spec, threshold_moving_metrics
 from study.analyses.common import (
     APPROACH,
     CONDITION_NAMES,
     CONDITIONS,
     RULE_SCHEME,
+    STANDARD,
     rule_label,
     rule_names,
+    rule_specs,
 )
 from study.analyses.context import Context
+from study.analyses.performance import latency_runs
+
+
+def figures_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`figures` reads: the models of Figure 1, the collision model of
+    Figure 2, the LR conditions and the rules of the frontier, and the lambda sweep."""
+    model, cfg = ctx.analysis["collision"]["model"], ctx.analysis["sensitivity"]
+    return [*latency_runs(ctx),
+            *(ctx.spec("sim_collision", model, c)
+              for c in ("class_balanced", "fixed", "adaptive")),
+            *(ctx.spec("sim", "lr", c) for c in ("class_balanced", "fixed", "dynamic",
+                                                 "adaptive")),
+            *rule_specs(ctx, "sim"),
+            *(ctx.spec("sim", cfg["model"], "fixed", {"lam": float(v)})
+              for v in cfg["lambdas"]),
+            nested_spec(ctx, STANDARD)]
 
 
 def figures(ctx: Context) -> dict[str, Any]:
@@ -27,7 +46,6 @@ def figures(ctx: Context) -> dict[str, Any]:
     ms = ctx.analysis["models"]["models"]
     model = ctx.analysis["collision"]["model"]
     cfg = ctx.analysis["sensitivity"]
-    # every cross-validation the figures read, first: a planning pass stops there
     runs1 = {m: {a: ctx.run("sim", m, s) for a, s in APPROACH.items()} for m in ms}
     runs2 = {c: ctx.run("sim_collision", model, c)
              for c in ("class_balanced", "fixed", "adaptive")}
@@ -38,8 +56,6 @@ def figures(ctx: Context) -> dict[str, Any]:
                 for v in cfg["lambdas"]]
     tm = aggregate(threshold_moving_metrics(ctx, t))
     names: list[str] = []
-    if ctx.planning:
-        return {"tables": {}, "figures": names, "facts": {}}
     ctx.fig_dir.mkdir(parents=True, exist_ok=True)
     fig1 = {m: {a: r.summary(t) for a, r in by.items()} for m, by in runs1.items()}
     names.append(plots.figure1(fig1, paper.TABLE1, paper.TABLE2, ctx.fig_dir / "figure1.png"))

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from navfail.calibration import crc_split_check
+from navfail.training.spec import RunSpec
 from study.analyses.context import Context
 from study.analyses.tables import cell, row, table
 
@@ -36,6 +37,16 @@ TIDY_COLUMNS = ["model", "weighting", "alpha", "realized_risk_mean", "realized_r
 METRICS = ["realized_risk_mean", "realized_risk_p90", "fpr_mean", "hsr_mean",
            "threshold_mean", "risk_no_alert", "n_calibration_episodes", "crc_exceed_share",
            *LTT_COLUMNS]
+
+
+def guarantees_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`guarantees` reads: each configured run and each rule."""
+    return crc_specs(ctx, "sim", [*ctx.analysis["guarantees"]["runs"], *rule_runs(ctx)])
+
+
+def crc_specs(ctx: Context, data: str, runs: list[dict]) -> list[RunSpec]:
+    """The cross-validations :func:`crc_records` reads for ``runs`` on ``data``."""
+    return [ctx.spec(data, entry["model"], w) for entry in runs for w in entry["weightings"]]
 
 
 def guarantees(ctx: Context) -> dict[str, Any]:
@@ -59,11 +70,8 @@ def crc_records(ctx: Context, data: str, runs: list[dict], cfg: dict[str, Any]
     t = ctx.table(data)
     alphas = [float(a) for a in cfg["alphas"]]
     records, fpr_splits = [], {}
-    # every cross-validation first: a planning pass stops there
     pooled = {(entry["model"], w): ctx.run(data, entry["model"], w).pooled()
               for entry in runs for w in entry["weightings"]}
-    if ctx.planning:
-        return records, fpr_splits
     delta = None if cfg.get("ltt_delta") is None else float(cfg["ltt_delta"])
     for entry in runs:
         model = entry["model"]
@@ -110,8 +118,6 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
     t = ctx.table(data)
     alphas = [float(a) for a in cfg["alphas"]]
     records, fpr_splits = crc_records(ctx, data, runs, cfg)
-    if ctx.planning:
-        return {"tables": {}, "figures": [], "facts": {}}
     facts: dict[str, Any] = {"alphas": alphas}
     feasible = [r for r in records if r["realized_risk_mean"] is not None]
     excess = [r["realized_risk_mean"] - r["alpha"] for r in feasible]

@@ -7,21 +7,34 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from navfail.training.spec import RunSpec
 from study.analyses.common import (
     CONDITION_NAMES,
     fold_test_indices,
     lift_note,
     rule_label,
     rule_rows,
+    rule_specs,
     trivial_rows,
 )
 from study.analyses.context import Context
-from study.analyses.guarantees import guarantee_result, rule_runs
+from study.analyses.guarantees import crc_specs, guarantee_result, rule_runs
 from study.analyses.tables import (
     row,
     summary_cells,
     table,
 )
+
+
+def _crc_runs(ctx: Context) -> list[dict]:
+    cfg = ctx.analysis["logs"]
+    return [{"model": m, "weightings": list(cfg["weightings"])}
+            for m in cfg["models"]] + rule_runs(ctx)
+
+
+def logs_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`logs` reads: every model under every weighting, and every rule."""
+    return [*crc_specs(ctx, "logs", _crc_runs(ctx)), *rule_specs(ctx, "logs")]
 
 
 def logs(ctx: Context) -> dict[str, Any]:
@@ -45,9 +58,7 @@ def logs(ctx: Context) -> dict[str, Any]:
     rows += trivial_rows(t, fold_test_indices(run), metrics,
                          lambda n: {"model": CONDITION_NAMES[n], "weighting": "-"})
     files = ", ".join(Path(f).name for f in t.info.get("files", []))
-    res = guarantee_result(ctx, "logs", [{"model": m, "weightings": list(cfg["weightings"])}
-                                         for m in cfg["models"]] + rule_runs(ctx),
-                           cfg["guarantees"],
+    res = guarantee_result(ctx, "logs", _crc_runs(ctx), cfg["guarantees"],
                            title="Your logs: ")
     res["tables"] = {"models": table(
         f"Your logs ({files}; {t.info.get('episodes', '?')} episodes): every model and "

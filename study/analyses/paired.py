@@ -12,6 +12,7 @@ from scipy import stats
 from navfail.data.table import FeatureTable
 from navfail.metrics.functional import episode_sums, paired_episode_bootstrap
 from navfail.training.runs import CVRun
+from navfail.training.spec import RunSpec
 from study import paper
 from study.analyses.common import (
     CONDITION_NAMES,
@@ -44,6 +45,11 @@ def _pooled_episode_bootstrap(t: FeatureTable, a: CVRun, b: CVRun, n_boot: int, 
     out = paired_episode_bootstrap(sa, sb, n_boot=n_boot, seed=seed)
     out["missed_cost"] = {k: v / n_folds for k, v in out["missed_cost"].items()}
     return out
+
+
+def paired_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`paired` reads: the fixed and the adaptive LR."""
+    return [ctx.spec("sim", "lr", "fixed"), ctx.spec("sim", "lr", "adaptive")]
 
 
 def paired(ctx: Context) -> dict[str, Any]:
@@ -92,6 +98,12 @@ def paired(ctx: Context) -> dict[str, Any]:
             "two-sided Wilcoxon p is 0.0625). The paper column of mean_over_folds is the mean "
             "of its Table 6.")},
         "facts": facts}
+
+
+def robustness_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`robustness` reads: the adaptive LR at each coefficient scale."""
+    return [ctx.spec("sim", "lr", "adaptive", {"coef_scale": float(sc)})
+            for sc in ctx.analysis["robustness"]["scales"]]
 
 
 def robustness(ctx: Context) -> dict[str, Any]:

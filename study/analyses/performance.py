@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from navfail.training.spec import RunSpec
 from study import paper
 from study.analyses.common import (
     APPROACH,
@@ -21,6 +22,7 @@ from study.analyses.common import (
     rule_label,
     rule_names,
     rule_rows,
+    rule_specs,
     trivial_rows,
 )
 from study.analyses.context import Context
@@ -31,6 +33,11 @@ from study.analyses.tables import (
     summary_cells,
     table,
 )
+
+
+def models_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`models` reads: every model under both approaches, and every rule."""
+    return [*latency_runs(ctx), *rule_specs(ctx, "sim")]
 
 
 def models(ctx: Context) -> dict[str, Any]:
@@ -115,6 +122,12 @@ def models(ctx: Context) -> dict[str, Any]:
                                   "rules": rules}}}
 
 
+def latency_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`latency` reads: every model under both approaches."""
+    return [ctx.spec("sim", m, s) for m in ctx.analysis["models"]["models"]
+            for s in APPROACH.values()]
+
+
 def latency(ctx: Context) -> dict[str, Any]:
     """Section 5.4: batch inference time per sample, measured while scoring each test fold."""
     rows, facts = [], {}
@@ -134,6 +147,18 @@ def latency(ctx: Context) -> dict[str, Any]:
         "reproduction, feature extraction excluded as in the paper; the exported monitor's "
         "batch-1 latency with features is `python -m benchmarks monitor`.")},
         "facts": facts}
+
+
+def sensitivity_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`sensitivity` reads: the lambda and cost-ratio sweeps, each ratio and the
+    class-balanced model again on 80 % of the training episodes, and the baseline."""
+    cfg, cal = ctx.analysis["sensitivity"], float(ctx.analysis["cal_fraction"])
+    m, ratios = cfg["model"], [tuple(float(x) for x in r) for r in cfg["cost_ratios"]]
+    return [*(ctx.spec("sim", m, "fixed", {"lam": float(lam)}) for lam in cfg["lambdas"]),
+            *(ctx.spec("sim", m, "fixed", cost_ratio=r) for r in ratios),
+            ctx.spec("sim", m, STANDARD, cal_fraction=cal),
+            *(ctx.spec("sim", m, "fixed", cal_fraction=cal, cost_ratio=r) for r in ratios),
+            ctx.spec("sim", m, STANDARD)]
 
 
 def sensitivity(ctx: Context) -> dict[str, Any]:

@@ -11,6 +11,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from navfail.files import copy_file
+from navfail.training.spec import RunSpec
 from study import paper
 from study.analyses.common import (
     STANDARD,
@@ -202,17 +203,33 @@ def _headline(ctx: Context, key: str, weightings: list[str], tree: str
     return out
 
 
+def _variants(ctx: Context) -> dict[str, dict[int, str]]:
+    """Each simulator variant's data key per layout seed, registered on ``ctx``."""
+    a = ctx.analysis["scenarios"]
+    out = {"default": {ls: _variant(ctx, f"layout_seed={ls}", {"layout_seed": ls})
+                       for ls in a["layout_seeds"]}}
+    for name, over in (a.get("variants") or {}).items():
+        out[name] = {0: _variant(ctx, name, over)}
+    return out
+
+
+def scenarios_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`scenarios` reads: on each variant, the LR under each weighting and the
+    class-balanced tree model."""
+    a = ctx.analysis["scenarios"]
+    return [spec for keys in _variants(ctx).values() for key in keys.values()
+            for spec in (*(ctx.spec(key, "lr", w) for w in a["weightings"]),
+                         ctx.spec(key, str(a["tree_model"]), STANDARD))]
+
+
 def scenarios(ctx: Context) -> dict[str, Any]:
     """How the headline results depend on the simulator: the default over several layout
     seeds (mean +/- std over seeds), then per-episode maps and beam-only sensing."""
     a = ctx.analysis["scenarios"]
     ws, tree = list(a["weightings"]), str(a["tree_model"])
     mets = ["auroc", "hsr", "fpr", "hsr_lift", "missed_cost"]
-    per_seed = {ls: _headline(ctx, _variant(ctx, f"layout_seed={ls}", {"layout_seed": ls}),
-                              ws, tree) for ls in a["layout_seeds"]}
-    variants = {"default": per_seed}
-    for name, over in (a.get("variants") or {}).items():
-        variants[name] = {0: _headline(ctx, _variant(ctx, name, over), ws, tree)}
+    variants = {name: {ls: _headline(ctx, key, ws, tree) for ls, key in keys.items()}
+                for name, keys in _variants(ctx).items()}
     rows, facts = [], {}
     for vname, by_seed in variants.items():
         facts[vname] = {}
@@ -266,6 +283,13 @@ def scenarios(ctx: Context) -> dict[str, Any]:
                              "(its 294,000 candidate windows times the shares of section "
                              "3.5).")},
         "facts": facts}
+
+
+def unseen_maps_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`unseen_maps` reads: each model and weighting under both fold schemes."""
+    a = ctx.analysis["unseen_maps"]
+    return [ctx.spec("sim", m, w, protocol=p) for m in a["models"] for w in a["weightings"]
+            for p in ("group_kfold", "layout_kfold")]
 
 
 def unseen_maps(ctx: Context) -> dict[str, Any]:

@@ -10,6 +10,7 @@ import numpy as np
 
 from navfail.data.splits import fold_indices
 from navfail.metrics.evaluation import evaluate
+from navfail.training.spec import RunSpec
 from study import paper
 from study.analyses.common import (
     APPROACH,
@@ -28,6 +29,11 @@ from study.analyses.tables import (
 )
 
 STRATA = {"proximity": "P", "velocity": "V", "sensing": "U_raw"}
+
+
+def strata_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`strata` reads: the fixed and the adaptive LR."""
+    return [ctx.spec("sim", "lr", "fixed"), ctx.spec("sim", "lr", "adaptive")]
 
 
 def strata(ctx: Context) -> dict[str, Any]:
@@ -76,6 +82,15 @@ def strata(ctx: Context) -> dict[str, Any]:
         "facts": facts}
 
 
+def collision_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`collision` reads: the model under three weightings, on every training
+    episode and on 80 % of them."""
+    model, cal = ctx.analysis["collision"]["model"], float(ctx.analysis["cal_fraction"])
+    conds = ("class_balanced", "fixed", "adaptive")
+    return [*(ctx.spec("sim_collision", model, c) for c in conds),
+            *(ctx.spec("sim_collision", model, c, cal_fraction=cal) for c in conds)]
+
+
 def collision(ctx: Context) -> dict[str, Any]:
     """Table 9 on the collision-inclusive dataset."""
     t = ctx.table("sim_collision")
@@ -118,6 +133,12 @@ def collision(ctx: Context) -> dict[str, Any]:
             "All three models train on 80 % of each training fold's episodes, as in "
             "Table 5.")},
         "facts": facts}
+
+
+def importance_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`importance` reads: the tree models under both approaches."""
+    return [ctx.spec("sim", m, s) for m in ("rf", "xgb")
+            if m in ctx.analysis["models"]["models"] for s in APPROACH.values()]
 
 
 def importance(ctx: Context) -> dict[str, Any]:

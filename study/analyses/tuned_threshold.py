@@ -33,6 +33,7 @@ from navfail.calibration import threshold_for_fpr, threshold_min_cost
 from navfail.data.table import FeatureTable
 from navfail.metrics.functional import episode_sums, paired_episode_bootstrap
 from navfail.training.runs import CVRun
+from navfail.training.spec import RunSpec
 from study.analyses.common import RULE_SCHEME, rule_label
 from study.analyses.context import Context
 from study.analyses.frontier import fpr_at
@@ -107,6 +108,15 @@ def compare(t: FeatureTable, base: CVRun, weighted: CVRun, rule: CVRun, *, fp_co
     return out
 
 
+def tuned_threshold_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`tuned_threshold` reads: every model under log loss and under the
+    weighting, and the rule."""
+    a = ctx.analysis["tuned_threshold"]
+    return [*(ctx.spec("sim", m, s) for m in ctx.analysis["models"]["models"]
+              for s in (LOG_LOSS, str(a["weighting"]))),
+            ctx.spec("sim", str(a["rule"]), RULE_SCHEME)]
+
+
 def tuned_threshold(ctx: Context) -> dict[str, Any]:
     """Every model: log-loss training with a cost-tuned threshold against the weighted
     loss at the same false-positive rate, beside the hand rule there."""
@@ -116,8 +126,6 @@ def tuned_threshold(ctx: Context) -> dict[str, Any]:
     runs = {m: (ctx.run("sim", m, LOG_LOSS), ctx.run("sim", m, str(a["weighting"])))
             for m in models}
     rule = ctx.run("sim", str(a["rule"]), RULE_SCHEME)
-    if ctx.planning:
-        return {"tables": {}, "facts": {}}
     n_boot, fp_cost = int(ctx.analysis["paired"]["n_boot"]), float(a["fp_cost"])
     facts, rows = {}, []
     for m, (base, w) in runs.items():

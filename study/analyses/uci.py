@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from navfail.training.spec import RunSpec
 from study import paper
 from study.analyses.common import (
     APPROACH,
@@ -21,6 +22,15 @@ from study.analyses.tables import (
     summary_cells,
     table,
 )
+
+
+def uci_runs(ctx: Context) -> list[RunSpec]:
+    """What :func:`uci` reads: each model under both approaches and both fold schemes,
+    and the class-balanced LR (its folds for the trivial rows)."""
+    protos = ("stratified", "blocked")
+    return [*(ctx.spec("uci", m, s, protocol=p) for m in ctx.analysis["uci"]["models"]
+              for s in APPROACH.values() for p in protos),
+            *(ctx.spec("uci", "lr", STANDARD, protocol=p) for p in protos)]
 
 
 def uci(ctx: Context) -> dict[str, Any]:

@@ -716,3 +716,55 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
     r = reproduce_here([f"confirm_against={tmp_path / 'none.md'}"], tmp_path / "bad2",
                        script_env, capsys, monkeypatch)
     assert r.returncode != 0 and "confirm_against: " in r.stderr and "is not a file" in r.stderr
+
+
+def _quick_config(tmp_path: Path, cache: Path) -> dict:
+    import os
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    with initialize_config_dir(str(config_dir("reproduce")), version_base="1.3"):
+        cfg = compose("reproduce", overrides=["profile=quick", f"paths.cache_dir={cache}",
+                                              f"paths.output_dir={tmp_path}"])
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def test_each_analysis_reads_exactly_the_runs_it_declares(quick, tmp_path, script_env):
+    """The reproduction fits what each analysis declares before the analysis runs: every
+    cross-validation it reads is declared (else run_analysis refuses), and every declared
+    one is read (else a launcher fits it for nothing). On the quick store, where each run
+    is stored, so nothing is fitted here."""
+    from study.analyses import ANALYSES, declared_runs, run_analysis
+    from study.analyses.context import Context
+
+    env = _store_copy(quick, tmp_path, script_env)
+    c = _quick_config(tmp_path, Path(env["NAVFAIL_CACHE_DIR"]))
+    store = Path(env["NAVFAIL_CACHE_DIR"]) / "reproduce"
+    checked = []
+    for name, a in ANALYSES.items():
+        if a.standalone or name == "logs":  # no cross-validation / no logs given
+            continue
+        ctx = Context(c, store, tmp_path / "figures" / name)
+        declared = declared_runs(name, ctx)
+        assert declared, name
+        run_analysis(name, ctx)
+        assert set(ctx.read) == set(declared), name
+        assert all(runs.run_path(s, ctx.table(s.data), store / "runs").exists()
+                   for s in declared), name  # the quick run fitted each before reading
+        checked.append(name)
+    assert len(checked) == 16
+
+
+def test_an_undeclared_run_is_refused(quick, tmp_path, script_env, monkeypatch):
+    from study.analyses import ANALYSES, run_analysis
+    from study.analyses.context import Context
+
+    env = _store_copy(quick, tmp_path, script_env)
+    c = _quick_config(tmp_path, Path(env["NAVFAIL_CACHE_DIR"]))
+    ctx = Context(c, Path(env["NAVFAIL_CACHE_DIR"]) / "reproduce", tmp_path)
+    a = ANALYSES["paired"]
+    monkeypatch.setitem(ANALYSES, "paired", a._replace(runs=lambda ctx: a.runs(ctx)[:1]))
+    with pytest.raises(RuntimeError, match="does not declare in its runs"):
+        run_analysis("paired", ctx)
