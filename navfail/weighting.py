@@ -29,7 +29,7 @@ robustness sweep).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -152,6 +152,22 @@ def _context(context: np.ndarray | None, n: int) -> tuple[np.ndarray, ...]:
     if np.any(ctx < 0) or np.any(ctx > 1):
         raise ConfigError("context: V, U and P must lie in [0, 1]")
     return ctx[:, 0], ctx[:, 1], ctx[:, 2]
+
+
+class Weighting(NamedTuple):
+    """A checked ``weighting`` config group: the scheme and its parameters.
+
+    >>> Weighting.from_dict({"scheme": "fixed", "params": {"lam": 1.0}})
+    Weighting(scheme='fixed', params={'lam': 1.0})
+    """
+
+    scheme: str
+    params: dict[str, float]
+
+    @staticmethod
+    def from_dict(cfg: dict[str, Any]) -> Weighting:
+        weight_fn_from_config(cfg)  # the scheme and its parameters, checked
+        return Weighting(cfg["scheme"], dict(cfg.get("params") or {}))
 
 
 def weight_fn_from_config(cfg: dict[str, Any]) -> Any:

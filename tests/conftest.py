@@ -82,7 +82,7 @@ def train_in_process(overrides: list[str], out: Path) -> dict:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import open_dict
 
-    from navfail.training.train import train
+    from navfail.jobs.train import run as train
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
     if not any(o.startswith("paths.checkpoint_dir=") for o in overrides):

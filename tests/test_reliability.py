@@ -124,7 +124,7 @@ def _compose(name, overrides):
     ("model.max_epochs=-5", "model.max_epochs: must be an integer >= 1, got -5"),
 ])
 def test_train_settings_fail_with_navfail_errors(override, msg):
-    from navfail.training.train import train
+    from navfail.jobs.train import run as train
 
     with pytest.raises(ConfigError, match=msg.replace("[", r"\[").replace("(", r"\(")):
         train(_compose("train", [override]))

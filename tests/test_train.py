@@ -170,7 +170,7 @@ def test_bad_input_fails_before_training(args, message, tmp_path):
     from hydra import compose, initialize_config_dir
 
     from navfail.checks import ConfigError
-    from navfail.training.train import train
+    from navfail.jobs.train import run as train
 
     os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
     with initialize_config_dir(str(ROOT / "configs"), version_base="1.3"):

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from navfail.checks import ConfigError, check_bool, check_int, check_path
 from navfail.jobs import hydra_job
+from navfail.jobs.groups import build
 
 
 @hydra_job("import_bag")
 def main(cfg: DictConfig) -> str:
-    from navfail.data.bags import BagImport, import_bags, label_source, severity_counts
-    from navfail.data.logs import Labels, check_log_target, write_log
+    from navfail.data.bags import import_bags, label_source, severity_counts
+    from navfail.data.logs import check_log_target, write_log
     from navfail.files import write_json
 
     if not cfg.bags or not cfg.out:
@@ -23,8 +24,7 @@ def main(cfg: DictConfig) -> str:
     overwrite = check_bool("overwrite", cfg.overwrite)
     workers = check_int("workers", cfg.workers, low=0) or _cores()
     out = check_log_target(check_path("out", cfg.out), overwrite)
-    settings = BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
-    th = Labels.from_dict(OmegaConf.to_container(cfg.labels, resolve=True), "labels")
+    settings, th = build(cfg, "bag", "labels")
     print(label_source(settings), flush=True)
     log = import_bags(cfg.bags, settings, th, workers=workers)
     path = write_log(out, log, overwrite=overwrite)

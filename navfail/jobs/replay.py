@@ -4,15 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from navfail.checks import ConfigError, check_int, check_path
 from navfail.jobs import hydra_job
+from navfail.jobs.groups import build
 
 
 @hydra_job("replay")
 def main(cfg: DictConfig) -> dict:
-    from navfail.data import bags, logs
     from navfail.replay import replay_to_folder
 
     if not cfg.monitor or not cfg.log:
@@ -21,8 +21,7 @@ def main(cfg: DictConfig) -> dict:
     check_path("monitor", cfg.monitor)
     check_path("log", cfg.log)
     check_int("max_figures", cfg.max_figures, low=0)
-    th = logs.Labels.from_dict(OmegaConf.to_container(cfg.labels), "labels")
-    settings = bags.BagImport.from_dict(OmegaConf.to_container(cfg.bag, resolve=True))
+    th, settings = build(cfg, "labels", "bag")
     out = Path(cfg.paths.output_dir)
     result = replay_to_folder(cfg.monitor, cfg.log, settings, th, out, cfg.max_figures)
     o = result["overall"]

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import time
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from navfail.checks import ConfigError, check_bool, check_int, check_path
 from navfail.jobs import hydra_job
+from navfail.jobs.groups import build
 
 
 @hydra_job("simulate")
@@ -21,15 +22,8 @@ def main(cfg: DictConfig) -> dict:
     )
     from navfail.files import write_json
     from navfail.report.text import format_dataset_summary, format_window_summary
-    from navfail.sim import SimConfig
-    from navfail.windows import WindowConfig
 
-    data = OmegaConf.to_container(cfg.data, resolve=True)
-    if data.get("kind", "sim") != "sim":
-        raise ConfigError(f"data.kind: {data.get('kind')!r} is recorded data, not simulated; "
-                          "choose data=sim or data=sim_collision")
-    sim_cfg = SimConfig.from_dict(data)
-    win_cfg = WindowConfig.from_dict(data.get("windows"))
+    sim_cfg, win_cfg = build(cfg, "data", "data.windows")
     check_window_span(sim_cfg, win_cfg)
     seed = check_int("seed", cfg.seed, low=0)
     overwrite = check_bool("overwrite", cfg.overwrite)

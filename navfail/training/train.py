@@ -20,7 +20,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from navfail.calibration import (
     calibrate,
-    check_calibration,
     check_crc_floor,
     realized_risk,
 )
@@ -36,6 +35,7 @@ from navfail.report.text import format_cv_table
 from navfail.training.monitors import fold_record, save_tree_checkpoint
 from navfail.training.runs import table_digest
 from navfail.training.spec import RunSpec
+from navfail.weighting import Weighting
 
 
 def _check_fold(fold: Any, n_folds: int) -> list[int]:
@@ -117,14 +117,13 @@ def _describe(record: dict) -> str:
             "calibration episodes")
 
 
-def train(cfg: DictConfig) -> dict:
-    """Run the configured cross-validation; returns what ``metrics.json`` holds."""
-    weighting = OmegaConf.to_container(cfg.weighting, resolve=True)
+def train(cfg: DictConfig, weighting: Weighting, cal: dict[str, Any]) -> dict:
+    """Run the configured cross-validation under ``weighting`` and the checked
+    calibration settings ``cal`` (the job builds both from their config groups:
+    :func:`navfail.jobs.train.run`); returns what ``metrics.json`` holds."""
     make_estimator = RunSpec.check(cfg, OmegaConf.to_container(cfg.trainer, resolve=True))
     check_bool("tensorboard", cfg.tensorboard)
     check_bool("save_checkpoints", cfg.save_checkpoints)
-    cal = check_calibration(OmegaConf.to_container(cfg.calibration, resolve=True)
-                            if "calibration" in cfg else None)
     folds = _check_fold(cfg.fold, cfg.n_folds)
     model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
     lightning = is_lightning(model_cfg)
@@ -137,8 +136,8 @@ def train(cfg: DictConfig) -> dict:
     table = load_table(data, cfg.seed, cfg.paths.cache_dir)
     spec = RunSpec.build(data=str(data.get("name", data.get("kind", "data"))), table=table,
                          model=HydraConfig.get().runtime.choices.get("model", arch or "model"),
-                         model_cfg=model_cfg, scheme=weighting["scheme"],
-                         params=weighting.get("params"), protocol=cfg.protocol,
+                         model_cfg=model_cfg, scheme=weighting.scheme,
+                         params=weighting.params, protocol=cfg.protocol,
                          n_folds=cfg.n_folds, cal_fraction=cal.get("fraction", 0.0),
                          threshold=cfg.threshold, seed=cfg.seed)
     protocol, model_name = spec.protocol, spec.model
@@ -169,9 +168,9 @@ def train(cfg: DictConfig) -> dict:
             ckpt_root = base.with_name(f"{base.name}-{n}")
         if n > 1:
             print(f"checkpoints: {base} holds another run's; this run's go to {ckpt_root}")
-    hparams = {"model": model_name, "weighting": weighting["scheme"],
+    hparams = {"model": model_name, "weighting": weighting.scheme,
                "data": data.get("name", "?"), "seed": cfg.seed, "threshold": cfg.threshold,
-               **{f"w_{k}": v for k, v in (weighting.get("params") or {}).items()}}
+               **{f"w_{k}": v for k, v in weighting.params.items()}}
 
     results = []
     t_start = time.perf_counter()
@@ -245,7 +244,7 @@ def train(cfg: DictConfig) -> dict:
                         "fit_seconds": res.fit_seconds,
                         "n_test": len(res.target), "checkpoint": saved})
     per_fold = [{k: v for k, v in r.items() if isinstance(v, float)} for r in results]
-    summary = {"model": model_name, "weighting": weighting, "data": data.get("name"),
+    summary = {"model": model_name, "weighting": weighting._asdict(), "data": data.get("name"),
                "protocol": protocol, "seed": cfg.seed, "threshold": cfg.threshold,
                "n_folds": cfg.n_folds,
                "calibration": cal, "spec": asdict(spec),

@@ -33,6 +33,7 @@ from navfail.checks import ConfigError, bounds, from_mapping, reject_unknown
 from navfail.data.load import load_table
 from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes, write_csv, write_json, write_text
+from navfail.jobs.groups import build
 from navfail.models.factory import TREE_TARGETS, estimator_factory, exports_monitor, is_rule
 from navfail.monitor.incremental import window_settings
 from navfail.monitor.module import script
@@ -180,7 +181,7 @@ def settings_of(cfg: DictConfig) -> ClosedLoopSettings:
 def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, dict]]:
     """Validate a closed-loop config before any work; returns the simulator config and
     the weighting parameters of each scheme."""
-    sim_cfg = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
+    sim_cfg, = build(cfg, "data")
     s = settings_of(cfg)
     if not s.target_fprs and not s.thresholds:
         raise ConfigError("target_fprs, thresholds: both empty, so no monitor would be "

@@ -46,6 +46,7 @@ from navfail.checks import ConfigError, bounds, from_mapping, reject_unknown
 from navfail.data.load import load_table
 from navfail.data.table import FeatureTable, concatenate_tables
 from navfail.files import atomic_write_bytes, write_json
+from navfail.jobs.groups import build
 from navfail.models.factory import estimator_factory, is_rule
 from navfail.sim import SimConfig
 from navfail.sim.scenarios import Hazards
@@ -125,7 +126,7 @@ def check_config(cfg: DictConfig) -> tuple[SimConfig, dict[str, Hazards], dict]:
     the arms and the seeds; returns the base world, the hazards and the weighting's
     parameters."""
     s = settings_of(cfg)
-    base = SimConfig.from_dict(OmegaConf.to_container(cfg.data, resolve=True))
+    base, = build(cfg, "data")
     given = OmegaConf.to_container(cfg.hazards, resolve=True) or {}
     reject_unknown("hazards", given, FAMILIES)
     hazards = {}
