@@ -410,8 +410,8 @@ def test_batched_statistics_equal_the_full_recomputation(clearance):
     at and beyond the maximum range and standstills, give the scripted extractor's
     features on every window of every stream; bad rows are refused as the monitor does."""
     from navfail.features import FeatureExtractor
-    from navfail.monitor.incremental import BatchWindowStatistics
     from navfail.monitor.module import Monitor
+    from study.closed_loop.batch_features import BatchWindowStatistics
 
     steps = _edge_stream(n_episodes=4)
     if not clearance:
@@ -553,10 +553,11 @@ def entry_points(trained, portable):
     unscripted module, ONNX, ``torch.export``, the streaming monitor, and the lockstep
     loop's batch statistics scored as it scores them."""
     from navfail.monitor import formats
-    from navfail.monitor.incremental import BatchWindowStatistics, extractor_settings
+    from navfail.monitor.incremental import extractor_settings
     from navfail.monitor.inputs import fail_safe_array
     from navfail.monitor.streaming import StreamingMonitor
     from navfail.training.export import build_monitor, load_checkpoint
+    from study.closed_loop.batch_features import BatchWindowStatistics
 
     ts = load_script(trained["monitor"])
     py = build_monitor(load_checkpoint(trained["ckpt"]))

@@ -1,6 +1,5 @@
 """The 21 window features updated one timestep at a time, for :class:`StreamingMonitor`
-(one stream, :class:`WindowStatistics`) and the lockstep closed loop (many streams,
-:class:`BatchWindowStatistics`); the network side is :mod:`navfail.monitor.numpy_networks`.
+(:class:`WindowStatistics`); the network side is :mod:`navfail.monitor.numpy_networks`.
 
 A monitor fed at the control rate sees each timestep once; recomputing the whole
 window on every tick (:class:`navfail.features.FeatureExtractor`, about 80 tensor
@@ -44,7 +43,6 @@ from torch import nn
 from navfail.channels import FRONT_SENSOR, MAX_RANGE, N_BEAMS
 from navfail.checks import ConfigError
 from navfail.features import _MAD_TO_SIGMA
-from navfail.monitor.inputs import clean_array
 
 #: Ticks between exact re-summations of the running sums.
 RESYNC = 1024
@@ -209,7 +207,7 @@ class WindowStatistics:
 
 def extractor_settings(monitor: nn.Module) -> dict:
     """The feature settings of a (scripted) monitor's extractor, as keyword arguments of
-    :class:`WindowStatistics` and :class:`BatchWindowStatistics`."""
+    :class:`WindowStatistics` (and the study's batched statistics)."""
     return window_settings(monitor.extractor, int(monitor.window))
 
 
@@ -220,76 +218,6 @@ def window_settings(fx: nn.Module, window: int) -> dict:
             "dt": float(fx.dt), "max_range": float(fx.max_range),
             "front_sensor": int(fx.front_sensor), "n_sensors": int(fx.n_sensors),
             "window": int(window), "clearance": bool(fx.clearance)}
-
-
-class BatchWindowStatistics:
-    """The 21 features of many streams that advance together (one row each per tick),
-    vectorised over the streams: the batched counterpart of :class:`WindowStatistics`
-    for the lockstep closed loop.
-
-    Each tick writes the new rows into one slot of a ring ``(n, w, C)`` (no shifting);
-    the features are one compiled pass over the rings of the streams asked for
-    (:func:`navfail.monitor.window_kernel.window_features`, one stream per parallel
-    iteration). Rows must be clean (:meth:`clean` applies the monitor's rules). Float64
-    from the float32 rows; equal to :class:`~navfail.features.FeatureExtractor` up to
-    float32 rounding (``tests/test_monitor.py``).
-
-    >>> bs = BatchWindowStatistics(n=2, window=3)
-    >>> row = np.array([[1.0, 1.0, 0.0, 0.5, 0.0, 5.0, 5.0, 2.0, 5.0, 5.0]] * 2)
-    >>> [bs.push(row) for _ in range(3)][-1]
-    True
-    >>> bs.features()[:, 9].round(6).tolist()  # min_range_mean
-    [2.0, 2.0]
-    """
-
-    def __init__(self, n: int, start: tuple[float, float] = (1.0, 1.0),
-                 goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
-                 max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
-                 n_sensors: int = N_BEAMS,
-                 window: int = 10, clearance: bool = False) -> None:
-        one = WindowStatistics(start, goal, dt, max_range, front_sensor, n_sensors, window,
-                               clearance)  # the same checks and constants
-        self.n, self.w = int(n), one.w
-        self.front, self.n_sensors, self.clearance = one.front, one.n_sensors, one.clearance
-        self.max_range = float(max_range)
-        self.consts = np.array([one.sx, one.sy, one.gx, one.gy, one.dev_a, one.dev_b,
-                                one.dt, one.noise_cut, _MAD_TO_SIGMA])
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget every buffered step (all streams start a new episode)."""
-        self.ring = np.zeros((self.n, self.w, 5 + self.n_sensors + int(self.clearance)),
-                             dtype=np.float32)
-        self.count = 0
-
-    def clean(self, rows: np.ndarray) -> np.ndarray:
-        """The monitor's input rules (:func:`navfail.monitor.inputs.clean_array`) on
-        ``(n, C)`` rows."""
-        return clean_array(rows, self.max_range)
-
-    @property
-    def ready(self) -> bool:
-        return self.count >= self.w
-
-    def push(self, rows: np.ndarray) -> bool:
-        """Add one clean step of every stream, ``(n, C)``; returns whether a whole window
-        is buffered."""
-        self.ring[:, self.count % self.w] = rows
-        self.count += 1
-        return self.ready
-
-    def features(self, rows: np.ndarray | None = None) -> np.ndarray:
-        """The 21 features of every stream's buffered window (or of the streams ``rows``),
-        ``(n, 21)`` float64."""
-        from navfail.monitor.window_kernel import window_features
-
-        if not self.ready:
-            raise RuntimeError(f"features: {self.w - self.count} more steps needed")
-        idx = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
-        out = np.empty((len(idx), 21))
-        window_features(self.ring, self.count, idx, self.consts, self.front, self.n_sensors,
-                        self.clearance, out)
-        return out
 
 
 def _std(mean_square: float, mean: float) -> float:

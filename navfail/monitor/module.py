@@ -27,7 +27,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from navfail.checks import ConfigError, bounded
+from navfail.checks import ConfigError, bounded, check_threshold
 from navfail.features import FeatureExtractor
 from navfail.monitor.inputs import MOTION_LIMIT, clean_tensor, fail_safe_tensor
 
@@ -57,8 +57,7 @@ class Monitor(ScoringCore, nn.Module):
                  feature_mean: Tensor, feature_std: Tensor, raw_mean: Tensor, raw_std: Tensor,
                  threshold: float, window: int, metadata: str = "{}") -> None:
         super().__init__()
-        if not 0.0 <= threshold <= 1.0 or math.isnan(threshold):
-            raise ValueError(f"threshold: must be in [0, 1], got {threshold}")
+        check_threshold(threshold)
         self.extractor = extractor
         self.net = net
         self.use_raw = bool(use_raw)

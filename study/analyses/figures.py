@@ -40,7 +40,7 @@ def figures_runs(ctx: Context) -> list[RunSpec]:
 
 def figures(ctx: Context) -> dict[str, Any]:
     """Figure 1, Figure 2, the safety frontier and the lambda curve."""
-    from navfail.report import figures as plots
+    from study.report import figures as plots
 
     t, tc = ctx.table("sim"), ctx.table("sim_collision")
     ms = ctx.analysis["models"]["models"]

@@ -149,7 +149,7 @@ def guarantee_result(ctx: Context, data: str, runs: list[dict], cfg: dict[str, A
             _note(loss, records, t.levels.collision), data=t)
     figures = []
     if ctx.fig_dir is not None and figure:
-        from navfail.report.figures import fpr_against_alpha
+        from study.report.figures import fpr_against_alpha
 
         ctx.fig_dir.mkdir(parents=True, exist_ok=True)
         figures.append(fpr_against_alpha([r for r in records if r["loss"] == "missed_cost"],

@@ -6,7 +6,7 @@ training-seed episodes and records, every ``stride`` ticks, each running episode
 window of raw rows. Each visited state gets the label of what would happen if the
 robot did not intervene: the worst severity the nominal controller would meet from that
 state within the horizon (the oracle's machinery,
-:meth:`~navfail.sim.vector_env.VectorNavigation.lookahead`). Those windows join the
+:meth:`~study.closed_loop.vector_env.VectorNavigation.lookahead`). Those windows join the
 training table as new episodes, the monitor is trained again and its threshold frozen
 again on calibration episodes drawn the same way (a share of all training episodes, the
 on-policy ones included).

@@ -3,13 +3,13 @@
 A *condition* is an alert source (no monitor, the response always on, a monitor (a
 network, a hand rule or a tree ensemble) at a frozen threshold, or the privileged
 oracle) plus a response :class:`Policy`. :func:`run_conditions` drives the episodes of
-many conditions together in one :class:`~navfail.sim.vector_env.VectorNavigation`
+many conditions together in one :class:`~study.closed_loop.vector_env.VectorNavigation`
 (each condition its own copy of the same episodes): per tick, one physics step for all,
 one update of the window features for all, and one batched call per monitor over the
 rows of every condition it serves. For the same seeds each condition reproduces the
 step-by-step loop of :func:`tests.oracles.closed_loop_step.run_episode`
 (tested), many times faster (``python -m benchmarks closed_loop``). Feature monitors
-are scored from :class:`~navfail.monitor.incremental.BatchWindowStatistics`; a
+are scored from :class:`~study.closed_loop.batch_features.BatchWindowStatistics`; a
 raw-window monitor with one batched TorchScript call per tick.
 """
 
@@ -27,12 +27,10 @@ import torch
 from navfail import labels
 from navfail.checks import ConfigError, check_int, check_number, check_threshold
 from navfail.features import FEATURE_NAMES
-from navfail.monitor.incremental import (
-    BatchWindowStatistics,
-    extractor_settings,
-)
+from navfail.monitor.incremental import extractor_settings
 from navfail.sim.scenarios import SimConfig
-from navfail.sim.vector_env import VectorNavigation
+from study.closed_loop.batch_features import BatchWindowStatistics
+from study.closed_loop.vector_env import VectorNavigation
 
 POLICIES = ("scale", "stop_rotate", "graded", "fallback")
 
@@ -375,7 +373,7 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
     ``tick.prob``, ``tick.ready`` and ``tick.responding`` set (on-policy data, example
     episodes). The copies of an episode share their history until their commands first
     differ, and each distinct history is simulated and scored once
-    (:class:`~navfail.sim.vector_env.VectorNavigation`); ``share_histories=False``
+    (:class:`~study.closed_loop.vector_env.VectorNavigation`); ``share_histories=False``
     simulates every row, for the same outcomes."""
     return _drive(cfg, seed, n_episodes, conditions, policy, on_tick, share_histories)[0]
 

@@ -171,7 +171,7 @@ def test_kept_rollouts_give_the_oracle_the_same_answers(setup):
 
 
 def test_kept_rollouts_survive_detours_strides_and_a_new_horizon(setup):
-    from navfail.sim.vector_env import VectorNavigation
+    from study.closed_loop.vector_env import VectorNavigation
 
     cfg, _ = setup
     rng = np.random.default_rng(0)
@@ -345,7 +345,7 @@ def test_fallback_always_on_is_the_primary_controller(setup):
     from dataclasses import replace
 
     from navfail.sim import slots as L
-    from navfail.sim.vector_env import VectorNavigation
+    from study.closed_loop.vector_env import VectorNavigation
 
     cfg, _ = setup
     fb = run_lockstep(cfg, 1, N, AlwaysOn(), Policy("fallback"))

@@ -71,7 +71,7 @@ def test_both_parallel_entry_points_keep_torchs_threads(monkeypatch):
     import contextlib
 
     from navfail.sim import kernels
-    from navfail.sim.vector_env import VectorNavigation
+    from study.closed_loop.vector_env import VectorNavigation
 
     calls = []
 

@@ -9,7 +9,7 @@ from navfail.checks import ConfigError
 from navfail.sim import SimConfig, kernels, simulate, slots
 from navfail.sim.env import NavigationEnv
 from navfail.sim.slots import RECORD_NAMES
-from navfail.sim.vector_env import VectorNavigation
+from study.closed_loop.vector_env import VectorNavigation
 from tests.oracles import sim_reference as reference
 from tests.sim.test_oracle import COLLISION
 

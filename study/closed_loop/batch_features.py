@@ -1,5 +1,5 @@
-"""The 21 window features of many streams at once, as one compiled pass over a ring of
-rows: the engine of :class:`~navfail.monitor.incremental.BatchWindowStatistics`.
+"""The 21 window features of many streams that advance together, for the lockstep
+closed loop: :class:`BatchWindowStatistics`, over one compiled pass over a ring of rows.
 
 Each stream's last ``w`` clean rows sit in a ring ``(n, w, C)`` (float32, slot
 ``t % w`` holds tick ``t``); :func:`window_features` reads the rows of the streams it is
@@ -18,6 +18,11 @@ import math
 
 import numba as nb
 import numpy as np
+
+from navfail.channels import FRONT_SENSOR, MAX_RANGE, N_BEAMS
+from navfail.features import _MAD_TO_SIGMA
+from navfail.monitor.incremental import WindowStatistics
+from navfail.monitor.inputs import clean_array
 
 
 @nb.njit(cache=True)
@@ -151,3 +156,71 @@ def window_features(ring: np.ndarray, count: int, rows: np.ndarray, consts: np.n
         o[18] = dist[w - 1]
         o[19] = dist[0] - dist[w - 1]
         o[20] = noise
+
+
+class BatchWindowStatistics:
+    """The 21 features of many streams that advance together (one row each per tick),
+    vectorised over the streams: the batched counterpart of :class:`WindowStatistics`
+    for the lockstep closed loop.
+
+    Each tick writes the new rows into one slot of a ring ``(n, w, C)`` (no shifting);
+    the features are one compiled pass over the rings of the streams asked for
+    (:func:`window_features`, one stream per parallel
+    iteration). Rows must be clean (:meth:`clean` applies the monitor's rules). Float64
+    from the float32 rows; equal to :class:`~navfail.features.FeatureExtractor` up to
+    float32 rounding (``tests/test_monitor.py``).
+
+    >>> bs = BatchWindowStatistics(n=2, window=3)
+    >>> row = np.array([[1.0, 1.0, 0.0, 0.5, 0.0, 5.0, 5.0, 2.0, 5.0, 5.0]] * 2)
+    >>> [bs.push(row) for _ in range(3)][-1]
+    True
+    >>> bs.features()[:, 9].round(6).tolist()  # min_range_mean
+    [2.0, 2.0]
+    """
+
+    def __init__(self, n: int, start: tuple[float, float] = (1.0, 1.0),
+                 goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
+                 max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
+                 n_sensors: int = N_BEAMS,
+                 window: int = 10, clearance: bool = False) -> None:
+        one = WindowStatistics(start, goal, dt, max_range, front_sensor, n_sensors, window,
+                               clearance)  # the same checks and constants
+        self.n, self.w = int(n), one.w
+        self.front, self.n_sensors, self.clearance = one.front, one.n_sensors, one.clearance
+        self.max_range = float(max_range)
+        self.consts = np.array([one.sx, one.sy, one.gx, one.gy, one.dev_a, one.dev_b,
+                                one.dt, one.noise_cut, _MAD_TO_SIGMA])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every buffered step (all streams start a new episode)."""
+        self.ring = np.zeros((self.n, self.w, 5 + self.n_sensors + int(self.clearance)),
+                             dtype=np.float32)
+        self.count = 0
+
+    def clean(self, rows: np.ndarray) -> np.ndarray:
+        """The monitor's input rules (:func:`navfail.monitor.inputs.clean_array`) on
+        ``(n, C)`` rows."""
+        return clean_array(rows, self.max_range)
+
+    @property
+    def ready(self) -> bool:
+        return self.count >= self.w
+
+    def push(self, rows: np.ndarray) -> bool:
+        """Add one clean step of every stream, ``(n, C)``; returns whether a whole window
+        is buffered."""
+        self.ring[:, self.count % self.w] = rows
+        self.count += 1
+        return self.ready
+
+    def features(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """The 21 features of every stream's buffered window (or of the streams ``rows``),
+        ``(n, 21)`` float64."""
+        if not self.ready:
+            raise RuntimeError(f"features: {self.w - self.count} more steps needed")
+        idx = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+        out = np.empty((len(idx), 21))
+        window_features(self.ring, self.count, idx, self.consts, self.front, self.n_sensors,
+                        self.clearance, out)
+        return out
