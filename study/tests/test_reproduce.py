@@ -731,6 +731,7 @@ def _quick_config(tmp_path: Path, cache: Path) -> dict:
     return OmegaConf.to_container(cfg, resolve=True)
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_each_analysis_reads_exactly_the_runs_it_declares(quick, tmp_path, script_env):
     """The reproduction fits what each analysis declares before the analysis runs: every
     cross-validation it reads is declared (else run_analysis refuses), and every declared
@@ -757,6 +758,7 @@ def test_each_analysis_reads_exactly_the_runs_it_declares(quick, tmp_path, scrip
     assert len(checked) == 16
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_an_undeclared_run_is_refused(quick, tmp_path, script_env, monkeypatch):
     from study.analyses import ANALYSES, run_analysis
     from study.analyses.context import Context
