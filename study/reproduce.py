@@ -63,6 +63,8 @@ from study.report.reproduction import (
     confirmation,
     published_verdicts,
     render,
+    replace_block,
+    splice,
     write_tables,
 )
 
@@ -497,8 +499,9 @@ def reproduce(cfg: DictConfig) -> Path:
             fig_rel = "figures/reproduction"
         for f in (out_dir / "figures").glob("*.png"):
             copy_file(f, docs / fig_rel / f.name)
-        write_text(docs / report_name, render(results, judged, sections(), meta, fig_rel,
-                                              GAIN_RULE, RULE_CHANGES, rules))
+        publish(docs, report_name, render(results, judged, sections(), meta, fig_rel,
+                                          GAIN_RULE, RULE_CHANGES, rules),
+                results, fig_rel, part=c["analysis"] not in ("all", "report"))
     profile = meta.get("profile", "default")
     for v in judged:  # the verdicts, each with the profile it was judged on
         print(f"[reproduce] {v['status']} ({profile} profile): {v['claim'][:80]}",
@@ -507,6 +510,24 @@ def reproduce(cfg: DictConfig) -> Path:
         print(f"[reproduce] {QUICK_BANNER}", flush=True)
     print(f"report: {out_dir / report_name}")
     return out_dir
+
+
+def publish(docs: Path, report_name: str, report: str, results: dict[str, dict],
+            fig_rel: str, part: bool) -> None:
+    """Write ``report`` as ``docs/<report_name>``; a ``part`` (some analyses only) is
+    spliced into the published report, which keeps every other section
+    (:func:`~study.report.reproduction.splice`). Each analysis's own blocks of other
+    documents (``Analysis.docs``) are rewritten from its result, its figures linked under
+    ``docs/<fig_rel>``."""
+    target = docs / report_name
+    if part and target.exists():
+        report = splice(target.read_text(encoding="utf-8"), report)
+    for name, res in results.items():
+        for doc, block in ANALYSES[name].docs:
+            path = docs / doc
+            write_text(path, replace_block(path.read_text(encoding="utf-8"), name,
+                                           block(res, fig_rel), f"docs/{doc}"))
+    write_text(target, report)
 
 
 @dataclass

@@ -16,10 +16,10 @@ from navfail.files import atomic_write
 OURS, PAPER = "#4c72b0", "#c44e52"
 
 
-def save_png(fig: plt.Figure, path: Path) -> str:
+def save_png(fig: plt.Figure, path: Path, dpi: float | None = None) -> str:
     """Write ``fig`` to ``path`` atomically and close it; the file name."""
     fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
     plt.close(fig)
     return path.name
 

@@ -62,6 +62,10 @@ class Analysis(NamedTuple):
     #: reproduction computes the missing ones on its engine first, and the analysis may
     #: read no other
     runs: Callable[[Context], list[RunSpec]] | None = None
+    #: blocks of other documents it writes when published: ``(file under docs/, the
+    #: block's Markdown from the result and the figures' folder under docs/)``, between
+    #: :func:`~study.report.reproduction.generated_block`'s markers
+    docs: tuple[tuple[str, Callable[[dict[str, Any], str], str]], ...] = ()
 
 
 REGISTRY: tuple[Analysis, ...] = (
@@ -125,7 +129,8 @@ REGISTRY: tuple[Analysis, ...] = (
              runs=logs.logs_runs),
     Analysis("families", "20. Where a learned monitor pays: hazard families a rule "
              "cannot see (beyond the paper)", families.families,
-             (V.claim_closed_loop_families,), standalone=True),
+             (V.claim_closed_loop_families,), standalone=True,
+             docs=(("monitor.md", families.doc_block),)),
 )
 NAMES: tuple[str, ...] = tuple(a.name for a in REGISTRY)
 ANALYSES: dict[str, Analysis] = {a.name: a for a in REGISTRY}

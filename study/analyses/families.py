@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from navfail.report.figures import save_png
 from study.analyses.context import Context
 from study.analyses.tables import cell, row, table
 
@@ -105,11 +106,42 @@ def families(ctx: Context) -> dict[str, Any]:
                   "timings": stored["timings"]}}
 
 
+def doc_block(result: dict[str, Any], figure_dir: str = "figures") -> str:
+    """The families' block of ``docs/monitor.md`` from the analysis's result: the primary
+    pair per family, the verdict and the figure (``publish=true`` writes it)."""
+    t = result["tables"]["verdict"]
+
+    def pp(c: dict, k: str) -> str:
+        return f"{100 * c[k]:+.1f} pp [{100 * c[k[:-5] + '_lo']:+.1f}, " \
+               f"{100 * c[k[:-5] + '_hi']:+.1f}]"
+
+    lines = [f"**{t['title']}.** Differences learned minus rule with 95 % intervals; p: "
+             "the exact McNemar test, Holm over F1-F4 (unadjusted for the controls C1, C2); "
+             "power for 2 pp from the pilot's discordance; in-loop and shadow FPR on the "
+             "counterfactually safe ticks.", "",
+             "| family | learned arm | best rule | success, learned / rule | success "
+             "difference | contact difference | McNemar b:c, p | power | offline HSR | "
+             "in-loop / shadow FPR | outcome |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in t["rows"]:
+        c = {k: v["ours"] for k, v in r["cells"].items()}
+        lab = r["labels"]
+        p = "" if c["p_holm"] is None or np.isnan(c["p_holm"]) else (
+            ", p < 0.001" if c["p_holm"] < 0.001 else f", p = {c['p_holm']:.3f}")
+        power = "-" if c["power"] is None or np.isnan(c["power"]) else f"{c['power']:.2f}"
+        lines.append(
+            f"| {lab['family']} | {lab['learned']} | `{lab['rule']}` | "
+            f"{c['learned_success']:.3f} / {c['rule_success']:.3f} | "
+            f"{pp(c, 'success_diff')} | {pp(c, 'contact_diff')} | "
+            f"{c['mcnemar_b']:.0f}:{c['mcnemar_c']:.0f}{p} | {power} | "
+            f"{c['offline_hsr']:.3f} | {c['in_loop_fpr']:.3f} / {c['shadow_fpr']:.3f} | "
+            f"{lab['outcome']} |")
+    v = result["facts"]["verdict"]
+    return "\n".join([*lines, "", f"**Verdict: {v['status']}.** {v['text']}", "",
+                      f"![hazard families]({figure_dir}/families.png)"])
+
+
 def figure(stored: dict[str, Any], path: Path) -> None:
     """Success against the share of time responding, every arm, one panel per family."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fams = list(stored["families"])
@@ -130,7 +162,5 @@ def figure(stored: dict[str, Any], path: Path) -> None:
         ax.set_title(f)
         ax.set_xlabel("share of time responding")
         ax.set_ylabel("success (goal without contact)")
-    fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_png(fig, path, dpi=120)
