@@ -823,6 +823,6 @@ def test_publishing_one_analysis_rewrites_only_its_parts(tmp_path):
     publish(docs, "REPRODUCTION.md", part, {}, "figures/reproduction", part=False)
     assert (docs / "REPRODUCTION.md").read_text() == part
     (docs / "monitor.md").write_text("# Monitor, the block deleted by hand\n")
-    with pytest.raises(ValueError, match="docs/monitor.md: no block of families"):
+    with pytest.raises(ValueError, match=r"docs/monitor\.md: no block of families"):
         publish(docs, "REPRODUCTION.md", part, {"families": _families_result()},
                 "figures/reproduction", part=True)
