@@ -247,6 +247,7 @@ def test_a_folder_of_bags_and_bad_bags(sim, tmp_path):
         bags.BagImport.from_dict({"topics": {**TOPICS, "lidar": "/x"}})
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_training_on_the_imported_bag_matches_the_simulated_episodes(exported, imported,
                                                                       tmp_path):
     """The bag's log (beams only: a bag carries no clearance reading) against the same
@@ -307,6 +308,7 @@ def test_replay_equals_the_monitors_batch_call(log_monitor, exported):
         replay_log(monitor, other)
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_import_and_replay_scripts(log_monitor, imported, sim, tmp_path, script_env, capsys,
                                    monkeypatch):
     cfg, _ = sim

@@ -45,6 +45,7 @@ def test_the_wheel_holds_the_product_and_no_study_module(installed):
     assert not [f for f in files if any(w in f for w in STUDY_WORDS)]
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_every_installed_module_imports_without_the_study(installed, tmp_path):
     code = (
         "import importlib, pkgutil, sys\n"

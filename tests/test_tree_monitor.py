@@ -225,6 +225,7 @@ def test_a_checkpoint_whose_ensemble_reads_other_features_than_its_record_is_ref
         StreamingMonitor(tmp_path / "cut.monitor.onnx")
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_a_tree_checkpoint_exports_without_naming_its_format_and_is_no_monitor(
         tmp_path, xgb_monitor, capsys, monkeypatch):
     """A tree checkpoint has one format: ``scripts/export.py ckpt=best.trees.onnx`` picks

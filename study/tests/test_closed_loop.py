@@ -469,7 +469,7 @@ def test_outcomes_do_not_depend_on_the_driving_threads(setup, data):
     assert sum(o.slowed.sum() for o in runs[0][2:]) > 0  # the trees did respond
 
 
-@pytest.mark.parametrize("mode", ["scale", "fallback"])
+@pytest.mark.parametrize("mode", ["scale", pytest.param("fallback", marks=pytest.mark.slow)])
 def test_shared_histories_give_the_same_bytes_as_simulating_every_row(setup, data, mode):
     """Copies of an episode are simulated and scored once until their commands differ:
     every tick's states and decisions, and the outcomes, are the bytes of simulating and
