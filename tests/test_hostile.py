@@ -464,6 +464,7 @@ runpy.run_path(script, run_name="__main__")
 """
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 @pytest.mark.parametrize("moment", ["reading", "writing"])
 def test_kill_9_during_an_import_leaves_nothing_under_the_target(sim, moment, tmp_path,
                                                                  capsys, monkeypatch):

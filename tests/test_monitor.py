@@ -192,6 +192,7 @@ def test_trees_and_foreign_checkpoints_are_refused(tmp_path, trained):
     assert not (tmp_path / "m.pt").exists()
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_closed_loop_is_deterministic_and_no_monitor_matches_the_simulator(trained):
 
     from navfail.cli import data_config

@@ -45,7 +45,7 @@ def xgb_monitor(fold, tmp_path_factory):
     return res, ckpt, export_monitor(ckpt, tmp / "xgb.monitor.onnx", fmt="onnx")
 
 
-@pytest.mark.parametrize("model", ["xgb", "rf"])
+@pytest.mark.parametrize("model", ["xgb", pytest.param("rf", marks=pytest.mark.slow)])
 def test_a_tree_monitor_matches_its_library_on_ten_thousand_edge_windows(fold, model,
                                                                          tmp_path,
                                                                          xgb_monitor):
@@ -119,7 +119,7 @@ def test_training_writes_tree_checkpoints_that_carry_the_fold_metrics(tmp_path):
     json.dumps(record)  # plain data
 
 
-@pytest.mark.parametrize("model", ["xgb", "rf"])
+@pytest.mark.parametrize("model", ["xgb", pytest.param("rf", marks=pytest.mark.slow)])
 def test_the_compiled_walk_scores_the_files_ensemble_as_onnx_runtime(fold, model, tmp_path,
                                                                       xgb_monitor):
     """The streaming scorer's compiled walk of the file's own ensemble gives ONNX

@@ -399,6 +399,7 @@ def test_closed_loop_settings_are_declared_on_their_fields():
             check_config(cfg)
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_a_tree_monitor_in_lockstep_drives_as_step_by_step(data):
     """XGBoost scored through its library per tick for every episode drives the episodes
     its one-call-per-step reference drives."""

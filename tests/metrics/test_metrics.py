@@ -179,6 +179,7 @@ def test_bad_arguments_raise():
         F.high_severity_recall([1], [1], [5.0], min_cost=float("nan"))
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_metrics_and_monitor_import_without_the_simulator_or_lightning():
     import subprocess
     import sys
