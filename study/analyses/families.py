@@ -111,9 +111,9 @@ def doc_block(result: dict[str, Any], figure_dir: str = "figures") -> str:
     pair per family, the verdict and the figure (``publish=true`` writes it)."""
     t = result["tables"]["verdict"]
 
-    def pp(c: dict, k: str) -> str:
-        return f"{100 * c[k]:+.1f} pp [{100 * c[k[:-5] + '_lo']:+.1f}, " \
-               f"{100 * c[k[:-5] + '_hi']:+.1f}]"
+    def pp(c: dict, name: str) -> str:  # a rate difference and its interval, in pp
+        d, lo, hi = (100 * c[f"{name}_{k}"] for k in ("diff", "lo", "hi"))
+        return f"{d:+.1f} pp [{lo:+.1f}, {hi:+.1f}]"
 
     lines = [f"**{t['title']}.** Differences learned minus rule with 95 % intervals; p: "
              "the exact McNemar test, Holm over F1-F4 (unadjusted for the controls C1, C2); "
@@ -131,7 +131,7 @@ def doc_block(result: dict[str, Any], figure_dir: str = "figures") -> str:
         lines.append(
             f"| {lab['family']} | {lab['learned']} | `{lab['rule']}` | "
             f"{c['learned_success']:.3f} / {c['rule_success']:.3f} | "
-            f"{pp(c, 'success_diff')} | {pp(c, 'contact_diff')} | "
+            f"{pp(c, 'success')} | {pp(c, 'contact')} | "
             f"{c['mcnemar_b']:.0f}:{c['mcnemar_c']:.0f}{p} | {power} | "
             f"{c['offline_hsr']:.3f} | {c['in_loop_fpr']:.3f} / {c['shadow_fpr']:.3f} | "
             f"{lab['outcome']} |")

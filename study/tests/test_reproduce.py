@@ -90,6 +90,19 @@ def assert_report(md: str, expect: list[str]) -> None:
     assert "Run time and memory" in got
 
 
+def _quick_config(*overrides: str) -> dict:
+    """The quick profile's reproduction config, resolved, with ``overrides``."""
+    import os
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
+    with initialize_config_dir(str(config_dir("reproduce")), version_base="1.3"):
+        cfg = compose("reproduce", overrides=["profile=quick", *overrides])
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
 def _store_copy(quick, tmp_path, script_env):
     """A private copy of the quick store (tests that edit it leave the shared one alone)."""
     import shutil
@@ -194,17 +207,9 @@ def test_corrupt_or_edited_stored_result_is_recomputed(quick, tmp_path, script_e
 def test_bad_settings_are_clear_errors_before_any_work(arg, message, tmp_path):
     """In-process: the checks ``scripts/reproduce.py`` runs before any work (its exit code
     and one-line message: ``test_script_refuses_bad_settings``)."""
-    import os
-
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
-
     from study.reproduce import check_config
 
-    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
-    with initialize_config_dir(str(config_dir("reproduce")), version_base="1.3"):
-        cfg = compose("reproduce", overrides=["profile=quick", arg, f"paths.output_dir={tmp_path}"])
-    c = OmegaConf.to_container(cfg, resolve=True)
+    c = _quick_config(arg, f"paths.output_dir={tmp_path}")
     with pytest.raises(ValueError, match=re.escape(message)):
         select(c["analysis"])
         check_config(c)
@@ -718,17 +723,6 @@ def test_over_layout_seeds_tables_merge_and_verdicts_combine(quick, tmp_path, sc
     assert r.returncode != 0 and "confirm_against: " in r.stderr and "is not a file" in r.stderr
 
 
-def _quick_config(tmp_path: Path, cache: Path) -> dict:
-    import os
-
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
-
-    os.environ.setdefault("NAVFAIL_ROOT", str(ROOT))
-    with initialize_config_dir(str(config_dir("reproduce")), version_base="1.3"):
-        cfg = compose("reproduce", overrides=["profile=quick", f"paths.cache_dir={cache}",
-                                              f"paths.output_dir={tmp_path}"])
-    return OmegaConf.to_container(cfg, resolve=True)
 
 
 @pytest.mark.slow  # in .ci/run (make test-all), not make test
@@ -741,7 +735,8 @@ def test_each_analysis_reads_exactly_the_runs_it_declares(quick, tmp_path, scrip
     from study.analyses.context import Context
 
     env = _store_copy(quick, tmp_path, script_env)
-    c = _quick_config(tmp_path, Path(env["NAVFAIL_CACHE_DIR"]))
+    c = _quick_config(f"paths.cache_dir={env['NAVFAIL_CACHE_DIR']}",
+                      f"paths.output_dir={tmp_path}")
     store = Path(env["NAVFAIL_CACHE_DIR"]) / "reproduce"
     checked = []
     for name, a in ANALYSES.items():
@@ -764,7 +759,8 @@ def test_an_undeclared_run_is_refused(quick, tmp_path, script_env, monkeypatch):
     from study.analyses.context import Context
 
     env = _store_copy(quick, tmp_path, script_env)
-    c = _quick_config(tmp_path, Path(env["NAVFAIL_CACHE_DIR"]))
+    c = _quick_config(f"paths.cache_dir={env['NAVFAIL_CACHE_DIR']}",
+                      f"paths.output_dir={tmp_path}")
     ctx = Context(c, Path(env["NAVFAIL_CACHE_DIR"]) / "reproduce", tmp_path)
     a = ANALYSES["paired"]
     monkeypatch.setitem(ANALYSES, "paired", a._replace(runs=lambda ctx: a.runs(ctx)[:1]))
