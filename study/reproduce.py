@@ -520,14 +520,15 @@ def publish(docs: Path, report_name: str, report: str, results: dict[str, dict],
     documents (``Analysis.docs``) are rewritten from its result, its figures linked under
     ``docs/<fig_rel>``."""
     target = docs / report_name
-    if part and target.exists():
-        report = splice(target.read_text(encoding="utf-8"), report)
+    texts = {target: splice(target.read_text(encoding="utf-8"), report)
+             if part and target.exists() else report}
     for name, res in results.items():
         for doc, block in ANALYSES[name].docs:
             path = docs / doc
-            write_text(path, replace_block(path.read_text(encoding="utf-8"), name,
-                                           block(res, fig_rel), f"docs/{doc}"))
-    write_text(target, report)
+            texts[path] = replace_block(texts.get(path) or path.read_text(encoding="utf-8"),
+                                        name, block(res, fig_rel), f"docs/{doc}")
+    for path, text in texts.items():  # every text made before the first is written
+        write_text(path, text)
 
 
 @dataclass

@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from navfail.checks import ConfigError
 from navfail.files import write_csv, write_json
 
 COUNTS = ("missed_cost", "missed_collision_cost", "d_missed", "collisions",
@@ -350,7 +351,7 @@ def replace_block(doc: str, name: str, block: str, where: str = "the document") 
     """
     begin, end = generated_block(name)
     if doc.count(begin) != 1 or doc.count(end) != 1 or doc.index(begin) > doc.index(end):
-        raise ValueError(f"{where}: no block of {name} to rewrite (one '{begin}' line, then "
+        raise ConfigError(f"{where}: no block of {name} to rewrite (one '{begin}' line, then "
                          f"one '{end}' line)")
     before, rest = doc.split(begin, 1)
     return f"{before}{begin}\n{block.strip()}\n{end}{rest.split(end, 1)[1]}"

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from navfail.calibration import threshold_for_fpr, threshold_max_cw_f1
+from navfail.checks import ConfigError
 from navfail.training import runs, spec
 from study.analyses import REGISTRY, verdicts
 from study.report.reproduction import fmt_cell
@@ -819,6 +820,8 @@ def test_publishing_one_analysis_rewrites_only_its_parts(tmp_path):
     publish(docs, "REPRODUCTION.md", part, {}, "figures/reproduction", part=False)
     assert (docs / "REPRODUCTION.md").read_text() == part
     (docs / "monitor.md").write_text("# Monitor, the block deleted by hand\n")
-    with pytest.raises(ValueError, match=r"docs/monitor\.md: no block of families"):
+    before = (docs / "REPRODUCTION.md").read_text()
+    with pytest.raises(ConfigError, match=r"docs/monitor\.md: no block of families"):
         publish(docs, "REPRODUCTION.md", part, {"families": _families_result()},
                 "figures/reproduction", part=True)
+    assert (docs / "REPRODUCTION.md").read_text() == before  # nothing written
