@@ -84,6 +84,31 @@ def _placement() -> tuple[list[int], list[int]]:
     return [p for p, _ in parts], [o for _, o in parts]
 
 
+#: Features of command tracking, appended for a monitor that reads the command channels
+#: (:data:`navfail.channels.COMMAND_CHANNELS`, the last command sent): over the window,
+#: the commands now, the speed the base lags its command by (mean and now), the mean
+#: turn-rate tracking error, and the delay (s) that best explains the speed.
+COMMAND_FEATURES = ("cmd_v_current", "cmd_omega_current", "cmd_v_residual_mean",
+                    "cmd_v_residual_current", "cmd_omega_residual_abs_mean", "command_lag")
+#: Features over a long history (``history`` steps, about 5 s), appended after those: the
+#: goal progress and the net displacement over it, and the heading oscillation (total
+#: turning minus net turning, rad), the symptoms of a stall or a trap.
+HISTORY_FEATURES = ("goal_progress_long", "displacement_long", "heading_oscillation")
+#: The command delays (ticks) ``command_lag`` chooses from, at most.
+MAX_LAG = 5
+
+
+def feature_names(command: bool = False, history: int = 0) -> tuple[str, ...]:
+    """The features of an extractor, in order: the paper's 21, then the command-tracking
+    features where the commands are read, then the long-history features.
+
+    >>> len(feature_names()), len(feature_names(command=True, history=50))
+    (21, 30)
+    """
+    return (*FEATURE_NAMES, *(COMMAND_FEATURES if command else ()),
+            *(HISTORY_FEATURES if history else ()))
+
+
 #: Proximity features, the "range-derived" ones the paper perturbs with noise.
 RANGE_FEATURES = tuple(range(9, 15))
 N_FEATURES = len(FEATURE_NAMES)
@@ -92,6 +117,13 @@ _MAD_TO_SIGMA = 1.0 / (0.6744897501960817 * math.sqrt(6.0))
 
 class FeatureExtractor(nn.Module):
     """Raw windows ``(B, w, C)`` -> features ``(B, 21)`` (float32).
+
+    ``command``: the last two channels are the commands, and the command-tracking
+    features follow the 21 (:data:`COMMAND_FEATURES`). ``history`` (0, or at least
+    ``window``): windows are ``history`` steps long; the 21 (and the command) features
+    read their last ``window`` steps, the long-history features (:data:`HISTORY_FEATURES`)
+    all of them. A history that starts before the episode repeats its first step
+    (:func:`navfail.windows.make_windows`, the monitors' buffers).
 
     Written for few tensor operations per call, because a monitor calls it on one
     window at a time and each TorchScript operation costs about a microsecond:
@@ -107,7 +139,8 @@ class FeatureExtractor(nn.Module):
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
                  max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
                  n_sensors: int = N_BEAMS,
-                 window: int = 10, clearance: bool = False) -> None:
+                 window: int = 10, clearance: bool = False, command: bool = False,
+                 history: int = 0) -> None:
         super().__init__()
         self.sx, self.sy = float(start[0]), float(start[1])
         self.gx, self.gy = float(goal[0]), float(goal[1])
@@ -125,7 +158,17 @@ class FeatureExtractor(nn.Module):
         self.window = int(window)
         # sensing "paper": the minimum-range series is the clearance channel (last)
         self.clearance = bool(clearance)
-        self.n_channels = 5 + self.n_sensors + int(self.clearance)
+        self.command = bool(command)
+        self.history = int(history)
+        if self.history != 0 and self.history < self.window:
+            raise ConfigError(f"history: must be 0 (none) or at least the window "
+                              f"({self.window} steps), got {history}")
+        #: the steps of an input window
+        self.steps = max(self.window, self.history)
+        self.n_channels = 5 + self.n_sensors + int(self.clearance) + 2 * int(self.command)
+        self.n_features = N_FEATURES + len(COMMAND_FEATURES) * int(self.command) \
+            + len(HISTORY_FEATURES) * int(self.history > 0)
+        self.max_lag = min(MAX_LAG, self.window - 2)
         # for exporters (ONNX) without nanmedian or a correct unfold: the median by sort
         # and gather, second differences by slices (same values up to rounding); off by
         # default, the TorchScript graph keeps nanmedian and unfold
@@ -148,24 +191,37 @@ class FeatureExtractor(nn.Module):
     @classmethod
     def for_beams(cls, start: tuple[float, float], goal: tuple[float, float], dt: float,
                   max_range: float, angles_deg, window: int = 10,
-                  clearance: bool = False) -> FeatureExtractor:
+                  clearance: bool = False, command: bool = False,
+                  history: int = 0) -> FeatureExtractor:
         """The extractor of a sensor layout: one range channel per beam angle (degrees,
         0 ahead), the front reading the beam closest to straight ahead."""
         angles = np.asarray(angles_deg, dtype=np.float64)
         return cls(start=start, goal=goal, dt=dt, max_range=max_range, n_sensors=len(angles),
                    front_sensor=int(np.argmin(np.abs(angles))), window=window,
-                   clearance=clearance)
+                   clearance=clearance, command=command, history=history)
+
+    @torch.jit.unused
+    def names(self) -> tuple[str, ...]:
+        """The names of this extractor's features, in order (:func:`feature_names`)."""
+        return feature_names(self.command, self.history)
 
     def config(self) -> dict:
-        """Constructor arguments (plain types), to rebuild the extractor elsewhere."""
-        return {"start": [self.sx, self.sy], "goal": [self.gx, self.gy], "dt": self.dt,
-                "max_range": self.max_range, "front_sensor": self.front_sensor,
-                "n_sensors": self.n_sensors, "window": self.window,
-                "clearance": self.clearance}
+        """Constructor arguments (plain types), to rebuild the extractor elsewhere (the
+        command and history only where set, so older records read the same)."""
+        out = {"start": [self.sx, self.sy], "goal": [self.gx, self.gy], "dt": self.dt,
+               "max_range": self.max_range, "front_sensor": self.front_sensor,
+               "n_sensors": self.n_sensors, "window": self.window,
+               "clearance": self.clearance}
+        if self.command:
+            out["command"] = True
+        if self.history:
+            out["history"] = self.history
+        return out
 
     def extra_repr(self) -> str:
         return (f"dt={self.dt}, max_range={self.max_range}, front_sensor={self.front_sensor}, "
-                f"n_sensors={self.n_sensors}, window={self.window}, clearance={self.clearance}")
+                f"n_sensors={self.n_sensors}, window={self.window}, clearance={self.clearance}, "
+                f"command={self.command}, history={self.history}")
 
     def _matrices(self, w: int, c: int) -> list[Tensor]:
         """``[A1, b1, A2, M1, M2, P]`` for windows of ``w`` steps and ``c`` channels.
@@ -252,6 +308,9 @@ class FeatureExtractor(nn.Module):
 
     def forward(self, raw: Tensor) -> Tensor:
         raw = raw.to(torch.float32)
+        full = raw
+        if self.history > 0:  # the 21 read the last `window` steps of the history
+            raw = raw[:, raw.shape[1] - self.window:]
         b, w, c = raw.shape[0], raw.shape[1], raw.shape[2]
         if w == self.window and c == self.n_channels:
             a1, b1, a2, m1, m2, p = self.a1, self.b1, self.a2, self.m1, self.m2, self.place
@@ -299,7 +358,38 @@ class FeatureExtractor(nn.Module):
                             minr.amin(dim=1, keepdim=True),
                             (rc * rc).mean(dim=2).mean(dim=1, keepdim=True),
                             heading_err, dist, noise, progress], dim=1)
-        return torch.mm(pieces, p)
+        out = torch.mm(pieces, p)
+        if self.command or self.history > 0:
+            out = torch.cat([out, self._extended(raw, full)], dim=1)
+        return out
+
+    def _extended(self, raw: Tensor, full: Tensor) -> Tensor:
+        """The command-tracking features of the window ``raw`` and the long-history ones
+        of ``full``, as :func:`extended_features` defines them."""
+        parts: list[Tensor] = []
+        c = raw.shape[2]
+        if self.command:
+            v, om = raw[:, :, 3], raw[:, :, 4]
+            cv, com = raw[:, :, c - 2], raw[:, :, c - 1]
+            res = cv - v
+            # the delay that best explains the speed, in float64 (a choice among values)
+            vd, cd = v.to(torch.float64), cv.to(torch.float64)
+            w, k_max = v.shape[1], self.max_lag
+            errs = [((vd[:, k_max:] - cd[:, k_max - k:w - k]) ** 2).mean(dim=1)
+                    for k in range(k_max + 1)]
+            lag = torch.stack(errs, dim=1).argmin(dim=1).to(torch.float32) * self.dt
+            parts += [cv[:, -1:], com[:, -1:], res.mean(dim=1, keepdim=True), res[:, -1:],
+                      (com - om).abs().mean(dim=1, keepdim=True), lag.unsqueeze(1)]
+        if self.history > 0:
+            x, y, th = full[:, :, 0], full[:, :, 1], full[:, :, 2]
+            d_first = torch.hypot(self.gx - x[:, 0], self.gy - y[:, 0])
+            d_last = torch.hypot(self.gx - x[:, -1], self.gy - y[:, -1])
+            step = th[:, 1:] - th[:, :-1]
+            step = torch.atan2(torch.sin(step), torch.cos(step))
+            parts += [(d_first - d_last).unsqueeze(1),
+                      torch.hypot(x[:, -1] - x[:, 0], y[:, -1] - y[:, 0]).unsqueeze(1),
+                      (step.abs().sum(dim=1) - step.sum(dim=1).abs()).unsqueeze(1)]
+        return torch.cat(parts, dim=1)
 
 
 def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,
@@ -313,10 +403,11 @@ def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,
     """
     fx = extractor or FeatureExtractor()
     raw = np.asarray(raw, dtype=np.float32)
-    if raw.ndim != 3 or raw.shape[2] < fx.n_channels or raw.shape[1] < 3:
-        raise ConfigError(f"raw: need windows (N, w >= 3, C >= {fx.n_channels}), "
+    least = fx.steps if fx.history else 3
+    if raw.ndim != 3 or raw.shape[2] < fx.n_channels or raw.shape[1] < least:
+        raise ConfigError(f"raw: need windows (N, w >= {least}, C >= {fx.n_channels}), "
                          f"got shape {raw.shape}")
-    out = np.empty((raw.shape[0], N_FEATURES), dtype=np.float32)
+    out = np.empty((raw.shape[0], fx.n_features), dtype=np.float32)
 
     def one(a: int) -> None:
         with torch.inference_mode():
@@ -339,6 +430,40 @@ def extract_features(raw: np.ndarray, extractor: FeatureExtractor | None = None,
 
 
 _ONE_THREAD = threading.Lock()
+
+
+def extended_features(rows: np.ndarray, goal: tuple[float, float], dt: float, window: int,
+                      command: bool, history: int) -> np.ndarray:
+    """The command-tracking and long-history features (float64 ``(n, k)``) of ``n``
+    clean windows ``rows`` ``(n, max(window, history), C)``, in :func:`feature_names`
+    order after the 21: the NumPy twin of :class:`FeatureExtractor`'s, for the streaming
+    and batched statistics and as the tests' reference.
+
+    >>> rows = np.zeros((1, 10, 12))
+    >>> rows[0, :, 10] = 1.0                      # commanded 1 m/s, standing still
+    >>> extended_features(rows, (19.0, 19.0), 0.1, 10, True, 0)[0, :4].tolist()
+    [1.0, 0.0, 1.0, 1.0]
+    """
+    r = np.asarray(rows, dtype=np.float64)
+    parts = []
+    if command:
+        win = r[:, r.shape[1] - window:]
+        v, om, cv, com = win[:, :, 3], win[:, :, 4], win[:, :, -2], win[:, :, -1]
+        res = cv - v
+        k_max = min(MAX_LAG, window - 2)
+        errs = np.stack([((v[:, k_max:] - cv[:, k_max - k:window - k]) ** 2).mean(axis=1)
+                         for k in range(k_max + 1)], axis=1)
+        parts += [cv[:, -1], com[:, -1], res.mean(axis=1), res[:, -1],
+                  np.abs(com - om).mean(axis=1), errs.argmin(axis=1) * dt]
+    if history:
+        x, y, th = r[:, :, 0], r[:, :, 1], r[:, :, 2]
+        gx, gy = goal
+        step = np.diff(th, axis=1)
+        step = np.arctan2(np.sin(step), np.cos(step))
+        parts += [np.hypot(gx - x[:, 0], gy - y[:, 0]) - np.hypot(gx - x[:, -1], gy - y[:, -1]),
+                  np.hypot(x[:, -1] - x[:, 0], y[:, -1] - y[:, 0]),
+                  np.abs(step).sum(axis=1) - np.abs(step.sum(axis=1))]
+    return np.stack(parts, axis=1) if parts else np.zeros((len(r), 0))
 
 
 def add_range_feature_noise(features: np.ndarray, sigma: float, seed: int) -> np.ndarray:

@@ -36,6 +36,22 @@ class WindowConfig:
     #: null keeps every normal window; 0 would train on failure windows alone
     n_normal: int | None = dataclasses.field(default=30_000, metadata=bounds(1, optional=True))
     feature_noise_sigma: float = dataclasses.field(default=0.0, metadata=bounds(0.0))
+    #: read the commands sent to the base (channels cmd_v, cmd_omega) and add the
+    #: command-tracking features (navfail.features.COMMAND_FEATURES)
+    command: bool = False
+    #: steps of long history (0: none; else at least the window), with its features
+    #: (navfail.features.HISTORY_FEATURES); 50 is 5 s at the simulator's 10 Hz
+    history: int = dataclasses.field(default=0, metadata=bounds(0))
+
+    def __post_init__(self) -> None:
+        if self.history and self.history < self.window:
+            raise ConfigError(f"data.windows.history: must be 0 (none) or at least the "
+                              f"window ({self.window} steps), got {self.history}")
+
+    @property
+    def steps(self) -> int:
+        """The steps of a raw window: the history where there is one, else the window."""
+        return max(self.window, self.history)
 
     @classmethod
     def from_dict(cls, d: dict | None, prefix: str = "data.windows") -> WindowConfig:
@@ -98,14 +114,29 @@ def window_ends(offsets: np.ndarray, window: int, stride: int) -> np.ndarray:
     return np.concatenate(ends) if ends else np.zeros(0, dtype=np.int64)
 
 
+def sent_commands(episodes) -> np.ndarray:
+    """The command channels of simulated episodes ``(T, 2)``: at each step the last
+    command sent before it (the controller's command of the step before; 0 at an
+    episode's first step, the robot at rest)."""
+    cmd = np.stack([episodes.v_cmd, episodes.omega_cmd], axis=1).astype(np.float32)
+    out = np.zeros_like(cmd)
+    out[1:] = cmd[:-1]
+    out[np.asarray(episodes.offsets[:-1], dtype=np.int64)[episodes.lengths > 0]] = 0.0
+    return out
+
+
 def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int = 3,
                  horizon: int = 50, cost_ratio: tuple[float, float, float] = lab.DEFAULT_COSTS,
-                 v_max: float = 1.5, max_range: float = MAX_RANGE, clearance: bool = False
-                 ) -> WindowSet:
+                 v_max: float = 1.5, max_range: float = MAX_RANGE, clearance: bool = False,
+                 commands: np.ndarray | None = None, history: int = 0) -> WindowSet:
     """Cut an :class:`~navfail.sim.Episodes` record into labelled windows.
 
     ``clearance=True`` (sensing ``paper``) appends the clearance channel and takes
-    the proximity context P from it instead of the smallest reading.
+    the proximity context P from it instead of the smallest reading. ``commands``
+    ``(T, 2)``, the command channels of every step (:func:`sent_commands`), come last.
+    ``history`` (0 or at least ``window``): each window holds that many steps, ending
+    where the ``window``-step one ends (the same windows and labels); steps before
+    the episode's start repeat its first step.
 
     >>> from navfail.sim import SimConfig, simulate
     >>> from navfail.data.simulated import label_episodes
@@ -124,10 +155,24 @@ def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int 
     if levels.shape != (episodes.n_steps,):
         raise ConfigError(f"levels: need one level per timestep ({episodes.n_steps}), "
                          f"got shape {levels.shape}")
+    if history and history < window:
+        raise ConfigError(f"history: must be 0 (none) or at least the window ({window} "
+                          f"steps), got {history}")
     ends = window_ends(episodes.offsets, window, stride)
     ahead = worst_level_ahead(levels, episodes.offsets.astype(np.int64), int(horizon))[ends]
-    rows = ends[:, None] - (window - 1) + np.arange(window)[None, :]
+    steps = max(window, int(history))
+    rows = ends[:, None] - (steps - 1) + np.arange(steps)[None, :]
+    if steps > window:  # a history from before the episode repeats its first step
+        offsets = np.asarray(episodes.offsets, dtype=np.int64)
+        first = offsets[np.searchsorted(offsets, ends, side="right") - 1]
+        rows = np.maximum(rows, first[:, None])
     extra = [episodes.clearance[:, None]] if clearance else []
+    if commands is not None:
+        commands = np.asarray(commands, dtype=np.float32)
+        if commands.shape != (episodes.n_steps, 2):
+            raise ConfigError(f"commands: need (cmd_v, cmd_omega) per timestep "
+                              f"({episodes.n_steps}, 2), got shape {commands.shape}")
+        extra.append(commands)
     per_step = np.concatenate(
         [np.stack([episodes.x, episodes.y, episodes.theta, episodes.v, episodes.omega],
                   axis=1), episodes.readings, *extra], axis=1).astype(np.float32)

@@ -50,7 +50,8 @@ def _load(data: dict[str, Any], seed: int, cache_dir: str | Path | None) -> Feat
         return build_sim_table(ep, cfg, window=wcfg.window, stride=wcfg.stride,
                                horizon=wcfg.horizon, n_normal=wcfg.n_normal,
                                feature_noise_sigma=wcfg.feature_noise_sigma, seed=seed,
-                               protocol=str(data.get("protocol", "group_kfold")))
+                               protocol=str(data.get("protocol", "group_kfold")),
+                               command=wcfg.command, history=wcfg.history)
     if kind == "uci":
         reject_unknown("data", data, ("kind", "name", "path", "verify", "window", "horizon",
                                       "protocol", "gap"))

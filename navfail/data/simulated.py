@@ -16,6 +16,7 @@ from navfail.windows import (
     WindowConfig,
     WindowSet,
     make_windows,
+    sent_commands,
     subsample_normals,
     window_counts,
 )
@@ -48,13 +49,15 @@ def label_episodes(ep: Episodes, cfg: SimConfig) -> np.ndarray:
     return labels.severity_for(cfg, ep.min_distance, ep.path_deviation, ep.visible_distance)
 
 
-def sim_windows(ep: Episodes, cfg: SimConfig, window: int, stride: int, horizon: int
-                ) -> WindowSet:
-    """Labelled windows of simulated episodes, with the config's costs and scales."""
+def sim_windows(ep: Episodes, cfg: SimConfig, window: int, stride: int, horizon: int,
+                command: bool = False, history: int = 0) -> WindowSet:
+    """Labelled windows of simulated episodes, with the config's costs and scales (and,
+    where asked, the command channels and a long history)."""
     return make_windows(ep, label_episodes(ep, cfg), window=window, stride=stride,
                         horizon=horizon, cost_ratio=cfg.labels.cost_ratio,
                         v_max=cfg.robot.v_max, max_range=cfg.sensors.max_range,
-                        clearance=cfg.sensing == "paper")
+                        clearance=cfg.sensing == "paper",
+                        commands=sent_commands(ep) if command else None, history=history)
 
 
 def event_lengths(levels: np.ndarray, offsets: np.ndarray, level: int = labels.NEAR_MISS
@@ -161,26 +164,29 @@ def in_event_share(ws: WindowSet, levels: np.ndarray) -> float:
     return float((levels[ws.end_row[nm]] >= labels.NEAR_MISS).mean())
 
 
-def feature_extractor_for(cfg: SimConfig, window: int = 10) -> FeatureExtractor:
-    """The feature extractor matching a simulator config (mission, dt, sensors) and
-    window length."""
+def feature_extractor_for(cfg: SimConfig, window: int = 10, command: bool = False,
+                          history: int = 0) -> FeatureExtractor:
+    """The feature extractor matching a simulator config (mission, dt, sensors), window
+    length, command channels and history."""
     return FeatureExtractor.for_beams(cfg.world.start, cfg.world.goal, cfg.world.dt,
                                       cfg.sensors.max_range, cfg.sensors.angles_deg, window,
-                                      cfg.sensing == "paper")
+                                      cfg.sensing == "paper", command, history)
 
 
 def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                     stride: int = 3, horizon: int = 50, n_normal: int | None = 30_000,
                     feature_noise_sigma: float = 0.0, seed: int = 0,
-                    protocol: str = "group_kfold") -> FeatureTable:
+                    protocol: str = "group_kfold", command: bool = False,
+                    history: int = 0) -> FeatureTable:
     """Windows -> subsample -> features -> (optional) range-feature noise."""
-    ws = sim_windows(episodes, cfg, window, stride, horizon)
+    ws = sim_windows(episodes, cfg, window, stride, horizon, command, history)
     if len(ws) == 0:
         raise ConfigError(f"data.windows.window: no episode has {window} steps (longest "
                          f"{int(episodes.lengths.max()) if episodes.n_episodes else 0}); "
                          "lower the window or raise world.max_steps")
     return table_from_windows(
-        ws, feature_extractor_for(cfg, window), n_normal=n_normal, seed=seed, layout=True,
+        ws, feature_extractor_for(cfg, window, command, history), n_normal=n_normal,
+        seed=seed, layout=True,
         levels=cfg.labels.levels,
         transform=lambda f: add_range_feature_noise(f, feature_noise_sigma, seed),
         info={"protocol": protocol, "sensing": cfg.sensing,
@@ -188,6 +194,7 @@ def build_sim_table(episodes: Episodes, cfg: SimConfig, *, window: int = 10,
                           "distinct": len(np.unique(episodes.layout)),
                           "layout_seed": cfg.layout_seed},
               "window": window, "stride": stride, "horizon": horizon,
+              **({"history": history} if history else {}),
               "feature_noise_sigma": feature_noise_sigma,
               "data_fingerprint": cfg.fingerprint(seed),
               "beam_angles_deg": [float(a) for a in cfg.sensors.angles_deg]})

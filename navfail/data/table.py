@@ -109,8 +109,8 @@ def table_from_windows(ws: WindowSet, fx: FeatureExtractor, *, n_normal: int | N
     return FeatureTable(
         features=feats, raw=ws.raw, target=ws.target, cost=ws.cost, severity=ws.severity,
         V=ws.V, U_raw=ws.U_raw, P=ws.P, group=ws.episode, order=ws.end_row,
-        layout=ws.layout if layout else None, levels=levels,
+        layout=ws.layout if layout else None, levels=levels, feature_names=fx.names(),
         info={**info, "candidate_windows": counts_all, "windows": window_counts(ws),
               "n_normal": n_normal, "feature_config": fx.config(),
-              "channels": list(channel_names(fx.n_sensors, fx.clearance)),
-              "channel_units": list(channel_units(fx.n_sensors, fx.clearance))})
+              "channels": list(channel_names(fx.n_sensors, fx.clearance, fx.command)),
+              "channel_units": list(channel_units(fx.n_sensors, fx.clearance, fx.command))})

@@ -47,11 +47,13 @@ class PortableMonitor(ScoringCore, nn.Module):
         self.use_raw = monitor.use_raw
         self.threshold = monitor.threshold
         self.max_range = monitor.max_range
+        self.n_command = int(getattr(monitor, "n_command", 0))
         for name in ("feature_scale", "feature_shift", "raw_scale", "raw_shift", "cap"):
             self.register_buffer(name, getattr(monitor, name).clone(), persistent=False)
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
-        clean, broken = flag_tensor(raw.to(torch.float32), self.cap, self.max_range)
+        clean, broken = flag_tensor(raw.to(torch.float32), self.cap, self.max_range,
+                                    n_command=self.n_command)
         x = clean if self.use_raw else self.extractor(clean)
         p = fail_safe_tensor(self.score_inputs(x).reshape(-1), broken)
         return p, p >= self.threshold

@@ -42,7 +42,7 @@ from torch import nn
 
 from navfail.channels import FRONT_SENSOR, MAX_RANGE, N_BEAMS
 from navfail.checks import ConfigError
-from navfail.features import _MAD_TO_SIGMA
+from navfail.features import _MAD_TO_SIGMA, extended_features
 
 #: Ticks between exact re-summations of the running sums.
 RESYNC = 1024
@@ -55,10 +55,19 @@ class WindowStatistics:
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
                  max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
                  n_sensors: int = N_BEAMS,
-                 window: int = 10, clearance: bool = False) -> None:
+                 window: int = 10, clearance: bool = False, command: bool = False,
+                 history: int = 0) -> None:
         if int(window) < 3:
             raise ConfigError(f"window: must be >= 3 steps, got {window}")
+        if int(history) and int(history) < int(window):
+            raise ConfigError(f"history: must be 0 (none) or at least the window "
+                              f"({window} steps), got {history}")
         self.w = int(window)
+        self.command = bool(command)
+        self.history = int(history)
+        #: the steps of the monitor's input window (the history, else the window)
+        self.steps = max(self.w, self.history)
+        self.extended = self.command or self.history > 0
         self.dt = float(dt)
         self.sx, self.sy = float(start[0]), float(start[1])
         self.gx, self.gy = float(goal[0]), float(goal[1])
@@ -81,6 +90,9 @@ class WindowStatistics:
         """Forget every buffered step (start of a new episode)."""
         w = self.w
         self.rows: deque[list[float]] = deque(maxlen=w)
+        # the input window: the last `steps` steps, the first repeated before it
+        self.window_rows: deque[list[float]] = deque(maxlen=self.steps)
+        self.pushed = 0
         # per-step series, oldest first
         self.v: deque[float] = deque(maxlen=w)
         self.om: deque[float] = deque(maxlen=w)
@@ -148,6 +160,11 @@ class WindowStatistics:
         self.td += n * dev
         self.sd += dev
         self.srv += rvar
+        if not self.window_rows:
+            self.window_rows.extend([row] * self.steps)
+        else:
+            self.window_rows.append(row)
+        self.pushed += 1
         if acc is not None:
             self.sa += acc
             self.qa += acc * acc
@@ -181,8 +198,27 @@ class WindowStatistics:
                 insort(self.sorted_d2, d)
         self.triples.append(new)
 
+    def buffered(self) -> list[list[float]]:
+        """The steps pushed since the last reset that are still held, oldest first: fed
+        to a fresh instance, they rebuild this one's window."""
+        return list(self.window_rows)[self.steps - min(self.pushed, self.steps):]
+
+    def steps_needed(self) -> int:
+        """How many more steps before the first features."""
+        return self.w - len(self.rows)
+
     def features(self) -> list[float]:
-        """The 21 features of the buffered window, in ``FEATURE_NAMES`` order."""
+        """The features of the buffered window, in :func:`navfail.features.feature_names`
+        order (the 21, then the command and long-history ones where asked)."""
+        base = self._base()
+        if not self.extended:
+            return base
+        extra = extended_features(np.array(self.window_rows)[None], (self.gx, self.gy),
+                                  self.dt, self.w, self.command, self.history)[0]
+        return base + extra.tolist()
+
+    def _base(self) -> list[float]:
+        """The 21 features of the last ``window`` steps."""
         w = self.w
         if len(self.rows) != w:
             raise RuntimeError(f"features: {w - len(self.rows)} more steps needed")
@@ -214,10 +250,15 @@ def extractor_settings(monitor: nn.Module) -> dict:
 def window_settings(fx: nn.Module, window: int) -> dict:
     """:func:`extractor_settings` of an extractor and a window length (a tree monitor's,
     which holds no scripted module)."""
-    return {"start": (float(fx.sx), float(fx.sy)), "goal": (float(fx.gx), float(fx.gy)),
-            "dt": float(fx.dt), "max_range": float(fx.max_range),
-            "front_sensor": int(fx.front_sensor), "n_sensors": int(fx.n_sensors),
-            "window": int(window), "clearance": bool(fx.clearance)}
+    out = {"start": (float(fx.sx), float(fx.sy)), "goal": (float(fx.gx), float(fx.gy)),
+           "dt": float(fx.dt), "max_range": float(fx.max_range),
+           "front_sensor": int(fx.front_sensor), "n_sensors": int(fx.n_sensors),
+           "window": int(window), "clearance": bool(fx.clearance)}
+    # an extractor scripted before the command and history existed has neither
+    command, history = bool(getattr(fx, "command", False)), int(getattr(fx, "history", 0))
+    if command or history:  # the features' window, not the input's
+        out.update(window=int(fx.window), command=command, history=history)
+    return out
 
 
 def _std(mean_square: float, mean: float) -> float:

@@ -20,7 +20,6 @@ returns ``ready = False`` and a NaN probability.
 from __future__ import annotations
 
 import io
-import math
 import warnings
 from pathlib import Path
 
@@ -29,7 +28,7 @@ from torch import Tensor, nn
 
 from navfail.checks import ConfigError, bounded, check_threshold
 from navfail.features import FeatureExtractor
-from navfail.monitor.inputs import MOTION_LIMIT, clean_tensor, fail_safe_tensor
+from navfail.monitor.inputs import MOTION_LIMIT, clean_tensor, command_cap, fail_safe_tensor
 
 
 class ScoringCore:
@@ -77,10 +76,14 @@ class Monitor(ScoringCore, nn.Module):
         self.max_range = float(extractor.max_range)
         self.motion_limit = MOTION_LIMIT
         self.metadata = metadata
+        # the command channels, last, follow the motion rules
+        self.n_command = 2 if extractor.command else 0
         # ranges and (sensing "paper") the clearance channel are capped at the max range
-        self.register_buffer("cap", torch.cat([torch.full((5,), math.inf),
-                                               torch.full((self.n_channels - 5,),
-                                                          self.max_range)]), persistent=False)
+        self.register_buffer("cap", command_cap(self.n_channels, self.max_range,
+                                                self.n_command), persistent=False)
+        # a long history is ready once the features' window is full: before, it repeats
+        # the first step (as the training windows do at an episode's start)
+        self.ready_after = int(extractor.window) if extractor.history > 0 else self.window
         self.register_buffer("ring", torch.zeros(self.window, self.n_channels))
         self.filled = 0
 
@@ -102,7 +105,8 @@ class Monitor(ScoringCore, nn.Module):
 
     def _clean(self, x: Tensor, name: str) -> Tensor:
         """The input rules (:func:`navfail.monitor.inputs.clean_tensor`) on ``(..., C)``."""
-        return clean_tensor(x, self.cap, self.max_range, name, self.motion_limit)
+        return clean_tensor(x, self.cap, self.max_range, name, self.motion_limit,
+                            self.n_command)
 
     def probability(self, raw: Tensor) -> Tensor:
         """Failure probability of each (validated) window."""
@@ -124,10 +128,13 @@ class Monitor(ScoringCore, nn.Module):
                              + " channels")
         # each step is checked as it arrives, so the buffer only ever holds clean steps
         clean = self._clean(step.to(torch.float32).reshape(1, -1), "step")
-        self.ring = torch.cat([self.ring[1:], clean], dim=0)
-        if self.filled < self.window:
+        if self.filled == 0:  # the first step fills the history before it
+            self.ring = clean.repeat(self.window, 1)
+        else:
+            self.ring = torch.cat([self.ring[1:], clean], dim=0)
+        if self.filled < self.ready_after:
             self.filled += 1
-        if self.filled < self.window:
+        if self.filled < self.ready_after:
             return float("nan"), False, False
         p = self._scored(self.ring.unsqueeze(0))[0]
         return float(p.item()), bool((p >= self.threshold).item()), True
@@ -141,7 +148,7 @@ class Monitor(ScoringCore, nn.Module):
     @torch.jit.export
     def steps_needed(self) -> int:
         """How many more ``push`` calls before the first prediction."""
-        return self.window - self.filled
+        return self.ready_after - self.filled
 
 
 # TorchScript is the monitor format users asked for; torch 2.13 marks torch.jit.script /

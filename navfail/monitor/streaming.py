@@ -95,6 +95,7 @@ class StreamingMonitor:
         self.fast = numpy_network(self.net, self.scale, self.shift,
                                   self.window)
         self.stats = WindowStatistics(**extractor_settings(m))
+        self.ready_after = int(getattr(m, "ready_after", self.window))
         # a raw-window network reads the last w clean steps: a ring, oldest first
         self.ring = np.zeros((self.window, self.n_channels))
         self.filled = 0
@@ -151,6 +152,7 @@ class StreamingMonitor:
         self.tree = TreeScorer(model, FoldScalers.from_dict(self.metadata.get("scalers"),
                                                             f"monitor {path}"))
         self.stats = WindowStatistics(**window_settings(fx, self.window))
+        self.ready_after = self.stats.w
         self.ring = np.zeros((self.window, self.n_channels))
         self.filled = 0
 
@@ -158,10 +160,13 @@ class StreamingMonitor:
         """Feed one timestep; a bad step raises and leaves the buffer unchanged."""
         row = self._clean(step)
         if self.use_raw:  # the network reads the raw window: no statistics to keep
-            self.ring[:-1] = self.ring[1:]
-            self.ring[-1] = row
-            self.filled = min(self.filled + 1, self.window)
-            ready = self.filled == self.window
+            if self.filled == 0:  # a long history repeats the first step before it
+                self.ring[:] = row
+            else:
+                self.ring[:-1] = self.ring[1:]
+                self.ring[-1] = row
+            self.filled = min(self.filled + 1, self.ready_after)
+            ready = self.filled == self.ready_after
         else:
             ready = self.stats.push(row)
         if not ready:
@@ -179,7 +184,7 @@ class StreamingMonitor:
         """Any other network (or a file exported before networks said what they are): the
         file's own batch call on the buffered clean window, its scoring core and
         fail-safe included."""
-        window = self.ring if self.use_raw else np.array(self.stats.rows)
+        window = self.ring if self.use_raw else np.array(self.stats.window_rows)
         with torch.no_grad():
             p, _ = self.module(torch.from_numpy(window.astype(np.float32)[None]))
         return float(p[0])
@@ -207,7 +212,8 @@ class StreamingMonitor:
         if len(row) != self.n_channels:
             raise ConfigError(f"step: expected {self.n_channels} values ({self.channels}), "
                               f"got {len(row)}")
-        row = clean_step(row, self.max_range, "step", self.channels)
+        row = clean_step(row, self.max_range, "step", self.channels,
+                         2 if self.stats.command else 0)
         if self.frame is not None:  # the robot's mission frame -> the training one
             row[0], row[1], row[2] = self.frame.pose(row[0], row[1], row[2])
         return row
@@ -231,7 +237,7 @@ class StreamingMonitor:
                                   f"differs from the running one's {getattr(self, name)!r}; "
                                   "start a new StreamingMonitor for it")
         buffered = (self.ring[self.window - self.filled:].tolist() if self.use_raw
-                    else [list(r) for r in self.stats.rows])
+                    else [list(r) for r in self.stats.buffered()])
         out = None
         for row in buffered:
             out = fresh.push(row)
@@ -242,7 +248,7 @@ class StreamingMonitor:
 
     def steps_needed(self) -> int:
         """How many more ``push`` calls before the first prediction."""
-        return self.window - (self.filled if self.use_raw else len(self.stats.rows))
+        return self.ready_after - self.filled if self.use_raw else self.stats.steps_needed()
 
     def reset(self) -> None:
         """Forget the buffered steps (start of a new episode)."""

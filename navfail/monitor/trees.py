@@ -27,7 +27,7 @@ from torch import Tensor, nn
 from navfail.checks import ConfigError
 from navfail.features import FeatureExtractor
 from navfail.files import atomic_write_bytes
-from navfail.monitor.inputs import flag_tensor
+from navfail.monitor.inputs import command_cap, flag_tensor
 from navfail.monitor.meta import FoldScalers, MonitorMeta, check_can_alert, monitor_info
 
 #: The tree models a monitor can hold.
@@ -154,12 +154,12 @@ class TreeFront(nn.Module):
         self.register_buffer("mean", feature_mean.to(torch.float32).reshape(-1))
         self.register_buffer("std", feature_std.to(torch.float32).reshape(-1))
         self.max_range = float(max_range)
-        self.register_buffer("cap", torch.cat([torch.full((5,), float("inf")),
-                                               torch.full((n_channels - 5,),
-                                                          self.max_range)]))
+        self.n_command = 2 if extractor.command else 0
+        self.register_buffer("cap", command_cap(n_channels, self.max_range, self.n_command))
 
     def forward(self, raw: Tensor) -> tuple[Tensor, Tensor]:
-        clean, broken = flag_tensor(raw.to(torch.float32), self.cap, self.max_range)
+        clean, broken = flag_tensor(raw.to(torch.float32), self.cap, self.max_range,
+                                    n_command=self.n_command)
         z = (self.extractor(clean) - self.mean) / self.std
         # a refused window's features may be anything: zeros keep the trees finite
         z = torch.where(broken.unsqueeze(1), torch.zeros_like(z), z)
@@ -226,8 +226,8 @@ def check_widths(width: int | None, meta: MonitorMeta, scalers: FoldScalers,
              "the scaler's feature_mean": len(scalers.feature_mean),
              "the scaler's feature_std": len(scalers.feature_std)}
     if meta.feature_config is not None:
-        sizes["the extractor of feature_config"] = len(
-            FeatureExtractor(**meta.feature_config).place_part)
+        sizes["the extractor of feature_config"] = \
+            FeatureExtractor(**meta.feature_config).n_features
     if width is not None:
         sizes["the ensemble's input"] = width
     if len(set(sizes.values())) > 1:

@@ -32,7 +32,8 @@ def fold_record(spec: RunSpec, dm: NavDataModule) -> tuple[MonitorMeta, FoldScal
     arch = spec.model_config.get("arch") or spec.model
     meta = MonitorMeta(
         channels=info.get("channels"), channel_units=info.get("channel_units"),
-        window=int(info["window"]), horizon=int(info["horizon"]),
+        window=max(int(info["window"]), int(info.get("history", 0))),  # input steps
+        horizon=int(info["horizon"]),
         feature_names=dm.table.feature_names, feature_config=info.get("feature_config"),
         model=spec.model, arch=arch, weighting=spec.weighting, data=spec.data,
         data_fingerprint=info.get("data_fingerprint"), fold=dm.fold, seed=spec.seed,
