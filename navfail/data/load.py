@@ -98,5 +98,6 @@ def _log_table(data: dict[str, Any], seed: int) -> FeatureTable:
         log, window=wcfg.window, stride=wcfg.stride, horizon=wcfg.horizon,
         n_normal=wcfg.n_normal, seed=seed,
         thresholds=logs.Labels.from_dict(data.get("labels")),
-        clearance_channel=cc, v_max=v_max, protocol=protocol)
+        clearance_channel=cc, v_max=v_max, protocol=protocol, command=wcfg.command,
+        history=wcfg.history)
 

@@ -42,23 +42,26 @@ class OnPolicyWindows:
 
 
 def collect(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
-            policy: Policy, horizon: int, stride: int = 3, window: int = 10
-            ) -> OnPolicyWindows:
+            policy: Policy, horizon: int, stride: int = 3, window: int = 10,
+            history: int = 0, command: bool = False) -> OnPolicyWindows:
     """Drive episodes ``0 .. n_episodes-1`` of ``(cfg, seed)`` with ``source`` and its
     response, and label every ``stride``-th window of each running episode
-    counterfactually (the nominal controller's worst severity within ``horizon``)."""
+    counterfactually (the nominal controller's worst severity within ``horizon``).
+    ``history`` and ``command`` shape the windows as :func:`navfail.windows.make_windows`
+    does (a history from before the start repeats the first row)."""
     raws, levels, eps, lay, conf = [], [], [], [], []
     names = cfg.configuration_names
-    ring: list[np.ndarray] = []  # slot t % window holds tick t's rows
+    steps = max(int(window), int(history))
+    ring: list[np.ndarray] = []  # slot t % steps holds tick t's rows
 
     def record(tick: Tick, active: np.ndarray) -> None:
-        if not ring:
-            ring.append(np.zeros((window, *tick.rows.shape), dtype=np.float32))
-        ring[0][(tick.count - 1) % window] = tick.rows
+        if not ring:  # the first rows stand for the history before them
+            ring.append(np.repeat(tick.rows[None].astype(np.float32), steps, axis=0))
+        ring[0][(tick.count - 1) % steps] = tick.rows
         rows = np.flatnonzero(active)
         if tick.count < window or (tick.count - window) % stride or not len(rows):
             return
-        order = (tick.count + np.arange(window)) % window  # oldest first
+        order = (tick.count + np.arange(steps)) % steps  # oldest first
         mask = np.zeros(tick.venv.n, dtype=bool)
         mask[rows] = True
         ahead = tick.venv.lookahead(horizon, mask)[rows]
@@ -69,11 +72,12 @@ def collect(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource,
         conf.append(np.array([names.index(tick.venv.configurations[i]) for i in rows]))
 
     out = run_conditions(cfg, seed, n_episodes, [Condition(source)], policy,
-                         on_tick=record)[0]
+                         on_tick=record, command_channels=command)[0]
     lv = np.concatenate(levels).astype(np.int8)
     raw = np.concatenate(raws).astype(np.float32)
-    V, U_raw, P = window_context(raw[:, -1, 3], raw[:, -1, 5:5 + len(cfg.sensors.angles_deg)],
-                                 raw[:, -1, -1] if cfg.sensing == "paper" else None,
+    n_beams = len(cfg.sensors.angles_deg)
+    V, U_raw, P = window_context(raw[:, -1, 3], raw[:, -1, 5:5 + n_beams],
+                                 raw[:, -1, 5 + n_beams] if cfg.sensing == "paper" else None,
                                  float(cfg.robot.v_max), float(cfg.sensors.max_range))
     ws = WindowSet(
         raw=raw, target=(lv > 0).astype(np.int8), severity=lv,

@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 from navfail.channels import FRONT_SENSOR, MAX_RANGE, N_BEAMS
-from navfail.features import _MAD_TO_SIGMA
+from navfail.features import _MAD_TO_SIGMA, extended_features
 from navfail.monitor.incremental import WindowStatistics
 from navfail.monitor.inputs import clean_array
 
@@ -159,7 +159,8 @@ def window_features(ring: np.ndarray, count: int, rows: np.ndarray, consts: np.n
 
 
 class BatchWindowStatistics:
-    """The 21 features of many streams that advance together (one row each per tick),
+    """The 21 features (and, where asked, the command-tracking and long-history ones)
+    of many streams that advance together (one row each per tick),
     vectorised over the streams: the batched counterpart of :class:`WindowStatistics`
     for the lockstep closed loop.
 
@@ -182,11 +183,17 @@ class BatchWindowStatistics:
                  goal: tuple[float, float] = (19.0, 19.0), dt: float = 0.1,
                  max_range: float = MAX_RANGE, front_sensor: int = FRONT_SENSOR,
                  n_sensors: int = N_BEAMS,
-                 window: int = 10, clearance: bool = False) -> None:
+                 window: int = 10, clearance: bool = False, command: bool = False,
+                 history: int = 0) -> None:
         one = WindowStatistics(start, goal, dt, max_range, front_sensor, n_sensors, window,
-                               clearance)  # the same checks and constants
+                               clearance, command, history)  # the same checks and constants
         self.n, self.w = int(n), one.w
         self.front, self.n_sensors, self.clearance = one.front, one.n_sensors, one.clearance
+        self.command, self.history, self.steps = one.command, one.history, one.steps
+        self.goal = (one.gx, one.gy)
+        self.dt = one.dt
+        #: the channels it reads: the first of a row (commands, where read, end a row)
+        self.width = 5 + self.n_sensors + int(self.clearance) + 2 * int(self.command)
         self.max_range = float(max_range)
         self.consts = np.array([one.sx, one.sy, one.gx, one.gy, one.dev_a, one.dev_b,
                                 one.dt, one.noise_cut, _MAD_TO_SIGMA])
@@ -196,12 +203,16 @@ class BatchWindowStatistics:
         """Forget every buffered step (all streams start a new episode)."""
         self.ring = np.zeros((self.n, self.w, 5 + self.n_sensors + int(self.clearance)),
                              dtype=np.float32)
+        # the command and long-history features read the last `steps` rows, whole
+        self.long = (np.zeros((self.n, self.steps, self.width), dtype=np.float32)
+                     if self.command or self.history else None)
         self.count = 0
 
     def clean(self, rows: np.ndarray) -> np.ndarray:
-        """The monitor's input rules (:func:`navfail.monitor.inputs.clean_array`) on
-        ``(n, C)`` rows."""
-        return clean_array(rows, self.max_range)
+        """The monitor's input rules (:func:`navfail.monitor.inputs.clean_array`) on the
+        channels it reads of ``(n, C)`` rows."""
+        return clean_array(np.asarray(rows)[:, :self.width], self.max_range,
+                           n_command=2 if self.command else 0)
 
     @property
     def ready(self) -> bool:
@@ -210,7 +221,11 @@ class BatchWindowStatistics:
     def push(self, rows: np.ndarray) -> bool:
         """Add one clean step of every stream, ``(n, C)``; returns whether a whole window
         is buffered."""
-        self.ring[:, self.count % self.w] = rows
+        self.ring[:, self.count % self.w] = rows[:, :self.ring.shape[2]]
+        if self.long is not None:
+            if self.count == 0:  # a history from before the start repeats the first row
+                self.long[:] = rows[:, None, :self.width]
+            self.long[:, self.count % self.steps] = rows[:, :self.width]
         self.count += 1
         return self.ready
 
@@ -223,4 +238,9 @@ class BatchWindowStatistics:
         out = np.empty((len(idx), 21))
         window_features(self.ring, self.count, idx, self.consts, self.front, self.n_sensors,
                         self.clearance, out)
-        return out
+        if self.long is None:
+            return out
+        order = (self.count + np.arange(self.steps)) % self.steps  # oldest first
+        window = self.long[idx][:, order]
+        return np.concatenate([out, extended_features(window, self.goal, self.dt, self.w,
+                                                      self.command, self.history)], axis=1)

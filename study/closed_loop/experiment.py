@@ -430,7 +430,8 @@ def adapt_rounds(cfg: DictConfig, s: ClosedLoopSettings, a: AdaptSettings,
         if r < a.rounds:
             with drive_threads(threads_of(s)):
                 got = collect(collect_on, seed, a.episodes, src, policy, horizon, a.stride,
-                              window)
+                              window, int(table.info.get("history", 0)),
+                              bool(table.info["feature_config"].get("command", False)))
             table = add_windows(table, got.windows)
     return {"rounds": rounds, "episodes": episodes, "maps": maps,
             "label": f"{a.model} {a.weighting} at FPR {a.target_fpr:g}, {policy.label}, "

@@ -273,6 +273,8 @@ def run_families(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
     s = settings_of(cfg)
     data = OmegaConf.to_container(cfg.data, resolve=True)
     horizon, window = int(data["windows"]["horizon"]), int(data["windows"]["window"])
+    history = int(data["windows"].get("history", 0))
+    command = bool(data["windows"].get("command", False))
     policy = Policy(s.policy, float(s.speed_scale))
     dt = float(base.world.dt)
     models = OmegaConf.to_container(cfg.models, resolve=True)
@@ -328,7 +330,8 @@ def run_families(cfg: DictConfig, out_dir: Path) -> dict[str, Any]:
                     w = world(base, hazards[f], s.max_steps, None, s.train_episodes)
                     with drive_threads(threads_of(s)):
                         got = collect(w, seed, min(s.round_episodes, s.train_episodes), src,
-                                      policy, horizon, s.round_stride, window)
+                                      policy, horizon, s.round_stride, window, history,
+                                      command)
                     table = add_windows(table, got.windows)
             trained[m].append(tm)
             offline[m].append({"seed": seed, "windows": len(table),

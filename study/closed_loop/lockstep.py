@@ -26,7 +26,7 @@ import torch
 
 from navfail import labels
 from navfail.checks import ConfigError, check_int, check_number, check_threshold
-from navfail.features import FEATURE_NAMES
+from navfail.features import feature_names
 from navfail.monitor.incremental import extractor_settings
 from navfail.sim.scenarios import SimConfig
 from study.closed_loop.batch_features import BatchWindowStatistics
@@ -81,6 +81,7 @@ class Tick:
         self.venv = venv
         self._stats: dict[tuple, BatchWindowStatistics] = {}
         self._features: dict[tuple, np.ndarray] = {}
+        self._width: dict[tuple, int] = {}
         self._rings: dict[int, np.ndarray] = {}
         self.count = 0
         self.rows = np.zeros((venv.n, venv.n_channels), dtype=np.float32)
@@ -91,7 +92,12 @@ class Tick:
         (:func:`~navfail.monitor.incremental.extractor_settings`), kept from now on."""
         key = tuple(sorted(settings.items()))
         if key not in self._stats:
+            if settings.get("command") and not self.venv.command_channels:
+                raise ConfigError("the monitor reads the command channels; drive it in an "
+                                  "environment whose rows carry them (command_channels)")
             self._stats[key] = BatchWindowStatistics(self.venv.n, **settings)
+            self._width[key] = len(feature_names(bool(settings.get("command", False)),
+                                                 int(settings.get("history", 0))))
         return key
 
     def register_raw(self, window: int) -> None:
@@ -120,7 +126,7 @@ class Tick:
             return None
         if key not in self._features:
             live = np.flatnonzero(self.active)
-            out = np.zeros((self.venv.n, len(FEATURE_NAMES)), dtype=np.float32)
+            out = np.zeros((self.venv.n, self._width[key]), dtype=np.float32)
             if len(live):  # computed once per distinct history, copied to its copies
                 heads, inverse = self.venv.distinct(live)
                 out[live] = st.features(heads if len(heads) < self.venv.n else None)[inverse]
@@ -143,6 +149,8 @@ class AlertSource:
     graded = False
     #: whether the probabilities depend on the step limit (a look-ahead that stops there)
     sees_limit = False
+    #: whether it reads the command channels (the drive's rows then carry them)
+    reads_commands = False
 
     @property
     def scorer(self) -> AlertSource:
@@ -219,6 +227,8 @@ class LearnedMonitor(AlertSource):
         self.window = int(monitor.window)  # the monitor's own window, never a default
         self.name = name
         self.kind = kind
+        self.reads_commands = bool(getattr(monitor.extractor, "command", False))
+        self.n_channels = int(monitor.n_channels)
 
     def reset(self, venv, idx, tick):
         super().reset(venv, idx, tick)
@@ -232,6 +242,8 @@ class LearnedMonitor(AlertSource):
         n = len(self.idx)
         prob = np.zeros(n)
         x = tick.features(self.key) if self.key is not None else tick.raw(self.window)
+        if x is not None and self.key is None:  # its channels (the commands come last)
+            x = x[:, :, :self.n_channels]
         if x is None:
             return prob, np.zeros(n, dtype=bool)
         live = tick.active[self.idx]  # an ended episode is never scored again
@@ -263,6 +275,7 @@ class TreeMonitor(AlertSource):
         self.window = int(settings["window"])
         self.threshold = check_threshold(threshold)
         self.name = name
+        self.reads_commands = bool(settings.get("command", False))
 
     def reset(self, venv, idx, tick):
         super().reset(venv, idx, tick)
@@ -365,7 +378,8 @@ def run_lockstep(cfg: SimConfig, seed: int, n_episodes: int, source: AlertSource
 def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
                    conditions: Sequence[Condition], policy: Policy,
                    on_tick: Callable[[Tick, np.ndarray], None] | None = None,
-                   share_histories: bool = True) -> list[Outcome]:
+                   share_histories: bool = True, command_channels: bool | None = None
+                   ) -> list[Outcome]:
     """Drive episodes ``0 .. n_episodes-1`` of dataset ``(cfg, seed)`` under every
     condition at once (each its own copy of the episodes; conditions that share a source
     share its batched call); one :class:`Outcome` per condition. ``on_tick(tick,
@@ -374,8 +388,10 @@ def run_conditions(cfg: SimConfig, seed: int, n_episodes: int,
     episodes). The copies of an episode share their history until their commands first
     differ, and each distinct history is simulated and scored once
     (:class:`~study.closed_loop.vector_env.VectorNavigation`); ``share_histories=False``
-    simulates every row, for the same outcomes."""
-    return _drive(cfg, seed, n_episodes, conditions, policy, on_tick, share_histories)[0]
+    simulates every row, for the same outcomes. The rows carry the command channels
+    where a source reads them (or ``command_channels`` says so)."""
+    return _drive(cfg, seed, n_episodes, conditions, policy, on_tick, share_histories,
+                  command_channels=command_channels)[0]
 
 
 def run_conditions_at(cfg: SimConfig, seed: int, n_episodes: int,
@@ -409,7 +425,8 @@ def run_conditions_at(cfg: SimConfig, seed: int, n_episodes: int,
 
 def _drive(cfg: SimConfig, seed: int, n_episodes: int, conditions: Sequence[Condition],
            policy: Policy, on_tick: Callable[[Tick, np.ndarray], None] | None = None,
-           share_histories: bool = True, snapshot_at: tuple[int, ...] = ()
+           share_histories: bool = True, snapshot_at: tuple[int, ...] = (),
+           command_channels: bool | None = None
            ) -> tuple[list[Outcome], dict[int, list[Outcome]]]:
     """:func:`run_conditions`, and the outcomes as a drive with each shorter step limit
     of ``snapshot_at`` would have ended them."""
@@ -418,8 +435,11 @@ def _drive(cfg: SimConfig, seed: int, n_episodes: int, conditions: Sequence[Cond
     if policy.mode == "graded" and not all(c.source.graded for c in conditions):
         raise ConfigError("policy.mode: graded needs a monitor's probability")
     k = len(conditions)
+    if command_channels is None:
+        command_channels = any(c.source.scorer.reads_commands for c in conditions)
     venv = VectorNavigation(cfg, seed, np.tile(np.arange(n_episodes), k),
-                            share_histories=share_histories)
+                            share_histories=share_histories,
+                            command_channels=command_channels)
     n = venv.n
     g_fallback = (replace(cfg, controller=SimConfig().controller).global_vector()
                   if policy.mode == "fallback" else None)

@@ -37,8 +37,8 @@ class VectorNavigation:
     """
 
     def __init__(self, cfg: SimConfig, seed: int, episodes: np.ndarray | None = None,
-                 configurations: list[str] | None = None, share_histories: bool = True
-                 ) -> None:
+                 configurations: list[str] | None = None, share_histories: bool = True,
+                 command_channels: bool = False) -> None:
         check_int("seed", seed, low=0)
         self.cfg = cfg
         self.seed = int(seed)
@@ -65,6 +65,8 @@ class VectorNavigation:
         self._lkeys = (self.keys if cfg.layouts == "per_episode"
                        else layout_keys(cfg.layout_seed, self.layout))
         self.clearance_channel = cfg.sensing == "paper"
+        #: whether a row ends with the last command sent (cmd_v, cmd_omega)
+        self.command_channels = bool(command_channels)
         self._ahead_h: int | None = None  # the horizon of the kept rollouts (lookahead)
         self.share_histories = bool(share_histories)
         self._start_lineage = np.arange(self.n)
@@ -77,8 +79,10 @@ class VectorNavigation:
 
     @property
     def n_channels(self) -> int:
-        """Channels of a monitor row: pose, velocities, ranges (and clearance)."""
-        return 5 + len(self.angles) + int(self.clearance_channel)
+        """Channels of a monitor row: pose, velocities, ranges (and clearance, and the
+        commands)."""
+        return 5 + len(self.angles) + int(self.clearance_channel) \
+            + 2 * int(self.command_channels)
 
     def reset(self) -> tuple[np.ndarray, np.ndarray]:
         """Start every episode; returns the monitor rows ``(n, C)`` and the controller's
@@ -114,6 +118,7 @@ class VectorNavigation:
         self.d_obs = np.zeros(n)
         self.clearance = np.zeros(n)
         self.cmd = np.zeros((n, 2))
+        self.sent = np.zeros((n, 2))  # the last command sent: none yet, at rest
         self.lineage = self._start_lineage.copy()
         self.forget_lookahead()
         with kernels.torch_threads_kept():  # the first parallel kernel of a vector env
@@ -152,6 +157,8 @@ class VectorNavigation:
     def rows(self) -> np.ndarray:
         """The current step of every episode in the monitor's channel order (float32)."""
         extra = [self.clearance[:, None]] if self.clearance_channel else []
+        if self.command_channels:
+            extra.append(self.sent)
         return np.concatenate([self.pose(), self.state[:, 3:], self.readings, *extra],
                               axis=1).astype(np.float32)
 
@@ -221,6 +228,7 @@ class VectorNavigation:
             raise ConfigError("v_cmd / w_cmd: commands of running episodes must be finite")
         was = self.active.copy()
         run = np.flatnonzero(was)
+        self.sent[run, 0], self.sent[run, 1] = v[run], w[run]
         if self.share_histories:
             self._split_lineages(v, w, run)
         lead = self.lineage[run] == run

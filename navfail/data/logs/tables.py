@@ -57,21 +57,47 @@ def as_episodes(log: EpisodeLog, levels: np.ndarray, clearance_channel: bool):
         configuration_names=("log",))
 
 
-def extractor_for(log: EpisodeLog, window: int, clearance_channel: bool):
+def extractor_for(log: EpisodeLog, window: int, clearance_channel: bool,
+                  command: bool = False, history: int = 0):
     """The feature extractor for a log: the first episode's mission, the log's tick, beams
     and range."""
     from navfail.features import FeatureExtractor
 
     m = log.missions[0]
     return FeatureExtractor.for_beams(m.start, m.goal, log.dt, log.max_range,
-                                      log.beam_angles_deg, window, clearance_channel)
+                                      log.beam_angles_deg, window, clearance_channel,
+                                      command, history)
+
+
+def log_commands(log: EpisodeLog, ep) -> np.ndarray:
+    """The command channels of a log ``(T, 2)``: at each tick the command logged at the
+    tick before (0 at an episode's first), as the simulator's
+    (:func:`navfail.windows.sent_commands`). A log without its ``v_cmd`` and
+    ``omega_cmd`` columns (a bag's ``bag.topics.cmd``), or with a value that is not a
+    finite number, is refused."""
+    from navfail.windows import sent_commands
+
+    missing = [c for c in ("v_cmd", "omega_cmd") if c not in log.columns]
+    if missing:
+        raise ConfigError(f"data.windows.command: true needs the log's 'v_cmd' and "
+                          f"'omega_cmd' columns (from a bag: its bag.topics.cmd topic); "
+                          f"missing {missing}")
+    for c in ("v_cmd", "omega_cmd"):
+        bad = ~np.isfinite(np.asarray(log.columns[c], dtype=np.float64))
+        if bad.any():
+            k = int(np.searchsorted(log.offsets, int(bad.argmax()), side="right") - 1)
+            raise ConfigError(f"{log.files[k] if log.files else 'log'}: column {c!r} of "
+                              f"episode {log.ids[k]!r} has {int(bad.sum())} value(s) that "
+                              "are not finite numbers; data.windows.command needs every "
+                              "command")
+    return sent_commands(ep)
 
 
 def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horizon: int = 50,
                     n_normal: int | None = 30_000, seed: int = 0,
                     thresholds: Labels | None = None,
                     clearance_channel: bool | None = None, v_max: float | None = None,
-                    protocol: str = "group_kfold"):
+                    protocol: str = "group_kfold", command: bool = False, history: int = 0):
     """Labels -> windows -> subsample -> features: the simulator's pipeline on a log.
 
     ``v_max`` (the speed context's scale) defaults to the log's metadata, else the
@@ -94,13 +120,16 @@ def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horiz
     vm = v_max or log.v_max or float(np.abs(log.columns["v"]).max()) or 1.0
     ws = make_windows(ep, levels, window=window, stride=stride, horizon=horizon,
                       cost_ratio=th.cost_ratio, v_max=vm, max_range=log.max_range,
-                      clearance=use_reading)
+                      clearance=use_reading,
+                      commands=log_commands(log, ep) if command else None, history=history)
     return table_from_windows(
-        ws, extractor_for(log, window, use_reading), n_normal=n_normal, seed=seed,
+        ws, extractor_for(log, window, use_reading, command, history), n_normal=n_normal,
+        seed=seed,
         levels=th.levels,
         info={"protocol": protocol, "sensing": "paper" if use_reading else "sensed",
               "source": log.source, "files": sorted(set(log.files)),
               "bag_import": log.bag_import,
               "episodes": log.n_episodes, "ticks": log.n_ticks,
               "window": window, "stride": stride, "horizon": horizon,
+              **({"history": history} if history else {}),
               "beam_angles_deg": list(log.beam_angles_deg)})
