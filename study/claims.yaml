@@ -244,9 +244,11 @@ claims:
         judged); the hand rules rule_clearance, rule_ttc, rule_clearance_window,
         rule_ttc_beams and rule_progress; XGBoost and the MLP under fixed weighting, each on
         training seeds 0, 2 and 3 with two on-policy rounds, trained on the pooled tables
-        of every family. Inputs: the 21 window features (no command channels and no
-        long-history features: they are not built; rule_progress alone reads a 5-s
-        history). The response is the fallback controller.
+        of every family. Inputs of the learned monitors: the 21 window features of the last 10
+        ticks, the commands sent to the base (cmd_v, cmd_omega) with six command-tracking
+        features over those ticks, and three features over a 5-s history (50 ticks: goal
+        progress, displacement, heading oscillation); the hand rules read what they read
+        (rule_progress its own 5-s history). The response is the fallback controller.
       - >-
         Operating points, frozen before the evaluation: on 400 calibration episodes (their
         own seed and maps), each rule's limit with the highest success (goal without
@@ -336,3 +338,13 @@ rule_changes:
   why: >-
     the rule alerting on every window is any model at threshold 0; its verdict was 'holds
     partly' with scores equal to that rule's
+- date: '2026-12-25'
+  claims: where a learned monitor pays (the hazard families)
+  change: >-
+    the learned arms' inputs: the 21 window features only; now also the commands sent to the
+    base with six command-tracking features and three 5-s-history features. Families, arms,
+    seeds, N, the gate, the margins, alpha and the expected directions are unchanged
+  why: >-
+    the issue asks for both inputs (F3, F4) and they had not been built; the first judged
+    run, on the 21 features, was known when this was written: rule wins in C1, C2, F1 and
+    F3, no headroom in F2 and F4, 'does not hold'. This run's verdict replaces it

@@ -21,7 +21,10 @@ hydra:
 
 task_name: closed_loop_families
 data:
-  windows: {n_normal: 5000}     # normal windows per family table (six tables pooled)
+  windows:
+    n_normal: 5000              # normal windows per family table (six tables pooled)
+    command: true               # the learned monitors read the commands sent (F3) ...
+    history: 50                 # ... and 5 s of history (F4): navfail.features
 # each family's hazards (navfail.sim.scenarios.Hazards), from the written calibration
 # rule (python scripts/calibrate_sim.py families; docs/simulator.md, "Hazard families")
 hazards:
