@@ -96,6 +96,11 @@ def check_compatible(meta: MonitorMeta, log: EpisodeLog, where: str = "log") -> 
                           "source, not a reading). Replay it with a monitor of the beams "
                           "alone: trained with data.sensing=sensed on the simulator, or "
                           "data=logs data.clearance_channel=false on your logs")
+    if fc.get("command") and not {"v_cmd", "omega_cmd"} <= set(log.columns):
+        raise ConfigError(f"{where}: the monitor reads the commands sent (cmd_v, cmd_omega); "
+                          "the log has no 'v_cmd' and 'omega_cmd' columns (from a bag: its "
+                          "bag.topics.cmd topic). Replay it with a monitor trained without "
+                          "data.windows.command")
 
 
 def monitor_rows(meta: MonitorMeta, log: EpisodeLog, k: int) -> np.ndarray:
@@ -108,6 +113,11 @@ def monitor_rows(meta: MonitorMeta, log: EpisodeLog, k: int) -> np.ndarray:
     out = np.column_stack([*cols, log.readings[rows]])
     if fc["clearance"]:
         out = np.column_stack([out, log.columns["clearance_reading"][rows]])
+    if fc.get("command"):  # the command logged a tick before (navfail.windows.sent_commands)
+        cmd = np.zeros((len(out), 2))
+        cmd[1:, 0] = log.columns["v_cmd"][rows][:-1]
+        cmd[1:, 1] = log.columns["omega_cmd"][rows][:-1]
+        out = np.column_stack([out, cmd])
     return out
 
 
@@ -280,7 +290,7 @@ def replay_to_folder(monitor_path: str | Path, log_path: str | Path, bag_setting
     threshold = monitor.threshold
     n_parts, parts = log_parts(log_path, bag_settings, thresholds,
                                monitor.meta.bag_import)
-    summ = ReplaySummary(monitor.window)
+    summ = ReplaySummary(monitor.ready_after)
     kept: list[tuple] = []  # the figures' data, drawn once the replay has succeeded
     out.mkdir(parents=True, exist_ok=True)
     bag = McapBag(out / "alerts", RISK_TOPICS)
