@@ -382,12 +382,13 @@ class FeatureExtractor(nn.Module):
                       (com - om).abs().mean(dim=1, keepdim=True), lag.unsqueeze(1)]
         if self.history > 0:
             x, y, th = full[:, :, 0], full[:, :, 1], full[:, :, 2]
-            d_first = torch.hypot(self.gx - x[:, 0], self.gy - y[:, 0])
-            d_last = torch.hypot(self.gx - x[:, -1], self.gy - y[:, -1])
+            # lengths by sqrt, not hypot: hypot has no ONNX form
+            d_first = ((self.gx - x[:, 0]) ** 2 + (self.gy - y[:, 0]) ** 2).sqrt()
+            d_last = ((self.gx - x[:, -1]) ** 2 + (self.gy - y[:, -1]) ** 2).sqrt()
+            moved = ((x[:, -1] - x[:, 0]) ** 2 + (y[:, -1] - y[:, 0]) ** 2).sqrt()
             step = th[:, 1:] - th[:, :-1]
             step = torch.atan2(torch.sin(step), torch.cos(step))
-            parts += [(d_first - d_last).unsqueeze(1),
-                      torch.hypot(x[:, -1] - x[:, 0], y[:, -1] - y[:, 0]).unsqueeze(1),
+            parts += [(d_first - d_last).unsqueeze(1), moved.unsqueeze(1),
                       (step.abs().sum(dim=1) - step.sum(dim=1).abs()).unsqueeze(1)]
         return torch.cat(parts, dim=1)
 

@@ -265,3 +265,32 @@ def test_a_monitor_trained_on_a_logs_commands_replays_it(exported, tmp_path):
     del log.columns["v_cmd"]
     with pytest.raises(ConfigError, match="reads the commands sent"):
         replay_log(monitor, log)
+
+
+def test_a_tree_monitor_of_the_commands_and_a_history_exports_and_streams(sim, tmp_path):
+    """XGBoost on the 30 features: its ONNX monitor matches the library on the test
+    windows and streams them step by step (incremental features, the file's ensemble)."""
+    from navfail.data.simulated import build_sim_table
+    from navfail.monitor.formats import onnx_session
+    from navfail.monitor.streaming import StreamingMonitor
+    from navfail.training.export import export_monitor
+    from tests.test_tree_monitor import _trained
+
+    cfg, ep = sim
+    table = build_sim_table(ep, cfg, n_normal=1500, command=True, history=50)
+    res, ckpt = _trained(table, "xgb", tmp_path)
+    out = export_monitor(ckpt, tmp_path / "xgb.monitor.onnx", fmt="onnx")
+    sess, meta = onnx_session(out)
+    assert meta["window"] == 50 and len(meta["feature_names"]) == 30
+    windows = table.raw[res.test_idx][:200].astype(np.float32)
+    batch = sess.run(None, {"raw": windows})[0]
+    assert np.abs(batch - res.proba[:200]).max() <= 1e-5
+    stream = StreamingMonitor(out)
+    got = []
+    for w in windows:  # the window's 50 steps from a fresh start: its own history
+        stream.reset()
+        for row in w:
+            p = stream.push(row)
+        got.append(p.probability)
+    gap = np.abs(np.array(got) - batch)
+    assert np.median(gap) < 1e-6 and (gap > 1e-4).mean() <= 0.02, (gap > 1e-4).sum()

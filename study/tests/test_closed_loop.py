@@ -566,3 +566,42 @@ def test_fair_rules_score_their_own_rings_as_the_raw_window(data):
              Condition(prog.at(prog.threshold_for(1.0), "p"))]
     run_conditions(cfg, 1, 6, conds, Policy("fallback"), on_tick=record)
     assert seen and max(seen) < 1e-9
+
+
+def test_a_monitor_of_the_commands_and_a_history_drives_on_the_training_windows(data):
+    """A drive whose source reads the commands carries them in its rows (the last command
+    sent); with no response the on-policy windows are the simulator's offline windows,
+    commands and history included, and a learned monitor of them drives and responds."""
+    from navfail.data.simulated import build_sim_table, sim_windows
+    from navfail.sim import simulate
+    from study.closed_loop import train_monitor
+    from study.closed_loop.adapt import collect
+
+    class Silent(AlertSource):  # reads the commands, never alerts: the nominal drive
+        reads_commands = True
+
+    c, cfg, _ = data
+    got = collect(cfg, 3, 4, Silent(), Policy("fallback"), horizon=50, stride=3,
+                  window=10, history=50, command=True)
+    ws = got.windows
+    ref = sim_windows(simulate(cfg, 3, np.arange(4)), cfg, 10, 3, 50, True, 50)
+    assert ws.raw.shape[1:] == ref.raw.shape[1:] == (50, 13)
+    for e in range(4):  # the loop never ticks at an episode's last (terminal) state
+        mine, theirs = ws.episode == e, ref.episode == e
+        assert 0 <= theirs.sum() - mine.sum() <= 1
+        n = int(mine.sum())
+        assert np.array_equal(ws.raw[mine], ref.raw[theirs][:n])
+        assert np.array_equal(ws.severity[mine], ref.severity[theirs][:n])
+    small = SimConfig.from_dict({**OmegaConf.to_container(c.data, resolve=True),
+                                 "n_episodes": 40})
+    table = build_sim_table(simulate(small, 0), small, n_normal=1500, command=True,
+                            history=50)
+    src = train_monitor(table, OmegaConf.to_container(c.models.lr), "fixed", {}, 0,
+                        0.5).make(0.5, "lr commands")
+    assert src.reads_commands
+    driven = collect(cfg, 3, 4, src, Policy("fallback"), horizon=50, stride=3, window=10,
+                     history=50, command=True)
+    assert driven.responding > 0 and np.isfinite(driven.windows.raw).all()
+    with pytest.raises(ConfigError, match="reads the command channels"):
+        run_conditions(cfg, 0, 2, [Condition(src)], Policy("fallback"),
+                       command_channels=False)
