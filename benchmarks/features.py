@@ -1,4 +1,5 @@
-"""Windows plus the 21 features against a per-window NumPy loop."""
+"""Windows plus the 21 features against a per-window NumPy loop, and the cost of the
+command channels with a 5-s history (30 features) against the 21 on the same windows."""
 
 from __future__ import annotations
 
@@ -38,16 +39,30 @@ def run(args: argparse.Namespace) -> dict:
     err = float(np.abs(base - feats[idx]).max())
     ours_rate = len(ws) / best
     base_rate = n / t_base
+    fx_long = feature_extractor_for(cfg, 10, command=True, history=50)
+
+    def extended():
+        ws = sim_windows(ep, cfg, 10, 3, 50, command=True, history=50)
+        return ws, extract_features(ws.raw, fx_long)
+
+    long_ws, long_feats = extended()
+    t_long = best_time(extended, args.repeats)
+    same_21 = bool(np.array_equal(long_feats[:, :21], feats))
+    del long_ws, long_feats
     out = {"torch_threads": torch.get_num_threads(), "episodes": cfg.n_episodes,
            "timesteps": ep.n_steps, "windows": len(ws), "windows_plus_features_s": best,
            "first_run_s": t_win_feat, "windows_per_s": ours_rate,
            "baseline_windows": n, "baseline_windows_per_s": base_rate,
            "speedup": ours_rate / base_rate,
-           "baseline_full_estimate_s": len(ws) / base_rate, "max_abs_diff": err}
+           "baseline_full_estimate_s": len(ws) / base_rate, "max_abs_diff": err,
+           "command_history_s": t_long, "command_history_over_21": t_long / best,
+           "command_history_first_21_identical": same_21}
     print(f"features  ({out['torch_threads']} torch threads)")
     print(f"  windows + 21 features, {cfg.n_episodes} episodes ({ep.n_steps:,} steps -> "
           f"{len(ws):,} windows): {best:.2f} s = {ours_rate:,.0f} windows/s")
     print(f"  per-window NumPy loop on {n:,} of them: {base_rate:,.0f} windows/s "
           f"(~{out['baseline_full_estimate_s']:.0f} s for all)  -> {out['speedup']:.0f}x; "
           f"max |diff| {err:.1e}")
+    print(f"  with the commands and a 50-step history (30 features): {t_long:.2f} s = "
+          f"{t_long / best:.2f}x the 21's; its first 21 identical: {same_21}")
     return out
