@@ -48,11 +48,6 @@ class WindowConfig:
             raise ConfigError(f"data.windows.history: must be 0 (none) or at least the "
                               f"window ({self.window} steps), got {self.history}")
 
-    @property
-    def steps(self) -> int:
-        """The steps of a raw window: the history where there is one, else the window."""
-        return max(self.window, self.history)
-
     @classmethod
     def from_dict(cls, d: dict | None, prefix: str = "data.windows") -> WindowConfig:
         """Validate a mapping; errors name the field and the allowed values."""

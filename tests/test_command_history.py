@@ -294,3 +294,13 @@ def test_a_tree_monitor_of_the_commands_and_a_history_exports_and_streams(sim, t
         got.append(p.probability)
     gap = np.abs(np.array(got) - batch)
     assert np.median(gap) < 1e-6 and (gap > 1e-4).mean() <= 0.02, (gap > 1e-4).sum()
+
+
+def test_a_history_longer_than_any_episode_is_refused_before_any_work(tmp_path):
+    from navfail.data.load import load_table
+
+    with pytest.raises(ConfigError, match=r"data\.windows\.history: 5000 steps exceeds "
+                       r"data\.world\.max_steps = 500"):
+        load_table({"kind": "sim", "n_episodes": 2, "windows": {"history": 5000}}, 0,
+                   tmp_path)
+    assert not any(tmp_path.iterdir())

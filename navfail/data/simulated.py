@@ -126,6 +126,10 @@ def check_window_span(cfg: SimConfig, wcfg: WindowConfig, episodes: Episodes | N
     """Refuse windows no episode can fill with their whole horizon: longer than an episode
     can be (before simulating), or than the longest simulated one (given ``episodes``)."""
     span = wcfg.window + wcfg.horizon
+    if wcfg.history > cfg.world.max_steps:
+        raise ConfigError(
+            f"data.windows.history: {wcfg.history} steps exceeds data.world.max_steps = "
+            f"{cfg.world.max_steps}, the longest an episode can be")
     if span > cfg.world.max_steps:
         raise ConfigError(
             f"data.windows: window + horizon = {wcfg.window} + {wcfg.horizon} = {span} "
