@@ -227,6 +227,8 @@ def test_a_log_carries_its_commands_into_the_channels(sim, exported, tmp_path):
     with pytest.raises(ConfigError, match="'v_cmd' and 'omega_cmd' columns .* missing "
                        r"\['omega_cmd'\]"):
         logs.build_log_table(log, command=True)
+    with pytest.raises(ConfigError, match=r"history: 5000 steps exceeds the longest"):
+        logs.build_log_table(log, history=5000)
     log = logs.read_log(exported)
     log.columns["v_cmd"][int(log.offsets[3]) + 5] = np.nan
     with pytest.raises(ConfigError, match=r"column 'v_cmd' of episode .* not finite"):

@@ -114,6 +114,9 @@ def build_log_table(log: EpisodeLog, *, window: int = 10, stride: int = 3, horiz
                        f"{int(log.lengths[k])} ticks, fewer than one window and its horizon "
                        f"(data.windows.window + horizon = {window} + {horizon}); drop the "
                        f"episode or lower the window ({len(short)} episode(s) that short)")
+    if history > int(log.lengths.max()):
+        raise ConfigError(f"data.windows.history: {history} steps exceeds the longest "
+                          f"episode of the log ({int(log.lengths.max())} ticks)")
     use_reading = monitor_channels(log, clearance_channel)
     levels = label_log(log, th)
     ep = as_episodes(log, levels, use_reading)
