@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 from navfail.channels import FRONT_SENSOR, MAX_RANGE, N_BEAMS
-from navfail.features import _MAD_TO_SIGMA, extended_features
+from navfail.features import _MAD_TO_SIGMA, MAX_LAG
 from navfail.monitor.incremental import WindowStatistics
 from navfail.monitor.inputs import clean_array
 
@@ -158,6 +158,69 @@ def window_features(ring: np.ndarray, count: int, rows: np.ndarray, consts: np.n
         o[20] = noise
 
 
+@nb.njit(cache=True, parallel=True)
+def extended_window_features(long: np.ndarray, count: int, rows: np.ndarray, gx: float,
+                             gy: float, dt: float, window: int, max_lag: int, command: bool,
+                             history: bool, out: np.ndarray) -> None:
+    """The command-tracking and long-history features of streams ``rows`` into ``out``,
+    read from their rings ``long`` ``(n, steps, C)`` (slot ``t % steps`` holds tick
+    ``t``), as :func:`navfail.features.extended_features` defines them, in float64, one
+    stream per parallel iteration."""
+    steps, c = long.shape[1], long.shape[2]
+    first = count % steps  # the oldest slot
+    for i in nb.prange(len(rows)):
+        e = rows[i]
+        k = 0
+        if command:
+            v = np.empty(window)
+            om = np.empty(window)
+            cv = np.empty(window)
+            com = np.empty(window)
+            for j in range(window):
+                r = long[e, (first + steps - window + j) % steps]
+                v[j], om[j] = np.float64(r[3]), np.float64(r[4])
+                cv[j], com[j] = np.float64(r[c - 2]), np.float64(r[c - 1])
+            sres = 0.0
+            sw = 0.0
+            for j in range(window):
+                sres += cv[j] - v[j]
+                sw += abs(com[j] - om[j])
+            best, lag = np.inf, 0
+            for q in range(max_lag + 1):
+                err = 0.0
+                for t in range(max_lag, window):
+                    d = v[t] - cv[t - q]
+                    err += d * d
+                err /= window - max_lag
+                if err < best:
+                    best, lag = err, q
+            out[i, 0] = cv[window - 1]
+            out[i, 1] = com[window - 1]
+            out[i, 2] = sres / window
+            out[i, 3] = cv[window - 1] - v[window - 1]
+            out[i, 4] = sw / window
+            out[i, 5] = lag * dt
+            k = 6
+        if history:
+            a = long[e, first]
+            b = long[e, (first + steps - 1) % steps]
+            ax, ay = np.float64(a[0]), np.float64(a[1])
+            bx, by = np.float64(b[0]), np.float64(b[1])
+            total = 0.0
+            net = 0.0
+            prev = np.float64(a[2])
+            for j in range(1, steps):
+                th = np.float64(long[e, (first + j) % steps, 2])
+                d = th - prev
+                d = math.atan2(math.sin(d), math.cos(d))
+                total += abs(d)
+                net += d
+                prev = th
+            out[i, k] = math.hypot(gx - ax, gy - ay) - math.hypot(gx - bx, gy - by)
+            out[i, k + 1] = math.hypot(bx - ax, by - ay)
+            out[i, k + 2] = total - abs(net)
+
+
 class BatchWindowStatistics:
     """The 21 features (and, where asked, the command-tracking and long-history ones)
     of many streams that advance together (one row each per tick),
@@ -240,7 +303,8 @@ class BatchWindowStatistics:
                         self.clearance, out)
         if self.long is None:
             return out
-        order = (self.count + np.arange(self.steps)) % self.steps  # oldest first
-        window = self.long[idx][:, order]
-        return np.concatenate([out, extended_features(window, self.goal, self.dt, self.w,
-                                                      self.command, self.history)], axis=1)
+        extra = np.empty((len(idx), 6 * int(self.command) + 3 * int(self.history > 0)))
+        extended_window_features(self.long, self.count, idx, self.goal[0], self.goal[1],
+                                 self.dt, self.w, min(MAX_LAG, self.w - 2), self.command,
+                                 self.history > 0, extra)
+        return np.concatenate([out, extra], axis=1)
