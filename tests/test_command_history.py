@@ -269,6 +269,7 @@ def test_a_monitor_trained_on_a_logs_commands_replays_it(exported, tmp_path):
         replay_log(monitor, log)
 
 
+@pytest.mark.slow  # in .ci/run (make test-all), not make test
 def test_a_tree_monitor_of_the_commands_and_a_history_exports_and_streams(sim, tmp_path):
     """XGBoost on the 30 features: its ONNX monitor matches the library on the test
     windows and streams them step by step (incremental features, the file's ensemble)."""
