@@ -43,7 +43,7 @@ from navfail.data.logs import (
 from navfail.files import atomic_write, write_json
 from navfail.monitor.meta import MonitorMeta
 from navfail.monitor.streaming import StreamingMonitor
-from navfail.windows import worst_level_ahead
+from navfail.windows import previous_commands, worst_level_ahead
 
 #: The columns of ``alerts.csv``.
 ALERT_FIELDS = ("episode", "t", "probability", "alert", "ready", "severity", "label", "target")
@@ -113,11 +113,9 @@ def monitor_rows(meta: MonitorMeta, log: EpisodeLog, k: int) -> np.ndarray:
     out = np.column_stack([*cols, log.readings[rows]])
     if fc["clearance"]:
         out = np.column_stack([out, log.columns["clearance_reading"][rows]])
-    if fc.get("command"):  # the command logged a tick before (navfail.windows.sent_commands)
-        cmd = np.zeros((len(out), 2))
-        cmd[1:, 0] = log.columns["v_cmd"][rows][:-1]
-        cmd[1:, 1] = log.columns["omega_cmd"][rows][:-1]
-        out = np.column_stack([out, cmd])
+    if fc.get("command"):  # the command logged a tick before, as in training
+        out = np.column_stack([out, previous_commands(log.columns["v_cmd"][rows],
+                                                      log.columns["omega_cmd"][rows], [0])])
     return out
 
 

@@ -109,15 +109,22 @@ def window_ends(offsets: np.ndarray, window: int, stride: int) -> np.ndarray:
     return np.concatenate(ends) if ends else np.zeros(0, dtype=np.int64)
 
 
-def sent_commands(episodes) -> np.ndarray:
-    """The command channels of simulated episodes ``(T, 2)``: at each step the last
-    command sent before it (the controller's command of the step before; 0 at an
-    episode's first step, the robot at rest)."""
-    cmd = np.stack([episodes.v_cmd, episodes.omega_cmd], axis=1).astype(np.float32)
+def previous_commands(v_cmd: np.ndarray, omega_cmd: np.ndarray,
+                      starts: np.ndarray) -> np.ndarray:
+    """The command channels ``(T, 2)`` of per-tick commands: at each tick the command of
+    the tick before, 0 at each episode's first tick (``starts``, the robot at rest)."""
+    cmd = np.stack([v_cmd, omega_cmd], axis=1).astype(np.float32)
     out = np.zeros_like(cmd)
     out[1:] = cmd[:-1]
-    out[np.asarray(episodes.offsets[:-1], dtype=np.int64)[episodes.lengths > 0]] = 0.0
+    out[np.asarray(starts, dtype=np.int64)] = 0.0
     return out
+
+
+def sent_commands(episodes) -> np.ndarray:
+    """The command channels of simulated episodes ``(T, 2)``: at each step the last
+    command sent before it (:func:`previous_commands` of the controller's commands)."""
+    starts = np.asarray(episodes.offsets[:-1], dtype=np.int64)[episodes.lengths > 0]
+    return previous_commands(episodes.v_cmd, episodes.omega_cmd, starts)
 
 
 def make_windows(episodes, levels: np.ndarray, *, window: int = 10, stride: int = 3,

@@ -90,8 +90,9 @@ class WindowStatistics:
         """Forget every buffered step (start of a new episode)."""
         w = self.w
         self.rows: deque[list[float]] = deque(maxlen=w)
-        # the input window: the last `steps` steps, the first repeated before it
-        self.window_rows: deque[list[float]] = deque(maxlen=self.steps)
+        # a long history: the last `steps` steps, the first repeated before it (without
+        # one, the input window is `rows`)
+        self.history_rows: deque[list[float]] = deque(maxlen=self.steps)
         self.pushed = 0
         # per-step series, oldest first
         self.v: deque[float] = deque(maxlen=w)
@@ -160,11 +161,12 @@ class WindowStatistics:
         self.td += n * dev
         self.sd += dev
         self.srv += rvar
-        if not self.window_rows:
-            self.window_rows.extend([row] * self.steps)
-        else:
-            self.window_rows.append(row)
-        self.pushed += 1
+        if self.steps > w:
+            if not self.history_rows:
+                self.history_rows.extend([row] * self.steps)
+            else:
+                self.history_rows.append(row)
+            self.pushed += 1
         if acc is not None:
             self.sa += acc
             self.qa += acc * acc
@@ -198,10 +200,17 @@ class WindowStatistics:
                 insort(self.sorted_d2, d)
         self.triples.append(new)
 
+    @property
+    def window_rows(self) -> deque[list[float]]:
+        """The input window's steps, oldest first (the history where there is one)."""
+        return self.history_rows if self.steps > self.w else self.rows
+
     def buffered(self) -> list[list[float]]:
         """The steps pushed since the last reset that are still held, oldest first: fed
         to a fresh instance, they rebuild this one's window."""
-        return list(self.window_rows)[self.steps - min(self.pushed, self.steps):]
+        if self.steps == self.w:
+            return list(self.rows)
+        return list(self.history_rows)[self.steps - min(self.pushed, self.steps):]
 
     def steps_needed(self) -> int:
         """How many more steps before the first features."""
